@@ -1,0 +1,169 @@
+#include "server/sim/evaluate.h"
+
+#include <cmath>
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+#include "server/sim/physics2d.h"
+#include "server/sim/physics3d.h"
+#include "server/sim/species.h"
+
+namespace evo::sim {
+namespace {
+
+constexpr uint64_t kFnvPrime = 0x100000001b3ULL;
+
+// Frame f of a trace is the state at step round(f * steps_per_second / frame_rate).
+class FrameClock {
+ public:
+  FrameClock(const Model& model) : model_(model) {}
+  int64_t NextFrameStep() const {
+    return std::llround(static_cast<double>(frame_) *
+                        model_.settings.steps_per_second / model_.settings.frame_rate);
+  }
+  void Advance() { ++frame_; }
+
+ private:
+  const Model& model_;
+  int64_t frame_ = 0;
+};
+
+MotionTrace StartTrace(const Model& model) {
+  MotionTrace trace;
+  trace.dims = model.dims;
+  trace.node_count = model.node_count;
+  trace.frame_rate = model.settings.frame_rate;
+  for (int k = 0; k < model.limb_count; ++k) {
+    trace.limbs.emplace_back(model.start_node[static_cast<size_t>(k)], k + 1);
+  }
+  const int64_t frames =
+      static_cast<int64_t>(std::floor(model.step_count * model.dt *
+                                      model.settings.frame_rate)) + 1;
+  trace.times.reserve(static_cast<size_t>(frames));
+  trace.positions.reserve(static_cast<size_t>(frames * (model.node_count + 1) *
+                                              model.dims));
+  return trace;
+}
+
+void RecordFrame(const Model& model, const State2& s, MotionTrace* trace) {
+  trace->times.push_back(static_cast<double>(s.step) * model.dt);
+  for (int i = 0; i < model.node_count; ++i) {
+    const Vec2 p = NodePosition(s, i);
+    trace->positions.insert(trace->positions.end(), {p.x, p.y});
+  }
+  trace->positions.insert(trace->positions.end(), {s.c.x, s.c.y});
+}
+
+void RecordFrame(const Model& model, const State3& s, MotionTrace* trace) {
+  trace->times.push_back(static_cast<double>(s.step) * model.dt);
+  for (int i = 0; i < model.node_count; ++i) {
+    const Vec3 p = NodePosition(s, i);
+    trace->positions.insert(trace->positions.end(), {p.x, p.y, p.z});
+  }
+  trace->positions.insert(trace->positions.end(), {s.c.x, s.c.y, s.c.z});
+}
+
+// Per-dimension pieces of the evaluation loop.
+struct Planar {
+  using State = State2;
+  static State Start(const Model& m) { return InitialState2(m); }
+  static void Advance(const Model& m, State* s) { Step2(m, s); }
+  static uint64_t Hash(uint64_t h, const State& s) {
+    const double v[] = {s.c.x, s.c.y, s.v.x, s.v.y, s.a, s.L};
+    return HashDoubles(h, v);
+  }
+  static double HeadHeight(const State& s) { return NodePosition(s, 0).y; }
+  static double Forward(const State& s) { return s.c.x; }
+  static double Distance(const State& start, const State& end) {
+    return std::fabs(end.c.x - start.c.x);
+  }
+};
+
+struct Spatial {
+  using State = State3;
+  static State Start(const Model& m) { return InitialState3(m); }
+  static void Advance(const Model& m, State* s) { Step3(m, s); }
+  static uint64_t Hash(uint64_t h, const State& s) {
+    const double v[] = {s.c.x, s.c.y, s.c.z, s.v.x, s.v.y, s.v.z, s.q.w,
+                        s.q.x, s.q.y, s.q.z, s.L.x, s.L.y, s.L.z};
+    return HashDoubles(h, v);
+  }
+  static double HeadHeight(const State& s) { return NodePosition(s, 0).z; }
+  static double Forward(const State& s) { return s.c.x; }
+  static double Distance(const State& start, const State& end) {
+    const double dx = end.c.x - start.c.x, dy = end.c.y - start.c.y;
+    return Sqrt(dx * dx + dy * dy);
+  }
+};
+
+template <typename Dim>
+absl::StatusOr<Evaluation> Run(const Model& model, const EvaluationOptions& options) {
+  typename Dim::State s = Dim::Start(model);
+  const typename Dim::State start = s;
+  Evaluation result;
+  std::optional<MotionTrace> trace;
+  FrameClock clock(model);
+  if (options.record_trace) {
+    trace = StartTrace(model);
+    RecordFrame(model, s, &*trace);
+    clock.Advance();
+  }
+  int64_t next_frame = clock.NextFrameStep();
+  uint64_t hash = kFnvOffsetBasis;
+  double head_sum = 0.0;
+  for (int64_t k = 0; k < model.step_count; ++k) {
+    Dim::Advance(model, &s);
+    if (!IsFinite(s)) {
+      return absl::InternalError(absl::StrCat(
+          "the simulation produced a non-finite state at step ", s.step, " (t = ",
+          static_cast<double>(s.step) * model.dt, " s)"));
+    }
+    hash = Dim::Hash(hash, s);
+    head_sum += Dim::HeadHeight(s);
+    if (trace.has_value() && s.step == next_frame) {
+      RecordFrame(model, s, &*trace);
+      clock.Advance();
+      next_frame = clock.NextFrameStep();
+    }
+  }
+  result.displacement = Dim::Forward(s) - Dim::Forward(start);
+  result.distance = Dim::Distance(start, s);
+  result.head_height = head_sum / static_cast<double>(model.step_count);
+  result.trace_hash = hash;
+  result.steps = model.step_count;
+  result.trace = std::move(trace);
+  return result;
+}
+
+}  // namespace
+
+uint64_t HashDoubles(uint64_t hash, absl::Span<const double> values) {
+  for (double value : values) {
+    uint64_t bits;
+    std::memcpy(&bits, &value, sizeof bits);
+    for (int byte = 0; byte < 8; ++byte) {
+      hash ^= (bits >> (8 * byte)) & 0xffu;
+      hash *= kFnvPrime;
+    }
+  }
+  return hash;
+}
+
+absl::StatusOr<Evaluation> Evaluate(const Model& model,
+                                    const EvaluationOptions& options) {
+  if (model.dims == 3) return Run<Spatial>(model, options);
+  return Run<Planar>(model, options);
+}
+
+absl::StatusOr<Evaluation> Evaluate(absl::string_view species,
+                                    absl::Span<const double> genes,
+                                    const Settings& settings,
+                                    const EvaluationOptions& options) {
+  absl::StatusOr<Phenotype> phenotype = Express(species, genes);
+  if (!phenotype.ok()) return phenotype.status();
+  absl::StatusOr<Model> model = Compile(*phenotype, settings);
+  if (!model.ok()) return model.status();
+  return Evaluate(*model, options);
+}
+
+}  // namespace evo::sim

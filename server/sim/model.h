@@ -1,0 +1,71 @@
+// The compiled, immutable form of one figure under one set of settings: everything a
+// step needs, laid out flat in fixed-size arrays indexed by limb and node (no
+// pointers, no allocation while stepping). Built once per evaluation by Compile().
+//
+// A Model is a value: copyable, and safe to share between threads read-only.
+#ifndef EVO_SERVER_SIM_MODEL_H_
+#define EVO_SERVER_SIM_MODEL_H_
+
+#include <array>
+#include <cstdint>
+
+#include "absl/status/statusor.h"
+#include "server/sim/body.h"
+#include "server/sim/math.h"
+#include "server/sim/settings.h"
+
+namespace evo::sim {
+
+// One rotation axis of one joint, ready to evaluate:
+//   theta(t) = rest + amplitude * sin(omega t + phase)   when on,
+//   theta(t) = rest                                      when off,
+// with (rest_cos, rest_sin) precomputed for switched-off joints.
+struct CompiledMotor {
+  double rest = 0, amplitude = 0, phase = 0;
+  bool on = false;
+  double rest_cos = 1, rest_sin = 0;
+};
+
+struct Model {
+  int dims = 2;
+  int limb_count = 0;
+  int node_count = 0;
+
+  // Per limb k. Limb k runs from node start_node[k] to node k + 1. Its reference
+  // frame is that of limb ref_limb[k] (limb 0 for start nodes 0 and 1, else the limb
+  // that created the start node), turned half a turn when reversed[k] (start node 0).
+  std::array<int, kMaxLimbs> start_node{};
+  std::array<int, kMaxLimbs> ref_limb{};
+  std::array<bool, kMaxLimbs> reversed{};
+  std::array<double, kMaxLimbs> length{};       // m
+  std::array<double, kMaxLimbs> mass{};         // kg
+  std::array<double, kMaxLimbs> rod_inertia{};  // m L^2 / 12, kg m^2
+  std::array<CompiledMotor, kMaxLimbs> pitch{};
+  std::array<CompiledMotor, kMaxLimbs> yaw{};  // 3D only.
+  double omega = 0;                           // 2 pi rate, rad/s
+
+  double total_mass = 0;  // M, kg
+  double inv_mass = 0;    // 1 / M
+
+  // Derived from the settings.
+  Settings settings;
+  double dt = 0;                  // s
+  double inv_dt = 0;              // 1/s
+  int64_t step_count = 0;         // steps per evaluation
+  double linear_keep = 1;         // 1 - linear_damping dt
+  double angular_keep = 1;        // 1 - angular_damping dt
+  double max_normal_impulse = 0;  // muscle_strength M g dt, N s per contact per step
+};
+
+// Compiles a validated phenotype under validated settings. INVALID_ARGUMENT if either
+// fails validation.
+absl::StatusOr<Model> Compile(const Phenotype& phenotype, const Settings& settings);
+
+// The joint angle of one motor axis at time t (seconds).
+inline double JointAngle(const CompiledMotor& m, double omega, double t) {
+  return m.rest + m.amplitude * Sin(omega * t + m.phase);
+}
+
+}  // namespace evo::sim
+
+#endif  // EVO_SERVER_SIM_MODEL_H_

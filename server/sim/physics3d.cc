@@ -1,0 +1,290 @@
+#include "server/sim/physics3d.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace evo::sim {
+namespace {
+
+// Rz(yaw) Rp(pitch) with
+//   Rz(a) = [[cos a, -sin a, 0], [sin a, cos a, 0], [0, 0, 1]]
+//   Rp(a) = [[cos a, 0, -sin a], [0, 1, 0], [sin a, 0, cos a]]
+Mat3 YawPitch(SinCosResult yaw, SinCosResult pitch) {
+  Mat3 r;
+  r.m[0][0] = yaw.cos * pitch.cos;
+  r.m[0][1] = -yaw.sin;
+  r.m[0][2] = -yaw.cos * pitch.sin;
+  r.m[1][0] = yaw.sin * pitch.cos;
+  r.m[1][1] = yaw.cos;
+  r.m[1][2] = -yaw.sin * pitch.sin;
+  r.m[2][0] = pitch.sin;
+  r.m[2][1] = 0.0;
+  r.m[2][2] = pitch.cos;
+  return r;
+}
+
+SinCosResult MotorSinCos(const CompiledMotor& m, double omega, double t) {
+  if (!m.on) return {m.rest_sin, m.rest_cos};
+  return SinCos(JointAngle(m, omega, t));
+}
+
+// The rotation vector taking unit vector a to unit vector b, divided by nothing yet:
+//   angle * unit(a x b), angle = atan2(|a x b|, a . b); zero when parallel.
+Vec3 RotationBetween(Vec3 a, Vec3 b) {
+  const Vec3 axis = Cross(a, b);
+  const double sin_angle = Length(axis);
+  if (sin_angle == 0.0) return {0.0, 0.0, 0.0};
+  const double angle = Atan2(sin_angle, Dot(a, b));
+  return (angle / sin_angle) * axis;
+}
+
+// Adds s * (x x^T) to m.
+void AddOuter(double s, Vec3 x, Mat3* m) {
+  const double v[3] = {x.x, x.y, x.z};
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) m->m[i][j] += s * v[i] * v[j];
+  }
+}
+
+void AddDiagonal(double s, Mat3* m) {
+  for (int i = 0; i < 3; ++i) m->m[i][i] += s;
+}
+
+}  // namespace
+
+// Forward kinematics (MODEL.md 3.3):
+//   R_0 = I;  R_k = R_ref Rz(yaw_k) Rp(pitch_k), R_ref = R_{ref_limb(k)}, times
+//   diag(-1, 1, -1) when reversed (start node 0);  e_k = R_k (1, 0, 0);
+//   b_{k+1} = b_{p_k} + L_k e_k.
+// Inertia about b_c, rods of radius rho:
+//   I = sum (m L^2/12)(1 - e e^T) + (m rho^2 / 2) e e^T + m (|d|^2 1 - d d^T).
+void ComputeShape3(const Model& model, double t, Shape3* shape) {
+  const int n = model.limb_count;
+  std::array<Mat3, kMaxLimbs> frame;
+  std::array<Vec3, kMaxNodes> node;
+  std::array<Vec3, kMaxLimbs> mid;
+  frame[0] = Mat3::Identity();
+  shape->axis[0] = {1.0, 0.0, 0.0};
+  node[0] = {0.0, 0.0, 0.0};
+  node[1] = {model.length[0], 0.0, 0.0};
+  for (int k = 1; k < n; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    Mat3 ref = frame[static_cast<size_t>(model.ref_limb[i])];
+    if (model.reversed[i]) {
+      for (int row = 0; row < 3; ++row) {
+        ref.m[row][0] = -ref.m[row][0];
+        ref.m[row][2] = -ref.m[row][2];
+      }
+    }
+    frame[i] = ref * YawPitch(MotorSinCos(model.yaw[i], model.omega, t),
+                              MotorSinCos(model.pitch[i], model.omega, t));
+    const Vec3 e{frame[i].m[0][0], frame[i].m[1][0], frame[i].m[2][0]};
+    shape->axis[i] = e;
+    node[i + 1] = node[static_cast<size_t>(model.start_node[i])] + model.length[i] * e;
+  }
+  Vec3 weighted{0.0, 0.0, 0.0};
+  for (int k = 0; k < n; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    mid[i] = 0.5 * (node[static_cast<size_t>(model.start_node[i])] + node[i + 1]);
+    weighted = weighted + model.mass[i] * mid[i];
+  }
+  const Vec3 com = model.inv_mass * weighted;
+  Mat3 inertia;
+  for (int k = 0; k < n; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    const Vec3 d = mid[i] - com;
+    const Vec3 e = shape->axis[i];
+    const double spin = 0.5 * model.mass[i] * kRodRadius * kRodRadius;
+    shape->rod[i] = d;
+    AddDiagonal(model.rod_inertia[i] + model.mass[i] * Dot(d, d), &inertia);
+    AddOuter(spin - model.rod_inertia[i], e, &inertia);
+    AddOuter(-model.mass[i], d, &inertia);
+  }
+  for (int i = 0; i <= n; ++i) {
+    shape->node[static_cast<size_t>(i)] = node[static_cast<size_t>(i)] - com;
+  }
+  shape->com = com;
+  shape->inertia = inertia;
+  shape->inv_inertia = InverseSymmetric(inertia);
+}
+
+State3 InitialState3(const Model& model, Quat initial_orientation) {
+  State3 s{};
+  s.step = 0;
+  s.q = initial_orientation;
+  ComputeShape3(model, 0.0, &s.shapes[0]);
+  const Mat3 rot = ToMatrix(s.q);
+  double lowest = 0.0;
+  for (int i = 0; i < model.node_count; ++i) {
+    const size_t j = static_cast<size_t>(i);
+    s.offset[j] = rot * s.shapes[0].node[j];
+    lowest = i == 0 ? s.offset[j].z : std::min(lowest, s.offset[j].z);
+  }
+  s.c = {0.0, 0.0, -lowest};
+  return s;
+}
+
+namespace {
+
+struct Contact3 {
+  Vec3 r;  // world offset from c
+  Vec3 u;  // node velocity from the shape change alone
+  double normal_mass;       // 1 / (1/M + (r x n) . I^-1 (r x n))
+  double kinv[2][2];        // inverse of the tangential block of the effective-mass K
+  double target_vn;         // normal velocity the normal impulse aims for
+  double jn = 0;            // accumulated normal impulse
+  double jx = 0, jy = 0;    // accumulated friction impulse
+};
+
+// w = I_world^-1 (L - L_int).
+inline Vec3 AngularVelocity(const Mat3& inv_inertia_world, Vec3 L, Vec3 l_int) {
+  return inv_inertia_world * (L - l_int);
+}
+
+// The effective-mass matrix of an impulse at r is K = (1/M) 1 - [r]x I^-1 [r]x, whose
+// entries along unit axes a, b are K_ab = (1/M) a.b + (r x a) . I^-1 (r x b).
+Contact3 MakeContact(const Model& model, const Mat3& inv_inertia_world, Vec3 r, Vec3 u) {
+  Contact3 c;
+  c.r = r;
+  c.u = u;
+  const Vec3 rx{0.0, r.z, -r.y};  // r x (1, 0, 0)
+  const Vec3 ry{-r.z, 0.0, r.x};  // r x (0, 1, 0)
+  const Vec3 rz{r.y, -r.x, 0.0};  // r x (0, 0, 1)
+  const Vec3 a_rx = inv_inertia_world * rx;
+  const Vec3 a_ry = inv_inertia_world * ry;
+  const Vec3 a_rz = inv_inertia_world * rz;
+  c.normal_mass = 1.0 / (model.inv_mass + Dot(rz, a_rz));
+  const double kxx = model.inv_mass + Dot(rx, a_rx);
+  const double kxy = Dot(rx, a_ry);
+  const double kyy = model.inv_mass + Dot(ry, a_ry);
+  const double inv_det = 1.0 / (kxx * kyy - kxy * kxy);
+  c.kinv[0][0] = kyy * inv_det;
+  c.kinv[0][1] = -kxy * inv_det;
+  c.kinv[1][0] = -kxy * inv_det;
+  c.kinv[1][1] = kxx * inv_det;
+  return c;
+}
+
+// Step 5: as in 2D (physics2d.cc), with friction a 2-vector:
+//   j_t' = j_t - K_tt^-1 v_p,t, scaled back onto the disc |j_t'| <= mu jn'.
+void SolveContacts(const Model& model, const Mat3& inv_inertia_world, Vec3 l_int,
+                   int count, Contact3* contacts, State3* s) {
+  const double mu = model.settings.friction;
+  const double jn_max = model.max_normal_impulse;
+  Vec3 w = AngularVelocity(inv_inertia_world, s->L, l_int);
+  for (int iter = 0; iter < model.settings.impulse_iterations; ++iter) {
+    for (int ci = 0; ci < count; ++ci) {
+      Contact3& c = contacts[ci];
+      Vec3 vp = s->v + Cross(w, c.r) + c.u;
+      const double jn =
+          std::clamp(c.jn + c.normal_mass * (c.target_vn - vp.z), 0.0, jn_max);
+      const double dn = jn - c.jn;
+      c.jn = jn;
+      s->v.z += dn * model.inv_mass;
+      s->L = s->L + Vec3{c.r.y * dn, -c.r.x * dn, 0.0};  // r x (0, 0, dn)
+      w = AngularVelocity(inv_inertia_world, s->L, l_int);
+
+      vp = s->v + Cross(w, c.r) + c.u;
+      double jx = c.jx - (c.kinv[0][0] * vp.x + c.kinv[0][1] * vp.y);
+      double jy = c.jy - (c.kinv[1][0] * vp.x + c.kinv[1][1] * vp.y);
+      const double limit = mu * jn;
+      const double magnitude = Sqrt(jx * jx + jy * jy);
+      if (magnitude > limit) {
+        const double scale = magnitude > 0.0 ? limit / magnitude : 0.0;
+        jx *= scale;
+        jy *= scale;
+      }
+      const Vec3 dj{jx - c.jx, jy - c.jy, 0.0};
+      c.jx = jx;
+      c.jy = jy;
+      s->v = s->v + model.inv_mass * dj;
+      s->L = s->L + Cross(c.r, dj);
+      w = AngularVelocity(inv_inertia_world, s->L, l_int);
+    }
+  }
+}
+
+// w = R I_body^-1 (R^T L - L_int,body), the same as I_world^-1 (L - R L_int,body).
+Vec3 BodyAngularVelocity(const Mat3& rot, const Mat3& inv_inertia_body, Vec3 L,
+                         Vec3 l_int_body) {
+  return rot * (inv_inertia_body * (TransposeTimes(rot, L) - l_int_body));
+}
+
+}  // namespace
+
+void Step3(const Model& model, State3* s) {
+  const int64_t next_step = s->step + 1;
+  const double t = static_cast<double>(next_step) * model.dt;
+  const Shape3& prev = s->shapes[static_cast<size_t>(s->step & 1)];
+  Shape3& next = s->shapes[static_cast<size_t>(next_step & 1)];
+  // 1. Shape at t_{k+1}.
+  ComputeShape3(model, t, &next);
+
+  // 2. Internal angular momentum in body axes:
+  //   L_int,body = sum m_k d_k x d_k' + (m_k L_k^2/12) rot(e_k(t_k) -> e_k(t_{k+1})) / dt
+  const int n = model.limb_count;
+  Vec3 l_int_body{0.0, 0.0, 0.0};
+  for (int k = 0; k < n; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    l_int_body = l_int_body + model.mass[i] * Cross(prev.rod[i], next.rod[i]) +
+                 model.rod_inertia[i] * RotationBetween(prev.axis[i], next.axis[i]);
+  }
+  l_int_body = model.inv_dt * l_int_body;
+
+  // 3. Gravity and damping, then w with R(q_k).
+  s->v.z -= model.settings.gravity * model.dt;
+  s->v = model.linear_keep * s->v;
+  s->L = model.angular_keep * s->L;
+  const Mat3 rot_k = ToMatrix(s->q);
+  const Vec3 w = BodyAngularVelocity(rot_k, next.inv_inertia, s->L, l_int_body);
+
+  // 4. Integrate: c += v dt, and the midpoint rotation
+  //   q_h = normalise(Q(w dt/2) q_k);  w_h = I_world(q_h)^-1 (L - R(q_h) L_int,body);
+  //   q_{k+1} = normalise(Q(w_h dt) q_k).
+  s->c = s->c + model.dt * s->v;
+  const Quat q_half = Normalize(FromRotationVector((0.5 * model.dt) * w) * s->q);
+  const Vec3 w_half =
+      BodyAngularVelocity(ToMatrix(q_half), next.inv_inertia, s->L, l_int_body);
+  s->q = Normalize(FromRotationVector(model.dt * w_half) * s->q);
+
+  // 5. Ground contact with R = R(q_{k+1}): I_world^-1 = R I_body^-1 R^T,
+  //    L_int = R L_int,body, r_i = R (b_i - b_c), u_i = R [delta (b_i - b_c)] / dt.
+  const Mat3 rot = ToMatrix(s->q);
+  const Mat3 inv_inertia_world = rot * next.inv_inertia * Transpose(rot);
+  const Vec3 l_int = rot * l_int_body;
+  const Vec3 w_new = AngularVelocity(inv_inertia_world, s->L, l_int);
+  std::array<Contact3, kMaxNodes> contacts;
+  int count = 0;
+  double deepest = 0.0;
+  for (int i = 0; i < model.node_count; ++i) {
+    const size_t j = static_cast<size_t>(i);
+    const Vec3 r = rot * next.node[j];
+    s->offset[j] = r;
+    const double height = s->c.z + r.z;
+    if (!(height < 0.0)) continue;
+    const Vec3 u = model.inv_dt * (rot * (next.node[j] - prev.node[j]));
+    Contact3& c = contacts[static_cast<size_t>(count++)];
+    c = MakeContact(model, inv_inertia_world, r, u);
+    const double vn0 = (s->v + Cross(w_new, r) + u).z;
+    c.target_vn = -vn0 > model.settings.restitution_threshold
+                      ? -model.settings.restitution * vn0
+                      : 0.0;
+    deepest = std::max(deepest, -height);
+  }
+  if (count > 0) {
+    SolveContacts(model, inv_inertia_world, l_int, count, contacts.data(), s);
+    s->c.z += deepest;  // Lift: positions only.
+  }
+  s->step = next_step;
+}
+
+bool IsFinite(const State3& s) {
+  const double values[] = {s.c.x, s.c.y, s.c.z, s.v.x, s.v.y, s.v.z, s.q.w,
+                           s.q.x, s.q.y, s.q.z, s.L.x, s.L.y, s.L.z};
+  for (double x : values) {
+    if (!std::isfinite(x)) return false;
+  }
+  return true;
+}
+
+}  // namespace evo::sim

@@ -1,0 +1,13 @@
+include(GoogleTest)
+
+# evo_test(NAME SOURCES... LIBS ...): one gtest binary, registered test by test.
+function(evo_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  evo_target_options(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+add_subdirectory(sim)
+add_subdirectory(bench)

@@ -1,0 +1,1 @@
+evo_test(sim_math_test SOURCES math_test.cc LIBS evo_sim)
