@@ -1,0 +1,266 @@
+#include "server/sim/evaluate.h"
+
+#include <algorithm>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <thread>
+#include <vector>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "server/sim/physics2d.h"
+#include "server/sim/physics3d.h"
+#include "server/sim/species.h"
+#include "tests/sim/test_util.h"
+
+namespace evo::sim {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::CompileOrDie;
+using testing::RandomGenes;
+using testing::SplitMix64;
+
+std::vector<double> SeededGenes(const Species& species, uint64_t seed) {
+  SplitMix64 rng(seed);
+  return RandomGenes(species, &rng);
+}
+
+TEST(HashTest, IsFnv1a64OverLittleEndianBytes) {
+  // FNV-1a 64 of the 8 bytes of 1.0 (0x3ff0000000000000, little-endian: 00 .. f0 3f),
+  // worked out byte by byte from the offset basis and prime.
+  uint64_t expected = kFnvOffsetBasis;
+  const unsigned char bytes[8] = {0, 0, 0, 0, 0, 0, 0xf0, 0x3f};
+  for (unsigned char b : bytes) {
+    expected ^= b;
+    expected *= 0x100000001b3ULL;
+  }
+  const double one[] = {1.0};
+  EXPECT_EQ(HashDoubles(kFnvOffsetBasis, one), expected);
+  EXPECT_EQ(HashDoubles(kFnvOffsetBasis, {}), kFnvOffsetBasis);
+}
+
+TEST(EvaluateTest, RejectsBadInputNamingTheField) {
+  std::vector<double> genes(17, 0.5);
+  EXPECT_EQ(Evaluate("walker3d", genes, Settings{}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  genes[4] = 2;
+  EXPECT_THAT(Evaluate("walker2d", genes, Settings{}).status().message(),
+              HasSubstr("genes[4]"));
+  Settings settings;
+  settings.duration_s = 1e6;
+  EXPECT_THAT(Evaluate("walker2d", std::vector<double>(17, 0.5), settings)
+                  .status()
+                  .message(),
+              HasSubstr("settings.duration_s"));
+}
+
+TEST(EvaluateTest, ANonFiniteSimulationIsAnErrorNotAFitness) {
+  Phenotype p = *Express("walker2d", std::vector<double>(17, 0.5));
+  for (double& l : p.body.length) l = 1e200;  // inertia overflows to infinity
+  const absl::StatusOr<Evaluation> e = Evaluate(CompileOrDie(p));
+  EXPECT_EQ(e.status().code(), absl::StatusCode::kInternal);
+  EXPECT_THAT(e.status().message(), HasSubstr("non-finite state at step 1"));
+}
+
+TEST(EvaluateTest, MetricsAgreeWithTheFinalState) {
+  const std::vector<double> genes = SeededGenes(Walker2dSpecies(), 5);
+  const Model m = CompileOrDie(Walker2dSpecies(), genes);
+  State2 s = InitialState2(m);
+  double head = 0;
+  for (int64_t k = 0; k < m.step_count; ++k) {
+    Step2(m, &s);
+    head += NodePosition(s, 0).y;
+  }
+  const Evaluation e = *Evaluate(m);
+  EXPECT_EQ(e.steps, 1200);
+  EXPECT_EQ(e.displacement, s.c.x);  // c.x starts at 0
+  EXPECT_EQ(e.distance, std::fabs(s.c.x));
+  EXPECT_DOUBLE_EQ(e.head_height, head / 1200);
+  EXPECT_FALSE(e.trace.has_value());
+}
+
+TEST(EvaluateTest, SameGenomeSameHashAndDifferentSettingsDifferentHash) {
+  for (const Species* species : AllSpecies()) {
+    const std::vector<double> genes = SeededGenes(*species, 9);
+    const Evaluation a = *Evaluate(species->name, genes, Settings{});
+    const Evaluation b = *Evaluate(species->name, genes, Settings{});
+    EXPECT_EQ(a.trace_hash, b.trace_hash);
+    EXPECT_EQ(a.displacement, b.displacement);
+    EXPECT_EQ(a.head_height, b.head_height);
+    Settings slippery;
+    slippery.friction = 0.5;
+    EXPECT_NE(Evaluate(species->name, genes, slippery)->trace_hash, a.trace_hash);
+    Settings shorter;
+    shorter.duration_s = 9;
+    EXPECT_NE(Evaluate(species->name, genes, shorter)->trace_hash, a.trace_hash);
+    // The frame rate only samples the motion: same motion, same hash.
+    Settings filmed;
+    filmed.frame_rate = 60;
+    EXPECT_EQ(Evaluate(species->name, genes, filmed, {.record_trace = true})->trace_hash,
+              a.trace_hash);
+  }
+}
+
+// Golden trace hashes: any change in behaviour must be deliberate and show up here.
+// To regenerate after a deliberate change, run with --gtest_also_run_disabled_tests
+// --gtest_filter=*PrintGolden* and paste the table.
+struct Golden {
+  const char* species;
+  uint64_t seed;  // genes from SplitMix64(seed); seed 0 means every gene is 0.5
+  uint64_t hash;
+  double displacement;
+};
+
+std::vector<double> GoldenGenes(const Golden& g) {
+  const Species& species = **FindSpecies(g.species);
+  if (g.seed == 0) return std::vector<double>(static_cast<size_t>(species.gene_count), 0.5);
+  return SeededGenes(species, g.seed);
+}
+
+constexpr Golden kGolden[] = {
+#include "tests/sim/golden_hashes.inc"
+};
+
+TEST(EvaluateTest, GoldenTraceHashes) {
+  for (const Golden& g : kGolden) {
+    const Evaluation e = *Evaluate(g.species, GoldenGenes(g), Settings{});
+    EXPECT_EQ(e.trace_hash, g.hash) << g.species << " seed " << g.seed;
+    EXPECT_EQ(e.displacement, g.displacement) << g.species << " seed " << g.seed;
+  }
+}
+
+TEST(EvaluateTest, DISABLED_PrintGolden) {
+  for (const Golden& g : kGolden) {
+    const Evaluation e = *Evaluate(g.species, GoldenGenes(g), Settings{});
+    std::printf("    {\"%s\", %" PRIu64 ", 0x%016" PRIx64 "ULL, %a},\n", g.species,
+                g.seed, e.trace_hash, e.displacement);
+  }
+}
+
+// Evaluations share nothing: any number of threads gives the same results.
+TEST(EvaluateTest, ResultsDoNotDependOnTheThreadCount) {
+  std::vector<std::pair<const Species*, std::vector<double>>> genomes;
+  for (int i = 0; i < 48; ++i) {
+    const Species* species = AllSpecies()[static_cast<size_t>(i % 3)];
+    genomes.emplace_back(species, SeededGenes(*species, 100 + static_cast<uint64_t>(i)));
+  }
+  auto run = [&](int threads) {
+    std::vector<uint64_t> hashes(genomes.size());
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t) {
+      pool.emplace_back([&, t] {
+        for (size_t i = static_cast<size_t>(t); i < genomes.size();
+             i += static_cast<size_t>(threads)) {
+          hashes[i] = Evaluate(genomes[i].first->name, genomes[i].second, Settings{})
+                          ->trace_hash;
+        }
+      });
+    }
+    for (std::thread& th : pool) th.join();
+    return hashes;
+  };
+  const std::vector<uint64_t> one = run(1);
+  EXPECT_EQ(run(2), one);
+  EXPECT_EQ(run(5), one);
+}
+
+TEST(EvaluateTest, TraceHasEveryFrameWithNodesAndCentreOfMass) {
+  for (const Species* species : AllSpecies()) {
+    const Model m = CompileOrDie(*species, SeededGenes(*species, 3));
+    const Evaluation e = *Evaluate(m, {.record_trace = true});
+    ASSERT_TRUE(e.trace.has_value());
+    const MotionTrace& t = *e.trace;
+    EXPECT_EQ(t.dims, species->dims);
+    EXPECT_EQ(t.node_count, m.node_count);
+    ASSERT_EQ(t.frame_count(), 301);  // 10 s at 30 fps, both ends included
+    EXPECT_EQ(t.times.front(), 0.0);
+    EXPECT_DOUBLE_EQ(t.times.back(), 10.0);
+    EXPECT_DOUBLE_EQ(t.times[1], 4 * m.dt);
+    EXPECT_EQ(t.positions.size(),
+              static_cast<size_t>(301 * (m.node_count + 1) * species->dims));
+    ASSERT_EQ(t.limbs.size(), static_cast<size_t>(m.limb_count));
+    EXPECT_EQ(t.limbs[0], std::make_pair(0, 1));
+    // The last frame's centre of mass is where the displacement says it is.
+    const size_t com = static_cast<size_t>((300 * (m.node_count + 1) + m.node_count) *
+                                           species->dims);
+    EXPECT_EQ(t.positions[com], e.displacement);
+    // Frame 0 stands on the ground.
+    double lowest = 1e9;
+    for (int i = 0; i < m.node_count; ++i) {
+      lowest = std::min(lowest, t.positions[static_cast<size_t>(
+                                    i * species->dims + species->dims - 1)]);
+    }
+    EXPECT_NEAR(lowest, 0.0, 1e-15);
+  }
+  Settings odd;
+  odd.frame_rate = 7;  // frames at round(k * 120 / 7) steps
+  odd.duration_s = 1;
+  const absl::StatusOr<Evaluation> e =
+      Evaluate("walker2d", std::vector<double>(17, 0.5), odd, {.record_trace = true});
+  ASSERT_TRUE(e.ok() && e->trace.has_value());
+  const std::vector<double> times = e->trace->times;
+  ASSERT_EQ(times.size(), 8u);
+  EXPECT_DOUBLE_EQ(times[1], 17.0 / 120.0);
+}
+
+// Locomotion is possible: some random walker moves its centre of mass over 1 m in 10 s.
+TEST(EvaluateTest, SomeRandomWalkerTravelsOverOneMetre) {
+  SplitMix64 rng(2026);
+  double best = 0;
+  int movers = 0;
+  for (int n = 0; n < 2000; ++n) {
+    const Evaluation e =
+        *Evaluate("walker2d", RandomGenes(Walker2dSpecies(), &rng), Settings{});
+    best = std::max(best, e.distance);
+    if (e.distance > 1.0) ++movers;
+  }
+  RecordProperty("best_distance_m", std::to_string(best));
+  RecordProperty("walkers_over_1m", std::to_string(movers));
+  std::printf("best of 2000 random walker2d: %.3f m in 10 s; %d over 1 m\n", best,
+              movers);
+  EXPECT_GT(best, 1.0);
+}
+
+// The muscle-strength cap keeps kicking figures from launching themselves.
+template <typename State, State (*Start)(const Model&), void (*Advance)(const Model&,
+                                                                          State*)>
+double HighestNode(const Model& m, double (*height)(const State&, int)) {
+  State s = Start(m);
+  double highest = 0;
+  for (int64_t k = 0; k < m.step_count; ++k) {
+    Advance(m, &s);
+    for (int i = 0; i < m.node_count; ++i) highest = std::max(highest, height(s, i));
+  }
+  return highest;
+}
+
+State2 Start2(const Model& m) { return InitialState2(m); }
+State3 Start3(const Model& m) { return InitialState3(m); }
+
+TEST(EvaluateTest, MuscleCapKeepsRandomFiguresBelowTenMetres) {
+  SplitMix64 rng(77);
+  double highest2 = 0, highest3 = 0;
+  for (int n = 0; n < 2000; ++n) {
+    const Model m2 = CompileOrDie(Morph2dSpecies(), RandomGenes(Morph2dSpecies(), &rng));
+    highest2 = std::max(highest2, HighestNode<State2, Start2, Step2>(
+                                      m2, [](const State2& s, int i) {
+                                        return NodePosition(s, i).y;
+                                      }));
+    const Model m3 = CompileOrDie(Morph3dSpecies(), RandomGenes(Morph3dSpecies(), &rng));
+    highest3 = std::max(highest3, HighestNode<State3, Start3, Step3>(
+                                      m3, [](const State3& s, int i) {
+                                        return NodePosition(s, i).z;
+                                      }));
+  }
+  RecordProperty("highest_morph2d_m", std::to_string(highest2));
+  RecordProperty("highest_morph3d_m", std::to_string(highest3));
+  std::printf("highest node of 2000 morph2d: %.3f m; of 2000 morph3d: %.3f m\n",
+              highest2, highest3);
+  EXPECT_LT(highest2, 10.0);
+  EXPECT_LT(highest3, 10.0);
+}
+
+}  // namespace
+}  // namespace evo::sim
