@@ -1,1 +1,350 @@
-int main() { return 0; }
+// evo-sim: evaluates one genome in-process, without a server, and prints its
+// fitness figures (or one JSON object); optionally writes its motion trace as
+// JSON.
+//
+//   evo-sim                                   # the built-in demo walker
+//   evo-sim --species morph3d --genes 0.5,... --duration 20 --json
+//   evo-sim --trace walker.json --frame-rate 60
+//   evo-sim --list-species
+//
+// Exit codes: 0 success, 2 bad command line or invalid input (genes, settings,
+// species), 1 the evaluation or writing the trace failed.
+#include <cerrno>
+#include <charconv>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <iterator>
+#include <optional>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/string_view.h"
+#include "server/sim/evaluate.h"
+#include "server/sim/settings.h"
+#include "server/sim/species.h"
+
+namespace evo::sim {
+namespace {
+
+constexpr int kExitEvaluationError = 1;
+constexpr int kExitUsage = 2;
+
+constexpr absl::string_view kDefaultSpecies = "walker2d";
+
+// The built-in demo walker2d genome: the default when --genes is not given.
+constexpr double kDemoWalker[] = {
+    0.91562027247221767,  0.7353816153339523,  0.72216935016868578,
+    0.85009950003628132,  0.96413407935385209, 0.98846568536824941,
+    0.94297557090660655,  0.86909258409346579, 0.16405273742617066,
+    0.16133668874632678,  0.36376727918956431, 0.59909299703845542,
+    0.18963169908799427,  0.92254525200785198, 0.99451833285469449,
+    0.096927842620907922, 0.97274581277905203};
+
+constexpr absl::string_view kUsage =
+    R"(usage: evo-sim [flags]
+
+Evaluates one genome in-process (no server) and prints its fitness figures.
+
+  --species NAME    species to evaluate (default walker2d; see --list-species)
+  --genes a,b,...   comma-separated genes in [0, 1] (default for walker2d: a
+                    built-in demo walker; required for every other species)
+  --duration S      simulated seconds, (0, 120] (default 10)
+  --frame-rate F    motion-trace frames per second (default 30)
+  --json            print one JSON object instead of aligned lines
+  --trace FILE      write the motion trace to FILE as JSON
+  --list-species    list the species and exit
+  --help            show this help and exit
+
+Exit codes: 0 ok, 2 bad command line or invalid input, 1 evaluation failed.
+)";
+
+struct Options {
+  std::string species{kDefaultSpecies};
+  std::optional<std::vector<double>> genes;
+  Settings settings;
+  bool json = false;
+  std::optional<std::string> trace_path;
+  bool list_species = false;
+  bool help = false;
+};
+
+// An error and the exit code it calls for.
+struct Failure {
+  absl::Status status;
+  int exit_code;
+};
+
+absl::StatusOr<double> ParseDouble(absl::string_view flag,
+                                   absl::string_view text) {
+  double value = 0;
+  if (!absl::SimpleAtod(text, &value)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(flag, ": \"", text, "\" is not a number"));
+  }
+  return value;
+}
+
+absl::StatusOr<std::vector<double>> ParseGenes(absl::string_view text) {
+  std::vector<double> genes;
+  int index = 0;
+  for (absl::string_view part : absl::StrSplit(text, ',')) {
+    double value = 0;
+    if (!absl::SimpleAtod(absl::StripAsciiWhitespace(part), &value)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--genes: gene ", index, " (\"", part, "\") is not a number"));
+    }
+    genes.push_back(value);
+    ++index;
+  }
+  return genes;
+}
+
+// Applies one flag that takes a value.
+absl::Status ApplyValueFlag(absl::string_view name, absl::string_view value,
+                            Options* options) {
+  if (name == "--species") {
+    options->species = std::string(value);
+  } else if (name == "--genes") {
+    absl::StatusOr<std::vector<double>> genes = ParseGenes(value);
+    if (!genes.ok()) return genes.status();
+    options->genes = *std::move(genes);
+  } else if (name == "--duration") {
+    absl::StatusOr<double> d = ParseDouble(name, value);
+    if (!d.ok()) return d.status();
+    options->settings.duration_s = *d;
+  } else if (name == "--frame-rate") {
+    absl::StatusOr<double> f = ParseDouble(name, value);
+    if (!f.ok()) return f.status();
+    options->settings.frame_rate = *f;
+  } else if (name == "--trace") {
+    if (value.empty()) {
+      return absl::InvalidArgumentError("--trace: empty file name");
+    }
+    options->trace_path = std::string(value);
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("unknown flag ", name));
+  }
+  return absl::OkStatus();
+}
+
+bool IsSwitch(absl::string_view name) {
+  return name == "--json" || name == "--list-species" || name == "--help" ||
+         name == "-h";
+}
+
+// Applies one flag that takes no value. Precondition: IsSwitch(name).
+void ApplySwitch(absl::string_view name, Options* options) {
+  if (name == "--json") options->json = true;
+  if (name == "--list-species") options->list_species = true;
+  if (name == "--help" || name == "-h") options->help = true;
+}
+
+bool TakesValue(absl::string_view name) {
+  return name == "--species" || name == "--genes" || name == "--duration" ||
+         name == "--frame-rate" || name == "--trace";
+}
+
+// Accepts "--flag value" and "--flag=value".
+absl::StatusOr<Options> ParseArgs(int argc, char** argv) {
+  Options options;
+  for (int i = 1; i < argc; ++i) {
+    absl::string_view arg = argv[i];
+    std::optional<absl::string_view> value;
+    if (const size_t eq = arg.find('=');
+        absl::StartsWith(arg, "--") && eq != arg.npos) {
+      value = arg.substr(eq + 1);
+      arg = arg.substr(0, eq);
+    }
+    if (IsSwitch(arg)) {
+      if (value.has_value()) {
+        return absl::InvalidArgumentError(absl::StrCat(arg, " takes no value"));
+      }
+      ApplySwitch(arg, &options);
+      continue;
+    }
+    if (!TakesValue(arg)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("unknown argument \"", arg, "\" (try --help)"));
+    }
+    if (!value.has_value()) {
+      if (i + 1 >= argc) {
+        return absl::InvalidArgumentError(absl::StrCat(arg, " needs a value"));
+      }
+      value = argv[++i];
+    }
+    absl::Status status = ApplyValueFlag(arg, *value, &options);
+    if (!status.ok()) return status;
+  }
+  return options;
+}
+
+// The shortest decimal form that reads back as exactly `value` (finite values
+// only, as every metric and trace coordinate is).
+void AppendDouble(double value, std::string* out) {
+  char buffer[32];
+  const std::to_chars_result r =
+      std::to_chars(buffer, buffer + sizeof(buffer), value);
+  out->append(buffer, r.ptr);
+}
+
+std::string HashHex(uint64_t hash) {
+  return absl::StrCat(absl::Hex(hash, absl::kZeroPad16));
+}
+
+// `species` has been accepted by Evaluate, so it is a registered name that
+// needs no JSON escaping.
+std::string EvaluationJson(absl::string_view species, const Evaluation& e) {
+  std::string out =
+      absl::StrCat("{\"species\":\"", species, "\",\"displacement\":");
+  AppendDouble(e.displacement, &out);
+  out += ",\"distance\":";
+  AppendDouble(e.distance, &out);
+  out += ",\"head_height\":";
+  AppendDouble(e.head_height, &out);
+  absl::StrAppend(&out, ",\"trace_hash\":\"", HashHex(e.trace_hash),
+                  "\",\"steps\":", e.steps, "}\n");
+  return out;
+}
+
+void AppendDoubleArray(const std::vector<double>& values, std::string* out) {
+  out->push_back('[');
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (i > 0) out->push_back(',');
+    AppendDouble(values[i], out);
+  }
+  out->push_back(']');
+}
+
+std::string TraceJson(const MotionTrace& trace) {
+  std::string out =
+      absl::StrCat("{\"dims\":", trace.dims,
+                   ",\"node_count\":", trace.node_count, ",\"limbs\":[");
+  for (size_t i = 0; i < trace.limbs.size(); ++i) {
+    absl::StrAppend(&out, i > 0 ? "," : "", "[", trace.limbs[i].first, ",",
+                    trace.limbs[i].second, "]");
+  }
+  out += "],\"frame_rate\":";
+  AppendDouble(trace.frame_rate, &out);
+  out += ",\"times\":";
+  AppendDoubleArray(trace.times, &out);
+  out += ",\"positions\":";
+  AppendDoubleArray(trace.positions, &out);
+  out += "}\n";
+  return out;
+}
+
+absl::Status WriteFile(const std::string& path, absl::string_view contents) {
+  std::FILE* file = std::fopen(path.c_str(), "wb");
+  if (file == nullptr) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot open ", path, ": ", std::strerror(errno)));
+  }
+  const bool written =
+      std::fwrite(contents.data(), 1, contents.size(), file) == contents.size();
+  const bool closed = std::fclose(file) == 0;
+  if (!written || !closed) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot write ", path, ": ", std::strerror(errno)));
+  }
+  return absl::OkStatus();
+}
+
+void PrintHuman(absl::string_view species, const Evaluation& e,
+                const Options& options) {
+  std::printf("species       %.*s\n", static_cast<int>(species.size()),
+              species.data());
+  std::printf("displacement  %.3f m\n", e.displacement);
+  std::printf("distance      %.3f m\n", e.distance);
+  std::printf("head height   %.3f m\n", e.head_height);
+  std::printf("trace hash    %s\n", HashHex(e.trace_hash).c_str());
+  std::printf("steps         %lld (%.3f s simulated)\n",
+              static_cast<long long>(e.steps),
+              static_cast<double>(e.steps) / options.settings.steps_per_second);
+  if (options.trace_path.has_value() && e.trace.has_value()) {
+    std::printf("trace         %s (%d frames at %g fps)\n",
+                options.trace_path->c_str(), e.trace->frame_count(),
+                e.trace->frame_rate);
+  }
+}
+
+void PrintSpecies() {
+  for (const Species* s : AllSpecies()) {
+    std::printf("%-10.*s %3d genes  %dD  %.*s\n",
+                static_cast<int>(s->name.size()), s->name.data(), s->gene_count,
+                s->dims, static_cast<int>(s->description.size()),
+                s->description.data());
+  }
+}
+
+// The genes to evaluate: --genes, or the demo walker for walker2d.
+absl::StatusOr<std::vector<double>> ChooseGenes(const Options& options) {
+  if (options.genes.has_value()) return *options.genes;
+  absl::StatusOr<const Species*> species = FindSpecies(options.species);
+  if (!species.ok()) {
+    return absl::InvalidArgumentError(species.status().message());
+  }
+  if (options.species == kDefaultSpecies) {
+    return std::vector<double>(std::begin(kDemoWalker), std::end(kDemoWalker));
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("species ", options.species,
+                   " has no built-in genome; give one with --genes a,b,c,..."));
+}
+
+std::optional<Failure> EvaluateAndReport(const Options& options) {
+  absl::StatusOr<std::vector<double>> genes = ChooseGenes(options);
+  if (!genes.ok()) return Failure{genes.status(), kExitUsage};
+  EvaluationOptions evaluation_options;
+  evaluation_options.record_trace = options.trace_path.has_value();
+  absl::StatusOr<Evaluation> e =
+      Evaluate(options.species, *genes, options.settings, evaluation_options);
+  if (!e.ok()) {
+    const bool bad_input = absl::IsInvalidArgument(e.status());
+    return Failure{e.status(), bad_input ? kExitUsage : kExitEvaluationError};
+  }
+  if (options.trace_path.has_value()) {
+    absl::Status written = WriteFile(*options.trace_path, TraceJson(*e->trace));
+    if (!written.ok()) return Failure{written, kExitEvaluationError};
+  }
+  if (options.json) {
+    std::fputs(EvaluationJson(options.species, *e).c_str(), stdout);
+  } else {
+    PrintHuman(options.species, *e, options);
+  }
+  return std::nullopt;
+}
+
+int Main(int argc, char** argv) {
+  absl::StatusOr<Options> options = ParseArgs(argc, argv);
+  std::optional<Failure> failure;
+  if (!options.ok()) {
+    failure = Failure{options.status(), kExitUsage};
+  } else if (options->help) {
+    std::fputs(std::string(kUsage).c_str(), stdout);
+    return 0;
+  } else if (options->list_species) {
+    PrintSpecies();
+    return 0;
+  } else {
+    failure = EvaluateAndReport(*options);
+  }
+  if (!failure.has_value()) return 0;
+  const absl::string_view message = failure->status.message();
+  std::fprintf(stderr, "evo-sim: %.*s\n", static_cast<int>(message.size()),
+               message.data());
+  return failure->exit_code;
+}
+
+}  // namespace
+}  // namespace evo::sim
+
+int main(int argc, char** argv) { return evo::sim::Main(argc, argv); }

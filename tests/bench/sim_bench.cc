@@ -1,0 +1,129 @@
+// Evaluation throughput of the simulation core: one iteration is one evaluation
+// of 10 simulated seconds (default Settings, 1200 steps), single-threaded, so
+// items_per_second is evaluations per second.
+//
+// Each benchmark cycles through kGenomeCount fixed genomes drawn from a
+// SplitMix64 stream with a fixed seed, so the timings are repeatable but the
+// branch predictors cannot learn one figure's contact pattern.
+//
+//   build/tests/bench/sim_bench --benchmark_min_time=2     (or scripts/bench)
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/string_view.h"
+#include "benchmark/benchmark.h"
+#include "server/sim/body.h"
+#include "server/sim/evaluate.h"
+#include "server/sim/model.h"
+#include "server/sim/settings.h"
+#include "server/sim/species.h"
+
+namespace evo::sim {
+namespace {
+
+constexpr int kGenomeCount = 16;
+constexpr uint64_t kSeed = 0x65766f2d62656e63ULL;  // "evo-benc"
+
+// SplitMix64 (Steele, Lea, Flood 2014).
+uint64_t SplitMix64(uint64_t* state) {
+  uint64_t z = (*state += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+// kGenomeCount genomes of `species` with genes uniform in [0, 1); gene 0 is set
+// to `gene0` when given (morph species: 1.0 gives the maximum of 12 limbs).
+std::vector<std::vector<double>> MakeGenomes(const Species& species,
+                                             std::optional<double> gene0) {
+  uint64_t state = kSeed;
+  std::vector<std::vector<double>> genomes(kGenomeCount);
+  for (std::vector<double>& genes : genomes) {
+    genes.resize(static_cast<size_t>(species.gene_count));
+    for (double& g : genes) {
+      g = static_cast<double>(SplitMix64(&state) >> 11) * 0x1p-53;
+    }
+    if (gene0.has_value()) genes[0] = *gene0;
+  }
+  return genomes;
+}
+
+// Express + Compile; false (with the benchmark marked as failed) on error.
+bool CompileGenome(benchmark::State& state, absl::string_view species,
+                   const std::vector<double>& genes, Model* model) {
+  absl::StatusOr<Phenotype> phenotype = Express(species, genes);
+  absl::StatusOr<Model> compiled =
+      phenotype.ok() ? Compile(*phenotype, Settings{}) : phenotype.status();
+  if (!compiled.ok()) {
+    state.SkipWithError(std::string(compiled.status().message()).c_str());
+    return false;
+  }
+  *model = *std::move(compiled);
+  return true;
+}
+
+bool CheckEvaluation(benchmark::State& state,
+                     const absl::StatusOr<Evaluation>& e) {
+  if (e.ok()) return true;
+  state.SkipWithError(std::string(e.status().message()).c_str());
+  return false;
+}
+
+// Evaluates pre-compiled models: the cost of the simulation loop alone.
+void BM_Evaluate(benchmark::State& state, absl::string_view species_name,
+                 std::optional<double> gene0) {
+  absl::StatusOr<const Species*> species = FindSpecies(species_name);
+  if (!species.ok()) return state.SkipWithError("unknown species");
+  std::vector<Model> models(kGenomeCount);
+  const std::vector<std::vector<double>> genomes =
+      MakeGenomes(**species, gene0);
+  for (int i = 0; i < kGenomeCount; ++i) {
+    if (!CompileGenome(state, species_name, genomes[i], &models[i])) return;
+  }
+  size_t next = 0;
+  for (auto _ : state) {
+    absl::StatusOr<Evaluation> e = Evaluate(models[next]);
+    if (!CheckEvaluation(state, e)) break;
+    benchmark::DoNotOptimize(e->trace_hash);
+    next = (next + 1) % models.size();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
+// The same, including Express and Compile in every iteration.
+void BM_ExpressCompileEvaluate(benchmark::State& state,
+                               absl::string_view species_name,
+                               std::optional<double> gene0) {
+  absl::StatusOr<const Species*> species = FindSpecies(species_name);
+  if (!species.ok()) return state.SkipWithError("unknown species");
+  const std::vector<std::vector<double>> genomes =
+      MakeGenomes(**species, gene0);
+  const Settings settings;
+  size_t next = 0;
+  for (auto _ : state) {
+    absl::StatusOr<Evaluation> e =
+        Evaluate(species_name, genomes[next], settings);
+    if (!CheckEvaluation(state, e)) break;
+    benchmark::DoNotOptimize(e->trace_hash);
+    next = (next + 1) % genomes.size();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
+BENCHMARK_CAPTURE(BM_Evaluate, walker2d, "walker2d", std::nullopt)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Evaluate, morph2d_12limbs, "morph2d", 1.0)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Evaluate, morph3d_12limbs, "morph3d", 1.0)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ExpressCompileEvaluate, walker2d, "walker2d", std::nullopt)
+    ->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace evo::sim
+
+BENCHMARK_MAIN();
