@@ -11,5 +11,10 @@ add_library(evo_sim STATIC
   species.cc
 )
 evo_target_options(evo_sim)
-target_compile_options(evo_sim PRIVATE ${EVO_DETERMINISTIC_FP_FLAGS})
+# PUBLIC: math.h's inline functions are compiled into every user of the library, and
+# they must round the same way everywhere.
+target_compile_options(evo_sim PUBLIC ${EVO_DETERMINISTIC_FP_FLAGS})
+# -O3 changes no rounding (without fast-math nothing is reassociated); it unrolls the
+# per-lane loops of the lockstep step.
+target_compile_options(evo_sim PRIVATE -O3)
 target_link_libraries(evo_sim PUBLIC absl::status absl::statusor absl::strings absl::span)

@@ -13,6 +13,12 @@ namespace {
 
 constexpr uint64_t kFnvPrime = 0x100000001b3ULL;
 
+absl::Status NonFiniteError(const Model& model, int64_t step) {
+  return absl::InternalError(absl::StrCat(
+      "the simulation produced a non-finite state at step ", step, " (t = ",
+      static_cast<double>(step) * model.dt, " s)"));
+}
+
 // Frame f of a trace is the state at step round(f * steps_per_second / frame_rate).
 class FrameClock {
  public:
@@ -113,11 +119,7 @@ absl::StatusOr<Evaluation> Run(const Model& model, const EvaluationOptions& opti
   double head_sum = 0.0;
   for (int64_t k = 0; k < model.step_count; ++k) {
     Dim::Advance(model, &s);
-    if (!IsFinite(s)) {
-      return absl::InternalError(absl::StrCat(
-          "the simulation produced a non-finite state at step ", s.step, " (t = ",
-          static_cast<double>(s.step) * model.dt, " s)"));
-    }
+    if (!IsFinite(s)) return NonFiniteError(model, s.step);
     hash = Dim::Hash(hash, s);
     head_sum += Dim::HeadHeight(s);
     if (trace.has_value() && s.step == next_frame) {
@@ -135,7 +137,111 @@ absl::StatusOr<Evaluation> Run(const Model& model, const EvaluationOptions& opti
   return result;
 }
 
+// FNV-1a over the six doubles of W planar states at once, lane-interleaved so that the
+// W serial multiply chains overlap. Per lane, the same bytes in the same order as
+// HashDoubles.
+template <int W>
+void HashStates(const State2* const* states, uint64_t* hashes) {
+  uint64_t h[W], bits[W][6];
+  for (int l = 0; l < W; ++l) {
+    const State2& s = *states[l];
+    const double v[6] = {s.c.x, s.c.y, s.v.x, s.v.y, s.a, s.L};
+    std::memcpy(bits[l], v, sizeof v);
+    h[l] = hashes[l];
+  }
+  for (int d = 0; d < 6; ++d) {
+    for (int byte = 0; byte < 8; ++byte) {
+      for (int l = 0; l < W; ++l) {
+        h[l] ^= (bits[l][d] >> (8 * byte)) & 0xffu;
+        h[l] *= kFnvPrime;
+      }
+    }
+  }
+  for (int l = 0; l < W; ++l) hashes[l] = h[l];
+}
+
+// Runs W planar models with the same step count in lockstep. A lane that goes
+// non-finite gets its error; it is then restarted and its results ignored, so the
+// other lanes carry on untouched.
+template <int W>
+void RunLanes(const Model* const* models,
+              std::vector<absl::StatusOr<Evaluation>>::iterator results) {
+  State2 states[W];
+  State2* lanes[W];
+  uint64_t hashes[W];
+  double head_sum[W];
+  bool failed[W];
+  for (int l = 0; l < W; ++l) {
+    states[l] = InitialState2(*models[l]);
+    lanes[l] = &states[l];
+    hashes[l] = kFnvOffsetBasis;
+    head_sum[l] = 0.0;
+    failed[l] = false;
+  }
+  const int64_t steps = models[0]->step_count;
+  for (int64_t k = 0; k < steps; ++k) {
+    StepLanes2(models, lanes, W);
+    for (int l = 0; l < W; ++l) {
+      if (IsFinite(states[l])) continue;
+      if (!failed[l]) results[l] = NonFiniteError(*models[l], states[l].step);
+      failed[l] = true;
+      states[l] = InitialState2(*models[l]);
+    }
+    HashStates<W>(lanes, hashes);
+    for (int l = 0; l < W; ++l) head_sum[l] += NodePosition(states[l], 0).y;
+  }
+  for (int l = 0; l < W; ++l) {
+    if (failed[l]) continue;
+    Evaluation e;
+    e.displacement = states[l].c.x;  // c.x starts at 0
+    e.distance = std::fabs(states[l].c.x);
+    e.head_height = head_sum[l] / static_cast<double>(steps);
+    e.trace_hash = hashes[l];
+    e.steps = steps;
+    results[l] = std::move(e);
+  }
+}
+
+void RunLaneGroup(const Model* const* models, int count,
+                  std::vector<absl::StatusOr<Evaluation>>::iterator results) {
+  switch (count) {
+    case 1:
+      return RunLanes<1>(models, results);
+    case 2:
+      return RunLanes<2>(models, results);
+    case 3:
+      return RunLanes<3>(models, results);
+    default:
+      return RunLanes<4>(models, results);
+  }
+}
+
 }  // namespace
+
+std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
+    absl::Span<const Model* const> models, const EvaluationOptions& options) {
+  std::vector<absl::StatusOr<Evaluation>> results(models.size(),
+                                                  absl::UnknownError("not run"));
+  size_t i = 0;
+  while (i < models.size()) {
+    const Model& first = *models[i];
+    if (first.dims != 2 || options.record_trace) {
+      results[i] = Evaluate(first, options);
+      ++i;
+      continue;
+    }
+    // A lane group: consecutive planar models with the same step count.
+    size_t end = i + 1;
+    while (end < models.size() && end - i < static_cast<size_t>(kMaxLanes) &&
+           models[end]->dims == 2 && models[end]->step_count == first.step_count) {
+      ++end;
+    }
+    RunLaneGroup(&models[i], static_cast<int>(end - i),
+                 results.begin() + static_cast<std::ptrdiff_t>(i));
+    i = end;
+  }
+  return results;
+}
 
 uint64_t HashDoubles(uint64_t hash, absl::Span<const double> values) {
   for (double value : values) {
@@ -152,7 +258,12 @@ uint64_t HashDoubles(uint64_t hash, absl::Span<const double> values) {
 absl::StatusOr<Evaluation> Evaluate(const Model& model,
                                     const EvaluationOptions& options) {
   if (model.dims == 3) return Run<Spatial>(model, options);
-  return Run<Planar>(model, options);
+  if (options.record_trace) return Run<Planar>(model, options);
+  // Without a trace, a planar evaluation is a batch of one.
+  std::vector<absl::StatusOr<Evaluation>> result(1, absl::UnknownError("not run"));
+  const Model* models[1] = {&model};
+  RunLanes<1>(models, result.begin());
+  return std::move(result[0]);
 }
 
 absl::StatusOr<Evaluation> Evaluate(absl::string_view species,

@@ -55,6 +55,13 @@ uint64_t HashDoubles(uint64_t hash, absl::Span<const double> values);
 absl::StatusOr<Evaluation> Evaluate(const Model& model,
                                     const EvaluationOptions& options = {});
 
+// Evaluates many models; element i of the result is exactly what Evaluate(*models[i],
+// options) returns, bit for bit. Planar models without a trace run kMaxLanes at a time
+// in lockstep, which is faster per model (the CPU overlaps the lanes' serial chains).
+// Preconditions: every pointer is non-null. Thread-safe like Evaluate.
+std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
+    absl::Span<const Model* const> models, const EvaluationOptions& options = {});
+
 // Validates everything (species, genes, settings), expresses, compiles and evaluates.
 // INVALID_ARGUMENT naming the bad field for bad input.
 absl::StatusOr<Evaluation> Evaluate(absl::string_view species,

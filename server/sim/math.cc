@@ -1,57 +1,9 @@
 #include "server/sim/math.h"
 
+#include <cstdint>
+
 namespace evo::sim {
 namespace {
-
-// pi/2 = kPio2Hi + kPio2Mid + kPio2Lo to about 140 bits. kPio2Hi has 33 significant
-// bits, so q * kPio2Hi is exact for |q| < 2^20 (|x| < 1.6e6).
-constexpr double kPio2Hi = 0x1.921fb54400000p+0;
-constexpr double kPio2Mid = 0x1.0b4611a626331p-34;
-constexpr double kPio2Lo = 0x1.1701b839a2520p-88;
-constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
-
-// Taylor coefficients 1/n! with alternating signs. On |r| <= pi/4 the first omitted
-// term is below 1e-19, far under half an ulp, so no minimax fit is needed.
-//   sin r = r + r^3 (s3 + r^2 (s5 + ... + r^2 s17))
-//   cos r = 1 + r^2 (c2 + r^2 (c4 + ... + r^2 c16))
-constexpr double kS3 = -1.0 / 6.0;
-constexpr double kS5 = 1.0 / 120.0;
-constexpr double kS7 = -1.0 / 5040.0;
-constexpr double kS9 = 1.0 / 362880.0;
-constexpr double kS11 = -1.0 / 39916800.0;
-constexpr double kS13 = 1.0 / 6227020800.0;
-constexpr double kS15 = -1.0 / 1307674368000.0;
-constexpr double kS17 = 1.0 / 355687428096000.0;
-constexpr double kC2 = -1.0 / 2.0;
-constexpr double kC4 = 1.0 / 24.0;
-constexpr double kC6 = -1.0 / 720.0;
-constexpr double kC8 = 1.0 / 40320.0;
-constexpr double kC10 = -1.0 / 3628800.0;
-constexpr double kC12 = 1.0 / 479001600.0;
-constexpr double kC14 = -1.0 / 87178291200.0;
-constexpr double kC16 = 1.0 / 20922789888000.0;
-
-inline double SinKernel(double r) {
-  const double r2 = r * r;
-  const double p =
-      kS3 +
-      r2 * (kS5 +
-            r2 * (kS7 +
-                  r2 * (kS9 +
-                        r2 * (kS11 + r2 * (kS13 + r2 * (kS15 + r2 * kS17))))));
-  return r + r * r2 * p;
-}
-
-inline double CosKernel(double r) {
-  const double r2 = r * r;
-  const double p =
-      kC2 +
-      r2 * (kC4 +
-            r2 * (kC6 +
-                  r2 * (kC8 +
-                        r2 * (kC10 + r2 * (kC12 + r2 * (kC14 + r2 * kC16))))));
-  return 1.0 + r2 * p;
-}
 
 // atan(z) for |z| <= tan(pi/16) ~ 0.199 by its Taylor series through z^23: the first
 // omitted term, z^25 / 25, is below 1e-19.
@@ -87,29 +39,6 @@ inline double AtanUnit(double t) {
 }
 
 }  // namespace
-
-// Cody-Waite reduction: x = q (pi/2) + r with |r| <= pi/4, then the quadrant q mod 4
-// picks (+-sin r, +-cos r).
-SinCosResult SinCos(double x) {
-  // Adding and subtracting 1.5 * 2^52 rounds to the nearest integer (ties to even)
-  // without a libm call; exact for |x * 2/pi| < 2^51.
-  constexpr double kRoundMagic = 0x1.8p52;
-  const double q = (x * kTwoOverPi + kRoundMagic) - kRoundMagic;
-  const double r = ((x - q * kPio2Hi) - q * kPio2Mid) - q * kPio2Lo;
-  const double s = SinKernel(r);
-  const double c = CosKernel(r);
-  // q is an integer below 2^21 in magnitude; & 3 of its two's complement gives q mod 4.
-  switch (static_cast<long long>(q) & 3) {
-    case 0:
-      return {s, c};
-    case 1:
-      return {c, -s};
-    case 2:
-      return {-s, -c};
-    default:
-      return {-c, s};
-  }
-}
 
 double Atan2(double y, double x) {
   const double ax = std::fabs(x);

@@ -8,6 +8,7 @@
 #define EVO_SERVER_SIM_MATH_H_
 
 #include <cmath>
+#include <cstdint>
 
 namespace evo::sim {
 
@@ -17,11 +18,12 @@ inline constexpr double kDegToRad = kPi / 180.0;
 
 // Sine and cosine of `x` (radians), accurate to about 1 ulp for |x| < 1e6.
 // Precondition: x is finite. Deterministic on every IEEE-754 double platform.
+// Inline: it is the innermost call of every simulation step.
 struct SinCosResult {
   double sin;
   double cos;
 };
-SinCosResult SinCos(double x);
+inline SinCosResult SinCos(double x);
 inline double Sin(double x) { return SinCos(x).sin; }
 inline double Cos(double x) { return SinCos(x).cos; }
 
@@ -30,8 +32,10 @@ double Atan2(double y, double x);
 
 inline double Sqrt(double x) { return std::sqrt(x); }  // IEEE-exact.
 
+// Plain aggregates, like Box2D's b2Vec2: a default-constructed vector is
+// uninitialised (so scratch arrays cost nothing); write Vec2{} for zero.
 struct Vec2 {
-  double x = 0, y = 0;
+  double x, y;
 };
 inline Vec2 operator+(Vec2 a, Vec2 b) { return {a.x + b.x, a.y + b.y}; }
 inline Vec2 operator-(Vec2 a, Vec2 b) { return {a.x - b.x, a.y - b.y}; }
@@ -47,7 +51,7 @@ inline Vec2 Rotate(Vec2 v, double c, double s) {
 }
 
 struct Vec3 {
-  double x = 0, y = 0, z = 0;
+  double x, y, z;
 };
 inline Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
 inline Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
@@ -58,14 +62,11 @@ inline Vec3 Cross(Vec3 a, Vec3 b) {
 }
 inline double Length(Vec3 a) { return Sqrt(Dot(a, a)); }
 
-// Row-major 3x3 matrix: m[row][col].
+// Row-major 3x3 matrix: m[row][col]. Uninitialised by default, like Vec3.
 struct Mat3 {
-  double m[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-  static Mat3 Identity() {
-    Mat3 r;
-    r.m[0][0] = r.m[1][1] = r.m[2][2] = 1;
-    return r;
-  }
+  double m[3][3];
+  static Mat3 Zero() { return Mat3{{{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}}; }
+  static Mat3 Identity() { return Mat3{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}; }
 };
 Vec3 operator*(const Mat3& a, Vec3 v);
 Mat3 operator*(const Mat3& a, const Mat3& b);
@@ -86,6 +87,83 @@ Quat Normalize(Quat q);
 // the identity when theta is exactly zero.
 Quat FromRotationVector(Vec3 theta);
 Mat3 ToMatrix(Quat q);
+
+namespace math_internal {
+
+// pi/2 = kPio2Hi + kPio2Mid + kPio2Lo to about 140 bits. kPio2Hi has 33 significant
+// bits, so q * kPio2Hi is exact for |q| < 2^20 (|x| < 1.6e6).
+inline constexpr double kPio2Hi = 0x1.921fb54400000p+0;
+inline constexpr double kPio2Mid = 0x1.0b4611a626331p-34;
+inline constexpr double kPio2Lo = 0x1.1701b839a2520p-88;
+inline constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
+
+// Taylor coefficients 1/n! with alternating signs. On |r| <= pi/4 the first omitted
+// term is below 1e-19, far under half an ulp, so no minimax fit is needed.
+//   sin r = r + r^3 (s3 + r^2 (s5 + ... + r^2 s17))
+//   cos r = 1 + r^2 (c2 + r^2 (c4 + ... + r^2 c16))
+inline constexpr double kS3 = -1.0 / 6.0;
+inline constexpr double kS5 = 1.0 / 120.0;
+inline constexpr double kS7 = -1.0 / 5040.0;
+inline constexpr double kS9 = 1.0 / 362880.0;
+inline constexpr double kS11 = -1.0 / 39916800.0;
+inline constexpr double kS13 = 1.0 / 6227020800.0;
+inline constexpr double kS15 = -1.0 / 1307674368000.0;
+inline constexpr double kS17 = 1.0 / 355687428096000.0;
+inline constexpr double kC2 = -1.0 / 2.0;
+inline constexpr double kC4 = 1.0 / 24.0;
+inline constexpr double kC6 = -1.0 / 720.0;
+inline constexpr double kC8 = 1.0 / 40320.0;
+inline constexpr double kC10 = -1.0 / 3628800.0;
+inline constexpr double kC12 = 1.0 / 479001600.0;
+inline constexpr double kC14 = -1.0 / 87178291200.0;
+inline constexpr double kC16 = 1.0 / 20922789888000.0;
+
+inline double SinKernel(double r) {
+  const double r2 = r * r;
+  const double p =
+      kS3 +
+      r2 * (kS5 +
+            r2 * (kS7 +
+                  r2 * (kS9 +
+                        r2 * (kS11 + r2 * (kS13 + r2 * (kS15 + r2 * kS17))))));
+  return r + r * r2 * p;
+}
+
+inline double CosKernel(double r) {
+  const double r2 = r * r;
+  const double p =
+      kC2 +
+      r2 * (kC4 +
+            r2 * (kC6 +
+                  r2 * (kC8 +
+                        r2 * (kC10 + r2 * (kC12 + r2 * (kC14 + r2 * kC16))))));
+  return 1.0 + r2 * p;
+}
+
+}  // namespace math_internal
+
+// Cody-Waite reduction: x = q (pi/2) + r with |r| <= pi/4, then the quadrant q mod 4
+// picks (+-sin r, +-cos r).
+inline SinCosResult SinCos(double x) {
+  // Adding and subtracting 1.5 * 2^52 rounds to the nearest integer (ties to even)
+  // without a libm call; exact for |x * 2/pi| < 2^51.
+  constexpr double kRoundMagic = 0x1.8p52;
+  const double q = (x * math_internal::kTwoOverPi + kRoundMagic) - kRoundMagic;
+  const double r = ((x - q * math_internal::kPio2Hi) - q * math_internal::kPio2Mid) - q * math_internal::kPio2Lo;
+  const double s = math_internal::SinKernel(r);
+  const double c = math_internal::CosKernel(r);
+  // q is an integer below 2^21 in magnitude; & 3 of its two's complement gives q mod 4.
+  switch (static_cast<int64_t>(q) & 3) {
+    case 0:
+      return {s, c};
+    case 1:
+      return {c, -s};
+    case 2:
+      return {-s, -c};
+    default:
+      return {-c, s};
+  }
+}
 
 }  // namespace evo::sim
 

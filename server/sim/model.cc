@@ -12,6 +12,9 @@ CompiledMotor CompileMotor(const Motor& m) {
   const SinCosResult rest = SinCos(m.rest);
   c.rest_cos = rest.cos;
   c.rest_sin = rest.sin;
+  const SinCosResult phase = SinCos(m.phase);
+  c.phase_cos = phase.cos;
+  c.phase_sin = phase.sin;
   return c;
 }
 

@@ -18,11 +18,16 @@ namespace evo::sim {
 
 // One rotation axis of one joint, ready to evaluate:
 //   theta(t) = rest + amplitude * sin(omega t + phase)   when on,
-//   theta(t) = rest                                      when off,
-// with (rest_cos, rest_sin) precomputed for switched-off joints.
+//   theta(t) = rest                                      when off.
+// Every joint of a figure shares omega, so a step computes the motor clock
+// (sin omega t, cos omega t) once and each joint expands
+//   sin(omega t + phase) = sin(omega t) cos(phase) + cos(omega t) sin(phase)
+// with its phase's cosine and sine precomputed; a switched-off joint's direction
+// (cos rest, sin rest) is precomputed too.
 struct CompiledMotor {
   double rest = 0, amplitude = 0, phase = 0;
   bool on = false;
+  double phase_cos = 1, phase_sin = 0;
   double rest_cos = 1, rest_sin = 0;
 };
 
@@ -61,9 +66,14 @@ struct Model {
 // fails validation.
 absl::StatusOr<Model> Compile(const Phenotype& phenotype, const Settings& settings);
 
-// The joint angle of one motor axis at time t (seconds).
-inline double JointAngle(const CompiledMotor& m, double omega, double t) {
-  return m.rest + m.amplitude * Sin(omega * t + m.phase);
+// The motor clock at time t (seconds): SinCos(omega t).
+inline SinCosResult MotorClock(const Model& model, double t) {
+  return SinCos(model.omega * t);
+}
+
+// The joint angle of a switched-on motor axis, given the motor clock.
+inline double JointAngle(const CompiledMotor& m, SinCosResult clock) {
+  return m.rest + m.amplitude * (clock.sin * m.phase_cos + clock.cos * m.phase_sin);
 }
 
 }  // namespace evo::sim

@@ -7,6 +7,7 @@ namespace evo::sim {
 
 // Forward kinematics in the body frame (MODEL.md 3, 4.1):
 //   dir_0 = (1, 0), b_0 = 0, b_1 = L_0 dir_0
+//   theta_k = rest_k + A_k sin(omega t + phi_k)   (model.h: one motor clock a step)
 //   dir_k = Rot(theta_k) ref_k,  ref_k = dir_{ref_limb(k)}, negated when reversed
 //   b_{k+1} = b_{p_k} + L_k dir_k
 // then the centre of mass and inertia of the rods:
@@ -20,11 +21,12 @@ void ComputeShape2(const Model& model, double t, Shape2* shape) {
   node[0] = {0.0, 0.0};
   node[1] = {model.length[0], 0.0};
   shape->angle[0] = 0.0;
+  const SinCosResult clock = MotorClock(model, t);
   for (int k = 1; k < n; ++k) {
     const CompiledMotor& motor = model.pitch[static_cast<size_t>(k)];
     double theta, c, s;
     if (motor.on) {
-      theta = JointAngle(motor, model.omega, t);
+      theta = JointAngle(motor, clock);
       const SinCosResult cs = SinCos(theta);
       c = cs.cos;
       s = cs.sin;
@@ -87,48 +89,49 @@ struct Contact2 {
   Vec2 u;               // node velocity from the shape change alone
   double normal_mass;   // 1 / (1/M + (r x n)^2 / I), n = (0, 1)
   double tangent_mass;  // 1 / (1/M + (r x t)^2 / I), t = (1, 0)
+  double w_per_normal;   // r.x / I: spin per unit normal impulse
+  double w_per_tangent;  // r.y / I: spin per unit (negative) tangent impulse
   double target_vn;     // normal velocity the normal impulse aims for
-  double jn = 0, jt = 0;  // accumulated impulses this step
+  double jn, jt;         // accumulated impulses this step, from 0
 };
 
-// Step 5: sequential impulses. For each contact, in node order, each iteration:
+// Everything one lane's step carries from contact detection to the impulse solve.
+struct StepWork2 {
+  std::array<Contact2, kMaxNodes> contacts;
+  int count;           // contacts in use, in node order
+  double deepest;      // deepest penetration before any impulse, m
+  double w;            // body angular velocity (L - L_int) / I, rad/s
+};
+
+// Step 5, one contact of one iteration (sequential impulses):
 //   v_p = v + w x r + u
 //   normal:   jn' = clamp(jn + m_n (target - v_p.y), 0, F_max dt),  apply (0, jn' - jn)
 //   friction: jt' = clamp(jt - m_t v_p.x, -mu jn', mu jn'),        apply (jt' - jt, 0)
-// where applying j gives v += j / M, L += r x j, w = (L - L_int) / I.
-void SolveContacts(const Model& model, double l_int, double inertia, int count,
-                   Contact2* contacts, State2* s) {
-  const double inv_inertia = 1.0 / inertia;
-  const double mu = model.settings.friction;
-  const double jn_max = model.max_normal_impulse;
-  double w = (s->L - l_int) * inv_inertia;
-  for (int iter = 0; iter < model.settings.impulse_iterations; ++iter) {
-    for (int ci = 0; ci < count; ++ci) {
-      Contact2& c = contacts[ci];
-      double vpy = s->v.y + w * c.r.x + c.u.y;
-      const double jn = std::clamp(c.jn + c.normal_mass * (c.target_vn - vpy), 0.0,
-                                   jn_max);
-      const double dn = jn - c.jn;
-      c.jn = jn;
-      s->v.y += dn * model.inv_mass;
-      s->L += c.r.x * dn;
-      w = (s->L - l_int) * inv_inertia;
+// where applying j gives v += j / M, L += r x j and w += (r x j) / I, the same as
+// recomputing w = (L - L_int) / I but off the serial chain from impulse to impulse.
+inline void ApplyContactImpulses(const Model& model, Contact2* c, double* w,
+                                 State2* s) {
+  const double vpy = (s->v.y + c->u.y) + *w * c->r.x;
+  const double jn = std::clamp(c->jn + c->normal_mass * (c->target_vn - vpy), 0.0,
+                               model.max_normal_impulse);
+  const double dn = jn - c->jn;
+  c->jn = jn;
+  s->v.y += dn * model.inv_mass;
+  s->L += c->r.x * dn;
+  *w += c->w_per_normal * dn;
 
-      const double vpx = s->v.x - w * c.r.y + c.u.x;
-      const double limit = mu * jn;
-      const double jt = std::clamp(c.jt - c.tangent_mass * vpx, -limit, limit);
-      const double dt = jt - c.jt;
-      c.jt = jt;
-      s->v.x += dt * model.inv_mass;
-      s->L -= c.r.y * dt;
-      w = (s->L - l_int) * inv_inertia;
-    }
-  }
+  const double vpx = (s->v.x + c->u.x) - *w * c->r.y;
+  const double limit = model.settings.friction * jn;
+  const double jt = std::clamp(c->jt - c->tangent_mass * vpx, -limit, limit);
+  const double dt = jt - c->jt;
+  c->jt = jt;
+  s->v.x += dt * model.inv_mass;
+  s->L -= c->r.y * dt;
+  *w -= c->w_per_tangent * dt;
 }
 
-}  // namespace
-
-void Step2(const Model& model, State2* s) {
+// Steps 1-4 and the contact detection of step 5, for one lane.
+void BeginStep(const Model& model, State2* s, StepWork2* work) {
   const int64_t next_step = s->step + 1;
   const double t = static_cast<double>(next_step) * model.dt;  // t_{k+1} = (k+1) dt
   const Shape2& prev = s->shapes[static_cast<size_t>(s->step & 1)];
@@ -139,9 +142,8 @@ void Step2(const Model& model, State2* s) {
   // 2. Internal angular momentum of the shape change (a scalar, frame-independent):
   //   L_int = sum m_k d_k x d_k' + (m_k L_k^2 / 12) beta_k'
   // with d_k' = (d_k(t_{k+1}) - d_k(t_k)) / dt, so d x d' = d_old x d_new / dt.
-  const int n = model.limb_count;
   double l_int = 0.0;
-  for (int k = 0; k < n; ++k) {
+  for (int k = 0; k < model.limb_count; ++k) {
     const size_t i = static_cast<size_t>(k);
     l_int += model.mass[i] * Cross(prev.rod[i], next.rod[i]) +
              model.rod_inertia[i] * (next.angle[i] - prev.angle[i]);
@@ -163,7 +165,7 @@ void Step2(const Model& model, State2* s) {
   // 5. Ground contact with the new orientation.
   //   r_i = R(a) (b_i - b_c)(t_{k+1}),  u_i = R(a) [(b_i - b_c)(t_{k+1}) - (.)(t_k)] / dt
   const SinCosResult rot = SinCos(s->a);
-  std::array<Contact2, kMaxNodes> contacts;
+  work->w = w;
   int count = 0;
   double deepest = 0.0;
   const double bounce = model.settings.restitution;
@@ -174,22 +176,80 @@ void Step2(const Model& model, State2* s) {
     s->offset[j] = r;
     const double height = s->c.y + r.y;
     if (!(height < 0.0)) continue;
-    Contact2& c = contacts[static_cast<size_t>(count++)];
+    Contact2& c = work->contacts[static_cast<size_t>(count++)];
     c.r = r;
     c.u = model.inv_dt * Rotate(next.node[j] - prev.node[j], rot.cos, rot.sin);
     c.normal_mass = 1.0 / (model.inv_mass + r.x * r.x * inv_inertia);
     c.tangent_mass = 1.0 / (model.inv_mass + r.y * r.y * inv_inertia);
+    c.w_per_normal = r.x * inv_inertia;
+    c.w_per_tangent = r.y * inv_inertia;
     // Approach speed before any impulse: v_n0 = (v + w x r + u).y.
     const double vn0 = s->v.y + w * r.x + c.u.y;
     c.target_vn = -vn0 > threshold ? -bounce * vn0 : 0.0;
+    c.jn = 0.0;
+    c.jt = 0.0;
     deepest = std::max(deepest, -height);
   }
-  if (count > 0) {
-    SolveContacts(model, l_int, next.inertia, count, contacts.data(), s);
-    // Lift by the deepest penetration measured before the impulses; positions only.
-    s->c.y += deepest;
+  work->count = count;
+  work->deepest = deepest;
+}
+
+// The impulse solve for W lanes at once. Each lane sees exactly the sequence of
+// operations a lone Step2 performs; interleaving independent lanes only lets the CPU
+// overlap their (long, serial) dependency chains.
+template <int W>
+void SolveLanes(const Model* const* models, State2* const* states, StepWork2* work) {
+  int iterations = 0, most = 0;
+  for (int l = 0; l < W; ++l) {
+    iterations = std::max(iterations, models[l]->settings.impulse_iterations);
+    most = std::max(most, work[l].count);
   }
-  s->step = next_step;
+  for (int iter = 0; iter < iterations; ++iter) {
+    for (int ci = 0; ci < most; ++ci) {
+      for (int l = 0; l < W; ++l) {
+        if (ci < work[l].count && iter < models[l]->settings.impulse_iterations) {
+          ApplyContactImpulses(*models[l], &work[l].contacts[static_cast<size_t>(ci)],
+                               &work[l].w, states[l]);
+        }
+      }
+    }
+  }
+}
+
+// The lift of step 5 (positions only, by the deepest penetration measured before the
+// impulses) and the clock.
+inline void FinishStep(const StepWork2& work, State2* s) {
+  if (work.count > 0) s->c.y += work.deepest;
+  s->step += 1;
+}
+
+template <int W>
+void StepLanes(const Model* const* models, State2* const* states) {
+  StepWork2 work[W];
+  for (int l = 0; l < W; ++l) BeginStep(*models[l], states[l], &work[l]);
+  SolveLanes<W>(models, states, work);
+  for (int l = 0; l < W; ++l) FinishStep(work[l], states[l]);
+}
+
+}  // namespace
+
+void Step2(const Model& model, State2* s) {
+  const Model* models[1] = {&model};
+  State2* states[1] = {s};
+  StepLanes<1>(models, states);
+}
+
+void StepLanes2(const Model* const* models, State2* const* states, int count) {
+  switch (count) {
+    case 1:
+      return StepLanes<1>(models, states);
+    case 2:
+      return StepLanes<2>(models, states);
+    case 3:
+      return StepLanes<3>(models, states);
+    default:
+      return StepLanes<4>(models, states);
+  }
 }
 
 bool IsFinite(const State2& s) {

@@ -60,6 +60,15 @@ void Step2(const Model& model, State2* state);
 // The body-frame shape at the state's time t_k.
 inline const Shape2& CurrentShape(const State2& s) { return s.shapes[s.step & 1]; }
 
+// Up to this many states advance together in StepLanes2.
+inline constexpr int kMaxLanes = 4;
+
+// Advances `count` (1..kMaxLanes) independent states by one step each, exactly as
+// Step2 would, bit for bit; faster per state, because the lanes' long serial chains
+// (the sequential impulses) overlap in the CPU. models[l] drives states[l]; lanes may
+// share a model but not a state.
+void StepLanes2(const Model* const* models, State2* const* states, int count);
+
 // World position of node i.
 inline Vec2 NodePosition(const State2& s, int i) {
   return s.c + s.offset[static_cast<size_t>(i)];

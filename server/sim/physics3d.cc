@@ -23,9 +23,9 @@ Mat3 YawPitch(SinCosResult yaw, SinCosResult pitch) {
   return r;
 }
 
-SinCosResult MotorSinCos(const CompiledMotor& m, double omega, double t) {
+SinCosResult MotorSinCos(const CompiledMotor& m, SinCosResult clock) {
   if (!m.on) return {m.rest_sin, m.rest_cos};
-  return SinCos(JointAngle(m, omega, t));
+  return SinCos(JointAngle(m, clock));
 }
 
 // The rotation vector taking unit vector a to unit vector b, divided by nothing yet:
@@ -67,6 +67,7 @@ void ComputeShape3(const Model& model, double t, Shape3* shape) {
   shape->axis[0] = {1.0, 0.0, 0.0};
   node[0] = {0.0, 0.0, 0.0};
   node[1] = {model.length[0], 0.0, 0.0};
+  const SinCosResult clock = MotorClock(model, t);
   for (int k = 1; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
     Mat3 ref = frame[static_cast<size_t>(model.ref_limb[i])];
@@ -76,8 +77,8 @@ void ComputeShape3(const Model& model, double t, Shape3* shape) {
         ref.m[row][2] = -ref.m[row][2];
       }
     }
-    frame[i] = ref * YawPitch(MotorSinCos(model.yaw[i], model.omega, t),
-                              MotorSinCos(model.pitch[i], model.omega, t));
+    frame[i] = ref * YawPitch(MotorSinCos(model.yaw[i], clock),
+                              MotorSinCos(model.pitch[i], clock));
     const Vec3 e{frame[i].m[0][0], frame[i].m[1][0], frame[i].m[2][0]};
     shape->axis[i] = e;
     node[i + 1] = node[static_cast<size_t>(model.start_node[i])] + model.length[i] * e;
@@ -89,7 +90,7 @@ void ComputeShape3(const Model& model, double t, Shape3* shape) {
     weighted = weighted + model.mass[i] * mid[i];
   }
   const Vec3 com = model.inv_mass * weighted;
-  Mat3 inertia;
+  Mat3 inertia = Mat3::Zero();
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
     const Vec3 d = mid[i] - com;
@@ -133,7 +134,7 @@ struct Contact3 {
   double kinv[2][2];        // inverse of the tangential block of the effective-mass K
   double target_vn;         // normal velocity the normal impulse aims for
   double jn = 0;            // accumulated normal impulse
-  double jx = 0, jy = 0;    // accumulated friction impulse
+  double jx = 0, jy = 0;    // accumulated friction impulse (x, y)
 };
 
 // w = I_world^-1 (L - L_int).

@@ -114,6 +114,32 @@ void BM_ExpressCompileEvaluate(benchmark::State& state,
   state.SetItemsProcessed(state.iterations());
 }
 
+// EvaluateBatch over all kGenomeCount models per iteration (the path evaluation
+// workers take); items are evaluations.
+void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
+                      std::optional<double> gene0) {
+  absl::StatusOr<const Species*> species = FindSpecies(species_name);
+  if (!species.ok()) return state.SkipWithError("unknown species");
+  std::vector<Model> models(kGenomeCount);
+  const std::vector<std::vector<double>> genomes =
+      MakeGenomes(**species, gene0);
+  std::vector<const Model*> pointers;
+  for (int i = 0; i < kGenomeCount; ++i) {
+    if (!CompileGenome(state, species_name, genomes[i], &models[i])) return;
+    pointers.push_back(&models[i]);
+  }
+  for (auto _ : state) {
+    std::vector<absl::StatusOr<Evaluation>> results = EvaluateBatch(pointers);
+    if (!CheckEvaluation(state, results.back())) break;
+    benchmark::DoNotOptimize(results.back()->trace_hash);
+  }
+  state.SetItemsProcessed(state.iterations() * kGenomeCount);
+}
+
+BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d, "walker2d", std::nullopt)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs, "morph2d", 1.0)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Evaluate, walker2d, "walker2d", std::nullopt)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Evaluate, morph2d_12limbs, "morph2d", 1.0)
