@@ -22,8 +22,10 @@ function(evo_target_options target)
 endfunction()
 
 # The simulation's floating point must not depend on the compiler's mood: no fused
-# multiply-add contraction, no fast-math, no -march (x86-64 uses SSE2 doubles, never x87). MODEL.md section 5.
-set(EVO_DETERMINISTIC_FP_FLAGS -ffp-contract=off -fno-fast-math)
+# multiply-add contraction, no fast-math, no -march (x86-64 then uses SSE2 doubles,
+# never x87). -fno-math-errno only lets sqrt inline; it changes no result.
+# MODEL.md section 5.
+set(EVO_DETERMINISTIC_FP_FLAGS -ffp-contract=off -fno-fast-math -fno-math-errno)
 
 add_subdirectory(server)
 add_subdirectory(tests)

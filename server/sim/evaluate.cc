@@ -1,5 +1,6 @@
 #include "server/sim/evaluate.h"
 
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -142,19 +143,24 @@ absl::StatusOr<Evaluation> Run(const Model& model, const EvaluationOptions& opti
 // HashDoubles.
 template <int W>
 void HashStates(const State2* const* states, uint64_t* hashes) {
-  uint64_t h[W], bits[W][6];
+  static_assert(std::endian::native == std::endian::little,
+                "the trace hash reads doubles' bytes in memory order");
+  uint64_t h[W];
+  double values[W][6];
   for (int l = 0; l < W; ++l) {
     const State2& s = *states[l];
-    const double v[6] = {s.c.x, s.c.y, s.v.x, s.v.y, s.a, s.L};
-    std::memcpy(bits[l], v, sizeof v);
+    values[l][0] = s.c.x;
+    values[l][1] = s.c.y;
+    values[l][2] = s.v.x;
+    values[l][3] = s.v.y;
+    values[l][4] = s.a;
+    values[l][5] = s.L;
     h[l] = hashes[l];
   }
-  for (int d = 0; d < 6; ++d) {
-    for (int byte = 0; byte < 8; ++byte) {
-      for (int l = 0; l < W; ++l) {
-        h[l] ^= (bits[l][d] >> (8 * byte)) & 0xffu;
-        h[l] *= kFnvPrime;
-      }
+  for (size_t byte = 0; byte < sizeof values[0]; ++byte) {
+    for (int l = 0; l < W; ++l) {
+      h[l] ^= reinterpret_cast<const unsigned char*>(values[l])[byte];
+      h[l] *= kFnvPrime;
     }
   }
   for (int l = 0; l < W; ++l) hashes[l] = h[l];

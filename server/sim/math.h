@@ -99,8 +99,8 @@ inline constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
 
 // Taylor coefficients 1/n! with alternating signs. On |r| <= pi/4 the first omitted
 // term is below 1e-19, far under half an ulp, so no minimax fit is needed.
-//   sin r = r + r^3 (s3 + r^2 (s5 + ... + r^2 s17))
-//   cos r = 1 + r^2 (c2 + r^2 (c4 + ... + r^2 c16))
+//   sin r = r + r^3 (s3 + s5 r^2 + ... + s17 r^14)
+//   cos r = 1 + r^2 (c2 + c4 r^2 + ... + c16 r^14)
 inline constexpr double kS3 = -1.0 / 6.0;
 inline constexpr double kS5 = 1.0 / 120.0;
 inline constexpr double kS7 = -1.0 / 5040.0;
@@ -118,26 +118,27 @@ inline constexpr double kC12 = 1.0 / 479001600.0;
 inline constexpr double kC14 = -1.0 / 87178291200.0;
 inline constexpr double kC16 = 1.0 / 20922789888000.0;
 
+// Both kernels evaluate their polynomial in z = r^2 by Estrin's scheme rather than
+// Horner's: the same accuracy, but a dependency chain of ~6 operations instead of ~16,
+// and the chain, not the operation count, bounds a simulation step.
+//   p(z) = (a0 + a1 z) + z^2 (a2 + a3 z) + z^4 [(a4 + a5 z) + z^2 (a6 + a7 z)]
+inline double Estrin8(double z, double a0, double a1, double a2, double a3, double a4,
+                      double a5, double a6, double a7) {
+  const double z2 = z * z;
+  const double z4 = z2 * z2;
+  const double p03 = (a0 + a1 * z) + z2 * (a2 + a3 * z);
+  const double p47 = (a4 + a5 * z) + z2 * (a6 + a7 * z);
+  return p03 + z4 * p47;
+}
+
 inline double SinKernel(double r) {
-  const double r2 = r * r;
-  const double p =
-      kS3 +
-      r2 * (kS5 +
-            r2 * (kS7 +
-                  r2 * (kS9 +
-                        r2 * (kS11 + r2 * (kS13 + r2 * (kS15 + r2 * kS17))))));
-  return r + r * r2 * p;
+  const double z = r * r;
+  return r + (r * z) * Estrin8(z, kS3, kS5, kS7, kS9, kS11, kS13, kS15, kS17);
 }
 
 inline double CosKernel(double r) {
-  const double r2 = r * r;
-  const double p =
-      kC2 +
-      r2 * (kC4 +
-            r2 * (kC6 +
-                  r2 * (kC8 +
-                        r2 * (kC10 + r2 * (kC12 + r2 * (kC14 + r2 * kC16))))));
-  return 1.0 + r2 * p;
+  const double z = r * r;
+  return 1.0 + z * Estrin8(z, kC2, kC4, kC6, kC8, kC10, kC12, kC14, kC16);
 }
 
 }  // namespace math_internal

@@ -5,49 +5,59 @@
 
 namespace evo::sim {
 
-// Forward kinematics in the body frame (MODEL.md 3, 4.1):
-//   dir_0 = (1, 0), b_0 = 0, b_1 = L_0 dir_0
+namespace {
+
+// Forward-kinematics scratch of one lane.
+struct Kinematics2 {
+  std::array<Vec2, kMaxLimbs> dir;
+  std::array<Vec2, kMaxNodes> node;
+};
+
+inline void StartKinematics(const Model& model, Kinematics2* kin, Shape2* shape) {
+  kin->dir[0] = {1.0, 0.0};
+  kin->node[0] = {0.0, 0.0};
+  kin->node[1] = {model.length[0], 0.0};
+  shape->angle[0] = 0.0;
+}
+
+// Forward kinematics of limb k >= 1 in the body frame (MODEL.md 3, 4.1):
 //   theta_k = rest_k + A_k sin(omega t + phi_k)   (model.h: one motor clock a step)
 //   dir_k = Rot(theta_k) ref_k,  ref_k = dir_{ref_limb(k)}, negated when reversed
 //   b_{k+1} = b_{p_k} + L_k dir_k
-// then the centre of mass and inertia of the rods:
-//   b_c = sum m_k mid_k / M,  I = sum (m_k L_k^2 / 12 + m_k |mid_k - b_c|^2).
-void ComputeShape2(const Model& model, double t, Shape2* shape) {
-  const int n = model.limb_count;
-  std::array<Vec2, kMaxLimbs> dir;
-  std::array<Vec2, kMaxNodes> node;
-  std::array<Vec2, kMaxLimbs> mid;
-  dir[0] = {1.0, 0.0};
-  node[0] = {0.0, 0.0};
-  node[1] = {model.length[0], 0.0};
-  shape->angle[0] = 0.0;
-  const SinCosResult clock = MotorClock(model, t);
-  for (int k = 1; k < n; ++k) {
-    const CompiledMotor& motor = model.pitch[static_cast<size_t>(k)];
-    double theta, c, s;
-    if (motor.on) {
-      theta = JointAngle(motor, clock);
-      const SinCosResult cs = SinCos(theta);
-      c = cs.cos;
-      s = cs.sin;
-    } else {
-      theta = motor.rest;
-      c = motor.rest_cos;
-      s = motor.rest_sin;
-    }
-    const int ref = model.ref_limb[static_cast<size_t>(k)];
-    Vec2 ref_dir = dir[static_cast<size_t>(ref)];
-    if (model.reversed[static_cast<size_t>(k)]) ref_dir = {-ref_dir.x, -ref_dir.y};
-    dir[static_cast<size_t>(k)] = Rotate(ref_dir, c, s);
-    shape->angle[static_cast<size_t>(k)] = shape->angle[static_cast<size_t>(ref)] + theta;
-    node[static_cast<size_t>(k + 1)] =
-        node[static_cast<size_t>(model.start_node[static_cast<size_t>(k)])] +
-        model.length[static_cast<size_t>(k)] * dir[static_cast<size_t>(k)];
+inline void PlaceLimb(const Model& model, int k, SinCosResult clock, Kinematics2* kin,
+                      Shape2* shape) {
+  const size_t i = static_cast<size_t>(k);
+  const CompiledMotor& motor = model.pitch[i];
+  double theta, c, s;
+  if (motor.on) {
+    theta = JointAngle(motor, clock);
+    const SinCosResult cs = SinCos(theta);
+    c = cs.cos;
+    s = cs.sin;
+  } else {
+    theta = motor.rest;
+    c = motor.rest_cos;
+    s = motor.rest_sin;
   }
+  const size_t ref = static_cast<size_t>(model.ref_limb[i]);
+  Vec2 ref_dir = kin->dir[ref];
+  if (model.reversed[i]) ref_dir = {-ref_dir.x, -ref_dir.y};
+  kin->dir[i] = Rotate(ref_dir, c, s);
+  shape->angle[i] = shape->angle[ref] + theta;
+  kin->node[i + 1] =
+      kin->node[static_cast<size_t>(model.start_node[i])] + model.length[i] * kin->dir[i];
+}
+
+// The centre of mass and inertia of the rods, and the offsets from it:
+//   mid_k = (b_{p_k} + b_{k+1}) / 2,  b_c = sum m_k mid_k / M,
+//   I = sum (m_k L_k^2 / 12 + m_k |mid_k - b_c|^2).
+inline void FinishShape(const Model& model, const Kinematics2& kin, Shape2* shape) {
+  const int n = model.limb_count;
+  std::array<Vec2, kMaxLimbs> mid;
   Vec2 weighted{0.0, 0.0};
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
-    mid[i] = 0.5 * (node[static_cast<size_t>(model.start_node[i])] + node[i + 1]);
+    mid[i] = 0.5 * (kin.node[static_cast<size_t>(model.start_node[i])] + kin.node[i + 1]);
     weighted = weighted + model.mass[i] * mid[i];
   }
   const Vec2 com = model.inv_mass * weighted;
@@ -59,10 +69,40 @@ void ComputeShape2(const Model& model, double t, Shape2* shape) {
     inertia += model.rod_inertia[i] + model.mass[i] * Dot(d, d);
   }
   for (int i = 0; i <= n; ++i) {
-    shape->node[static_cast<size_t>(i)] = node[static_cast<size_t>(i)] - com;
+    shape->node[static_cast<size_t>(i)] = kin.node[static_cast<size_t>(i)] - com;
   }
   shape->com = com;
   shape->inertia = inertia;
+}
+
+// The shapes of W lanes at their times t[l], limb by limb across the lanes so that the
+// CPU overlaps the lanes' chains (motor clock, joint sine, direction, position). Per
+// lane, exactly the operations of a lone ComputeShape2.
+template <int W>
+void ComputeShapeLanes(const Model* const* models, const double* t,
+                       Shape2* const* shapes) {
+  Kinematics2 kin[W];
+  SinCosResult clock[W];
+  int most = 0;
+  for (int l = 0; l < W; ++l) {
+    StartKinematics(*models[l], &kin[l], shapes[l]);
+    clock[l] = MotorClock(*models[l], t[l]);
+    most = std::max(most, models[l]->limb_count);
+  }
+  for (int k = 1; k < most; ++k) {
+    for (int l = 0; l < W; ++l) {
+      if (k < models[l]->limb_count) PlaceLimb(*models[l], k, clock[l], &kin[l], shapes[l]);
+    }
+  }
+  for (int l = 0; l < W; ++l) FinishShape(*models[l], kin[l], shapes[l]);
+}
+
+}  // namespace
+
+void ComputeShape2(const Model& model, double t, Shape2* shape) {
+  const Model* models[1] = {&model};
+  Shape2* shapes[1] = {shape};
+  ComputeShapeLanes<1>(models, &t, shapes);
 }
 
 State2 InitialState2(const Model& model, double initial_angle) {
@@ -109,35 +149,44 @@ struct StepWork2 {
 //   friction: jt' = clamp(jt - m_t v_p.x, -mu jn', mu jn'),        apply (jt' - jt, 0)
 // where applying j gives v += j / M, L += r x j and w += (r x j) / I, the same as
 // recomputing w = (L - L_int) / I but off the serial chain from impulse to impulse.
-inline void ApplyContactImpulses(const Model& model, Contact2* c, double* w,
-                                 State2* s) {
-  const double vpy = (s->v.y + c->u.y) + *w * c->r.x;
+// The solve's working copy of one lane: velocities in locals, so the serial chain from
+// impulse to impulse does not pass through memory.
+struct SolveLane2 {
+  double vx, vy, L, w;
+  double inv_mass, max_normal_impulse, friction;
+};
+
+inline void ApplyContactImpulses(Contact2* c, SolveLane2* s) {
+  const double vpy = (s->vy + c->u.y) + s->w * c->r.x;
   const double jn = std::clamp(c->jn + c->normal_mass * (c->target_vn - vpy), 0.0,
-                               model.max_normal_impulse);
+                               s->max_normal_impulse);
   const double dn = jn - c->jn;
   c->jn = jn;
-  s->v.y += dn * model.inv_mass;
+  s->vy += dn * s->inv_mass;
   s->L += c->r.x * dn;
-  *w += c->w_per_normal * dn;
+  s->w += c->w_per_normal * dn;
 
-  const double vpx = (s->v.x + c->u.x) - *w * c->r.y;
-  const double limit = model.settings.friction * jn;
+  const double vpx = (s->vx + c->u.x) - s->w * c->r.y;
+  const double limit = s->friction * jn;
   const double jt = std::clamp(c->jt - c->tangent_mass * vpx, -limit, limit);
   const double dt = jt - c->jt;
   c->jt = jt;
-  s->v.x += dt * model.inv_mass;
+  s->vx += dt * s->inv_mass;
   s->L -= c->r.y * dt;
-  *w -= c->w_per_tangent * dt;
+  s->w -= c->w_per_tangent * dt;
 }
 
-// Steps 1-4 and the contact detection of step 5, for one lane.
+// The shape a step computes: at t_{k+1}, into the state's spare shape buffer.
+inline Shape2* NextShape(State2* s) { return &s->shapes[static_cast<size_t>((s->step + 1) & 1)]; }
+inline double NextTime(const Model& model, const State2& s) {
+  return static_cast<double>(s.step + 1) * model.dt;  // t_{k+1} = (k+1) dt
+}
+
+// Steps 2-4 and the contact detection of step 5 for one lane, once step 1 has put the
+// shape at t_{k+1} into NextShape(s).
 void BeginStep(const Model& model, State2* s, StepWork2* work) {
-  const int64_t next_step = s->step + 1;
-  const double t = static_cast<double>(next_step) * model.dt;  // t_{k+1} = (k+1) dt
   const Shape2& prev = s->shapes[static_cast<size_t>(s->step & 1)];
-  Shape2& next = s->shapes[static_cast<size_t>(next_step & 1)];
-  // 1. Shape at t_{k+1}.
-  ComputeShape2(model, t, &next);
+  const Shape2& next = *NextShape(s);
 
   // 2. Internal angular momentum of the shape change (a scalar, frame-independent):
   //   L_int = sum m_k d_k x d_k' + (m_k L_k^2 / 12) beta_k'
@@ -200,19 +249,26 @@ void BeginStep(const Model& model, State2* s, StepWork2* work) {
 template <int W>
 void SolveLanes(const Model* const* models, State2* const* states, StepWork2* work) {
   int iterations = 0, most = 0;
+  SolveLane2 lane[W];
   for (int l = 0; l < W; ++l) {
     iterations = std::max(iterations, models[l]->settings.impulse_iterations);
     most = std::max(most, work[l].count);
+    const State2& s = *states[l];
+    lane[l] = {s.v.x, s.v.y, s.L, work[l].w, models[l]->inv_mass,
+               models[l]->max_normal_impulse, models[l]->settings.friction};
   }
   for (int iter = 0; iter < iterations; ++iter) {
     for (int ci = 0; ci < most; ++ci) {
       for (int l = 0; l < W; ++l) {
         if (ci < work[l].count && iter < models[l]->settings.impulse_iterations) {
-          ApplyContactImpulses(*models[l], &work[l].contacts[static_cast<size_t>(ci)],
-                               &work[l].w, states[l]);
+          ApplyContactImpulses(&work[l].contacts[static_cast<size_t>(ci)], &lane[l]);
         }
       }
     }
+  }
+  for (int l = 0; l < W; ++l) {
+    states[l]->v = {lane[l].vx, lane[l].vy};
+    states[l]->L = lane[l].L;
   }
 }
 
@@ -225,6 +281,14 @@ inline void FinishStep(const StepWork2& work, State2* s) {
 
 template <int W>
 void StepLanes(const Model* const* models, State2* const* states) {
+  // 1. Shapes at t_{k+1}.
+  double t[W];
+  Shape2* next[W];
+  for (int l = 0; l < W; ++l) {
+    t[l] = NextTime(*models[l], *states[l]);
+    next[l] = NextShape(states[l]);
+  }
+  ComputeShapeLanes<W>(models, t, next);
   StepWork2 work[W];
   for (int l = 0; l < W; ++l) BeginStep(*models[l], states[l], &work[l]);
   SolveLanes<W>(models, states, work);

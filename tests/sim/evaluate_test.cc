@@ -205,6 +205,43 @@ TEST(EvaluateTest, TraceHasEveryFrameWithNodesAndCentreOfMass) {
   EXPECT_DOUBLE_EQ(times[1], 17.0 / 120.0);
 }
 
+// EvaluateBatch runs planar models in lockstep lanes; every lane must come out exactly
+// as a lone evaluation through the plain (traced) loop, whatever its neighbours do.
+TEST(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
+  std::vector<Model> models;
+  SplitMix64 rng(31);
+  for (int i = 0; i < 22; ++i) {
+    const Species& species = *AllSpecies()[static_cast<size_t>(i % 7 == 3 ? 2 : i % 2)];
+    Settings settings;
+    if (i == 9) settings.duration_s = 4;           // a different step count
+    if (i == 14) settings.impulse_iterations = 7;  // a different solver length
+    models.push_back(CompileOrDie(species, RandomGenes(species, &rng), settings));
+  }
+  Phenotype exploding = *Express("walker2d", std::vector<double>(17, 0.5));
+  for (double& l : exploding.body.length) l = 1e200;
+  models.insert(models.begin() + 5, CompileOrDie(exploding));
+  std::vector<const Model*> pointers;
+  for (const Model& m : models) pointers.push_back(&m);
+
+  const std::vector<absl::StatusOr<Evaluation>> batch = EvaluateBatch(pointers);
+  ASSERT_EQ(batch.size(), models.size());
+  for (size_t i = 0; i < models.size(); ++i) {
+    const absl::StatusOr<Evaluation> lone = Evaluate(models[i], {.record_trace = true});
+    ASSERT_EQ(batch[i].ok(), lone.ok()) << i;
+    if (!lone.ok()) {
+      EXPECT_EQ(batch[i].status(), lone.status());
+      continue;
+    }
+    EXPECT_EQ(batch[i]->trace_hash, lone->trace_hash) << i;
+    EXPECT_EQ(batch[i]->displacement, lone->displacement) << i;
+    EXPECT_EQ(batch[i]->distance, lone->distance) << i;
+    EXPECT_EQ(batch[i]->head_height, lone->head_height) << i;
+    EXPECT_EQ(batch[i]->steps, lone->steps) << i;
+    EXPECT_FALSE(batch[i]->trace.has_value());
+  }
+  EXPECT_FALSE(batch[5].ok());
+}
+
 // Locomotion is possible: some random walker moves its centre of mass over 1 m in 10 s.
 TEST(EvaluateTest, SomeRandomWalkerTravelsOverOneMetre) {
   SplitMix64 rng(2026);
