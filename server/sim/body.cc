@@ -41,8 +41,9 @@ absl::Status ValidatePhenotype(const Phenotype& p) {
     const size_t i = static_cast<size_t>(k);
     const int lo = 0, hi = k;
     if (b.parent[i] < lo || b.parent[i] > hi || (k == 0 && b.parent[i] != 0)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "body.parent[", k, "] is ", b.parent[i], "; it must be in [0, ", hi, "]"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("body.parent[", k, "] is ", b.parent[i],
+                       "; it must be in [0, ", hi, "]"));
     }
     if (!(b.length[i] > 0 && std::isfinite(b.length[i]))) {
       return absl::InvalidArgumentError(
@@ -58,7 +59,8 @@ absl::Status ValidatePhenotype(const Phenotype& p) {
     return absl::InvalidArgumentError("motor.rate_hz must be finite and > 0");
   }
   if (static_cast<int>(m.pitch.size()) != n) {
-    return absl::InvalidArgumentError("motor.pitch must have one entry per limb");
+    return absl::InvalidArgumentError(
+        "motor.pitch must have one entry per limb");
   }
   const size_t yaw_size = b.dims == 3 ? static_cast<size_t>(n) : 0;
   if (m.yaw.size() != yaw_size) {

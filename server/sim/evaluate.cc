@@ -15,18 +15,20 @@ namespace {
 constexpr uint64_t kFnvPrime = 0x100000001b3ULL;
 
 absl::Status NonFiniteError(const Model& model, int64_t step) {
-  return absl::InternalError(absl::StrCat(
-      "the simulation produced a non-finite state at step ", step, " (t = ",
-      static_cast<double>(step) * model.dt, " s)"));
+  return absl::InternalError(
+      absl::StrCat("the simulation produced a non-finite state at step ", step,
+                   " (t = ", static_cast<double>(step) * model.dt, " s)"));
 }
 
-// Frame f of a trace is the state at step round(f * steps_per_second / frame_rate).
+// Frame f of a trace is the state at step round(f * steps_per_second /
+// frame_rate).
 class FrameClock {
  public:
   FrameClock(const Model& model) : model_(model) {}
   int64_t NextFrameStep() const {
     return std::llround(static_cast<double>(frame_) *
-                        model_.settings.steps_per_second / model_.settings.frame_rate);
+                        model_.settings.steps_per_second /
+                        model_.settings.frame_rate);
   }
   void Advance() { ++frame_; }
 
@@ -44,11 +46,12 @@ MotionTrace StartTrace(const Model& model) {
     trace.limbs.emplace_back(model.start_node[static_cast<size_t>(k)], k + 1);
   }
   const int64_t frames =
-      static_cast<int64_t>(std::floor(model.step_count * model.dt *
-                                      model.settings.frame_rate)) + 1;
+      static_cast<int64_t>(
+          std::floor(model.step_count * model.dt * model.settings.frame_rate)) +
+      1;
   trace.times.reserve(static_cast<size_t>(frames));
-  trace.positions.reserve(static_cast<size_t>(frames * (model.node_count + 1) *
-                                              model.dims));
+  trace.positions.reserve(
+      static_cast<size_t>(frames * (model.node_count + 1) * model.dims));
   return trace;
 }
 
@@ -104,7 +107,8 @@ struct Spatial {
 };
 
 template <typename Dim>
-absl::StatusOr<Evaluation> Run(const Model& model, const EvaluationOptions& options) {
+absl::StatusOr<Evaluation> Run(const Model& model,
+                               const EvaluationOptions& options) {
   typename Dim::State s = Dim::Start(model);
   const typename Dim::State start = s;
   Evaluation result;
@@ -138,9 +142,9 @@ absl::StatusOr<Evaluation> Run(const Model& model, const EvaluationOptions& opti
   return result;
 }
 
-// FNV-1a over the six doubles of W planar states at once, lane-interleaved so that the
-// W serial multiply chains overlap. Per lane, the same bytes in the same order as
-// HashDoubles.
+// FNV-1a over the six doubles of W planar states at once, lane-interleaved so
+// that the W serial multiply chains overlap. Per lane, the same bytes in the
+// same order as HashDoubles.
 template <int W>
 void HashStates(const State2* const* states, uint64_t* hashes) {
   static_assert(std::endian::native == std::endian::little,
@@ -167,8 +171,8 @@ void HashStates(const State2* const* states, uint64_t* hashes) {
 }
 
 // Runs W planar models with the same step count in lockstep. A lane that goes
-// non-finite gets its error; it is then restarted and its results ignored, so the
-// other lanes carry on untouched.
+// non-finite gets its error; it is then restarted and its results ignored, so
+// the other lanes carry on untouched.
 template <int W>
 void RunLanes(const Model* const* models,
               std::vector<absl::StatusOr<Evaluation>>::iterator results) {
@@ -226,8 +230,8 @@ void RunLaneGroup(const Model* const* models, int count,
 
 std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
     absl::Span<const Model* const> models, const EvaluationOptions& options) {
-  std::vector<absl::StatusOr<Evaluation>> results(models.size(),
-                                                  absl::UnknownError("not run"));
+  std::vector<absl::StatusOr<Evaluation>> results(
+      models.size(), absl::UnknownError("not run"));
   size_t i = 0;
   while (i < models.size()) {
     const Model& first = *models[i];
@@ -239,7 +243,8 @@ std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
     // A lane group: consecutive planar models with the same step count.
     size_t end = i + 1;
     while (end < models.size() && end - i < static_cast<size_t>(kMaxLanes) &&
-           models[end]->dims == 2 && models[end]->step_count == first.step_count) {
+           models[end]->dims == 2 &&
+           models[end]->step_count == first.step_count) {
       ++end;
     }
     RunLaneGroup(&models[i], static_cast<int>(end - i),
@@ -266,7 +271,8 @@ absl::StatusOr<Evaluation> Evaluate(const Model& model,
   if (model.dims == 3) return Run<Spatial>(model, options);
   if (options.record_trace) return Run<Planar>(model, options);
   // Without a trace, a planar evaluation is a batch of one.
-  std::vector<absl::StatusOr<Evaluation>> result(1, absl::UnknownError("not run"));
+  std::vector<absl::StatusOr<Evaluation>> result(1,
+                                                 absl::UnknownError("not run"));
   const Model* models[1] = {&model};
   RunLanes<1>(models, result.begin());
   return std::move(result[0]);

@@ -1,18 +1,20 @@
-// One evaluation (MODEL.md section 5): simulate a figure for the settings' duration and
-// report its fitness metrics, its trace hash and, optionally, its motion trace.
+// One evaluation (MODEL.md section 5): simulate a figure for the settings'
+// duration and report its fitness metrics, its trace hash and, optionally, its
+// motion trace.
 //
-// Deterministic: the same build, genome and settings give bit-identical results on any
-// thread and after any restart. Thread-safe: concurrent calls share nothing.
+// Deterministic: the same build, genome and settings give bit-identical results
+// on any thread and after any restart. Thread-safe: concurrent calls share
+// nothing.
 #ifndef EVO_SERVER_SIM_EVALUATE_H_
 #define EVO_SERVER_SIM_EVALUATE_H_
 
 #include <cstdint>
 #include <optional>
-#include "absl/strings/string_view.h"
 #include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/types/span.h"
 #include "server/sim/model.h"
 #include "server/sim/settings.h"
@@ -21,8 +23,9 @@ namespace evo::sim {
 
 // Positions of a figure sampled over time, enough for a thin client to draw it.
 struct MotionTrace {
-  int dims = 2;        // coordinates per point: (x, y) with y up, or (x, y, z), z up
-  int node_count = 0;  // points per frame are node_count nodes, then the centre of mass
+  int dims = 2;  // coordinates per point: (x, y) with y up, or (x, y, z), z up
+  int node_count =
+      0;  // points per frame are node_count nodes, then the centre of mass
   std::vector<std::pair<int, int>> limbs;  // node index pairs, one per limb
   double frame_rate = 0;                   // requested frames per second
   std::vector<double> times;               // seconds, one per frame, from 0
@@ -40,7 +43,7 @@ struct EvaluationOptions {
 struct Evaluation {
   double displacement = 0;  // c.x(end) - c.x(start), m: the default fitness
   double distance = 0;      // horizontal distance of c from its start, m
-  double head_height = 0;   // mean height of node 0 over the post-step states, m
+  double head_height = 0;  // mean height of node 0 over the post-step states, m
   uint64_t trace_hash = 0;  // FNV-1a 64 over every post-step state (MODEL.md 5)
   int64_t steps = 0;        // steps simulated
   std::optional<MotionTrace> trace;  // when EvaluationOptions::record_trace
@@ -50,20 +53,22 @@ struct Evaluation {
 inline constexpr uint64_t kFnvOffsetBasis = 0xcbf29ce484222325ULL;
 uint64_t HashDoubles(uint64_t hash, absl::Span<const double> values);
 
-// Evaluates a compiled model. INTERNAL if the simulation produced a non-finite value
-// (the message says at which step); never returns a non-finite metric.
+// Evaluates a compiled model. INTERNAL if the simulation produced a non-finite
+// value (the message says at which step); never returns a non-finite metric.
 absl::StatusOr<Evaluation> Evaluate(const Model& model,
                                     const EvaluationOptions& options = {});
 
-// Evaluates many models; element i of the result is exactly what Evaluate(*models[i],
-// options) returns, bit for bit. Planar models without a trace run kMaxLanes at a time
-// in lockstep, which is faster per model (the CPU overlaps the lanes' serial chains).
-// Preconditions: every pointer is non-null. Thread-safe like Evaluate.
+// Evaluates many models; element i of the result is exactly what
+// Evaluate(*models[i], options) returns, bit for bit. Planar models without a
+// trace run kMaxLanes at a time in lockstep, which is faster per model (the CPU
+// overlaps the lanes' serial chains). Preconditions: every pointer is non-null.
+// Thread-safe like Evaluate.
 std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
-    absl::Span<const Model* const> models, const EvaluationOptions& options = {});
+    absl::Span<const Model* const> models,
+    const EvaluationOptions& options = {});
 
-// Validates everything (species, genes, settings), expresses, compiles and evaluates.
-// INVALID_ARGUMENT naming the bad field for bad input.
+// Validates everything (species, genes, settings), expresses, compiles and
+// evaluates. INVALID_ARGUMENT naming the bad field for bad input.
 absl::StatusOr<Evaluation> Evaluate(absl::string_view species,
                                     absl::Span<const double> genes,
                                     const Settings& settings,

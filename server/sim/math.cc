@@ -5,8 +5,8 @@
 namespace evo::sim {
 namespace {
 
-// atan(z) for |z| <= tan(pi/16) ~ 0.199 by its Taylor series through z^23: the first
-// omitted term, z^25 / 25, is below 1e-19.
+// atan(z) for |z| <= tan(pi/16) ~ 0.199 by its Taylor series through z^23: the
+// first omitted term, z^25 / 25, is below 1e-19.
 inline double AtanKernel(double z) {
   const double z2 = z * z;
   double p = -1.0 / 23.0;
@@ -29,11 +29,13 @@ inline double AtanUnit(double t) {
   double base = 0.0;
   double z = t;
   if (t > kTanPiOver8) {
-    // atan(t) = pi/4 + atan((t - 1) / (t + 1)), and |(t - 1)/(t + 1)| <= tan(pi/8).
+    // atan(t) = pi/4 + atan((t - 1) / (t + 1)), and |(t - 1)/(t + 1)| <=
+    // tan(pi/8).
     base = kPi / 4.0;
     z = (t - 1.0) / (t + 1.0);
   }
-  // Half-angle: atan(z) = 2 atan(z / (1 + sqrt(1 + z^2))), |z| <= tan(pi/16) after.
+  // Half-angle: atan(z) = 2 atan(z / (1 + sqrt(1 + z^2))), |z| <= tan(pi/16)
+  // after.
   const double half = z / (1.0 + Sqrt(1.0 + z * z));
   return base + 2.0 * AtanKernel(half);
 }
@@ -70,8 +72,8 @@ Mat3 operator*(const Mat3& a, const Mat3& b) {
   Mat3 r;
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
-      r.m[i][j] = a.m[i][0] * b.m[0][j] + a.m[i][1] * b.m[1][j] +
-                  a.m[i][2] * b.m[2][j];
+      r.m[i][j] =
+          a.m[i][0] * b.m[0][j] + a.m[i][1] * b.m[1][j] + a.m[i][2] * b.m[2][j];
     }
   }
   return r;

@@ -1,9 +1,11 @@
-// Small fixed-size vector algebra and the simulation's own transcendental functions.
+// Small fixed-size vector algebra and the simulation's own transcendental
+// functions.
 //
-// Every trace hash depends on the exact bits these functions return, so they never
-// call the C library's sin, cos or atan2 (which differ between libm versions). sqrt is
-// IEEE-754 correctly rounded everywhere, so std::sqrt is used as is. All angles are in
-// radians. Everything here is pure, allocation-free and thread-compatible.
+// Every trace hash depends on the exact bits these functions return, so they
+// never call the C library's sin, cos or atan2 (which differ between libm
+// versions). sqrt is IEEE-754 correctly rounded everywhere, so std::sqrt is
+// used as is. All angles are in radians. Everything here is pure,
+// allocation-free and thread-compatible.
 #ifndef EVO_SERVER_SIM_MATH_H_
 #define EVO_SERVER_SIM_MATH_H_
 
@@ -53,8 +55,12 @@ inline Vec2 Rotate(Vec2 v, double c, double s) {
 struct Vec3 {
   double x, y, z;
 };
-inline Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline Vec3 operator+(Vec3 a, Vec3 b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+inline Vec3 operator-(Vec3 a, Vec3 b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
 inline Vec3 operator*(double s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
 inline double Dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
 inline Vec3 Cross(Vec3 a, Vec3 b) {
@@ -71,34 +77,36 @@ struct Mat3 {
 Vec3 operator*(const Mat3& a, Vec3 v);
 Mat3 operator*(const Mat3& a, const Mat3& b);
 Mat3 Transpose(const Mat3& a);
-// Inverse of a symmetric positive-definite matrix (an inertia tensor) by cofactors.
-// Precondition: det(a) != 0.
+// Inverse of a symmetric positive-definite matrix (an inertia tensor) by
+// cofactors. Precondition: det(a) != 0.
 Mat3 InverseSymmetric(const Mat3& a);
 // a^T v without forming the transpose.
 Vec3 TransposeTimes(const Mat3& a, Vec3 v);
 
-// Hamilton quaternion (w, x, y, z); a unit quaternion maps body axes to world axes.
+// Hamilton quaternion (w, x, y, z); a unit quaternion maps body axes to world
+// axes.
 struct Quat {
   double w = 1, x = 0, y = 0, z = 0;
 };
 Quat operator*(Quat a, Quat b);  // Hamilton product: rotation b, then a.
 Quat Normalize(Quat q);
-// Q(theta): the rotation by the rotation vector theta (angle |theta| about its axis);
-// the identity when theta is exactly zero.
+// Q(theta): the rotation by the rotation vector theta (angle |theta| about its
+// axis); the identity when theta is exactly zero.
 Quat FromRotationVector(Vec3 theta);
 Mat3 ToMatrix(Quat q);
 
 namespace math_internal {
 
-// pi/2 = kPio2Hi + kPio2Mid + kPio2Lo to about 140 bits. kPio2Hi has 33 significant
-// bits, so q * kPio2Hi is exact for |q| < 2^20 (|x| < 1.6e6).
+// pi/2 = kPio2Hi + kPio2Mid + kPio2Lo to about 140 bits. kPio2Hi has 33
+// significant bits, so q * kPio2Hi is exact for |q| < 2^20 (|x| < 1.6e6).
 inline constexpr double kPio2Hi = 0x1.921fb54400000p+0;
 inline constexpr double kPio2Mid = 0x1.0b4611a626331p-34;
 inline constexpr double kPio2Lo = 0x1.1701b839a2520p-88;
 inline constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
 
-// Taylor coefficients 1/n! with alternating signs. On |r| <= pi/4 the first omitted
-// term is below 1e-19, far under half an ulp, so no minimax fit is needed.
+// Taylor coefficients 1/n! with alternating signs. On |r| <= pi/4 the first
+// omitted term is below 1e-19, far under half an ulp, so no minimax fit is
+// needed.
 //   sin r = r + r^3 (s3 + s5 r^2 + ... + s17 r^14)
 //   cos r = 1 + r^2 (c2 + c4 r^2 + ... + c16 r^14)
 inline constexpr double kS3 = -1.0 / 6.0;
@@ -118,12 +126,13 @@ inline constexpr double kC12 = 1.0 / 479001600.0;
 inline constexpr double kC14 = -1.0 / 87178291200.0;
 inline constexpr double kC16 = 1.0 / 20922789888000.0;
 
-// Both kernels evaluate their polynomial in z = r^2 by Estrin's scheme rather than
-// Horner's: the same accuracy, but a dependency chain of ~6 operations instead of ~16,
-// and the chain, not the operation count, bounds a simulation step.
+// Both kernels evaluate their polynomial in z = r^2 by Estrin's scheme rather
+// than Horner's: the same accuracy, but a dependency chain of ~6 operations
+// instead of ~16, and the chain, not the operation count, bounds a simulation
+// step.
 //   p(z) = (a0 + a1 z) + z^2 (a2 + a3 z) + z^4 [(a4 + a5 z) + z^2 (a6 + a7 z)]
-inline double Estrin8(double z, double a0, double a1, double a2, double a3, double a4,
-                      double a5, double a6, double a7) {
+inline double Estrin8(double z, double a0, double a1, double a2, double a3,
+                      double a4, double a5, double a6, double a7) {
   const double z2 = z * z;
   const double z4 = z2 * z2;
   const double p03 = (a0 + a1 * z) + z2 * (a2 + a3 * z);
@@ -143,17 +152,20 @@ inline double CosKernel(double r) {
 
 }  // namespace math_internal
 
-// Cody-Waite reduction: x = q (pi/2) + r with |r| <= pi/4, then the quadrant q mod 4
-// picks (+-sin r, +-cos r).
+// Cody-Waite reduction: x = q (pi/2) + r with |r| <= pi/4, then the quadrant q
+// mod 4 picks (+-sin r, +-cos r).
 inline SinCosResult SinCos(double x) {
-  // Adding and subtracting 1.5 * 2^52 rounds to the nearest integer (ties to even)
-  // without a libm call; exact for |x * 2/pi| < 2^51.
+  // Adding and subtracting 1.5 * 2^52 rounds to the nearest integer (ties to
+  // even) without a libm call; exact for |x * 2/pi| < 2^51.
   constexpr double kRoundMagic = 0x1.8p52;
   const double q = (x * math_internal::kTwoOverPi + kRoundMagic) - kRoundMagic;
-  const double r = ((x - q * math_internal::kPio2Hi) - q * math_internal::kPio2Mid) - q * math_internal::kPio2Lo;
+  const double r =
+      ((x - q * math_internal::kPio2Hi) - q * math_internal::kPio2Mid) -
+      q * math_internal::kPio2Lo;
   const double s = math_internal::SinKernel(r);
   const double c = math_internal::CosKernel(r);
-  // q is an integer below 2^21 in magnitude; & 3 of its two's complement gives q mod 4.
+  // q is an integer below 2^21 in magnitude; & 3 of its two's complement gives
+  // q mod 4.
   switch (static_cast<int64_t>(q) & 3) {
     case 0:
       return {s, c};

@@ -20,7 +20,8 @@ CompiledMotor CompileMotor(const Motor& m) {
 
 }  // namespace
 
-absl::StatusOr<Model> Compile(const Phenotype& phenotype, const Settings& settings) {
+absl::StatusOr<Model> Compile(const Phenotype& phenotype,
+                              const Settings& settings) {
   absl::Status status = ValidatePhenotype(phenotype);
   if (!status.ok()) return status;
   status = ValidateSettings(settings);

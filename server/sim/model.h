@@ -1,6 +1,7 @@
-// The compiled, immutable form of one figure under one set of settings: everything a
-// step needs, laid out flat in fixed-size arrays indexed by limb and node (no
-// pointers, no allocation while stepping). Built once per evaluation by Compile().
+// The compiled, immutable form of one figure under one set of settings:
+// everything a step needs, laid out flat in fixed-size arrays indexed by limb
+// and node (no pointers, no allocation while stepping). Built once per
+// evaluation by Compile().
 //
 // A Model is a value: copyable, and safe to share between threads read-only.
 #ifndef EVO_SERVER_SIM_MODEL_H_
@@ -22,8 +23,8 @@ namespace evo::sim {
 // Every joint of a figure shares omega, so a step computes the motor clock
 // (sin omega t, cos omega t) once and each joint expands
 //   sin(omega t + phase) = sin(omega t) cos(phase) + cos(omega t) sin(phase)
-// with its phase's cosine and sine precomputed; a switched-off joint's direction
-// (cos rest, sin rest) is precomputed too.
+// with its phase's cosine and sine precomputed; a switched-off joint's
+// direction (cos rest, sin rest) is precomputed too.
 struct CompiledMotor {
   double rest = 0, amplitude = 0, phase = 0;
   bool on = false;
@@ -36,9 +37,10 @@ struct Model {
   int limb_count = 0;
   int node_count = 0;
 
-  // Per limb k. Limb k runs from node start_node[k] to node k + 1. Its reference
-  // frame is that of limb ref_limb[k] (limb 0 for start nodes 0 and 1, else the limb
-  // that created the start node), turned half a turn when reversed[k] (start node 0).
+  // Per limb k. Limb k runs from node start_node[k] to node k + 1. Its
+  // reference frame is that of limb ref_limb[k] (limb 0 for start nodes 0 and
+  // 1, else the limb that created the start node), turned half a turn when
+  // reversed[k] (start node 0).
   std::array<int, kMaxLimbs> start_node{};
   std::array<int, kMaxLimbs> ref_limb{};
   std::array<bool, kMaxLimbs> reversed{};
@@ -47,24 +49,26 @@ struct Model {
   std::array<double, kMaxLimbs> rod_inertia{};  // m L^2 / 12, kg m^2
   std::array<CompiledMotor, kMaxLimbs> pitch{};
   std::array<CompiledMotor, kMaxLimbs> yaw{};  // 3D only.
-  double omega = 0;                           // 2 pi rate, rad/s
+  double omega = 0;                            // 2 pi rate, rad/s
 
   double total_mass = 0;  // M, kg
   double inv_mass = 0;    // 1 / M
 
   // Derived from the settings.
   Settings settings;
-  double dt = 0;                  // s
-  double inv_dt = 0;              // 1/s
-  int64_t step_count = 0;         // steps per evaluation
-  double linear_keep = 1;         // 1 - linear_damping dt
-  double angular_keep = 1;        // 1 - angular_damping dt
-  double max_normal_impulse = 0;  // muscle_strength M g dt, N s per contact per step
+  double dt = 0;            // s
+  double inv_dt = 0;        // 1/s
+  int64_t step_count = 0;   // steps per evaluation
+  double linear_keep = 1;   // 1 - linear_damping dt
+  double angular_keep = 1;  // 1 - angular_damping dt
+  double max_normal_impulse =
+      0;  // muscle_strength M g dt, N s per contact per step
 };
 
-// Compiles a validated phenotype under validated settings. INVALID_ARGUMENT if either
-// fails validation.
-absl::StatusOr<Model> Compile(const Phenotype& phenotype, const Settings& settings);
+// Compiles a validated phenotype under validated settings. INVALID_ARGUMENT if
+// either fails validation.
+absl::StatusOr<Model> Compile(const Phenotype& phenotype,
+                              const Settings& settings);
 
 // The motor clock at time t (seconds): SinCos(omega t).
 inline SinCosResult MotorClock(const Model& model, double t) {
@@ -73,7 +77,8 @@ inline SinCosResult MotorClock(const Model& model, double t) {
 
 // The joint angle of a switched-on motor axis, given the motor clock.
 inline double JointAngle(const CompiledMotor& m, SinCosResult clock) {
-  return m.rest + m.amplitude * (clock.sin * m.phase_cos + clock.cos * m.phase_sin);
+  return m.rest +
+         m.amplitude * (clock.sin * m.phase_cos + clock.cos * m.phase_sin);
 }
 
 }  // namespace evo::sim

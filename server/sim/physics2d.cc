@@ -13,7 +13,8 @@ struct Kinematics2 {
   std::array<Vec2, kMaxNodes> node;
 };
 
-inline void StartKinematics(const Model& model, Kinematics2* kin, Shape2* shape) {
+inline void StartKinematics(const Model& model, Kinematics2* kin,
+                            Shape2* shape) {
   kin->dir[0] = {1.0, 0.0};
   kin->node[0] = {0.0, 0.0};
   kin->node[1] = {model.length[0], 0.0};
@@ -21,11 +22,11 @@ inline void StartKinematics(const Model& model, Kinematics2* kin, Shape2* shape)
 }
 
 // Forward kinematics of limb k >= 1 in the body frame (MODEL.md 3, 4.1):
-//   theta_k = rest_k + A_k sin(omega t + phi_k)   (model.h: one motor clock a step)
-//   dir_k = Rot(theta_k) ref_k,  ref_k = dir_{ref_limb(k)}, negated when reversed
-//   b_{k+1} = b_{p_k} + L_k dir_k
-inline void PlaceLimb(const Model& model, int k, SinCosResult clock, Kinematics2* kin,
-                      Shape2* shape) {
+//   theta_k = rest_k + A_k sin(omega t + phi_k)   (model.h: one motor clock a
+//   step) dir_k = Rot(theta_k) ref_k,  ref_k = dir_{ref_limb(k)}, negated when
+//   reversed b_{k+1} = b_{p_k} + L_k dir_k
+inline void PlaceLimb(const Model& model, int k, SinCosResult clock,
+                      Kinematics2* kin, Shape2* shape) {
   const size_t i = static_cast<size_t>(k);
   const CompiledMotor& motor = model.pitch[i];
   double theta, c, s;
@@ -44,20 +45,22 @@ inline void PlaceLimb(const Model& model, int k, SinCosResult clock, Kinematics2
   if (model.reversed[i]) ref_dir = {-ref_dir.x, -ref_dir.y};
   kin->dir[i] = Rotate(ref_dir, c, s);
   shape->angle[i] = shape->angle[ref] + theta;
-  kin->node[i + 1] =
-      kin->node[static_cast<size_t>(model.start_node[i])] + model.length[i] * kin->dir[i];
+  kin->node[i + 1] = kin->node[static_cast<size_t>(model.start_node[i])] +
+                     model.length[i] * kin->dir[i];
 }
 
 // The centre of mass and inertia of the rods, and the offsets from it:
 //   mid_k = (b_{p_k} + b_{k+1}) / 2,  b_c = sum m_k mid_k / M,
 //   I = sum (m_k L_k^2 / 12 + m_k |mid_k - b_c|^2).
-inline void FinishShape(const Model& model, const Kinematics2& kin, Shape2* shape) {
+inline void FinishShape(const Model& model, const Kinematics2& kin,
+                        Shape2* shape) {
   const int n = model.limb_count;
   std::array<Vec2, kMaxLimbs> mid;
   Vec2 weighted{0.0, 0.0};
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
-    mid[i] = 0.5 * (kin.node[static_cast<size_t>(model.start_node[i])] + kin.node[i + 1]);
+    mid[i] = 0.5 * (kin.node[static_cast<size_t>(model.start_node[i])] +
+                    kin.node[i + 1]);
     weighted = weighted + model.mass[i] * mid[i];
   }
   const Vec2 com = model.inv_mass * weighted;
@@ -69,15 +72,16 @@ inline void FinishShape(const Model& model, const Kinematics2& kin, Shape2* shap
     inertia += model.rod_inertia[i] + model.mass[i] * Dot(d, d);
   }
   for (int i = 0; i <= n; ++i) {
-    shape->node[static_cast<size_t>(i)] = kin.node[static_cast<size_t>(i)] - com;
+    shape->node[static_cast<size_t>(i)] =
+        kin.node[static_cast<size_t>(i)] - com;
   }
   shape->com = com;
   shape->inertia = inertia;
 }
 
-// The shapes of W lanes at their times t[l], limb by limb across the lanes so that the
-// CPU overlaps the lanes' chains (motor clock, joint sine, direction, position). Per
-// lane, exactly the operations of a lone ComputeShape2.
+// The shapes of W lanes at their times t[l], limb by limb across the lanes so
+// that the CPU overlaps the lanes' chains (motor clock, joint sine, direction,
+// position). Per lane, exactly the operations of a lone ComputeShape2.
 template <int W>
 void ComputeShapeLanes(const Model* const* models, const double* t,
                        Shape2* const* shapes) {
@@ -91,7 +95,8 @@ void ComputeShapeLanes(const Model* const* models, const double* t,
   }
   for (int k = 1; k < most; ++k) {
     for (int l = 0; l < W; ++l) {
-      if (k < models[l]->limb_count) PlaceLimb(*models[l], k, clock[l], &kin[l], shapes[l]);
+      if (k < models[l]->limb_count)
+        PlaceLimb(*models[l], k, clock[l], &kin[l], shapes[l]);
     }
   }
   for (int l = 0; l < W; ++l) FinishShape(*models[l], kin[l], shapes[l]);
@@ -125,32 +130,35 @@ namespace {
 
 // One node touching the ground, with what the impulse loop needs of it.
 struct Contact2 {
-  Vec2 r;               // world offset from c
-  Vec2 u;               // node velocity from the shape change alone
-  double normal_mass;   // 1 / (1/M + (r x n)^2 / I), n = (0, 1)
-  double tangent_mass;  // 1 / (1/M + (r x t)^2 / I), t = (1, 0)
+  Vec2 r;                // world offset from c
+  Vec2 u;                // node velocity from the shape change alone
+  double normal_mass;    // 1 / (1/M + (r x n)^2 / I), n = (0, 1)
+  double tangent_mass;   // 1 / (1/M + (r x t)^2 / I), t = (1, 0)
   double w_per_normal;   // r.x / I: spin per unit normal impulse
   double w_per_tangent;  // r.y / I: spin per unit (negative) tangent impulse
-  double target_vn;     // normal velocity the normal impulse aims for
+  double target_vn;      // normal velocity the normal impulse aims for
   double jn, jt;         // accumulated impulses this step, from 0
 };
 
-// Everything one lane's step carries from contact detection to the impulse solve.
+// Everything one lane's step carries from contact detection to the impulse
+// solve.
 struct StepWork2 {
   std::array<Contact2, kMaxNodes> contacts;
   int count;           // contacts in use, in node order
   double deepest;      // deepest penetration before any impulse, m
   double w;            // body angular velocity (L - L_int) / I, rad/s
+  double inv_inertia;  // 1 / I at t_{k+1}
 };
 
 // Step 5, one contact of one iteration (sequential impulses):
 //   v_p = v + w x r + u
-//   normal:   jn' = clamp(jn + m_n (target - v_p.y), 0, F_max dt),  apply (0, jn' - jn)
-//   friction: jt' = clamp(jt - m_t v_p.x, -mu jn', mu jn'),        apply (jt' - jt, 0)
-// where applying j gives v += j / M, L += r x j and w += (r x j) / I, the same as
-// recomputing w = (L - L_int) / I but off the serial chain from impulse to impulse.
-// The solve's working copy of one lane: velocities in locals, so the serial chain from
-// impulse to impulse does not pass through memory.
+//   normal:   jn' = clamp(jn + m_n (target - v_p.y), 0, F_max dt),  apply (0,
+//   jn' - jn) friction: jt' = clamp(jt - m_t v_p.x, -mu jn', mu jn'), apply
+//   (jt' - jt, 0)
+// where applying j gives v += j / M, L += r x j and w += (r x j) / I, the same
+// as recomputing w = (L - L_int) / I but off the serial chain from impulse to
+// impulse. The solve's working copy of one lane: velocities in locals, so the
+// serial chain from impulse to impulse does not pass through memory.
 struct SolveLane2 {
   double vx, vy, L, w;
   double inv_mass, max_normal_impulse, friction;
@@ -158,8 +166,8 @@ struct SolveLane2 {
 
 inline void ApplyContactImpulses(Contact2* c, SolveLane2* s) {
   const double vpy = (s->vy + c->u.y) + s->w * c->r.x;
-  const double jn = std::clamp(c->jn + c->normal_mass * (c->target_vn - vpy), 0.0,
-                               s->max_normal_impulse);
+  const double jn = std::clamp(c->jn + c->normal_mass * (c->target_vn - vpy),
+                               0.0, s->max_normal_impulse);
   const double dn = jn - c->jn;
   c->jn = jn;
   s->vy += dn * s->inv_mass;
@@ -177,18 +185,21 @@ inline void ApplyContactImpulses(Contact2* c, SolveLane2* s) {
 }
 
 // The shape a step computes: at t_{k+1}, into the state's spare shape buffer.
-inline Shape2* NextShape(State2* s) { return &s->shapes[static_cast<size_t>((s->step + 1) & 1)]; }
+inline Shape2* NextShape(State2* s) {
+  return &s->shapes[static_cast<size_t>((s->step + 1) & 1)];
+}
 inline double NextTime(const Model& model, const State2& s) {
   return static_cast<double>(s.step + 1) * model.dt;  // t_{k+1} = (k+1) dt
 }
 
-// Steps 2-4 and the contact detection of step 5 for one lane, once step 1 has put the
-// shape at t_{k+1} into NextShape(s).
-void BeginStep(const Model& model, State2* s, StepWork2* work) {
+// Steps 2-4 for one lane, once step 1 has put the shape at t_{k+1} into
+// NextShape(s). Leaves w and 1 / I for step 5 in work.
+inline void Integrate(const Model& model, State2* s, StepWork2* work) {
   const Shape2& prev = s->shapes[static_cast<size_t>(s->step & 1)];
   const Shape2& next = *NextShape(s);
 
-  // 2. Internal angular momentum of the shape change (a scalar, frame-independent):
+  // 2. Internal angular momentum of the shape change (a scalar,
+  // frame-independent):
   //   L_int = sum m_k d_k x d_k' + (m_k L_k^2 / 12) beta_k'
   // with d_k' = (d_k(t_{k+1}) - d_k(t_k)) / dt, so d x d' = d_old x d_new / dt.
   double l_int = 0.0;
@@ -210,11 +221,21 @@ void BeginStep(const Model& model, State2* s, StepWork2* work) {
   // 4. Integrate: c += v dt; a += w dt.
   s->c = s->c + model.dt * s->v;
   s->a += w * model.dt;
-
-  // 5. Ground contact with the new orientation.
-  //   r_i = R(a) (b_i - b_c)(t_{k+1}),  u_i = R(a) [(b_i - b_c)(t_{k+1}) - (.)(t_k)] / dt
-  const SinCosResult rot = SinCos(s->a);
   work->w = w;
+  work->inv_inertia = inv_inertia;
+}
+
+// The contact detection of step 5 for one lane, with rot = (sin a, cos a) of
+// the new orientation:
+//   r_i = R(a) (b_i - b_c)(t_{k+1}),  u_i = R(a) [(b_i - b_c)(t_{k+1}) -
+//   (.)(t_k)] / dt
+// A node is in contact when c.y + r_i.y < 0.
+inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
+                           StepWork2* work) {
+  const Shape2& prev = s->shapes[static_cast<size_t>(s->step & 1)];
+  const Shape2& next = *NextShape(s);
+  const double inv_inertia = work->inv_inertia;
+  const double w = work->w;
   int count = 0;
   double deepest = 0.0;
   const double bounce = model.settings.restitution;
@@ -244,24 +265,32 @@ void BeginStep(const Model& model, State2* s, StepWork2* work) {
 }
 
 // The impulse solve for W lanes at once. Each lane sees exactly the sequence of
-// operations a lone Step2 performs; interleaving independent lanes only lets the CPU
-// overlap their (long, serial) dependency chains.
+// operations a lone Step2 performs; interleaving independent lanes only lets
+// the CPU overlap their (long, serial) dependency chains.
 template <int W>
-void SolveLanes(const Model* const* models, State2* const* states, StepWork2* work) {
+void SolveLanes(const Model* const* models, State2* const* states,
+                StepWork2* work) {
   int iterations = 0, most = 0;
   SolveLane2 lane[W];
   for (int l = 0; l < W; ++l) {
     iterations = std::max(iterations, models[l]->settings.impulse_iterations);
     most = std::max(most, work[l].count);
     const State2& s = *states[l];
-    lane[l] = {s.v.x, s.v.y, s.L, work[l].w, models[l]->inv_mass,
-               models[l]->max_normal_impulse, models[l]->settings.friction};
+    lane[l] = {s.v.x,
+               s.v.y,
+               s.L,
+               work[l].w,
+               models[l]->inv_mass,
+               models[l]->max_normal_impulse,
+               models[l]->settings.friction};
   }
   for (int iter = 0; iter < iterations; ++iter) {
     for (int ci = 0; ci < most; ++ci) {
       for (int l = 0; l < W; ++l) {
-        if (ci < work[l].count && iter < models[l]->settings.impulse_iterations) {
-          ApplyContactImpulses(&work[l].contacts[static_cast<size_t>(ci)], &lane[l]);
+        if (ci < work[l].count &&
+            iter < models[l]->settings.impulse_iterations) {
+          ApplyContactImpulses(&work[l].contacts[static_cast<size_t>(ci)],
+                               &lane[l]);
         }
       }
     }
@@ -272,8 +301,8 @@ void SolveLanes(const Model* const* models, State2* const* states, StepWork2* wo
   }
 }
 
-// The lift of step 5 (positions only, by the deepest penetration measured before the
-// impulses) and the clock.
+// The lift of step 5 (positions only, by the deepest penetration measured
+// before the impulses) and the clock.
 inline void FinishStep(const StepWork2& work, State2* s) {
   if (work.count > 0) s->c.y += work.deepest;
   s->step += 1;
@@ -289,8 +318,14 @@ void StepLanes(const Model* const* models, State2* const* states) {
     next[l] = NextShape(states[l]);
   }
   ComputeShapeLanes<W>(models, t, next);
+  // 2-4, then 5: each phase across all lanes before the next, so the lanes'
+  // chains (w -> a -> sin a -> node heights) overlap.
   StepWork2 work[W];
-  for (int l = 0; l < W; ++l) BeginStep(*models[l], states[l], &work[l]);
+  for (int l = 0; l < W; ++l) Integrate(*models[l], states[l], &work[l]);
+  SinCosResult rot[W];
+  for (int l = 0; l < W; ++l) rot[l] = SinCos(states[l]->a);
+  for (int l = 0; l < W; ++l)
+    DetectContacts(*models[l], rot[l], states[l], &work[l]);
   SolveLanes<W>(models, states, work);
   for (int l = 0; l < W; ++l) FinishStep(work[l], states[l]);
 }

@@ -1,13 +1,13 @@
-// Planar physics of MODEL.md section 4: the figure is one rigid body whose shape is a
-// prescribed function of time; gravity, damping and the ground (y = 0, sequential
-// impulses with friction and restitution) act on it as a whole.
+// Planar physics of MODEL.md section 4: the figure is one rigid body whose
+// shape is a prescribed function of time; gravity, damping and the ground (y =
+// 0, sequential impulses with friction and restitution) act on it as a whole.
 //
 // Usage:
 //   State2 s = InitialState2(model);       // standing on the ground at t = 0
 //   for (int64_t k = 0; k < model.step_count; ++k) Step2(model, &s);
 //
-// Pure: no I/O, clocks, threads or allocation. A State2 belongs to one thread at a
-// time; a Model may be shared.
+// Pure: no I/O, clocks, threads or allocation. A State2 belongs to one thread
+// at a time; a Model may be shared.
 #ifndef EVO_SERVER_SIM_PHYSICS2D_H_
 #define EVO_SERVER_SIM_PHYSICS2D_H_
 
@@ -22,10 +22,12 @@ namespace evo::sim {
 
 // The body-frame shape at one instant, a pure function of time.
 struct Shape2 {
-  std::array<Vec2, kMaxNodes> node;  // b_i - b_c: node offsets from the centre of mass
-  std::array<Vec2, kMaxLimbs> rod;   // d_k: rod-centre offsets from the centre of mass
-  // beta_k: rod angle in the body frame, up to a constant per limb (only its change
-  // over a step is used).
+  std::array<Vec2, kMaxNodes>
+      node;  // b_i - b_c: node offsets from the centre of mass
+  std::array<Vec2, kMaxLimbs>
+      rod;  // d_k: rod-centre offsets from the centre of mass
+  // beta_k: rod angle in the body frame, up to a constant per limb (only its
+  // change over a step is used).
   std::array<double, kMaxLimbs> angle;
   Vec2 com;        // b_c in the body frame (node 0 at the origin)
   double inertia;  // about b_c, kg m^2
@@ -43,30 +45,34 @@ struct State2 {
 
   // Derived, kept so that a step need not recompute them.
   int64_t step;  // k: the state is at time t_k = k dt
-  // Body-frame shapes at t_k (shapes[k & 1]) and t_{k-1}; a step writes the other one,
-  // so nothing is copied.
+  // Body-frame shapes at t_k (shapes[k & 1]) and t_{k-1}; a step writes the
+  // other one, so nothing is copied.
   std::array<Shape2, 2> shapes;
-  std::array<Vec2, kMaxNodes> offset;  // world node offsets R(a) (b_i - b_c) at t_k
+  std::array<Vec2, kMaxNodes>
+      offset;  // world node offsets R(a) (b_i - b_c) at t_k
 };
 
 // The start of MODEL.md 4: t = 0, a = initial_angle, c.x = 0, c.y such that the
 // lowest node touches y = 0, v = 0, L = 0. Precondition: model.dims == 2.
 State2 InitialState2(const Model& model, double initial_angle = 0.0);
 
-// Advances `state` by one fixed step, t_k -> t_{k+1}. Precondition: model.dims == 2.
-// A non-finite result is left in the state for the caller to detect (IsFinite).
+// Advances `state` by one fixed step, t_k -> t_{k+1}. Precondition: model.dims
+// == 2. A non-finite result is left in the state for the caller to detect
+// (IsFinite).
 void Step2(const Model& model, State2* state);
 
 // The body-frame shape at the state's time t_k.
-inline const Shape2& CurrentShape(const State2& s) { return s.shapes[s.step & 1]; }
+inline const Shape2& CurrentShape(const State2& s) {
+  return s.shapes[s.step & 1];
+}
 
 // Up to this many states advance together in StepLanes2.
 inline constexpr int kMaxLanes = 4;
 
-// Advances `count` (1..kMaxLanes) independent states by one step each, exactly as
-// Step2 would, bit for bit; faster per state, because the lanes' long serial chains
-// (the sequential impulses) overlap in the CPU. models[l] drives states[l]; lanes may
-// share a model but not a state.
+// Advances `count` (1..kMaxLanes) independent states by one step each, exactly
+// as Step2 would, bit for bit; faster per state, because the lanes' long serial
+// chains (the sequential impulses) overlap in the CPU. models[l] drives
+// states[l]; lanes may share a model but not a state.
 void StepLanes2(const Model* const* models, State2* const* states, int count);
 
 // World position of node i.

@@ -28,7 +28,8 @@ SinCosResult MotorSinCos(const CompiledMotor& m, SinCosResult clock) {
   return SinCos(JointAngle(m, clock));
 }
 
-// The rotation vector taking unit vector a to unit vector b, divided by nothing yet:
+// The rotation vector taking unit vector a to unit vector b, divided by nothing
+// yet:
 //   angle * unit(a x b), angle = atan2(|a x b|, a . b); zero when parallel.
 Vec3 RotationBetween(Vec3 a, Vec3 b) {
   const Vec3 axis = Cross(a, b);
@@ -81,12 +82,14 @@ void ComputeShape3(const Model& model, double t, Shape3* shape) {
                               MotorSinCos(model.pitch[i], clock));
     const Vec3 e{frame[i].m[0][0], frame[i].m[1][0], frame[i].m[2][0]};
     shape->axis[i] = e;
-    node[i + 1] = node[static_cast<size_t>(model.start_node[i])] + model.length[i] * e;
+    node[i + 1] =
+        node[static_cast<size_t>(model.start_node[i])] + model.length[i] * e;
   }
   Vec3 weighted{0.0, 0.0, 0.0};
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
-    mid[i] = 0.5 * (node[static_cast<size_t>(model.start_node[i])] + node[i + 1]);
+    mid[i] =
+        0.5 * (node[static_cast<size_t>(model.start_node[i])] + node[i + 1]);
     weighted = weighted + model.mass[i] * mid[i];
   }
   const Vec3 com = model.inv_mass * weighted;
@@ -128,13 +131,13 @@ State3 InitialState3(const Model& model, Quat initial_orientation) {
 namespace {
 
 struct Contact3 {
-  Vec3 r;  // world offset from c
-  Vec3 u;  // node velocity from the shape change alone
-  double normal_mass;       // 1 / (1/M + (r x n) . I^-1 (r x n))
-  double kinv[2][2];        // inverse of the tangential block of the effective-mass K
-  double target_vn;         // normal velocity the normal impulse aims for
-  double jn = 0;            // accumulated normal impulse
-  double jx = 0, jy = 0;    // accumulated friction impulse (x, y)
+  Vec3 r;              // world offset from c
+  Vec3 u;              // node velocity from the shape change alone
+  double normal_mass;  // 1 / (1/M + (r x n) . I^-1 (r x n))
+  double kinv[2][2];  // inverse of the tangential block of the effective-mass K
+  double target_vn;   // normal velocity the normal impulse aims for
+  double jn = 0;      // accumulated normal impulse
+  double jx = 0, jy = 0;  // accumulated friction impulse (x, y)
 };
 
 // w = I_world^-1 (L - L_int).
@@ -142,9 +145,11 @@ inline Vec3 AngularVelocity(const Mat3& inv_inertia_world, Vec3 L, Vec3 l_int) {
   return inv_inertia_world * (L - l_int);
 }
 
-// The effective-mass matrix of an impulse at r is K = (1/M) 1 - [r]x I^-1 [r]x, whose
-// entries along unit axes a, b are K_ab = (1/M) a.b + (r x a) . I^-1 (r x b).
-Contact3 MakeContact(const Model& model, const Mat3& inv_inertia_world, Vec3 r, Vec3 u) {
+// The effective-mass matrix of an impulse at r is K = (1/M) 1 - [r]x I^-1 [r]x,
+// whose entries along unit axes a, b are K_ab = (1/M) a.b + (r x a) . I^-1 (r x
+// b).
+Contact3 MakeContact(const Model& model, const Mat3& inv_inertia_world, Vec3 r,
+                     Vec3 u) {
   Contact3 c;
   c.r = r;
   c.u = u;
@@ -168,8 +173,8 @@ Contact3 MakeContact(const Model& model, const Mat3& inv_inertia_world, Vec3 r, 
 
 // Step 5: as in 2D (physics2d.cc), with friction a 2-vector:
 //   j_t' = j_t - K_tt^-1 v_p,t, scaled back onto the disc |j_t'| <= mu jn'.
-void SolveContacts(const Model& model, const Mat3& inv_inertia_world, Vec3 l_int,
-                   int count, Contact3* contacts, State3* s) {
+void SolveContacts(const Model& model, const Mat3& inv_inertia_world,
+                   Vec3 l_int, int count, Contact3* contacts, State3* s) {
   const double mu = model.settings.friction;
   const double jn_max = model.max_normal_impulse;
   Vec3 w = AngularVelocity(inv_inertia_world, s->L, l_int);
@@ -205,7 +210,8 @@ void SolveContacts(const Model& model, const Mat3& inv_inertia_world, Vec3 l_int
   }
 }
 
-// w = R I_body^-1 (R^T L - L_int,body), the same as I_world^-1 (L - R L_int,body).
+// w = R I_body^-1 (R^T L - L_int,body), the same as I_world^-1 (L - R
+// L_int,body).
 Vec3 BodyAngularVelocity(const Mat3& rot, const Mat3& inv_inertia_body, Vec3 L,
                          Vec3 l_int_body) {
   return rot * (inv_inertia_body * (TransposeTimes(rot, L) - l_int_body));
@@ -222,13 +228,15 @@ void Step3(const Model& model, State3* s) {
   ComputeShape3(model, t, &next);
 
   // 2. Internal angular momentum in body axes:
-  //   L_int,body = sum m_k d_k x d_k' + (m_k L_k^2/12) rot(e_k(t_k) -> e_k(t_{k+1})) / dt
+  //   L_int,body = sum m_k d_k x d_k' + (m_k L_k^2/12) rot(e_k(t_k) ->
+  //   e_k(t_{k+1})) / dt
   const int n = model.limb_count;
   Vec3 l_int_body{0.0, 0.0, 0.0};
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
-    l_int_body = l_int_body + model.mass[i] * Cross(prev.rod[i], next.rod[i]) +
-                 model.rod_inertia[i] * RotationBetween(prev.axis[i], next.axis[i]);
+    l_int_body =
+        l_int_body + model.mass[i] * Cross(prev.rod[i], next.rod[i]) +
+        model.rod_inertia[i] * RotationBetween(prev.axis[i], next.axis[i]);
   }
   l_int_body = model.inv_dt * l_int_body;
 
@@ -240,16 +248,18 @@ void Step3(const Model& model, State3* s) {
   const Vec3 w = BodyAngularVelocity(rot_k, next.inv_inertia, s->L, l_int_body);
 
   // 4. Integrate: c += v dt, and the midpoint rotation
-  //   q_h = normalise(Q(w dt/2) q_k);  w_h = I_world(q_h)^-1 (L - R(q_h) L_int,body);
-  //   q_{k+1} = normalise(Q(w_h dt) q_k).
+  //   q_h = normalise(Q(w dt/2) q_k);  w_h = I_world(q_h)^-1 (L - R(q_h)
+  //   L_int,body); q_{k+1} = normalise(Q(w_h dt) q_k).
   s->c = s->c + model.dt * s->v;
-  const Quat q_half = Normalize(FromRotationVector((0.5 * model.dt) * w) * s->q);
+  const Quat q_half =
+      Normalize(FromRotationVector((0.5 * model.dt) * w) * s->q);
   const Vec3 w_half =
       BodyAngularVelocity(ToMatrix(q_half), next.inv_inertia, s->L, l_int_body);
   s->q = Normalize(FromRotationVector(model.dt * w_half) * s->q);
 
   // 5. Ground contact with R = R(q_{k+1}): I_world^-1 = R I_body^-1 R^T,
-  //    L_int = R L_int,body, r_i = R (b_i - b_c), u_i = R [delta (b_i - b_c)] / dt.
+  //    L_int = R L_int,body, r_i = R (b_i - b_c), u_i = R [delta (b_i - b_c)] /
+  //    dt.
   const Mat3 rot = ToMatrix(s->q);
   const Mat3 inv_inertia_world = rot * next.inv_inertia * Transpose(rot);
   const Vec3 l_int = rot * l_int_body;

@@ -1,10 +1,10 @@
-// Spatial physics of MODEL.md section 4 (with its 3D additions): as physics2d.h, with a
-// quaternion orientation, full inertia tensors (rods get a small radius so a straight
-// figure's tensor is not singular), a midpoint rotation update and 2D friction in the
-// ground plane z = 0.
+// Spatial physics of MODEL.md section 4 (with its 3D additions): as
+// physics2d.h, with a quaternion orientation, full inertia tensors (rods get a
+// small radius so a straight figure's tensor is not singular), a midpoint
+// rotation update and 2D friction in the ground plane z = 0.
 //
-// Pure: no I/O, clocks, threads or allocation. A State3 belongs to one thread at a
-// time; a Model may be shared.
+// Pure: no I/O, clocks, threads or allocation. A State3 belongs to one thread
+// at a time; a Model may be shared.
 #ifndef EVO_SERVER_SIM_PHYSICS3D_H_
 #define EVO_SERVER_SIM_PHYSICS3D_H_
 
@@ -43,17 +43,21 @@ struct State3 {
   // Derived, kept so that a step need not recompute them.
   int64_t step;                  // the state is at t_k = k dt
   std::array<Shape3, 2> shapes;  // shapes[k & 1] at t_k, the other at t_{k-1}
-  std::array<Vec3, kMaxNodes> offset;  // world node offsets R(q) (b_i - b_c) at t_k
+  std::array<Vec3, kMaxNodes>
+      offset;  // world node offsets R(q) (b_i - b_c) at t_k
 };
 
-// t = 0, q = initial_orientation, c = (0, 0, h) with the lowest node at z = 0, v = 0,
-// L = 0. Precondition: model.dims == 3, initial_orientation a unit quaternion.
+// t = 0, q = initial_orientation, c = (0, 0, h) with the lowest node at z = 0,
+// v = 0, L = 0. Precondition: model.dims == 3, initial_orientation a unit
+// quaternion.
 State3 InitialState3(const Model& model, Quat initial_orientation = Quat{});
 
 // Advances by one fixed step. Precondition: model.dims == 3.
 void Step3(const Model& model, State3* state);
 
-inline const Shape3& CurrentShape(const State3& s) { return s.shapes[s.step & 1]; }
+inline const Shape3& CurrentShape(const State3& s) {
+  return s.shapes[s.step & 1];
+}
 inline Vec3 NodePosition(const State3& s, int i) {
   return s.c + s.offset[static_cast<size_t>(i)];
 }

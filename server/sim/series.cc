@@ -18,7 +18,8 @@ std::vector<double> GenerateSeries(const SeriesGenes& genes, int n) {
   for (int j = 0; j < n; ++j) {
     number = (number + step) % period;  // Same as (start + j*step) mod period.
     const double fraction = static_cast<double>(number) / period;
-    values[static_cast<size_t>(j)] = genes.low + fraction * (genes.high - genes.low);
+    values[static_cast<size_t>(j)] =
+        genes.low + fraction * (genes.high - genes.low);
   }
   return values;
 }

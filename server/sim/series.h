@@ -1,5 +1,6 @@
-// The periodic series generator of MODEL.md section 1: five genes plus a count n give
-// n values, so one fixed-length genome drives a body with any number of joints.
+// The periodic series generator of MODEL.md section 1: five genes plus a count
+// n give n values, so one fixed-length genome drives a body with any number of
+// joints.
 #ifndef EVO_SERVER_SIM_SERIES_H_
 #define EVO_SERVER_SIM_SERIES_H_
 
@@ -15,16 +16,17 @@ int DecodeInt(double g, int k);
 struct SeriesGenes {
   double size = 0;   // 1 + DecodeInt(size, 8): the period, 1..8.
   double start = 0;  // DecodeInt(start, period): the first counter value.
-  double step = 0;   // DecodeInt(step, period): the counter increment per joint.
-  double low = 0;    // The value at counter 0 (mod period).
-  double high = 0;   // The value the series approaches at counter period - 1; never reached.
+  double step = 0;  // DecodeInt(step, period): the counter increment per joint.
+  double low = 0;   // The value at counter 0 (mod period).
+  double high = 0;  // The value the series approaches at counter period - 1;
+                    // never reached.
 };
 
 // Returns the normalised values v[1..n] (index 0 of the result is v[1]):
 //   number = start; for j in 1..n: number += step;
 //   v[j] = low + ((number mod period) / period) * (high - low).
-// Each value lies in [min(low, high), max(low, high)]. Precondition: n >= 0, genes in
-// [0, 1] (validated by the caller).
+// Each value lies in [min(low, high), max(low, high)]. Precondition: n >= 0,
+// genes in [0, 1] (validated by the caller).
 std::vector<double> GenerateSeries(const SeriesGenes& genes, int n);
 
 // The same, from five consecutive genes starting at `first`.

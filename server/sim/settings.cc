@@ -8,15 +8,17 @@
 namespace evo::sim {
 namespace {
 
-// Checks lo <= value <= hi (or lo < value when lo_open; value < hi when hi_open).
+// Checks lo <= value <= hi (or lo < value when lo_open; value < hi when
+// hi_open).
 absl::Status CheckRange(const char* field, double value, double lo, double hi,
                         bool lo_open, bool hi_open) {
-  const bool ok = std::isfinite(value) && (lo_open ? value > lo : value >= lo) &&
+  const bool ok = std::isfinite(value) &&
+                  (lo_open ? value > lo : value >= lo) &&
                   (hi_open ? value < hi : value <= hi);
   if (ok) return absl::OkStatus();
-  return absl::InvalidArgumentError(
-      absl::StrCat("settings.", field, " is ", value, "; it must be a finite number in ",
-                   lo_open ? "(" : "[", lo, ", ", hi, hi_open ? ")" : "]"));
+  return absl::InvalidArgumentError(absl::StrCat(
+      "settings.", field, " is ", value, "; it must be a finite number in ",
+      lo_open ? "(" : "[", lo, ", ", hi, hi_open ? ")" : "]"));
 }
 
 }  // namespace
@@ -44,7 +46,8 @@ absl::Status ValidateSettings(const Settings& s) {
       {"frame_rate", s.frame_rate, 0.0, rate, true, false},
       {"gravity", s.gravity, 0.0, 100.0, false, false},
       {"restitution", s.restitution, 0.0, 1.0, false, false},
-      {"restitution_threshold", s.restitution_threshold, 0.0, 100.0, false, false},
+      {"restitution_threshold", s.restitution_threshold, 0.0, 100.0, false,
+       false},
       {"friction", s.friction, 0.0, 10.0, false, false},
       {"linear_damping", s.linear_damping, 0.0, rate, false, true},
       {"angular_damping", s.angular_damping, 0.0, rate, false, true},
@@ -56,14 +59,15 @@ absl::Status ValidateSettings(const Settings& s) {
     if (!status.ok()) return status;
   }
   if (s.step_count() < 1) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "settings.duration_s is ", s.duration_s, "; it must cover at least one step of ",
-        s.dt(), " s"));
-  }
-  if (s.impulse_iterations < 1 || s.impulse_iterations > kMaxImpulseIterations) {
     return absl::InvalidArgumentError(
-        absl::StrCat("settings.impulse_iterations is ", s.impulse_iterations,
-                     "; it must be an integer in [1, ", kMaxImpulseIterations, "]"));
+        absl::StrCat("settings.duration_s is ", s.duration_s,
+                     "; it must cover at least one step of ", s.dt(), " s"));
+  }
+  if (s.impulse_iterations < 1 ||
+      s.impulse_iterations > kMaxImpulseIterations) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "settings.impulse_iterations is ", s.impulse_iterations,
+        "; it must be an integer in [1, ", kMaxImpulseIterations, "]"));
   }
   return absl::OkStatus();
 }

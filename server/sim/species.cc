@@ -15,8 +15,9 @@ namespace {
 
 constexpr double kLinearDensity = 1.0;  // kg per metre of limb.
 
-// An attribute's range: a normalised value v maps to lo + v * (hi - lo). Angles are
-// mapped in degrees first and then converted, so the documented ranges are exact.
+// An attribute's range: a normalised value v maps to lo + v * (hi - lo). Angles
+// are mapped in degrees first and then converted, so the documented ranges are
+// exact.
 struct Range {
   double lo, hi;
   double Map(double v) const { return lo + v * (hi - lo); }
@@ -35,8 +36,9 @@ void AddLimb(int parent, double length, Body* body) {
   body->mass.push_back(length * kLinearDensity);
 }
 
-// MODEL.md 3.1: a chain of five 0.2 m limbs; joint j (at node j + 1) drives limb j + 1
-// from genes 4j .. 4j+3 (amplitude, phase, switch, rest); gene 16 is the rate.
+// MODEL.md 3.1: a chain of five 0.2 m limbs; joint j (at node j + 1) drives
+// limb j + 1 from genes 4j .. 4j+3 (amplitude, phase, switch, rest); gene 16 is
+// the rate.
 Phenotype ExpressWalker2d(absl::Span<const double> g) {
   constexpr Range kRestDeg{-90, 90};
   Phenotype p;
@@ -54,9 +56,9 @@ Phenotype ExpressWalker2d(absl::Span<const double> g) {
   return p;
 }
 
-// The limb count, parents and lengths shared by morph2d and morph3d (MODEL.md 3.2):
-// gene 0 the limb count, genes 1-5 the parent series, 6-10 the length series (limb 0
-// takes the length series' value for j = n).
+// The limb count, parents and lengths shared by morph2d and morph3d
+// (MODEL.md 3.2): gene 0 the limb count, genes 1-5 the parent series, 6-10 the
+// length series (limb 0 takes the length series' value for j = n).
 int ExpressMorphBody(absl::Span<const double> g, Body* body) {
   const int n = 2 + DecodeInt(g[0], 11);
   const std::vector<double> parent_v = GenerateSeries(&g[1], n);
@@ -70,11 +72,11 @@ int ExpressMorphBody(absl::Span<const double> g, Body* body) {
   return n;
 }
 
-// Fills one motor axis of limbs 1..n-1 from four series (rest, amplitude, phase,
-// switch) whose first genes are at the given indices.
-void ExpressMotorAxis(absl::Span<const double> g, int n, Range rest_deg, int rest_gene,
-                      int amplitude_gene, int phase_gene, int switch_gene,
-                      std::vector<Motor>* motors) {
+// Fills one motor axis of limbs 1..n-1 from four series (rest, amplitude,
+// phase, switch) whose first genes are at the given indices.
+void ExpressMotorAxis(absl::Span<const double> g, int n, Range rest_deg,
+                      int rest_gene, int amplitude_gene, int phase_gene,
+                      int switch_gene, std::vector<Motor>* motors) {
   const std::vector<double> rest = GenerateSeries(&g[rest_gene], n);
   const std::vector<double> amplitude = GenerateSeries(&g[amplitude_gene], n);
   const std::vector<double> phase = GenerateSeries(&g[phase_gene], n);
@@ -101,9 +103,9 @@ Phenotype ExpressMorph2d(absl::Span<const double> g) {
   return p;
 }
 
-// MODEL.md 3.3: rest pitch 11-15 [-90, 90] deg, rest yaw 16-20 [-180, 180] deg, pitch
-// amplitude 21-25, yaw amplitude 26-30, pitch phase 31-35, yaw phase 36-40, pitch
-// switch 41-45, yaw switch 46-50, rate 51.
+// MODEL.md 3.3: rest pitch 11-15 [-90, 90] deg, rest yaw 16-20 [-180, 180] deg,
+// pitch amplitude 21-25, yaw amplitude 26-30, pitch phase 31-35, yaw phase
+// 36-40, pitch switch 41-45, yaw switch 46-50, rate 51.
 Phenotype ExpressMorph3d(absl::Span<const double> g) {
   Phenotype p;
   p.body.dims = 3;
@@ -114,17 +116,20 @@ Phenotype ExpressMorph3d(absl::Span<const double> g) {
   return p;
 }
 
-const Species kWalker2d{"walker2d", 17, 2,
-                        "the seed's five-limb planar chain: 4 joints x (amplitude, "
-                        "phase, switch, rest) + rate",
-                        &ExpressWalker2d};
-const Species kMorph2d{"morph2d", 32, 2,
-                       "planar tree of 2-12 limbs from periodic series generators",
-                       &ExpressMorph2d};
-const Species kMorph3d{"morph3d", 52, 3,
-                       "3D tree of 2-12 limbs, pitch and yaw joints, from series "
-                       "generators",
-                       &ExpressMorph3d};
+const Species kWalker2d{
+    "walker2d", 17, 2,
+    "the seed's five-limb planar chain: 4 joints x (amplitude, "
+    "phase, switch, rest) + rate",
+    &ExpressWalker2d};
+const Species kMorph2d{
+    "morph2d", 32, 2,
+    "planar tree of 2-12 limbs from periodic series generators",
+    &ExpressMorph2d};
+const Species kMorph3d{
+    "morph3d", 52, 3,
+    "3D tree of 2-12 limbs, pitch and yaw joints, from series "
+    "generators",
+    &ExpressMorph3d};
 const Species* const kAllSpecies[] = {&kWalker2d, &kMorph2d, &kMorph3d};
 
 std::string KnownNames() {
@@ -145,16 +150,17 @@ absl::StatusOr<const Species*> FindSpecies(absl::string_view name) {
   for (const Species* s : kAllSpecies) {
     if (s->name == name) return s;
   }
-  return absl::NotFoundError(absl::StrCat("species \"", absl::CHexEscape(name),
-                                          "\" is unknown; known species: ",
-                                          KnownNames()));
+  return absl::NotFoundError(
+      absl::StrCat("species \"", absl::CHexEscape(name),
+                   "\" is unknown; known species: ", KnownNames()));
 }
 
-absl::Status ValidateGenes(const Species& species, absl::Span<const double> genes) {
+absl::Status ValidateGenes(const Species& species,
+                           absl::Span<const double> genes) {
   if (static_cast<int>(genes.size()) != species.gene_count) {
     return absl::InvalidArgumentError(
-        absl::StrCat("genes has ", genes.size(), " values; species ", species.name,
-                     " takes exactly ", species.gene_count));
+        absl::StrCat("genes has ", genes.size(), " values; species ",
+                     species.name, " takes exactly ", species.gene_count));
   }
   for (size_t i = 0; i < genes.size(); ++i) {
     const double g = genes[i];

@@ -1,21 +1,21 @@
-// The species registry: each species names a gene layout and how a genome of it is
-// expressed into a Phenotype (MODEL.md sections 1-3). Adding a body plan means adding
-// one Species entry; nothing else in the simulation knows species by name.
+// The species registry: each species names a gene layout and how a genome of it
+// is expressed into a Phenotype (MODEL.md sections 1-3). Adding a body plan
+// means adding one Species entry; nothing else in the simulation knows species
+// by name.
 #ifndef EVO_SERVER_SIM_SPECIES_H_
 #define EVO_SERVER_SIM_SPECIES_H_
 
-#include "absl/strings/string_view.h"
-
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/types/span.h"
 #include "server/sim/body.h"
 
 namespace evo::sim {
 
 struct Species {
-  absl::string_view name;         // Stable identifier stored with every genome.
-  int gene_count;                // Every genome of the species has exactly this many.
-  int dims;                      // 2 or 3.
+  absl::string_view name;  // Stable identifier stored with every genome.
+  int gene_count;          // Every genome of the species has exactly this many.
+  int dims;                // 2 or 3.
   absl::string_view description;  // One line for humans.
   // Expresses a genome that has already passed ValidateGenes.
   Phenotype (*express)(absl::Span<const double> genes);
@@ -27,12 +27,15 @@ absl::Span<const Species* const> AllSpecies();
 // The species called `name`, or NOT_FOUND (listing the known names).
 absl::StatusOr<const Species*> FindSpecies(absl::string_view name);
 
-// OK, or INVALID_ARGUMENT when the length is wrong or some gene is NaN, infinite or
-// outside [0, 1]; the message names the first offending index and its value.
-absl::Status ValidateGenes(const Species& species, absl::Span<const double> genes);
+// OK, or INVALID_ARGUMENT when the length is wrong or some gene is NaN,
+// infinite or outside [0, 1]; the message names the first offending index and
+// its value.
+absl::Status ValidateGenes(const Species& species,
+                           absl::Span<const double> genes);
 
-// FindSpecies + ValidateGenes + express. Unknown species give INVALID_ARGUMENT (the
-// caller asked for something that cannot exist), bad genes as ValidateGenes.
+// FindSpecies + ValidateGenes + express. Unknown species give INVALID_ARGUMENT
+// (the caller asked for something that cannot exist), bad genes as
+// ValidateGenes.
 absl::StatusOr<Phenotype> Express(absl::string_view species,
                                   absl::Span<const double> genes);
 

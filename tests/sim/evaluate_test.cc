@@ -17,8 +17,8 @@
 namespace evo::sim {
 namespace {
 
-using ::testing::HasSubstr;
 using testing::CompileOrDie;
+using ::testing::HasSubstr;
 using testing::RandomGenes;
 using testing::SplitMix64;
 
@@ -28,8 +28,8 @@ std::vector<double> SeededGenes(const Species& species, uint64_t seed) {
 }
 
 TEST(HashTest, IsFnv1a64OverLittleEndianBytes) {
-  // FNV-1a 64 of the 8 bytes of 1.0 (0x3ff0000000000000, little-endian: 00 .. f0 3f),
-  // worked out byte by byte from the offset basis and prime.
+  // FNV-1a 64 of the 8 bytes of 1.0 (0x3ff0000000000000, little-endian: 00 ..
+  // f0 3f), worked out byte by byte from the offset basis and prime.
   uint64_t expected = kFnvOffsetBasis;
   const unsigned char bytes[8] = {0, 0, 0, 0, 0, 0, 0xf0, 0x3f};
   for (unsigned char b : bytes) {
@@ -91,20 +91,24 @@ TEST(EvaluateTest, SameGenomeSameHashAndDifferentSettingsDifferentHash) {
     EXPECT_EQ(a.head_height, b.head_height);
     Settings slippery;
     slippery.friction = 0.5;
-    EXPECT_NE(Evaluate(species->name, genes, slippery)->trace_hash, a.trace_hash);
+    EXPECT_NE(Evaluate(species->name, genes, slippery)->trace_hash,
+              a.trace_hash);
     Settings shorter;
     shorter.duration_s = 9;
-    EXPECT_NE(Evaluate(species->name, genes, shorter)->trace_hash, a.trace_hash);
+    EXPECT_NE(Evaluate(species->name, genes, shorter)->trace_hash,
+              a.trace_hash);
     // The frame rate only samples the motion: same motion, same hash.
     Settings filmed;
     filmed.frame_rate = 60;
-    EXPECT_EQ(Evaluate(species->name, genes, filmed, {.record_trace = true})->trace_hash,
+    EXPECT_EQ(Evaluate(species->name, genes, filmed, {.record_trace = true})
+                  ->trace_hash,
               a.trace_hash);
   }
 }
 
-// Golden trace hashes: any change in behaviour must be deliberate and show up here.
-// To regenerate after a deliberate change, run with --gtest_also_run_disabled_tests
+// Golden trace hashes: any change in behaviour must be deliberate and show up
+// here. To regenerate after a deliberate change, run with
+// --gtest_also_run_disabled_tests
 // --gtest_filter=*PrintGolden* and paste the table.
 struct Golden {
   const char* species;
@@ -115,7 +119,8 @@ struct Golden {
 
 std::vector<double> GoldenGenes(const Golden& g) {
   const Species& species = **FindSpecies(g.species);
-  if (g.seed == 0) return std::vector<double>(static_cast<size_t>(species.gene_count), 0.5);
+  if (g.seed == 0)
+    return std::vector<double>(static_cast<size_t>(species.gene_count), 0.5);
   return SeededGenes(species, g.seed);
 }
 
@@ -127,15 +132,16 @@ TEST(EvaluateTest, GoldenTraceHashes) {
   for (const Golden& g : kGolden) {
     const Evaluation e = *Evaluate(g.species, GoldenGenes(g), Settings{});
     EXPECT_EQ(e.trace_hash, g.hash) << g.species << " seed " << g.seed;
-    EXPECT_EQ(e.displacement, g.displacement) << g.species << " seed " << g.seed;
+    EXPECT_EQ(e.displacement, g.displacement)
+        << g.species << " seed " << g.seed;
   }
 }
 
 TEST(EvaluateTest, DISABLED_PrintGolden) {
   for (const Golden& g : kGolden) {
     const Evaluation e = *Evaluate(g.species, GoldenGenes(g), Settings{});
-    std::printf("    {\"%s\", %" PRIu64 ", 0x%016" PRIx64 "ULL, %a},\n", g.species,
-                g.seed, e.trace_hash, e.displacement);
+    std::printf("    {\"%s\", %" PRIu64 ", 0x%016" PRIx64 "ULL, %a},\n",
+                g.species, g.seed, e.trace_hash, e.displacement);
   }
 }
 
@@ -144,7 +150,8 @@ TEST(EvaluateTest, ResultsDoNotDependOnTheThreadCount) {
   std::vector<std::pair<const Species*, std::vector<double>>> genomes;
   for (int i = 0; i < 48; ++i) {
     const Species* species = AllSpecies()[static_cast<size_t>(i % 3)];
-    genomes.emplace_back(species, SeededGenes(*species, 100 + static_cast<uint64_t>(i)));
+    genomes.emplace_back(species,
+                         SeededGenes(*species, 100 + static_cast<uint64_t>(i)));
   }
   auto run = [&](int threads) {
     std::vector<uint64_t> hashes(genomes.size());
@@ -153,8 +160,9 @@ TEST(EvaluateTest, ResultsDoNotDependOnTheThreadCount) {
       pool.emplace_back([&, t] {
         for (size_t i = static_cast<size_t>(t); i < genomes.size();
              i += static_cast<size_t>(threads)) {
-          hashes[i] = Evaluate(genomes[i].first->name, genomes[i].second, Settings{})
-                          ->trace_hash;
+          hashes[i] =
+              Evaluate(genomes[i].first->name, genomes[i].second, Settings{})
+                  ->trace_hash;
         }
       });
     }
@@ -183,8 +191,8 @@ TEST(EvaluateTest, TraceHasEveryFrameWithNodesAndCentreOfMass) {
     ASSERT_EQ(t.limbs.size(), static_cast<size_t>(m.limb_count));
     EXPECT_EQ(t.limbs[0], std::make_pair(0, 1));
     // The last frame's centre of mass is where the displacement says it is.
-    const size_t com = static_cast<size_t>((300 * (m.node_count + 1) + m.node_count) *
-                                           species->dims);
+    const size_t com = static_cast<size_t>(
+        (300 * (m.node_count + 1) + m.node_count) * species->dims);
     EXPECT_EQ(t.positions[com], e.displacement);
     // Frame 0 stands on the ground.
     double lowest = 1e9;
@@ -197,25 +205,28 @@ TEST(EvaluateTest, TraceHasEveryFrameWithNodesAndCentreOfMass) {
   Settings odd;
   odd.frame_rate = 7;  // frames at round(k * 120 / 7) steps
   odd.duration_s = 1;
-  const absl::StatusOr<Evaluation> e =
-      Evaluate("walker2d", std::vector<double>(17, 0.5), odd, {.record_trace = true});
+  const absl::StatusOr<Evaluation> e = Evaluate(
+      "walker2d", std::vector<double>(17, 0.5), odd, {.record_trace = true});
   ASSERT_TRUE(e.ok() && e->trace.has_value());
   const std::vector<double> times = e->trace->times;
   ASSERT_EQ(times.size(), 8u);
   EXPECT_DOUBLE_EQ(times[1], 17.0 / 120.0);
 }
 
-// EvaluateBatch runs planar models in lockstep lanes; every lane must come out exactly
-// as a lone evaluation through the plain (traced) loop, whatever its neighbours do.
+// EvaluateBatch runs planar models in lockstep lanes; every lane must come out
+// exactly as a lone evaluation through the plain (traced) loop, whatever its
+// neighbours do.
 TEST(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   std::vector<Model> models;
   SplitMix64 rng(31);
   for (int i = 0; i < 22; ++i) {
-    const Species& species = *AllSpecies()[static_cast<size_t>(i % 7 == 3 ? 2 : i % 2)];
+    const Species& species =
+        *AllSpecies()[static_cast<size_t>(i % 7 == 3 ? 2 : i % 2)];
     Settings settings;
     if (i == 9) settings.duration_s = 4;           // a different step count
     if (i == 14) settings.impulse_iterations = 7;  // a different solver length
-    models.push_back(CompileOrDie(species, RandomGenes(species, &rng), settings));
+    models.push_back(
+        CompileOrDie(species, RandomGenes(species, &rng), settings));
   }
   Phenotype exploding = *Express("walker2d", std::vector<double>(17, 0.5));
   for (double& l : exploding.body.length) l = 1e200;
@@ -226,7 +237,8 @@ TEST(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   const std::vector<absl::StatusOr<Evaluation>> batch = EvaluateBatch(pointers);
   ASSERT_EQ(batch.size(), models.size());
   for (size_t i = 0; i < models.size(); ++i) {
-    const absl::StatusOr<Evaluation> lone = Evaluate(models[i], {.record_trace = true});
+    const absl::StatusOr<Evaluation> lone =
+        Evaluate(models[i], {.record_trace = true});
     ASSERT_EQ(batch[i].ok(), lone.ok()) << i;
     if (!lone.ok()) {
       EXPECT_EQ(batch[i].status(), lone.status());
@@ -242,7 +254,8 @@ TEST(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   EXPECT_FALSE(batch[5].ok());
 }
 
-// Locomotion is possible: some random walker moves its centre of mass over 1 m in 10 s.
+// Locomotion is possible: some random walker moves its centre of mass over 1 m
+// in 10 s.
 TEST(EvaluateTest, SomeRandomWalkerTravelsOverOneMetre) {
   SplitMix64 rng(2026);
   double best = 0;
@@ -255,20 +268,21 @@ TEST(EvaluateTest, SomeRandomWalkerTravelsOverOneMetre) {
   }
   RecordProperty("best_distance_m", std::to_string(best));
   RecordProperty("walkers_over_1m", std::to_string(movers));
-  std::printf("best of 2000 random walker2d: %.3f m in 10 s; %d over 1 m\n", best,
-              movers);
+  std::printf("best of 2000 random walker2d: %.3f m in 10 s; %d over 1 m\n",
+              best, movers);
   EXPECT_GT(best, 1.0);
 }
 
 // The muscle-strength cap keeps kicking figures from launching themselves.
-template <typename State, State (*Start)(const Model&), void (*Advance)(const Model&,
-                                                                          State*)>
+template <typename State, State (*Start)(const Model&),
+          void (*Advance)(const Model&, State*)>
 double HighestNode(const Model& m, double (*height)(const State&, int)) {
   State s = Start(m);
   double highest = 0;
   for (int64_t k = 0; k < m.step_count; ++k) {
     Advance(m, &s);
-    for (int i = 0; i < m.node_count; ++i) highest = std::max(highest, height(s, i));
+    for (int i = 0; i < m.node_count; ++i)
+      highest = std::max(highest, height(s, i));
   }
   return highest;
 }
@@ -280,12 +294,14 @@ TEST(EvaluateTest, MuscleCapKeepsRandomFiguresBelowTenMetres) {
   SplitMix64 rng(77);
   double highest2 = 0, highest3 = 0;
   for (int n = 0; n < 2000; ++n) {
-    const Model m2 = CompileOrDie(Morph2dSpecies(), RandomGenes(Morph2dSpecies(), &rng));
+    const Model m2 =
+        CompileOrDie(Morph2dSpecies(), RandomGenes(Morph2dSpecies(), &rng));
     highest2 = std::max(highest2, HighestNode<State2, Start2, Step2>(
                                       m2, [](const State2& s, int i) {
                                         return NodePosition(s, i).y;
                                       }));
-    const Model m3 = CompileOrDie(Morph3dSpecies(), RandomGenes(Morph3dSpecies(), &rng));
+    const Model m3 =
+        CompileOrDie(Morph3dSpecies(), RandomGenes(Morph3dSpecies(), &rng));
     highest3 = std::max(highest3, HighestNode<State3, Start3, Step3>(
                                       m3, [](const State3& s, int i) {
                                         return NodePosition(s, i).z;

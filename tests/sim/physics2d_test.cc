@@ -27,7 +27,8 @@ Phenotype JointsOff(Phenotype p) {
 
 double LowestNode(const Model& m, const State2& s) {
   double lowest = NodePosition(s, 0).y;
-  for (int i = 1; i < m.node_count; ++i) lowest = std::min(lowest, NodePosition(s, i).y);
+  for (int i = 1; i < m.node_count; ++i)
+    lowest = std::min(lowest, NodePosition(s, i).y);
   return lowest;
 }
 
@@ -46,14 +47,15 @@ TEST(Physics2dTest, StartsStandingOnTheGroundAtRest) {
   }
 }
 
-// Without damping, step k of a fall from h ends at h - g dt^2 k (k + 1) / 2 (the
-// symplectic Euler parabola), whatever the joints do.
+// Without damping, step k of a fall from h ends at h - g dt^2 k (k + 1) / 2
+// (the symplectic Euler parabola), whatever the joints do.
 TEST(Physics2dTest, FreeFallFollowsTheStepwiseParabola) {
   Settings settings;
   settings.linear_damping = 0;
   settings.angular_damping = 0;
   SplitMix64 rng(11);
-  const Model m = CompileOrDie(RandomPhenotype(Walker2dSpecies(), &rng), settings);
+  const Model m =
+      CompileOrDie(RandomPhenotype(Walker2dSpecies(), &rng), settings);
   State2 s = InitialState2(m);
   s.c.y += 10.0;
   const double h = s.c.y;
@@ -61,21 +63,22 @@ TEST(Physics2dTest, FreeFallFollowsTheStepwiseParabola) {
   for (int k = 1; k <= 120; ++k) {
     Step2(m, &s);
     ASSERT_GT(LowestNode(m, s), 0.0) << "touched the ground at step " << k;
-    EXPECT_NEAR(s.c.y, h - g * dt * dt * k * (k + 1) / 2.0, 1e-9) << "step " << k;
+    EXPECT_NEAR(s.c.y, h - g * dt * dt * k * (k + 1) / 2.0, 1e-9)
+        << "step " << k;
     EXPECT_EQ(s.c.x, 0.0);
   }
 }
 
-// In flight, shape changes move neither the centre of mass nor the total angular
-// momentum; they can only turn the body (a falling cat).
+// In flight, shape changes move neither the centre of mass nor the total
+// angular momentum; they can only turn the body (a falling cat).
 TEST(Physics2dTest, InFlightTheCentreOfMassIsBallisticAndMomentumConstant) {
   Settings settings;
   settings.angular_damping = 0;
   SplitMix64 rng(12);
   int turned = 0;
   for (int n = 0; n < 20; ++n) {
-    const Phenotype p = RandomPhenotype(n % 2 ? Morph2dSpecies() : Walker2dSpecies(),
-                                        &rng);
+    const Phenotype p =
+        RandomPhenotype(n % 2 ? Morph2dSpecies() : Walker2dSpecies(), &rng);
     const Model on = CompileOrDie(p, settings);
     const Model off = CompileOrDie(JointsOff(p), settings);
     State2 a = InitialState2(on), b = InitialState2(off);
@@ -104,8 +107,8 @@ TEST(Physics2dTest, NoNodeEndsAStepBelowTheGround) {
   SplitMix64 rng(13);
   double lowest = 0;
   for (int n = 0; n < 200; ++n) {
-    const Model m =
-        CompileOrDie(RandomPhenotype(n % 2 ? Morph2dSpecies() : Walker2dSpecies(), &rng));
+    const Model m = CompileOrDie(
+        RandomPhenotype(n % 2 ? Morph2dSpecies() : Walker2dSpecies(), &rng));
     State2 s = InitialState2(m);
     for (int64_t k = 0; k < m.step_count; ++k) {
       Step2(m, &s);
@@ -119,8 +122,8 @@ TEST(Physics2dTest, NoNodeEndsAStepBelowTheGround) {
 TEST(Physics2dTest, AFigureWithEveryJointOffComesToRest) {
   SplitMix64 rng(14);
   for (int n = 0; n < 40; ++n) {
-    const Model m = CompileOrDie(
-        JointsOff(RandomPhenotype(n % 2 ? Morph2dSpecies() : Walker2dSpecies(), &rng)));
+    const Model m = CompileOrDie(JointsOff(
+        RandomPhenotype(n % 2 ? Morph2dSpecies() : Walker2dSpecies(), &rng)));
     State2 s = InitialState2(m);
     std::vector<Vec2> at_nine_seconds(static_cast<size_t>(m.node_count));
     double moved = 0;
@@ -146,7 +149,8 @@ TEST(Physics2dTest, WithoutFrictionNoFigureGainsHorizontalMomentum) {
   SplitMix64 rng(15);
   for (int n = 0; n < 40; ++n) {
     const Model m = CompileOrDie(
-        RandomPhenotype(n % 2 ? Morph2dSpecies() : Walker2dSpecies(), &rng), settings);
+        RandomPhenotype(n % 2 ? Morph2dSpecies() : Walker2dSpecies(), &rng),
+        settings);
     State2 s = InitialState2(m);
     for (int64_t k = 0; k < m.step_count; ++k) {
       Step2(m, &s);
@@ -155,8 +159,8 @@ TEST(Physics2dTest, WithoutFrictionNoFigureGainsHorizontalMomentum) {
   }
 }
 
-// The mirror image of a walker2d (rest -> -rest, phase -> phase + pi, started turned
-// half a turn) travels the mirror-image distance.
+// The mirror image of a walker2d (rest -> -rest, phase -> phase + pi, started
+// turned half a turn) travels the mirror-image distance.
 TEST(Physics2dTest, AWalkerAndItsMirrorImageTravelMirrorImageDistances) {
   Settings settings;
   settings.duration_s = 2;
@@ -181,8 +185,8 @@ TEST(Physics2dTest, AWalkerAndItsMirrorImageTravelMirrorImageDistances) {
     }
     const double d = sa.c.x - xa, d_mirror = sb.c.x - xb;
     largest = std::max(largest, std::fabs(d));
-    EXPECT_LT(std::fabs(d + d_mirror), 1e-9) << "genome " << n << ": " << d << " vs "
-                                             << d_mirror;
+    EXPECT_LT(std::fabs(d + d_mirror), 1e-9)
+        << "genome " << n << ": " << d << " vs " << d_mirror;
   }
   EXPECT_GT(largest, 0.1) << "some walkers should move";
 }
@@ -196,20 +200,23 @@ TEST(Physics2dTest, ShapeMatchesForwardKinematicsByHand) {
   const Model m = CompileOrDie(p);
   Shape2 shape;
   ComputeShape2(m, 0.0, &shape);
-  // Nodes (0, 0), (0.2, 0), (0.2, 0.4); rod centres (0.1, 0) m 0.2, (0.2, 0.2) m 0.4.
+  // Nodes (0, 0), (0.2, 0), (0.2, 0.4); rod centres (0.1, 0) m 0.2, (0.2, 0.2)
+  // m 0.4.
   const double cx = (0.2 * 0.1 + 0.4 * 0.2) / 0.6, cy = (0.4 * 0.2) / 0.6;
   EXPECT_NEAR(shape.com.x, cx, 1e-15);
   EXPECT_NEAR(shape.com.y, cy, 1e-15);
   EXPECT_NEAR(shape.node[2].x, 0.2 - cx, 1e-15);
   EXPECT_NEAR(shape.node[2].y, 0.4 - cy, 1e-15);
-  const double inertia = 0.2 * 0.04 / 12 + 0.4 * 0.16 / 12 +
-                         0.2 * ((0.1 - cx) * (0.1 - cx) + cy * cy) +
-                         0.4 * ((0.2 - cx) * (0.2 - cx) + (0.2 - cy) * (0.2 - cy));
+  const double inertia =
+      0.2 * 0.04 / 12 + 0.4 * 0.16 / 12 +
+      0.2 * ((0.1 - cx) * (0.1 - cx) + cy * cy) +
+      0.4 * ((0.2 - cx) * (0.2 - cx) + (0.2 - cy) * (0.2 - cy));
   EXPECT_NEAR(shape.inertia, inertia, 1e-15);
 }
 
 TEST(Physics2dTest, ALimbFromTheHeadStartsReversed) {
-  // Limb 1 hangs from node 0 with rest 0: it carries straight on outward, along -x.
+  // Limb 1 hangs from node 0 with rest 0: it carries straight on outward, along
+  // -x.
   Phenotype p;
   p.body = Body{2, {0, 0}, {0.2, 0.3}, {0.2, 0.3}};
   p.motor.rate_hz = 1;

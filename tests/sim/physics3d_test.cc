@@ -30,7 +30,8 @@ Phenotype JointsOff(Phenotype p) {
 
 double LowestNode(const Model& m, const State3& s) {
   double lowest = NodePosition(s, 0).z;
-  for (int i = 1; i < m.node_count; ++i) lowest = std::min(lowest, NodePosition(s, i).z);
+  for (int i = 1; i < m.node_count; ++i)
+    lowest = std::min(lowest, NodePosition(s, i).z);
   return lowest;
 }
 
@@ -48,8 +49,9 @@ double RotationalEnergy(const State3& s) {
 }
 
 TEST(Physics3dTest, ForwardKinematicsFollowsTheFrameConventions) {
-  // Limb 1 from node 1 (yaw 90 deg: along +y), limb 2 from node 1 (pitch 90 deg:
-  // along +z), limb 3 from node 0 (pitch 30 deg in the upside-down frame: down).
+  // Limb 1 from node 1 (yaw 90 deg: along +y), limb 2 from node 1 (pitch 90
+  // deg: along +z), limb 3 from node 0 (pitch 30 deg in the upside-down frame:
+  // down).
   Phenotype p;
   p.body = Body{3, {0, 1, 1, 0}, {0.2, 0.2, 0.2, 0.2}, {0.2, 0.2, 0.2, 0.2}};
   p.motor.rate_hz = 1;
@@ -61,7 +63,8 @@ TEST(Physics3dTest, ForwardKinematicsFollowsTheFrameConventions) {
   ComputeShape3(m, 0.0, &shape);
   auto limb = [&](int k) {
     return shape.node[static_cast<size_t>(k + 1)] -
-           shape.node[static_cast<size_t>(m.start_node[static_cast<size_t>(k)])];
+           shape
+               .node[static_cast<size_t>(m.start_node[static_cast<size_t>(k)])];
   };
   const Vec3 along_y = limb(1), up = limb(2), down = limb(3);
   EXPECT_NEAR(along_y.x, 0, 1e-15);
@@ -73,21 +76,24 @@ TEST(Physics3dTest, ForwardKinematicsFollowsTheFrameConventions) {
   EXPECT_NEAR(down.z, -0.2 * std::sin(kPi / 6), 1e-15);
 }
 
-// MODEL.md 3.3: with rest yaw exactly 0 and yaw off, a morph3d lies in the x-z plane
-// and moves as the 2D figure with the same angles: 2D (x, y) = 3D (x, z), 2D L = -L_y.
+// MODEL.md 3.3: with rest yaw exactly 0 and yaw off, a morph3d lies in the x-z
+// plane and moves as the 2D figure with the same angles: 2D (x, y) = 3D (x, z),
+// 2D L = -L_y.
 TEST(Physics3dTest, APlanarMorph3dMovesExactlyAsIts2dTwin) {
   SplitMix64 rng(21);
   Settings settings;
   settings.duration_s = 1;
   for (int n = 0; n < 30; ++n) {
     std::vector<double> genes = RandomGenes(Morph3dSpecies(), &rng);
-    SetConstantSeries(&genes, 16, 0.5);  // rest yaw -180 + 360 * 0.5 = 0 exactly
+    SetConstantSeries(&genes, 16,
+                      0.5);  // rest yaw -180 + 360 * 0.5 = 0 exactly
     SetConstantSeries(&genes, 46, 0.1);  // yaw switches off
     const Phenotype p3 = *Express("morph3d", genes);
     Phenotype p2 = p3;
     p2.body.dims = 2;
     p2.motor.yaw.clear();
-    const Model m3 = CompileOrDie(p3, settings), m2 = CompileOrDie(p2, settings);
+    const Model m3 = CompileOrDie(p3, settings),
+                m2 = CompileOrDie(p2, settings);
     State3 s3 = InitialState3(m3);
     State2 s2 = InitialState2(m2);
     double worst = 0;
@@ -114,7 +120,8 @@ TEST(Physics3dTest, AStraightFigureEvaluatesWithoutAbsurdSpin) {
     std::vector<double> genes = RandomGenes(Morph3dSpecies(), &rng);
     SetConstantSeries(&genes, 11, 0.5);  // rest pitch 0
     SetConstantSeries(&genes, 16, 0.5);  // rest yaw 0
-    // Half the figures keep still; the others roll their yaw joints about the line.
+    // Half the figures keep still; the others roll their yaw joints about the
+    // line.
     SetConstantSeries(&genes, 41, 0.1);
     SetConstantSeries(&genes, 46, n % 2 ? 0.9 : 0.1);
     const Model m = CompileOrDie(Morph3dSpecies(), genes);
@@ -126,7 +133,8 @@ TEST(Physics3dTest, AStraightFigureEvaluatesWithoutAbsurdSpin) {
       ASSERT_TRUE(IsFinite(s)) << "genome " << n << " step " << k;
       fastest = std::max(fastest, TurnAngle(before, s.q) / m.dt);
     }
-    EXPECT_LT(fastest, 100.0) << "genome " << n << " spun at " << fastest << " rad/s";
+    EXPECT_LT(fastest, 100.0)
+        << "genome " << n << " spun at " << fastest << " rad/s";
   }
 }
 
@@ -136,7 +144,8 @@ TEST(Physics3dTest, InFlightTheCentreOfMassIsBallisticAndMomentumConstant) {
   SplitMix64 rng(23);
   for (int n = 0; n < 20; ++n) {
     const Phenotype p = RandomMorph3d(&rng);
-    const Model on = CompileOrDie(p, settings), off = CompileOrDie(JointsOff(p), settings);
+    const Model on = CompileOrDie(p, settings),
+                off = CompileOrDie(JointsOff(p), settings);
     State3 a = InitialState3(on), b = InitialState3(off);
     const Vec3 l0{0.2, -0.3, 0.4};
     for (State3* s : {&a, &b}) {
@@ -155,14 +164,14 @@ TEST(Physics3dTest, InFlightTheCentreOfMassIsBallisticAndMomentumConstant) {
       ASSERT_NEAR(a.L.x, l0.x, 1e-12);
       ASSERT_NEAR(a.L.y, l0.y, 1e-12);
       ASSERT_NEAR(a.L.z, l0.z, 1e-12);
-      ASSERT_NEAR(a.q.w * a.q.w + a.q.x * a.q.x + a.q.y * a.q.y + a.q.z * a.q.z, 1.0,
-                  1e-14);
+      ASSERT_NEAR(a.q.w * a.q.w + a.q.x * a.q.x + a.q.y * a.q.y + a.q.z * a.q.z,
+                  1.0, 1e-14);
     }
   }
 }
 
-// The midpoint rotation keeps a freely tumbling rigid figure's energy (a first-order
-// update gains over 20 % in 10 s).
+// The midpoint rotation keeps a freely tumbling rigid figure's energy (a
+// first-order update gains over 20 % in 10 s).
 TEST(Physics3dTest, AFreelyTumblingFigureKeepsItsEnergy) {
   Settings settings;
   settings.gravity = 0;
@@ -213,7 +222,8 @@ TEST(Physics3dTest, AFigureWithEveryJointOffComesToRest) {
       for (int i = 0; i < m.node_count; ++i) {
         Vec3& ref = at_nine_seconds[static_cast<size_t>(i)];
         if (k == m.step_count - 120) ref = NodePosition(s, i);
-        if (k > m.step_count - 120) moved = std::max(moved, Length(NodePosition(s, i) - ref));
+        if (k > m.step_count - 120)
+          moved = std::max(moved, Length(NodePosition(s, i) - ref));
       }
     }
     EXPECT_LE(moved, 0.01) << "figure " << n;

@@ -6,8 +6,8 @@
 namespace evo::sim {
 namespace {
 
-using ::testing::ElementsAre;
 using ::testing::DoubleEq;
+using ::testing::ElementsAre;
 
 TEST(DecodeIntTest, FloorsAndCapsAtTheTop) {
   EXPECT_EQ(DecodeInt(0.0, 8), 0);
@@ -21,16 +21,19 @@ TEST(DecodeIntTest, FloorsAndCapsAtTheTop) {
 
 // Step 0: every joint gets the same value, low + (start / size)(high - low).
 TEST(SeriesTest, StepZeroIsSynchrony) {
-  // size = 1 + int(0.5, 8) = 5; start = int(0.4, 5) = 2; step = int(0.1, 5) = 0.
+  // size = 1 + int(0.5, 8) = 5; start = int(0.4, 5) = 2; step = int(0.1, 5) =
+  // 0.
   const auto v = GenerateSeries(SeriesGenes{0.5, 0.4, 0.1, 0.25, 0.75}, 4);
   // 0.25 + (2/5) * 0.5 = 0.45
   EXPECT_THAT(v, ElementsAre(DoubleEq(0.45), DoubleEq(0.45), DoubleEq(0.45),
                              DoubleEq(0.45)));
 }
 
-// Step 1 over period 8: a travelling wave that wraps; the first joint is start + step.
+// Step 1 over period 8: a travelling wave that wraps; the first joint is start
+// + step.
 TEST(SeriesTest, StepOneIsAWave) {
-  // size = 1 + int(0.99, 8) = 8; start = int(0.0, 8) = 0; step = int(0.13, 8) = 1.
+  // size = 1 + int(0.99, 8) = 8; start = int(0.0, 8) = 0; step = int(0.13, 8)
+  // = 1.
   const auto v = GenerateSeries(SeriesGenes{0.99, 0.0, 0.13, 0.0, 1.0}, 10);
   EXPECT_THAT(v, ElementsAre(0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 0.0,
                              0.125, 0.25));
@@ -38,7 +41,8 @@ TEST(SeriesTest, StepOneIsAWave) {
 
 // Period 2, step 1: alternation.
 TEST(SeriesTest, PeriodTwoStepOneAlternates) {
-  // size = 1 + int(0.125, 8) = 2; start = int(0.0, 2) = 0; step = int(0.5, 2) = 1.
+  // size = 1 + int(0.125, 8) = 2; start = int(0.0, 2) = 0; step = int(0.5, 2)
+  // = 1.
   const auto v = GenerateSeries(SeriesGenes{0.125, 0.0, 0.5, 0.2, 0.6}, 5);
   EXPECT_THAT(v, ElementsAre(DoubleEq(0.4), DoubleEq(0.2), DoubleEq(0.4),
                              DoubleEq(0.2), DoubleEq(0.4)));
@@ -46,7 +50,8 @@ TEST(SeriesTest, PeriodTwoStepOneAlternates) {
 
 // Period 5, step 2, start 3: an irregular polyrhythm 0, 2, 4, 1, 3, 0, ...
 TEST(SeriesTest, LargerStepsGivePolyrhythms) {
-  // size = 1 + int(0.5, 8) = 5; start = int(0.7, 5) = 3; step = int(0.5, 5) = 2.
+  // size = 1 + int(0.5, 8) = 5; start = int(0.7, 5) = 3; step = int(0.5, 5)
+  // = 2.
   const auto v = GenerateSeries(SeriesGenes{0.5, 0.7, 0.5, 0.0, 1.0}, 6);
   EXPECT_THAT(v, ElementsAre(0.0, 0.4, 0.8, 0.2, 0.6, 0.0));
 }
@@ -67,7 +72,8 @@ TEST(SeriesTest, HighBelowLowRunsDownwards) {
 
 TEST(SeriesTest, CountZeroIsEmptyAndTheTopGeneIsAllowed) {
   EXPECT_TRUE(GenerateSeries(SeriesGenes{1, 1, 1, 1, 1}, 0).empty());
-  // size = 8 (int(1.0, 8) = 7), start = 7, step = 7: 14 mod 8 = 6, 13 mod 8 = 5.
+  // size = 8 (int(1.0, 8) = 7), start = 7, step = 7: 14 mod 8 = 6, 13 mod 8
+  // = 5.
   const auto v = GenerateSeries(SeriesGenes{1, 1, 1, 0, 1}, 2);
   EXPECT_THAT(v, ElementsAre(0.75, 0.625));
 }

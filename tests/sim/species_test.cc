@@ -65,15 +65,16 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 INSTANTIATE_TEST_SUITE_P(
     AllKinds, InvalidGenomeTest,
-    ::testing::Values(BadGenome{"Empty", 0, -1, 0, "genes has 0 values"},
-                      BadGenome{"Short", 16, -1, 0, "genes has 16 values"},
-                      BadGenome{"Long", 53, -1, 0, "genes has 53 values"},
-                      BadGenome{"NaN", -1, 5, kNaN, "genes[5] is nan"},
-                      BadGenome{"PlusInf", -1, 3, kInf, "genes[3] is inf"},
-                      BadGenome{"MinusInf", -1, 0, -kInf, "genes[0] is -inf"},
-                      BadGenome{"Negative", -1, 7, -0.001, "genes[7] is -0.001"},
-                      BadGenome{"AboveOne", -1, 16, 1.0000001, "genes[16] is 1"},
-                      BadGenome{"Huge", -1, 2, 1e300, "genes[2] is 1e+300"}),
+    ::testing::Values(
+        BadGenome{"Empty", 0, -1, 0, "genes has 0 values"},
+        BadGenome{"Short", 16, -1, 0, "genes has 16 values"},
+        BadGenome{"Long", 53, -1, 0, "genes has 53 values"},
+        BadGenome{"NaN", -1, 5, kNaN, "genes[5] is nan"},
+        BadGenome{"PlusInf", -1, 3, kInf, "genes[3] is inf"},
+        BadGenome{"MinusInf", -1, 0, -kInf, "genes[0] is -inf"},
+        BadGenome{"Negative", -1, 7, -0.001, "genes[7] is -0.001"},
+        BadGenome{"AboveOne", -1, 16, 1.0000001, "genes[16] is 1"},
+        BadGenome{"Huge", -1, 2, 1e300, "genes[2] is 1e+300"}),
     [](const ::testing::TestParamInfo<BadGenome>& info) {
       return std::string(info.param.label);
     });
@@ -111,8 +112,8 @@ TEST(Walker2dTest, IsAFiveLimbChainOfTwentyCentimetreLimbs) {
   EXPECT_TRUE(p.motor.yaw.empty());
 }
 
-// A length-series value v with 0.1 + v * 0.3 == 0.2 exactly, found among the doubles
-// next to 1/3.
+// A length-series value v with 0.1 + v * 0.3 == 0.2 exactly, found among the
+// doubles next to 1/3.
 double ValueGivingTwentyCentimetres() {
   double v = 1.0 / 3.0;
   for (int i = 0; i < 64; ++i) v = std::nextafter(v, 0.0);
@@ -123,9 +124,9 @@ double ValueGivingTwentyCentimetres() {
   return 1.0 / 3.0;
 }
 
-// MODEL.md 3.2: walker2d's shape is the morph2d body with n = 5, chain parents and
-// 0.2 m limbs. A morph2d genome built to match gives the same phenotype, bit for bit,
-// and therefore the same trace hash.
+// MODEL.md 3.2: walker2d's shape is the morph2d body with n = 5, chain parents
+// and 0.2 m limbs. A morph2d genome built to match gives the same phenotype,
+// bit for bit, and therefore the same trace hash.
 TEST(Walker2dTest, EqualsTheMatchingMorph2d) {
   const double amplitude = 0.3, phase = 0.7, on = 0.8, rate = 0.35;
   std::vector<double> walker(17);
@@ -138,7 +139,8 @@ TEST(Walker2dTest, EqualsTheMatchingMorph2d) {
   walker[16] = rate;
   std::vector<double> morph(32);
   morph[0] = 3.5 / 11.0;  // n = 2 + int(g, 11) = 5
-  testing::SetConstantSeries(&morph, 1, 0.9);  // p_k = min(k, floor(0.9 (k+1))) = k
+  testing::SetConstantSeries(&morph, 1,
+                             0.9);  // p_k = min(k, floor(0.9 (k+1))) = k
   testing::SetConstantSeries(&morph, 6, ValueGivingTwentyCentimetres());
   testing::SetConstantSeries(&morph, 11, 0.5);  // rest -150 + 300 * 0.5 = 0 deg
   testing::SetConstantSeries(&morph, 16, amplitude);
@@ -171,7 +173,8 @@ TEST(Morph2dTest, DecodesLimbCountParentsLengthsAndMotors) {
   g[0] = 1.0;  // n = 2 + int(1.0, 11) = 12
   // Parent series: period 1, value 0 -> every limb hangs from node 0.
   testing::SetConstantSeries(&g, 1, 0.0);
-  // Length series: period 8, start 0, step 1, low 0, high 1: v_j = (j mod 8) / 8.
+  // Length series: period 8, start 0, step 1, low 0, high 1: v_j = (j mod 8)
+  // / 8.
   g[6] = 1.0;
   g[7] = 0.0;
   g[8] = 0.13;
@@ -184,9 +187,11 @@ TEST(Morph2dTest, DecodesLimbCountParentsLengthsAndMotors) {
   g[31] = 0.0;                               // 0.25 Hz
   const Phenotype p = *Express("morph2d", g);
   ASSERT_EQ(p.body.limb_count(), 12);
-  for (int k = 0; k < 12; ++k) EXPECT_EQ(p.body.parent[static_cast<size_t>(k)], 0);
+  for (int k = 0; k < 12; ++k)
+    EXPECT_EQ(p.body.parent[static_cast<size_t>(k)], 0);
   for (int k = 1; k < 12; ++k) {
-    EXPECT_DOUBLE_EQ(p.body.length[static_cast<size_t>(k)], 0.1 + 0.3 * (k % 8) / 8.0);
+    EXPECT_DOUBLE_EQ(p.body.length[static_cast<size_t>(k)],
+                     0.1 + 0.3 * (k % 8) / 8.0);
     const Motor& m = p.motor.pitch[static_cast<size_t>(k)];
     EXPECT_DOUBLE_EQ(m.rest, 150 * kDegToRad);
     EXPECT_DOUBLE_EQ(m.amplitude, kPi / 2);

@@ -1,5 +1,5 @@
-// Helpers shared by the simulation tests: reproducible random genomes and runners
-// that expose every step.
+// Helpers shared by the simulation tests: reproducible random genomes and
+// runners that expose every step.
 #ifndef EVO_TESTS_SIM_TEST_UTIL_H_
 #define EVO_TESTS_SIM_TEST_UTIL_H_
 
@@ -13,7 +13,8 @@
 
 namespace evo::sim::testing {
 
-// SplitMix64 (Steele, Lea, Flood 2014): a tiny reproducible generator for test data.
+// SplitMix64 (Steele, Lea, Flood 2014): a tiny reproducible generator for test
+// data.
 class SplitMix64 {
  public:
   explicit SplitMix64(uint64_t seed) : state_(seed) {}
@@ -30,13 +31,15 @@ class SplitMix64 {
   uint64_t state_;
 };
 
-inline std::vector<double> RandomGenes(const Species& species, SplitMix64* rng) {
+inline std::vector<double> RandomGenes(const Species& species,
+                                       SplitMix64* rng) {
   std::vector<double> genes(static_cast<size_t>(species.gene_count));
   for (double& g : genes) g = rng->Uniform();
   return genes;
 }
 
-// Sets the five genes of the series starting at `first` so that every value is v.
+// Sets the five genes of the series starting at `first` so that every value is
+// v.
 inline void SetConstantSeries(std::vector<double>* genes, int first, double v) {
   (*genes)[static_cast<size_t>(first)] = 0.0;      // period 1
   (*genes)[static_cast<size_t>(first + 1)] = 0.0;  // start
@@ -45,7 +48,8 @@ inline void SetConstantSeries(std::vector<double>* genes, int first, double v) {
   (*genes)[static_cast<size_t>(first + 4)] = v;    // high
 }
 
-inline Model CompileOrDie(const Species& species, const std::vector<double>& genes,
+inline Model CompileOrDie(const Species& species,
+                          const std::vector<double>& genes,
                           const Settings& settings = {}) {
   absl::StatusOr<Phenotype> p = Express(species.name, genes);
   EXPECT_TRUE(p.ok()) << p.status();
@@ -54,7 +58,8 @@ inline Model CompileOrDie(const Species& species, const std::vector<double>& gen
   return *m;
 }
 
-inline Model CompileOrDie(const Phenotype& phenotype, const Settings& settings = {}) {
+inline Model CompileOrDie(const Phenotype& phenotype,
+                          const Settings& settings = {}) {
   absl::StatusOr<Model> m = Compile(phenotype, settings);
   EXPECT_TRUE(m.ok()) << m.status();
   return *m;
