@@ -12,6 +12,10 @@ endif()
 find_package(absl CONFIG REQUIRED)
 find_package(GTest CONFIG REQUIRED)
 find_package(benchmark CONFIG REQUIRED)
+find_package(Protobuf REQUIRED)   # module mode on Debian
+find_package(gRPC CONFIG REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(Threads REQUIRED)
 
 enable_testing()
 
@@ -27,5 +31,6 @@ endfunction()
 # MODEL.md section 5.
 set(EVO_DETERMINISTIC_FP_FLAGS -ffp-contract=off -fno-fast-math -fno-math-errno)
 
+add_subdirectory(proto)
 add_subdirectory(server)
 add_subdirectory(tests)

@@ -1,4 +1,8 @@
+# Layers, each depending only on those before it:
+#   sim <- evolution <- storage <- service <- main (evod)
 add_subdirectory(sim)
+add_subdirectory(evolution)
+add_subdirectory(storage)
 
 # evo-sim: evaluates one genome in-process, without a server (diagnostics, demos).
 add_executable(evo-sim tools/evo_sim.cc)

@@ -10,4 +10,6 @@ function(evo_test name)
 endfunction()
 
 add_subdirectory(sim)
+add_subdirectory(evolution)
+add_subdirectory(storage)
 add_subdirectory(bench)

@@ -1,0 +1,186 @@
+// The durable store of populations and genomes. An interface, so that a PostgreSQL
+// store can sit beside the SQLite one (sqlite_store.h); the service layer sees only
+// this header.
+//
+// Every method is thread-safe. Writes are durable when they return OK: the data is
+// committed (SQLite: WAL, one writer thread batching concurrent writes into one
+// transaction) and survives a kill -9 of the process. Reads see every write that
+// returned before the read started.
+//
+// Errors: NOT_FOUND naming the missing thing ("population 7 does not exist"),
+// FAILED_PRECONDITION when the state forbids a write, INTERNAL for database failures.
+#ifndef EVO_SERVER_STORAGE_STORE_H_
+#define EVO_SERVER_STORAGE_STORE_H_
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "server/evolution/breeding.h"
+#include "server/sim/settings.h"
+
+namespace evo::storage {
+
+// Which evaluation metric is a population's fitness.
+enum class FitnessMetric { kDisplacement = 0, kDistance = 1, kHeadHeight = 2 };
+
+enum class GenomeState { kPending = 0, kRunning = 1, kDone = 2, kFailed = 3 };
+
+struct PopulationRecord {
+  int64_t id = 0;  // assigned by the store, >= 1, never reused
+  std::string display_name;
+  std::string species;
+  int size = 0;  // genomes bred per generation
+  uint64_t seed = 0;
+  sim::Settings settings;               // every field stored bit-exact
+  evolution::BreedingSettings breeding;  // every field stored bit-exact
+  FitnessMetric fitness = FitnessMetric::kDisplacement;
+  int64_t generation = 0;         // newest generation that exists
+  int64_t target_generation = 0;  // Evolve's goal; == generation when idle
+  int64_t create_time_ms = 0;     // Unix ms, assigned by the store
+};
+
+// A genome to insert. The store assigns id and create time; state starts kPending.
+struct NewGenome {
+  int64_t generation = 0;
+  int index = 0;  // position within its generation (the breeding child index)
+  std::vector<double> genes;
+  evolution::Origin origin = evolution::Origin::kRandom;
+  std::vector<int64_t> parents;  // genome ids, in order
+  uint64_t seed = 0;
+  std::string creator;  // user name, or "" for the server
+};
+
+struct GenomeRecord {
+  int64_t id = 0;
+  int64_t population_id = 0;
+  int64_t generation = 0;
+  int index = 0;
+  std::vector<double> genes;  // bit-exact
+  evolution::Origin origin = evolution::Origin::kRandom;
+  std::vector<int64_t> parents;
+  uint64_t seed = 0;
+  std::string creator;
+  GenomeState state = GenomeState::kPending;
+  // Set when state == kDone.
+  double fitness = 0;
+  double displacement = 0;
+  double distance = 0;
+  double head_height = 0;
+  uint64_t trace_hash = 0;
+  // Set when state == kFailed.
+  std::string error;
+  int64_t create_time_ms = 0;
+};
+
+// The result of evaluating one genome, as the workers report it.
+struct EvaluationOutcome {
+  int64_t genome_id = 0;
+  bool ok = false;  // false: failed, with `error`
+  double fitness = 0;
+  double displacement = 0;
+  double distance = 0;
+  double head_height = 0;
+  uint64_t trace_hash = 0;
+  std::string error;
+};
+
+struct GenerationSummary {
+  int64_t generation = 0;
+  int64_t members = 0;
+  int64_t done = 0;
+  int64_t failed = 0;
+  int64_t unfinished = 0;  // pending or running
+  // Over the done members; 0 / 0 / 0 when none is done.
+  double best_fitness = 0;
+  double mean_fitness = 0;
+  int64_t best_genome_id = 0;  // lowest id among the best
+};
+
+enum class GenomeOrder {
+  kById = 0,            // id ascending
+  kByFitnessDesc = 1,  // done genomes only: fitness descending, then id ascending
+};
+
+struct GenomeQuery {
+  int64_t population_id = 0;
+  std::optional<int64_t> generation;
+  std::optional<GenomeState> state;
+  GenomeOrder order = GenomeOrder::kById;
+  // Keyset paging. kById: only ids > after_id (also "since id" following).
+  int64_t after_id = 0;
+  // kByFitnessDesc: only rows strictly after (after_fitness, after_id) in the order.
+  std::optional<double> after_fitness;
+  int limit = 100;  // [1, 1000]
+};
+
+class Store {
+ public:
+  virtual ~Store() = default;
+
+  // Creates the population (id and create time assigned) and its generation 0 in one
+  // transaction. generation / target_generation are stored as given (normally 0).
+  virtual absl::StatusOr<PopulationRecord> CreatePopulation(
+      const PopulationRecord& population,
+      const std::vector<NewGenome>& generation0) = 0;
+  virtual absl::StatusOr<PopulationRecord> GetPopulation(int64_t id) = 0;
+  // Populations with id > after_id, by id, at most `limit`.
+  virtual absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
+      int64_t after_id, int limit) = 0;
+  // Deletes the population and all its genomes.
+  virtual absl::Status DeletePopulation(int64_t id) = 0;
+
+  // Atomically: target = max(target, generation) + generations. Returns the record.
+  virtual absl::StatusOr<PopulationRecord> AddTargetGenerations(
+      int64_t id, int64_t generations) = 0;
+  // Atomically: target = generation (evolution stops at this generation boundary).
+  virtual absl::StatusOr<PopulationRecord> CancelEvolution(int64_t id) = 0;
+
+  // Inserts genomes into the population's current (newest) generation; each
+  // NewGenome's `generation` is ignored and its `index` is assigned after the
+  // generation's existing members. Returns them, in order.
+  virtual absl::StatusOr<std::vector<GenomeRecord>> AddGenomes(
+      int64_t population_id, const std::vector<NewGenome>& genomes) = 0;
+  virtual absl::StatusOr<GenomeRecord> GetGenome(int64_t id) = 0;
+  virtual absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
+      const GenomeQuery& query) = 0;
+  virtual absl::StatusOr<GenerationSummary> SummarizeGeneration(
+      int64_t population_id, int64_t generation) = 0;
+
+  // Every genome still pending or running (after a restart: to be run again), by id.
+  virtual absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() = 0;
+  virtual absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) = 0;
+  // Stores results (state kDone or kFailed). Outcomes for genomes that no longer
+  // exist (population deleted) are ignored.
+  virtual absl::Status RecordOutcomes(
+      const std::vector<EvaluationOutcome>& outcomes) = 0;
+
+  // Breeds the next generation in one read-then-write transaction (BEGIN IMMEDIATE
+  // in SQLite): if the population's generation is `from_generation`, its target is
+  // beyond it and none of that generation's genomes is unfinished, calls `breed`
+  // with the population and that generation's done genomes (by id), inserts what it
+  // returns as generation from_generation + 1 (pending), advances the population's
+  // generation and returns the new genomes. Otherwise changes nothing and returns an
+  // empty vector. An error from `breed` aborts the transaction and is returned.
+  using Breeder = std::function<absl::StatusOr<std::vector<NewGenome>>(
+      const PopulationRecord& population, const std::vector<GenomeRecord>& done)>;
+  virtual absl::StatusOr<std::vector<GenomeRecord>> AdvanceGeneration(
+      int64_t population_id, int64_t from_generation, const Breeder& breed) = 0;
+
+  // Ancestors of a genome, breadth first, up to `depth` generations back (the genome
+  // itself excluded), each once.
+  virtual absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
+                                                                  int depth) = 0;
+
+  virtual absl::StatusOr<int64_t> CountUnfinished() = 0;
+  virtual absl::StatusOr<int64_t> DatabaseSizeBytes() = 0;
+};
+
+}  // namespace evo::storage
+
+#endif  // EVO_SERVER_STORAGE_STORE_H_
