@@ -1,0 +1,71 @@
+// Motion traces as animated SVG: one figure (RenderTraceSvg), or a grid of up
+// to 12 figures (RenderGrid, for `evo population show --svg`). The files open
+// in any browser; the animation is SMIL, so no script is needed.
+//
+// Drawing: the ground (y = 0) as a grey line with a tick every metre, each
+// limb as a round-capped line, the head (node 0) as a small circle. Each
+// limb's x1/y1/x2/y2 and the head's cx/cy get an <animate> with one value per
+// frame (calcMode linear, implicit evenly spaced keyTimes, dur the trace's
+// length: last time minus first, repeatCount indefinite).
+//
+// Coordinates: SVG user units are metres. 2D traces: x to the right, y up
+// (flipped, since SVG's y points down). 3D traces: the side view, x to the
+// right and z up (y, the depth, is dropped). The viewBox fits every node of
+// every frame plus the ground, with a margin, so the whole walk stays in view.
+//
+// The output is deterministic (the same trace gives the same bytes) and
+// numbers have at most 4 decimals (0.1 mm), which keeps files small: a 10 s,
+// 30 frames/s walker2d trace is about 60 KB.
+#ifndef EVO_CLIENT_SVG_H_
+#define EVO_CLIENT_SVG_H_
+
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "absl/types/span.h"
+#include "evo/v1/evo.pb.h"
+
+namespace evo::client {
+
+// The most figures RenderGrid draws: 4 columns by 3 rows.
+inline constexpr int kGridColumns = 4;
+inline constexpr int kGridMaxFigures = 12;
+
+// OK when `motion` can be drawn: dims 2 or 3, at least one node and one
+// frame, (node_count + 1) * dims finite coordinates per frame, limbs between
+// existing nodes. INVALID_ARGUMENT otherwise.
+absl::Status ValidateMotion(const v1::MotionTrace& motion);
+
+// One figure. `genome` names it (e.g. "genomes/12", or any text such as
+// "walker2d (not stored)"); the title and the caption below the ground show it
+// and `displacement` (metres).
+absl::StatusOr<std::string> RenderTraceSvg(const v1::MotionTrace& motion,
+                                           absl::string_view genome,
+                                           double displacement);
+
+struct GridFigure {
+  v1::MotionTrace motion;
+  std::string genome;  // label, e.g. "genomes/12"
+  double fitness = 0;
+};
+
+// Up to kGridMaxFigures figures, left to right and top to bottom, kGridColumns
+// to a row (fewer rows when there are fewer figures). Each figure has its own
+// cell, viewBox and animation, with its genome name and fitness under it.
+// `title` heads the picture. INVALID_ARGUMENT for no figures, too many, or a
+// figure that fails ValidateMotion.
+absl::StatusOr<std::string> RenderGrid(absl::Span<const GridFigure> figures,
+                                       absl::string_view title);
+
+// `value` with at most `decimals` decimals and no trailing zeros ("1.5",
+// "-0.25", "3"; never "-0"). Exposed for tests.
+std::string FormatNumber(double value, int decimals = 4);
+
+// `text` with &, <, >, " and ' escaped for XML text and attribute values.
+std::string XmlEscape(absl::string_view text);
+
+}  // namespace evo::client
+
+#endif  // EVO_CLIENT_SVG_H_

@@ -1,0 +1,356 @@
+// EvoClient against an in-process fake of the Evo service on a loopback port:
+// status conversion, deadlines, stream callbacks and cancellation, paging,
+// trace assembly. (Tests against the real evod are the service's.)
+#include "client/evo_client.h"
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/time.h"
+#include "client/status_conversion.h"
+#include "gmock/gmock.h"
+#include "grpcpp/security/server_credentials.h"
+#include "grpcpp/server.h"
+#include "grpcpp/server_builder.h"
+#include "gtest/gtest.h"
+
+namespace evo::client {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+
+// Answers just enough of the API to exercise the client.
+class FakeEvo final : public v1::Evo::Service {
+ public:
+  std::atomic<int> watch_writes{0};
+  std::string last_authorization;
+
+  grpc::Status Evaluate(grpc::ServerContext* context,
+                        const v1::EvaluateRequest* request,
+                        v1::EvaluateResponse* response) override {
+    auto auth = context->client_metadata().find("authorization");
+    if (auth != context->client_metadata().end()) {
+      last_authorization =
+          std::string(auth->second.data(), auth->second.size());
+    }
+    if (request->species().empty()) {
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "species: empty");
+    }
+    double sum = 0;
+    for (double g : request->genes()) sum += g;
+    response->set_tag(request->tag());
+    response->mutable_metrics()->set_displacement(sum);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status BatchEvaluate(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>*
+          stream) override {
+    v1::EvaluateRequest request;
+    while (stream->Read(&request)) {
+      v1::EvaluateResponse response;
+      Evaluate(context, &request, &response);
+      if (request.species().empty()) {
+        response.set_tag(request.tag());
+        response.set_error_code(3);
+      }
+      if (!stream->Write(response)) break;
+    }
+    return grpc::Status::OK;
+  }
+
+  grpc::Status GetPopulation(grpc::ServerContext*,
+                             const v1::GetPopulationRequest* request,
+                             v1::Population*) override {
+    return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                        absl::StrCat("name: no population ", request->name()));
+  }
+
+  // Ten genomes, three per page.
+  grpc::Status ListGenomes(grpc::ServerContext*,
+                           const v1::ListGenomesRequest* request,
+                           v1::ListGenomesResponse* response) override {
+    int first = 1;
+    if (!request->page_token().empty())
+      first = std::stoi(request->page_token());
+    for (int id = first; id < first + 3 && id <= 10; ++id) {
+      response->add_genomes()->set_name(GenomeName(id));
+    }
+    if (first + 3 <= 10)
+      response->set_next_page_token(std::to_string(first + 3));
+    return grpc::Status::OK;
+  }
+
+  // One progress message per generation, 1 .. generations.
+  grpc::Status Evolve(
+      grpc::ServerContext*, const v1::EvolveRequest* request,
+      grpc::ServerWriter<v1::EvolutionProgress>* writer) override {
+    for (int g = 1; g <= request->generations(); ++g) {
+      v1::EvolutionProgress progress;
+      progress.set_population(request->population());
+      progress.set_generation(g);
+      progress.set_target_generation(request->generations());
+      if (!writer->Write(progress)) break;
+    }
+    return grpc::Status::OK;
+  }
+
+  // Never ends by itself: one message every 10 ms until cancelled.
+  grpc::Status WatchEvolution(
+      grpc::ServerContext* context, const v1::WatchEvolutionRequest* request,
+      grpc::ServerWriter<v1::EvolutionProgress>* writer) override {
+    while (!context->IsCancelled()) {
+      v1::EvolutionProgress progress;
+      progress.set_population(request->population());
+      if (!writer->Write(progress)) break;
+      ++watch_writes;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return grpc::Status::CANCELLED;
+  }
+
+  // A 2D trace of 2 nodes and 25 frames, 10 frames per chunk; genome "bad"
+  // skips a chunk.
+  grpc::Status GetTrace(grpc::ServerContext*,
+                        const v1::GetTraceRequest* request,
+                        grpc::ServerWriter<v1::TraceChunk>* writer) override {
+    constexpr int kFrames = 25;
+    v1::TraceChunk chunk;
+    v1::TraceHeader* header = chunk.mutable_header();
+    header->set_genome(request->genome());
+    header->set_dims(2);
+    header->set_node_count(2);
+    header->add_limbs()->set_to_node(1);
+    header->set_frame_rate(30);
+    header->set_frame_count(kFrames);
+    writer->Write(chunk);
+    for (int first = 0; first < kFrames; first += 10) {
+      if (request->genome() == "bad" && first == 10) continue;
+      v1::TraceChunk frames;
+      frames.mutable_frames()->set_first_frame(first);
+      for (int f = first; f < std::min(first + 10, kFrames); ++f) {
+        frames.mutable_frames()->add_times(f / 30.0);
+        for (int i = 0; i < 6; ++i)
+          frames.mutable_frames()->add_positions(f + i);
+      }
+      writer->Write(frames);
+    }
+    return grpc::Status::OK;
+  }
+};
+
+class EvoClientTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    grpc::ServerBuilder builder;
+    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(),
+                             &port_);
+    builder.RegisterService(&service_);
+    server_ = builder.BuildAndStart();
+    ASSERT_NE(server_, nullptr);
+    ASSERT_GT(port_, 0);
+    ChannelOptions options;
+    options.connect_timeout = absl::Seconds(10);
+    options.bearer_token = "secret";
+    absl::StatusOr<std::unique_ptr<EvoClient>> client =
+        EvoClient::Connect(absl::StrCat("127.0.0.1:", port_), options);
+    ASSERT_TRUE(client.ok()) << client.status();
+    client_ = std::move(*client);
+  }
+
+  void TearDown() override {
+    client_.reset();
+    if (server_ != nullptr) server_->Shutdown();
+  }
+
+  FakeEvo service_;
+  int port_ = 0;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<EvoClient> client_;
+};
+
+TEST_F(EvoClientTest, UnaryCallReturnsTheResponse) {
+  v1::EvaluateRequest request;
+  request.set_species("walker2d");
+  request.add_genes(0.25);
+  request.add_genes(0.5);
+  request.set_tag(7);
+  absl::StatusOr<v1::EvaluateResponse> response = client_->Evaluate(request);
+  ASSERT_TRUE(response.ok()) << response.status();
+  EXPECT_EQ(response->tag(), 7u);
+  EXPECT_DOUBLE_EQ(response->metrics().displacement(), 0.75);
+  EXPECT_EQ(service_.last_authorization, "Bearer secret");
+}
+
+TEST_F(EvoClientTest, ErrorsKeepCodeAndMessage) {
+  absl::StatusOr<v1::EvaluateResponse> bad =
+      client_->Evaluate(v1::EvaluateRequest());
+  EXPECT_EQ(bad.status(), absl::InvalidArgumentError("species: empty"));
+  v1::GetPopulationRequest get;
+  get.set_name("populations/9");
+  EXPECT_EQ(client_->GetPopulation(get).status(),
+            absl::NotFoundError("name: no population populations/9"));
+  // Not implemented by the fake: gRPC's own UNIMPLEMENTED.
+  EXPECT_EQ(client_->GetServerStatus().status().code(),
+            absl::StatusCode::kUnimplemented);
+}
+
+TEST_F(EvoClientTest, StreamCallsTheCallbackPerMessage) {
+  v1::EvolveRequest request;
+  request.set_population("populations/1");
+  request.set_generations(5);
+  std::vector<int64_t> generations;
+  absl::Status status =
+      client_->Evolve(request, [&](const v1::EvolutionProgress& progress) {
+        generations.push_back(progress.generation());
+        return true;
+      });
+  ASSERT_TRUE(status.ok()) << status;
+  EXPECT_THAT(generations, ElementsAre(1, 2, 3, 4, 5));
+}
+
+TEST_F(EvoClientTest, CallbackReturningFalseStopsTheStreamWithOk) {
+  v1::WatchEvolutionRequest request;
+  request.set_population("populations/1");
+  int seen = 0;
+  absl::Status status = client_->WatchEvolution(
+      request, [&](const v1::EvolutionProgress&) { return ++seen < 3; });
+  EXPECT_TRUE(status.ok()) << status;
+  EXPECT_EQ(seen, 3);
+}
+
+TEST_F(EvoClientTest, DeadlineEndsAStream) {
+  CallOptions options;
+  options.timeout = absl::Milliseconds(200);
+  absl::Status status = client_->WatchEvolution(
+      v1::WatchEvolutionRequest(),
+      [](const v1::EvolutionProgress&) { return true; }, options);
+  EXPECT_EQ(status.code(), absl::StatusCode::kDeadlineExceeded) << status;
+}
+
+TEST_F(EvoClientTest, CancellerStopsAStreamFromAnotherThread) {
+  CallCanceller canceller;
+  CallOptions options;
+  options.canceller = &canceller;
+  std::thread cancel([&] {
+    while (service_.watch_writes < 3) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    canceller.Cancel();
+  });
+  absl::Status status = client_->WatchEvolution(
+      v1::WatchEvolutionRequest(),
+      [](const v1::EvolutionProgress&) { return true; }, options);
+  cancel.join();
+  EXPECT_EQ(status.code(), absl::StatusCode::kCancelled) << status;
+  EXPECT_THAT(std::string(status.message()), HasSubstr("by the client"));
+  // Later calls with a fired canceller fail at once.
+  EXPECT_EQ(client_->Evaluate(v1::EvaluateRequest(), options).status().code(),
+            absl::StatusCode::kCancelled);
+}
+
+TEST_F(EvoClientTest, ListAllGenomesFollowsPageTokens) {
+  v1::ListGenomesRequest request;
+  request.set_population("populations/1");
+  absl::StatusOr<std::vector<v1::Genome>> genomes =
+      client_->ListAllGenomes(request);
+  ASSERT_TRUE(genomes.ok()) << genomes.status();
+  ASSERT_EQ(genomes->size(), 10u);
+  EXPECT_EQ(genomes->front().name(), "genomes/1");
+  EXPECT_EQ(genomes->back().name(), "genomes/10");
+}
+
+TEST_F(EvoClientTest, FetchTraceAssemblesTheChunks) {
+  v1::GetTraceRequest request;
+  request.set_genome("genomes/3");
+  absl::StatusOr<Trace> trace = client_->FetchTrace(request);
+  ASSERT_TRUE(trace.ok()) << trace.status();
+  EXPECT_EQ(trace->header.genome(), "genomes/3");
+  EXPECT_EQ(trace->motion.dims(), 2);
+  EXPECT_EQ(trace->motion.node_count(), 2);
+  EXPECT_EQ(trace->motion.limbs_size(), 1);
+  EXPECT_EQ(trace->motion.times_size(), 25);
+  EXPECT_EQ(trace->motion.positions_size(), 25 * 6);
+  EXPECT_EQ(trace->motion.positions(24 * 6), 24);
+}
+
+TEST_F(EvoClientTest, FetchTraceRejectsAGap) {
+  v1::GetTraceRequest request;
+  request.set_genome("bad");
+  absl::StatusOr<Trace> trace = client_->FetchTrace(request);
+  EXPECT_EQ(trace.status().code(), absl::StatusCode::kInternal);
+  EXPECT_THAT(std::string(trace.status().message()),
+              HasSubstr("malformed trace stream"));
+}
+
+TEST_F(EvoClientTest, BatchEvaluateAnswersInOrderWithoutDeadlock) {
+  // Enough traffic that writing everything before reading would fill the
+  // flow-control windows.
+  std::vector<v1::EvaluateRequest> requests(3000);
+  for (size_t i = 0; i < requests.size(); ++i) {
+    requests[i].set_species(i == 5 ? "" : "walker2d");
+    requests[i].set_tag(i);
+    for (int g = 0; g < 52; ++g) requests[i].add_genes(0.5);
+  }
+  absl::StatusOr<std::vector<v1::EvaluateResponse>> responses =
+      client_->BatchEvaluateAll(requests);
+  ASSERT_TRUE(responses.ok()) << responses.status();
+  ASSERT_EQ(responses->size(), requests.size());
+  for (size_t i = 0; i < requests.size(); ++i) {
+    EXPECT_EQ((*responses)[i].tag(), i);
+  }
+  EXPECT_EQ((*responses)[5].error_code(), 3);
+}
+
+TEST_F(EvoClientTest, BatchEvaluateCanStopEarly) {
+  std::vector<v1::EvaluateRequest> requests(100);
+  for (v1::EvaluateRequest& request : requests) request.set_species("walker2d");
+  int seen = 0;
+  absl::Status status = client_->BatchEvaluate(
+      requests, [&](const v1::EvaluateResponse&) { return ++seen < 10; });
+  EXPECT_TRUE(status.ok()) << status;
+  EXPECT_EQ(seen, 10);
+}
+
+TEST(EvoClientConnectTest, RejectsAnEmptyAddress) {
+  EXPECT_EQ(EvoClient::Connect("").status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(EvoClientConnectTest, UnreachableServerIsUnavailable) {
+  // Port 1 on loopback: nothing listens there.
+  ChannelOptions options;
+  options.connect_timeout = absl::Milliseconds(300);
+  EXPECT_EQ(EvoClient::Connect("127.0.0.1:1", options).status().code(),
+            absl::StatusCode::kUnavailable);
+  absl::StatusOr<std::unique_ptr<EvoClient>> lazy =
+      EvoClient::Connect("127.0.0.1:1");
+  ASSERT_TRUE(lazy.ok());
+  EXPECT_EQ((*lazy)->GetServerStatus().status().code(),
+            absl::StatusCode::kUnavailable);
+}
+
+TEST(StatusConversionTest, KeepsEveryCanonicalCode) {
+  for (int code = 0; code <= 16; ++code) {
+    const grpc::Status grpc_status(static_cast<grpc::StatusCode>(code), "m");
+    const absl::Status status = ToAbslStatus(grpc_status);
+    EXPECT_EQ(static_cast<int>(status.code()), code);
+    if (code != 0) {
+      EXPECT_EQ(status.message(), "m");
+    }
+    EXPECT_EQ(ToGrpcStatus(status).error_code(), grpc_status.error_code());
+  }
+  EXPECT_EQ(
+      ToAbslStatus(grpc::Status(static_cast<grpc::StatusCode>(99), "x")).code(),
+      absl::StatusCode::kUnknown);
+}
+
+}  // namespace
+}  // namespace evo::client

@@ -1,0 +1,282 @@
+#include "client/svg.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/string_view.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+
+namespace evo::client {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+// A walking chain: `nodes` nodes in a row along x, 0.2 m apart, moving 0.1 m
+// forward per frame and bobbing; y (2D) or z (3D) is up, 3D has a large depth
+// (y = 5) that the side view must ignore.
+v1::MotionTrace Walker(int dims, int nodes, int frames) {
+  v1::MotionTrace motion;
+  motion.set_dims(dims);
+  motion.set_node_count(nodes);
+  motion.set_frame_rate(30);
+  for (int n = 0; n + 1 < nodes; ++n) {
+    v1::Limb* limb = motion.add_limbs();
+    limb->set_from_node(n);
+    limb->set_to_node(n + 1);
+  }
+  for (int f = 0; f < frames; ++f) {
+    motion.add_times(f / 30.0);
+    for (int p = 0; p <= nodes; ++p) {  // the nodes, then the centre of mass
+      const double x = 0.1 * f + 0.2 * p;
+      const double up = 0.3 + 0.1 * std::sin(f + p);
+      motion.add_positions(x);
+      if (dims == 3) motion.add_positions(5.0);
+      motion.add_positions(up);
+    }
+  }
+  return motion;
+}
+
+// Element names in order of appearance: "svg", "/svg", "line/" (self-closed).
+// Fails the test on a malformed tag.
+std::vector<std::string> Tags(const std::string& svg) {
+  std::vector<std::string> tags;
+  size_t i = 0;
+  while ((i = svg.find('<', i)) != std::string::npos) {
+    const size_t end = svg.find('>', i);
+    EXPECT_NE(end, std::string::npos) << "unterminated tag at " << i;
+    if (end == std::string::npos) break;
+    const std::string tag = svg.substr(i + 1, end - i - 1);
+    i = end + 1;
+    if (tag.front() == '?') continue;  // <?xml ...?>
+    EXPECT_EQ(std::count(tag.begin(), tag.end(), '"') % 2, 0) << tag;
+    const size_t name_end = tag.find_first_of(" /", tag.front() == '/' ? 1 : 0);
+    std::string name = tag.substr(0, name_end);
+    if (tag.back() == '/') name += "/";
+    tags.push_back(name);
+  }
+  return tags;
+}
+
+// True when every element is closed in order.
+bool Balanced(const std::string& svg) {
+  std::vector<std::string> stack;
+  for (const std::string& tag : Tags(svg)) {
+    if (tag.back() == '/') continue;
+    if (tag.front() != '/') {
+      stack.push_back(tag);
+      continue;
+    }
+    if (stack.empty() || stack.back() != tag.substr(1)) return false;
+    stack.pop_back();
+  }
+  return stack.empty();
+}
+
+int Count(const std::string& text, const std::string& what) {
+  int count = 0;
+  for (size_t i = text.find(what); i != std::string::npos;
+       i = text.find(what, i + 1)) {
+    ++count;
+  }
+  return count;
+}
+
+// The value of the first `attribute="..."` at or after `from`.
+std::string Attribute(const std::string& svg, absl::string_view attribute,
+                      size_t from = 0) {
+  const std::string key = std::string(" ") + std::string(attribute) + "=\"";
+  const size_t start = svg.find(key, from);
+  if (start == std::string::npos) return "";
+  const size_t value = start + key.size();
+  return svg.substr(value, svg.find('"', value) - value);
+}
+
+std::vector<double> Numbers(absl::string_view text, char separator) {
+  std::vector<double> numbers;
+  for (absl::string_view part : absl::StrSplit(text, separator)) {
+    double v = 0;
+    EXPECT_TRUE(absl::SimpleAtod(part, &v)) << part;
+    numbers.push_back(v);
+  }
+  return numbers;
+}
+
+TEST(FormatNumberTest, AtMostFourDecimalsAndNoTrailingZeros) {
+  EXPECT_EQ(FormatNumber(1.5), "1.5");
+  EXPECT_EQ(FormatNumber(3.0), "3");
+  EXPECT_EQ(FormatNumber(2.718281828), "2.7183");
+  EXPECT_EQ(FormatNumber(-0.25), "-0.25");
+  EXPECT_EQ(FormatNumber(-0.00001), "0");
+  EXPECT_EQ(FormatNumber(1234.0), "1234");
+  EXPECT_EQ(FormatNumber(12.345678, 0), "12");
+}
+
+TEST(XmlEscapeTest, EscapesMarkup) {
+  EXPECT_EQ(XmlEscape("a<b>&\"c'"), "a&lt;b&gt;&amp;&quot;c&apos;");
+  EXPECT_EQ(XmlEscape("genomes/12"), "genomes/12");
+}
+
+TEST(RenderTraceSvgTest, WellFormedWithOneLinePerLimb) {
+  const v1::MotionTrace motion = Walker(2, 6, 31);
+  absl::StatusOr<std::string> svg = RenderTraceSvg(motion, "genomes/12", 3.0);
+  ASSERT_TRUE(svg.ok()) << svg.status();
+  EXPECT_TRUE(Balanced(*svg));
+  EXPECT_EQ(svg->rfind("<?xml", 0), 0u);
+  EXPECT_EQ(Count(*svg, "<line class=\"limb\""), motion.limbs_size());
+  EXPECT_EQ(Count(*svg, "<line "), motion.limbs_size() + 1);  // and the ground
+  EXPECT_EQ(Count(*svg, "<circle class=\"head\""), 1);
+  EXPECT_THAT(*svg, HasSubstr("stroke-linecap=\"round\""));
+}
+
+TEST(RenderTraceSvgTest, OneAnimateValuePerFrame) {
+  const v1::MotionTrace motion = Walker(2, 4, 31);
+  const std::string svg = *RenderTraceSvg(motion, "genomes/1", 0);
+  // x1, y1, x2, y2 of each limb, cx and cy of the head.
+  EXPECT_EQ(Count(svg, "<animate "), 4 * motion.limbs_size() + 2);
+  for (size_t at = svg.find("<animate "); at != std::string::npos;
+       at = svg.find("<animate ", at + 1)) {
+    EXPECT_EQ(Numbers(Attribute(svg, "values", at), ';').size(), 31u);
+    EXPECT_EQ(Attribute(svg, "dur", at), "1s");  // frames 0 .. 30 at 30/s
+    EXPECT_EQ(Attribute(svg, "calcMode", at), "linear");
+    EXPECT_EQ(Attribute(svg, "repeatCount", at), "indefinite");
+  }
+}
+
+// Checks that the viewBox holds every node of every frame and the ground.
+void ExpectViewBoxCovers(const std::string& svg,
+                         const v1::MotionTrace& motion) {
+  const std::vector<double> box = Numbers(Attribute(svg, "viewBox"), ' ');
+  ASSERT_EQ(box.size(), 4u);
+  const int dims = motion.dims(), up = dims == 2 ? 1 : 2;
+  for (int f = 0; f < motion.times_size(); ++f) {
+    for (int n = 0; n < motion.node_count(); ++n) {
+      const int base = (f * (motion.node_count() + 1) + n) * dims;
+      const double x = motion.positions(base), y = -motion.positions(base + up);
+      EXPECT_GE(x, box[0]);
+      EXPECT_LE(x, box[0] + box[2]);
+      EXPECT_GE(y, box[1]);
+      EXPECT_LE(y, box[1] + box[3]);
+    }
+  }
+  EXPECT_LE(box[1], 0);  // the ground, y = 0
+  EXPECT_GE(box[1] + box[3], 0);
+}
+
+TEST(RenderTraceSvgTest, ViewBoxCoversTheWholeMotion2d) {
+  const v1::MotionTrace motion = Walker(2, 6, 90);  // 9 m of walking
+  const std::string svg = *RenderTraceSvg(motion, "genomes/3", 9.0);
+  ExpectViewBoxCovers(svg, motion);
+}
+
+TEST(RenderTraceSvgTest, ThreeDimensionsUseTheSideView) {
+  const v1::MotionTrace motion = Walker(3, 5, 20);
+  const std::string svg = *RenderTraceSvg(motion, "genomes/4", 1.0);
+  EXPECT_TRUE(Balanced(svg));
+  ExpectViewBoxCovers(svg, motion);
+  // Heights are z (at most 0.4 m): the depth y = 5 is not drawn.
+  const std::vector<double> box = Numbers(Attribute(svg, "viewBox"), ' ');
+  EXPECT_LT(box[3], 2.0);
+  EXPECT_THAT(svg, Not(HasSubstr(";-5;")));
+}
+
+TEST(RenderTraceSvgTest, TitleAndCaptionNameTheGenomeAndDisplacement) {
+  const std::string svg =
+      *RenderTraceSvg(Walker(2, 3, 10), "genomes/12", 1.23456);
+  EXPECT_THAT(svg,
+              HasSubstr("<title>genomes/12  displacement 1.2346 m</title>"));
+  EXPECT_THAT(svg, HasSubstr(">genomes/12  displacement 1.2346 m</text>"));
+}
+
+TEST(RenderTraceSvgTest, Deterministic) {
+  const v1::MotionTrace motion = Walker(2, 6, 60);
+  EXPECT_EQ(*RenderTraceSvg(motion, "g", 1), *RenderTraceSvg(motion, "g", 1));
+}
+
+TEST(RenderTraceSvgTest, OneFrameIsStatic) {
+  const std::string svg = *RenderTraceSvg(Walker(2, 3, 1), "genomes/5", 0);
+  EXPECT_TRUE(Balanced(svg));
+  EXPECT_EQ(Count(svg, "<animate"), 0);
+  EXPECT_EQ(Count(svg, "<line class=\"limb\""), 2);
+}
+
+TEST(RenderTraceSvgTest, RejectsMalformedTraces) {
+  v1::MotionTrace motion = Walker(2, 3, 5);
+  motion.add_positions(1.0);
+  EXPECT_EQ(RenderTraceSvg(motion, "g", 0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  motion = Walker(2, 3, 5);
+  motion.mutable_limbs(0)->set_to_node(3);
+  EXPECT_EQ(RenderTraceSvg(motion, "g", 0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  motion = Walker(2, 3, 5);
+  motion.set_dims(4);
+  EXPECT_FALSE(RenderTraceSvg(motion, "g", 0).ok());
+  motion = Walker(2, 3, 5);
+  motion.set_positions(2, std::nan(""));
+  EXPECT_FALSE(RenderTraceSvg(motion, "g", 0).ok());
+  EXPECT_FALSE(RenderTraceSvg(Walker(2, 3, 0), "g", 0).ok());
+}
+
+std::vector<GridFigure> Figures(int count) {
+  std::vector<GridFigure> figures;
+  for (int i = 0; i < count; ++i) {
+    figures.push_back({Walker(i % 2 == 0 ? 2 : 3, 3 + i % 4, 20 + i),
+                       "genomes/" + std::to_string(100 + i), 10.0 - i});
+  }
+  return figures;
+}
+
+TEST(RenderGridTest, TwelveCellsEachWithItsOwnAnimationAndLabel) {
+  const std::vector<GridFigure> figures = Figures(12);
+  absl::StatusOr<std::string> svg = RenderGrid(figures, "populations/7 <best>");
+  ASSERT_TRUE(svg.ok()) << svg.status();
+  EXPECT_TRUE(Balanced(*svg));
+  EXPECT_EQ(Count(*svg, "<g class=\"cell\">"), 12);
+  EXPECT_EQ(Count(*svg, "<svg "), 13);  // the picture and one per cell
+  int limbs = 0, animates = 0;
+  for (const GridFigure& figure : figures) {
+    limbs += figure.motion.limbs_size();
+    animates += 4 * figure.motion.limbs_size() + 2;
+    EXPECT_THAT(*svg, HasSubstr(">" + figure.genome + "  fitness " +
+                                FormatNumber(figure.fitness) + "</text>"));
+  }
+  EXPECT_EQ(Count(*svg, "<line class=\"limb\""), limbs);
+  EXPECT_EQ(Count(*svg, "<animate "), animates);
+  EXPECT_THAT(*svg, HasSubstr("<title>populations/7 &lt;best&gt;</title>"));
+  // 4 columns of 280 px, 3 rows.
+  EXPECT_EQ(Attribute(*svg, "width"), "1120");
+}
+
+TEST(RenderGridTest, EachCellHasItsOwnDurationAndValues) {
+  const std::vector<GridFigure> figures = Figures(3);
+  const std::string svg = *RenderGrid(figures, "t");
+  size_t cell = 0;
+  for (const GridFigure& figure : figures) {
+    cell = svg.find("<g class=\"cell\">", cell + 1);
+    ASSERT_NE(cell, std::string::npos);
+    const size_t animate = svg.find("<animate ", cell);
+    EXPECT_EQ(Numbers(Attribute(svg, "values", animate), ';').size(),
+              static_cast<size_t>(figure.motion.times_size()));
+  }
+  EXPECT_EQ(Attribute(svg, "width"), "840");  // 3 columns for 3 figures
+}
+
+TEST(RenderGridTest, RejectsNoneTooManyAndBadFigures) {
+  EXPECT_FALSE(RenderGrid({}, "t").ok());
+  EXPECT_FALSE(RenderGrid(Figures(13), "t").ok());
+  std::vector<GridFigure> figures = Figures(2);
+  figures[1].motion.set_node_count(0);
+  absl::StatusOr<std::string> svg = RenderGrid(figures, "t");
+  EXPECT_EQ(svg.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(svg.status().message()), HasSubstr("genomes/101"));
+}
+
+}  // namespace
+}  // namespace evo::client
