@@ -1,9 +1,17 @@
-// Genetic operators and breeding (MODEL.md section 6). Pure and deterministic: every
-// random choice comes from a counter-based stream keyed by (population seed,
-// generation, child index), so the same seed and settings give the same lineage on
-// any thread count, resumed after a crash or not.
+// Genetic operators and breeding (MODEL.md section 6). Pure and deterministic:
+// every random choice comes from a counter-based stream keyed by (population
+// seed, generation, child index), so the same seed and settings give the same
+// lineage on any thread count, resumed after a crash or not. The choices
+// MODEL.md leaves open are in BREEDING_CHOICES.md; changing one changes every
+// lineage.
 //
-// Thread-safe: all functions are pure; RandomStream is a value owned by one thread.
+// Genes are dimensionless doubles in [0, 1]. Nothing here keeps a pointer to
+// its arguments; results are returned by value.
+//
+// Thread-safe: all functions are pure; RandomStream is a value owned by one
+// thread. No libm transcendental is used: Log is ours and the cosine is
+// sim::SinCos, so every result is bit-identical on every IEEE-754 platform and
+// libm version.
 #ifndef EVO_SERVER_EVOLUTION_BREEDING_H_
 #define EVO_SERVER_EVOLUTION_BREEDING_H_
 
@@ -13,37 +21,55 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 
 namespace evo::evolution {
 
 // The SplitMix64 finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mix.
 uint64_t Mix64(uint64_t x);
 
-// The stream seed for child `index` of generation `generation` of a population whose
-// seed is `population_seed`:
+// The stream seed for child `index` of generation `generation` of a population
+// whose seed is `population_seed`:
 //   Mix64(Mix64(Mix64(population_seed) ^ generation) ^ index)
-// (documented in MODEL_CHOICES.md; stored with every genome as its seed).
-uint64_t StreamSeed(uint64_t population_seed, uint64_t generation, uint64_t index);
+// (documented in BREEDING_CHOICES.md; stored with every genome as its seed).
+uint64_t StreamSeed(uint64_t population_seed, uint64_t generation,
+                    uint64_t index);
 
 // A SplitMix64 sequence: state += 0x9e3779b97f4a7c15, output Mix64(state).
+// Copyable; a copy continues the same sequence independently.
 class RandomStream {
  public:
   explicit RandomStream(uint64_t seed) : state_(seed) {}
+  // One step of the sequence; every other draw is made of these.
   uint64_t NextU64();
-  // Uniform in [0, 1) with 53 random bits.
+  // Uniform in [0, 1) with 53 random bits: (NextU64() >> 11) * 2^-53. One draw.
   double Uniform();
-  // Uniform integer in [0, n), unbiased (rejection). Precondition: n >= 1.
+  // Uniform integer in [0, n), unbiased, by the classic threshold rejection:
+  // draws x = NextU64() until x >= 2^64 mod n, then returns x mod n. At least
+  // one draw (also for n == 1); a retry has probability < n / 2^64.
+  // Precondition: n >= 1 (Below(0) returns 0 after one draw).
   uint64_t Below(uint64_t n);
-  // Standard normal by Box-Muller, from two Uniform() draws, with the project's own
-  // log and sim::SinCos, so it is bit-reproducible everywhere.
+  // Standard normal by Box-Muller, from exactly two Uniform() draws u1, u2:
+  //   sqrt(-2 Log(1 - u1)) * cos(2 pi u2)
+  // with the project's own Log and sim::SinCos, so it is bit-reproducible
+  // everywhere. The sine half of the pair is discarded, so every call costs
+  // the same two draws.
   double Gaussian();
 
  private:
   uint64_t state_;
 };
 
-// ln(x) for x > 0 finite, the project's own (libm's differs between versions).
+// ln(x) for x > 0 finite (subnormals included), the project's own (libm's
+// differs between versions); within about 1 ulp of the true value. Log(1) == 0
+// exactly. Outside the domain: Log(0) = -inf, Log(+inf) = +inf, Log(x < 0 or
+// NaN) = NaN.
 double Log(double x);
+
+// Limits of the settings (ValidateBreedingSettings).
+inline constexpr int kMaxPopulationSize = 100000;
+inline constexpr int kMaxTournamentSize = 64;
+inline constexpr double kMaxVoteWeight = 100.0;
 
 enum class CrossoverMode { kUniform = 0, kOnePoint = 1 };
 enum class ReproductionMode { kSexual = 0, kAsexual = 1 };
@@ -57,13 +83,15 @@ struct BreedingSettings {
   SelectionMode selection = SelectionMode::kTournament;
   int tournament_size = 3;  // [1, 64]
   int elitism = 2;          // [0, population size]
-  // Interactive scoring: score = fitness + vote_weight * points * stddev(fitness).
+  // Interactive scoring: score = fitness + vote_weight * points * sd(fitness).
   double vote_weight = 0.0;  // [0, 100]
   // Breed only from candidates with `picked` set (when any is picked).
   bool picks_only = false;
 };
 
-// OK, or INVALID_ARGUMENT naming "breeding.<field>" and its allowed range.
+// OK, or INVALID_ARGUMENT naming "breeding.<field>" and its allowed range, e.g.
+// "breeding.mutation_rate is 1.5; it must be in [0, 1]" (NaN is rejected). The
+// population size is checked first: "size is 0; it must be in [1, 100000]".
 absl::Status ValidateBreedingSettings(const BreedingSettings& settings,
                                       int population_size);
 
@@ -77,17 +105,23 @@ enum class Origin {
   kUser = 5,       // made by a person (issue 4: published, branched)
 };
 
-// `count` genes uniform in [0, 1).
+// `count` genes uniform in [0, 1), one Uniform() each, in order; none if
+// count <= 0.
 std::vector<double> RandomGenes(int count, RandomStream* stream);
 
-// Each gene with probability `rate` gets N(0, sigma) noise, then is clamped to [0, 1].
-// Draw order per gene: Uniform() for the coin, then Gaussian() only when it hits.
+// Each gene with probability `rate` gets N(0, sigma) noise, then is clamped to
+// [0, 1]. Draw order per gene: Uniform() for the coin (a hit is
+// Uniform() < rate), then Gaussian() only when it hits. Only hit genes are
+// clamped, so rate 0 changes nothing. `genes` is modified in place; `stream`
+// and `genes` must not be null.
 void Mutate(double rate, double sigma, RandomStream* stream,
             std::vector<double>* genes);
 
-// Uniform: each gene from `a` or `b` with probability 1/2 (one Uniform() per gene).
-// One-point: a cut c = Below(n + 1) ... genes [0, c) from a, [c, n) from b.
-// Precondition: a.size() == b.size().
+// Uniform: each gene from `a` when Uniform() < 1/2, else from `b` (one
+// Uniform() per gene). One-point: a cut c = Below(n + 1), genes [0, c) from a,
+// [c, n) from b, so c = 0 is all b and c = n all a. The child has a.size()
+// genes. Precondition: a.size() == b.size() (were b shorter, its missing
+// genes would come from a).
 std::vector<double> Crossover(const std::vector<double>& a,
                               const std::vector<double>& b, CrossoverMode mode,
                               RandomStream* stream);
@@ -108,28 +142,48 @@ struct Offspring {
   uint64_t seed = 0;             // the stream seed that made it
 };
 
-// Generation 0: child i has genes RandomGenes(gene_count, RandomStream(StreamSeed(
-// population_seed, 0, i))), origin kRandom.
+// Generation 0: child i has origin kRandom, no parents, seed
+// StreamSeed(population_seed, 0, i) and genes
+// RandomGenes(gene_count, RandomStream(seed)). Empty if size <= 0.
 std::vector<Offspring> RandomGeneration(int gene_count, int size,
                                         uint64_t population_seed);
 
-// The selection score of each candidate: fitness + weight * points * s, with s the
-// population standard deviation of the candidates' fitness.
+// The selection score of each candidate: fitness + weight * points * s, with s
+// the population standard deviation of the candidates' fitness (divisor N, two
+// passes in candidate order; s = 0 for a single candidate). Empty for no
+// candidates.
 std::vector<double> SelectionScores(const std::vector<Candidate>& candidates,
                                     double vote_weight);
 
-// Breeds generation `generation` (>= 1) of `size` from the candidates of the one
-// before. Children 0 .. elitism-1 are the best-scoring candidates (ties broken by
-// lower id), copied with origin kElite; child i >= elitism draws everything from
-// RandomStream(StreamSeed(population_seed, generation, i)): parent selection, then
-// crossover (sexual) and mutation. INVALID_ARGUMENT if there are no candidates or
-// the settings are invalid; FAILED_PRECONDITION if picks_only and none is picked.
+// Breeds generation `generation` (>= 1) of `size` from the candidates of the
+// one before. The pool is every candidate, or with picks_only only the picked
+// ones. Children 0 .. e-1, e = min(elitism, pool size), are the best-scoring
+// members of the pool (ties broken by lower id), copied with origin kElite and
+// parents {id}; child i >= e draws everything from
+// RandomStream(StreamSeed(population_seed, generation, i)), so it can be
+// computed without the others:
+//   sexual:  A = Select(), B = Select() (B may be A), Crossover(A, B), Mutate;
+//            origin kCrossover, parents {A, B};
+//   asexual: A = Select(), copy, Mutate; origin kMutation, parents {A}.
+// Select() is a tournament (tournament_size draws of Below(pool size), with
+// replacement; the best score wins, ties to the lower id) or fitness-
+// proportional (one Uniform(); weights score - min score, uniform when all
+// are equal). Scores are SelectionScores over all candidates. Every child's
+// `seed` is StreamSeed(population_seed, generation, i), elites' too.
+// INVALID_ARGUMENT if the settings or size are invalid, generation < 1, there
+// are no candidates, the gene counts differ, or a fitness, points or score is
+// not finite; FAILED_PRECONDITION "no genome is picked" if picks_only and
+// none is picked.
 absl::StatusOr<std::vector<Offspring>> BreedGeneration(
     const std::vector<Candidate>& candidates, int size,
     const BreedingSettings& settings, uint64_t population_seed,
     int64_t generation);
 
-std::string OriginName(Origin origin);  // "random", "submitted", ...
+// "random", "submitted", "mutation", "crossover", "elite", "user"; "unknown"
+// for a value outside the enum.
+std::string OriginName(Origin origin);
+// The inverse of OriginName; INVALID_ARGUMENT for any other name.
+absl::StatusOr<Origin> OriginFromName(absl::string_view name);
 
 }  // namespace evo::evolution
 
