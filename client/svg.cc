@@ -12,21 +12,21 @@ namespace evo::client {
 namespace {
 
 constexpr double kMarginMetres = 0.15;  // around the motion
-// Sizes in metres for a scene up to kUnitSceneMetres across; larger scenes
-// scale them up so that limbs stay visible when the whole walk is in view.
-constexpr double kUnitSceneMetres = 5;
-constexpr double kLimbWidth = 0.03;
-constexpr double kHeadRadius = 0.045;
-constexpr double kGroundWidth = 0.015;
-constexpr double kTickLength = 0.04;
+// Drawing sizes in pixels as shown, whatever the scene's scale: a long walk
+// fitted into view keeps visible limbs.
+constexpr double kLimbPixels = 3.5;
+constexpr double kHeadPixels = 5;  // radius
+constexpr double kGroundPixels = 1.5;
+constexpr double kTickPixels = 5;
 constexpr char kLimbColour[] = "#1f4e79";
 constexpr char kHeadColour[] = "#c0392b";
 constexpr char kGroundColour[] = "#888888";
-// Single figure: pixels per metre, reduced to fit these bounds.
+// Single figure: pixels per metre, reduced to fit the maximum size.
 constexpr double kPixelsPerMetre = 150;
+constexpr double kMinWidthPixels = 320;  // room for the caption
 constexpr double kMaxWidthPixels = 1200;
 constexpr double kMaxHeightPixels = 800;
-constexpr double kCaptionFontPixels = 14;
+constexpr double kCaptionPixels = 28;  // the band under the scene
 // Grid, in pixels.
 constexpr int kCellWidth = 280;
 constexpr int kCellHeight = 180;
@@ -53,8 +53,12 @@ struct Projected {
 struct Scene {
   Projected points;
   Box box;
-  std::string dur;   // "10s"
-  double scale = 1;  // multiplies the kLimbWidth etc. sizes
+  std::string dur;              // "10s"
+  double pixels_per_metre = 1;  // as drawn
+  // A size in pixels as a length in the scene's metres.
+  std::string Pixels(double pixels) const {
+    return FormatNumber(pixels / pixels_per_metre);
+  }
 };
 
 Projected Project(const v1::MotionTrace& motion) {
@@ -101,13 +105,17 @@ double DurationSeconds(const v1::MotionTrace& motion) {
   return 1;
 }
 
-Scene MakeScene(const v1::MotionTrace& motion) {
+// The scene of `motion`, to be drawn at most `width` by `height` pixels and
+// at most `max_pixels_per_metre`.
+Scene MakeScene(const v1::MotionTrace& motion, double width, double height,
+                double max_pixels_per_metre) {
   Scene scene;
   scene.points = Project(motion);
   scene.box = Bounds(scene.points);
   scene.dur = absl::StrCat(FormatNumber(DurationSeconds(motion)), "s");
-  scene.scale = std::max(
-      1.0, std::max(scene.box.width(), scene.box.height()) / kUnitSceneMetres);
+  scene.pixels_per_metre =
+      std::min({max_pixels_per_metre, width / scene.box.width(),
+                height / scene.box.height()});
   return scene;
 }
 
@@ -131,19 +139,22 @@ void AppendAnimate(const Scene& scene, absl::string_view attribute, int node,
   out->append("\"/>\n");
 }
 
-void AppendGround(const Scene& scene, std::string* out) {
-  const Box& b = scene.box;
+void AppendBackground(const Box& b, std::string* out) {
   absl::StrAppend(out, "<rect class=\"background\" x=\"", FormatNumber(b.x0),
                   "\" y=\"", FormatNumber(b.y0), "\" width=\"",
                   FormatNumber(b.width()), "\" height=\"",
                   FormatNumber(b.height()), "\" fill=\"#ffffff\"/>\n");
-  const std::string width = FormatNumber(kGroundWidth * scene.scale);
+}
+
+void AppendGround(const Scene& scene, std::string* out) {
+  const Box& b = scene.box;
+  const std::string width = scene.Pixels(kGroundPixels);
   absl::StrAppend(out, "<line class=\"ground\" x1=\"", FormatNumber(b.x0),
                   "\" y1=\"0\" x2=\"", FormatNumber(b.x1),
                   "\" y2=\"0\" stroke=\"", kGroundColour, "\" stroke-width=\"",
                   width, "\"/>\n");
   std::string ticks;
-  const std::string tick = FormatNumber(kTickLength * scene.scale);
+  const std::string tick = scene.Pixels(kTickPixels);
   for (double m = std::ceil(b.x0); m <= b.x1; m += 1) {
     absl::StrAppend(&ticks, "M", FormatNumber(m), " 0v", tick);
   }
@@ -158,7 +169,7 @@ void AppendFigure(const v1::MotionTrace& motion, const Scene& scene,
   const Projected& p = scene.points;
   const bool animate = p.frames > 1;
   absl::StrAppend(out, "<g class=\"figure\" stroke=\"", kLimbColour,
-                  "\" stroke-width=\"", FormatNumber(kLimbWidth * scene.scale),
+                  "\" stroke-width=\"", scene.Pixels(kLimbPixels),
                   "\" stroke-linecap=\"round\" fill=\"none\">\n");
   for (const v1::Limb& limb : motion.limbs()) {
     const int a = limb.from_node(), b = limb.to_node();
@@ -176,8 +187,8 @@ void AppendFigure(const v1::MotionTrace& motion, const Scene& scene,
   out->append("</g>\n");
   absl::StrAppend(out, "<circle class=\"head\" cx=\"", FormatNumber(p.X(0, 0)),
                   "\" cy=\"", FormatNumber(p.Y(0, 0)), "\" r=\"",
-                  FormatNumber(kHeadRadius * scene.scale), "\" fill=\"",
-                  kHeadColour, animate ? "\">\n" : "\"/>\n");
+                  scene.Pixels(kHeadPixels), "\" fill=\"", kHeadColour,
+                  animate ? "\">\n" : "\"/>\n");
   if (!animate) return;
   AppendAnimate(scene, "cx", 0, true, out);
   AppendAnimate(scene, "cy", 0, false, out);
@@ -193,21 +204,30 @@ std::string SvgOpen(double width_px, double height_px,
       "\" viewBox=\"", view_box, "\">\n");
 }
 
-// One grid cell: a border, the scene in a nested <svg> and the label.
+// The scene in a nested <svg> at (x, y), `width` by `height` pixels, its
+// viewBox in metres.
+void AppendScene(const v1::MotionTrace& motion, const Scene& scene, double x,
+                 double y, double width, double height, std::string* out) {
+  absl::StrAppend(out, "<svg class=\"scene\" x=\"", FormatNumber(x), "\" y=\"",
+                  FormatNumber(y), "\" width=\"", FormatNumber(width),
+                  "\" height=\"", FormatNumber(height), "\" viewBox=\"",
+                  ViewBox(scene.box),
+                  "\" preserveAspectRatio=\"xMidYMid meet\">\n");
+  AppendGround(scene, out);
+  AppendFigure(motion, scene, out);
+  out->append("</svg>\n");
+}
+
+// One grid cell: a border, the scene and the label.
 void AppendCell(const GridFigure& figure, double x, double y,
                 std::string* out) {
-  const Scene scene = MakeScene(figure.motion);
+  const Scene scene =
+      MakeScene(figure.motion, kCellWidth, kCellHeight, /*no cap*/ 1e9);
   absl::StrAppend(out, "<g class=\"cell\">\n<rect x=\"", FormatNumber(x),
                   "\" y=\"", FormatNumber(y), "\" width=\"", kCellWidth,
                   "\" height=\"", kCellHeight,
                   "\" fill=\"none\" stroke=\"#dddddd\"/>\n");
-  absl::StrAppend(out, "<svg x=\"", FormatNumber(x), "\" y=\"", FormatNumber(y),
-                  "\" width=\"", kCellWidth, "\" height=\"", kCellHeight,
-                  "\" viewBox=\"", ViewBox(scene.box),
-                  "\" preserveAspectRatio=\"xMidYMid meet\">\n");
-  AppendGround(scene, out);
-  AppendFigure(figure.motion, scene, out);
-  out->append("</svg>\n");
+  AppendScene(figure.motion, scene, x, y, kCellWidth, kCellHeight, out);
   absl::StrAppend(out, "<text class=\"label\" x=\"", FormatNumber(x + 8),
                   "\" y=\"", FormatNumber(y + kCellHeight + 17),
                   "\" font-family=\"sans-serif\" font-size=\"13\">",
@@ -296,25 +316,24 @@ absl::StatusOr<std::string> RenderTraceSvg(const v1::MotionTrace& motion,
                                            absl::string_view genome,
                                            double displacement) {
   if (absl::Status valid = ValidateMotion(motion); !valid.ok()) return valid;
-  const Scene scene = MakeScene(motion);
-  const double ppm =
-      std::min({kPixelsPerMetre, kMaxWidthPixels / scene.box.width(),
-                kMaxHeightPixels / scene.box.height()});
-  const double font = kCaptionFontPixels / ppm;
-  Box view = scene.box;
-  view.y1 += 2 * font;  // the caption's band under the ground
+  const Scene scene =
+      MakeScene(motion, kMaxWidthPixels, kMaxHeightPixels, kPixelsPerMetre);
+  const double scene_width = scene.box.width() * scene.pixels_per_metre;
+  const double scene_height = scene.box.height() * scene.pixels_per_metre;
+  const double width = std::max(kMinWidthPixels, scene_width);
+  const double height = scene_height + kCaptionPixels;
   const std::string label = absl::StrCat(XmlEscape(genome), "  displacement ",
                                          FormatNumber(displacement), " m");
-  std::string out =
-      SvgOpen(view.width() * ppm, view.height() * ppm, ViewBox(view));
+  std::string out = SvgOpen(
+      width, height,
+      absl::StrCat("0 0 ", FormatNumber(width), " ", FormatNumber(height)));
   absl::StrAppend(&out, "<title>", label, "</title>\n");
-  AppendGround(scene, &out);
-  AppendFigure(motion, scene, &out);
-  absl::StrAppend(&out, "<text class=\"caption\" x=\"",
-                  FormatNumber(view.x0 + font), "\" y=\"",
-                  FormatNumber(scene.box.y1 + 1.4 * font),
-                  "\" font-family=\"sans-serif\" font-size=\"",
-                  FormatNumber(font), "\">", label, "</text>\n</svg>\n");
+  AppendBackground(Box{0, 0, width, height}, &out);
+  AppendScene(motion, scene, 0, 0, width, scene_height, &out);
+  absl::StrAppend(&out, "<text class=\"caption\" x=\"8\" y=\"",
+                  FormatNumber(scene_height + 19),
+                  "\" font-family=\"sans-serif\" font-size=\"14\">", label,
+                  "</text>\n</svg>\n");
   return out;
 }
 
@@ -340,8 +359,7 @@ absl::StatusOr<std::string> RenderGrid(absl::Span<const GridFigure> figures,
       width, height,
       absl::StrCat("0 0 ", FormatNumber(width), " ", FormatNumber(height)));
   absl::StrAppend(&out, "<title>", XmlEscape(title), "</title>\n");
-  absl::StrAppend(&out, "<rect width=\"", FormatNumber(width), "\" height=\"",
-                  FormatNumber(height), "\" fill=\"#ffffff\"/>\n");
+  AppendBackground(Box{0, 0, width, height}, &out);
   absl::StrAppend(&out,
                   "<text class=\"title\" x=\"8\" y=\"22\" "
                   "font-family=\"sans-serif\" font-size=\"16\">",

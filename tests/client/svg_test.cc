@@ -152,7 +152,9 @@ TEST(RenderTraceSvgTest, OneAnimateValuePerFrame) {
 // Checks that the viewBox holds every node of every frame and the ground.
 void ExpectViewBoxCovers(const std::string& svg,
                          const v1::MotionTrace& motion) {
-  const std::vector<double> box = Numbers(Attribute(svg, "viewBox"), ' ');
+  // The scene's viewBox (metres), not the picture's (pixels).
+  const std::vector<double> box =
+      Numbers(Attribute(svg, "viewBox", svg.find("<svg class=\"scene\"")), ' ');
   ASSERT_EQ(box.size(), 4u);
   const int dims = motion.dims(), up = dims == 2 ? 1 : 2;
   for (int f = 0; f < motion.times_size(); ++f) {
@@ -181,7 +183,8 @@ TEST(RenderTraceSvgTest, ThreeDimensionsUseTheSideView) {
   EXPECT_TRUE(Balanced(svg));
   ExpectViewBoxCovers(svg, motion);
   // Heights are z (at most 0.4 m): the depth y = 5 is not drawn.
-  const std::vector<double> box = Numbers(Attribute(svg, "viewBox"), ' ');
+  const std::vector<double> box =
+      Numbers(Attribute(svg, "viewBox", svg.find("<svg class=\"scene\"")), ' ');
   EXPECT_LT(box[3], 2.0);
   EXPECT_THAT(svg, Not(HasSubstr(";-5;")));
 }
@@ -240,6 +243,7 @@ TEST(RenderGridTest, TwelveCellsEachWithItsOwnAnimationAndLabel) {
   EXPECT_TRUE(Balanced(*svg));
   EXPECT_EQ(Count(*svg, "<g class=\"cell\">"), 12);
   EXPECT_EQ(Count(*svg, "<svg "), 13);  // the picture and one per cell
+  EXPECT_EQ(Count(*svg, "<svg class=\"scene\""), 12);
   int limbs = 0, animates = 0;
   for (const GridFigure& figure : figures) {
     limbs += figure.motion.limbs_size();

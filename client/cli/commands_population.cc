@@ -1,0 +1,246 @@
+// evo population create | list | show | delete
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "client/cli/commands.h"
+#include "client/cli/output.h"
+#include "client/svg.h"
+
+namespace evo::cli {
+namespace {
+
+constexpr int64_t kInt32Min = std::numeric_limits<int32_t>::min();
+constexpr int64_t kInt32Max = std::numeric_limits<int32_t>::max();
+
+constexpr std::pair<absl::string_view, int> kFitness[] = {
+    {"displacement", v1::DISPLACEMENT},
+    {"distance", v1::DISTANCE},
+    {"head_height", v1::HEAD_HEIGHT}};
+constexpr std::pair<absl::string_view, int> kCrossover[] = {
+    {"uniform", v1::UNIFORM}, {"one_point", v1::ONE_POINT}};
+constexpr std::pair<absl::string_view, int> kReproduction[] = {
+    {"sexual", v1::SEXUAL}, {"asexual", v1::ASEXUAL}};
+constexpr std::pair<absl::string_view, int> kSelection[] = {
+    {"tournament", v1::TOURNAMENT}, {"proportional", v1::FITNESS_PROPORTIONAL}};
+
+// The breeding flags of `population create`; unset flags stay unset (the
+// server's defaults).
+void ReadBreeding(Args& args, v1::BreedingSettings* b) {
+  if (auto v = args.Double("mutation-rate")) b->set_mutation_rate(*v);
+  if (auto v = args.Double("mutation-sigma")) b->set_mutation_sigma(*v);
+  if (auto v = args.Choice("crossover", kCrossover)) {
+    b->set_crossover(static_cast<v1::CrossoverMode>(*v));
+  }
+  if (auto v = args.Choice("reproduction", kReproduction)) {
+    b->set_reproduction(static_cast<v1::ReproductionMode>(*v));
+  }
+  if (auto v = args.Choice("selection", kSelection)) {
+    b->set_selection(static_cast<v1::SelectionMode>(*v));
+  }
+  if (auto v = args.Int("tournament-size", kInt32Min, kInt32Max)) {
+    b->set_tournament_size(static_cast<int32_t>(*v));
+  }
+  if (auto v = args.Int("elitism", kInt32Min, kInt32Max)) {
+    b->set_elitism(static_cast<int32_t>(*v));
+  }
+  if (auto v = args.Double("vote-weight")) b->set_vote_weight(*v);
+}
+
+int RunCreate(Context& ctx, Args& args) {
+  args.AtMostPositionals(0);
+  args.Require("species");
+  args.Require("size");
+  args.Require("seed");
+  v1::CreatePopulationRequest request;
+  request.set_species(args.String("species").value_or(""));
+  if (auto v = args.Int("size", kInt32Min, kInt32Max)) {
+    request.set_size(static_cast<int32_t>(*v));
+  }
+  if (auto v = args.Uint("seed")) request.set_seed(*v);
+  if (auto v = args.String("name")) request.set_display_name(*v);
+  if (auto v = args.Choice("fitness", kFitness)) {
+    request.set_fitness(static_cast<v1::FitnessMetric>(*v));
+  }
+  if (auto v = args.Double("duration")) {
+    request.mutable_settings()->set_duration_s(*v);
+  }
+  ReadBreeding(args, request.mutable_breeding());
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::Population> population =
+      ctx.client->CreatePopulation(request, ctx.Call());
+  if (!population.ok()) return RpcFailure(population.status());
+  if (ctx.json) {
+    PrintJson(*population);
+  } else {
+    PrintPopulation(*population);
+  }
+  return kExitOk;
+}
+
+int RunList(Context& ctx, Args& args) {
+  args.AtMostPositionals(0);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  v1::ListPopulationsRequest request;
+  request.set_page_size(200);
+  std::vector<v1::Population> populations;
+  do {
+    absl::StatusOr<v1::ListPopulationsResponse> page =
+        ctx.client->ListPopulations(request, ctx.Call());
+    if (!page.ok()) return RpcFailure(page.status());
+    if (ctx.json) PrintJson(*page);
+    populations.insert(populations.end(), page->populations().begin(),
+                       page->populations().end());
+    request.set_page_token(page->next_page_token());
+  } while (!request.page_token().empty());
+  if (ctx.json) return kExitOk;
+  if (populations.empty()) {
+    std::printf("no populations\n");
+  } else {
+    PrintPopulationTable(populations);
+  }
+  return kExitOk;
+}
+
+// The best (up to kGridMaxFigures) evaluated genomes of the newest generation;
+// when it has none evaluated yet (it was just bred), those of the one before.
+absl::StatusOr<std::vector<v1::Genome>> BestOfNewest(
+    const Context& ctx, const v1::Population& population, int64_t* generation) {
+  const int64_t oldest = std::max<int64_t>(0, population.generation() - 1);
+  for (int64_t g = population.generation(); g >= oldest; --g) {
+    v1::ListGenomesRequest request;
+    request.set_population(population.name());
+    request.set_generation(g);
+    request.set_order(v1::BY_FITNESS);
+    request.set_page_size(client::kGridMaxFigures);
+    absl::StatusOr<v1::ListGenomesResponse> page =
+        ctx.client->ListGenomes(request, ctx.Call());
+    if (!page.ok()) return page.status();
+    if (page->genomes_size() > 0) {
+      *generation = g;
+      return std::vector<v1::Genome>(page->genomes().begin(),
+                                     page->genomes().end());
+    }
+  }
+  return absl::FailedPreconditionError(absl::StrCat(
+      population.name(), " has no evaluated genomes in generation ",
+      population.generation(), " yet"));
+}
+
+// `population show --svg`: the best of the newest generation side by side.
+int WriteBestSvg(const Context& ctx, const v1::Population& population,
+                 const std::string& path) {
+  int64_t generation = 0;
+  absl::StatusOr<std::vector<v1::Genome>> best =
+      BestOfNewest(ctx, population, &generation);
+  if (!best.ok()) return RpcFailure(best.status());
+  std::vector<client::GridFigure> figures;
+  for (const v1::Genome& genome : *best) {
+    v1::GetTraceRequest request;
+    request.set_genome(genome.name());
+    absl::StatusOr<client::Trace> trace =
+        ctx.client->FetchTrace(request, ctx.Call());
+    if (!trace.ok()) return RpcFailure(trace.status());
+    figures.push_back(
+        {std::move(trace->motion), genome.name(), genome.fitness()});
+  }
+  std::string title = population.name();
+  if (!population.display_name().empty()) {
+    absl::StrAppend(&title, " (", population.display_name(), ")");
+  }
+  absl::StrAppend(&title, ", generation ", generation, ": the best ",
+                  figures.size(), " by ",
+                  v1::FitnessMetric_Name(population.fitness()));
+  absl::StatusOr<std::string> svg = client::RenderGrid(figures, title);
+  if (!svg.ok()) return LocalFailure(svg.status().message());
+  if (absl::Status written = WriteFile(path, *svg); !written.ok()) {
+    return LocalFailure(written.message());
+  }
+  if (!ctx.json) {
+    std::printf("wrote %s: %zu figures of generation %lld\n", path.c_str(),
+                figures.size(), static_cast<long long>(generation));
+  }
+  return kExitOk;
+}
+
+int RunShow(Context& ctx, Args& args) {
+  v1::GetPopulationRequest request;
+  request.set_name(args.Positional(0, "POP"));
+  args.AtMostPositionals(1);
+  const std::optional<std::string> svg = args.String("svg");
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::Population> population =
+      ctx.client->GetPopulation(request, ctx.Call());
+  if (!population.ok()) return RpcFailure(population.status());
+  if (ctx.json) {
+    PrintJson(*population);
+  } else {
+    PrintPopulation(*population);
+  }
+  if (svg.has_value()) return WriteBestSvg(ctx, *population, *svg);
+  return kExitOk;
+}
+
+int RunDelete(Context& ctx, Args& args) {
+  v1::DeletePopulationRequest request;
+  request.set_name(args.Positional(0, "POP"));
+  args.AtMostPositionals(1);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::DeletePopulationResponse> response =
+      ctx.client->DeletePopulation(request, ctx.Call());
+  if (!response.ok()) return RpcFailure(response.status());
+  if (ctx.json) {
+    PrintJson(*response);
+  } else {
+    std::printf("deleted %s\n", request.name().c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+std::vector<Command> PopulationCommands() {
+  return {
+      {"population create",
+       "--species S --size N --seed K [--name TEXT] "
+       "[--fitness displacement|distance|head_height] [--mutation-rate R] "
+       "[--mutation-sigma S] [--crossover uniform|one_point] "
+       "[--reproduction sexual|asexual] [--selection tournament|proportional] "
+       "[--tournament-size N] [--elitism N] [--vote-weight W] [--duration S]",
+       "create a population and its random generation 0",
+       {{"species"},
+        {"size"},
+        {"seed"},
+        {"name"},
+        {"fitness"},
+        {"mutation-rate"},
+        {"mutation-sigma"},
+        {"crossover"},
+        {"reproduction"},
+        {"selection"},
+        {"tournament-size"},
+        {"elitism"},
+        {"vote-weight"},
+        {"duration"}},
+       RunCreate},
+      {"population list", "", "list every population", {}, RunList},
+      {"population show",
+       "POP [--svg FILE]",
+       "show a population; --svg: the best 12 of its newest generation, "
+       "animated side by side",
+       {{"svg"}},
+       RunShow},
+      {"population delete",
+       "POP",
+       "delete a population and all its genomes (a running evolution stops)",
+       {},
+       RunDelete},
+  };
+}
+
+}  // namespace evo::cli

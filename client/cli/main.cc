@@ -1,0 +1,266 @@
+// evo: the command-line client of the evod server.
+//
+//   evo [--server HOST:PORT] [--json] [--timeout SECONDS] COMMAND [ARGS]
+//
+// `evo --help` lists the commands; `evo COMMAND --help` shows one. Exit codes:
+// 0 ok; 1 the server returned an error ("evo: CODE_NAME: message" on stderr)
+// or a local failure (writing a file); 2 a bad command line ("evo: ..." and
+// the usage); 130 interrupted by Ctrl-C (evolve and watch detach: the run goes
+// on server-side).
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "client/cli/args.h"
+#include "client/cli/commands.h"
+#include "client/cli/interrupt.h"
+#include "client/cli/output.h"
+#include "client/evo_client.h"
+
+namespace evo::cli {
+
+constexpr absl::string_view kDefaultServer = "127.0.0.1:50051";
+constexpr absl::Duration kDefaultCallTimeout = absl::Seconds(60);
+
+constexpr absl::string_view kGlobalHelp = R"(
+Global flags (before the command; accepted after it too):
+  --server HOST:PORT  the evod server (default $EVO_SERVER, else 127.0.0.1:50051)
+  --json              print each response as protobuf JSON, one object a line
+  --timeout SECONDS   deadline of each call, 0 for none (default: 60 s for
+                      calls and trace downloads, none for evolve/watch streams)
+
+POP and GENOME are resource names ("populations/7", "genomes/12") or bare ids.
+Exit codes: 0 ok, 1 the server returned an error (printed as
+"evo: CODE_NAME: message") or a local failure, 2 bad command line,
+130 interrupted by Ctrl-C (evolve/watch detach: the run goes on).
+)";
+
+const std::vector<FlagSpec> kGlobalFlags = {
+    {"server"}, {"json", false}, {"timeout"}, {"help", false}};
+
+client::CallOptions Context::Call() const {
+  client::CallOptions options;
+  options.timeout = timeout.value_or(kDefaultCallTimeout);
+  options.canceller = canceller;
+  return options;
+}
+
+client::CallOptions Context::StreamCall() const {
+  client::CallOptions options;
+  options.timeout = timeout.value_or(absl::ZeroDuration());
+  options.canceller = canceller;
+  return options;
+}
+
+const std::vector<Command>& AllCommands() {
+  static const std::vector<Command>* const commands = [] {
+    auto* all = new std::vector<Command>();
+    for (auto group :
+         {OtherCommands, PopulationCommands, GenomeCommands, EvolveCommands}) {
+      for (Command& command : group()) all->push_back(std::move(command));
+    }
+    return all;
+  }();
+  return *commands;
+}
+
+std::string CommandUsage(const Command& command) {
+  return absl::StrCat("usage: evo [global flags] ", command.path,
+                      command.synopsis.empty() ? "" : " ", command.synopsis,
+                      "\n  ", command.summary, "\n");
+}
+
+std::string GeneralUsage() {
+  std::string usage =
+      "usage: evo [--server HOST:PORT] [--json] [--timeout SECONDS] COMMAND "
+      "[ARGS]\n\nCommands:\n";
+  for (const Command& command : AllCommands()) {
+    absl::StrAppend(&usage, "  ", command.path,
+                    command.synopsis.empty() ? "" : " ", command.synopsis,
+                    "\n      ", command.summary, "\n");
+  }
+  return absl::StrCat(usage, kGlobalHelp);
+}
+
+int UsageFailure(const Context& ctx, const absl::Status& status) {
+  std::fprintf(stderr, "evo: %s\n", std::string(status.message()).c_str());
+  if (ctx.command != nullptr) {
+    std::fprintf(stderr, "%s", CommandUsage(*ctx.command).c_str());
+  } else {
+    std::fprintf(stderr, "run \"evo --help\" for the commands\n");
+  }
+  return kExitUsage;
+}
+
+absl::Status WriteFile(const std::string& path, absl::string_view contents) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (out)
+    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
+  out.close();
+  if (!out) return absl::UnavailableError(absl::StrCat("cannot write ", path));
+  return absl::OkStatus();
+}
+
+namespace {
+
+// Applies one global flag's value (from before or after the command).
+absl::Status SetGlobal(absl::string_view name, const std::string& value,
+                       Context* ctx) {
+  if (name == "server") {
+    if (value.empty()) return absl::InvalidArgumentError("--server: empty");
+    ctx->server = value;
+  } else if (name == "json") {
+    ctx->json = true;
+  } else if (name == "timeout") {
+    absl::StatusOr<double> seconds = ParseDouble("timeout", value);
+    if (!seconds.ok()) return seconds.status();
+    if (*seconds < 0) return absl::InvalidArgumentError("--timeout: negative");
+    ctx->timeout = absl::Seconds(*seconds);
+  }
+  return absl::OkStatus();
+}
+
+// The global flags before the command; returns the index of the command's
+// first word. -1 after printing help.
+absl::StatusOr<int> ParseGlobals(const std::vector<std::string>& words,
+                                 Context* ctx) {
+  size_t i = 0;
+  for (; i < words.size() && absl::StartsWith(words[i], "-"); ++i) {
+    std::string name = words[i].substr(words[i].find_first_not_of('-'));
+    std::string value;
+    bool has_value = false;
+    if (const size_t eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name.resize(eq);
+      has_value = true;
+    }
+    if (name == "help" || name == "h") return -1;
+    if (name != "server" && name != "json" && name != "timeout") {
+      return absl::InvalidArgumentError(
+          absl::StrCat("unknown flag ", words[i]));
+    }
+    if (name != "json" && !has_value) {
+      if (i + 1 >= words.size()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("--", name, " needs a value"));
+      }
+      value = words[++i];
+    }
+    if (absl::Status s = SetGlobal(name, value, ctx); !s.ok()) return s;
+  }
+  return static_cast<int>(i);
+}
+
+// The command whose path the words at `first` spell (two words, or one).
+const Command* FindCommand(const std::vector<std::string>& words, size_t first,
+                           size_t* path_words) {
+  for (const Command& command : AllCommands()) {
+    const bool two = absl::StrContains(command.path, ' ');
+    if (two && first + 1 < words.size() &&
+        command.path == absl::StrCat(words[first], " ", words[first + 1])) {
+      *path_words = 2;
+      return &command;
+    }
+    if (!two && first < words.size() && command.path == words[first]) {
+      *path_words = 1;
+      return &command;
+    }
+  }
+  return nullptr;
+}
+
+// "evo: unknown command ..." naming the subcommands of a known group.
+int UnknownCommand(const Context& ctx, const std::vector<std::string>& words,
+                   size_t first) {
+  std::vector<std::string> subcommands;
+  for (const Command& command : AllCommands()) {
+    if (absl::StartsWith(command.path, absl::StrCat(words[first], " "))) {
+      subcommands.emplace_back(command.path.substr(words[first].size() + 1));
+    }
+  }
+  if (subcommands.empty()) {
+    return UsageFailure(ctx, absl::InvalidArgumentError(absl::StrCat(
+                                 "unknown command \"", words[first], "\"")));
+  }
+  const std::string given =
+      first + 1 < words.size()
+          ? absl::StrCat("unknown subcommand \"", words[first + 1], "\"")
+          : "missing subcommand";
+  return UsageFailure(ctx, absl::InvalidArgumentError(absl::StrCat(
+                               words[first], ": ", given, " (one of ",
+                               absl::StrJoin(subcommands, ", "), ")")));
+}
+
+// Parses the command's own words (and any global flags among them).
+absl::StatusOr<Args> ParseCommandArgs(const Command& command,
+                                      absl::Span<const std::string> words,
+                                      Context* ctx) {
+  std::vector<FlagSpec> flags = command.flags;
+  flags.insert(flags.end(), kGlobalFlags.begin(), kGlobalFlags.end());
+  absl::StatusOr<Args> args = Args::Parse(words, flags);
+  if (!args.ok()) return args.status();
+  for (const FlagSpec& flag : kGlobalFlags) {
+    if (flag.name == "help" || !args->Has(flag.name)) continue;
+    absl::Status s = SetGlobal(flag.name, *args->String(flag.name), ctx);
+    if (!s.ok()) return s;
+  }
+  return args;
+}
+
+int Run(const std::vector<std::string>& words) {
+  Context ctx;
+  const char* env_server = std::getenv("EVO_SERVER");
+  ctx.server = env_server != nullptr && *env_server != '\0'
+                   ? env_server
+                   : std::string(kDefaultServer);
+  absl::StatusOr<int> first = ParseGlobals(words, &ctx);
+  if (!first.ok()) return UsageFailure(ctx, first.status());
+  if (*first < 0 ||
+      (static_cast<size_t>(*first) < words.size() && words[*first] == "help")) {
+    std::printf("%s", GeneralUsage().c_str());
+    return kExitOk;
+  }
+  if (static_cast<size_t>(*first) >= words.size()) {
+    std::fprintf(stderr, "evo: missing command\n%s", GeneralUsage().c_str());
+    return kExitUsage;
+  }
+  size_t path_words = 0;
+  ctx.command = FindCommand(words, *first, &path_words);
+  if (ctx.command == nullptr) return UnknownCommand(ctx, words, *first);
+  absl::StatusOr<Args> args = ParseCommandArgs(
+      *ctx.command, absl::MakeConstSpan(words).subspan(*first + path_words),
+      &ctx);
+  if (!args.ok()) return UsageFailure(ctx, args.status());
+  if (args->Has("help")) {
+    std::printf("%s", CommandUsage(*ctx.command).c_str());
+    return kExitOk;
+  }
+  absl::StatusOr<std::unique_ptr<client::EvoClient>> client =
+      client::EvoClient::Connect(ctx.server);
+  if (!client.ok()) return RpcFailure(client.status());
+  client::CallCanceller canceller;
+  StartInterruptThread(&canceller);
+  ctx.client = client->get();
+  ctx.canceller = &canceller;
+  ctx.stdout_is_tty = isatty(STDOUT_FILENO) == 1;
+  return ctx.command->run(ctx, *args);
+}
+
+}  // namespace
+}  // namespace evo::cli
+
+int main(int argc, char** argv) {
+  evo::cli::BlockInterrupts();  // before any thread starts
+  std::vector<std::string> words(argv + 1, argv + argc);
+  const int code = evo::cli::Run(words);
+  std::fflush(stdout);
+  return code;
+}

@@ -1,0 +1,198 @@
+"""A small Python client of the evo.v1 API (proto/evo/v1/evo.proto).
+
+Run with Debian's /usr/bin/python3 (python3-grpcio and python3-protobuf). The
+generated stubs (evo/v1/evo_pb2.py, evo_pb2_grpc.py) come from the CMake
+target evo_proto_python; they are found, in this order, in:
+
+  1. the directory given to load_stubs() / connect(stubs=...),
+  2. $EVO_PY_STUBS,
+  3. <repo>/build/proto/python, then any <repo>/build*/proto/python,
+
+where <repo> is two levels above this file (client/python/..).
+
+    import evo_client
+    client = evo_client.connect("127.0.0.1:50051")
+    population = client.create_population("walker2d", size=20, seed=1)
+    for progress in client.evolve(population.name, generations=5):
+        print(evo_client.format_progress(progress))
+    best = client.best_genome(population.name)
+
+Every call takes timeout= (seconds; None: no deadline). Errors are
+grpc.RpcError; error_line(e) gives "CODE_NAME: message".
+"""
+
+import glob
+import os
+import sys
+
+import grpc
+
+_REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+pb = None  # evo.v1.evo_pb2, once load_stubs() ran
+pb_grpc = None  # evo.v1.evo_pb2_grpc
+
+
+def _stub_dirs(stubs):
+    if stubs:
+        yield stubs
+    if os.environ.get("EVO_PY_STUBS"):
+        yield os.environ["EVO_PY_STUBS"]
+    yield os.path.join(_REPO, "build", "proto", "python")
+    for path in sorted(glob.glob(os.path.join(_REPO, "build*", "proto", "python"))):
+        yield path
+
+
+def load_stubs(stubs=None):
+    """Imports the generated evo.v1 modules (see the module doc for where)."""
+    global pb, pb_grpc
+    if pb is not None:
+        return
+    tried = []
+    for path in _stub_dirs(stubs):
+        tried.append(path)
+        if os.path.isfile(os.path.join(path, "evo", "v1", "evo_pb2.py")):
+            if path not in sys.path:
+                sys.path.insert(0, path)
+            from evo.v1 import evo_pb2, evo_pb2_grpc  # noqa: E402
+
+            pb, pb_grpc = evo_pb2, evo_pb2_grpc
+            return
+    raise ImportError(
+        "evo.v1 Python stubs not found (build the CMake target evo_proto_python, "
+        "or pass --stubs DIR / set EVO_PY_STUBS); looked in: " + ", ".join(tried)
+    )
+
+
+def error_line(error):
+    """'CODE_NAME: message' for a grpc.RpcError."""
+    return "%s: %s" % (error.code().name, error.details())
+
+
+def format_progress(p):
+    """One line per EvolutionProgress, as `evo evolve` prints without a terminal."""
+    line = "%s generation %d/%d evaluated %d/%d" % (
+        p.population, p.generation, p.target_generation, p.evaluated, p.members)
+    if p.evaluated > 0:
+        line += " best %.6f mean %.6f" % (p.best_fitness, p.mean_fitness)
+    line += " state " + pb.EvolutionState.Name(p.state)
+    return line
+
+
+def format_genes(genes):
+    """Comma-separated, each the shortest text that reads back as the same double."""
+    return ",".join(repr(float(g)) for g in genes)
+
+
+class Client:
+    """The Evo service, one method per RPC plus a few helpers."""
+
+    def __init__(self, channel):
+        self.channel = channel
+        self.stub = pb_grpc.EvoStub(channel)
+
+    def close(self):
+        self.channel.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # --- Raw RPCs: a request message in, a response (or an iterator) out.
+    def call(self, method, request, timeout=None):
+        """Any RPC by name, e.g. call("GetGenome", pb.GetGenomeRequest(name=...))."""
+        return getattr(self.stub, method)(request, timeout=timeout)
+
+    # --- Helpers
+    def server_status(self, timeout=None):
+        return self.stub.GetServerStatus(pb.GetServerStatusRequest(), timeout=timeout)
+
+    def evaluate(self, species, genes, include_trace=False, timeout=None, **settings):
+        request = pb.EvaluateRequest(
+            species=species, genes=genes, include_trace=include_trace,
+            settings=pb.SimulationSettings(**settings))
+        return self.stub.Evaluate(request, timeout=timeout)
+
+    def create_population(self, species, size, seed, display_name="",
+                          fitness=None, timeout=None, breeding=None, settings=None):
+        request = pb.CreatePopulationRequest(
+            species=species, size=size, seed=seed, display_name=display_name)
+        if fitness is not None:
+            request.fitness = fitness
+        if breeding is not None:
+            request.breeding.CopyFrom(breeding)
+        if settings is not None:
+            request.settings.CopyFrom(settings)
+        return self.stub.CreatePopulation(request, timeout=timeout)
+
+    def get_population(self, name, timeout=None):
+        return self.stub.GetPopulation(pb.GetPopulationRequest(name=name), timeout=timeout)
+
+    def get_genome(self, name, timeout=None):
+        return self.stub.GetGenome(pb.GetGenomeRequest(name=name), timeout=timeout)
+
+    def list_genomes(self, population, timeout=None, **fields):
+        """Every genome, following page tokens. fields: generation, order, state..."""
+        request = pb.ListGenomesRequest(population=population, **fields)
+        while True:
+            page = self.stub.ListGenomes(request, timeout=timeout)
+            yield from page.genomes
+            if not page.next_page_token:
+                return
+            request.page_token = page.next_page_token
+
+    def best_genome(self, population, generation=None, timeout=None):
+        """The fittest evaluated genome (of one generation, or of all); None if none."""
+        request = pb.ListGenomesRequest(
+            population=population, order=pb.BY_FITNESS, page_size=1)
+        if generation is not None:
+            request.generation = generation
+        page = self.stub.ListGenomes(request, timeout=timeout)
+        return page.genomes[0] if page.genomes else None
+
+    def evolve(self, population, generations, detach=False, timeout=None):
+        """Iterates over EvolutionProgress messages until the target is reached.
+
+        Stopping the iteration (or cancel() on it) leaves the run going on
+        server-side."""
+        request = pb.EvolveRequest(
+            population=population, generations=generations, detach=detach)
+        return self.stub.Evolve(request, timeout=timeout)
+
+    def watch(self, population, timeout=None):
+        return self.stub.WatchEvolution(
+            pb.WatchEvolutionRequest(population=population), timeout=timeout)
+
+    def cancel_evolution(self, population, timeout=None):
+        return self.stub.CancelEvolution(
+            pb.CancelEvolutionRequest(population=population), timeout=timeout)
+
+    def trace(self, genome, frame_rate=None, timeout=None):
+        """(TraceHeader, times, positions) of a stored genome's motion."""
+        request = pb.GetTraceRequest(genome=genome)
+        if frame_rate is not None:
+            request.frame_rate = frame_rate
+        header, times, positions = None, [], []
+        for chunk in self.stub.GetTrace(request, timeout=timeout):
+            if chunk.HasField("header"):
+                header = chunk.header
+            else:
+                times.extend(chunk.frames.times)
+                positions.extend(chunk.frames.positions)
+        return header, times, positions
+
+
+def connect(address=None, stubs=None, ready_timeout=None):
+    """A Client of the server at address ("host:port"; default $EVO_SERVER or
+    127.0.0.1:50051), over a plaintext channel. With ready_timeout (seconds),
+    waits for the connection and raises grpc.FutureTimeoutError if the server
+    does not answer in time."""
+    load_stubs(stubs)
+    address = address or os.environ.get("EVO_SERVER") or "127.0.0.1:50051"
+    channel = grpc.insecure_channel(
+        address, options=[("grpc.max_receive_message_length", 256 << 20)])
+    if ready_timeout is not None:
+        grpc.channel_ready_future(channel).result(timeout=ready_timeout)
+    return Client(channel)
