@@ -1,8 +1,13 @@
-# Client tests: the SVG renderer, and EvoClient against an in-process fake of
-# the Evo service (integration tests against evod live with the service).
+# Client tests: the SVG renderer; EvoClient and the evo binary against an
+# in-process fake of the Evo service (fake_evo.h). Integration tests against
+# the real evod live with the service (tests/service).
 if(NOT TARGET evo_client_lib)
   return()  # the client is not built (EVO_BUILD_CLIENT=OFF)
 endif()
 evo_test(client_svg_test SOURCES svg_test.cc LIBS evo_svg absl::strings)
-evo_test(client_evo_client_test SOURCES evo_client_test.cc
+evo_test(client_evo_client_test SOURCES evo_client_test.cc fake_evo.h
   LIBS evo_client_lib absl::strings absl::time)
+evo_test(client_cli_test SOURCES cli_test.cc fake_evo.h
+  LIBS evo_cli_lib absl::strings)
+target_compile_definitions(client_cli_test PRIVATE EVO_BINARY="$<TARGET_FILE:evo>")
+add_dependencies(client_cli_test evo)

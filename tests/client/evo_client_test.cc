@@ -18,6 +18,7 @@
 #include "grpcpp/server.h"
 #include "grpcpp/server_builder.h"
 #include "gtest/gtest.h"
+#include "tests/client/fake_evo.h"
 
 namespace evo::client {
 namespace {
@@ -25,154 +26,21 @@ namespace {
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
-// Answers just enough of the API to exercise the client.
-class FakeEvo final : public v1::Evo::Service {
- public:
-  std::atomic<int> watch_writes{0};
-  std::string last_authorization;
-
-  grpc::Status Evaluate(grpc::ServerContext* context,
-                        const v1::EvaluateRequest* request,
-                        v1::EvaluateResponse* response) override {
-    auto auth = context->client_metadata().find("authorization");
-    if (auth != context->client_metadata().end()) {
-      last_authorization =
-          std::string(auth->second.data(), auth->second.size());
-    }
-    if (request->species().empty()) {
-      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "species: empty");
-    }
-    double sum = 0;
-    for (double g : request->genes()) sum += g;
-    response->set_tag(request->tag());
-    response->mutable_metrics()->set_displacement(sum);
-    return grpc::Status::OK;
-  }
-
-  grpc::Status BatchEvaluate(
-      grpc::ServerContext* context,
-      grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>*
-          stream) override {
-    v1::EvaluateRequest request;
-    while (stream->Read(&request)) {
-      v1::EvaluateResponse response;
-      Evaluate(context, &request, &response);
-      if (request.species().empty()) {
-        response.set_tag(request.tag());
-        response.set_error_code(3);
-      }
-      if (!stream->Write(response)) break;
-    }
-    return grpc::Status::OK;
-  }
-
-  grpc::Status GetPopulation(grpc::ServerContext*,
-                             const v1::GetPopulationRequest* request,
-                             v1::Population*) override {
-    return grpc::Status(grpc::StatusCode::NOT_FOUND,
-                        absl::StrCat("name: no population ", request->name()));
-  }
-
-  // Ten genomes, three per page.
-  grpc::Status ListGenomes(grpc::ServerContext*,
-                           const v1::ListGenomesRequest* request,
-                           v1::ListGenomesResponse* response) override {
-    int first = 1;
-    if (!request->page_token().empty())
-      first = std::stoi(request->page_token());
-    for (int id = first; id < first + 3 && id <= 10; ++id) {
-      response->add_genomes()->set_name(GenomeName(id));
-    }
-    if (first + 3 <= 10)
-      response->set_next_page_token(std::to_string(first + 3));
-    return grpc::Status::OK;
-  }
-
-  // One progress message per generation, 1 .. generations.
-  grpc::Status Evolve(
-      grpc::ServerContext*, const v1::EvolveRequest* request,
-      grpc::ServerWriter<v1::EvolutionProgress>* writer) override {
-    for (int g = 1; g <= request->generations(); ++g) {
-      v1::EvolutionProgress progress;
-      progress.set_population(request->population());
-      progress.set_generation(g);
-      progress.set_target_generation(request->generations());
-      if (!writer->Write(progress)) break;
-    }
-    return grpc::Status::OK;
-  }
-
-  // Never ends by itself: one message every 10 ms until cancelled.
-  grpc::Status WatchEvolution(
-      grpc::ServerContext* context, const v1::WatchEvolutionRequest* request,
-      grpc::ServerWriter<v1::EvolutionProgress>* writer) override {
-    while (!context->IsCancelled()) {
-      v1::EvolutionProgress progress;
-      progress.set_population(request->population());
-      if (!writer->Write(progress)) break;
-      ++watch_writes;
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return grpc::Status::CANCELLED;
-  }
-
-  // A 2D trace of 2 nodes and 25 frames, 10 frames per chunk; genome "bad"
-  // skips a chunk.
-  grpc::Status GetTrace(grpc::ServerContext*,
-                        const v1::GetTraceRequest* request,
-                        grpc::ServerWriter<v1::TraceChunk>* writer) override {
-    constexpr int kFrames = 25;
-    v1::TraceChunk chunk;
-    v1::TraceHeader* header = chunk.mutable_header();
-    header->set_genome(request->genome());
-    header->set_dims(2);
-    header->set_node_count(2);
-    header->add_limbs()->set_to_node(1);
-    header->set_frame_rate(30);
-    header->set_frame_count(kFrames);
-    writer->Write(chunk);
-    for (int first = 0; first < kFrames; first += 10) {
-      if (request->genome() == "bad" && first == 10) continue;
-      v1::TraceChunk frames;
-      frames.mutable_frames()->set_first_frame(first);
-      for (int f = first; f < std::min(first + 10, kFrames); ++f) {
-        frames.mutable_frames()->add_times(f / 30.0);
-        for (int i = 0; i < 6; ++i)
-          frames.mutable_frames()->add_positions(f + i);
-      }
-      writer->Write(frames);
-    }
-    return grpc::Status::OK;
-  }
-};
-
 class EvoClientTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    grpc::ServerBuilder builder;
-    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(),
-                             &port_);
-    builder.RegisterService(&service_);
-    server_ = builder.BuildAndStart();
-    ASSERT_NE(server_, nullptr);
-    ASSERT_GT(port_, 0);
+    ASSERT_TRUE(server_.ok());
     ChannelOptions options;
     options.connect_timeout = absl::Seconds(10);
     options.bearer_token = "secret";
     absl::StatusOr<std::unique_ptr<EvoClient>> client =
-        EvoClient::Connect(absl::StrCat("127.0.0.1:", port_), options);
+        EvoClient::Connect(server_.address(), options);
     ASSERT_TRUE(client.ok()) << client.status();
     client_ = std::move(*client);
   }
 
-  void TearDown() override {
-    client_.reset();
-    if (server_ != nullptr) server_->Shutdown();
-  }
-
-  FakeEvo service_;
-  int port_ = 0;
-  std::unique_ptr<grpc::Server> server_;
+  FakeServer server_;
+  FakeEvo& service_ = server_.service();
   std::unique_ptr<EvoClient> client_;
 };
 
@@ -198,7 +66,7 @@ TEST_F(EvoClientTest, ErrorsKeepCodeAndMessage) {
   EXPECT_EQ(client_->GetPopulation(get).status(),
             absl::NotFoundError("name: no population populations/9"));
   // Not implemented by the fake: gRPC's own UNIMPLEMENTED.
-  EXPECT_EQ(client_->GetServerStatus().status().code(),
+  EXPECT_EQ(client_->GetLineage(v1::GetLineageRequest()).status().code(),
             absl::StatusCode::kUnimplemented);
 }
 
