@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <optional>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -45,16 +46,25 @@ struct Projected {
   int frames = 0;
   int nodes = 0;
   std::vector<double> x, y;
+  std::vector<double> com_x;  // the centre of mass's x, per frame
   double X(int frame, int node) const { return x[frame * nodes + node]; }
   double Y(int frame, int node) const { return y[frame * nodes + node]; }
+};
+
+// A view that follows the figure: a window just big enough for the figure
+// (at the drawing's aspect ratio), its x following the centre of mass.
+struct Camera {
+  double width = 0, height = 0, y0 = 0;
+  std::vector<double> x0;  // per frame
 };
 
 // Everything one scene (a figure and its ground) needs.
 struct Scene {
   Projected points;
-  Box box;
-  std::string dur;              // "10s"
-  double pixels_per_metre = 1;  // as drawn
+  Box box;                       // the whole motion
+  std::optional<Camera> camera;  // set: the view follows the figure
+  std::string dur;               // "10s"
+  double pixels_per_metre = 1;   // as drawn
   // A size in pixels as a length in the scene's metres.
   std::string Pixels(double pixels) const {
     return FormatNumber(pixels / pixels_per_metre);
@@ -76,6 +86,8 @@ Projected Project(const v1::MotionTrace& motion) {
       p.x.push_back(motion.positions(static_cast<int>(base)));
       p.y.push_back(-motion.positions(static_cast<int>(base + up)));
     }
+    const int64_t com = (static_cast<int64_t>(f) * points + p.nodes) * dims;
+    p.com_x.push_back(motion.positions(static_cast<int>(com)));
   }
   return p;
 }
@@ -105,18 +117,66 @@ double DurationSeconds(const v1::MotionTrace& motion) {
   return 1;
 }
 
+// The camera for a scene drawn `width` by `height` pixels, unless the whole
+// motion is less than twice as wide as the camera's window (then showing it
+// all is about as good).
+std::optional<Camera> FollowCamera(const Projected& p, const Box& box,
+                                   double width, double height) {
+  if (p.frames < 2) return std::nullopt;
+  double half = 0;  // the figure's widest reach from its centre of mass
+  for (int f = 0; f < p.frames; ++f) {
+    for (int n = 0; n < p.nodes; ++n) {
+      half = std::max(half, std::abs(p.X(f, n) - p.com_x[f]));
+    }
+  }
+  Camera camera;
+  camera.width = 2 * (half + kMarginMetres);
+  camera.height = box.height();
+  camera.width = std::max(camera.width, camera.height * width / height);
+  camera.height = std::max(camera.height, camera.width * height / width);
+  if (box.width() < 2 * camera.width) return std::nullopt;
+  camera.y0 = box.y1 - camera.height;  // the ground stays at the bottom
+  for (int f = 0; f < p.frames; ++f) {
+    camera.x0.push_back(p.com_x[f] - camera.width / 2);
+  }
+  return camera;
+}
+
 // The scene of `motion`, to be drawn at most `width` by `height` pixels and
-// at most `max_pixels_per_metre`.
+// at most `max_pixels_per_metre`; with `follow`, through a FollowCamera.
 Scene MakeScene(const v1::MotionTrace& motion, double width, double height,
-                double max_pixels_per_metre) {
+                double max_pixels_per_metre, bool follow) {
   Scene scene;
   scene.points = Project(motion);
   scene.box = Bounds(scene.points);
   scene.dur = absl::StrCat(FormatNumber(DurationSeconds(motion)), "s");
-  scene.pixels_per_metre =
-      std::min({max_pixels_per_metre, width / scene.box.width(),
-                height / scene.box.height()});
+  if (follow)
+    scene.camera = FollowCamera(scene.points, scene.box, width, height);
+  const double view_width =
+      scene.camera ? scene.camera->width : scene.box.width();
+  const double view_height =
+      scene.camera ? scene.camera->height : scene.box.height();
+  scene.pixels_per_metre = std::min(
+      {max_pixels_per_metre, width / view_width, height / view_height});
   return scene;
+}
+
+std::string CameraBox(const Camera& camera, int frame) {
+  return absl::StrCat(FormatNumber(camera.x0[frame]), " ",
+                      FormatNumber(camera.y0), " ", FormatNumber(camera.width),
+                      " ", FormatNumber(camera.height));
+}
+
+// The camera's viewBox over the frames.
+void AppendCameraAnimation(const Scene& scene, std::string* out) {
+  absl::StrAppend(
+      out, "<animate attributeName=\"viewBox\" dur=\"", scene.dur,
+      "\" calcMode=\"linear\" repeatCount=\"indefinite\" values=\"");
+  for (int f = 0; f < scene.points.frames; ++f) {
+    if (f > 0) out->push_back(';');
+    out->append(CameraBox(*scene.camera, f));
+  }
+  out->append("\"/>\n");
 }
 
 std::string ViewBox(const Box& box) {
@@ -147,7 +207,13 @@ void AppendBackground(const Box& b, std::string* out) {
 }
 
 void AppendGround(const Scene& scene, std::string* out) {
-  const Box& b = scene.box;
+  Box b = scene.box;  // wide enough for every camera window too
+  if (scene.camera) {
+    const Camera& c = *scene.camera;
+    b.x0 = std::min(b.x0, *std::min_element(c.x0.begin(), c.x0.end()));
+    b.x1 =
+        std::max(b.x1, *std::max_element(c.x0.begin(), c.x0.end()) + c.width);
+  }
   const std::string width = scene.Pixels(kGroundPixels);
   absl::StrAppend(out, "<line class=\"ground\" x1=\"", FormatNumber(b.x0),
                   "\" y1=\"0\" x2=\"", FormatNumber(b.x1),
@@ -208,11 +274,13 @@ std::string SvgOpen(double width_px, double height_px,
 // viewBox in metres.
 void AppendScene(const v1::MotionTrace& motion, const Scene& scene, double x,
                  double y, double width, double height, std::string* out) {
-  absl::StrAppend(out, "<svg class=\"scene\" x=\"", FormatNumber(x), "\" y=\"",
-                  FormatNumber(y), "\" width=\"", FormatNumber(width),
-                  "\" height=\"", FormatNumber(height), "\" viewBox=\"",
-                  ViewBox(scene.box),
-                  "\" preserveAspectRatio=\"xMidYMid meet\">\n");
+  absl::StrAppend(
+      out, "<svg class=\"scene\" x=\"", FormatNumber(x), "\" y=\"",
+      FormatNumber(y), "\" width=\"", FormatNumber(width), "\" height=\"",
+      FormatNumber(height), "\" viewBox=\"",
+      scene.camera ? CameraBox(*scene.camera, 0) : ViewBox(scene.box),
+      "\" preserveAspectRatio=\"xMidYMid meet\">\n");
+  if (scene.camera) AppendCameraAnimation(scene, out);
   AppendGround(scene, out);
   AppendFigure(motion, scene, out);
   out->append("</svg>\n");
@@ -221,8 +289,8 @@ void AppendScene(const v1::MotionTrace& motion, const Scene& scene, double x,
 // One grid cell: a border, the scene and the label.
 void AppendCell(const GridFigure& figure, double x, double y,
                 std::string* out) {
-  const Scene scene =
-      MakeScene(figure.motion, kCellWidth, kCellHeight, /*no cap*/ 1e9);
+  const Scene scene = MakeScene(figure.motion, kCellWidth, kCellHeight,
+                                /*max_pixels_per_metre=*/1e9, /*follow=*/true);
   absl::StrAppend(out, "<g class=\"cell\">\n<rect x=\"", FormatNumber(x),
                   "\" y=\"", FormatNumber(y), "\" width=\"", kCellWidth,
                   "\" height=\"", kCellHeight,
@@ -317,7 +385,8 @@ absl::StatusOr<std::string> RenderTraceSvg(const v1::MotionTrace& motion,
                                            double displacement) {
   if (absl::Status valid = ValidateMotion(motion); !valid.ok()) return valid;
   const Scene scene =
-      MakeScene(motion, kMaxWidthPixels, kMaxHeightPixels, kPixelsPerMetre);
+      MakeScene(motion, kMaxWidthPixels, kMaxHeightPixels, kPixelsPerMetre,
+                /*follow=*/false);
   const double scene_width = scene.box.width() * scene.pixels_per_metre;
   const double scene_height = scene.box.height() * scene.pixels_per_metre;
   const double width = std::max(kMinWidthPixels, scene_width);

@@ -8,10 +8,13 @@
 // frame (calcMode linear, implicit evenly spaced keyTimes, dur the trace's
 // length: last time minus first, repeatCount indefinite).
 //
-// Coordinates: SVG user units are metres. 2D traces: x to the right, y up
+// Coordinates: a picture is sized in pixels and each scene is a nested <svg>
+// whose user units are metres. 2D traces: x to the right, y up
 // (flipped, since SVG's y points down). 3D traces: the side view, x to the
-// right and z up (y, the depth, is dropped). The viewBox fits every node of
-// every frame plus the ground, with a margin, so the whole walk stays in view.
+// right and z up (y, the depth, is dropped). RenderTraceSvg's scene viewBox
+// fits every node of every frame plus the ground, with a margin, so the whole
+// walk stays in view (150 pixels a metre, less for walks over 8 m). Stroke
+// widths and the head's radius are fixed in pixels as drawn.
 //
 // The output is deterministic (the same trace gives the same bytes) and
 // numbers have at most 4 decimals (0.1 mm), which keeps files small: a 10 s,
@@ -52,8 +55,12 @@ struct GridFigure {
 };
 
 // Up to kGridMaxFigures figures, left to right and top to bottom, kGridColumns
-// to a row (fewer rows when there are fewer figures). Each figure has its own
-// cell, viewBox and animation, with its genome name and fitness under it.
+// to a row (fewer columns and rows when there are fewer figures). Each figure
+// has its own cell (a nested <svg>), animation and label (genome name and
+// fitness). A cell shows the whole motion when it is less than twice as wide
+// as the figure needs; a longer walk would shrink the figure to a speck, so
+// there the cell's viewBox is animated too: a window sized for the figure
+// follows its centre of mass (the ground's metre ticks show the progress).
 // `title` heads the picture. INVALID_ARGUMENT for no figures, too many, or a
 // figure that fails ValidateMotion.
 absl::StatusOr<std::string> RenderGrid(absl::Span<const GridFigure> figures,

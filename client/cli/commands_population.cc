@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -134,7 +135,7 @@ absl::StatusOr<std::vector<v1::Genome>> BestOfNewest(
 
 // `population show --svg`: the best of the newest generation side by side.
 int WriteBestSvg(const Context& ctx, const v1::Population& population,
-                 const std::string& path) {
+                 const std::string& path, std::optional<double> frame_rate) {
   int64_t generation = 0;
   absl::StatusOr<std::vector<v1::Genome>> best =
       BestOfNewest(ctx, population, &generation);
@@ -143,6 +144,7 @@ int WriteBestSvg(const Context& ctx, const v1::Population& population,
   for (const v1::Genome& genome : *best) {
     v1::GetTraceRequest request;
     request.set_genome(genome.name());
+    if (frame_rate.has_value()) request.set_frame_rate(*frame_rate);
     absl::StatusOr<client::Trace> trace =
         ctx.client->FetchTrace(request, ctx.Call());
     if (!trace.ok()) return RpcFailure(trace.status());
@@ -173,6 +175,7 @@ int RunShow(Context& ctx, Args& args) {
   request.set_name(args.Positional(0, "POP"));
   args.AtMostPositionals(1);
   const std::optional<std::string> svg = args.String("svg");
+  const std::optional<double> frame_rate = args.Double("frame-rate");
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
   absl::StatusOr<v1::Population> population =
       ctx.client->GetPopulation(request, ctx.Call());
@@ -182,7 +185,9 @@ int RunShow(Context& ctx, Args& args) {
   } else {
     PrintPopulation(*population);
   }
-  if (svg.has_value()) return WriteBestSvg(ctx, *population, *svg);
+  if (svg.has_value()) {
+    return WriteBestSvg(ctx, *population, *svg, frame_rate);
+  }
   return kExitOk;
 }
 
@@ -230,10 +235,11 @@ std::vector<Command> PopulationCommands() {
        RunCreate},
       {"population list", "", "list every population", {}, RunList},
       {"population show",
-       "POP [--svg FILE]",
+       "POP [--svg FILE [--frame-rate F]]",
        "show a population; --svg: the best 12 of its newest generation, "
-       "animated side by side",
-       {{"svg"}},
+       "animated side by side (--frame-rate: of the traces; lower for "
+       "smaller files)",
+       {{"svg"}, {"frame-rate"}},
        RunShow},
       {"population delete",
        "POP",

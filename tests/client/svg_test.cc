@@ -252,7 +252,9 @@ TEST(RenderGridTest, TwelveCellsEachWithItsOwnAnimationAndLabel) {
                                 FormatNumber(figure.fitness) + "</text>"));
   }
   EXPECT_EQ(Count(*svg, "<line class=\"limb\""), limbs);
-  EXPECT_EQ(Count(*svg, "<animate "), animates);
+  EXPECT_EQ(Count(*svg, "<animate ") -
+                Count(*svg, "<animate attributeName=\"viewBox\""),
+            animates);
   EXPECT_THAT(*svg, HasSubstr("<title>populations/7 &lt;best&gt;</title>"));
   // 4 columns of 280 px, 3 rows.
   EXPECT_EQ(Attribute(*svg, "width"), "1120");
@@ -270,6 +272,32 @@ TEST(RenderGridTest, EachCellHasItsOwnDurationAndValues) {
               static_cast<size_t>(figure.motion.times_size()));
   }
   EXPECT_EQ(Attribute(svg, "width"), "840");  // 3 columns for 3 figures
+}
+
+TEST(RenderGridTest, LongWalksGetACameraThatFollowsTheFigure) {
+  // 0.1 m a frame for 200 frames: 20 m, far wider than the 3-node figure.
+  const std::vector<GridFigure> figures = {{Walker(2, 3, 200), "genomes/1", 20},
+                                           {Walker(2, 3, 5), "genomes/2", 1}};
+  const std::string svg = *RenderGrid(figures, "t");
+  EXPECT_TRUE(Balanced(svg));
+  ASSERT_EQ(Count(svg, "<animate attributeName=\"viewBox\""), 1);  // only 1
+  const size_t camera = svg.find("<animate attributeName=\"viewBox\"");
+  const std::vector<std::string> windows =
+      absl::StrSplit(Attribute(svg, "values", camera), ';');
+  ASSERT_EQ(windows.size(), 200u);
+  const v1::MotionTrace& motion = figures[0].motion;
+  for (int f = 0; f < 200; ++f) {
+    const std::vector<double> box = Numbers(windows[f], ' ');
+    ASSERT_EQ(box.size(), 4u);
+    EXPECT_LT(box[2], 5.0);  // a window, not the whole 20 m
+    for (int n = 0; n < motion.node_count(); ++n) {
+      const int base = (f * (motion.node_count() + 1) + n) * 2;
+      EXPECT_GE(motion.positions(base), box[0]);
+      EXPECT_LE(motion.positions(base), box[0] + box[2]);
+      EXPECT_GE(-motion.positions(base + 1), box[1]);
+      EXPECT_LE(-motion.positions(base + 1), box[1] + box[3]);
+    }
+  }
 }
 
 TEST(RenderGridTest, RejectsNoneTooManyAndBadFigures) {
