@@ -11,3 +11,12 @@ evo_test(client_cli_test SOURCES cli_test.cc fake_evo.h
   LIBS evo_cli_lib absl::strings)
 target_compile_definitions(client_cli_test PRIVATE EVO_BINARY="$<TARGET_FILE:evo>")
 add_dependencies(client_cli_test evo)
+
+# client/python (evo_client.py, example.py) against a grpcio fake, on Debian's
+# python3 with the stubs of evo_proto_python.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME client_python_test
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_client_test.py
+            ${CMAKE_BINARY_DIR}/proto/python)
+  set_tests_properties(client_python_test PROPERTIES TIMEOUT 120)
+endif()

@@ -1,0 +1,103 @@
+#!/usr/bin/python3
+"""client/python against a fake Evo service written with grpcio.
+
+    /usr/bin/python3 tests/client/python_client_test.py STUBS_DIR
+
+STUBS_DIR holds evo/v1/evo_pb2.py (build/proto/python). Runs example.py as a
+process against the fake and checks its output and exit codes.
+"""
+
+import os
+import subprocess
+import sys
+import unittest
+from concurrent import futures
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+PYTHON_DIR = os.path.join(os.path.dirname(os.path.dirname(HERE)), "client", "python")
+STUBS = sys.argv.pop(1) if len(sys.argv) > 1 else None
+sys.path.insert(0, PYTHON_DIR)
+
+import grpc  # noqa: E402
+
+import evo_client  # noqa: E402
+
+evo_client.load_stubs(STUBS)
+pb, pb_grpc = evo_client.pb, evo_client.pb_grpc
+
+
+class FakeEvo(pb_grpc.EvoServicer):
+    """Populations get id 7; Evolve streams a message per generation."""
+
+    def CreatePopulation(self, request, context):
+        if request.species != "walker2d":
+            context.abort(grpc.StatusCode.INVALID_ARGUMENT, "species: unknown")
+        return pb.Population(name="populations/7", species=request.species,
+                             size=request.size, seed=request.seed)
+
+    def Evolve(self, request, context):
+        for g in range(1, request.generations + 1):
+            yield pb.EvolutionProgress(
+                population=request.population, generation=g,
+                target_generation=request.generations, evaluated=20, members=20,
+                best_fitness=g * 0.5, mean_fitness=0.1,
+                state=pb.IDLE if g == request.generations else pb.EVOLVING)
+
+    def ListGenomes(self, request, context):
+        assert request.order == pb.BY_FITNESS and request.page_size == 1
+        return pb.ListGenomesResponse(genomes=[pb.Genome(
+            name="genomes/42", fitness=2.5, genes=[0.1, 0.30000000000000004, 1.0])])
+
+
+class PythonClientTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.server = grpc.server(futures.ThreadPoolExecutor(max_workers=4))
+        pb_grpc.add_EvoServicer_to_server(FakeEvo(), cls.server)
+        cls.port = cls.server.add_insecure_port("127.0.0.1:0")
+        cls.server.start()
+        cls.address = "127.0.0.1:%d" % cls.port
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.stop(None)
+
+    def run_example(self, *args):
+        command = [sys.executable, os.path.join(PYTHON_DIR, "example.py"), *args]
+        if STUBS:
+            command += ["--stubs", STUBS]
+        return subprocess.run(command, capture_output=True, text=True, timeout=60)
+
+    def test_example_prints_the_best_genome_last(self):
+        result = self.run_example("--server", self.address, "--generations", "3")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        lines = result.stdout.strip().split("\n")
+        self.assertEqual(lines[0], "created populations/7: walker2d, size 20, seed 1")
+        self.assertEqual(len(lines), 5)  # created, 3 progress lines, best
+        self.assertEqual(
+            lines[1], "populations/7 generation 1/3 evaluated 20/20 best 0.500000 "
+            "mean 0.100000 state EVOLVING")
+        self.assertEqual(
+            lines[-1], "best genomes/42 fitness 2.500000 genes 0.1,0.30000000000000004,1.0")
+
+    def test_example_reports_an_unreachable_server(self):
+        result = self.run_example("--server", "127.0.0.1:1", "--timeout", "5")
+        self.assertEqual(result.returncode, 1)
+        self.assertTrue(result.stderr.startswith("example.py: UNAVAILABLE: "),
+                        result.stderr)
+
+    def test_client_helpers(self):
+        with evo_client.connect(self.address, ready_timeout=10) as client:
+            population = client.create_population("walker2d", size=20, seed=1)
+            self.assertEqual(population.name, "populations/7")
+            with self.assertRaises(grpc.RpcError) as raised:
+                client.create_population("nope", size=20, seed=1)
+            self.assertEqual(evo_client.error_line(raised.exception),
+                             "INVALID_ARGUMENT: species: unknown")
+            progress = list(client.evolve("populations/7", 2))
+            self.assertEqual([p.generation for p in progress], [1, 2])
+            self.assertEqual(client.best_genome("populations/7").name, "genomes/42")
+
+
+if __name__ == "__main__":
+    unittest.main()
