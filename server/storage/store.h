@@ -115,8 +115,9 @@ struct GenomeQuery {
   // Keyset paging. kById: only ids > after_id (also "since id" following).
   int64_t after_id = 0;
   // kByFitnessDesc: only rows strictly after (after_fitness, after_id) in the order.
+  // Without it, kByFitnessDesc starts at the best (after_id is then ignored).
   std::optional<double> after_fitness;
-  int limit = 100;  // [1, 1000]
+  int limit = 100;  // [1, 10000] (room for a page of 1000 plus one)
 };
 
 class Store {
@@ -125,11 +126,14 @@ class Store {
 
   // Creates the population (id and create time assigned) and its generation 0 in one
   // transaction. generation / target_generation are stored as given (normally 0).
+  // generation0's members are stored as generation 0 (their `generation` is ignored)
+  // with their own `index`; INVALID_ARGUMENT when an index is negative or repeated,
+  // or a double of the record is NaN.
   virtual absl::StatusOr<PopulationRecord> CreatePopulation(
       const PopulationRecord& population,
       const std::vector<NewGenome>& generation0) = 0;
   virtual absl::StatusOr<PopulationRecord> GetPopulation(int64_t id) = 0;
-  // Populations with id > after_id, by id, at most `limit`.
+  // Populations with id > after_id, by id, at most `limit` ([1, 10000]).
   virtual absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
       int64_t after_id, int limit) = 0;
   // Deletes the population and all its genomes.
@@ -147,16 +151,22 @@ class Store {
   virtual absl::StatusOr<std::vector<GenomeRecord>> AddGenomes(
       int64_t population_id, const std::vector<NewGenome>& genomes) = 0;
   virtual absl::StatusOr<GenomeRecord> GetGenome(int64_t id) = 0;
+  // NOT_FOUND for a missing population; INVALID_ARGUMENT for a limit out of range or
+  // a NaN after_fitness. kByFitnessDesc with a state other than kDone is empty.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
       const GenomeQuery& query) = 0;
+  // NOT_FOUND unless 0 <= generation <= the population's generation. The mean sums
+  // the done members' fitness in id order.
   virtual absl::StatusOr<GenerationSummary> SummarizeGeneration(
       int64_t population_id, int64_t generation) = 0;
 
   // Every genome still pending or running (after a restart: to be run again), by id.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() = 0;
+  // Pending genomes become running; others (and ids that no longer exist) are left.
   virtual absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) = 0;
   // Stores results (state kDone or kFailed). Outcomes for genomes that no longer
-  // exist (population deleted) are ignored.
+  // exist (population deleted) are ignored. An ok outcome with a NaN measure is
+  // stored as failed ("the evaluation's fitness is NaN"): NaN cannot be stored.
   virtual absl::Status RecordOutcomes(
       const std::vector<EvaluationOutcome>& outcomes) = 0;
 
@@ -167,17 +177,24 @@ class Store {
   // returns as generation from_generation + 1 (pending), advances the population's
   // generation and returns the new genomes. Otherwise changes nothing and returns an
   // empty vector. An error from `breed` aborts the transaction and is returned.
+  // The children keep their own `index` (INVALID_ARGUMENT when negative or repeated).
+  // `breed` runs inside the write transaction, on the store's writer thread, so
+  // every other write waits for it: it must be quick, and must not write to the
+  // store (such a write returns FAILED_PRECONDITION instead of deadlocking).
   using Breeder = std::function<absl::StatusOr<std::vector<NewGenome>>(
       const PopulationRecord& population, const std::vector<GenomeRecord>& done)>;
   virtual absl::StatusOr<std::vector<GenomeRecord>> AdvanceGeneration(
       int64_t population_id, int64_t from_generation, const Breeder& breed) = 0;
 
   // Ancestors of a genome, breadth first, up to `depth` generations back (the genome
-  // itself excluded), each once.
+  // itself excluded), each once. Within a level: in the order the level before lists
+  // them, each genome's parents in order. Parents that no longer exist are skipped.
+  // INVALID_ARGUMENT for a negative depth; 0 gives none.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
                                                                   int depth) = 0;
 
   virtual absl::StatusOr<int64_t> CountUnfinished() = 0;
+  // The database's size (SQLite: page_count * page_size, committed WAL pages included).
   virtual absl::StatusOr<int64_t> DatabaseSizeBytes() = 0;
 };
 

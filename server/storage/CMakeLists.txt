@@ -1,0 +1,41 @@
+# The durable store: SQLite behind the Store interface (store.h).
+find_package(SQLite3 REQUIRED)
+find_package(Threads REQUIRED)
+
+# The migrations, embedded in the binary: migrations/NNNN_name.sql become raw string
+# literals of a generated source. CONFIGURE_DEPENDS re-globs on every build, so an
+# added file is picked up; DEPENDS re-runs the generator when a file changes.
+set(EVO_MIGRATIONS_DIR ${PROJECT_SOURCE_DIR}/migrations)
+file(GLOB EVO_MIGRATION_FILES CONFIGURE_DEPENDS ${EVO_MIGRATIONS_DIR}/*.sql)
+set(EVO_MIGRATIONS_CC ${CMAKE_CURRENT_BINARY_DIR}/migrations_embedded.cc)
+add_custom_command(
+  OUTPUT ${EVO_MIGRATIONS_CC}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${EVO_MIGRATIONS_CC}
+          -DMIGRATIONS_DIR=${EVO_MIGRATIONS_DIR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
+  DEPENDS ${EVO_MIGRATION_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
+  COMMENT "Embedding migrations/*.sql"
+  VERBATIM)
+
+add_library(evo_storage STATIC
+  batch_writer.cc
+  migrations.cc
+  sqlite_db.cc
+  sqlite_statements.cc
+  sqlite_store.cc
+  ${EVO_MIGRATIONS_CC}
+)
+evo_target_options(evo_storage)
+# Only the types of server/evolution/breeding.h are used (header only), so the
+# storage layer does not link evo_evolution.
+target_link_libraries(evo_storage PUBLIC
+  evo_sim
+  SQLite::SQLite3
+  absl::status
+  absl::statusor
+  absl::strings
+  absl::synchronization
+  absl::span
+  absl::function_ref
+  Threads::Threads
+)

@@ -1,0 +1,507 @@
+#include "server/storage/sqlite_statements.h"
+
+#include <bit>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "server/storage/status_macros.h"
+
+namespace evo::storage::internal {
+namespace {
+
+constexpr int kDone = static_cast<int>(GenomeState::kDone);
+constexpr int kFailed = static_cast<int>(GenomeState::kFailed);
+
+// --- Populations -----------------------------------------------------------
+
+// Every column but id, in the order ReadPopulation and BindPopulation use.
+constexpr char kPopulationFields[] =
+    "display_name, species, size, seed, "
+    "duration_s, frame_rate, steps_per_second, gravity, restitution, "
+    "restitution_threshold, friction, linear_damping, angular_damping, "
+    "impulse_iterations, muscle_strength, "
+    "mutation_rate, mutation_sigma, crossover, reproduction, selection, "
+    "tournament_size, elitism, vote_weight, picks_only, "
+    "fitness_metric, generation, target_generation, create_time_ms";
+constexpr int kPopulationFieldCount = 28;
+
+std::string SelectPopulations(absl::string_view where) {
+  return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
+                      where);
+}
+
+PopulationRecord ReadPopulation(const Statement& s) {
+  PopulationRecord p;
+  int c = 0;
+  p.id = s.Int(c++);
+  p.display_name = s.Text(c++);
+  p.species = s.Text(c++);
+  p.size = static_cast<int>(s.Int(c++));
+  p.seed = static_cast<uint64_t>(s.Int(c++));
+  sim::Settings& t = p.settings;
+  t.duration_s = s.Double(c++);
+  t.frame_rate = s.Double(c++);
+  t.steps_per_second = static_cast<int>(s.Int(c++));
+  t.gravity = s.Double(c++);
+  t.restitution = s.Double(c++);
+  t.restitution_threshold = s.Double(c++);
+  t.friction = s.Double(c++);
+  t.linear_damping = s.Double(c++);
+  t.angular_damping = s.Double(c++);
+  t.impulse_iterations = static_cast<int>(s.Int(c++));
+  t.muscle_strength = s.Double(c++);
+  evolution::BreedingSettings& b = p.breeding;
+  b.mutation_rate = s.Double(c++);
+  b.mutation_sigma = s.Double(c++);
+  b.crossover = static_cast<evolution::CrossoverMode>(s.Int(c++));
+  b.reproduction = static_cast<evolution::ReproductionMode>(s.Int(c++));
+  b.selection = static_cast<evolution::SelectionMode>(s.Int(c++));
+  b.tournament_size = static_cast<int>(s.Int(c++));
+  b.elitism = static_cast<int>(s.Int(c++));
+  b.vote_weight = s.Double(c++);
+  b.picks_only = s.Int(c++) != 0;
+  p.fitness = static_cast<FitnessMetric>(s.Int(c++));
+  p.generation = s.Int(c++);
+  p.target_generation = s.Int(c++);
+  p.create_time_ms = s.Int(c++);
+  return p;
+}
+
+void BindPopulation(const PopulationRecord& p, Statement* s) {
+  int c = 1;
+  s->BindText(c++, p.display_name);
+  s->BindText(c++, p.species);
+  s->BindInt(c++, p.size);
+  s->BindInt(c++, static_cast<int64_t>(p.seed));
+  const sim::Settings& t = p.settings;
+  s->BindDouble(c++, t.duration_s);
+  s->BindDouble(c++, t.frame_rate);
+  s->BindInt(c++, t.steps_per_second);
+  s->BindDouble(c++, t.gravity);
+  s->BindDouble(c++, t.restitution);
+  s->BindDouble(c++, t.restitution_threshold);
+  s->BindDouble(c++, t.friction);
+  s->BindDouble(c++, t.linear_damping);
+  s->BindDouble(c++, t.angular_damping);
+  s->BindInt(c++, t.impulse_iterations);
+  s->BindDouble(c++, t.muscle_strength);
+  const evolution::BreedingSettings& b = p.breeding;
+  s->BindDouble(c++, b.mutation_rate);
+  s->BindDouble(c++, b.mutation_sigma);
+  s->BindInt(c++, static_cast<int>(b.crossover));
+  s->BindInt(c++, static_cast<int>(b.reproduction));
+  s->BindInt(c++, static_cast<int>(b.selection));
+  s->BindInt(c++, b.tournament_size);
+  s->BindInt(c++, b.elitism);
+  s->BindDouble(c++, b.vote_weight);
+  s->BindInt(c++, b.picks_only ? 1 : 0);
+  s->BindInt(c++, static_cast<int>(p.fitness));
+  s->BindInt(c++, p.generation);
+  s->BindInt(c++, p.target_generation);
+  s->BindInt(c++, p.create_time_ms);
+}
+
+std::string InsertPopulationSql() {
+  std::string values;
+  for (int i = 1; i <= kPopulationFieldCount; ++i) {
+    absl::StrAppend(&values, i == 1 ? "" : ", ", "?", i);
+  }
+  return absl::StrCat("INSERT INTO populations (", kPopulationFields,
+                      ") VALUES (", values, ")");
+}
+
+// --- Genomes ---------------------------------------------------------------
+
+constexpr char kGenomeColumns[] =
+    "id, population_id, generation, idx, genes, origin, seed, creator, state, "
+    "fitness, displacement, distance, head_height, trace_hash, error, "
+    "create_time_ms";
+
+// A genome row (kGenomeColumns), without its parents.
+absl::StatusOr<GenomeRecord> ReadGenome(const Statement& s) {
+  GenomeRecord g;
+  int c = 0;
+  g.id = s.Int(c++);
+  g.population_id = s.Int(c++);
+  g.generation = s.Int(c++);
+  g.index = static_cast<int>(s.Int(c++));
+  EVO_STORAGE_ASSIGN_OR_RETURN(g.genes, DecodeGenes(s.Blob(c++), g.id));
+  g.origin = static_cast<evolution::Origin>(s.Int(c++));
+  g.seed = static_cast<uint64_t>(s.Int(c++));
+  g.creator = s.Text(c++);
+  g.state = static_cast<GenomeState>(s.Int(c++));
+  // NULL (not done) reads as 0.
+  g.fitness = s.Double(c++);
+  g.displacement = s.Double(c++);
+  g.distance = s.Double(c++);
+  g.head_height = s.Double(c++);
+  g.trace_hash = static_cast<uint64_t>(s.Int(c++));
+  g.error = s.Text(c++);
+  g.create_time_ms = s.Int(c++);
+  return g;
+}
+
+absl::Status LoadParents(Connection& db, GenomeRecord* genome) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("SELECT parent_id FROM genome_parents "
+                              "WHERE genome_id = ?1 ORDER BY position"));
+  s.BindInt(1, genome->id);
+  genome->parents.clear();
+  while (true) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return absl::OkStatus();
+    genome->parents.push_back(s.Int(0));
+  }
+}
+
+// Every row of `s` (which selects kGenomeColumns), with parents.
+absl::StatusOr<std::vector<GenomeRecord>> ReadGenomes(Connection& db,
+                                                      Statement& s) {
+  std::vector<GenomeRecord> genomes;
+  while (true) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) break;
+    EVO_STORAGE_ASSIGN_OR_RETURN(GenomeRecord genome, ReadGenome(s));
+    genomes.push_back(std::move(genome));
+  }
+  for (GenomeRecord& genome : genomes) {
+    EVO_STORAGE_RETURN_IF_ERROR(LoadParents(db, &genome));
+  }
+  return genomes;
+}
+
+// ListGenomes' SQL: fixed fragments only, chosen by which filters are set; the
+// values are parameters ?1 population, ?2 generation, ?3 state, ?4 after_id,
+// ?5 after_fitness, ?6 limit.
+std::string QueryGenomesSql(const GenomeQuery& q) {
+  std::string sql = absl::StrCat("SELECT ", kGenomeColumns, " FROM genomes");
+  if (q.generation.has_value()) {
+    absl::StrAppend(&sql, " INDEXED BY genomes_by_generation");
+  }
+  absl::StrAppend(&sql, " WHERE population_id = ?1");
+  if (q.generation.has_value()) absl::StrAppend(&sql, " AND generation = ?2");
+  if (q.order == GenomeOrder::kById) {
+    if (q.state.has_value()) absl::StrAppend(&sql, " AND state = ?3");
+    absl::StrAppend(&sql, " AND id > ?4 ORDER BY id LIMIT ?6");
+    return sql;
+  }
+  // The literal "state = 2" lets SQLite use the partial index
+  // genomes_by_fitness.
+  absl::StrAppend(&sql, " AND state = 2");
+  if (q.after_fitness.has_value()) {
+    // (fitness, id) strictly after (?5, ?4) in "fitness DESC, id ASC". The
+    // first term is a range on the index; the second only sorts out the ties.
+    absl::StrAppend(&sql, " AND fitness <= ?5 AND (fitness < ?5 OR id > ?4)");
+  }
+  absl::StrAppend(&sql, " ORDER BY fitness DESC, id LIMIT ?6");
+  return sql;
+}
+
+}  // namespace
+
+std::string EncodeGenes(const std::vector<double>& genes) {
+  std::string blob(genes.size() * 8, '\0');
+  for (size_t i = 0; i < genes.size(); ++i) {
+    const uint64_t bits = std::bit_cast<uint64_t>(genes[i]);
+    for (size_t b = 0; b < 8; ++b) {
+      blob[i * 8 + b] = static_cast<char>((bits >> (8 * b)) & 0xff);
+    }
+  }
+  return blob;
+}
+
+absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
+                                                int64_t genome_id) {
+  if (blob.size() % 8 != 0) {
+    return absl::InternalError(absl::StrCat("genome ", genome_id, ": genes of ",
+                                            blob.size(),
+                                            " bytes, not a multiple of 8"));
+  }
+  std::vector<double> genes(blob.size() / 8);
+  for (size_t i = 0; i < genes.size(); ++i) {
+    uint64_t bits = 0;
+    for (size_t b = 0; b < 8; ++b) {
+      bits |= uint64_t{static_cast<unsigned char>(blob[i * 8 + b])} << (8 * b);
+    }
+    genes[i] = std::bit_cast<double>(bits);
+  }
+  return genes;
+}
+
+absl::Status PopulationNotFound(int64_t id) {
+  return absl::NotFoundError(
+      absl::StrCat("population ", id, " does not exist"));
+}
+
+absl::StatusOr<PopulationRecord> LoadPopulation(Connection& db, int64_t id) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s,
+                               db.Prepare(SelectPopulations("WHERE id = ?1")));
+  s.BindInt(1, id);
+  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  if (!row) return PopulationNotFound(id);
+  return ReadPopulation(s);
+}
+
+absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(Connection& db,
+                                                              int64_t after_id,
+                                                              int limit) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare(SelectPopulations("WHERE id > ?1 ORDER BY id LIMIT ?2")));
+  s.BindInt(1, after_id);
+  s.BindInt(2, limit);
+  std::vector<PopulationRecord> populations;
+  while (true) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return populations;
+    populations.push_back(ReadPopulation(s));
+  }
+}
+
+absl::StatusOr<int64_t> InsertPopulation(Connection& db,
+                                         const PopulationRecord& record) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s, db.Prepare(InsertPopulationSql()));
+  BindPopulation(record, &s);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  return db.LastInsertRowId();
+}
+
+absl::Status UpdateProgress(Connection& db, int64_t id, int64_t generation,
+                            int64_t target_generation) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("UPDATE populations SET generation = ?2, "
+                              "target_generation = ?3 WHERE id = ?1"));
+  s.BindInt(1, id);
+  s.BindInt(2, generation);
+  s.BindInt(3, target_generation);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  if (db.Changes() == 0) return PopulationNotFound(id);
+  return absl::OkStatus();
+}
+
+absl::Status DeletePopulationRow(Connection& db, int64_t id) {
+  // ON DELETE CASCADE removes its genomes and their genome_parents rows.
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("DELETE FROM populations WHERE id = ?1"));
+  s.BindInt(1, id);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  if (db.Changes() == 0) return PopulationNotFound(id);
+  return absl::OkStatus();
+}
+
+absl::Status GenomeNotFound(int64_t id) {
+  return absl::NotFoundError(absl::StrCat("genome ", id, " does not exist"));
+}
+
+absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
+                                          int64_t generation, int index,
+                                          const NewGenome& genome,
+                                          int64_t create_time_ms) {
+  GenomeRecord g;
+  g.population_id = population_id;
+  g.generation = generation;
+  g.index = index;
+  g.genes = genome.genes;
+  g.origin = genome.origin;
+  g.parents = genome.parents;
+  g.seed = genome.seed;
+  g.creator = genome.creator;
+  g.state = GenomeState::kPending;
+  g.create_time_ms = create_time_ms;
+  {
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        Statement s,
+        db.Prepare(
+            "INSERT INTO genomes (population_id, generation, idx, genes, "
+            "origin, seed, creator, state, create_time_ms) "
+            "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, 0, ?8)"));
+    s.BindInt(1, population_id);
+    s.BindInt(2, generation);
+    s.BindInt(3, index);
+    s.BindBlob(4, EncodeGenes(g.genes));
+    s.BindInt(5, static_cast<int>(g.origin));
+    s.BindInt(6, static_cast<int64_t>(g.seed));
+    s.BindText(7, g.creator);
+    s.BindInt(8, create_time_ms);
+    EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+    g.id = db.LastInsertRowId();
+  }
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("INSERT INTO genome_parents (genome_id, position, "
+                 "parent_id) VALUES (?1, ?2, ?3)"));
+  for (size_t i = 0; i < g.parents.size(); ++i) {
+    s.Reset();
+    s.BindInt(1, g.id);
+    s.BindInt(2, static_cast<int64_t>(i));
+    s.BindInt(3, g.parents[i]);
+    EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  }
+  return g;
+}
+
+absl::StatusOr<std::optional<GenomeRecord>> FindGenome(Connection& db,
+                                                       int64_t id) {
+  GenomeRecord genome;
+  {
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        Statement s, db.Prepare(absl::StrCat("SELECT ", kGenomeColumns,
+                                             " FROM genomes WHERE id = ?1")));
+    s.BindInt(1, id);
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return std::nullopt;
+    EVO_STORAGE_ASSIGN_OR_RETURN(genome, ReadGenome(s));
+  }
+  EVO_STORAGE_RETURN_IF_ERROR(LoadParents(db, &genome));
+  return genome;
+}
+
+absl::StatusOr<GenomeRecord> LoadGenome(Connection& db, int64_t id) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(std::optional<GenomeRecord> genome,
+                               FindGenome(db, id));
+  if (!genome.has_value()) return GenomeNotFound(id);
+  return *std::move(genome);
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
+    Connection& db, const GenomeQuery& query) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s, db.Prepare(QueryGenomesSql(query)));
+  s.BindInt(1, query.population_id);
+  if (query.generation.has_value()) s.BindInt(2, *query.generation);
+  if (query.order == GenomeOrder::kById) {
+    if (query.state.has_value()) s.BindInt(3, static_cast<int>(*query.state));
+    s.BindInt(4, query.after_id);
+  } else if (query.after_fitness.has_value()) {
+    s.BindInt(4, query.after_id);
+    s.BindDouble(5, *query.after_fitness);
+  }
+  s.BindInt(6, query.limit);
+  return ReadGenomes(db, s);
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
+                                                          int64_t population_id,
+                                                          int64_t generation) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare(absl::StrCat(
+          "SELECT ", kGenomeColumns,
+          " FROM genomes INDEXED BY genomes_by_generation "
+          "WHERE population_id = ?1 AND generation = ?2 AND state = ?3 "
+          "ORDER BY id")));
+  s.BindInt(1, population_id);
+  s.BindInt(2, generation);
+  s.BindInt(3, kDone);
+  return ReadGenomes(db, s);
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare(absl::StrCat("SELECT ", kGenomeColumns,
+                              " FROM genomes INDEXED BY genomes_unfinished "
+                              "WHERE state < 2 ORDER BY id")));
+  return ReadGenomes(db, s);
+}
+
+absl::StatusOr<int64_t> CountAllUnfinished(Connection& db) {
+  return db.QueryInt(
+      "SELECT COUNT(*) FROM genomes INDEXED BY genomes_unfinished "
+      "WHERE state < 2");
+}
+
+absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
+                                          int64_t generation) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT COUNT(*) FROM genomes WHERE population_id = ?1 "
+                 "AND generation = ?2 AND state < 2"));
+  s.BindInt(1, population_id);
+  s.BindInt(2, generation);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
+  return s.Int(0);
+}
+
+absl::StatusOr<int64_t> NextIndex(Connection& db, int64_t population_id,
+                                  int64_t generation) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("SELECT COALESCE(MAX(idx) + 1, 0) FROM genomes "
+                              "WHERE population_id = ?1 AND generation = ?2"));
+  s.BindInt(1, population_id);
+  s.BindInt(2, generation);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
+  return s.Int(0);
+}
+
+absl::StatusOr<GenerationSummary> Summarize(Connection& db,
+                                            int64_t population_id,
+                                            int64_t generation) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT id, state, fitness FROM genomes "
+                 "INDEXED BY genomes_by_generation "
+                 "WHERE population_id = ?1 AND generation = ?2 ORDER BY id"));
+  s.BindInt(1, population_id);
+  s.BindInt(2, generation);
+  GenerationSummary summary;
+  summary.generation = generation;
+  double sum = 0;  // in id order, so the mean is reproducible
+  while (true) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) break;
+    ++summary.members;
+    const int state = static_cast<int>(s.Int(1));
+    if (state == kFailed) {
+      ++summary.failed;
+      continue;
+    }
+    if (state != kDone) {
+      ++summary.unfinished;
+      continue;
+    }
+    const double fitness = s.Double(2);
+    if (summary.done == 0 || fitness > summary.best_fitness) {
+      summary.best_fitness = fitness;
+      summary.best_genome_id = s.Int(0);  // ids ascend: the first best wins
+    }
+    ++summary.done;
+    sum += fitness;
+  }
+  if (summary.done > 0) {
+    summary.mean_fitness = sum / static_cast<double>(summary.done);
+  }
+  return summary;
+}
+
+absl::Status SetRunning(Connection& db, int64_t genome_id) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("UPDATE genomes SET state = 1 WHERE id = ?1 AND state = 0"));
+  s.BindInt(1, genome_id);
+  return s.Run();
+}
+
+absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("UPDATE genomes SET state = ?2, fitness = ?3, "
+                 "displacement = ?4, distance = ?5, head_height = ?6, "
+                 "trace_hash = ?7, error = ?8 WHERE id = ?1"));
+  s.BindInt(1, outcome.genome_id);
+  if (outcome.ok) {
+    s.BindInt(2, kDone);
+    s.BindDouble(3, outcome.fitness);
+    s.BindDouble(4, outcome.displacement);
+    s.BindDouble(5, outcome.distance);
+    s.BindDouble(6, outcome.head_height);
+    s.BindInt(7, static_cast<int64_t>(outcome.trace_hash));
+    s.BindText(8, "");
+  } else {
+    s.BindInt(2, kFailed);
+    for (int param = 3; param <= 7; ++param) s.BindNull(param);
+    s.BindText(8, outcome.error);
+  }
+  return s.Run();
+}
+
+}  // namespace evo::storage::internal

@@ -1,0 +1,77 @@
+// Internal to server/storage: the SQL of the store (schema: migrations/*.sql)
+// and the conversions between rows and records. Each function runs its
+// statements on the given connection, inside whatever transaction the caller
+// opened: the writer's batch transaction for writes, a read transaction for
+// reads.
+#ifndef EVO_SERVER_STORAGE_SQLITE_STATEMENTS_H_
+#define EVO_SERVER_STORAGE_SQLITE_STATEMENTS_H_
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "server/storage/sqlite_db.h"
+#include "server/storage/store.h"
+
+namespace evo::storage::internal {
+
+// Genes as a BLOB: 8 bytes per gene, the IEEE bits little-endian.
+std::string EncodeGenes(const std::vector<double>& genes);
+// INTERNAL naming the genome when the size is not a multiple of 8.
+absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
+                                                int64_t genome_id);
+
+// Populations.
+absl::Status PopulationNotFound(int64_t id);  // "population 7 does not exist"
+absl::StatusOr<PopulationRecord> LoadPopulation(Connection& db, int64_t id);
+absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(Connection& db,
+                                                              int64_t after_id,
+                                                              int limit);
+// Inserts every field but id (returned); create_time_ms is taken from `record`.
+absl::StatusOr<int64_t> InsertPopulation(Connection& db,
+                                         const PopulationRecord& record);
+absl::Status UpdateProgress(Connection& db, int64_t id, int64_t generation,
+                            int64_t target_generation);
+// NOT_FOUND when there is no such population. Cascades to its genomes.
+absl::Status DeletePopulationRow(Connection& db, int64_t id);
+
+// Genomes.
+absl::Status GenomeNotFound(int64_t id);  // "genome 12 does not exist"
+// Inserts a pending genome and its parents; returns the record as stored.
+absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
+                                          int64_t generation, int index,
+                                          const NewGenome& genome,
+                                          int64_t create_time_ms);
+// The genome with its parents, or nullopt.
+absl::StatusOr<std::optional<GenomeRecord>> FindGenome(Connection& db,
+                                                       int64_t id);
+absl::StatusOr<GenomeRecord> LoadGenome(Connection& db, int64_t id);
+// Validated by the caller: the population exists, limit in range.
+absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
+    Connection& db, const GenomeQuery& query);
+// Done genomes of one generation, by id.
+absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
+                                                          int64_t population_id,
+                                                          int64_t generation);
+absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db);
+absl::StatusOr<int64_t> CountAllUnfinished(Connection& db);
+absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
+                                          int64_t generation);
+// MAX(idx) + 1 of the generation, 0 when it has no member.
+absl::StatusOr<int64_t> NextIndex(Connection& db, int64_t population_id,
+                                  int64_t generation);
+absl::StatusOr<GenerationSummary> Summarize(Connection& db,
+                                            int64_t population_id,
+                                            int64_t generation);
+// pending -> running; any other state (or a missing genome) is left alone.
+absl::Status SetRunning(Connection& db, int64_t genome_id);
+// Stores the outcome (done or failed); a missing genome is ignored.
+absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome);
+
+}  // namespace evo::storage::internal
+
+#endif  // EVO_SERVER_STORAGE_SQLITE_STATEMENTS_H_

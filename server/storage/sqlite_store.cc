@@ -1,0 +1,642 @@
+#include "server/storage/sqlite_store.h"
+
+#include <fcntl.h>
+#include <sqlite3.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <unordered_set>
+#include <utility>
+
+#include "absl/functional/function_ref.h"
+#include "absl/strings/str_cat.h"
+#include "server/storage/batch_writer.h"
+#include "server/storage/migrations.h"
+#include "server/storage/sqlite_db.h"
+#include "server/storage/sqlite_statements.h"
+#include "server/storage/status_macros.h"
+
+namespace evo::storage {
+namespace {
+
+using internal::Connection;
+
+constexpr int kMaxLimit = 10000;
+
+int64_t NowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// An exclusive flock on "<database>-lock", held while the store is open.
+class FileLock {
+ public:
+  static absl::StatusOr<std::unique_ptr<FileLock>> Acquire(
+      const std::string& database) {
+    const std::string path = database + "-lock";
+    const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+      return absl::InternalError(
+          absl::StrCat("cannot open ", path, ": ", std::strerror(errno)));
+    }
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int error = errno;
+      close(fd);
+      if (error == EWOULDBLOCK) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("the database ", database,
+                         " is in use by another store (", path, " is locked)"));
+      }
+      return absl::InternalError(
+          absl::StrCat("cannot lock ", path, ": ", std::strerror(error)));
+    }
+    return std::unique_ptr<FileLock>(new FileLock(fd));
+  }
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+  ~FileLock() { close(fd_); }  // releases the lock
+
+ private:
+  explicit FileLock(int fd) : fd_(fd) {}
+  int fd_;
+};
+
+// The read-only connections; each is lent to one thread at a time.
+class ReadPool {
+ public:
+  explicit ReadPool(std::vector<std::unique_ptr<Connection>> connections)
+      : connections_(std::move(connections)) {
+    for (auto& connection : connections_) free_.push_back(connection.get());
+  }
+
+  class Lease {
+   public:
+    Lease(ReadPool* pool, Connection* connection)
+        : pool_(pool), connection_(connection) {}
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    ~Lease() { pool_->Release(connection_); }
+    Connection& connection() const { return *connection_; }
+
+   private:
+    ReadPool* pool_;
+    Connection* connection_;
+  };
+
+  // Waits for a free connection.
+  Connection* Take() {
+    std::unique_lock<std::mutex> lock(mu_);
+    freed_.wait(lock, [this] { return !free_.empty(); });
+    Connection* connection = free_.back();
+    free_.pop_back();
+    return connection;
+  }
+
+ private:
+  void Release(Connection* connection) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      free_.push_back(connection);
+    }
+    freed_.notify_one();
+  }
+
+  std::vector<std::unique_ptr<Connection>> connections_;
+  // std::mutex, not absl::Mutex: see batch_writer.h.
+  std::mutex mu_;
+  std::condition_variable freed_;
+  std::vector<Connection*> free_;  // guarded by mu_
+};
+
+absl::Status NotNaN(double value, absl::string_view name) {
+  if (std::isnan(value)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, " is NaN, which cannot be stored"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckPopulation(const PopulationRecord& p) {
+  const sim::Settings& s = p.settings;
+  const evolution::BreedingSettings& b = p.breeding;
+  const std::pair<double, const char*> doubles[] = {
+      {s.duration_s, "settings.duration_s"},
+      {s.frame_rate, "settings.frame_rate"},
+      {s.gravity, "settings.gravity"},
+      {s.restitution, "settings.restitution"},
+      {s.restitution_threshold, "settings.restitution_threshold"},
+      {s.friction, "settings.friction"},
+      {s.linear_damping, "settings.linear_damping"},
+      {s.angular_damping, "settings.angular_damping"},
+      {s.muscle_strength, "settings.muscle_strength"},
+      {b.mutation_rate, "breeding.mutation_rate"},
+      {b.mutation_sigma, "breeding.mutation_sigma"},
+      {b.vote_weight, "breeding.vote_weight"},
+  };
+  for (const auto& [value, name] : doubles) {
+    EVO_STORAGE_RETURN_IF_ERROR(NotNaN(value, name));
+  }
+  return absl::OkStatus();
+}
+
+// A generation given whole (generation 0, a bred one): indexes >= 0, distinct.
+absl::Status CheckIndexes(const std::vector<NewGenome>& genomes) {
+  std::unordered_set<int> seen;
+  for (const NewGenome& genome : genomes) {
+    if (genome.index < 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("genome index ", genome.index, " is negative"));
+    }
+    if (!seen.insert(genome.index).second) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "genome index ", genome.index, " appears twice in one generation"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// NaN cannot be stored (SQLite turns it into NULL). An outcome reporting one is
+// stored as a failure saying so, rather than failing the whole call: the genome
+// must not stay unfinished.
+EvaluationOutcome Storable(const EvaluationOutcome& o) {
+  if (!o.ok) return o;
+  const std::pair<double, const char*> measures[] = {
+      {o.fitness, "fitness"},
+      {o.displacement, "displacement"},
+      {o.distance, "distance"},
+      {o.head_height, "head_height"},
+  };
+  for (const auto& [value, name] : measures) {
+    if (!std::isnan(value)) continue;
+    EvaluationOutcome failed;
+    failed.genome_id = o.genome_id;
+    failed.error = absl::StrCat("the evaluation's ", name, " is NaN");
+    return failed;
+  }
+  return o;
+}
+
+absl::Status CheckLimit(int limit) {
+  if (limit < 1 || limit > kMaxLimit) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("limit ", limit, " is outside [1, ", kMaxLimit, "]"));
+  }
+  return absl::OkStatus();
+}
+
+// Inserts `genomes` as members of one generation, created at `now`;
+// `next_index` < 0 keeps each genome's own index, otherwise they get
+// next_index, next_index + 1, ...
+absl::StatusOr<std::vector<GenomeRecord>> InsertGeneration(
+    Connection& db, int64_t population_id, int64_t generation,
+    const std::vector<NewGenome>& genomes, int64_t next_index, int64_t now) {
+  std::vector<GenomeRecord> records;
+  records.reserve(genomes.size());
+  for (size_t i = 0; i < genomes.size(); ++i) {
+    const int index =
+        next_index < 0 ? genomes[i].index
+                       : static_cast<int>(next_index + static_cast<int64_t>(i));
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        GenomeRecord record,
+        internal::InsertGenome(db, population_id, generation, index, genomes[i],
+                               now));
+    records.push_back(std::move(record));
+  }
+  return records;
+}
+
+}  // namespace
+
+namespace {
+
+class SqliteStoreImpl final : public Store {
+ public:
+  SqliteStoreImpl(std::unique_ptr<FileLock> lock,
+                  std::unique_ptr<Connection> writer,
+                  std::vector<std::unique_ptr<Connection>> readers,
+                  int max_batch, int64_t schema_version)
+      : lock_(std::move(lock)),
+        writer_(std::make_unique<internal::BatchWriter>(std::move(writer),
+                                                        max_batch)),
+        readers_(std::make_unique<ReadPool>(std::move(readers))),
+        schema_version_(schema_version) {}
+
+  ~SqliteStoreImpl() override {
+    std::unique_ptr<Connection> writer = writer_->Stop();
+    readers_.reset();
+    if (writer != nullptr) {
+      // Best effort: a failure here loses nothing (everything is committed).
+      writer->Exec("PRAGMA optimize").IgnoreError();
+      writer->Exec("PRAGMA wal_checkpoint(TRUNCATE)").IgnoreError();
+    }
+    writer.reset();
+    lock_.reset();
+  }
+
+  SqliteStoreStats Stats() const {
+    SqliteStoreStats stats;
+    writer_->AddStats(&stats);
+    stats.schema_version = schema_version_;
+    return stats;
+  }
+
+  absl::StatusOr<PopulationRecord> CreatePopulation(
+      const PopulationRecord& population,
+      const std::vector<NewGenome>& generation0) override;
+  absl::StatusOr<PopulationRecord> GetPopulation(int64_t id) override;
+  absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
+      int64_t after_id, int limit) override;
+  absl::Status DeletePopulation(int64_t id) override;
+  absl::StatusOr<PopulationRecord> AddTargetGenerations(
+      int64_t id, int64_t generations) override;
+  absl::StatusOr<PopulationRecord> CancelEvolution(int64_t id) override;
+  absl::StatusOr<std::vector<GenomeRecord>> AddGenomes(
+      int64_t population_id, const std::vector<NewGenome>& genomes) override;
+  absl::StatusOr<GenomeRecord> GetGenome(int64_t id) override;
+  absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
+      const GenomeQuery& query) override;
+  absl::StatusOr<GenerationSummary> SummarizeGeneration(
+      int64_t population_id, int64_t generation) override;
+  absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() override;
+  absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) override;
+  absl::Status RecordOutcomes(
+      const std::vector<EvaluationOutcome>& outcomes) override;
+  absl::StatusOr<std::vector<GenomeRecord>> AdvanceGeneration(
+      int64_t population_id, int64_t from_generation,
+      const Breeder& breed) override;
+  absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
+                                                          int depth) override;
+  absl::StatusOr<int64_t> CountUnfinished() override;
+  absl::StatusOr<int64_t> DatabaseSizeBytes() override;
+
+ private:
+  // Runs `work` as one request of the writer's next batch (see batch_writer.h).
+  template <typename T>
+  absl::StatusOr<T> Write(
+      absl::FunctionRef<absl::StatusOr<T>(Connection&)> work) {
+    std::optional<T> result;
+    EVO_STORAGE_RETURN_IF_ERROR(
+        writer_->Submit([&](Connection& db) -> absl::Status {
+          EVO_STORAGE_ASSIGN_OR_RETURN(result, work(db));
+          return absl::OkStatus();
+        }));
+    return *std::move(result);
+  }
+
+  absl::Status WriteStatus(absl::FunctionRef<absl::Status(Connection&)> work) {
+    return writer_->Submit(work);
+  }
+
+  // Runs `work` on a read connection, in one read transaction (one snapshot).
+  template <typename T>
+  absl::StatusOr<T> Read(
+      absl::FunctionRef<absl::StatusOr<T>(Connection&)> work) {
+    ReadPool::Lease lease(readers_.get(), readers_->Take());
+    Connection& db = lease.connection();
+    EVO_STORAGE_RETURN_IF_ERROR(db.Run("BEGIN"));
+    absl::StatusOr<T> result = work(db);
+    const absl::Status ended = db.Run(result.ok() ? "COMMIT" : "ROLLBACK");
+    if (result.ok() && !ended.ok()) return ended;
+    return result;
+  }
+
+  std::unique_ptr<FileLock> lock_;
+  std::unique_ptr<internal::BatchWriter> writer_;
+  std::unique_ptr<ReadPool> readers_;
+  const int64_t schema_version_;
+};
+
+absl::StatusOr<PopulationRecord> SqliteStoreImpl::CreatePopulation(
+    const PopulationRecord& population,
+    const std::vector<NewGenome>& generation0) {
+  EVO_STORAGE_RETURN_IF_ERROR(CheckPopulation(population));
+  EVO_STORAGE_RETURN_IF_ERROR(CheckIndexes(generation0));
+  return Write<PopulationRecord>(
+      [&](Connection& db) -> absl::StatusOr<PopulationRecord> {
+        PopulationRecord record = population;
+        record.create_time_ms = NowMs();
+        EVO_STORAGE_ASSIGN_OR_RETURN(record.id,
+                                     internal::InsertPopulation(db, record));
+        EVO_STORAGE_RETURN_IF_ERROR(InsertGeneration(db, record.id, 0,
+                                                     generation0, -1,
+                                                     record.create_time_ms)
+                                        .status());
+        return record;
+      });
+}
+
+absl::StatusOr<PopulationRecord> SqliteStoreImpl::GetPopulation(int64_t id) {
+  return Read<PopulationRecord>(
+      [&](Connection& db) { return internal::LoadPopulation(db, id); });
+}
+
+absl::StatusOr<std::vector<PopulationRecord>> SqliteStoreImpl::ListPopulations(
+    int64_t after_id, int limit) {
+  EVO_STORAGE_RETURN_IF_ERROR(CheckLimit(limit));
+  return Read<std::vector<PopulationRecord>>([&](Connection& db) {
+    return internal::LoadPopulations(db, after_id, limit);
+  });
+}
+
+absl::Status SqliteStoreImpl::DeletePopulation(int64_t id) {
+  return WriteStatus(
+      [&](Connection& db) { return internal::DeletePopulationRow(db, id); });
+}
+
+absl::StatusOr<PopulationRecord> SqliteStoreImpl::AddTargetGenerations(
+    int64_t id, int64_t generations) {
+  if (generations < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot add ", generations, " generations"));
+  }
+  return Write<PopulationRecord>(
+      [&](Connection& db) -> absl::StatusOr<PopulationRecord> {
+        EVO_STORAGE_ASSIGN_OR_RETURN(PopulationRecord p,
+                                     internal::LoadPopulation(db, id));
+        const int64_t base = std::max(p.target_generation, p.generation);
+        if (generations > std::numeric_limits<int64_t>::max() - base) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("a target of ", base, " + ", generations,
+                           " generations overflows"));
+        }
+        p.target_generation = base + generations;
+        EVO_STORAGE_RETURN_IF_ERROR(internal::UpdateProgress(
+            db, id, p.generation, p.target_generation));
+        return p;
+      });
+}
+
+absl::StatusOr<PopulationRecord> SqliteStoreImpl::CancelEvolution(int64_t id) {
+  return Write<PopulationRecord>(
+      [&](Connection& db) -> absl::StatusOr<PopulationRecord> {
+        EVO_STORAGE_ASSIGN_OR_RETURN(PopulationRecord p,
+                                     internal::LoadPopulation(db, id));
+        p.target_generation = p.generation;
+        EVO_STORAGE_RETURN_IF_ERROR(internal::UpdateProgress(
+            db, id, p.generation, p.target_generation));
+        return p;
+      });
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AddGenomes(
+    int64_t population_id, const std::vector<NewGenome>& genomes) {
+  return Write<std::vector<GenomeRecord>>(
+      [&](Connection& db) -> absl::StatusOr<std::vector<GenomeRecord>> {
+        EVO_STORAGE_ASSIGN_OR_RETURN(
+            const PopulationRecord p,
+            internal::LoadPopulation(db, population_id));
+        EVO_STORAGE_ASSIGN_OR_RETURN(
+            const int64_t next,
+            internal::NextIndex(db, population_id, p.generation));
+        return InsertGeneration(db, population_id, p.generation, genomes, next,
+                                NowMs());
+      });
+}
+
+absl::StatusOr<GenomeRecord> SqliteStoreImpl::GetGenome(int64_t id) {
+  return Read<GenomeRecord>(
+      [&](Connection& db) { return internal::LoadGenome(db, id); });
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListGenomes(
+    const GenomeQuery& query) {
+  EVO_STORAGE_RETURN_IF_ERROR(CheckLimit(query.limit));
+  if (query.after_fitness.has_value()) {
+    EVO_STORAGE_RETURN_IF_ERROR(NotNaN(*query.after_fitness, "after_fitness"));
+  }
+  return Read<std::vector<GenomeRecord>>(
+      [&](Connection& db) -> absl::StatusOr<std::vector<GenomeRecord>> {
+        EVO_STORAGE_RETURN_IF_ERROR(
+            internal::LoadPopulation(db, query.population_id).status());
+        if (query.order == GenomeOrder::kByFitnessDesc &&
+            query.state.has_value() && *query.state != GenomeState::kDone) {
+          return std::vector<GenomeRecord>();  // only done genomes have one
+        }
+        return internal::QueryGenomes(db, query);
+      });
+}
+
+absl::StatusOr<GenerationSummary> SqliteStoreImpl::SummarizeGeneration(
+    int64_t population_id, int64_t generation) {
+  return Read<GenerationSummary>(
+      [&](Connection& db) -> absl::StatusOr<GenerationSummary> {
+        EVO_STORAGE_ASSIGN_OR_RETURN(
+            const PopulationRecord p,
+            internal::LoadPopulation(db, population_id));
+        if (generation < 0 || generation > p.generation) {
+          return absl::NotFoundError(
+              absl::StrCat("generation ", generation, " of population ",
+                           population_id, " does not exist"));
+        }
+        return internal::Summarize(db, population_id, generation);
+      });
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListUnfinished() {
+  return Read<std::vector<GenomeRecord>>(
+      [&](Connection& db) { return internal::LoadUnfinished(db); });
+}
+
+absl::Status SqliteStoreImpl::MarkRunning(
+    const std::vector<int64_t>& genome_ids) {
+  if (genome_ids.empty()) return absl::OkStatus();
+  return WriteStatus([&](Connection& db) -> absl::Status {
+    for (const int64_t id : genome_ids) {
+      EVO_STORAGE_RETURN_IF_ERROR(internal::SetRunning(db, id));
+    }
+    return absl::OkStatus();
+  });
+}
+
+absl::Status SqliteStoreImpl::RecordOutcomes(
+    const std::vector<EvaluationOutcome>& outcomes) {
+  if (outcomes.empty()) return absl::OkStatus();
+  return WriteStatus([&](Connection& db) -> absl::Status {
+    for (const EvaluationOutcome& outcome : outcomes) {
+      EVO_STORAGE_RETURN_IF_ERROR(internal::SetOutcome(db, Storable(outcome)));
+    }
+    return absl::OkStatus();
+  });
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceGeneration(
+    int64_t population_id, int64_t from_generation, const Breeder& breed) {
+  using Genomes = std::vector<GenomeRecord>;
+  return Write<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const PopulationRecord p,
+                                 internal::LoadPopulation(db, population_id));
+    if (p.generation != from_generation ||
+        p.target_generation <= from_generation) {
+      return Genomes();
+    }
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        const int64_t unfinished,
+        internal::CountUnfinishedIn(db, population_id, from_generation));
+    if (unfinished > 0) return Genomes();
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        const Genomes done,
+        internal::LoadDoneGenomes(db, population_id, from_generation));
+    EVO_STORAGE_ASSIGN_OR_RETURN(const std::vector<NewGenome> children,
+                                 breed(p, done));
+    EVO_STORAGE_RETURN_IF_ERROR(CheckIndexes(children));
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        Genomes inserted,
+        InsertGeneration(db, population_id, from_generation + 1, children, -1,
+                         NowMs()));
+    EVO_STORAGE_RETURN_IF_ERROR(internal::UpdateProgress(
+        db, population_id, from_generation + 1, p.target_generation));
+    return inserted;
+  });
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListAncestors(
+    int64_t genome_id, int depth) {
+  if (depth < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("ancestor depth ", depth, " is negative"));
+  }
+  using Genomes = std::vector<GenomeRecord>;
+  return Read<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const GenomeRecord genome,
+                                 internal::LoadGenome(db, genome_id));
+    Genomes ancestors;
+    std::unordered_set<int64_t> seen = {genome_id};
+    // Appends the parents not seen yet that still exist, in order.
+    auto visit = [&](const std::vector<int64_t>& parents) -> absl::Status {
+      for (const int64_t id : parents) {
+        if (!seen.insert(id).second) continue;
+        EVO_STORAGE_ASSIGN_OR_RETURN(std::optional<GenomeRecord> parent,
+                                     internal::FindGenome(db, id));
+        if (parent.has_value()) ancestors.push_back(*std::move(parent));
+      }
+      return absl::OkStatus();
+    };
+    if (depth >= 1) EVO_STORAGE_RETURN_IF_ERROR(visit(genome.parents));
+    size_t level_begin = 0;  // ancestors[level_begin, end): the last level
+    for (int level = 2; level <= depth; ++level) {
+      const size_t level_end = ancestors.size();
+      if (level_begin == level_end) break;
+      for (size_t i = level_begin; i < level_end; ++i) {
+        const std::vector<int64_t> parents = ancestors[i].parents;  // (grows)
+        EVO_STORAGE_RETURN_IF_ERROR(visit(parents));
+      }
+      level_begin = level_end;
+    }
+    return ancestors;
+  });
+}
+
+absl::StatusOr<int64_t> SqliteStoreImpl::CountUnfinished() {
+  return Read<int64_t>(
+      [&](Connection& db) { return internal::CountAllUnfinished(db); });
+}
+
+absl::StatusOr<int64_t> SqliteStoreImpl::DatabaseSizeBytes() {
+  return Read<int64_t>([&](Connection& db) {
+    return db.QueryInt(
+        "SELECT page_count * page_size FROM pragma_page_count(), "
+        "pragma_page_size()");
+  });
+}
+
+absl::Status CheckOptions(const std::string& path,
+                          const SqliteStoreOptions& options) {
+  if (path.empty() || path == ":memory:" || path.rfind("file:", 0) == 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("the SQLite store needs a file name, not \"", path, "\""));
+  }
+  if (options.read_connections < 1 || options.read_connections > 64) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "read_connections ", options.read_connections, " is outside [1, 64]"));
+  }
+  if (options.max_batch < 1 || options.max_batch > 100000) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_batch ", options.max_batch, " is outside [1, 100000]"));
+  }
+  if (options.busy_timeout_ms < 0) {
+    return absl::InvalidArgumentError("busy_timeout_ms is negative");
+  }
+  if (sqlite3_threadsafe() == 0) {
+    return absl::FailedPreconditionError("SQLite is built without threads");
+  }
+  if (sqlite3_libversion_number() < 3037000) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("SQLite ", sqlite3_libversion(),
+                     " is too old: STRICT tables need 3.37"));
+  }
+  return absl::OkStatus();
+}
+
+// The writer connection: WAL, synchronous, foreign keys, the schema up to date.
+absl::StatusOr<std::unique_ptr<Connection>> OpenWriter(
+    const std::string& path, const SqliteStoreOptions& options) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      std::unique_ptr<Connection> db,
+      Connection::Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
+                       options.busy_timeout_ms));
+  EVO_STORAGE_ASSIGN_OR_RETURN(const std::string mode,
+                               db->QueryText("PRAGMA journal_mode = WAL"));
+  if (mode != "wal") {
+    return absl::InternalError(absl::StrCat(
+        "sqlite: ", path, " cannot use WAL (journal_mode is ", mode, ")"));
+  }
+  EVO_STORAGE_RETURN_IF_ERROR(db->Exec(options.synchronous_full
+                                           ? "PRAGMA synchronous = FULL"
+                                           : "PRAGMA synchronous = NORMAL"));
+  // After a big transaction (a large DeletePopulation) the WAL file is cut back
+  // to 64 MiB at the next checkpoint, instead of keeping its peak size.
+  EVO_STORAGE_RETURN_IF_ERROR(db->Exec("PRAGMA journal_size_limit = 67108864"));
+  EVO_STORAGE_RETURN_IF_ERROR(db->Exec("PRAGMA foreign_keys = ON"));
+  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t foreign_keys,
+                               db->QueryInt("PRAGMA foreign_keys"));
+  if (foreign_keys != 1) {
+    return absl::InternalError("sqlite: foreign keys cannot be enabled");
+  }
+  const absl::Status migrated =
+      internal::ApplyMigrations(*db, internal::EmbeddedMigrations());
+  if (!migrated.ok()) {
+    return absl::Status(migrated.code(),
+                        absl::StrCat(path, ": ", migrated.message()));
+  }
+  return db;
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(
+    const std::string& path, const SqliteStoreOptions& options) {
+  EVO_STORAGE_RETURN_IF_ERROR(CheckOptions(path, options));
+  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
+                               FileLock::Acquire(path));
+  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<Connection> writer,
+                               OpenWriter(path, options));
+  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t version,
+                               internal::SchemaVersion(*writer));
+  std::vector<std::unique_ptr<Connection>> readers;
+  for (int i = 0; i < options.read_connections; ++i) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        std::unique_ptr<Connection> reader,
+        Connection::Open(path, SQLITE_OPEN_READONLY, options.busy_timeout_ms));
+    readers.push_back(std::move(reader));
+  }
+  return std::unique_ptr<Store>(
+      new SqliteStoreImpl(std::move(lock), std::move(writer),
+                          std::move(readers), options.max_batch, version));
+}
+
+SqliteStoreStats GetSqliteStoreStats(const Store& store) {
+  const auto* sqlite = dynamic_cast<const SqliteStoreImpl*>(&store);
+  return sqlite != nullptr ? sqlite->Stats() : SqliteStoreStats();
+}
+
+}  // namespace evo::storage

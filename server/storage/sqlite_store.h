@@ -1,0 +1,85 @@
+// The SQLite implementation of Store (store.h).
+//
+// The server alone owns the database file: OpenSqliteStore takes an exclusive
+// flock on "<path>-lock" for the store's lifetime, so a second store on the
+// same file (another process, or the same one) is refused instead of fighting
+// over the write lock. Read-only tools (the sqlite3 shell) may still look at
+// it.
+//
+// Connections:
+//  * One writer connection, used only by the store's writer thread. Every write
+//    method queues a request and blocks; the thread runs everything queued (up
+//    to max_batch requests) in one BEGIN IMMEDIATE transaction, each request in
+//    its own SAVEPOINT (one failing request rolls back only itself and gets its
+//    own error), COMMITs, and only then returns to the callers. Read-then-write
+//    methods (AdvanceGeneration, AddGenomes' index assignment,
+//    AddTargetGenerations, ...) run whole inside that transaction, so they are
+//    atomic. Since only this thread writes, no write ever sees "database is
+//    locked".
+//  * read_connections read-only connections, each used by one thread at a time.
+//    A read method takes a free one (waiting when all are busy) and runs in one
+//    read transaction, so it sees one consistent snapshot. WAL readers never
+//    wait for the writer, nor it for them.
+//
+// Durability: journal_mode=WAL with synchronous=NORMAL (default). A write that
+// returned OK is in the WAL file when it returns, so it survives a crash or
+// kill -9 of the process. On power loss or an OS crash, the last transactions
+// before the crash may be lost (WAL is synced at checkpoints, not at each
+// commit), but the database is never corrupted. synchronous_full makes every
+// commit sync the WAL (durable against power loss too, at the price of one
+// fsync per batch).
+//
+// Bit-exactness: genes are a BLOB of little-endian IEEE doubles; every other
+// double is an 8-byte IEEE double in a STRICT table's ANY column (REAL columns
+// would turn -0.0 into +0.0); uint64 values are stored as the int64 with the
+// same bits. NaN cannot be stored: methods given one return INVALID_ARGUMENT.
+#ifndef EVO_SERVER_STORAGE_SQLITE_STORE_H_
+#define EVO_SERVER_STORAGE_SQLITE_STORE_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "server/storage/store.h"
+
+namespace evo::storage {
+
+struct SqliteStoreOptions {
+  // Read-only connections, [1, 64]: at most this many reads run at once.
+  int read_connections = 4;
+  // Most write requests committed in one transaction, [1, 100000].
+  int max_batch = 512;
+  // How long a connection waits for a lock held by someone else (only another
+  // process's reader during a checkpoint, or a tool), in ms.
+  int busy_timeout_ms = 5000;
+  // synchronous=FULL instead of NORMAL: durable against power loss too.
+  bool synchronous_full = false;
+};
+
+// Opens (creating when missing) the database at `path`, a file name (not
+// ":memory:"), and brings its schema up to date (migrations/*.sql, embedded in
+// the binary). Errors: FAILED_PRECONDITION when the database's schema is newer
+// than this binary knows, or another store holds the file; INVALID_ARGUMENT for
+// bad options; INTERNAL for SQLite and file-system failures.
+//
+// The destructor finishes every queued write, stops the writer thread, and
+// checkpoints and closes the database. No method may still be running then.
+absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(
+    const std::string& path, const SqliteStoreOptions& options = {});
+
+struct SqliteStoreStats {
+  int64_t write_requests = 0;   // write requests run so far
+  int64_t failed_requests = 0;  // ... of which returned an error
+  int64_t transactions = 0;     // write transactions begun
+  int64_t commits = 0;          // ... of which committed
+  int64_t largest_batch = 0;    // most requests in one batch
+  int64_t schema_version = 0;   // the newest migration applied
+};
+
+// The counters of a store made by OpenSqliteStore; all zero for another Store.
+SqliteStoreStats GetSqliteStoreStats(const Store& store);
+
+}  // namespace evo::storage
+
+#endif  // EVO_SERVER_STORAGE_SQLITE_STORE_H_

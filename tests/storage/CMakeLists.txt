@@ -1,0 +1,8 @@
+# Real SQLite files in the test temp directory; no mocks.
+evo_test(storage_sqlite_store_test
+  SOURCES
+    migrations_test.cc
+    sqlite_store_concurrency_test.cc
+    sqlite_store_lineage_test.cc
+    sqlite_store_test.cc
+  LIBS evo_storage)

@@ -1,0 +1,192 @@
+// Helpers shared by the storage tests: fresh database files in the test temp
+// directory, sample records, and raw SQLite access for checking what is on
+// disk.
+#ifndef EVO_TESTS_STORAGE_TEST_UTIL_H_
+#define EVO_TESTS_STORAGE_TEST_UTIL_H_
+
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "gtest/gtest.h"
+#include "server/storage/sqlite_store.h"
+#include "server/storage/store.h"
+
+namespace evo::storage::testing {
+
+// A database path no other test uses, with no file there yet.
+inline std::string FreshDatabasePath() {
+  static std::atomic<int> counter{0};
+  const ::testing::TestInfo* test =
+      ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string test_name = test != nullptr ? test->name() : "x";
+  for (char& c : test_name) {
+    if (c == '/') c = '_';
+  }
+  const std::string name =
+      absl::StrCat(::testing::TempDir(), "evo_storage_", getpid(), "_",
+                   counter++, "_", test_name, ".db");
+  for (const char* suffix : {"", "-wal", "-shm", "-lock", "-journal"}) {
+    std::remove((name + suffix).c_str());
+  }
+  return name;
+}
+
+inline bool SameBits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof(double)) == 0;
+}
+
+inline PopulationRecord SamplePopulation(const std::string& name = "pop") {
+  PopulationRecord p;
+  p.display_name = name;
+  p.species = "walker2d";
+  p.size = 4;
+  p.seed = 42;
+  p.target_generation = 0;
+  return p;
+}
+
+inline NewGenome SampleGenome(int index, std::vector<int64_t> parents = {}) {
+  NewGenome g;
+  g.index = index;
+  g.genes = {0.25, 0.5, 0.75, 1.0 / (index + 3)};
+  g.origin = parents.empty() ? evolution::Origin::kRandom
+                             : evolution::Origin::kCrossover;
+  g.parents = std::move(parents);
+  g.seed = 1000 + static_cast<uint64_t>(index);
+  return g;
+}
+
+inline std::vector<NewGenome> SampleGeneration(int size) {
+  std::vector<NewGenome> genomes;
+  for (int i = 0; i < size; ++i) genomes.push_back(SampleGenome(i));
+  return genomes;
+}
+
+inline EvaluationOutcome DoneOutcome(int64_t id, double fitness) {
+  EvaluationOutcome o;
+  o.genome_id = id;
+  o.ok = true;
+  o.fitness = fitness;
+  o.displacement = fitness;
+  o.distance = fitness * 2;
+  o.head_height = 0.5;
+  o.trace_hash = static_cast<uint64_t>(id) * 0x9e3779b97f4a7c15ULL;
+  return o;
+}
+
+inline EvaluationOutcome FailedOutcome(int64_t id, const std::string& error) {
+  EvaluationOutcome o;
+  o.genome_id = id;
+  o.ok = false;
+  o.error = error;
+  return o;
+}
+
+inline std::vector<int64_t> Ids(const std::vector<GenomeRecord>& genomes) {
+  std::vector<int64_t> ids;
+  for (const GenomeRecord& g : genomes) ids.push_back(g.id);
+  return ids;
+}
+
+// A raw SQLite connection (read-write, so tests can tamper with the file).
+class RawDb {
+ public:
+  explicit RawDb(const std::string& path) {
+    EXPECT_EQ(
+        sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE, nullptr),
+        SQLITE_OK);
+    sqlite3_busy_timeout(db_, 5000);
+  }
+  RawDb(const RawDb&) = delete;
+  RawDb& operator=(const RawDb&) = delete;
+  ~RawDb() { sqlite3_close_v2(db_); }
+
+  void Exec(const std::string& sql) {
+    char* error = nullptr;
+    EXPECT_EQ(sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &error),
+              SQLITE_OK)
+        << sql << ": " << (error != nullptr ? error : "");
+    sqlite3_free(error);
+  }
+  int64_t Int(const std::string& sql) {
+    sqlite3_stmt* stmt = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db_, sql.c_str(), -1, &stmt, nullptr),
+              SQLITE_OK)
+        << sql << ": " << sqlite3_errmsg(db_);
+    int64_t value = -1;
+    if (stmt != nullptr && sqlite3_step(stmt) == SQLITE_ROW) {
+      value = sqlite3_column_int64(stmt, 0);
+    }
+    sqlite3_finalize(stmt);
+    return value;
+  }
+  std::string Text(const std::string& sql) {
+    sqlite3_stmt* stmt = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db_, sql.c_str(), -1, &stmt, nullptr),
+              SQLITE_OK)
+        << sql << ": " << sqlite3_errmsg(db_);
+    std::string value;
+    if (stmt != nullptr && sqlite3_step(stmt) == SQLITE_ROW) {
+      const unsigned char* text = sqlite3_column_text(stmt, 0);
+      if (text != nullptr) value = reinterpret_cast<const char*>(text);
+    }
+    sqlite3_finalize(stmt);
+    return value;
+  }
+
+ private:
+  sqlite3* db_ = nullptr;
+};
+
+// A fixture with a store on a fresh file, and Reopen() to close and open it.
+class StoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = FreshDatabasePath();
+    Open();
+  }
+  void Open(const SqliteStoreOptions& options = {}) {
+    absl::StatusOr<std::unique_ptr<Store>> store =
+        OpenSqliteStore(path_, options);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
+  }
+  void Reopen() {
+    store_.reset();
+    Open();
+  }
+  // A population with `size` generation-0 genomes; their records in *genomes.
+  PopulationRecord Create(int size,
+                          std::vector<GenomeRecord>* genomes = nullptr,
+                          int64_t target = 0) {
+    PopulationRecord p = SamplePopulation();
+    p.size = size;
+    p.target_generation = target;
+    absl::StatusOr<PopulationRecord> created =
+        store_->CreatePopulation(p, SampleGeneration(size));
+    EXPECT_TRUE(created.ok()) << created.status();
+    if (genomes != nullptr) {
+      GenomeQuery query;
+      query.population_id = created->id;
+      query.limit = 1000;
+      *genomes = store_->ListGenomes(query).value();
+    }
+    return *created;
+  }
+
+  std::string path_;
+  std::unique_ptr<Store> store_;
+};
+
+}  // namespace evo::storage::testing
+
+#endif  // EVO_TESTS_STORAGE_TEST_UTIL_H_
