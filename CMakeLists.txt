@@ -33,4 +33,8 @@ set(EVO_DETERMINISTIC_FP_FLAGS -ffp-contract=off -fno-fast-math -fno-math-errno)
 
 add_subdirectory(proto)
 add_subdirectory(server)
+option(EVO_BUILD_CLIENT "Build the evo client (CLI, C++ client library)" ON)
+if(EVO_BUILD_CLIENT)
+  add_subdirectory(client)
+endif()
 add_subdirectory(tests)

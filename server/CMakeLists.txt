@@ -3,6 +3,12 @@
 add_subdirectory(sim)
 add_subdirectory(evolution)
 add_subdirectory(storage)
+add_subdirectory(service)
+
+# evod: the server.
+add_executable(evod main.cc)
+evo_target_options(evod)
+target_link_libraries(evod PRIVATE evo_service gRPC::grpc++_reflection)
 
 # evo-sim: evaluates one genome in-process, without a server (diagnostics, demos).
 add_executable(evo-sim tools/evo_sim.cc)

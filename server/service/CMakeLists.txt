@@ -1,0 +1,15 @@
+# The gRPC service layer: evo.v1 on top of storage, evolution and sim.
+add_library(evo_service STATIC
+  convert.cc
+  engine.cc
+  evaluator.cc
+  evo_service.cc
+  evo_service_evolution.cc
+  evo_service_genomes.cc
+  names.cc
+  page_token.cc
+)
+evo_target_options(evo_service)
+target_link_libraries(evo_service PUBLIC
+  evo_proto evo_storage evo_evolution evo_sim
+  absl::status absl::statusor absl::strings absl::synchronization absl::time)

@@ -1,0 +1,294 @@
+#include "server/service/convert.h"
+
+#include "absl/strings/str_cat.h"
+#include "google/protobuf/util/time_util.h"
+#include "server/service/names.h"
+
+namespace evo::service {
+namespace {
+
+template <typename T, typename P>
+void Take(bool has, P value, T* out) {
+  if (has) *out = static_cast<T>(value);
+}
+
+google::protobuf::Timestamp TimestampFromMs(int64_t ms) {
+  return google::protobuf::util::TimeUtil::MillisecondsToTimestamp(ms);
+}
+
+}  // namespace
+
+absl::StatusOr<sim::Settings> SettingsFromProto(
+    const v1::SimulationSettings& p) {
+  sim::Settings s;
+  Take(p.has_duration_s(), p.duration_s(), &s.duration_s);
+  Take(p.has_frame_rate(), p.frame_rate(), &s.frame_rate);
+  Take(p.has_steps_per_second(), p.steps_per_second(), &s.steps_per_second);
+  Take(p.has_gravity(), p.gravity(), &s.gravity);
+  Take(p.has_restitution(), p.restitution(), &s.restitution);
+  Take(p.has_restitution_threshold(), p.restitution_threshold(),
+       &s.restitution_threshold);
+  Take(p.has_friction(), p.friction(), &s.friction);
+  Take(p.has_linear_damping(), p.linear_damping(), &s.linear_damping);
+  Take(p.has_angular_damping(), p.angular_damping(), &s.angular_damping);
+  Take(p.has_impulse_iterations(), p.impulse_iterations(),
+       &s.impulse_iterations);
+  Take(p.has_muscle_strength(), p.muscle_strength(), &s.muscle_strength);
+  absl::Status valid = sim::ValidateSettings(s);
+  if (!valid.ok()) return valid;
+  return s;
+}
+
+void SettingsToProto(const sim::Settings& s, v1::SimulationSettings* p) {
+  p->set_duration_s(s.duration_s);
+  p->set_frame_rate(s.frame_rate);
+  p->set_steps_per_second(s.steps_per_second);
+  p->set_gravity(s.gravity);
+  p->set_restitution(s.restitution);
+  p->set_restitution_threshold(s.restitution_threshold);
+  p->set_friction(s.friction);
+  p->set_linear_damping(s.linear_damping);
+  p->set_angular_damping(s.angular_damping);
+  p->set_impulse_iterations(s.impulse_iterations);
+  p->set_muscle_strength(s.muscle_strength);
+}
+
+absl::StatusOr<evolution::BreedingSettings> BreedingFromProto(
+    const v1::BreedingSettings& p, const evolution::BreedingSettings& base) {
+  using evolution::CrossoverMode;
+  using evolution::ReproductionMode;
+  using evolution::SelectionMode;
+  evolution::BreedingSettings b = base;
+  Take(p.has_mutation_rate(), p.mutation_rate(), &b.mutation_rate);
+  Take(p.has_mutation_sigma(), p.mutation_sigma(), &b.mutation_sigma);
+  Take(p.has_tournament_size(), p.tournament_size(), &b.tournament_size);
+  Take(p.has_elitism(), p.elitism(), &b.elitism);
+  Take(p.has_vote_weight(), p.vote_weight(), &b.vote_weight);
+  switch (p.crossover()) {
+    case v1::CROSSOVER_MODE_UNSPECIFIED:
+      break;
+    case v1::UNIFORM:
+      b.crossover = CrossoverMode::kUniform;
+      break;
+    case v1::ONE_POINT:
+      b.crossover = CrossoverMode::kOnePoint;
+      break;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "breeding.crossover ", p.crossover(), " is not a known mode"));
+  }
+  switch (p.reproduction()) {
+    case v1::REPRODUCTION_MODE_UNSPECIFIED:
+      break;
+    case v1::SEXUAL:
+      b.reproduction = ReproductionMode::kSexual;
+      break;
+    case v1::ASEXUAL:
+      b.reproduction = ReproductionMode::kAsexual;
+      break;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "breeding.reproduction ", p.reproduction(), " is not a known mode"));
+  }
+  switch (p.selection()) {
+    case v1::SELECTION_MODE_UNSPECIFIED:
+      break;
+    case v1::TOURNAMENT:
+      b.selection = SelectionMode::kTournament;
+      break;
+    case v1::FITNESS_PROPORTIONAL:
+      b.selection = SelectionMode::kFitnessProportional;
+      break;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "breeding.selection ", p.selection(), " is not a known mode"));
+  }
+  return b;
+}
+
+void BreedingToProto(const evolution::BreedingSettings& b,
+                     v1::BreedingSettings* p) {
+  using evolution::CrossoverMode;
+  using evolution::ReproductionMode;
+  using evolution::SelectionMode;
+  p->set_mutation_rate(b.mutation_rate);
+  p->set_mutation_sigma(b.mutation_sigma);
+  p->set_crossover(b.crossover == CrossoverMode::kOnePoint ? v1::ONE_POINT
+                                                           : v1::UNIFORM);
+  p->set_reproduction(
+      b.reproduction == ReproductionMode::kAsexual ? v1::ASEXUAL : v1::SEXUAL);
+  p->set_selection(b.selection == SelectionMode::kFitnessProportional
+                       ? v1::FITNESS_PROPORTIONAL
+                       : v1::TOURNAMENT);
+  p->set_tournament_size(b.tournament_size);
+  p->set_elitism(b.elitism);
+  p->set_vote_weight(b.vote_weight);
+}
+
+absl::StatusOr<storage::FitnessMetric> FitnessFromProto(
+    v1::FitnessMetric metric) {
+  switch (metric) {
+    case v1::FITNESS_METRIC_UNSPECIFIED:
+    case v1::DISPLACEMENT:
+      return storage::FitnessMetric::kDisplacement;
+    case v1::DISTANCE:
+      return storage::FitnessMetric::kDistance;
+    case v1::HEAD_HEIGHT:
+      return storage::FitnessMetric::kHeadHeight;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "fitness ", static_cast<int>(metric), " is not a known metric"));
+  }
+}
+
+v1::FitnessMetric FitnessToProto(storage::FitnessMetric metric) {
+  switch (metric) {
+    case storage::FitnessMetric::kDistance:
+      return v1::DISTANCE;
+    case storage::FitnessMetric::kHeadHeight:
+      return v1::HEAD_HEIGHT;
+    default:
+      return v1::DISPLACEMENT;
+  }
+}
+
+double FitnessOf(const sim::Evaluation& e, storage::FitnessMetric metric) {
+  switch (metric) {
+    case storage::FitnessMetric::kDistance:
+      return e.distance;
+    case storage::FitnessMetric::kHeadHeight:
+      return e.head_height;
+    default:
+      return e.displacement;
+  }
+}
+
+v1::Origin OriginToProto(evolution::Origin origin) {
+  switch (origin) {
+    case evolution::Origin::kRandom:
+      return v1::RANDOM;
+    case evolution::Origin::kSubmitted:
+      return v1::SUBMITTED;
+    case evolution::Origin::kMutation:
+      return v1::MUTATION;
+    case evolution::Origin::kCrossover:
+      return v1::CROSSOVER;
+    case evolution::Origin::kElite:
+      return v1::ELITE;
+    case evolution::Origin::kUser:
+      return v1::USER;
+  }
+  return v1::ORIGIN_UNSPECIFIED;
+}
+
+v1::EvaluationState StateToProto(storage::GenomeState state) {
+  switch (state) {
+    case storage::GenomeState::kPending:
+      return v1::PENDING;
+    case storage::GenomeState::kRunning:
+      return v1::RUNNING;
+    case storage::GenomeState::kDone:
+      return v1::DONE;
+    case storage::GenomeState::kFailed:
+      return v1::FAILED;
+  }
+  return v1::EVALUATION_STATE_UNSPECIFIED;
+}
+
+absl::StatusOr<storage::GenomeState> StateFromProto(v1::EvaluationState state) {
+  switch (state) {
+    case v1::PENDING:
+      return storage::GenomeState::kPending;
+    case v1::RUNNING:
+      return storage::GenomeState::kRunning;
+    case v1::DONE:
+      return storage::GenomeState::kDone;
+    case v1::FAILED:
+      return storage::GenomeState::kFailed;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "state ", static_cast<int>(state), " is not a known state"));
+  }
+}
+
+void MetricsToProto(const sim::Evaluation& e, v1::Metrics* p) {
+  p->set_displacement(e.displacement);
+  p->set_distance(e.distance);
+  p->set_head_height(e.head_height);
+  p->set_trace_hash(e.trace_hash);
+  p->set_steps(e.steps);
+}
+
+void TraceToProto(const sim::MotionTrace& t, v1::MotionTrace* p) {
+  p->set_dims(t.dims);
+  p->set_node_count(t.node_count);
+  for (const auto& [from, to] : t.limbs) {
+    v1::Limb* limb = p->add_limbs();
+    limb->set_from_node(from);
+    limb->set_to_node(to);
+  }
+  p->set_frame_rate(t.frame_rate);
+  p->mutable_times()->Add(t.times.begin(), t.times.end());
+  p->mutable_positions()->Add(t.positions.begin(), t.positions.end());
+}
+
+std::vector<double> GenesFromProto(
+    const google::protobuf::RepeatedField<double>& genes) {
+  return std::vector<double>(genes.begin(), genes.end());
+}
+
+void SummaryToProto(const storage::GenerationSummary& s,
+                    v1::GenerationStats* p) {
+  p->set_generation(s.generation);
+  p->set_members(s.members);
+  p->set_evaluated(s.done + s.failed);
+  p->set_failed(s.failed);
+  p->set_best_fitness(s.best_fitness);
+  p->set_mean_fitness(s.mean_fitness);
+  if (s.best_genome_id > 0) p->set_best_genome(GenomeName(s.best_genome_id));
+}
+
+void PopulationToProto(const storage::PopulationRecord& r,
+                       const storage::GenerationSummary& latest,
+                       v1::EvolutionState state, v1::Population* p) {
+  p->set_name(PopulationName(r.id));
+  p->set_display_name(r.display_name);
+  p->set_species(r.species);
+  p->set_size(r.size);
+  p->set_seed(r.seed);
+  SettingsToProto(r.settings, p->mutable_settings());
+  BreedingToProto(r.breeding, p->mutable_breeding());
+  p->set_fitness(FitnessToProto(r.fitness));
+  p->set_generation(r.generation);
+  p->set_target_generation(r.target_generation);
+  p->set_state(state);
+  SummaryToProto(latest, p->mutable_latest());
+  *p->mutable_create_time() = TimestampFromMs(r.create_time_ms);
+}
+
+void GenomeToProto(const storage::GenomeRecord& g, const std::string& species,
+                   v1::Genome* p) {
+  p->set_name(GenomeName(g.id));
+  p->set_population(PopulationName(g.population_id));
+  p->set_generation(g.generation);
+  p->set_index(g.index);
+  p->set_species(species);
+  p->mutable_genes()->Add(g.genes.begin(), g.genes.end());
+  p->set_origin(OriginToProto(g.origin));
+  for (int64_t parent : g.parents) p->add_parents(GenomeName(parent));
+  p->set_seed(g.seed);
+  p->set_creator(g.creator);
+  p->set_state(StateToProto(g.state));
+  if (g.state == storage::GenomeState::kDone) {
+    p->set_fitness(g.fitness);
+    v1::Metrics* m = p->mutable_metrics();
+    m->set_displacement(g.displacement);
+    m->set_distance(g.distance);
+    m->set_head_height(g.head_height);
+    m->set_trace_hash(g.trace_hash);
+  }
+  if (g.state == storage::GenomeState::kFailed) p->set_error(g.error);
+  *p->mutable_create_time() = TimestampFromMs(g.create_time_ms);
+}
+
+}  // namespace evo::service

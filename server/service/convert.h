@@ -1,0 +1,61 @@
+// The one place where generated evo.v1 types meet the domain types of sim,
+// evolution and storage. Nothing below server/service includes a .pb.h.
+#ifndef EVO_SERVER_SERVICE_CONVERT_H_
+#define EVO_SERVER_SERVICE_CONVERT_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "evo/v1/evo.pb.h"
+#include "server/evolution/breeding.h"
+#include "server/sim/evaluate.h"
+#include "server/sim/settings.h"
+#include "server/storage/store.h"
+
+namespace evo::service {
+
+namespace v1 = ::evo::v1;
+
+// Unset fields take the MODEL.md defaults; the result is validated
+// (INVALID_ARGUMENT naming "settings.<field>").
+absl::StatusOr<sim::Settings> SettingsFromProto(
+    const v1::SimulationSettings& proto);
+void SettingsToProto(const sim::Settings& settings,
+                     v1::SimulationSettings* proto);
+
+// Unset fields and UNSPECIFIED enums take `base`'s values. Not validated here
+// (the population size matters): see evolution::ValidateBreedingSettings.
+absl::StatusOr<evolution::BreedingSettings> BreedingFromProto(
+    const v1::BreedingSettings& proto, const evolution::BreedingSettings& base);
+void BreedingToProto(const evolution::BreedingSettings& settings,
+                     v1::BreedingSettings* proto);
+
+absl::StatusOr<storage::FitnessMetric> FitnessFromProto(
+    v1::FitnessMetric metric);
+v1::FitnessMetric FitnessToProto(storage::FitnessMetric metric);
+double FitnessOf(const sim::Evaluation& evaluation,
+                 storage::FitnessMetric metric);
+
+v1::Origin OriginToProto(evolution::Origin origin);
+v1::EvaluationState StateToProto(storage::GenomeState state);
+absl::StatusOr<storage::GenomeState> StateFromProto(v1::EvaluationState state);
+
+void MetricsToProto(const sim::Evaluation& evaluation, v1::Metrics* proto);
+void TraceToProto(const sim::MotionTrace& trace, v1::MotionTrace* proto);
+
+std::vector<double> GenesFromProto(
+    const google::protobuf::RepeatedField<double>& genes);
+
+// `state` is the population's evolution state as the engine sees it.
+void PopulationToProto(const storage::PopulationRecord& population,
+                       const storage::GenerationSummary& latest,
+                       v1::EvolutionState state, v1::Population* proto);
+void GenomeToProto(const storage::GenomeRecord& genome,
+                   const std::string& species, v1::Genome* proto);
+void SummaryToProto(const storage::GenerationSummary& summary,
+                    v1::GenerationStats* proto);
+
+}  // namespace evo::service
+
+#endif  // EVO_SERVER_SERVICE_CONVERT_H_

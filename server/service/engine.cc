@@ -1,0 +1,308 @@
+#include "server/service/engine.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <set>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "server/service/convert.h"
+#include "server/sim/species.h"
+
+namespace evo::service {
+namespace {
+
+constexpr int64_t kRateWindowSeconds = 10;
+constexpr int kPopulationPage = 500;
+
+void LogError(const std::string& what, const absl::Status& status) {
+  std::fprintf(stderr, "evod: %s: %s\n", what.c_str(),
+               status.ToString().c_str());
+}
+
+}  // namespace
+
+evolution::Candidate CandidateFrom(const storage::GenomeRecord& genome) {
+  evolution::Candidate c;
+  c.id = genome.id;
+  c.genes = genome.genes;
+  c.fitness = genome.fitness;
+  return c;
+}
+
+absl::StatusOr<std::vector<storage::NewGenome>> BreedNext(
+    const storage::PopulationRecord& population,
+    const std::vector<storage::GenomeRecord>& done) {
+  absl::StatusOr<const sim::Species*> species =
+      sim::FindSpecies(population.species);
+  if (!species.ok()) return species.status();
+  const int64_t generation = population.generation + 1;
+  std::vector<storage::NewGenome> next;
+  if (done.empty()) {
+    // Every member failed: start again from random genomes, from this
+    // generation's own streams (so it is as reproducible as any other
+    // generation).
+    for (int i = 0; i < population.size; ++i) {
+      const uint64_t seed =
+          evolution::StreamSeed(population.seed, generation, i);
+      evolution::RandomStream stream(seed);
+      next.push_back({generation,
+                      i,
+                      evolution::RandomGenes((*species)->gene_count, &stream),
+                      evolution::Origin::kRandom,
+                      {},
+                      seed,
+                      ""});
+    }
+    return next;
+  }
+  std::vector<evolution::Candidate> candidates;
+  candidates.reserve(done.size());
+  for (const storage::GenomeRecord& g : done)
+    candidates.push_back(CandidateFrom(g));
+  absl::StatusOr<std::vector<evolution::Offspring>> offspring =
+      evolution::BreedGeneration(candidates, population.size,
+                                 population.breeding, population.seed,
+                                 generation);
+  if (!offspring.ok()) return offspring.status();
+  for (size_t i = 0; i < offspring->size(); ++i) {
+    evolution::Offspring& o = (*offspring)[i];
+    next.push_back({generation, static_cast<int>(i), std::move(o.genes),
+                    o.origin, std::move(o.parents), o.seed, ""});
+  }
+  return next;
+}
+
+Engine::Engine(storage::Store* store, Evaluator* evaluator,
+               EngineOptions options)
+    : store_(store), evaluator_(evaluator), options_(options) {}
+
+Engine::~Engine() { Stop(); }
+
+absl::Status Engine::Start() {
+  absl::StatusOr<std::vector<storage::GenomeRecord>> unfinished =
+      store_->ListUnfinished();
+  if (!unfinished.ok()) return unfinished.status();
+  std::map<int64_t, std::vector<storage::GenomeRecord>> by_population;
+  for (storage::GenomeRecord& g : *unfinished) {
+    by_population[g.population_id].push_back(std::move(g));
+  }
+  for (const auto& [id, genomes] : by_population) {
+    absl::StatusOr<storage::PopulationRecord> population =
+        store_->GetPopulation(id);
+    if (!population.ok()) return population.status();
+    Enqueue(*population, genomes);
+  }
+  for (int64_t after = 0;;) {
+    absl::StatusOr<std::vector<storage::PopulationRecord>> page =
+        store_->ListPopulations(after, kPopulationPage);
+    if (!page.ok()) return page.status();
+    for (const storage::PopulationRecord& p : *page) {
+      absl::Status advanced = AdvanceIfDue(p.id);
+      if (!advanced.ok()) return advanced;
+    }
+    if (page->size() < static_cast<size_t>(kPopulationPage)) break;
+    after = page->back().id;
+  }
+  for (int i = 0; i < std::max(1, options_.workers); ++i) {
+    workers_.emplace_back([this] { WorkerLoop(); });
+  }
+  return absl::OkStatus();
+}
+
+void Engine::Stop() {
+  {
+    absl::MutexLock lock(&mu_);
+    if (stopping_.exchange(true)) return;
+    work_ready_.SignalAll();
+    changed_.SignalAll();
+  }
+  for (std::thread& t : workers_) t.join();
+  workers_.clear();
+}
+
+void Engine::Enqueue(const storage::PopulationRecord& population,
+                     const std::vector<storage::GenomeRecord>& genomes) {
+  if (genomes.empty()) return;
+  absl::MutexLock lock(&mu_);
+  std::deque<Job>& queue = queues_[population.id];
+  if (queue.empty()) turns_.push_back(population.id);
+  for (const storage::GenomeRecord& g : genomes) {
+    queue.push_back(Job{
+        g.id, population.id, population.fitness,
+        EvaluationRequest{population.species, g.genes, population.settings}});
+  }
+  queued_ += static_cast<int64_t>(genomes.size());
+  work_ready_.SignalAll();
+}
+
+absl::Status Engine::Kick(int64_t population_id) {
+  absl::Status status = AdvanceIfDue(population_id);
+  Bump(population_id);
+  return status;
+}
+
+void Engine::Forget(int64_t population_id) {
+  {
+    absl::MutexLock lock(&mu_);
+    auto it = queues_.find(population_id);
+    if (it != queues_.end()) {
+      queued_ -= static_cast<int64_t>(it->second.size());
+      queues_.erase(it);
+    }
+    turns_.erase(std::remove(turns_.begin(), turns_.end(), population_id),
+                 turns_.end());
+  }
+  Bump(population_id);
+}
+
+uint64_t Engine::Version(int64_t population_id) {
+  absl::MutexLock lock(&mu_);
+  return versions_[population_id];
+}
+
+bool Engine::WaitForChange(int64_t population_id, uint64_t seen,
+                           absl::Duration timeout) {
+  const absl::Time deadline = absl::Now() + timeout;
+  absl::MutexLock lock(&mu_);
+  while (!stopping_.load() && versions_[population_id] == seen) {
+    if (changed_.WaitWithDeadline(&mu_, deadline)) break;  // timed out
+  }
+  return !stopping_.load() && versions_[population_id] != seen;
+}
+
+EngineStats Engine::Stats() {
+  EngineStats stats;
+  stats.workers = std::max(1, options_.workers);
+  stats.busy_workers = busy_.load();
+  const int64_t now = absl::ToUnixSeconds(absl::Now());
+  absl::MutexLock lock(&mu_);
+  stats.queued = queued_ + running_;
+  stats.evaluations_total = evaluations_total_;
+  int64_t recent = 0;
+  for (const auto& [second, count] : per_second_) {
+    if (second > now - kRateWindowSeconds) recent += count;
+  }
+  stats.evaluations_per_second =
+      static_cast<double>(recent) / kRateWindowSeconds;
+  return stats;
+}
+
+void Engine::WorkerLoop() {
+  for (;;) {
+    std::vector<Job> batch = TakeBatch();
+    if (batch.empty()) return;
+    RunBatch(std::move(batch));
+  }
+}
+
+// Populations take turns: each turn takes at most batch_size genomes of one
+// population, which then goes to the back of the line if it has more.
+std::vector<Engine::Job> Engine::TakeBatch() {
+  absl::MutexLock lock(&mu_);
+  while (!stopping_.load() && turns_.empty()) work_ready_.Wait(&mu_);
+  if (stopping_.load()) return {};
+  const int64_t population_id = turns_.front();
+  turns_.pop_front();
+  std::deque<Job>& queue = queues_[population_id];
+  std::vector<Job> batch;
+  const size_t take = std::min(
+      queue.size(), static_cast<size_t>(std::max(1, options_.batch_size)));
+  for (size_t i = 0; i < take; ++i) {
+    batch.push_back(std::move(queue.front()));
+    queue.pop_front();
+  }
+  if (queue.empty()) {
+    queues_.erase(population_id);
+  } else {
+    turns_.push_back(population_id);
+  }
+  queued_ -= static_cast<int64_t>(batch.size());
+  running_ += static_cast<int64_t>(batch.size());
+  return batch;
+}
+
+void Engine::RunBatch(std::vector<Job> batch) {
+  busy_.fetch_add(1);
+  std::vector<int64_t> ids;
+  std::vector<EvaluationRequest> requests;
+  for (const Job& job : batch) {
+    ids.push_back(job.genome_id);
+    requests.push_back(job.request);
+  }
+  absl::Status marked = store_->MarkRunning(ids);
+  if (!marked.ok()) LogError("marking genomes running", marked);
+  std::vector<absl::StatusOr<sim::Evaluation>> results =
+      evaluator_->EvaluateBatch(requests);
+  std::vector<storage::EvaluationOutcome> outcomes(batch.size());
+  for (size_t i = 0; i < batch.size(); ++i) {
+    storage::EvaluationOutcome& o = outcomes[i];
+    o.genome_id = batch[i].genome_id;
+    o.ok = results[i].ok();
+    if (!o.ok) {
+      o.error = std::string(results[i].status().message());
+      continue;
+    }
+    o.fitness = FitnessOf(*results[i], batch[i].fitness);
+    o.displacement = results[i]->displacement;
+    o.distance = results[i]->distance;
+    o.head_height = results[i]->head_height;
+    o.trace_hash = results[i]->trace_hash;
+  }
+  absl::Status recorded = store_->RecordOutcomes(outcomes);
+  if (!recorded.ok()) LogError("recording outcomes", recorded);
+  {
+    absl::MutexLock lock(&mu_);
+    running_ -= static_cast<int64_t>(batch.size());
+  }
+  CountEvaluations(static_cast<int64_t>(batch.size()));
+  busy_.fetch_sub(1);
+  const int64_t population_id = batch.front().population_id;
+  absl::Status advanced = AdvanceIfDue(population_id);
+  if (!advanced.ok()) {
+    LogError(absl::StrCat("breeding population ", population_id), advanced);
+  }
+  Bump(population_id);
+}
+
+absl::Status Engine::AdvanceIfDue(int64_t population_id) {
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(population_id);
+  if (absl::IsNotFound(population.status())) return absl::OkStatus();
+  if (!population.ok()) return population.status();
+  if (population->target_generation <= population->generation)
+    return absl::OkStatus();
+  absl::StatusOr<storage::GenerationSummary> summary =
+      store_->SummarizeGeneration(population_id, population->generation);
+  if (!summary.ok()) return summary.status();
+  if (summary->unfinished > 0) return absl::OkStatus();
+  absl::StatusOr<std::vector<storage::GenomeRecord>> bred =
+      store_->AdvanceGeneration(population_id, population->generation,
+                                &BreedNext);
+  if (!bred.ok()) return bred.status();
+  Enqueue(*population, *bred);
+  return absl::OkStatus();
+}
+
+void Engine::Bump(int64_t population_id) {
+  absl::MutexLock lock(&mu_);
+  ++versions_[population_id];
+  changed_.SignalAll();
+}
+
+void Engine::CountEvaluations(int64_t n) {
+  const int64_t now = absl::ToUnixSeconds(absl::Now());
+  absl::MutexLock lock(&mu_);
+  evaluations_total_ += n;
+  if (!per_second_.empty() && per_second_.back().first == now) {
+    per_second_.back().second += n;
+  } else {
+    per_second_.emplace_back(now, n);
+  }
+  while (!per_second_.empty() &&
+         per_second_.front().first <= now - kRateWindowSeconds) {
+    per_second_.pop_front();
+  }
+}
+
+}  // namespace evo::service

@@ -1,0 +1,132 @@
+// The evaluation and evolution engine of evod.
+//
+// - A durable queue: genomes are pending in the store until a worker has
+// evaluated
+//   them; the engine's in-memory queues are only a cache of that, rebuilt from
+//   the store at Start() (so after a crash, unfinished evaluations run again).
+// - A worker pool: each worker takes a batch of one population's pending
+// genomes
+//   (populations take turns, so a huge population cannot starve a small one),
+//   marks them running, evaluates them and records the outcomes.
+// - Evolution: when a population's newest generation is fully evaluated and its
+//   target lies beyond it, the engine breeds the next generation (one atomic
+//   store transaction) and queues it. Breeding depends only on the stored
+//   generation, the population's seed and settings, so lineages do not depend
+//   on the worker count or on restarts.
+// - Progress: every change to a population bumps its version; streams wait on
+// it.
+//
+// Thread-safe. The store and evaluator are borrowed and must outlive the
+// engine.
+#ifndef EVO_SERVER_SERVICE_ENGINE_H_
+#define EVO_SERVER_SERVICE_ENGINE_H_
+
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "server/service/evaluator.h"
+#include "server/storage/store.h"
+
+namespace evo::service {
+
+struct EngineOptions {
+  int workers = 1;      // evaluation threads, >= 1
+  int batch_size = 16;  // genomes a worker takes at a time
+};
+
+struct EngineStats {
+  int workers = 0;
+  int busy_workers = 0;
+  int64_t queued = 0;  // waiting or being evaluated
+  int64_t evaluations_total = 0;
+  double evaluations_per_second = 0;  // over the last 10 s
+};
+
+class Engine {
+ public:
+  Engine(storage::Store* store, Evaluator* evaluator, EngineOptions options);
+  ~Engine();  // Stop()s.
+  Engine(const Engine&) = delete;
+  Engine& operator=(const Engine&) = delete;
+
+  // Rebuilds the queues from the store, resumes every population whose
+  // evolution was under way, and starts the workers.
+  absl::Status Start();
+  // Stops taking work; in-flight batches finish and are recorded, queued
+  // genomes stay pending in the store. Wakes every waiter. Idempotent.
+  void Stop();
+  bool stopping() const { return stopping_.load(); }
+
+  // Queues stored, pending genomes of `population` for evaluation.
+  void Enqueue(const storage::PopulationRecord& population,
+               const std::vector<storage::GenomeRecord>& genomes);
+  // Breeds the population's next generation now if it is due (after a target
+  // change), and wakes its watchers.
+  absl::Status Kick(int64_t population_id);
+  // Drops a deleted population's queued work and wakes its watchers.
+  void Forget(int64_t population_id);
+
+  // The population's change counter, and a wait for it to pass `seen`. Returns
+  // false on timeout or when the engine stops.
+  uint64_t Version(int64_t population_id);
+  bool WaitForChange(int64_t population_id, uint64_t seen,
+                     absl::Duration timeout);
+
+  EngineStats Stats();
+
+ private:
+  struct Job {
+    int64_t genome_id;
+    int64_t population_id;
+    storage::FitnessMetric fitness;
+    EvaluationRequest request;
+  };
+
+  void WorkerLoop();
+  std::vector<Job> TakeBatch();
+  void RunBatch(std::vector<Job> batch);
+  absl::Status AdvanceIfDue(int64_t population_id);
+  void Bump(int64_t population_id);
+  void CountEvaluations(int64_t n);
+
+  storage::Store* const store_;
+  Evaluator* const evaluator_;
+  const EngineOptions options_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<int> busy_{0};
+  std::vector<std::thread> workers_;
+
+  absl::Mutex mu_;
+  absl::CondVar work_ready_;
+  absl::CondVar changed_;
+  std::map<int64_t, std::deque<Job>> queues_ ABSL_GUARDED_BY(mu_);
+  std::deque<int64_t> turns_
+      ABSL_GUARDED_BY(mu_);  // populations with queued work
+  int64_t queued_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t running_ ABSL_GUARDED_BY(mu_) = 0;
+  std::map<int64_t, uint64_t> versions_ ABSL_GUARDED_BY(mu_);
+  int64_t evaluations_total_ ABSL_GUARDED_BY(mu_) = 0;
+  // Evaluations per second over the last kRateWindow seconds, by whole second.
+  std::deque<std::pair<int64_t, int64_t>> per_second_ ABSL_GUARDED_BY(mu_);
+};
+
+// A genome to breed from, taken from the store, for the evolution module.
+evolution::Candidate CandidateFrom(const storage::GenomeRecord& genome);
+
+// The store-facing breeder: the next generation of `population` from its done
+// genomes (or, should every genome have failed, a fresh random generation).
+absl::StatusOr<std::vector<storage::NewGenome>> BreedNext(
+    const storage::PopulationRecord& population,
+    const std::vector<storage::GenomeRecord>& done);
+
+}  // namespace evo::service
+
+#endif  // EVO_SERVER_SERVICE_ENGINE_H_

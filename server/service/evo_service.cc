@@ -1,0 +1,274 @@
+// EvoService: evaluation, populations and server status. Genomes are in
+// evo_service_genomes.cc, evolution streams in evo_service_evolution.cc.
+#include "server/service/evo_service.h"
+
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "server/service/convert.h"
+#include "server/service/names.h"
+#include "server/service/page_token.h"
+#include "server/sim/species.h"
+
+namespace evo::service {
+namespace {
+
+constexpr size_t kMaxDisplayName = 200;
+constexpr int kDefaultPageSize = 50;
+constexpr int kMaxPageSize = 1000;
+
+absl::Status CheckSpecies(const std::string& species, const char* field) {
+  absl::StatusOr<const sim::Species*> found = sim::FindSpecies(species);
+  if (found.ok()) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrCat(field, ": ", found.status().message()));
+}
+
+// Evaluates one EvaluateRequest (validation included).
+absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
+    const v1::EvaluateRequest& request) {
+  absl::Status species = CheckSpecies(request.species(), "species");
+  if (!species.ok()) return species;
+  absl::StatusOr<sim::Settings> settings =
+      SettingsFromProto(request.settings());
+  if (!settings.ok()) return settings.status();
+  sim::EvaluationOptions options;
+  options.record_trace = request.include_trace();
+  absl::StatusOr<sim::Evaluation> e = sim::Evaluate(
+      request.species(), GenesFromProto(request.genes()), *settings, options);
+  if (!e.ok()) return e.status();
+  v1::EvaluateResponse response;
+  response.set_tag(request.tag());
+  MetricsToProto(*e, response.mutable_metrics());
+  if (e->trace.has_value()) TraceToProto(*e->trace, response.mutable_trace());
+  return response;
+}
+
+}  // namespace
+
+grpc::Status ToGrpc(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()),
+                      std::string(status.message()));
+}
+
+absl::StatusOr<std::vector<storage::GenomeRecord>> ListGeneration(
+    storage::Store* store, int64_t population_id, int64_t generation) {
+  std::vector<storage::GenomeRecord> all;
+  storage::GenomeQuery query;
+  query.population_id = population_id;
+  query.generation = generation;
+  query.limit = kMaxPageSize;
+  for (;;) {
+    absl::StatusOr<std::vector<storage::GenomeRecord>> page =
+        store->ListGenomes(query);
+    if (!page.ok()) return page.status();
+    for (storage::GenomeRecord& g : *page) all.push_back(std::move(g));
+    if (page->size() < static_cast<size_t>(kMaxPageSize)) return all;
+    query.after_id = all.back().id;
+  }
+}
+
+absl::StatusOr<int> PageSize(int requested) {
+  if (requested < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("page_size is ", requested, "; it must be >= 0"));
+  }
+  if (requested == 0) return kDefaultPageSize;
+  return std::min(requested, kMaxPageSize);
+}
+
+EvoService::EvoService(storage::Store* store, Engine* engine,
+                       ServiceOptions options)
+    : store_(store),
+      engine_(engine),
+      options_(options),
+      start_time_(absl::Now()) {}
+
+grpc::Status EvoService::Evaluate(grpc::ServerContext*,
+                                  const v1::EvaluateRequest* request,
+                                  v1::EvaluateResponse* response) {
+  absl::StatusOr<v1::EvaluateResponse> result = EvaluateOne(*request);
+  if (!result.ok()) return ToGrpc(result.status());
+  *response = *std::move(result);
+  return grpc::Status::OK;
+}
+
+// Answers each request in order as it arrives; a bad request gets its error in
+// its own response and the stream goes on.
+grpc::Status EvoService::BatchEvaluate(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>*
+        stream) {
+  v1::EvaluateRequest request;
+  while (!context->IsCancelled() && stream->Read(&request)) {
+    absl::StatusOr<v1::EvaluateResponse> result = EvaluateOne(request);
+    v1::EvaluateResponse response;
+    if (result.ok()) {
+      response = *std::move(result);
+    } else {
+      response.set_tag(request.tag());
+      response.set_error_code(static_cast<int>(result.status().code()));
+      response.set_error_message(std::string(result.status().message()));
+    }
+    if (!stream->Write(response)) break;
+  }
+  return context->IsCancelled() ? grpc::Status::CANCELLED : grpc::Status::OK;
+}
+
+absl::Status EvoService::FillPopulation(const storage::PopulationRecord& record,
+                                        v1::Population* proto) {
+  absl::StatusOr<storage::GenerationSummary> latest =
+      store_->SummarizeGeneration(record.id, record.generation);
+  if (!latest.ok()) return latest.status();
+  v1::EvolutionState state = v1::IDLE;
+  if (record.target_generation > record.generation) {
+    state = v1::EVOLVING;
+  } else if (latest->unfinished > 0) {
+    state = v1::FINISHING;
+  }
+  PopulationToProto(record, *latest, state, proto);
+  return absl::OkStatus();
+}
+
+grpc::Status EvoService::CreatePopulation(
+    grpc::ServerContext*, const v1::CreatePopulationRequest* request,
+    v1::Population* response) {
+  absl::StatusOr<const sim::Species*> species =
+      sim::FindSpecies(request->species());
+  if (!species.ok()) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("species: ", species.status().message())));
+  }
+  if (request->size() < 2 || request->size() > options_.max_population_size) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("size is ", request->size(), "; it must be in [2, ",
+                     options_.max_population_size, "]")));
+  }
+  if (request->display_name().size() > kMaxDisplayName) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("display_name is ", request->display_name().size(),
+                     " bytes; at most ", kMaxDisplayName, " are allowed")));
+  }
+  storage::PopulationRecord record;
+  record.display_name = request->display_name();
+  record.species = request->species();
+  record.size = request->size();
+  record.seed = request->seed();
+  absl::StatusOr<sim::Settings> settings =
+      SettingsFromProto(request->settings());
+  if (!settings.ok()) return ToGrpc(settings.status());
+  record.settings = *settings;
+  absl::StatusOr<evolution::BreedingSettings> breeding =
+      BreedingFromProto(request->breeding(), evolution::BreedingSettings{});
+  if (!breeding.ok()) return ToGrpc(breeding.status());
+  absl::Status valid =
+      evolution::ValidateBreedingSettings(*breeding, record.size);
+  if (!valid.ok()) return ToGrpc(valid);
+  record.breeding = *breeding;
+  absl::StatusOr<storage::FitnessMetric> fitness =
+      FitnessFromProto(request->fitness());
+  if (!fitness.ok()) return ToGrpc(fitness.status());
+  record.fitness = *fitness;
+
+  std::vector<storage::NewGenome> generation0;
+  for (evolution::Offspring& o : evolution::RandomGeneration(
+           (*species)->gene_count, record.size, record.seed)) {
+    generation0.push_back({0,
+                           static_cast<int>(generation0.size()),
+                           std::move(o.genes),
+                           o.origin,
+                           {},
+                           o.seed,
+                           ""});
+  }
+  absl::StatusOr<storage::PopulationRecord> created =
+      store_->CreatePopulation(record, generation0);
+  if (!created.ok()) return ToGrpc(created.status());
+  absl::StatusOr<std::vector<storage::GenomeRecord>> members =
+      ListGeneration(store_, created->id, 0);
+  if (!members.ok()) return ToGrpc(members.status());
+  engine_->Enqueue(*created, *members);
+  return ToGrpc(FillPopulation(*created, response));
+}
+
+grpc::Status EvoService::GetPopulation(grpc::ServerContext*,
+                                       const v1::GetPopulationRequest* request,
+                                       v1::Population* response) {
+  absl::StatusOr<int64_t> id = ParsePopulationName(request->name(), "name");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<storage::PopulationRecord> record = store_->GetPopulation(*id);
+  if (!record.ok()) return ToGrpc(record.status());
+  return ToGrpc(FillPopulation(*record, response));
+}
+
+grpc::Status EvoService::ListPopulations(
+    grpc::ServerContext*, const v1::ListPopulationsRequest* request,
+    v1::ListPopulationsResponse* response) {
+  absl::StatusOr<int> page_size = PageSize(request->page_size());
+  if (!page_size.ok()) return ToGrpc(page_size.status());
+  constexpr absl::string_view kQuery = "populations";
+  int64_t after = 0;
+  if (!request->page_token().empty()) {
+    absl::StatusOr<PagePosition> position =
+        DecodePageToken(request->page_token(), kQuery);
+    if (!position.ok()) return ToGrpc(position.status());
+    after = position->last_id;
+  }
+  absl::StatusOr<std::vector<storage::PopulationRecord>> page =
+      store_->ListPopulations(after, *page_size + 1);
+  if (!page.ok()) return ToGrpc(page.status());
+  const bool more = page->size() > static_cast<size_t>(*page_size);
+  if (more) page->pop_back();
+  for (const storage::PopulationRecord& record : *page) {
+    absl::Status filled = FillPopulation(record, response->add_populations());
+    if (!filled.ok()) return ToGrpc(filled);
+  }
+  if (more) {
+    response->set_next_page_token(
+        EncodePageToken(kQuery, {page->back().id, 0}));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::DeletePopulation(
+    grpc::ServerContext*, const v1::DeletePopulationRequest* request,
+    v1::DeletePopulationResponse*) {
+  absl::StatusOr<int64_t> id = ParsePopulationName(request->name(), "name");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::Status deleted = store_->DeletePopulation(*id);
+  if (!deleted.ok()) return ToGrpc(deleted);
+  engine_->Forget(*id);
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::GetServerStatus(grpc::ServerContext*,
+                                         const v1::GetServerStatusRequest*,
+                                         v1::ServerStatus* response) {
+  const EngineStats stats = engine_->Stats();
+  response->set_workers(stats.workers);
+  response->set_busy_workers(stats.busy_workers);
+  response->set_queue_depth(stats.queued);
+  response->set_evaluations_per_second(stats.evaluations_per_second);
+  response->set_evaluations_total(stats.evaluations_total);
+  absl::StatusOr<int64_t> bytes = store_->DatabaseSizeBytes();
+  if (!bytes.ok()) return ToGrpc(bytes.status());
+  response->set_database_bytes(*bytes);
+  int evolving = 0;
+  for (int64_t after = 0;;) {
+    absl::StatusOr<std::vector<storage::PopulationRecord>> page =
+        store_->ListPopulations(after, kMaxPageSize);
+    if (!page.ok()) return ToGrpc(page.status());
+    for (const storage::PopulationRecord& p : *page) {
+      if (p.target_generation > p.generation) ++evolving;
+    }
+    if (page->size() < static_cast<size_t>(kMaxPageSize)) break;
+    after = page->back().id;
+  }
+  response->set_evolving_populations(evolving);
+  response->set_uptime_s(absl::ToDoubleSeconds(absl::Now() - start_time_));
+  response->set_version(options_.version);
+  return grpc::Status::OK;
+}
+
+}  // namespace evo::service

@@ -1,0 +1,115 @@
+// The evo.v1.Evo gRPC service (sync API): validates requests, converts them to
+// the domain (convert.h), and calls the store and the engine. Every error is a
+// status whose message names the offending field; a failed request changes
+// nothing.
+//
+// Thread-safe; the store and engine are borrowed and must outlive the service.
+#ifndef EVO_SERVER_SERVICE_EVO_SERVICE_H_
+#define EVO_SERVER_SERVICE_EVO_SERVICE_H_
+
+#include <atomic>
+#include <string>
+
+#include "absl/time/time.h"
+#include "evo/v1/evo.grpc.pb.h"
+#include "server/service/engine.h"
+#include "server/storage/store.h"
+
+namespace evo::service {
+
+struct ServiceOptions {
+  std::string version = "evod 0.1";
+  int max_population_size = 100000;
+};
+
+class EvoService final : public v1::Evo::Service {
+ public:
+  EvoService(storage::Store* store, Engine* engine,
+             ServiceOptions options = {});
+
+  grpc::Status Evaluate(grpc::ServerContext* context,
+                        const v1::EvaluateRequest* request,
+                        v1::EvaluateResponse* response) override;
+  grpc::Status BatchEvaluate(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>*
+          stream) override;
+  grpc::Status CreatePopulation(grpc::ServerContext* context,
+                                const v1::CreatePopulationRequest* request,
+                                v1::Population* response) override;
+  grpc::Status GetPopulation(grpc::ServerContext* context,
+                             const v1::GetPopulationRequest* request,
+                             v1::Population* response) override;
+  grpc::Status ListPopulations(grpc::ServerContext* context,
+                               const v1::ListPopulationsRequest* request,
+                               v1::ListPopulationsResponse* response) override;
+  grpc::Status DeletePopulation(
+      grpc::ServerContext* context, const v1::DeletePopulationRequest* request,
+      v1::DeletePopulationResponse* response) override;
+  grpc::Status SubmitGenomes(grpc::ServerContext* context,
+                             const v1::SubmitGenomesRequest* request,
+                             v1::SubmitGenomesResponse* response) override;
+  grpc::Status GetGenome(grpc::ServerContext* context,
+                         const v1::GetGenomeRequest* request,
+                         v1::Genome* response) override;
+  grpc::Status ListGenomes(grpc::ServerContext* context,
+                           const v1::ListGenomesRequest* request,
+                           v1::ListGenomesResponse* response) override;
+  grpc::Status GetLineage(grpc::ServerContext* context,
+                          const v1::GetLineageRequest* request,
+                          v1::GetLineageResponse* response) override;
+  grpc::Status Mutate(grpc::ServerContext* context,
+                      const v1::MutateRequest* request,
+                      v1::MutateResponse* response) override;
+  grpc::Status Crossover(grpc::ServerContext* context,
+                         const v1::CrossoverRequest* request,
+                         v1::CrossoverResponse* response) override;
+  grpc::Status Evolve(
+      grpc::ServerContext* context, const v1::EvolveRequest* request,
+      grpc::ServerWriter<v1::EvolutionProgress>* writer) override;
+  grpc::Status WatchEvolution(
+      grpc::ServerContext* context, const v1::WatchEvolutionRequest* request,
+      grpc::ServerWriter<v1::EvolutionProgress>* writer) override;
+  grpc::Status CancelEvolution(grpc::ServerContext* context,
+                               const v1::CancelEvolutionRequest* request,
+                               v1::Population* response) override;
+  grpc::Status GetTrace(grpc::ServerContext* context,
+                        const v1::GetTraceRequest* request,
+                        grpc::ServerWriter<v1::TraceChunk>* writer) override;
+  grpc::Status GetServerStatus(grpc::ServerContext* context,
+                               const v1::GetServerStatusRequest* request,
+                               v1::ServerStatus* response) override;
+
+ private:
+  absl::Status FillPopulation(const storage::PopulationRecord& record,
+                              v1::Population* proto);
+  absl::StatusOr<v1::EvolutionProgress> Progress(int64_t population_id);
+  grpc::Status StreamProgress(
+      grpc::ServerContext* context, int64_t population_id,
+      grpc::ServerWriter<v1::EvolutionProgress>* writer);
+  absl::Status StoreChildren(
+      const storage::GenomeRecord& first_parent,
+      std::vector<storage::NewGenome> children,
+      google::protobuf::RepeatedPtrField<v1::Genome>* out);
+
+  storage::Store* const store_;
+  Engine* const engine_;
+  const ServiceOptions options_;
+  const absl::Time start_time_;
+  std::atomic<uint64_t> seed_counter_{0};
+};
+
+// absl::Status -> grpc::Status, keeping the code and message.
+grpc::Status ToGrpc(const absl::Status& status);
+
+// Every genome of one generation, by id.
+absl::StatusOr<std::vector<storage::GenomeRecord>> ListGeneration(
+    storage::Store* store, int64_t population_id, int64_t generation);
+
+// A request's page_size: 0 means the default (50), at most 1000; negative is
+// INVALID_ARGUMENT.
+absl::StatusOr<int> PageSize(int requested);
+
+}  // namespace evo::service
+
+#endif  // EVO_SERVER_SERVICE_EVO_SERVICE_H_

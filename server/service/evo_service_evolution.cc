@@ -1,0 +1,129 @@
+// EvoService: Evolve, WatchEvolution and CancelEvolution.
+//
+// A run is state in the store (the population's target generation), not a
+// stream: the engine advances every population whose target lies ahead, whoever
+// is watching. Streams only report. Each wakes when the engine bumps the
+// population's version (or once a second) and sends the latest state, so a slow
+// client skips states rather than slowing anyone down.
+#include "absl/strings/str_cat.h"
+#include "server/service/convert.h"
+#include "server/service/evo_service.h"
+#include "server/service/names.h"
+
+namespace evo::service {
+namespace {
+
+constexpr int kMaxGenerations = 10000;
+constexpr absl::Duration kProgressPoll = absl::Seconds(1);
+
+bool Finished(const v1::EvolutionProgress& p) {
+  return p.generation() >= p.target_generation() &&
+         p.evaluated() >= p.members();
+}
+
+}  // namespace
+
+absl::StatusOr<v1::EvolutionProgress> EvoService::Progress(
+    int64_t population_id) {
+  absl::StatusOr<storage::PopulationRecord> record =
+      store_->GetPopulation(population_id);
+  if (!record.ok()) return record.status();
+  v1::Population population;
+  absl::Status filled = FillPopulation(*record, &population);
+  if (!filled.ok()) return filled;
+  v1::EvolutionProgress p;
+  p.set_population(population.name());
+  p.set_generation(population.generation());
+  p.set_target_generation(population.target_generation());
+  p.set_state(population.state());
+  p.set_evaluated(population.latest().evaluated());
+  p.set_members(population.latest().members());
+  p.set_best_fitness(population.latest().best_fitness());
+  p.set_mean_fitness(population.latest().mean_fitness());
+  p.set_best_genome(population.latest().best_genome());
+  return p;
+}
+
+// Sends progress whenever it changes, until the population is idle at its
+// target, the client goes away, the population is deleted or the server stops.
+grpc::Status EvoService::StreamProgress(
+    grpc::ServerContext* context, int64_t population_id,
+    grpc::ServerWriter<v1::EvolutionProgress>* writer) {
+  std::string last_sent;
+  for (;;) {
+    const uint64_t version = engine_->Version(population_id);
+    absl::StatusOr<v1::EvolutionProgress> progress = Progress(population_id);
+    if (absl::IsNotFound(progress.status())) {
+      return grpc::Status(grpc::StatusCode::ABORTED,
+                          absl::StrCat(PopulationName(population_id),
+                                       " was deleted while evolving"));
+    }
+    if (!progress.ok()) return ToGrpc(progress.status());
+    const std::string serialized = progress->SerializeAsString();
+    if (serialized != last_sent) {
+      if (!writer->Write(*progress)) return grpc::Status::CANCELLED;
+      last_sent = serialized;
+    }
+    if (Finished(*progress)) return grpc::Status::OK;
+    while (!engine_->WaitForChange(population_id, version, kProgressPoll)) {
+      if (context->IsCancelled()) return grpc::Status::CANCELLED;
+      if (engine_->stopping()) {
+        return grpc::Status(
+            grpc::StatusCode::UNAVAILABLE,
+            "the server is shutting down; the run resumes when it "
+            "restarts");
+      }
+    }
+  }
+}
+
+grpc::Status EvoService::Evolve(
+    grpc::ServerContext* context, const v1::EvolveRequest* request,
+    grpc::ServerWriter<v1::EvolutionProgress>* writer) {
+  absl::StatusOr<int64_t> id =
+      ParsePopulationName(request->population(), "population");
+  if (!id.ok()) return ToGrpc(id.status());
+  if (request->generations() < 1 || request->generations() > kMaxGenerations) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("generations is ", request->generations(),
+                     "; it must be in [1, ", kMaxGenerations, "]")));
+  }
+  absl::StatusOr<storage::PopulationRecord> record =
+      store_->AddTargetGenerations(*id, request->generations());
+  if (!record.ok()) return ToGrpc(record.status());
+  absl::Status kicked = engine_->Kick(*id);
+  if (!kicked.ok()) return ToGrpc(kicked);
+  if (request->detach()) {
+    absl::StatusOr<v1::EvolutionProgress> progress = Progress(*id);
+    if (!progress.ok()) return ToGrpc(progress.status());
+    writer->Write(*progress);
+    return grpc::Status::OK;
+  }
+  return StreamProgress(context, *id, writer);
+}
+
+grpc::Status EvoService::WatchEvolution(
+    grpc::ServerContext* context, const v1::WatchEvolutionRequest* request,
+    grpc::ServerWriter<v1::EvolutionProgress>* writer) {
+  absl::StatusOr<int64_t> id =
+      ParsePopulationName(request->population(), "population");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<storage::PopulationRecord> record = store_->GetPopulation(*id);
+  if (!record.ok()) return ToGrpc(record.status());
+  return StreamProgress(context, *id, writer);
+}
+
+grpc::Status EvoService::CancelEvolution(
+    grpc::ServerContext*, const v1::CancelEvolutionRequest* request,
+    v1::Population* response) {
+  absl::StatusOr<int64_t> id =
+      ParsePopulationName(request->population(), "population");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<storage::PopulationRecord> record =
+      store_->CancelEvolution(*id);
+  if (!record.ok()) return ToGrpc(record.status());
+  engine_->Kick(*id).IgnoreError();
+  return ToGrpc(FillPopulation(*record, response));
+}
+
+}  // namespace evo::service

@@ -1,0 +1,382 @@
+// EvoService: genomes, their children and their traces.
+#include <algorithm>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "server/service/convert.h"
+#include "server/service/evo_service.h"
+#include "server/service/names.h"
+#include "server/service/page_token.h"
+#include "server/sim/species.h"
+
+namespace evo::service {
+namespace {
+
+constexpr int kMaxSubmitted = 1000;
+constexpr int kMaxChildren = 100;
+constexpr int kDefaultLineageDepth = 3;
+constexpr int kMaxLineageDepth = 100;
+constexpr int kDefaultFramesPerChunk = 60;
+constexpr int kMaxFramesPerChunk = 1000;
+
+absl::Status Prefixed(absl::string_view prefix, const absl::Status& status) {
+  return absl::Status(status.code(), absl::StrCat(prefix, status.message()));
+}
+
+absl::StatusOr<int> ChildCount(int requested) {
+  if (requested == 0) return 1;
+  if (requested < 0 || requested > kMaxChildren) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "count is ", requested, "; it must be in [1, ", kMaxChildren, "]"));
+  }
+  return requested;
+}
+
+// A server-chosen seed for Mutate/Crossover without one: unpredictable but
+// recorded.
+uint64_t FreshSeed(std::atomic<uint64_t>* counter) {
+  return evolution::Mix64(
+      static_cast<uint64_t>(absl::ToUnixNanos(absl::Now())) ^
+      evolution::Mix64(counter->fetch_add(1)));
+}
+
+// The canonical query a ListGenomes page token is bound to.
+std::string GenomeQueryKey(const v1::ListGenomesRequest& r) {
+  return absl::StrCat("genomes|", r.population(), "|",
+                      r.has_generation() ? absl::StrCat(r.generation()) : "*",
+                      "|", static_cast<int>(r.order()), "|", r.after(), "|",
+                      static_cast<int>(r.state()));
+}
+
+}  // namespace
+
+grpc::Status EvoService::SubmitGenomes(grpc::ServerContext*,
+                                       const v1::SubmitGenomesRequest* request,
+                                       v1::SubmitGenomesResponse* response) {
+  absl::StatusOr<int64_t> id =
+      ParsePopulationName(request->population(), "population");
+  if (!id.ok()) return ToGrpc(id.status());
+  if (request->genomes_size() < 1 || request->genomes_size() > kMaxSubmitted) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("genomes has ", request->genomes_size(),
+                     " entries; send 1 to ", kMaxSubmitted)));
+  }
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(*id);
+  if (!population.ok()) return ToGrpc(population.status());
+  const sim::Species& species = **sim::FindSpecies(population->species);
+  std::vector<storage::NewGenome> genomes;
+  for (int i = 0; i < request->genomes_size(); ++i) {
+    std::vector<double> genes = GenesFromProto(request->genomes(i).genes());
+    absl::Status valid = sim::ValidateGenes(species, genes);
+    if (!valid.ok())
+      return ToGrpc(Prefixed(absl::StrCat("genomes[", i, "]."), valid));
+    genomes.push_back(
+        {0, 0, std::move(genes), evolution::Origin::kSubmitted, {}, 0, ""});
+  }
+  absl::StatusOr<std::vector<storage::GenomeRecord>> stored =
+      store_->AddGenomes(*id, genomes);
+  if (!stored.ok()) return ToGrpc(stored.status());
+  engine_->Enqueue(*population, *stored);
+  for (const storage::GenomeRecord& g : *stored) {
+    GenomeToProto(g, population->species, response->add_genomes());
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::GetGenome(grpc::ServerContext*,
+                                   const v1::GetGenomeRequest* request,
+                                   v1::Genome* response) {
+  absl::StatusOr<int64_t> id = ParseGenomeName(request->name(), "name");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<storage::GenomeRecord> genome = store_->GetGenome(*id);
+  if (!genome.ok()) return ToGrpc(genome.status());
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(genome->population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  GenomeToProto(*genome, population->species, response);
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::ListGenomes(grpc::ServerContext*,
+                                     const v1::ListGenomesRequest* request,
+                                     v1::ListGenomesResponse* response) {
+  absl::StatusOr<int64_t> id =
+      ParsePopulationName(request->population(), "population");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<int> page_size = PageSize(request->page_size());
+  if (!page_size.ok()) return ToGrpc(page_size.status());
+  storage::GenomeQuery query;
+  query.population_id = *id;
+  if (request->has_generation()) query.generation = request->generation();
+  if (request->state() != v1::EVALUATION_STATE_UNSPECIFIED) {
+    absl::StatusOr<storage::GenomeState> state =
+        StateFromProto(request->state());
+    if (!state.ok()) return ToGrpc(state.status());
+    query.state = *state;
+  }
+  switch (request->order()) {
+    case v1::GENOME_ORDER_UNSPECIFIED:
+    case v1::BY_ID:
+      query.order = storage::GenomeOrder::kById;
+      break;
+    case v1::BY_FITNESS:
+      query.order = storage::GenomeOrder::kByFitnessDesc;
+      break;
+    default:
+      return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
+          "order ", static_cast<int>(request->order()), " is not known")));
+  }
+  if (!request->after().empty()) {
+    if (query.order != storage::GenomeOrder::kById) {
+      return ToGrpc(absl::InvalidArgumentError("after needs order BY_ID"));
+    }
+    absl::StatusOr<int64_t> after = ParseGenomeName(request->after(), "after");
+    if (!after.ok()) return ToGrpc(after.status());
+    query.after_id = *after;
+  }
+  const std::string key = GenomeQueryKey(*request);
+  if (!request->page_token().empty()) {
+    absl::StatusOr<PagePosition> position =
+        DecodePageToken(request->page_token(), key);
+    if (!position.ok()) return ToGrpc(position.status());
+    query.after_id = position->last_id;
+    if (query.order == storage::GenomeOrder::kByFitnessDesc) {
+      query.after_fitness = position->last_fitness;
+    }
+  }
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(*id);
+  if (!population.ok()) return ToGrpc(population.status());
+  query.limit = *page_size + 1;
+  absl::StatusOr<std::vector<storage::GenomeRecord>> page =
+      store_->ListGenomes(query);
+  if (!page.ok()) return ToGrpc(page.status());
+  const bool more = page->size() > static_cast<size_t>(*page_size);
+  if (more) page->pop_back();
+  for (const storage::GenomeRecord& g : *page) {
+    GenomeToProto(g, population->species, response->add_genomes());
+  }
+  if (more) {
+    response->set_next_page_token(
+        EncodePageToken(key, {page->back().id, page->back().fitness}));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::GetLineage(grpc::ServerContext*,
+                                    const v1::GetLineageRequest* request,
+                                    v1::GetLineageResponse* response) {
+  absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
+  if (!id.ok()) return ToGrpc(id.status());
+  const int depth =
+      request->depth() == 0 ? kDefaultLineageDepth : request->depth();
+  if (depth < 1 || depth > kMaxLineageDepth) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("depth is ", request->depth(), "; it must be in [1, ",
+                     kMaxLineageDepth, "]")));
+  }
+  absl::StatusOr<storage::GenomeRecord> genome = store_->GetGenome(*id);
+  if (!genome.ok()) return ToGrpc(genome.status());
+  absl::StatusOr<std::vector<storage::GenomeRecord>> ancestors =
+      store_->ListAncestors(*id, depth);
+  if (!ancestors.ok()) return ToGrpc(ancestors.status());
+  std::map<int64_t, std::string> species;  // population id -> species
+  auto species_of = [&](int64_t population_id) -> std::string {
+    auto it = species.find(population_id);
+    if (it != species.end()) return it->second;
+    absl::StatusOr<storage::PopulationRecord> p =
+        store_->GetPopulation(population_id);
+    return species[population_id] = p.ok() ? p->species : "";
+  };
+  GenomeToProto(*genome, species_of(genome->population_id),
+                response->mutable_genome());
+  for (const storage::GenomeRecord& a : *ancestors) {
+    GenomeToProto(a, species_of(a.population_id), response->add_ancestors());
+  }
+  return grpc::Status::OK;
+}
+
+absl::Status EvoService::StoreChildren(
+    const storage::GenomeRecord& first_parent,
+    std::vector<storage::NewGenome> children,
+    google::protobuf::RepeatedPtrField<v1::Genome>* out) {
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(first_parent.population_id);
+  if (!population.ok()) return population.status();
+  absl::StatusOr<std::vector<storage::GenomeRecord>> stored =
+      store_->AddGenomes(population->id, children);
+  if (!stored.ok()) return stored.status();
+  engine_->Enqueue(*population, *stored);
+  for (const storage::GenomeRecord& g : *stored) {
+    GenomeToProto(g, population->species, out->Add());
+  }
+  return absl::OkStatus();
+}
+
+// Child i: stream seeded seed + i; genes = parent's, mutated.
+grpc::Status EvoService::Mutate(grpc::ServerContext*,
+                                const v1::MutateRequest* request,
+                                v1::MutateResponse* response) {
+  absl::StatusOr<int64_t> id = ParseGenomeName(request->parent(), "parent");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<int> count = ChildCount(request->count());
+  if (!count.ok()) return ToGrpc(count.status());
+  absl::StatusOr<storage::GenomeRecord> parent = store_->GetGenome(*id);
+  if (!parent.ok()) return ToGrpc(parent.status());
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(parent->population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  absl::StatusOr<evolution::BreedingSettings> breeding =
+      BreedingFromProto(request->breeding(), population->breeding);
+  if (!breeding.ok()) return ToGrpc(breeding.status());
+  absl::Status valid =
+      evolution::ValidateBreedingSettings(*breeding, population->size);
+  if (!valid.ok()) return ToGrpc(valid);
+  const uint64_t seed =
+      request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
+  std::vector<storage::NewGenome> children;
+  for (int i = 0; i < *count; ++i) {
+    evolution::RandomStream stream(seed + static_cast<uint64_t>(i));
+    std::vector<double> genes = parent->genes;
+    evolution::Mutate(breeding->mutation_rate, breeding->mutation_sigma,
+                      &stream, &genes);
+    children.push_back({0,
+                        0,
+                        std::move(genes),
+                        evolution::Origin::kMutation,
+                        {parent->id},
+                        seed + static_cast<uint64_t>(i),
+                        ""});
+  }
+  return ToGrpc(StoreChildren(*parent, std::move(children),
+                              response->mutable_children()));
+}
+
+// Child i: stream seeded seed + i; genes = crossover of the parents, then
+// mutated.
+grpc::Status EvoService::Crossover(grpc::ServerContext*,
+                                   const v1::CrossoverRequest* request,
+                                   v1::CrossoverResponse* response) {
+  if (request->parents_size() != 2) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("parents has ", request->parents_size(),
+                     " entries; it needs exactly 2")));
+  }
+  absl::StatusOr<int> count = ChildCount(request->count());
+  if (!count.ok()) return ToGrpc(count.status());
+  std::vector<storage::GenomeRecord> parents;
+  std::vector<std::string> species;
+  for (int p = 0; p < 2; ++p) {
+    const std::string field = absl::StrCat("parents[", p, "]");
+    absl::StatusOr<int64_t> id = ParseGenomeName(request->parents(p), field);
+    if (!id.ok()) return ToGrpc(id.status());
+    absl::StatusOr<storage::GenomeRecord> parent = store_->GetGenome(*id);
+    if (!parent.ok()) return ToGrpc(parent.status());
+    absl::StatusOr<storage::PopulationRecord> population =
+        store_->GetPopulation(parent->population_id);
+    if (!population.ok()) return ToGrpc(population.status());
+    species.push_back(population->species);
+    parents.push_back(*std::move(parent));
+  }
+  if (species[0] != species[1]) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("parents are of different species (", species[0], ", ",
+                     species[1], ")")));
+  }
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(parents[0].population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  absl::StatusOr<evolution::BreedingSettings> breeding =
+      BreedingFromProto(request->breeding(), population->breeding);
+  if (!breeding.ok()) return ToGrpc(breeding.status());
+  absl::Status valid =
+      evolution::ValidateBreedingSettings(*breeding, population->size);
+  if (!valid.ok()) return ToGrpc(valid);
+  const uint64_t seed =
+      request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
+  std::vector<storage::NewGenome> children;
+  for (int i = 0; i < *count; ++i) {
+    evolution::RandomStream stream(seed + static_cast<uint64_t>(i));
+    std::vector<double> genes = evolution::Crossover(
+        parents[0].genes, parents[1].genes, breeding->crossover, &stream);
+    evolution::Mutate(breeding->mutation_rate, breeding->mutation_sigma,
+                      &stream, &genes);
+    children.push_back({0,
+                        0,
+                        std::move(genes),
+                        evolution::Origin::kCrossover,
+                        {parents[0].id, parents[1].id},
+                        seed + static_cast<uint64_t>(i),
+                        ""});
+  }
+  return ToGrpc(StoreChildren(parents[0], std::move(children),
+                              response->mutable_children()));
+}
+
+// Replays the genome with a trace and streams it: a header, then frame chunks.
+grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
+                                  const v1::GetTraceRequest* request,
+                                  grpc::ServerWriter<v1::TraceChunk>* writer) {
+  absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
+  if (!id.ok()) return ToGrpc(id.status());
+  const int per_chunk = request->frames_per_chunk() == 0
+                            ? kDefaultFramesPerChunk
+                            : request->frames_per_chunk();
+  if (per_chunk < 1 || per_chunk > kMaxFramesPerChunk) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("frames_per_chunk is ", request->frames_per_chunk(),
+                     "; it must be in [1, ", kMaxFramesPerChunk, "]")));
+  }
+  absl::StatusOr<storage::GenomeRecord> genome = store_->GetGenome(*id);
+  if (!genome.ok()) return ToGrpc(genome.status());
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(genome->population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  sim::Settings settings = population->settings;
+  if (request->has_frame_rate()) settings.frame_rate = request->frame_rate();
+  absl::Status valid = sim::ValidateSettings(settings);
+  if (!valid.ok()) return ToGrpc(Prefixed("frame_rate: ", valid));
+  absl::StatusOr<sim::Evaluation> e = sim::Evaluate(
+      population->species, genome->genes, settings, {.record_trace = true});
+  if (!e.ok()) return ToGrpc(e.status());
+  if (genome->state == storage::GenomeState::kDone &&
+      e->trace_hash != genome->trace_hash) {
+    return ToGrpc(absl::InternalError(absl::StrCat(
+        "replay of ", GenomeName(*id),
+        " differs from its stored evaluation (hash ", e->trace_hash, " vs ",
+        genome->trace_hash, "): this build simulates differently")));
+  }
+  const sim::MotionTrace& t = *e->trace;
+  v1::TraceChunk head;
+  v1::TraceHeader* header = head.mutable_header();
+  header->set_genome(GenomeName(*id));
+  header->set_dims(t.dims);
+  header->set_node_count(t.node_count);
+  for (const auto& [from, to] : t.limbs) {
+    v1::Limb* limb = header->add_limbs();
+    limb->set_from_node(from);
+    limb->set_to_node(to);
+  }
+  header->set_frame_rate(t.frame_rate);
+  header->set_frame_count(t.frame_count());
+  MetricsToProto(*e, header->mutable_metrics());
+  if (!writer->Write(head)) return grpc::Status::CANCELLED;
+  const size_t per_frame = static_cast<size_t>((t.node_count + 1) * t.dims);
+  for (int first = 0; first < t.frame_count(); first += per_chunk) {
+    if (context->IsCancelled()) return grpc::Status::CANCELLED;
+    const int last = std::min(t.frame_count(), first + per_chunk);
+    v1::TraceChunk chunk;
+    v1::TraceFrames* frames = chunk.mutable_frames();
+    frames->set_first_frame(first);
+    frames->mutable_times()->Add(t.times.begin() + first,
+                                 t.times.begin() + last);
+    frames->mutable_positions()->Add(
+        t.positions.begin() + static_cast<std::ptrdiff_t>(first * per_frame),
+        t.positions.begin() + static_cast<std::ptrdiff_t>(last * per_frame));
+    if (!writer->Write(chunk)) return grpc::Status::CANCELLED;
+  }
+  return grpc::Status::OK;
+}
+
+}  // namespace evo::service

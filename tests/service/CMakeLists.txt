@@ -1,0 +1,32 @@
+# Test-only protos: the standard health and reflection protocols, to call the
+# server's built-in services (Debian ships their server side but not the .protos).
+add_library(evo_test_protos STATIC protos/health.proto protos/reflection.proto)
+target_link_libraries(evo_test_protos PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_include_directories(evo_test_protos PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+protobuf_generate(TARGET evo_test_protos LANGUAGE cpp
+  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR} PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
+protobuf_generate(TARGET evo_test_protos LANGUAGE grpc
+  GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
+  PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>"
+  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR} PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
+
+# A real evod child process for integration tests.
+add_library(evo_test_evod STATIC evod_process.cc)
+evo_target_options(evo_test_evod)
+target_link_libraries(evo_test_evod PUBLIC absl::status absl::statusor absl::strings
+  GTest::gtest Threads::Threads)
+target_compile_definitions(evo_test_evod PRIVATE EVOD_PATH="$<TARGET_FILE:evod>")
+add_dependencies(evo_test_evod evod)
+
+# Unit tests of the service layer's own modules.
+evo_test(service_names_test SOURCES names_test.cc LIBS evo_service)
+evo_test(service_page_token_test SOURCES page_token_test.cc LIBS evo_service)
+evo_test(service_convert_test SOURCES convert_test.cc LIBS evo_service)
+
+# Integration tests against a real evod.
+if(EVO_BUILD_CLIENT)
+  evo_test(evod_rpc_test SOURCES evod_rpc_test.cc
+    LIBS evo_test_evod evo_client_lib evo_test_protos evo_sim)
+  evo_test(evod_evolution_test SOURCES evod_evolution_test.cc
+    LIBS evo_test_evod evo_client_lib)
+endif()

@@ -1,0 +1,59 @@
+// A real evod process for integration tests: started on a free loopback port
+// with a temporary database, stopped with SIGTERM (or killed with SIGKILL). No
+// mocks.
+#ifndef EVO_TESTS_SERVICE_EVOD_PROCESS_H_
+#define EVO_TESTS_SERVICE_EVOD_PROCESS_H_
+
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace evo::testing {
+
+// A fresh directory under the test temp dir, removed by nobody (ctest's temp is
+// per run); unique per call.
+std::string MakeTempDir();
+
+class EvodProcess {
+ public:
+  // Starts `evod --db db_path --listen 127.0.0.1:0 --workers workers` (plus
+  // `extra` flags) and waits for its "evod listening on HOST:PORT" line.
+  static absl::StatusOr<EvodProcess> Start(const std::string& db_path,
+                                           int workers,
+                                           std::vector<std::string> extra = {});
+  EvodProcess(EvodProcess&& other) noexcept;
+  EvodProcess& operator=(EvodProcess&& other) noexcept;
+  ~EvodProcess();  // Stop()s if still running.
+
+  const std::string& address() const { return address_; }
+  pid_t pid() const { return pid_; }
+
+  // SIGTERM and wait; returns the exit status (0 for a clean shutdown).
+  int Stop();
+  // SIGKILL and wait.
+  void Kill();
+
+ private:
+  EvodProcess() = default;
+  pid_t pid_ = -1;
+  std::string address_;
+};
+
+// The evod binary under test (set by CMake).
+std::string EvodPath();
+
+// Runs a command (argv[0] is the program path) with stdout and stderr captured.
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+CommandResult RunCommand(const std::vector<std::string>& argv,
+                         const std::string& stdin_text = "");
+
+}  // namespace evo::testing
+
+#endif  // EVO_TESTS_SERVICE_EVOD_PROCESS_H_

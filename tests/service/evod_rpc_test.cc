@@ -1,0 +1,419 @@
+// Every RPC of evo.v1 against a real evod process (loopback, temporary SQLite
+// file), through the C++ client library: the normal path and the errors that
+// name fields.
+#include <grpcpp/grpcpp.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <set>
+
+#include "gmock/gmock.h"
+#include "protos/health.grpc.pb.h"
+#include "protos/reflection.grpc.pb.h"
+#include "server/sim/evaluate.h"
+#include "server/sim/species.h"
+#include "tests/service/test_fixture.h"
+
+namespace evo::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::vector<double> Genes(int count, double value) {
+  return std::vector<double>(static_cast<size_t>(count), value);
+}
+
+v1::EvaluateRequest WalkerRequest(double value, uint64_t tag = 0) {
+  v1::EvaluateRequest r;
+  r.set_species("walker2d");
+  for (double g : Genes(17, value)) r.add_genes(g);
+  r.set_tag(tag);
+  return r;
+}
+
+class EvodRpcTest : public EvodTest {
+ protected:
+  void SetUp() override {
+    EvodTest::SetUp();
+    StartServer(2);
+  }
+};
+
+TEST_F(EvodRpcTest, EvaluateMatchesTheInProcessSimulation) {
+  v1::EvaluateRequest request = WalkerRequest(0.3);
+  request.mutable_settings()->set_duration_s(3);
+  request.set_include_trace(true);
+  ASSERT_OK_AND_ASSIGN(response, client_->Evaluate(request));
+  sim::Settings settings;
+  settings.duration_s = 3;
+  const sim::Evaluation local =
+      *sim::Evaluate("walker2d", Genes(17, 0.3), settings);
+  EXPECT_EQ(response.metrics().trace_hash(), local.trace_hash);
+  EXPECT_EQ(response.metrics().displacement(), local.displacement);
+  EXPECT_EQ(response.metrics().steps(), 360);
+  EXPECT_EQ(response.trace().dims(), 2);
+  EXPECT_EQ(response.trace().times_size(), 91);
+  EXPECT_EQ(response.trace().positions_size(), 91 * 7 * 2);
+}
+
+TEST_F(EvodRpcTest, EvaluateRejectsBadInputNamingTheField) {
+  v1::EvaluateRequest request = WalkerRequest(0.5);
+  request.set_species("walker9d");
+  EXPECT_EQ(client_->Evaluate(request).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(client_->Evaluate(request).status().message(),
+              HasSubstr("species"));
+  request = WalkerRequest(0.5);
+  request.set_genes(3, std::numeric_limits<double>::quiet_NaN());
+  EXPECT_THAT(client_->Evaluate(request).status().message(),
+              HasSubstr("genes[3]"));
+  request = WalkerRequest(0.5);
+  request.add_genes(0.5);
+  EXPECT_THAT(client_->Evaluate(request).status().message(),
+              HasSubstr("18 values"));
+  request = WalkerRequest(0.5);
+  request.mutable_settings()->set_duration_s(1e6);
+  absl::Status status = client_->Evaluate(request).status();
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(status.message(), HasSubstr("settings.duration_s"));
+}
+
+TEST_F(EvodRpcTest, BatchEvaluateAnswersEveryRequestInOrder) {
+  std::vector<v1::EvaluateRequest> requests;
+  for (int i = 0; i < 40; ++i) {
+    requests.push_back(
+        WalkerRequest(0.025 * i, 100 + static_cast<uint64_t>(i)));
+    requests.back().mutable_settings()->set_duration_s(1);
+  }
+  requests[17].set_genes(0,
+                         2.0);  // out of range: its own error, the rest go on
+  ASSERT_OK_AND_ASSIGN(responses, client_->BatchEvaluateAll(requests));
+  ASSERT_EQ(responses.size(), 40u);
+  for (int i = 0; i < 40; ++i) {
+    EXPECT_EQ(responses[static_cast<size_t>(i)].tag(),
+              100u + static_cast<uint64_t>(i));
+  }
+  EXPECT_EQ(responses[17].error_code(), 3);
+  EXPECT_THAT(responses[17].error_message(), HasSubstr("genes[0]"));
+  EXPECT_EQ(responses[18].error_code(), 0);
+  EXPECT_EQ(responses[18].metrics().steps(), 120);
+}
+
+TEST_F(EvodRpcTest, PopulationsAreCreatedListedAndDeleted) {
+  const v1::Population a = CreatePopulation(client_.get(), "walker2d", 10, 1);
+  EXPECT_THAT(a.name(), ::testing::StartsWith("populations/"));
+  EXPECT_EQ(a.generation(), 0);
+  EXPECT_EQ(a.latest().members(), 10);
+  EXPECT_EQ(a.settings().duration_s(), 10.0);  // defaults filled in
+  EXPECT_EQ(a.breeding().elitism(), 2);
+  const v1::Population b = CreatePopulation(client_.get(), "morph2d", 4, 2);
+  const v1::Population c = CreatePopulation(client_.get(), "morph3d", 3, 3);
+
+  v1::GetPopulationRequest get;
+  get.set_name(b.name());
+  ASSERT_OK_AND_ASSIGN(got, client_->GetPopulation(get));
+  EXPECT_EQ(got.species(), "morph2d");
+  get.set_name(b.name().substr(strlen("populations/")));  // bare id
+  EXPECT_TRUE(client_->GetPopulation(get).ok());
+
+  v1::ListPopulationsRequest list;
+  list.set_page_size(1);
+  std::vector<std::string> names;
+  for (;;) {
+    ASSERT_OK_AND_ASSIGN(page, client_->ListPopulations(list));
+    for (const v1::Population& p : page.populations())
+      names.push_back(p.name());
+    if (page.next_page_token().empty()) break;
+    list.set_page_token(page.next_page_token());
+  }
+  EXPECT_THAT(names, ::testing::ElementsAre(a.name(), b.name(), c.name()));
+  list.set_page_token("not a token");
+  EXPECT_THAT(client_->ListPopulations(list).status().message(),
+              HasSubstr("page_token is malformed"));
+
+  v1::DeletePopulationRequest del;
+  del.set_name(b.name());
+  EXPECT_TRUE(client_->DeletePopulation(del).ok());
+  get.set_name(b.name());
+  EXPECT_EQ(client_->GetPopulation(get).status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(client_->DeletePopulation(del).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST_F(EvodRpcTest, CreatePopulationRejectsBadRequests) {
+  v1::CreatePopulationRequest request;
+  request.set_species("walker2d");
+  request.set_size(1000000000);
+  EXPECT_THAT(client_->CreatePopulation(request).status().message(),
+              HasSubstr("size is 1000000000"));
+  request.set_size(10);
+  request.mutable_breeding()->set_mutation_rate(1.5);
+  EXPECT_THAT(client_->CreatePopulation(request).status().message(),
+              HasSubstr("breeding.mutation_rate"));
+  request.clear_breeding();
+  request.mutable_breeding()->set_elitism(11);
+  EXPECT_THAT(client_->CreatePopulation(request).status().message(),
+              HasSubstr("breeding.elitism"));
+  request.clear_breeding();
+  request.mutable_settings()->set_friction(-1);
+  EXPECT_THAT(client_->CreatePopulation(request).status().message(),
+              HasSubstr("settings.friction"));
+  request.clear_settings();
+  request.set_species("");
+  EXPECT_EQ(client_->CreatePopulation(request).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  v1::GetPopulationRequest get;
+  get.set_name("populations/abc");
+  EXPECT_THAT(client_->GetPopulation(get).status().message(),
+              HasSubstr("name"));
+  ASSERT_OK_AND_ASSIGN(list, client_->ListPopulations({}));
+  EXPECT_EQ(list.populations_size(), 0)
+      << "a failed request must change nothing";
+}
+
+TEST_F(EvodRpcTest, GenomesAreListedSubmittedMutatedAndCrossed) {
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 12, 5);
+  WaitIdle(client_.get(), p.name());
+
+  v1::ListGenomesRequest top;
+  top.set_population(p.name());
+  top.set_order(v1::BY_FITNESS);
+  top.set_page_size(5);
+  ASSERT_OK_AND_ASSIGN(best, client_->ListGenomes(top));
+  ASSERT_EQ(best.genomes_size(), 5);
+  for (int i = 1; i < 5; ++i) {
+    EXPECT_GE(best.genomes(i - 1).fitness(), best.genomes(i).fitness());
+  }
+  const v1::Genome& champion = best.genomes(0);
+  EXPECT_EQ(champion.state(), v1::DONE);
+  EXPECT_EQ(champion.origin(), v1::RANDOM);
+  EXPECT_EQ(champion.fitness(), champion.metrics().displacement());
+
+  v1::SubmitGenomesRequest submit;
+  submit.set_population(p.name());
+  for (int i = 0; i < 3; ++i) {
+    v1::GenomeInput* input = submit.add_genomes();
+    for (double g : Genes(17, 0.2 * (i + 1))) input->add_genes(g);
+  }
+  ASSERT_OK_AND_ASSIGN(submitted, client_->SubmitGenomes(submit));
+  ASSERT_EQ(submitted.genomes_size(), 3);
+  EXPECT_EQ(submitted.genomes(0).origin(), v1::SUBMITTED);
+  EXPECT_EQ(submitted.genomes(2).index(), 14);
+  submit.mutable_genomes(1)->set_genes(4, -0.5);
+  EXPECT_THAT(client_->SubmitGenomes(submit).status().message(),
+              HasSubstr("genomes[1].genes[4]"));
+
+  v1::MutateRequest mutate;
+  mutate.set_parent(champion.name());
+  mutate.set_count(3);
+  mutate.set_seed(99);
+  mutate.mutable_breeding()->set_mutation_rate(1.0);
+  ASSERT_OK_AND_ASSIGN(first, client_->Mutate(mutate));
+  ASSERT_OK_AND_ASSIGN(again, client_->Mutate(mutate));
+  ASSERT_EQ(first.children_size(), 3);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_THAT(first.children(i).genes(),
+                ::testing::ElementsAreArray(again.children(i).genes()));
+    EXPECT_THAT(first.children(i).parents(),
+                ::testing::ElementsAre(champion.name()));
+    EXPECT_EQ(first.children(i).seed(), 99u + static_cast<uint64_t>(i));
+    EXPECT_EQ(first.children(i).origin(), v1::MUTATION);
+  }
+  EXPECT_NE(first.children(0).genes(0), champion.genes(0));
+  // A child's recorded seed remakes it.
+  mutate.set_count(1);
+  mutate.set_seed(first.children(2).seed());
+  ASSERT_OK_AND_ASSIGN(remade, client_->Mutate(mutate));
+  EXPECT_THAT(remade.children(0).genes(),
+              ::testing::ElementsAreArray(first.children(2).genes()));
+
+  v1::CrossoverRequest cross;
+  cross.add_parents(best.genomes(0).name());
+  cross.add_parents(best.genomes(1).name());
+  cross.set_seed(5);
+  ASSERT_OK_AND_ASSIGN(crossed, client_->Crossover(cross));
+  ASSERT_EQ(crossed.children_size(), 1);
+  EXPECT_EQ(crossed.children(0).origin(), v1::CROSSOVER);
+  EXPECT_EQ(crossed.children(0).parents_size(), 2);
+  cross.add_parents(best.genomes(2).name());
+  EXPECT_THAT(client_->Crossover(cross).status().message(),
+              HasSubstr("exactly 2"));
+
+  v1::GetGenomeRequest get;
+  get.set_name("genomes/999999");
+  EXPECT_EQ(client_->GetGenome(get).status().code(),
+            absl::StatusCode::kNotFound);
+  WaitIdle(client_.get(), p.name());
+  get.set_name(crossed.children(0).name());
+  ASSERT_OK_AND_ASSIGN(child, client_->GetGenome(get));
+  EXPECT_EQ(child.state(), v1::DONE);
+  EXPECT_EQ(AllGenomes(client_.get(), p.name()).size(),
+            12u + 3 + 3 + 3 + 1 + 1);
+}
+
+TEST_F(EvodRpcTest, ListGenomesPagesFollowsAndFilters) {
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 25, 8);
+  WaitIdle(client_.get(), p.name());
+  for (v1::GenomeOrder order : {v1::BY_ID, v1::BY_FITNESS}) {
+    v1::ListGenomesRequest request;
+    request.set_population(p.name());
+    request.set_order(order);
+    request.set_page_size(4);
+    std::set<std::string> seen;
+    double last_fitness = std::numeric_limits<double>::infinity();
+    for (;;) {
+      ASSERT_OK_AND_ASSIGN(page, client_->ListGenomes(request));
+      for (const v1::Genome& g : page.genomes()) {
+        EXPECT_TRUE(seen.insert(g.name()).second) << "duplicate " << g.name();
+        if (order == v1::BY_FITNESS) {
+          EXPECT_LE(g.fitness(), last_fitness);
+          last_fitness = g.fitness();
+        }
+      }
+      if (page.next_page_token().empty()) break;
+      request.set_page_token(page.next_page_token());
+    }
+    EXPECT_EQ(seen.size(), 25u);
+    // A token belongs to its query.
+    request.set_page_token("");
+    ASSERT_OK_AND_ASSIGN(first, client_->ListGenomes(request));
+    request.set_page_token(first.next_page_token());
+    request.set_generation(0);
+    EXPECT_THAT(client_->ListGenomes(request).status().message(),
+                HasSubstr("another query"));
+  }
+  const std::vector<v1::Genome> all = AllGenomes(client_.get(), p.name());
+  v1::ListGenomesRequest since;
+  since.set_population(p.name());
+  since.set_after(all[19].name());
+  ASSERT_OK_AND_ASSIGN(tail, client_->ListGenomes(since));
+  ASSERT_EQ(tail.genomes_size(), 5);
+  EXPECT_EQ(tail.genomes(0).name(), all[20].name());
+  since.set_page_size(-1);
+  EXPECT_THAT(client_->ListGenomes(since).status().message(),
+              HasSubstr("page_size"));
+}
+
+TEST_F(EvodRpcTest, EvolveStreamsProgressToTheTargetAndLineageGoesBack) {
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 10, 3);
+  const v1::EvolutionProgress last = Evolve(client_.get(), p.name(), 3);
+  EXPECT_EQ(last.generation(), 3);
+  EXPECT_EQ(last.target_generation(), 3);
+  EXPECT_EQ(last.evaluated(), 10);
+  EXPECT_EQ(last.state(), v1::IDLE);
+  v1::GetPopulationRequest get;
+  get.set_name(p.name());
+  ASSERT_OK_AND_ASSIGN(after, client_->GetPopulation(get));
+  EXPECT_EQ(after.generation(), 3);
+  EXPECT_EQ(after.state(), v1::IDLE);
+
+  v1::ListGenomesRequest list;
+  list.set_population(p.name());
+  list.set_generation(3);
+  list.set_order(v1::BY_FITNESS);
+  list.set_page_size(1);
+  ASSERT_OK_AND_ASSIGN(best, client_->ListGenomes(list));
+  v1::GetLineageRequest lineage;
+  lineage.set_genome(best.genomes(0).name());
+  lineage.set_depth(3);
+  ASSERT_OK_AND_ASSIGN(tree, client_->GetLineage(lineage));
+  ASSERT_GT(tree.ancestors_size(), 0);
+  std::set<int64_t> generations;
+  for (const v1::Genome& a : tree.ancestors())
+    generations.insert(a.generation());
+  EXPECT_EQ(*generations.begin(), 0);
+  EXPECT_EQ(*generations.rbegin(), 2);
+  lineage.set_depth(1000);
+  EXPECT_THAT(client_->GetLineage(lineage).status().message(),
+              HasSubstr("depth"));
+
+  v1::EvolveRequest bad;
+  bad.set_population(p.name());
+  bad.set_generations(0);
+  EXPECT_THAT(client_->Evolve(bad, [](const auto&) { return true; }).message(),
+              HasSubstr("generations"));
+}
+
+TEST_F(EvodRpcTest, CancelStopsAtAGenerationBoundary) {
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 30, 4);
+  v1::EvolveRequest evolve;
+  evolve.set_population(p.name());
+  evolve.set_generations(5000);
+  evolve.set_detach(true);
+  int messages = 0;
+  ASSERT_TRUE(
+      client_->Evolve(evolve, [&](const auto&) { return ++messages, true; })
+          .ok());
+  EXPECT_EQ(messages, 1);
+  v1::CancelEvolutionRequest cancel;
+  cancel.set_population(p.name());
+  ASSERT_OK_AND_ASSIGN(cancelled, client_->CancelEvolution(cancel));
+  EXPECT_EQ(cancelled.target_generation(), cancelled.generation());
+  const v1::EvolutionProgress last = WaitIdle(client_.get(), p.name());
+  EXPECT_EQ(last.generation(), cancelled.generation());
+  EXPECT_EQ(last.evaluated(), last.members());
+  EXPECT_LT(last.generation(), 5000);
+}
+
+TEST_F(EvodRpcTest, TraceStreamsTheStoredMotion) {
+  const v1::Population p = CreatePopulation(client_.get(), "morph3d", 3, 6);
+  WaitIdle(client_.get(), p.name());
+  const std::vector<v1::Genome> genomes = AllGenomes(client_.get(), p.name());
+  v1::GetTraceRequest request;
+  request.set_genome(genomes[1].name());
+  request.set_frames_per_chunk(50);
+  int chunks = 0;
+  ASSERT_OK_AND_ASSIGN(trace, client_->FetchTrace(request));
+  EXPECT_EQ(trace.header.frame_count(), 301);
+  EXPECT_EQ(trace.header.dims(), 3);
+  EXPECT_EQ(trace.header.metrics().trace_hash(),
+            genomes[1].metrics().trace_hash());
+  EXPECT_EQ(trace.motion.times_size(), 301);
+  ASSERT_TRUE(
+      client_
+          ->GetTrace(request,
+                     [&](const v1::TraceChunk&) { return ++chunks, true; })
+          .ok());
+  EXPECT_EQ(chunks, 1 + 7);  // header + ceil(301 / 50)
+  request.set_frame_rate(1e6);
+  EXPECT_THAT(client_->FetchTrace(request).status().message(),
+              HasSubstr("frame_rate"));
+}
+
+TEST_F(EvodRpcTest, ServerStatusHealthAndReflection) {
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 8, 1);
+  WaitIdle(client_.get(), p.name());
+  ASSERT_OK_AND_ASSIGN(status, client_->GetServerStatus());
+  EXPECT_EQ(status.workers(), 2);
+  EXPECT_EQ(status.queue_depth(), 0);
+  EXPECT_GE(status.evaluations_total(), 8);
+  EXPECT_GT(status.evaluations_per_second(), 0);
+  EXPECT_GT(status.database_bytes(), 0);
+
+  auto channel = client_->channel();
+  auto health = grpc::health::v1::Health::NewStub(channel);
+  grpc::ClientContext health_context;
+  grpc::health::v1::HealthCheckResponse serving;
+  ASSERT_TRUE(health->Check(&health_context, {}, &serving).ok());
+  EXPECT_EQ(serving.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+
+  auto reflection =
+      grpc::reflection::v1alpha::ServerReflection::NewStub(channel);
+  grpc::ClientContext reflection_context;
+  auto stream = reflection->ServerReflectionInfo(&reflection_context);
+  grpc::reflection::v1alpha::ServerReflectionRequest list;
+  list.set_list_services("");
+  ASSERT_TRUE(stream->Write(list));
+  grpc::reflection::v1alpha::ServerReflectionResponse services;
+  ASSERT_TRUE(stream->Read(&services));
+  std::set<std::string> names;
+  for (const auto& s : services.list_services_response().service())
+    names.insert(s.name());
+  EXPECT_TRUE(names.count("evo.v1.Evo")) << services.DebugString();
+  stream->WritesDone();
+}
+
+}  // namespace
+}  // namespace evo::testing
