@@ -34,6 +34,8 @@ struct Flags {
   int workers = 0;  // 0: one per core
 };
 
+constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
+
 constexpr char kUsage[] =
     "usage: evod [--db PATH] [--listen HOST:PORT] [--workers N]\n"
     "  --db PATH          SQLite database file (default ./evo.db; created if "
@@ -134,8 +136,12 @@ int Run(const Flags& flags) {
   int received = 0;
   sigwait(&signals, &received);
   std::fprintf(stderr, "evod: signal %d: shutting down\n", received);
-  engine.Stop();  // wakes streams, finishes in-flight batches
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  // Stop the engine first: it finishes in-flight batches and ends every
+  // progress stream. Then give unary calls in flight a grace period;
+  // connections that idle clients keep open would otherwise hold Shutdown until
+  // its deadline.
+  engine.Stop();
+  server->Shutdown(std::chrono::system_clock::now() + kShutdownGrace);
   server->Wait();
   return 0;
 }
