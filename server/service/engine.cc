@@ -1,5 +1,9 @@
 #include "server/service/engine.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <set>
@@ -133,6 +137,7 @@ void Engine::Enqueue(const storage::PopulationRecord& population,
         EvaluationRequest{population.species, g.genes, population.settings}});
   }
   queued_ += static_cast<int64_t>(genomes.size());
+  outstanding_[population.id] += static_cast<int64_t>(genomes.size());
   work_ready_.SignalAll();
 }
 
@@ -150,6 +155,7 @@ void Engine::Forget(int64_t population_id) {
       queued_ -= static_cast<int64_t>(it->second.size());
       queues_.erase(it);
     }
+    outstanding_.erase(population_id);
     turns_.erase(std::remove(turns_.begin(), turns_.end(), population_id),
                  turns_.end());
   }
@@ -189,6 +195,11 @@ EngineStats Engine::Stats() {
 }
 
 void Engine::WorkerLoop() {
+  // Lower this thread's priority only (on Linux, nice applies per thread id).
+  if (options_.worker_nice != 0) {
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)),
+                options_.worker_nice);
+  }
   for (;;) {
     std::vector<Job> batch = TakeBatch();
     if (batch.empty()) return;
@@ -251,16 +262,25 @@ void Engine::RunBatch(std::vector<Job> batch) {
   }
   absl::Status recorded = store_->RecordOutcomes(outcomes);
   if (!recorded.ok()) LogError("recording outcomes", recorded);
+  const int64_t population_id = batch.front().population_id;
+  bool generation_may_be_complete = false;
   {
     absl::MutexLock lock(&mu_);
     running_ -= static_cast<int64_t>(batch.size());
+    auto it = outstanding_.find(population_id);
+    if (it != outstanding_.end()) {
+      it->second -= static_cast<int64_t>(batch.size());
+      generation_may_be_complete = it->second <= 0;
+      if (generation_may_be_complete) outstanding_.erase(it);
+    }
   }
   CountEvaluations(static_cast<int64_t>(batch.size()));
   busy_.fetch_sub(1);
-  const int64_t population_id = batch.front().population_id;
-  absl::Status advanced = AdvanceIfDue(population_id);
-  if (!advanced.ok()) {
-    LogError(absl::StrCat("breeding population ", population_id), advanced);
+  if (generation_may_be_complete) {
+    absl::Status advanced = AdvanceIfDue(population_id);
+    if (!advanced.ok()) {
+      LogError(absl::StrCat("breeding population ", population_id), advanced);
+    }
   }
   Bump(population_id);
 }

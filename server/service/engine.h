@@ -39,7 +39,10 @@ namespace evo::service {
 
 struct EngineOptions {
   int workers = 1;      // evaluation threads, >= 1
-  int batch_size = 16;  // genomes a worker takes at a time
+  int batch_size = 32;  // genomes a worker takes at a time
+  // Workers run at this nice increment (Linux, per thread), so API calls get a
+  // core at once even while every worker is busy evaluating.
+  int worker_nice = 10;
 };
 
 struct EngineStats {
@@ -112,6 +115,11 @@ class Engine {
       ABSL_GUARDED_BY(mu_);  // populations with queued work
   int64_t queued_ ABSL_GUARDED_BY(mu_) = 0;
   int64_t running_ ABSL_GUARDED_BY(mu_) = 0;
+  // Per population: genomes queued or being evaluated. Every unfinished genome
+  // in the store is in the queues (Start() and every insert enqueue them), so
+  // while this is above zero the newest generation cannot be complete and the
+  // store need not be asked.
+  std::map<int64_t, int64_t> outstanding_ ABSL_GUARDED_BY(mu_);
   std::map<int64_t, uint64_t> versions_ ABSL_GUARDED_BY(mu_);
   int64_t evaluations_total_ ABSL_GUARDED_BY(mu_) = 0;
   // Evaluations per second over the last kRateWindow seconds, by whole second.

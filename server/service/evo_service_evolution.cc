@@ -15,6 +15,9 @@ namespace {
 
 constexpr int kMaxGenerations = 10000;
 constexpr absl::Duration kProgressPoll = absl::Seconds(1);
+// At most ten progress messages a second per stream: each costs two store
+// reads, and a client cannot watch faster anyway.
+constexpr absl::Duration kMinProgressInterval = absl::Milliseconds(100);
 
 bool Finished(const v1::EvolutionProgress& p) {
   return p.generation() >= p.target_generation() &&
@@ -50,7 +53,11 @@ grpc::Status EvoService::StreamProgress(
     grpc::ServerContext* context, int64_t population_id,
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
   std::string last_sent;
+  absl::Time last_time = absl::InfinitePast();
   for (;;) {
+    const absl::Duration since = absl::Now() - last_time;
+    if (since < kMinProgressInterval)
+      absl::SleepFor(kMinProgressInterval - since);
     const uint64_t version = engine_->Version(population_id);
     absl::StatusOr<v1::EvolutionProgress> progress = Progress(population_id);
     if (absl::IsNotFound(progress.status())) {
@@ -63,6 +70,7 @@ grpc::Status EvoService::StreamProgress(
     if (serialized != last_sent) {
       if (!writer->Write(*progress)) return grpc::Status::CANCELLED;
       last_sent = serialized;
+      last_time = absl::Now();
     }
     if (Finished(*progress)) return grpc::Status::OK;
     while (!engine_->WaitForChange(population_id, version, kProgressPoll)) {

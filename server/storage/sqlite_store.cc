@@ -14,6 +14,7 @@
 #include <limits>
 #include <mutex>
 #include <optional>
+#include <thread>
 #include <unordered_set>
 #include <utility>
 
@@ -219,19 +220,59 @@ absl::StatusOr<std::vector<GenomeRecord>> InsertGeneration(
 
 namespace {
 
+// Checkpoints the WAL on its own thread and connection (PASSIVE: never blocks
+// the writer or readers). The writer's automatic checkpoints are off, so a
+// commit never pays for copying the WAL back and syncing the database file;
+// without this a write's p99 latency is a checkpoint's (several ms).
+class Checkpointer {
+ public:
+  explicit Checkpointer(std::unique_ptr<Connection> db)
+      : db_(std::move(db)), thread_([this] { Run(); }) {}
+  ~Checkpointer() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stopping_ = true;
+    }
+    cv_.notify_one();
+    thread_.join();
+  }
+
+ private:
+  static constexpr std::chrono::milliseconds kInterval{1000};
+
+  void Run() {
+    std::unique_lock<std::mutex> lock(mu_);
+    while (!cv_.wait_for(lock, kInterval, [this] { return stopping_; })) {
+      lock.unlock();
+      // Best effort: a busy or failed checkpoint is retried at the next tick.
+      db_->Exec("PRAGMA wal_checkpoint(PASSIVE)").IgnoreError();
+      lock.lock();
+    }
+  }
+
+  std::unique_ptr<Connection> db_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool stopping_ = false;
+  std::thread thread_;
+};
+
 class SqliteStoreImpl final : public Store {
  public:
   SqliteStoreImpl(std::unique_ptr<FileLock> lock,
                   std::unique_ptr<Connection> writer,
                   std::vector<std::unique_ptr<Connection>> readers,
-                  int max_batch, int64_t schema_version)
+                  std::unique_ptr<Connection> checkpointer, int max_batch,
+                  int64_t schema_version)
       : lock_(std::move(lock)),
+        checkpointer_(std::make_unique<Checkpointer>(std::move(checkpointer))),
         writer_(std::make_unique<internal::BatchWriter>(std::move(writer),
                                                         max_batch)),
         readers_(std::make_unique<ReadPool>(std::move(readers))),
         schema_version_(schema_version) {}
 
   ~SqliteStoreImpl() override {
+    checkpointer_.reset();
     std::unique_ptr<Connection> writer = writer_->Stop();
     readers_.reset();
     if (writer != nullptr) {
@@ -311,6 +352,7 @@ class SqliteStoreImpl final : public Store {
   }
 
   std::unique_ptr<FileLock> lock_;
+  std::unique_ptr<Checkpointer> checkpointer_;
   std::unique_ptr<internal::BatchWriter> writer_;
   std::unique_ptr<ReadPool> readers_;
   const int64_t schema_version_;
@@ -596,6 +638,8 @@ absl::StatusOr<std::unique_ptr<Connection>> OpenWriter(
   // After a big transaction (a large DeletePopulation) the WAL file is cut back
   // to 64 MiB at the next checkpoint, instead of keeping its peak size.
   EVO_STORAGE_RETURN_IF_ERROR(db->Exec("PRAGMA journal_size_limit = 67108864"));
+  // Checkpoints run on the Checkpointer's thread, not inside commits.
+  EVO_STORAGE_RETURN_IF_ERROR(db->Exec("PRAGMA wal_autocheckpoint = 0"));
   EVO_STORAGE_RETURN_IF_ERROR(db->Exec("PRAGMA foreign_keys = ON"));
   EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t foreign_keys,
                                db->QueryInt("PRAGMA foreign_keys"));
@@ -629,9 +673,12 @@ absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(
         Connection::Open(path, SQLITE_OPEN_READONLY, options.busy_timeout_ms));
     readers.push_back(std::move(reader));
   }
-  return std::unique_ptr<Store>(
-      new SqliteStoreImpl(std::move(lock), std::move(writer),
-                          std::move(readers), options.max_batch, version));
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      std::unique_ptr<Connection> checkpointer,
+      Connection::Open(path, SQLITE_OPEN_READWRITE, options.busy_timeout_ms));
+  return std::unique_ptr<Store>(new SqliteStoreImpl(
+      std::move(lock), std::move(writer), std::move(readers),
+      std::move(checkpointer), options.max_batch, version));
 }
 
 SqliteStoreStats GetSqliteStoreStats(const Store& store) {

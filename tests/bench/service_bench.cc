@@ -1,0 +1,221 @@
+// End-to-end figures of evod on loopback, each printed next to what it is
+// compared with, measured in the same run:
+//   1. evaluated-and-stored genomes per second through Evolve, against the
+//      in-process evaluation rate (LocalEvaluator, same worker count);
+//   2. Mutate round-trip latency, p50 / p99;
+//   3. listing a 10,000-genome population page by page.
+//
+//   build/tests/bench/service_bench [--workers N] [--genomes N]   (or
+//   scripts/bench)
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "client/evo_client.h"
+#include "server/evolution/breeding.h"
+#include "server/service/evaluator.h"
+#include "tests/service/evod_process.h"
+
+namespace evo {
+namespace {
+
+namespace v1 = ::evo::v1;
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+[[noreturn]] void Die(const std::string& what, const absl::Status& status) {
+  std::fprintf(stderr, "service_bench: %s: %s\n", what.c_str(),
+               status.ToString().c_str());
+  std::exit(1);
+}
+
+// Evaluations per second of `genomes` random walkers on `workers` threads, in
+// process, in batches of 16 as the engine's workers take them.
+double InProcessRate(int workers, int genomes) {
+  std::vector<evolution::Offspring> population =
+      evolution::RandomGeneration(17, genomes, 4242);
+  service::LocalEvaluator evaluator;
+  const Clock::time_point start = Clock::now();
+  std::vector<std::thread> threads;
+  for (int w = 0; w < workers; ++w) {
+    threads.emplace_back([&, w] {
+      for (int first = w * 16; first < genomes; first += workers * 16) {
+        std::vector<service::EvaluationRequest> batch;
+        for (int i = first; i < std::min(genomes, first + 16); ++i) {
+          batch.push_back(
+              {"walker2d", population[static_cast<size_t>(i)].genes, {}});
+        }
+        evaluator.EvaluateBatch(batch);
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  return genomes / Seconds(start);
+}
+
+v1::Population Create(client::EvoClient* c, int size, uint64_t seed) {
+  v1::CreatePopulationRequest request;
+  request.set_species("walker2d");
+  request.set_size(size);
+  request.set_seed(seed);
+  absl::StatusOr<v1::Population> p = c->CreatePopulation(request);
+  if (!p.ok()) Die("CreatePopulation", p.status());
+  return *p;
+}
+
+void WaitIdle(client::EvoClient* c, const std::string& population) {
+  v1::WatchEvolutionRequest request;
+  request.set_population(population);
+  absl::Status s = c->WatchEvolution(request, [](const auto&) { return true; });
+  if (!s.ok()) Die("WatchEvolution", s);
+}
+
+// Genomes evaluated and stored per second: create + `generations` more, all
+// through the server, timed until the last generation is fully evaluated.
+double EndToEndRate(client::EvoClient* c, int size, int generations) {
+  const Clock::time_point start = Clock::now();
+  const v1::Population p = Create(c, size, 7);
+  v1::EvolveRequest evolve;
+  evolve.set_population(p.name());
+  evolve.set_generations(generations);
+  absl::Status s = c->Evolve(evolve, [](const auto&) { return true; });
+  if (!s.ok()) Die("Evolve", s);
+  return static_cast<double>(size) * (generations + 1) / Seconds(start);
+}
+
+struct Latency {
+  double p50_ms, p99_ms, max_ms;
+};
+
+Latency Percentiles(std::vector<double> ms) {
+  std::sort(ms.begin(), ms.end());
+  return {ms[ms.size() / 2], ms[ms.size() * 99 / 100], ms.back()};
+}
+
+// GetGenome round trips: a read-only call, the floor under Mutate's latency.
+Latency GetLatency(client::EvoClient* c, const std::string& genome, int calls) {
+  std::vector<double> ms;
+  v1::GetGenomeRequest request;
+  request.set_name(genome);
+  for (int i = 0; i < calls; ++i) {
+    const Clock::time_point start = Clock::now();
+    absl::StatusOr<v1::Genome> g = c->GetGenome(request);
+    ms.push_back(Seconds(start) * 1e3);
+    if (!g.ok()) Die("GetGenome", g.status());
+  }
+  return Percentiles(ms);
+}
+
+Latency MutateLatency(client::EvoClient* c, int calls,
+                      std::string* some_genome) {
+  const v1::Population p = Create(c, 20, 9);
+  WaitIdle(c, p.name());
+  v1::ListGenomesRequest list;
+  list.set_population(p.name());
+  absl::StatusOr<v1::ListGenomesResponse> genomes = c->ListGenomes(list);
+  if (!genomes.ok()) Die("ListGenomes", genomes.status());
+  *some_genome = genomes->genomes(0).name();
+  std::vector<double> ms;
+  for (int i = 0; i < calls; ++i) {
+    v1::MutateRequest request;
+    request.set_parent(genomes->genomes(i % genomes->genomes_size()).name());
+    const Clock::time_point start = Clock::now();
+    absl::StatusOr<v1::MutateResponse> child = c->Mutate(request);
+    ms.push_back(Seconds(start) * 1e3);
+    if (!child.ok()) Die("Mutate", child.status());
+  }
+  return Percentiles(ms);
+}
+
+// Total time to page through a population of `size` genomes, `page_size` at a
+// time.
+double ListAll(client::EvoClient* c, const std::string& population,
+               int page_size, v1::GenomeOrder order, size_t* count) {
+  v1::ListGenomesRequest request;
+  request.set_population(population);
+  request.set_page_size(page_size);
+  request.set_order(order);
+  const Clock::time_point start = Clock::now();
+  absl::StatusOr<std::vector<v1::Genome>> all = c->ListAllGenomes(request);
+  const double seconds = Seconds(start);
+  if (!all.ok()) Die("ListGenomes", all.status());
+  *count = all->size();
+  return seconds;
+}
+
+int Main(int argc, char** argv) {
+  int workers = 2, genomes = 6000;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--workers") (void)absl::SimpleAtoi(argv[i + 1], &workers);
+    if (flag == "--genomes") (void)absl::SimpleAtoi(argv[i + 1], &genomes);
+  }
+  const std::string dir = testing::MakeTempDir();
+  absl::StatusOr<testing::EvodProcess> server =
+      testing::EvodProcess::Start(dir + "/bench.db", workers);
+  if (!server.ok()) Die("starting evod", server.status());
+  client::ChannelOptions options;
+  options.connect_timeout = absl::Seconds(10);
+  absl::StatusOr<std::unique_ptr<client::EvoClient>> c =
+      client::EvoClient::Connect(server->address(), options);
+  if (!c.ok()) Die("connecting", c.status());
+
+  std::printf("evod on %s, %d workers, walker2d, 10 s evaluations\n\n",
+              server->address().c_str(), workers);
+  // Alternate the two, three rounds each, and compare the best of each: this
+  // machine's speed drifts between runs more than the difference measured.
+  const int size = 1000, generations = genomes / size - 1;
+  double local = 0, remote = 0;
+  for (int round = 0; round < 3; ++round) {
+    local = std::max(local, InProcessRate(workers, genomes));
+    remote = std::max(remote, EndToEndRate(c->get(), size, generations));
+  }
+  std::printf("%-44s %12s\n", "throughput (best of 3 rounds each)",
+              "genomes/s");
+  std::printf("%-44s %12.0f\n", "in-process evaluation (LocalEvaluator)",
+              local);
+  std::printf("%-44s %12.0f\n", "through evod: Evolve, evaluated and stored",
+              remote);
+  std::printf("%-44s %11.1f%%   (target >= 80%%)\n\n", "ratio",
+              100 * remote / local);
+
+  std::string genome;
+  const Latency mutate = MutateLatency(c->get(), 2000, &genome);
+  const Latency get = GetLatency(c->get(), genome, 2000);
+  std::printf(
+      "%-44s %8.3f ms p50  %8.3f ms p99  %8.3f ms max   (target p99 < 1 ms)\n",
+      "Mutate round trip (2000 calls)", mutate.p50_ms, mutate.p99_ms,
+      mutate.max_ms);
+  std::printf("%-44s %8.3f ms p50  %8.3f ms p99  %8.3f ms max\n\n",
+              "GetGenome round trip (2000 calls)", get.p50_ms, get.p99_ms,
+              get.max_ms);
+
+  const v1::Population big = Create(c->get(), 10000, 11);
+  WaitIdle(c->get(), big.name());
+  for (int page_size : {1000, 100}) {
+    for (v1::GenomeOrder order : {v1::BY_ID, v1::BY_FITNESS}) {
+      size_t count = 0;
+      const double seconds =
+          ListAll(c->get(), big.name(), page_size, order, &count);
+      std::printf(
+          "list %zu genomes, %4d per page, %-10s %8.1f ms in all   (target < "
+          "50 ms)\n",
+          count, page_size, order == v1::BY_ID ? "by id" : "by fitness",
+          seconds * 1e3);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace evo
+
+int main(int argc, char** argv) { return evo::Main(argc, argv); }
