@@ -29,4 +29,11 @@ if(EVO_BUILD_CLIENT)
     LIBS evo_test_evod evo_client_lib evo_test_protos evo_sim)
   evo_test(evod_evolution_test SOURCES evod_evolution_test.cc
     LIBS evo_test_evod evo_client_lib)
+  evo_test(evod_clients_test SOURCES evod_clients_test.cc
+    LIBS evo_test_evod evo_client_lib)
+  target_compile_definitions(evod_clients_test PRIVATE
+    EVO_CLI_PATH="$<TARGET_FILE:evo>"
+    EVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    EVO_PY_STUBS="${PROJECT_BINARY_DIR}/proto/python")
+  add_dependencies(evod_clients_test evo evo_proto_python)
 endif()

@@ -1,0 +1,129 @@
+// The real clients against a real evod: the `evo` CLI (human and --json output,
+// errors, SVG traces) and the Python example client on Debian's
+// /usr/bin/python3.
+#include <fstream>
+#include <sstream>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_split.h"
+#include "gmock/gmock.h"
+#include "tests/service/test_fixture.h"
+
+namespace evo::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::StartsWith;
+
+class EvodClientsTest : public EvodTest {
+ protected:
+  void SetUp() override {
+    EvodTest::SetUp();
+    StartServer(2);
+  }
+
+  CommandResult Evo(std::vector<std::string> args) {
+    std::vector<std::string> argv = {EVO_CLI_PATH, "--server",
+                                     server_->address()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return RunCommand(argv);
+  }
+
+  static std::string ReadFile(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream text;
+    text << in.rdbuf();
+    return text.str();
+  }
+};
+
+// A JSON string field's value, found by text ("name":"...").
+std::string JsonField(const std::string& json, const std::string& field) {
+  const std::string key = "\"" + field + "\":\"";
+  const size_t at = json.find(key);
+  if (at == std::string::npos) return "";
+  const size_t start = at + key.size();
+  return json.substr(start, json.find('"', start) - start);
+}
+
+TEST_F(EvodClientsTest, TheCliDrivesAWholeRun) {
+  CommandResult created =
+      Evo({"--json", "population", "create", "--species", "walker2d", "--size",
+           "20", "--seed", "3", "--name", "cli \"quoted\" walkers"});
+  ASSERT_EQ(created.exit_code, 0) << created.err;
+  const std::string population = JsonField(created.out, "name");
+  ASSERT_THAT(population, StartsWith("populations/"));
+  EXPECT_THAT(created.out, HasSubstr("\\\"quoted\\\""));
+
+  CommandResult evolved = Evo({"evolve", population, "--generations", "3"});
+  ASSERT_EQ(evolved.exit_code, 0) << evolved.err;
+  EXPECT_THAT(evolved.out, HasSubstr("generation 3/3"));
+
+  CommandResult top = Evo({"--json", "genome", "list", population,
+                           "--generation", "3", "--top", "2"});
+  ASSERT_EQ(top.exit_code, 0) << top.err;
+  const std::string best = JsonField(top.out, "name");
+  ASSERT_THAT(best, StartsWith("genomes/"));
+
+  const std::string svg = dir_ + "/best.svg";
+  CommandResult trace = Evo({"trace", best, "--svg", svg});
+  ASSERT_EQ(trace.exit_code, 0) << trace.err;
+  const std::string drawing = ReadFile(svg);
+  EXPECT_THAT(drawing, HasSubstr("<svg"));
+  EXPECT_THAT(drawing, HasSubstr("<animate"));
+  EXPECT_EQ(std::count(drawing.begin(), drawing.end(), '\n') > 5, true);
+
+  const std::string grid = dir_ + "/grid.svg";
+  CommandResult show = Evo({"population", "show", population, "--svg", grid});
+  ASSERT_EQ(show.exit_code, 0) << show.err;
+  EXPECT_THAT(ReadFile(grid), HasSubstr("<svg"));
+
+  CommandResult lineage = Evo({"genome", "lineage", best, "--depth", "2"});
+  EXPECT_EQ(lineage.exit_code, 0) << lineage.err;
+  CommandResult status = Evo({"--json", "status"});
+  EXPECT_EQ(status.exit_code, 0) << status.err;
+  EXPECT_THAT(status.out, HasSubstr("\"workers\":2"));
+}
+
+TEST_F(EvodClientsTest, CliErrorsAreOneLineAndNonZero) {
+  CommandResult missing = Evo({"genome", "show", "genomes/424242"});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_THAT(missing.err, StartsWith("evo: NOT_FOUND: "));
+  EXPECT_EQ(std::count(missing.err.begin(), missing.err.end(), '\n'), 1);
+  CommandResult bad =
+      Evo({"eval", "--species", "walker2d", "--genes", "0.5,nan"});
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_THAT(bad.err, StartsWith("evo: "));
+  CommandResult usage = Evo({"population", "frobnicate"});
+  EXPECT_EQ(usage.exit_code, 2);
+}
+
+TEST_F(EvodClientsTest, ThePythonExampleBreedsAndPrintsTheBest) {
+  CommandResult run = RunCommand(
+      {"/usr/bin/python3", EVO_SOURCE_DIR "/client/python/example.py",
+       "--server", server_->address(), "--generations", "2", "--stubs",
+       EVO_PY_STUBS});
+  ASSERT_EQ(run.exit_code, 0) << run.err << run.out;
+  std::vector<std::string> lines =
+      absl::StrSplit(run.out, '\n', absl::SkipEmpty());
+  ASSERT_FALSE(lines.empty());
+  const std::vector<std::string> best = absl::StrSplit(lines.back(), ' ');
+  ASSERT_EQ(best.size(), 6u) << lines.back();
+  EXPECT_EQ(best[0], "best");
+  EXPECT_THAT(best[1], StartsWith("genomes/"));
+  EXPECT_EQ(std::vector<std::string>(absl::StrSplit(best[5], ',')).size(), 17u);
+  // The genome it names exists on the server and is as good as the best of the
+  // last generation (which may be its elite copy).
+  v1::GetGenomeRequest get;
+  get.set_name(best[1]);
+  ASSERT_OK_AND_ASSIGN(genome, client_->GetGenome(get));
+  EXPECT_EQ(genome.state(), v1::DONE);
+  v1::GetPopulationRequest population;
+  population.set_name(genome.population());
+  ASSERT_OK_AND_ASSIGN(bred, client_->GetPopulation(population));
+  EXPECT_EQ(bred.generation(), 2);
+  EXPECT_EQ(genome.fitness(), bred.latest().best_fitness());
+}
+
+}  // namespace
+}  // namespace evo::testing
