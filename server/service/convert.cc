@@ -266,13 +266,13 @@ void PopulationToProto(const storage::PopulationRecord& r,
   *p->mutable_create_time() = TimestampFromMs(r.create_time_ms);
 }
 
-void GenomeToProto(const storage::GenomeRecord& g, const std::string& species,
-                   v1::Genome* p) {
+void GenomeToProto(const storage::GenomeRecord& g,
+                   const storage::PopulationRecord& population, v1::Genome* p) {
   p->set_name(GenomeName(g.id));
   p->set_population(PopulationName(g.population_id));
   p->set_generation(g.generation);
   p->set_index(g.index);
-  p->set_species(species);
+  p->set_species(population.species);
   p->mutable_genes()->Add(g.genes.begin(), g.genes.end());
   p->set_origin(OriginToProto(g.origin));
   for (int64_t parent : g.parents) p->add_parents(GenomeName(parent));
@@ -286,6 +286,7 @@ void GenomeToProto(const storage::GenomeRecord& g, const std::string& species,
     m->set_distance(g.distance);
     m->set_head_height(g.head_height);
     m->set_trace_hash(g.trace_hash);
+    m->set_steps(population.settings.step_count());
   }
   if (g.state == storage::GenomeState::kFailed) p->set_error(g.error);
   *p->mutable_create_time() = TimestampFromMs(g.create_time_ms);

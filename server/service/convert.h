@@ -51,8 +51,11 @@ std::vector<double> GenesFromProto(
 void PopulationToProto(const storage::PopulationRecord& population,
                        const storage::GenerationSummary& latest,
                        v1::EvolutionState state, v1::Population* proto);
+// `population` is the genome's own (for its species and the evaluation's step
+// count).
 void GenomeToProto(const storage::GenomeRecord& genome,
-                   const std::string& species, v1::Genome* proto);
+                   const storage::PopulationRecord& population,
+                   v1::Genome* proto);
 void SummaryToProto(const storage::GenerationSummary& summary,
                     v1::GenerationStats* proto);
 

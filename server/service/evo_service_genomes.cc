@@ -79,7 +79,7 @@ grpc::Status EvoService::SubmitGenomes(grpc::ServerContext*,
   if (!stored.ok()) return ToGrpc(stored.status());
   engine_->Enqueue(*population, *stored);
   for (const storage::GenomeRecord& g : *stored) {
-    GenomeToProto(g, population->species, response->add_genomes());
+    GenomeToProto(g, *population, response->add_genomes());
   }
   return grpc::Status::OK;
 }
@@ -94,7 +94,7 @@ grpc::Status EvoService::GetGenome(grpc::ServerContext*,
   absl::StatusOr<storage::PopulationRecord> population =
       store_->GetPopulation(genome->population_id);
   if (!population.ok()) return ToGrpc(population.status());
-  GenomeToProto(*genome, population->species, response);
+  GenomeToProto(*genome, *population, response);
   return grpc::Status::OK;
 }
 
@@ -155,7 +155,7 @@ grpc::Status EvoService::ListGenomes(grpc::ServerContext*,
   const bool more = page->size() > static_cast<size_t>(*page_size);
   if (more) page->pop_back();
   for (const storage::GenomeRecord& g : *page) {
-    GenomeToProto(g, population->species, response->add_genomes());
+    GenomeToProto(g, *population, response->add_genomes());
   }
   if (more) {
     response->set_next_page_token(
@@ -181,18 +181,22 @@ grpc::Status EvoService::GetLineage(grpc::ServerContext*,
   absl::StatusOr<std::vector<storage::GenomeRecord>> ancestors =
       store_->ListAncestors(*id, depth);
   if (!ancestors.ok()) return ToGrpc(ancestors.status());
-  std::map<int64_t, std::string> species;  // population id -> species
-  auto species_of = [&](int64_t population_id) -> std::string {
-    auto it = species.find(population_id);
-    if (it != species.end()) return it->second;
+  // Ancestors may belong to other populations; a deleted one leaves its
+  // genomes' population fields empty.
+  std::map<int64_t, storage::PopulationRecord> populations;
+  auto population_of =
+      [&](int64_t population_id) -> const storage::PopulationRecord& {
+    auto it = populations.find(population_id);
+    if (it != populations.end()) return it->second;
     absl::StatusOr<storage::PopulationRecord> p =
         store_->GetPopulation(population_id);
-    return species[population_id] = p.ok() ? p->species : "";
+    return populations[population_id] =
+               p.ok() ? *p : storage::PopulationRecord{};
   };
-  GenomeToProto(*genome, species_of(genome->population_id),
+  GenomeToProto(*genome, population_of(genome->population_id),
                 response->mutable_genome());
   for (const storage::GenomeRecord& a : *ancestors) {
-    GenomeToProto(a, species_of(a.population_id), response->add_ancestors());
+    GenomeToProto(a, population_of(a.population_id), response->add_ancestors());
   }
   return grpc::Status::OK;
 }
@@ -209,7 +213,7 @@ absl::Status EvoService::StoreChildren(
   if (!stored.ok()) return stored.status();
   engine_->Enqueue(*population, *stored);
   for (const storage::GenomeRecord& g : *stored) {
-    GenomeToProto(g, population->species, out->Add());
+    GenomeToProto(g, *population, out->Add());
   }
   return absl::OkStatus();
 }

@@ -83,8 +83,11 @@ TEST(ConvertTest, GenomesCarryEverythingStored) {
   g.fitness = 1.5;
   g.displacement = 1.5;
   g.trace_hash = 0x8000000000000001ULL;
+  storage::PopulationRecord population;
+  population.species = "walker2d";
+  population.settings.duration_s = 2;
   v1::Genome p;
-  GenomeToProto(g, "walker2d", &p);
+  GenomeToProto(g, population, &p);
   EXPECT_EQ(p.name(), "genomes/5");
   EXPECT_EQ(p.population(), "populations/2");
   EXPECT_THAT(p.parents(), ::testing::ElementsAre("genomes/1", "genomes/2"));
@@ -92,6 +95,8 @@ TEST(ConvertTest, GenomesCarryEverythingStored) {
   EXPECT_EQ(p.origin(), v1::CROSSOVER);
   EXPECT_EQ(p.seed(), g.seed);
   EXPECT_EQ(p.metrics().trace_hash(), g.trace_hash);
+  EXPECT_EQ(p.metrics().steps(), 240);
+  EXPECT_EQ(p.species(), "walker2d");
   EXPECT_EQ(p.state(), v1::DONE);
   EXPECT_TRUE(p.error().empty());
 }

@@ -135,6 +135,55 @@ TEST_F(EvodTest, AKilledRunResumesToTheSameLineage) {
   EXPECT_TRUE(Lineage(AllGenomes(client_.get(), p.name())) == expected);
 }
 
+// A run belongs to the server: the client that started it may go away, another
+// client may watch it, and it ends at its target all the same.
+TEST_F(EvodTest, ARunGoesOnWithoutItsClientAndOthersCanWatch) {
+  StartServer(2);
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 20, 31);
+  v1::EvolveRequest evolve;
+  evolve.set_population(p.name());
+  evolve.set_generations(8);
+  {
+    std::unique_ptr<client::EvoClient> starter = Connect(server_->address());
+    ASSERT_TRUE(starter
+                    ->Evolve(evolve,
+                             [](const v1::EvolutionProgress& progress) {
+                               return progress.generation() <
+                                      1;  // then hang up
+                             })
+                    .ok());
+  }  // the starter's channel is gone
+  std::unique_ptr<client::EvoClient> watcher = Connect(server_->address());
+  const v1::EvolutionProgress last = WaitIdle(watcher.get(), p.name());
+  EXPECT_EQ(last.generation(), 8);
+  EXPECT_EQ(last.evaluated(), 20);
+}
+
+// Populations take turns on the workers: a small population created behind a
+// huge one is evaluated long before the huge one's first generation is.
+TEST_F(EvodTest, AHugePopulationDoesNotStarveASmallOne) {
+  StartServer(2);
+  const v1::Population huge =
+      CreatePopulation(client_.get(), "walker2d", 20000, 41);
+  const v1::Population small =
+      CreatePopulation(client_.get(), "walker2d", 16, 42);
+  WaitIdle(client_.get(), small.name());
+  v1::GetPopulationRequest get;
+  get.set_name(huge.name());
+  ASSERT_OK_AND_ASSIGN(still, client_->GetPopulation(get));
+  RecordProperty("huge_evaluated_when_small_done",
+                 std::to_string(still.latest().evaluated()));
+  EXPECT_LT(still.latest().evaluated(), 20000 / 2)
+      << "the small population waited for most of the huge one";
+  ASSERT_OK_AND_ASSIGN(status, client_->GetServerStatus());
+  EXPECT_GT(status.queue_depth(), 0);
+  v1::DeletePopulationRequest del;
+  del.set_name(huge.name());
+  EXPECT_TRUE(client_->DeletePopulation(del).ok());
+  ASSERT_OK_AND_ASSIGN(after, client_->GetServerStatus());
+  EXPECT_LT(after.queue_depth(), 200) << "deleting drops the queued work";
+}
+
 // 30 generations of 60 walkers from a fixed seed at least double the best
 // displacement of generation 0. (Seed 2: 4.35 m -> 22.8 m. Measured over seeds
 // 2-13 the ratio was 2.2 to 7.6; seed 1 is no good for this test, its
