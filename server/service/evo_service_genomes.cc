@@ -40,6 +40,20 @@ uint64_t FreshSeed(std::atomic<uint64_t>* counter) {
       evolution::Mix64(counter->fetch_add(1)));
 }
 
+// The breeding settings of a Mutate or Crossover call: the request's over the
+// population's, validated.
+absl::StatusOr<evolution::BreedingSettings> ChildBreeding(
+    const v1::BreedingSettings& requested,
+    const storage::PopulationRecord& population) {
+  absl::StatusOr<evolution::BreedingSettings> breeding =
+      BreedingFromProto(requested, population.breeding);
+  if (!breeding.ok()) return breeding.status();
+  absl::Status valid =
+      evolution::ValidateBreedingSettings(*breeding, population.size);
+  if (!valid.ok()) return valid;
+  return breeding;
+}
+
 // The canonical query a ListGenomes page token is bound to.
 std::string GenomeQueryKey(const v1::ListGenomesRequest& r) {
   return absl::StrCat("genomes|", r.population(), "|",
@@ -232,11 +246,8 @@ grpc::Status EvoService::Mutate(grpc::ServerContext*,
       store_->GetPopulation(parent->population_id);
   if (!population.ok()) return ToGrpc(population.status());
   absl::StatusOr<evolution::BreedingSettings> breeding =
-      BreedingFromProto(request->breeding(), population->breeding);
+      ChildBreeding(request->breeding(), *population);
   if (!breeding.ok()) return ToGrpc(breeding.status());
-  absl::Status valid =
-      evolution::ValidateBreedingSettings(*breeding, population->size);
-  if (!valid.ok()) return ToGrpc(valid);
   const uint64_t seed =
       request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
   std::vector<storage::NewGenome> children;
@@ -292,11 +303,8 @@ grpc::Status EvoService::Crossover(grpc::ServerContext*,
       store_->GetPopulation(parents[0].population_id);
   if (!population.ok()) return ToGrpc(population.status());
   absl::StatusOr<evolution::BreedingSettings> breeding =
-      BreedingFromProto(request->breeding(), population->breeding);
+      ChildBreeding(request->breeding(), *population);
   if (!breeding.ok()) return ToGrpc(breeding.status());
-  absl::Status valid =
-      evolution::ValidateBreedingSettings(*breeding, population->size);
-  if (!valid.ok()) return ToGrpc(valid);
   const uint64_t seed =
       request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
   std::vector<storage::NewGenome> children;
