@@ -4,6 +4,7 @@
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -107,9 +108,8 @@ TEST(EvaluateTest, SameGenomeSameHashAndDifferentSettingsDifferentHash) {
 }
 
 // Golden trace hashes: any change in behaviour must be deliberate and show up
-// here. To regenerate after a deliberate change, run with
-// --gtest_also_run_disabled_tests
-// --gtest_filter=*PrintGolden* and paste the table.
+// here. After a deliberate change, the failure message holds the new table for
+// tests/sim/golden_hashes.inc.
 struct Golden {
   const char* species;
   uint64_t seed;  // genes from SplitMix64(seed); seed 0 means every gene is 0.5
@@ -119,8 +119,9 @@ struct Golden {
 
 std::vector<double> GoldenGenes(const Golden& g) {
   const Species& species = **FindSpecies(g.species);
-  if (g.seed == 0)
+  if (g.seed == 0) {
     return std::vector<double>(static_cast<size_t>(species.gene_count), 0.5);
+  }
   return SeededGenes(species, g.seed);
 }
 
@@ -129,20 +130,21 @@ constexpr Golden kGolden[] = {
 };
 
 TEST(EvaluateTest, GoldenTraceHashes) {
+  std::string table;
+  bool all_equal = true;
   for (const Golden& g : kGolden) {
     const Evaluation e = *Evaluate(g.species, GoldenGenes(g), Settings{});
-    EXPECT_EQ(e.trace_hash, g.hash) << g.species << " seed " << g.seed;
-    EXPECT_EQ(e.displacement, g.displacement)
-        << g.species << " seed " << g.seed;
+    all_equal =
+        all_equal && e.trace_hash == g.hash && e.displacement == g.displacement;
+    char line[160];
+    std::snprintf(line, sizeof line,
+                  "    {\"%s\", %" PRIu64 ", 0x%016" PRIx64 "ULL, %a},\n",
+                  g.species, g.seed, e.trace_hash, e.displacement);
+    table += line;
   }
-}
-
-TEST(EvaluateTest, DISABLED_PrintGolden) {
-  for (const Golden& g : kGolden) {
-    const Evaluation e = *Evaluate(g.species, GoldenGenes(g), Settings{});
-    std::printf("    {\"%s\", %" PRIu64 ", 0x%016" PRIx64 "ULL, %a},\n",
-                g.species, g.seed, e.trace_hash, e.displacement);
-  }
+  EXPECT_TRUE(all_equal)
+      << "the motion changed; if on purpose, the new table is:\n"
+      << table;
 }
 
 // Evaluations share nothing: any number of threads gives the same results.
