@@ -1,5 +1,6 @@
 #include "server/storage/sqlite_statements.h"
 
+#include <algorithm>
 #include <bit>
 #include <utility>
 
@@ -22,8 +23,8 @@ constexpr char kPopulationFields[] =
     "impulse_iterations, muscle_strength, "
     "mutation_rate, mutation_sigma, crossover, reproduction, selection, "
     "tournament_size, elitism, vote_weight, picks_only, "
-    "fitness_metric, generation, target_generation, create_time_ms";
-constexpr int kPopulationFieldCount = 28;
+    "fitness_metric, generation, target_generation, create_time_ms, owner";
+constexpr int kPopulationFieldCount = 29;
 
 std::string SelectPopulations(absl::string_view where) {
   return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
@@ -64,6 +65,7 @@ PopulationRecord ReadPopulation(const Statement& s) {
   p.generation = s.Int(c++);
   p.target_generation = s.Int(c++);
   p.create_time_ms = s.Int(c++);
+  p.owner = s.Text(c++);
   return p;
 }
 
@@ -99,6 +101,7 @@ void BindPopulation(const PopulationRecord& p, Statement* s) {
   s->BindInt(c++, p.generation);
   s->BindInt(c++, p.target_generation);
   s->BindInt(c++, p.create_time_ms);
+  s->BindText(c++, p.owner);
 }
 
 std::string InsertPopulationSql() {
@@ -502,6 +505,120 @@ absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
     s.BindText(8, outcome.error);
   }
   return s.Run();
+}
+
+}  // namespace evo::storage::internal
+
+// --- Users -----------------------------------------------------------------
+
+namespace evo::storage::internal {
+namespace {
+
+constexpr char kUserColumns[] = "name, token_sha256, created_ms, revoked_ms";
+constexpr size_t kMaxUserName = 64;
+
+absl::Status CheckUserName(const std::string& name) {
+  const bool valid_chars = std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+           (c >= '0' && c <= '9') || c == '_' || c == '.' || c == '-';
+  });
+  if (name.empty() || name.size() > kMaxUserName || !valid_chars) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("user name \"", name,
+                     "\" must be 1-64 characters of A-Z a-z 0-9 _ . -"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckTokenHash(const std::string& hash) {
+  const bool hex = std::all_of(hash.begin(), hash.end(), [](char c) {
+    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+  });
+  if (hash.size() != 64 || !hex) {
+    return absl::InvalidArgumentError(
+        "a token hash must be 64 lowercase hex digits (SHA-256)");
+  }
+  return absl::OkStatus();
+}
+
+UserRecord ReadUser(const Statement& s) {
+  UserRecord u;
+  u.name = s.Text(0);
+  u.token_sha256 = s.Text(1);
+  u.created_ms = s.Int(2);
+  if (!s.IsNull(3)) u.revoked_ms = s.Int(3);
+  return u;
+}
+
+// The user row where `column` = `value`, or nullopt.
+absl::StatusOr<std::optional<UserRecord>> FindUserWhere(
+    Connection& db, absl::string_view column, const std::string& value) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare(absl::StrCat("SELECT ", kUserColumns, " FROM users WHERE ",
+                              column, " = ?1")));
+  s.BindText(1, value);
+  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  if (!row) return std::optional<UserRecord>();
+  return std::optional<UserRecord>(ReadUser(s));
+}
+
+}  // namespace
+
+absl::StatusOr<UserRecord> UpsertUser(Connection& db, const std::string& name,
+                                      const std::string& token_sha256,
+                                      int64_t now_ms) {
+  EVO_STORAGE_RETURN_IF_ERROR(CheckUserName(name));
+  EVO_STORAGE_RETURN_IF_ERROR(CheckTokenHash(token_sha256));
+  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> existing,
+                               FindUserWhere(db, "name", name));
+  if (existing.has_value() && !existing->revoked_ms.has_value()) {
+    return absl::AlreadyExistsError(
+        absl::StrCat("user ", name, " already exists"));
+  }
+  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> same_hash,
+                               FindUserWhere(db, "token_sha256", token_sha256));
+  if (same_hash.has_value()) {
+    return absl::InvalidArgumentError("that token hash is already in use");
+  }
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("INSERT INTO users (name, token_sha256, created_ms, "
+                 "revoked_ms) VALUES (?1, ?2, ?3, NULL) "
+                 "ON CONFLICT (name) DO UPDATE SET "
+                 "token_sha256 = excluded.token_sha256, "
+                 "created_ms = excluded.created_ms, revoked_ms = NULL"));
+  s.BindText(1, name);
+  s.BindText(2, token_sha256);
+  s.BindInt(3, now_ms);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  return UserRecord{name, token_sha256, now_ms, std::nullopt};
+}
+
+absl::Status RevokeUserRow(Connection& db, const std::string& name,
+                           int64_t now_ms) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> existing,
+                               FindUserWhere(db, "name", name));
+  if (!existing.has_value()) {
+    return absl::NotFoundError(absl::StrCat("user ", name, " does not exist"));
+  }
+  if (existing->revoked_ms.has_value()) return absl::OkStatus();
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("UPDATE users SET revoked_ms = ?2 WHERE name = ?1"));
+  s.BindText(1, name);
+  s.BindInt(2, now_ms);
+  return s.Run();
+}
+
+absl::StatusOr<UserRecord> FindUserByHash(Connection& db,
+                                          const std::string& token_sha256) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> user,
+                               FindUserWhere(db, "token_sha256", token_sha256));
+  if (!user.has_value() || user->revoked_ms.has_value()) {
+    return absl::NotFoundError("no valid user has that token");
+  }
+  return *user;
 }
 
 }  // namespace evo::storage::internal

@@ -72,6 +72,16 @@ absl::Status SetRunning(Connection& db, int64_t genome_id);
 // Stores the outcome (done or failed); a missing genome is ignored.
 absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome);
 
+// Users (Store::AddUser and friends, with the same errors). Each runs inside
+// the caller's write (or read) transaction.
+absl::StatusOr<UserRecord> UpsertUser(Connection& db, const std::string& name,
+                                      const std::string& token_sha256,
+                                      int64_t now_ms);
+absl::Status RevokeUserRow(Connection& db, const std::string& name,
+                           int64_t now_ms);
+absl::StatusOr<UserRecord> FindUserByHash(Connection& db,
+                                          const std::string& token_sha256);
+
 }  // namespace evo::storage::internal
 
 #endif  // EVO_SERVER_STORAGE_SQLITE_STATEMENTS_H_

@@ -42,7 +42,8 @@ int64_t NowMs() {
 // An exclusive flock on "<database>-lock", held while the store is open.
 class FileLock {
  public:
-  static absl::StatusOr<std::unique_ptr<FileLock>> Acquire(
+  // nullptr (and OK) when another store holds the lock.
+  static absl::StatusOr<std::unique_ptr<FileLock>> TryAcquire(
       const std::string& database) {
     const std::string path = database + "-lock";
     const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
@@ -53,15 +54,22 @@ class FileLock {
     if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int error = errno;
       close(fd);
-      if (error == EWOULDBLOCK) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("the database ", database,
-                         " is in use by another store (", path, " is locked)"));
-      }
+      if (error == EWOULDBLOCK) return nullptr;
       return absl::InternalError(
           absl::StrCat("cannot lock ", path, ": ", std::strerror(error)));
     }
     return std::unique_ptr<FileLock>(new FileLock(fd));
+  }
+  static absl::StatusOr<std::unique_ptr<FileLock>> Acquire(
+      const std::string& database) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
+                                 TryAcquire(database));
+    if (lock == nullptr) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "the database ", database, " is in use by another store (", database,
+          "-lock is locked)"));
+    }
+    return lock;
   }
   FileLock(const FileLock&) = delete;
   FileLock& operator=(const FileLock&) = delete;
@@ -317,6 +325,11 @@ class SqliteStoreImpl final : public Store {
       const Breeder& breed) override;
   absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
                                                           int depth) override;
+  absl::StatusOr<UserRecord> AddUser(const std::string& name,
+                                     const std::string& token_sha256) override;
+  absl::Status RevokeUser(const std::string& name) override;
+  absl::StatusOr<UserRecord> FindUserByTokenHash(
+      const std::string& token_sha256) override;
   absl::StatusOr<int64_t> CountUnfinished() override;
   absl::StatusOr<int64_t> DatabaseSizeBytes() override;
 
@@ -578,6 +591,26 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListAncestors(
   });
 }
 
+absl::StatusOr<UserRecord> SqliteStoreImpl::AddUser(
+    const std::string& name, const std::string& token_sha256) {
+  return Write<UserRecord>([&](Connection& db) {
+    return internal::UpsertUser(db, name, token_sha256, NowMs());
+  });
+}
+
+absl::Status SqliteStoreImpl::RevokeUser(const std::string& name) {
+  return WriteStatus([&](Connection& db) {
+    return internal::RevokeUserRow(db, name, NowMs());
+  });
+}
+
+absl::StatusOr<UserRecord> SqliteStoreImpl::FindUserByTokenHash(
+    const std::string& token_sha256) {
+  return Read<UserRecord>([&](Connection& db) {
+    return internal::FindUserByHash(db, token_sha256);
+  });
+}
+
 absl::StatusOr<int64_t> SqliteStoreImpl::CountUnfinished() {
   return Read<int64_t>(
       [&](Connection& db) { return internal::CountAllUnfinished(db); });
@@ -655,13 +688,10 @@ absl::StatusOr<std::unique_ptr<Connection>> OpenWriter(
   return db;
 }
 
-}  // namespace
-
-absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(
-    const std::string& path, const SqliteStoreOptions& options) {
-  EVO_STORAGE_RETURN_IF_ERROR(CheckOptions(path, options));
-  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
-                               FileLock::Acquire(path));
+// OpenSqliteStore with the lock already taken.
+absl::StatusOr<std::unique_ptr<Store>> OpenLocked(
+    std::unique_ptr<FileLock> lock, const std::string& path,
+    const SqliteStoreOptions& options) {
   EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<Connection> writer,
                                OpenWriter(path, options));
   EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t version,
@@ -679,6 +709,82 @@ absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(
   return std::unique_ptr<Store>(new SqliteStoreImpl(
       std::move(lock), std::move(writer), std::move(readers),
       std::move(checkpointer), options.max_batch, version));
+}
+
+constexpr int64_t kUsersSchemaVersion = 2;  // migrations/0002_users.sql
+
+// The admin path while a server holds the store: one plain connection, no
+// lock file, no migrations, `work` in one short BEGIN IMMEDIATE transaction.
+// WAL lets this second writer commit between the server's transactions; each
+// side waits up to busy_timeout for the other's write lock.
+absl::Status AdminWrite(const std::string& path,
+                        absl::FunctionRef<absl::Status(Connection&)> work) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      std::unique_ptr<Connection> db,
+      Connection::Open(path, SQLITE_OPEN_READWRITE, /*busy_timeout_ms=*/5000));
+  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t version,
+                               internal::SchemaVersion(*db));
+  if (version < kUsersSchemaVersion) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "the database ", path, " is at schema version ", version,
+        " and in use by a server that has not migrated it to version ",
+        kUsersSchemaVersion, " (users); restart evod with this version"));
+  }
+  EVO_STORAGE_RETURN_IF_ERROR(db->Exec("BEGIN IMMEDIATE"));
+  absl::Status status = work(*db);
+  if (status.ok()) status = db->Exec("COMMIT");
+  if (!status.ok() && db->InTransaction()) db->Exec("ROLLBACK").IgnoreError();
+  return status;
+}
+
+// Runs `with_store` on the full store when no server holds the database, else
+// `without` through AdminWrite.
+absl::Status Administer(const std::string& path,
+                        absl::FunctionRef<absl::Status(Store&)> with_store,
+                        absl::FunctionRef<absl::Status(Connection&)> without) {
+  const SqliteStoreOptions options{.read_connections = 1};
+  EVO_STORAGE_RETURN_IF_ERROR(CheckOptions(path, options));
+  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
+                               FileLock::TryAcquire(path));
+  if (lock == nullptr) return AdminWrite(path, without);
+  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<Store> store,
+                               OpenLocked(std::move(lock), path, options));
+  return with_store(*store);
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(
+    const std::string& path, const SqliteStoreOptions& options) {
+  EVO_STORAGE_RETURN_IF_ERROR(CheckOptions(path, options));
+  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
+                               FileLock::Acquire(path));
+  return OpenLocked(std::move(lock), path, options);
+}
+
+absl::StatusOr<UserRecord> AdminAddUser(const std::string& path,
+                                        const std::string& name,
+                                        const std::string& token_sha256) {
+  absl::StatusOr<UserRecord> user;
+  EVO_STORAGE_RETURN_IF_ERROR(Administer(
+      path,
+      [&](Store& store) {
+        user = store.AddUser(name, token_sha256);
+        return user.status();
+      },
+      [&](Connection& db) {
+        user = internal::UpsertUser(db, name, token_sha256, NowMs());
+        return user.status();
+      }));
+  return user;
+}
+
+absl::Status AdminRevokeUser(const std::string& path, const std::string& name) {
+  return Administer(
+      path, [&](Store& store) { return store.RevokeUser(name); },
+      [&](Connection& db) {
+        return internal::RevokeUserRow(db, name, NowMs());
+      });
 }
 
 SqliteStoreStats GetSqliteStoreStats(const Store& store) {

@@ -4,7 +4,7 @@
 // flock on "<path>-lock" for the store's lifetime, so a second store on the
 // same file (another process, or the same one) is refused instead of fighting
 // over the write lock. Read-only tools (the sqlite3 shell) may still look at
-// it.
+// it, and AdminAddUser / AdminRevokeUser (below) write users beside it.
 //
 // Connections:
 //  * One writer connection, used only by the store's writer thread. Every write
@@ -67,6 +67,22 @@ struct SqliteStoreOptions {
 // checkpoints and closes the database. No method may still be running then.
 absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(
     const std::string& path, const SqliteStoreOptions& options = {});
+
+// Account administration (`evod user add|revoke`), whether or not a server is
+// running on the database. When no store holds `path`, these open the full
+// store (creating the file and applying migrations as OpenSqliteStore does) and
+// call its AddUser / RevokeUser. When a running server holds the lock file,
+// they open one plain SQLite connection instead (no lock file, busy_timeout
+// 5 s, never migrating: FAILED_PRECONDITION unless the schema is at version 2,
+// users, or later) and write in one short BEGIN IMMEDIATE transaction. That is
+// safe beside the server: in WAL mode SQLite serialises the two writers with
+// its own write lock, and the server's writer waits out this brief transaction
+// (its busy_timeout) instead of failing. The server reads users afresh on each
+// call, so the change counts at once. Errors as Store::AddUser / RevokeUser.
+absl::StatusOr<UserRecord> AdminAddUser(const std::string& path,
+                                        const std::string& name,
+                                        const std::string& token_sha256);
+absl::Status AdminRevokeUser(const std::string& path, const std::string& name);
 
 struct SqliteStoreStats {
   int64_t write_requests = 0;   // write requests run so far

@@ -43,6 +43,15 @@ struct PopulationRecord {
   int64_t generation = 0;         // newest generation that exists
   int64_t target_generation = 0;  // Evolve's goal; == generation when idle
   int64_t create_time_ms = 0;     // Unix ms, assigned by the store
+  std::string owner;  // the user who created it; "" without authentication
+};
+
+// An account: a name and the SHA-256 of its API token (never the token).
+struct UserRecord {
+  std::string name;                   // 1-64 of [A-Za-z0-9_.-]
+  std::string token_sha256;           // 64 lowercase hex digits
+  int64_t created_ms = 0;             // Unix ms, assigned by the store
+  std::optional<int64_t> revoked_ms;  // set once revoked
 };
 
 // A genome to insert. The store assigns id and create time; state starts kPending.
@@ -192,6 +201,19 @@ class Store {
   // INVALID_ARGUMENT for a negative depth; 0 gives none.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
                                                                   int depth) = 0;
+
+  // Users. AddUser: ALREADY_EXISTS when an unrevoked user of that name exists;
+  // re-adding a revoked user gives it the new token hash and clears revoked.
+  // INVALID_ARGUMENT for a bad name or a hash that is not 64 lowercase hex digits
+  // (or is another user's). RevokeUser: NOT_FOUND when there is no such user;
+  // revoking a revoked user changes nothing. FindUserByTokenHash: NOT_FOUND when
+  // no user has that hash or it is revoked. Never cached: a revocation counts at
+  // once.
+  virtual absl::StatusOr<UserRecord> AddUser(const std::string& name,
+                                             const std::string& token_sha256) = 0;
+  virtual absl::Status RevokeUser(const std::string& name) = 0;
+  virtual absl::StatusOr<UserRecord> FindUserByTokenHash(
+      const std::string& token_sha256) = 0;
 
   virtual absl::StatusOr<int64_t> CountUnfinished() = 0;
   // The database's size (SQLite: page_count * page_size, committed WAL pages included).

@@ -1,0 +1,133 @@
+// Users (API token hashes) in the SQLite store, and the admin entry points
+// that write them with or without a store holding the database.
+#include <string>
+
+#include "gtest/gtest.h"
+#include "server/storage/sqlite_store.h"
+#include "tests/storage/test_util.h"
+
+namespace evo::storage::testing {
+namespace {
+
+// A distinct valid hash per seed character.
+std::string Hash(char c) { return std::string(64, c); }
+
+class UsersTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = FreshDatabasePath();
+    absl::StatusOr<std::unique_ptr<Store>> store = OpenSqliteStore(path_);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
+  }
+
+  std::string path_;
+  std::unique_ptr<Store> store_;
+};
+
+TEST_F(UsersTest, AddedUserIsFoundByItsTokenHash) {
+  absl::StatusOr<UserRecord> added = store_->AddUser("alice", Hash('a'));
+  ASSERT_TRUE(added.ok()) << added.status();
+  EXPECT_EQ(added->name, "alice");
+  EXPECT_GT(added->created_ms, 0);
+  EXPECT_FALSE(added->revoked_ms.has_value());
+  absl::StatusOr<UserRecord> found = store_->FindUserByTokenHash(Hash('a'));
+  ASSERT_TRUE(found.ok()) << found.status();
+  EXPECT_EQ(found->name, "alice");
+  EXPECT_EQ(found->token_sha256, Hash('a'));
+  EXPECT_EQ(found->created_ms, added->created_ms);
+  EXPECT_EQ(store_->FindUserByTokenHash(Hash('b')).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST_F(UsersTest, AddingAnExistingUserIsAlreadyExists) {
+  ASSERT_TRUE(store_->AddUser("alice", Hash('a')).ok());
+  EXPECT_EQ(store_->AddUser("alice", Hash('b')).status().code(),
+            absl::StatusCode::kAlreadyExists);
+  EXPECT_TRUE(store_->FindUserByTokenHash(Hash('a')).ok());
+  EXPECT_FALSE(store_->FindUserByTokenHash(Hash('b')).ok());
+}
+
+TEST_F(UsersTest, RevokedTokenIsNotFoundAndReAddingGivesANewToken) {
+  ASSERT_TRUE(store_->AddUser("alice", Hash('a')).ok());
+  ASSERT_TRUE(store_->RevokeUser("alice").ok());
+  EXPECT_EQ(store_->FindUserByTokenHash(Hash('a')).status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_TRUE(store_->RevokeUser("alice").ok());  // already revoked: no change
+  ASSERT_TRUE(store_->AddUser("alice", Hash('c')).ok());
+  EXPECT_FALSE(store_->FindUserByTokenHash(Hash('a')).ok());
+  absl::StatusOr<UserRecord> found = store_->FindUserByTokenHash(Hash('c'));
+  ASSERT_TRUE(found.ok()) << found.status();
+  EXPECT_FALSE(found->revoked_ms.has_value());
+}
+
+TEST_F(UsersTest, RevokingAMissingUserIsNotFound) {
+  const absl::Status status = store_->RevokeUser("nobody");
+  EXPECT_EQ(status.code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(status.message(), "user nobody does not exist");
+}
+
+TEST_F(UsersTest, BadNamesAndHashesAreInvalid) {
+  for (const std::string& name :
+       {std::string(), std::string(65, 'x'), std::string("a b"),
+        std::string("al/ice"), std::string("\xce\xbb")}) {
+    EXPECT_EQ(store_->AddUser(name, Hash('a')).status().code(),
+              absl::StatusCode::kInvalidArgument)
+        << name;
+  }
+  EXPECT_TRUE(store_->AddUser(std::string(64, 'x'), Hash('a')).ok());
+  EXPECT_TRUE(store_->AddUser("A-z_0.9", Hash('b')).ok());
+  for (const std::string& hash :
+       {std::string(63, 'a'), std::string(64, 'A'), std::string(64, 'g')}) {
+    EXPECT_EQ(store_->AddUser("bob", hash).status().code(),
+              absl::StatusCode::kInvalidArgument)
+        << hash;
+  }
+  // Another user's hash.
+  EXPECT_EQ(store_->AddUser("bob", Hash('a')).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(UsersTest, PopulationOwnerIsStored) {
+  PopulationRecord p = SamplePopulation();
+  p.owner = "alice";
+  absl::StatusOr<PopulationRecord> created = store_->CreatePopulation(p, {});
+  ASSERT_TRUE(created.ok()) << created.status();
+  EXPECT_EQ(store_->GetPopulation(created->id)->owner, "alice");
+  absl::StatusOr<PopulationRecord> anonymous =
+      store_->CreatePopulation(SamplePopulation(), {});
+  ASSERT_TRUE(anonymous.ok());
+  EXPECT_EQ(store_->GetPopulation(anonymous->id)->owner, "");
+}
+
+// The store holds the lock file: the admin functions write beside it, and the
+// store sees the change at once.
+TEST_F(UsersTest, AdminWritesBesideAnOpenStore) {
+  absl::StatusOr<UserRecord> added = AdminAddUser(path_, "alice", Hash('a'));
+  ASSERT_TRUE(added.ok()) << added.status();
+  EXPECT_EQ(store_->FindUserByTokenHash(Hash('a'))->name, "alice");
+  EXPECT_EQ(AdminAddUser(path_, "alice", Hash('b')).status().code(),
+            absl::StatusCode::kAlreadyExists);
+  ASSERT_TRUE(AdminRevokeUser(path_, "alice").ok());
+  EXPECT_EQ(store_->FindUserByTokenHash(Hash('a')).status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(AdminRevokeUser(path_, "bob").code(), absl::StatusCode::kNotFound);
+  // The store's own writes still work after the admin's.
+  EXPECT_TRUE(store_->AddUser("bob", Hash('b')).ok());
+}
+
+// No store holds the database: the admin functions open the full store
+// (creating and migrating a new file).
+TEST(UsersAdminTest, AdminOpensTheStoreWhenNoneHoldsIt) {
+  const std::string path = FreshDatabasePath();
+  ASSERT_TRUE(AdminAddUser(path, "alice", Hash('a')).ok());
+  ASSERT_TRUE(AdminAddUser(path, "bob", Hash('b')).ok());
+  ASSERT_TRUE(AdminRevokeUser(path, "bob").ok());
+  absl::StatusOr<std::unique_ptr<Store>> store = OpenSqliteStore(path);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_EQ((*store)->FindUserByTokenHash(Hash('a'))->name, "alice");
+  EXPECT_FALSE((*store)->FindUserByTokenHash(Hash('b')).ok());
+}
+
+}  // namespace
+}  // namespace evo::storage::testing
