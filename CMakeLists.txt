@@ -15,6 +15,7 @@ find_package(benchmark CONFIG REQUIRED)
 find_package(Protobuf REQUIRED)   # module mode on Debian
 find_package(gRPC CONFIG REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(OpenSSL REQUIRED)  # libcrypto: SHA-256 of API tokens
 find_package(Threads REQUIRED)
 
 enable_testing()

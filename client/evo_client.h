@@ -56,13 +56,14 @@ namespace evo::client {
 // How to reach the server. Only what is set here differs between channels;
 // everything per call is in CallOptions.
 struct ChannelOptions {
-  // Transport security. false (the default): plaintext, which is what evod
-  // serves today. true: TLS with tls_root_certificates_pem (empty: the system's
-  // roots). The TLS path is wired but not yet exercised against a server.
+  // Transport security. false (the default): plaintext. true: TLS (evod
+  // --tls-cert/--tls-key) trusting tls_root_certificates_pem (empty: the
+  // system's roots).
   bool use_tls = false;
   std::string tls_root_certificates_pem;
-  // When set, every call carries the metadata "authorization: Bearer <token>".
-  // (evod does not check it yet.)
+  // When set, every call carries the metadata "authorization: Bearer <token>":
+  // an API token from `evod user add`, which evod requires unless it runs with
+  // --insecure-no-auth.
   std::string bearer_token;
   // Largest response accepted. Evaluate with include_trace can be large (a
   // 120 s, 1000 frames/s 3D trace is about 40 MB); the gRPC default is 4 MB.

@@ -6,7 +6,7 @@ add_subdirectory(storage)
 add_subdirectory(service)
 
 # evod: the server.
-add_executable(evod main.cc)
+add_executable(evod main.cc evod_user.cc)
 evo_target_options(evod)
 target_link_libraries(evod PRIVATE evo_service gRPC::grpc++_reflection)
 

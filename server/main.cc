@@ -3,10 +3,16 @@
 // reflection).
 //
 //   evod [--db PATH] [--listen HOST:PORT] [--workers N]
+//        [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]
+//   evod user add|revoke NAME [--db PATH]
+//
+// Every call needs an API token (`evod user add`) unless --insecure-no-auth,
+// which is refused on any address but loopback.
 //
 // Prints "evod listening on HOST:PORT" once ready. SIGINT / SIGTERM: stop
 // accepting, finish in-flight work (queued work stays pending in the database),
 // close cleanly.
+#include <arpa/inet.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
@@ -14,13 +20,16 @@
 #include <signal.h>
 
 #include <cstdio>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "server/evod_user.h"
 #include "server/service/engine.h"
 #include "server/service/evaluator.h"
 #include "server/service/evo_service.h"
@@ -32,18 +41,73 @@ struct Flags {
   std::string db = "evo.db";
   std::string listen = "127.0.0.1:50051";
   int workers = 0;  // 0: one per core
+  bool insecure_no_auth = false;
+  std::string tls_cert;  // PEM files; both or neither
+  std::string tls_key;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
 
 constexpr char kUsage[] =
     "usage: evod [--db PATH] [--listen HOST:PORT] [--workers N]\n"
+    "            [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]\n"
+    "       evod user add|revoke NAME [--db PATH]  (evod user --help)\n"
     "  --db PATH          SQLite database file (default ./evo.db; created if "
     "missing)\n"
     "  --listen HOST:PORT address to serve on (default 127.0.0.1:50051; port 0 "
     "picks\n"
     "                     a free port)\n"
-    "  --workers N        evaluation threads (default: one per core)\n";
+    "  --workers N        evaluation threads (default: one per core)\n"
+    "  --tls-cert FILE    serve TLS with this PEM certificate (chain) ...\n"
+    "  --tls-key FILE     ... and its PEM private key\n"
+    "  --insecure-no-auth no API tokens: every caller may do anything "
+    "(local\n"
+    "                     single-user use; refused unless --listen is "
+    "loopback)\n";
+
+// The HOST of HOST:PORT ("[::1]:80" gives "::1").
+std::string ListenHost(const std::string& listen) {
+  const size_t colon = listen.rfind(':');
+  std::string host = listen.substr(0, colon == std::string::npos ? 0 : colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+  }
+  return host;
+}
+
+// 127.0.0.0/8, ::1 or localhost.
+bool IsLoopback(const std::string& listen) {
+  const std::string host = ListenHost(listen);
+  if (host == "localhost") return true;
+  in_addr v4;
+  if (inet_pton(AF_INET, host.c_str(), &v4) == 1) {
+    return (ntohl(v4.s_addr) >> 24) == 127;
+  }
+  in6_addr v6;
+  return inet_pton(AF_INET6, host.c_str(), &v6) == 1 &&
+         IN6_IS_ADDR_LOOPBACK(&v6);
+}
+
+// Checks between flags, once all are parsed.
+bool CheckFlags(const Flags& flags, std::string* error) {
+  if (flags.db.empty()) {
+    *error = "--db must not be empty";
+    return false;
+  }
+  if (flags.tls_cert.empty() != flags.tls_key.empty()) {
+    *error = "--tls-cert and --tls-key go together";
+    return false;
+  }
+  if (flags.insecure_no_auth && !IsLoopback(flags.listen)) {
+    *error = absl::StrCat(
+        "--insecure-no-auth is refused on ", flags.listen,
+        ": without authentication evod may only listen on a loopback address "
+        "(127.0.0.0/8, [::1], localhost); add users with `evod user add` "
+        "instead");
+    return false;
+  }
+  return true;
+}
 
 // Accepts "--flag value" and "--flag=value".
 bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
@@ -52,6 +116,10 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
     if (arg == "--help" || arg == "-h") {
       std::fputs(kUsage, stdout);
       std::exit(0);
+    }
+    if (arg == "--insecure-no-auth") {
+      flags->insecure_no_auth = true;
+      continue;
     }
     const size_t eq = arg.find('=');
     if (eq != std::string::npos) {
@@ -67,6 +135,10 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
       flags->db = value;
     } else if (arg == "--listen") {
       flags->listen = value;
+    } else if (arg == "--tls-cert") {
+      flags->tls_cert = value;
+    } else if (arg == "--tls-key") {
+      flags->tls_key = value;
     } else if (arg == "--workers") {
       if (!absl::SimpleAtoi(value, &flags->workers) || flags->workers < 1 ||
           flags->workers > 256) {
@@ -79,11 +151,28 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
       return false;
     }
   }
-  if (flags->db.empty()) {
-    *error = "--db must not be empty";
-    return false;
-  }
-  return true;
+  return CheckFlags(*flags, error);
+}
+
+absl::StatusOr<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream contents;
+  contents << in.rdbuf();
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read ", path));
+  return contents.str();
+}
+
+// Plaintext, or TLS with --tls-cert / --tls-key.
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(
+    const Flags& flags) {
+  if (flags.tls_cert.empty()) return grpc::InsecureServerCredentials();
+  absl::StatusOr<std::string> cert = ReadFile(flags.tls_cert);
+  if (!cert.ok()) return cert.status();
+  absl::StatusOr<std::string> key = ReadFile(flags.tls_key);
+  if (!key.ok()) return key.status();
+  grpc::SslServerCredentialsOptions options;
+  options.pem_key_cert_pairs.push_back({*key, *cert});
+  return grpc::SslServerCredentials(options);
 }
 
 // The HOST part of HOST:PORT with the port the server actually bound.
@@ -93,6 +182,12 @@ std::string BoundAddress(const std::string& listen, int port) {
 }
 
 int Run(const Flags& flags) {
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+      Credentials(flags);
+  if (!credentials.ok()) {
+    std::fprintf(stderr, "evod: %s\n", credentials.status().ToString().c_str());
+    return 1;
+  }
   absl::StatusOr<std::unique_ptr<evo::storage::Store>> store =
       evo::storage::OpenSqliteStore(flags.db);
   if (!store.ok()) {
@@ -110,13 +205,13 @@ int Run(const Flags& flags) {
     std::fprintf(stderr, "evod: %s\n", started.ToString().c_str());
     return 1;
   }
-  evo::service::EvoService service(store->get(), &engine);
+  evo::service::EvoService service(store->get(), &engine,
+                                   {.require_auth = !flags.insecure_no_auth});
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(flags.listen, grpc::InsecureServerCredentials(),
-                           &port);
+  builder.AddListeningPort(flags.listen, *credentials, &port);
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || port == 0) {
@@ -149,6 +244,9 @@ int Run(const Flags& flags) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "user") {
+    return evo::RunUserCommand(argc - 1, argv + 1);
+  }
   Flags flags;
   std::string error;
   if (!ParseFlags(argc, argv, &flags, &error)) {

@@ -20,6 +20,8 @@ struct Command;
 // What a command runs with: the global flags and the connection.
 struct Context {
   std::string server;                     // --server / EVO_SERVER
+  std::string token;                      // --token / EVO_TOKEN
+  std::string tls_ca;                     // --tls-ca (empty: plaintext)
   bool json = false;                      // --json
   std::optional<absl::Duration> timeout;  // --timeout (0: no deadline)
   bool stdout_is_tty = false;

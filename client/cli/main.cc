@@ -1,6 +1,7 @@
 // evo: the command-line client of the evod server.
 //
-//   evo [--server HOST:PORT] [--json] [--timeout SECONDS] COMMAND [ARGS]
+//   evo [--server HOST:PORT] [--token TOKEN] [--tls-ca FILE] [--json]
+//       [--timeout SECONDS] COMMAND [ARGS]
 //
 // `evo --help` lists the commands; `evo COMMAND --help` shows one. Exit codes:
 // 0 ok; 1 the server returned an error ("evo: CODE_NAME: message" on stderr)
@@ -12,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,6 +35,9 @@ constexpr absl::Duration kDefaultCallTimeout = absl::Seconds(60);
 constexpr absl::string_view kGlobalHelp = R"(
 Global flags (before the command; accepted after it too):
   --server HOST:PORT  the evod server (default $EVO_SERVER, else 127.0.0.1:50051)
+  --token TOKEN       API token from `evod user add` (default $EVO_TOKEN), sent
+                      as "authorization: Bearer TOKEN"
+  --tls-ca FILE       connect with TLS, trusting the PEM certificate(s) in FILE
   --json              print each response as protobuf JSON, one object a line
   --timeout SECONDS   deadline of each call, 0 for none (default: 60 s for
                       calls and trace downloads, none for evolve/watch streams)
@@ -43,8 +48,9 @@ Exit codes: 0 ok, 1 the server returned an error (printed as
 130 interrupted by Ctrl-C (evolve/watch detach: the run goes on).
 )";
 
-const std::vector<FlagSpec> kGlobalFlags = {
-    {"server"}, {"json", false}, {"timeout"}, {"help", false}};
+const std::vector<FlagSpec> kGlobalFlags = {{"server"},  {"token"},
+                                            {"tls-ca"},  {"json", false},
+                                            {"timeout"}, {"help", false}};
 
 client::CallOptions Context::Call() const {
   client::CallOptions options;
@@ -80,8 +86,8 @@ std::string CommandUsage(const Command& command) {
 
 std::string GeneralUsage() {
   std::string usage =
-      "usage: evo [--server HOST:PORT] [--json] [--timeout SECONDS] COMMAND "
-      "[ARGS]\n\nCommands:\n";
+      "usage: evo [--server HOST:PORT] [--token TOKEN] [--tls-ca FILE] "
+      "[--json]\n           [--timeout SECONDS] COMMAND [ARGS]\n\nCommands:\n";
   for (const Command& command : AllCommands()) {
     absl::StrAppend(&usage, "  ", command.path,
                     command.synopsis.empty() ? "" : " ", command.synopsis,
@@ -117,6 +123,12 @@ absl::Status SetGlobal(absl::string_view name, const std::string& value,
   if (name == "server") {
     if (value.empty()) return absl::InvalidArgumentError("--server: empty");
     ctx->server = value;
+  } else if (name == "token") {
+    if (value.empty()) return absl::InvalidArgumentError("--token: empty");
+    ctx->token = value;
+  } else if (name == "tls-ca") {
+    if (value.empty()) return absl::InvalidArgumentError("--tls-ca: empty");
+    ctx->tls_ca = value;
   } else if (name == "json") {
     ctx->json = true;
   } else if (name == "timeout") {
@@ -143,7 +155,8 @@ absl::StatusOr<int> ParseGlobals(const std::vector<std::string>& words,
       has_value = true;
     }
     if (name == "help" || name == "h") return -1;
-    if (name != "server" && name != "json" && name != "timeout") {
+    if (name != "server" && name != "token" && name != "tls-ca" &&
+        name != "json" && name != "timeout") {
       return absl::InvalidArgumentError(
           absl::StrCat("unknown flag ", words[i]));
     }
@@ -215,12 +228,35 @@ absl::StatusOr<Args> ParseCommandArgs(const Command& command,
   return args;
 }
 
+// $NAME, or `fallback` when unset or empty.
+std::string Env(const char* name, absl::string_view fallback) {
+  const char* value = std::getenv(name);
+  return value != nullptr && *value != '\0' ? std::string(value)
+                                            : std::string(fallback);
+}
+
+// The channel: --token, and TLS trusting --tls-ca's certificates.
+absl::StatusOr<client::ChannelOptions> ChannelFor(const Context& ctx) {
+  client::ChannelOptions options;
+  options.bearer_token = ctx.token;
+  if (!ctx.tls_ca.empty()) {
+    std::ifstream in(ctx.tls_ca, std::ios::binary);
+    std::string pem((std::istreambuf_iterator<char>(in)),
+                    std::istreambuf_iterator<char>());
+    if (pem.empty()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--tls-ca: cannot read ", ctx.tls_ca, ", or it is empty"));
+    }
+    options.use_tls = true;
+    options.tls_root_certificates_pem = std::move(pem);
+  }
+  return options;
+}
+
 int Run(const std::vector<std::string>& words) {
   Context ctx;
-  const char* env_server = std::getenv("EVO_SERVER");
-  ctx.server = env_server != nullptr && *env_server != '\0'
-                   ? env_server
-                   : std::string(kDefaultServer);
+  ctx.server = Env("EVO_SERVER", kDefaultServer);
+  ctx.token = Env("EVO_TOKEN", "");
   absl::StatusOr<int> first = ParseGlobals(words, &ctx);
   if (!first.ok()) return UsageFailure(ctx, first.status());
   if (*first < 0 ||
@@ -243,8 +279,10 @@ int Run(const std::vector<std::string>& words) {
     std::printf("%s", CommandUsage(*ctx.command).c_str());
     return kExitOk;
   }
+  absl::StatusOr<client::ChannelOptions> channel = ChannelFor(ctx);
+  if (!channel.ok()) return UsageFailure(ctx, channel.status());
   absl::StatusOr<std::unique_ptr<client::EvoClient>> client =
-      client::EvoClient::Connect(ctx.server);
+      client::EvoClient::Connect(ctx.server, *channel);
   if (!client.ok()) return RpcFailure(client.status());
   client::CallCanceller canceller;
   StartInterruptThread(&canceller);

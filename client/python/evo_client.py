@@ -11,7 +11,7 @@ target evo_proto_python; they are found, in this order, in:
 where <repo> is two levels above this file (client/python/..).
 
     import evo_client
-    client = evo_client.connect("127.0.0.1:50051")
+    client = evo_client.connect("127.0.0.1:50051", token=os.environ["EVO_TOKEN"])
     population = client.create_population("walker2d", size=20, seed=1)
     for progress in client.evolve(population.name, generations=5):
         print(evo_client.format_progress(progress))
@@ -184,15 +184,63 @@ class Client:
         return header, times, positions
 
 
-def connect(address=None, stubs=None, ready_timeout=None):
+class _BearerToken(grpc.UnaryUnaryClientInterceptor,
+                   grpc.UnaryStreamClientInterceptor,
+                   grpc.StreamUnaryClientInterceptor,
+                   grpc.StreamStreamClientInterceptor):
+    """Adds "authorization: Bearer TOKEN" to every call's metadata."""
+
+    def __init__(self, token):
+        self._entry = ("authorization", "Bearer " + token)
+
+    def _details(self, details):
+        metadata = list(details.metadata or []) + [self._entry]
+        return details._replace(metadata=metadata) if hasattr(
+            details, "_replace") else _CallDetails(details, metadata)
+
+    def intercept_unary_unary(self, continuation, details, request):
+        return continuation(self._details(details), request)
+
+    def intercept_unary_stream(self, continuation, details, request):
+        return continuation(self._details(details), request)
+
+    def intercept_stream_unary(self, continuation, details, requests):
+        return continuation(self._details(details), requests)
+
+    def intercept_stream_stream(self, continuation, details, requests):
+        return continuation(self._details(details), requests)
+
+
+class _CallDetails(grpc.ClientCallDetails):
+    def __init__(self, details, metadata):
+        self.method = details.method
+        self.timeout = details.timeout
+        self.metadata = metadata
+        self.credentials = details.credentials
+        self.wait_for_ready = getattr(details, "wait_for_ready", None)
+        self.compression = getattr(details, "compression", None)
+
+
+def connect(address=None, stubs=None, ready_timeout=None, token=None,
+            tls_ca=None):
     """A Client of the server at address ("host:port"; default $EVO_SERVER or
-    127.0.0.1:50051), over a plaintext channel. With ready_timeout (seconds),
-    waits for the connection and raises grpc.FutureTimeoutError if the server
-    does not answer in time."""
+    127.0.0.1:50051). token: the API token from `evod user add` (default
+    $EVO_TOKEN), sent as "authorization: Bearer TOKEN" on every call. tls_ca: a
+    PEM file of certificates to trust; with it the channel is TLS, without it
+    plaintext. With ready_timeout (seconds), waits for the connection and
+    raises grpc.FutureTimeoutError if the server does not answer in time."""
     load_stubs(stubs)
     address = address or os.environ.get("EVO_SERVER") or "127.0.0.1:50051"
-    channel = grpc.insecure_channel(
-        address, options=[("grpc.max_receive_message_length", 256 << 20)])
+    token = token or os.environ.get("EVO_TOKEN")
+    options = [("grpc.max_receive_message_length", 256 << 20)]
+    if tls_ca:
+        with open(tls_ca, "rb") as pem:
+            credentials = grpc.ssl_channel_credentials(root_certificates=pem.read())
+        channel = grpc.secure_channel(address, credentials, options=options)
+    else:
+        channel = grpc.insecure_channel(address, options=options)
     if ready_timeout is not None:
         grpc.channel_ready_future(channel).result(timeout=ready_timeout)
+    if token:
+        channel = grpc.intercept_channel(channel, _BearerToken(token))
     return Client(channel)

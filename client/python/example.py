@@ -9,7 +9,8 @@ best genome as the last line:
 
 (genes in full precision, fit for `evo genome submit POP --genes ...`).
 
-    /usr/bin/python3 client/python/example.py --server 127.0.0.1:50051
+    /usr/bin/python3 client/python/example.py --server 127.0.0.1:50051 \
+        --token "$(evod user add me)"
 
 Run it with Debian's /usr/bin/python3 (python3-grpcio, python3-protobuf).
 The generated stubs are looked up as evo_client.py says (--stubs DIR,
@@ -35,6 +36,11 @@ def parse_args():
     parser.add_argument(
         "--server", default=os.environ.get("EVO_SERVER") or "127.0.0.1:50051",
         help="HOST:PORT of evod (default $EVO_SERVER, else 127.0.0.1:50051)")
+    parser.add_argument(
+        "--token", default=os.environ.get("EVO_TOKEN"),
+        help="API token from `evod user add` (default $EVO_TOKEN)")
+    parser.add_argument("--tls-ca", default=None,
+                        help="PEM certificates to trust: connect with TLS")
     parser.add_argument("--generations", type=int, default=5,
                         help="generations to evolve (default 5)")
     parser.add_argument("--stubs", default=None,
@@ -76,7 +82,8 @@ def main():
         print("example.py: %s" % error, file=sys.stderr)
         return 2
     try:
-        with evo_client.connect(args.server) as client:
+        with evo_client.connect(args.server, token=args.token,
+                                tls_ca=args.tls_ca) as client:
             return run(client, args)
     except grpc.RpcError as error:
         print("example.py: " + evo_client.error_line(error), file=sys.stderr)

@@ -1,5 +1,6 @@
 # The gRPC service layer: evo.v1 on top of storage, evolution and sim.
 add_library(evo_service STATIC
+  auth.cc
   convert.cc
   engine.cc
   evaluator.cc
@@ -12,4 +13,5 @@ add_library(evo_service STATIC
 evo_target_options(evo_service)
 target_link_libraries(evo_service PUBLIC
   evo_proto evo_storage evo_evolution evo_sim
-  absl::status absl::statusor absl::strings absl::synchronization absl::time)
+  absl::status absl::statusor absl::strings absl::synchronization absl::time
+  OpenSSL::Crypto)

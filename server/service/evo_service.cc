@@ -44,6 +44,23 @@ absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
   return response;
 }
 
+// Generation 0: `size` random genomes.
+std::vector<storage::NewGenome> RandomMembers(int gene_count, int size,
+                                              uint64_t seed) {
+  std::vector<storage::NewGenome> members;
+  for (evolution::Offspring& o :
+       evolution::RandomGeneration(gene_count, size, seed)) {
+    members.push_back({0,
+                       static_cast<int>(members.size()),
+                       std::move(o.genes),
+                       o.origin,
+                       {},
+                       o.seed,
+                       ""});
+  }
+  return members;
+}
+
 }  // namespace
 
 grpc::Status ToGrpc(const absl::Status& status) {
@@ -85,9 +102,10 @@ EvoService::EvoService(storage::Store* store, Engine* engine,
       options_(options),
       start_time_(absl::Now()) {}
 
-grpc::Status EvoService::Evaluate(grpc::ServerContext*,
+grpc::Status EvoService::Evaluate(grpc::ServerContext* context,
                                   const v1::EvaluateRequest* request,
                                   v1::EvaluateResponse* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<v1::EvaluateResponse> result = EvaluateOne(*request);
   if (!result.ok()) return ToGrpc(result.status());
   *response = *std::move(result);
@@ -100,6 +118,7 @@ grpc::Status EvoService::BatchEvaluate(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>*
         stream) {
+  EVO_REQUIRE_AUTH(context);
   v1::EvaluateRequest request;
   while (!context->IsCancelled() && stream->Read(&request)) {
     absl::StatusOr<v1::EvaluateResponse> result = EvaluateOne(request);
@@ -132,8 +151,9 @@ absl::Status EvoService::FillPopulation(const storage::PopulationRecord& record,
 }
 
 grpc::Status EvoService::CreatePopulation(
-    grpc::ServerContext*, const v1::CreatePopulationRequest* request,
+    grpc::ServerContext* context, const v1::CreatePopulationRequest* request,
     v1::Population* response) {
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<const sim::Species*> species =
       sim::FindSpecies(request->species());
   if (!species.ok()) {
@@ -171,17 +191,9 @@ grpc::Status EvoService::CreatePopulation(
   if (!fitness.ok()) return ToGrpc(fitness.status());
   record.fitness = *fitness;
 
-  std::vector<storage::NewGenome> generation0;
-  for (evolution::Offspring& o : evolution::RandomGeneration(
-           (*species)->gene_count, record.size, record.seed)) {
-    generation0.push_back({0,
-                           static_cast<int>(generation0.size()),
-                           std::move(o.genes),
-                           o.origin,
-                           {},
-                           o.seed,
-                           ""});
-  }
+  record.owner = caller.user;
+  const std::vector<storage::NewGenome> generation0 =
+      RandomMembers((*species)->gene_count, record.size, record.seed);
   absl::StatusOr<storage::PopulationRecord> created =
       store_->CreatePopulation(record, generation0);
   if (!created.ok()) return ToGrpc(created.status());
@@ -192,9 +204,10 @@ grpc::Status EvoService::CreatePopulation(
   return ToGrpc(FillPopulation(*created, response));
 }
 
-grpc::Status EvoService::GetPopulation(grpc::ServerContext*,
+grpc::Status EvoService::GetPopulation(grpc::ServerContext* context,
                                        const v1::GetPopulationRequest* request,
                                        v1::Population* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id = ParsePopulationName(request->name(), "name");
   if (!id.ok()) return ToGrpc(id.status());
   absl::StatusOr<storage::PopulationRecord> record = store_->GetPopulation(*id);
@@ -203,8 +216,9 @@ grpc::Status EvoService::GetPopulation(grpc::ServerContext*,
 }
 
 grpc::Status EvoService::ListPopulations(
-    grpc::ServerContext*, const v1::ListPopulationsRequest* request,
+    grpc::ServerContext* context, const v1::ListPopulationsRequest* request,
     v1::ListPopulationsResponse* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int> page_size = PageSize(request->page_size());
   if (!page_size.ok()) return ToGrpc(page_size.status());
   constexpr absl::string_view kQuery = "populations";
@@ -232,8 +246,9 @@ grpc::Status EvoService::ListPopulations(
 }
 
 grpc::Status EvoService::DeletePopulation(
-    grpc::ServerContext*, const v1::DeletePopulationRequest* request,
+    grpc::ServerContext* context, const v1::DeletePopulationRequest* request,
     v1::DeletePopulationResponse*) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id = ParsePopulationName(request->name(), "name");
   if (!id.ok()) return ToGrpc(id.status());
   absl::Status deleted = store_->DeletePopulation(*id);
@@ -242,9 +257,10 @@ grpc::Status EvoService::DeletePopulation(
   return grpc::Status::OK;
 }
 
-grpc::Status EvoService::GetServerStatus(grpc::ServerContext*,
+grpc::Status EvoService::GetServerStatus(grpc::ServerContext* context,
                                          const v1::GetServerStatusRequest*,
                                          v1::ServerStatus* response) {
+  EVO_REQUIRE_AUTH(context);
   const EngineStats stats = engine_->Stats();
   response->set_workers(stats.workers);
   response->set_busy_workers(stats.busy_workers);

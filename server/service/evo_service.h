@@ -3,6 +3,10 @@
 // status whose message names the offending field; a failed request changes
 // nothing.
 //
+// Every RPC first authenticates its caller (auth.h): UNAUTHENTICATED without a
+// valid API token, unless ServiceOptions::require_auth is off (evod
+// --insecure-no-auth).
+//
 // Thread-safe; the store and engine are borrowed and must outlive the service.
 #ifndef EVO_SERVER_SERVICE_EVO_SERVICE_H_
 #define EVO_SERVER_SERVICE_EVO_SERVICE_H_
@@ -12,6 +16,7 @@
 
 #include "absl/time/time.h"
 #include "evo/v1/evo.grpc.pb.h"
+#include "server/service/auth.h"
 #include "server/service/engine.h"
 #include "server/storage/store.h"
 
@@ -20,7 +25,22 @@ namespace evo::service {
 struct ServiceOptions {
   std::string version = "evod 0.1";
   int max_population_size = 100000;
+  // false: no token checks, every caller is anonymous (local single-user use).
+  bool require_auth = true;
 };
+
+// The first line of every RPC handler: authenticates the call (its
+// ServerContext*) or returns the UNAUTHENTICATED status. EVO_AUTHENTICATE also
+// names the Caller.
+#define EVO_AUTHENTICATE(caller, context)                              \
+  const absl::StatusOr<Caller> caller##_or = Authenticate(*(context)); \
+  if (!caller##_or.ok()) return ToGrpc(caller##_or.status());          \
+  const Caller& caller = *caller##_or
+#define EVO_REQUIRE_AUTH(context)                                    \
+  do {                                                               \
+    const absl::Status evo_auth = Authenticate(*(context)).status(); \
+    if (!evo_auth.ok()) return ToGrpc(evo_auth);                     \
+  } while (false)
 
 class EvoService final : public v1::Evo::Service {
  public:
@@ -81,6 +101,9 @@ class EvoService final : public v1::Evo::Service {
                                v1::ServerStatus* response) override;
 
  private:
+  absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context) {
+    return service::Authenticate(context, store_, options_.require_auth);
+  }
   absl::Status FillPopulation(const storage::PopulationRecord& record,
                               v1::Population* proto);
   absl::StatusOr<v1::EvolutionProgress> Progress(int64_t population_id);

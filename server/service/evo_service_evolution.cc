@@ -88,6 +88,7 @@ grpc::Status EvoService::StreamProgress(
 grpc::Status EvoService::Evolve(
     grpc::ServerContext* context, const v1::EvolveRequest* request,
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
@@ -113,6 +114,7 @@ grpc::Status EvoService::Evolve(
 grpc::Status EvoService::WatchEvolution(
     grpc::ServerContext* context, const v1::WatchEvolutionRequest* request,
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
@@ -122,8 +124,9 @@ grpc::Status EvoService::WatchEvolution(
 }
 
 grpc::Status EvoService::CancelEvolution(
-    grpc::ServerContext*, const v1::CancelEvolutionRequest* request,
+    grpc::ServerContext* context, const v1::CancelEvolutionRequest* request,
     v1::Population* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());

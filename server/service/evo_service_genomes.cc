@@ -64,9 +64,10 @@ std::string GenomeQueryKey(const v1::ListGenomesRequest& r) {
 
 }  // namespace
 
-grpc::Status EvoService::SubmitGenomes(grpc::ServerContext*,
+grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
                                        const v1::SubmitGenomesRequest* request,
                                        v1::SubmitGenomesResponse* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
@@ -98,9 +99,10 @@ grpc::Status EvoService::SubmitGenomes(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
-grpc::Status EvoService::GetGenome(grpc::ServerContext*,
+grpc::Status EvoService::GetGenome(grpc::ServerContext* context,
                                    const v1::GetGenomeRequest* request,
                                    v1::Genome* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id = ParseGenomeName(request->name(), "name");
   if (!id.ok()) return ToGrpc(id.status());
   absl::StatusOr<storage::GenomeRecord> genome = store_->GetGenome(*id);
@@ -112,9 +114,10 @@ grpc::Status EvoService::GetGenome(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
-grpc::Status EvoService::ListGenomes(grpc::ServerContext*,
+grpc::Status EvoService::ListGenomes(grpc::ServerContext* context,
                                      const v1::ListGenomesRequest* request,
                                      v1::ListGenomesResponse* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
@@ -178,9 +181,10 @@ grpc::Status EvoService::ListGenomes(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
-grpc::Status EvoService::GetLineage(grpc::ServerContext*,
+grpc::Status EvoService::GetLineage(grpc::ServerContext* context,
                                     const v1::GetLineageRequest* request,
                                     v1::GetLineageResponse* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
   if (!id.ok()) return ToGrpc(id.status());
   const int depth =
@@ -233,9 +237,10 @@ absl::Status EvoService::StoreChildren(
 }
 
 // Child i: stream seeded seed + i; genes = parent's, mutated.
-grpc::Status EvoService::Mutate(grpc::ServerContext*,
+grpc::Status EvoService::Mutate(grpc::ServerContext* context,
                                 const v1::MutateRequest* request,
                                 v1::MutateResponse* response) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id = ParseGenomeName(request->parent(), "parent");
   if (!id.ok()) return ToGrpc(id.status());
   absl::StatusOr<int> count = ChildCount(request->count());
@@ -270,9 +275,10 @@ grpc::Status EvoService::Mutate(grpc::ServerContext*,
 
 // Child i: stream seeded seed + i; genes = crossover of the parents, then
 // mutated.
-grpc::Status EvoService::Crossover(grpc::ServerContext*,
+grpc::Status EvoService::Crossover(grpc::ServerContext* context,
                                    const v1::CrossoverRequest* request,
                                    v1::CrossoverResponse* response) {
+  EVO_REQUIRE_AUTH(context);
   if (request->parents_size() != 2) {
     return ToGrpc(absl::InvalidArgumentError(
         absl::StrCat("parents has ", request->parents_size(),
@@ -330,6 +336,7 @@ grpc::Status EvoService::Crossover(grpc::ServerContext*,
 grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
                                   const v1::GetTraceRequest* request,
                                   grpc::ServerWriter<v1::TraceChunk>* writer) {
+  EVO_REQUIRE_AUTH(context);
   absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
   if (!id.ok()) return ToGrpc(id.status());
   const int per_chunk = request->frames_per_chunk() == 0

@@ -159,8 +159,8 @@ int Main(int argc, char** argv) {
     if (flag == "--genomes") (void)absl::SimpleAtoi(argv[i + 1], &genomes);
   }
   const std::string dir = testing::MakeTempDir();
-  absl::StatusOr<testing::EvodProcess> server =
-      testing::EvodProcess::Start(dir + "/bench.db", workers);
+  absl::StatusOr<testing::EvodProcess> server = testing::EvodProcess::Start(
+      dir + "/bench.db", workers, {}, testing::Auth::kInsecureNoAuth);
   if (!server.ok()) Die("starting evod", server.status());
   client::ChannelOptions options;
   options.connect_timeout = absl::Seconds(10);

@@ -82,13 +82,15 @@ std::string EvodPath() { return EVOD_PATH; }
 
 absl::StatusOr<EvodProcess> EvodProcess::Start(const std::string& db_path,
                                                int workers,
-                                               std::vector<std::string> extra) {
+                                               std::vector<std::string> extra,
+                                               Auth auth) {
   int out[2];
   if (pipe(out) != 0) return absl::InternalError("pipe failed");
   std::vector<std::string> args = {
       EvodPath(),           "--db",        db_path,
       "--listen",           "127.0.0.1:0", "--workers",
       absl::StrCat(workers)};
+  if (auth == Auth::kInsecureNoAuth) args.push_back("--insecure-no-auth");
   args.insert(args.end(), extra.begin(), extra.end());
   const pid_t pid = fork();
   if (pid < 0) return absl::InternalError("fork failed");

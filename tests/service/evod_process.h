@@ -17,13 +17,21 @@ namespace evo::testing {
 // per run); unique per call.
 std::string MakeTempDir();
 
+// Whether evod checks API tokens.
+enum class Auth {
+  kInsecureNoAuth,  // --insecure-no-auth: no tokens (the tests' default)
+  kRequired,        // every call needs a token (evod's own default)
+};
+
 class EvodProcess {
  public:
   // Starts `evod --db db_path --listen 127.0.0.1:0 --workers workers` (plus
-  // `extra` flags) and waits for its "evod listening on HOST:PORT" line.
+  // --insecure-no-auth for Auth::kInsecureNoAuth, plus `extra` flags) and
+  // waits for its "evod listening on HOST:PORT" line.
   static absl::StatusOr<EvodProcess> Start(const std::string& db_path,
                                            int workers,
-                                           std::vector<std::string> extra = {});
+                                           std::vector<std::string> extra = {},
+                                           Auth auth = Auth::kInsecureNoAuth);
   EvodProcess(EvodProcess&& other) noexcept;
   EvodProcess& operator=(EvodProcess&& other) noexcept;
   ~EvodProcess();  // Stop()s if still running.

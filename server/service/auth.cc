@@ -1,0 +1,83 @@
+#include "server/service/auth.h"
+
+#include <openssl/sha.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/escaping.h"
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+
+namespace evo::service {
+namespace {
+
+constexpr absl::string_view kTokenPrefix = "evo_";
+constexpr size_t kTokenBytes = 32;
+
+// The token of "Bearer TOKEN" (the scheme's case ignored), or "" when the
+// value is not of that form.
+absl::string_view BearerToken(absl::string_view value) {
+  constexpr absl::string_view kScheme = "bearer ";
+  if (value.size() <= kScheme.size() ||
+      !absl::EqualsIgnoreCase(value.substr(0, kScheme.size()), kScheme)) {
+    return "";
+  }
+  absl::string_view token =
+      absl::StripAsciiWhitespace(value.substr(kScheme.size()));
+  for (const char c : token) {
+    if (c <= ' ' || c > '~') return "";
+  }
+  return token;
+}
+
+}  // namespace
+
+absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
+                                    storage::Store* store, bool required) {
+  if (!required) return Caller{};
+  const auto& metadata = context.client_metadata();
+  const auto found = metadata.find("authorization");
+  if (found == metadata.end()) {
+    return absl::UnauthenticatedError(
+        "this server requires an API token: send the metadata "
+        "\"authorization: Bearer TOKEN\" (evo --token or $EVO_TOKEN; "
+        "`evod user add NAME` makes one)");
+  }
+  const absl::string_view token = BearerToken(
+      absl::string_view(found->second.data(), found->second.size()));
+  if (token.empty()) {
+    return absl::UnauthenticatedError(
+        "malformed authorization metadata: expected \"Bearer TOKEN\"");
+  }
+  absl::StatusOr<storage::UserRecord> user =
+      store->FindUserByTokenHash(TokenSha256(token));
+  if (absl::IsNotFound(user.status())) {
+    return absl::UnauthenticatedError("the API token is unknown or revoked");
+  }
+  if (!user.ok()) return user.status();
+  return Caller{user->name};
+}
+
+std::string TokenSha256(absl::string_view token) {
+  unsigned char digest[SHA256_DIGEST_LENGTH];
+  SHA256(reinterpret_cast<const unsigned char*>(token.data()), token.size(),
+         digest);
+  return absl::BytesToHexString(
+      absl::string_view(reinterpret_cast<const char*>(digest), sizeof(digest)));
+}
+
+absl::StatusOr<std::string> NewToken() {
+  std::unique_ptr<FILE, int (*)(FILE*)> random(std::fopen("/dev/urandom", "rb"),
+                                               &std::fclose);
+  char bytes[kTokenBytes];
+  if (random == nullptr ||
+      std::fread(bytes, 1, sizeof(bytes), random.get()) != sizeof(bytes)) {
+    return absl::InternalError("cannot read 32 bytes from /dev/urandom");
+  }
+  return absl::StrCat(kTokenPrefix, absl::WebSafeBase64Escape(absl::string_view(
+                                        bytes, sizeof(bytes))));
+}
+
+}  // namespace evo::service

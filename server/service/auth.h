@@ -1,0 +1,41 @@
+// Authentication of evo.v1 calls: API tokens sent as the metadata
+// "authorization: Bearer TOKEN", checked against the store's users on every
+// call (no cache, so a revoked token stops working at its very next call).
+// The store keeps only SHA-256(token) in hex; the token is shown once, by
+// `evod user add`.
+#ifndef EVO_SERVER_SERVICE_AUTH_H_
+#define EVO_SERVER_SERVICE_AUTH_H_
+
+#include <grpcpp/server_context.h>
+
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "server/storage/store.h"
+
+namespace evo::service {
+
+// Who makes a call.
+struct Caller {
+  std::string user;  // the user's name; "" when authentication is off
+};
+
+// The caller of `context`: the user whose token the call carries. Without
+// `required` (evod --insecure-no-auth) every call is the anonymous Caller{""}
+// and metadata is ignored. UNAUTHENTICATED when the metadata is missing or
+// malformed, or the token is unknown or revoked; a store failure is returned
+// as it is.
+absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
+                                    storage::Store* store, bool required);
+
+// SHA-256 of `token` as 64 lowercase hex digits (OpenSSL's libcrypto).
+std::string TokenSha256(absl::string_view token);
+
+// A new API token: "evo_" and the unpadded base64url of 32 bytes from
+// /dev/urandom. INTERNAL when /dev/urandom cannot be read.
+absl::StatusOr<std::string> NewToken();
+
+}  // namespace evo::service
+
+#endif  // EVO_SERVER_SERVICE_AUTH_H_
