@@ -4,10 +4,13 @@
 // self-signed certificate made here.
 #include <grpcpp/grpcpp.h>
 
+#include <atomic>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "gmock/gmock.h"
 #include "protos/health.grpc.pb.h"
@@ -158,6 +161,30 @@ TEST_F(EvodAuthTest, AUserAddedWhileServingCanCallUntilRevoked) {
   EXPECT_NE(again, token);
   EXPECT_TRUE(ConnectWithToken(again)->ListPopulations({}).ok());
   ExpectUnauthenticated(alice->ListPopulations({}).status());
+}
+
+// Users added while the server is busy writing (an evolution run): the second
+// writer waits its turn, and both sides finish.
+TEST_F(EvodAuthTest, UsersAreAddedWhileARunWrites) {
+  StartSecure();
+  std::unique_ptr<client::EvoClient> alice = ConnectWithToken(AddUser("alice"));
+  const v1::Population p = CreatePopulation(alice.get(), "walker2d", 100, 2);
+  v1::EvolutionProgress last;
+  std::atomic<bool> done{false};
+  std::thread run([&] {
+    last = Evolve(alice.get(), p.name(), 8);
+    done = true;
+  });
+  std::vector<std::string> tokens;
+  while (!done || tokens.size() < 3) {
+    tokens.push_back(AddUser(absl::StrCat("u", tokens.size())));
+  }
+  run.join();
+  EXPECT_EQ(last.generation(), 8);
+  EXPECT_GT(tokens.size(), 3u);  // some were added during the run
+  for (const std::string& token : tokens) {
+    EXPECT_TRUE(ConnectWithToken(token)->ListPopulations({}).ok());
+  }
 }
 
 // Without a server the admin command opens (and creates) the database itself.
