@@ -1,13 +1,20 @@
 // Users (API token hashes) in the SQLite store, and the admin entry points
 // that write them with or without a store holding the database.
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <string>
 
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/storage/sqlite_store.h"
 #include "tests/storage/test_util.h"
 
 namespace evo::storage::testing {
 namespace {
+
+using ::testing::HasSubstr;
 
 // A distinct valid hash per seed character.
 std::string Hash(char c) { return std::string(64, c); }
@@ -127,6 +134,26 @@ TEST(UsersAdminTest, AdminOpensTheStoreWhenNoneHoldsIt) {
   ASSERT_TRUE(store.ok()) << store.status();
   EXPECT_EQ((*store)->FindUserByTokenHash(Hash('a'))->name, "alice");
   EXPECT_FALSE((*store)->FindUserByTokenHash(Hash('b')).ok());
+}
+
+// A server that has not migrated its database to users yet holds the lock: the
+// admin functions refuse rather than migrate under it.
+TEST(UsersAdminTest, AdminRefusesAnOldSchemaHeldByAServer) {
+  const std::string path = FreshDatabasePath();
+  ASSERT_TRUE(OpenSqliteStore(path).ok());  // created, then closed
+  {
+    RawDb raw(path);
+    raw.Exec("DELETE FROM schema_migrations WHERE version >= 2");
+  }
+  const int fd = open((path + "-lock").c_str(), O_RDWR | O_CREAT, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);  // as a running server would
+  const absl::Status added = AdminAddUser(path, "alice", Hash('a')).status();
+  EXPECT_EQ(added.code(), absl::StatusCode::kFailedPrecondition) << added;
+  EXPECT_THAT(std::string(added.message()), HasSubstr("schema version 1"));
+  EXPECT_EQ(AdminRevokeUser(path, "alice").code(),
+            absl::StatusCode::kFailedPrecondition);
+  close(fd);
 }
 
 }  // namespace

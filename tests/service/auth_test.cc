@@ -1,0 +1,34 @@
+// The token helpers of server/service/auth.h.
+#include "server/service/auth.h"
+
+#include <string>
+
+#include "gtest/gtest.h"
+
+namespace evo::service {
+namespace {
+
+TEST(TokenSha256Test, IsTheStandardDigestInLowercaseHex) {
+  EXPECT_EQ(TokenSha256("abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(TokenSha256(""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+}
+
+TEST(NewTokenTest, IsPrefixedBase64UrlOf32RandomBytes) {
+  absl::StatusOr<std::string> a = NewToken();
+  absl::StatusOr<std::string> b = NewToken();
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_NE(*a, *b);
+  ASSERT_EQ(a->size(), 4u + 43u);  // "evo_" + ceil(32 * 4 / 3) unpadded
+  EXPECT_EQ(a->substr(0, 4), "evo_");
+  for (const char c : a->substr(4)) {
+    EXPECT_TRUE((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') ||
+                (c >= '0' && c <= '9') || c == '-' || c == '_')
+        << c;
+  }
+}
+
+}  // namespace
+}  // namespace evo::service
