@@ -114,6 +114,45 @@ grpc::Status EvoService::GetGenome(grpc::ServerContext* context,
   return grpc::Status::OK;
 }
 
+namespace {
+
+// The store query of a ListGenomes request (page size and token excluded).
+absl::StatusOr<storage::GenomeQuery> GenomeQueryFrom(
+    const v1::ListGenomesRequest& request, int64_t population_id) {
+  storage::GenomeQuery query;
+  query.population_id = population_id;
+  if (request.has_generation()) query.generation = request.generation();
+  if (request.state() != v1::EVALUATION_STATE_UNSPECIFIED) {
+    absl::StatusOr<storage::GenomeState> state =
+        StateFromProto(request.state());
+    if (!state.ok()) return state.status();
+    query.state = *state;
+  }
+  switch (request.order()) {
+    case v1::GENOME_ORDER_UNSPECIFIED:
+    case v1::BY_ID:
+      query.order = storage::GenomeOrder::kById;
+      break;
+    case v1::BY_FITNESS:
+      query.order = storage::GenomeOrder::kByFitnessDesc;
+      break;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          "order ", static_cast<int>(request.order()), " is not known"));
+  }
+  if (!request.after().empty()) {
+    if (query.order != storage::GenomeOrder::kById) {
+      return absl::InvalidArgumentError("after needs order BY_ID");
+    }
+    absl::StatusOr<int64_t> after = ParseGenomeName(request.after(), "after");
+    if (!after.ok()) return after.status();
+    query.after_id = *after;
+  }
+  return query;
+}
+
+}  // namespace
+
 grpc::Status EvoService::ListGenomes(grpc::ServerContext* context,
                                      const v1::ListGenomesRequest* request,
                                      v1::ListGenomesResponse* response) {
@@ -123,51 +162,24 @@ grpc::Status EvoService::ListGenomes(grpc::ServerContext* context,
   if (!id.ok()) return ToGrpc(id.status());
   absl::StatusOr<int> page_size = PageSize(request->page_size());
   if (!page_size.ok()) return ToGrpc(page_size.status());
-  storage::GenomeQuery query;
-  query.population_id = *id;
-  if (request->has_generation()) query.generation = request->generation();
-  if (request->state() != v1::EVALUATION_STATE_UNSPECIFIED) {
-    absl::StatusOr<storage::GenomeState> state =
-        StateFromProto(request->state());
-    if (!state.ok()) return ToGrpc(state.status());
-    query.state = *state;
-  }
-  switch (request->order()) {
-    case v1::GENOME_ORDER_UNSPECIFIED:
-    case v1::BY_ID:
-      query.order = storage::GenomeOrder::kById;
-      break;
-    case v1::BY_FITNESS:
-      query.order = storage::GenomeOrder::kByFitnessDesc;
-      break;
-    default:
-      return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
-          "order ", static_cast<int>(request->order()), " is not known")));
-  }
-  if (!request->after().empty()) {
-    if (query.order != storage::GenomeOrder::kById) {
-      return ToGrpc(absl::InvalidArgumentError("after needs order BY_ID"));
-    }
-    absl::StatusOr<int64_t> after = ParseGenomeName(request->after(), "after");
-    if (!after.ok()) return ToGrpc(after.status());
-    query.after_id = *after;
-  }
+  absl::StatusOr<storage::GenomeQuery> query = GenomeQueryFrom(*request, *id);
+  if (!query.ok()) return ToGrpc(query.status());
   const std::string key = GenomeQueryKey(*request);
   if (!request->page_token().empty()) {
     absl::StatusOr<PagePosition> position =
         DecodePageToken(request->page_token(), key);
     if (!position.ok()) return ToGrpc(position.status());
-    query.after_id = position->last_id;
-    if (query.order == storage::GenomeOrder::kByFitnessDesc) {
-      query.after_fitness = position->last_fitness;
+    query->after_id = position->last_id;
+    if (query->order == storage::GenomeOrder::kByFitnessDesc) {
+      query->after_fitness = position->last_fitness;
     }
   }
   absl::StatusOr<storage::PopulationRecord> population =
       store_->GetPopulation(*id);
   if (!population.ok()) return ToGrpc(population.status());
-  query.limit = *page_size + 1;
+  query->limit = *page_size + 1;
   absl::StatusOr<std::vector<storage::GenomeRecord>> page =
-      store_->ListGenomes(query);
+      store_->ListGenomes(*query);
   if (!page.ok()) return ToGrpc(page.status());
   const bool more = page->size() > static_cast<size_t>(*page_size);
   if (more) page->pop_back();
@@ -332,6 +344,47 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
                               response->mutable_children()));
 }
 
+namespace {
+
+// Streams a replayed evaluation's trace: a header, then chunks of `per_chunk`
+// frames.
+grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
+                         int per_chunk, grpc::ServerContext* context,
+                         grpc::ServerWriter<v1::TraceChunk>* writer) {
+  const sim::MotionTrace& t = *e.trace;
+  v1::TraceChunk head;
+  v1::TraceHeader* header = head.mutable_header();
+  header->set_genome(genome);
+  header->set_dims(t.dims);
+  header->set_node_count(t.node_count);
+  for (const auto& [from, to] : t.limbs) {
+    v1::Limb* limb = header->add_limbs();
+    limb->set_from_node(from);
+    limb->set_to_node(to);
+  }
+  header->set_frame_rate(t.frame_rate);
+  header->set_frame_count(t.frame_count());
+  MetricsToProto(e, header->mutable_metrics());
+  if (!writer->Write(head)) return grpc::Status::CANCELLED;
+  const size_t per_frame = static_cast<size_t>((t.node_count + 1) * t.dims);
+  for (int first = 0; first < t.frame_count(); first += per_chunk) {
+    if (context->IsCancelled()) return grpc::Status::CANCELLED;
+    const int last = std::min(t.frame_count(), first + per_chunk);
+    v1::TraceChunk chunk;
+    v1::TraceFrames* frames = chunk.mutable_frames();
+    frames->set_first_frame(first);
+    frames->mutable_times()->Add(t.times.begin() + first,
+                                 t.times.begin() + last);
+    frames->mutable_positions()->Add(
+        t.positions.begin() + static_cast<std::ptrdiff_t>(first * per_frame),
+        t.positions.begin() + static_cast<std::ptrdiff_t>(last * per_frame));
+    if (!writer->Write(chunk)) return grpc::Status::CANCELLED;
+  }
+  return grpc::Status::OK;
+}
+
+}  // namespace
+
 // Replays the genome with a trace and streams it: a header, then frame chunks.
 grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
                                   const v1::GetTraceRequest* request,
@@ -366,36 +419,7 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
         " differs from its stored evaluation (hash ", e->trace_hash, " vs ",
         genome->trace_hash, "): this build simulates differently")));
   }
-  const sim::MotionTrace& t = *e->trace;
-  v1::TraceChunk head;
-  v1::TraceHeader* header = head.mutable_header();
-  header->set_genome(GenomeName(*id));
-  header->set_dims(t.dims);
-  header->set_node_count(t.node_count);
-  for (const auto& [from, to] : t.limbs) {
-    v1::Limb* limb = header->add_limbs();
-    limb->set_from_node(from);
-    limb->set_to_node(to);
-  }
-  header->set_frame_rate(t.frame_rate);
-  header->set_frame_count(t.frame_count());
-  MetricsToProto(*e, header->mutable_metrics());
-  if (!writer->Write(head)) return grpc::Status::CANCELLED;
-  const size_t per_frame = static_cast<size_t>((t.node_count + 1) * t.dims);
-  for (int first = 0; first < t.frame_count(); first += per_chunk) {
-    if (context->IsCancelled()) return grpc::Status::CANCELLED;
-    const int last = std::min(t.frame_count(), first + per_chunk);
-    v1::TraceChunk chunk;
-    v1::TraceFrames* frames = chunk.mutable_frames();
-    frames->set_first_frame(first);
-    frames->mutable_times()->Add(t.times.begin() + first,
-                                 t.times.begin() + last);
-    frames->mutable_positions()->Add(
-        t.positions.begin() + static_cast<std::ptrdiff_t>(first * per_frame),
-        t.positions.begin() + static_cast<std::ptrdiff_t>(last * per_frame));
-    if (!writer->Write(chunk)) return grpc::Status::CANCELLED;
-  }
-  return grpc::Status::OK;
+  return StreamTrace(GenomeName(*id), *e, per_chunk, context, writer);
 }
 
 }  // namespace evo::service
