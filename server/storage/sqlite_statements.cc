@@ -23,8 +23,9 @@ constexpr char kPopulationFields[] =
     "impulse_iterations, muscle_strength, "
     "mutation_rate, mutation_sigma, crossover, reproduction, selection, "
     "tournament_size, elitism, vote_weight, picks_only, "
-    "fitness_metric, generation, target_generation, create_time_ms, owner";
-constexpr int kPopulationFieldCount = 29;
+    "fitness_metric, generation, target_generation, create_time_ms, owner, "
+    "visibility";
+constexpr int kPopulationFieldCount = 30;
 
 std::string SelectPopulations(absl::string_view where) {
   return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
@@ -66,6 +67,7 @@ PopulationRecord ReadPopulation(const Statement& s) {
   p.target_generation = s.Int(c++);
   p.create_time_ms = s.Int(c++);
   p.owner = s.Text(c++);
+  p.visibility = static_cast<Visibility>(s.Int(c++));
   return p;
 }
 
@@ -102,6 +104,7 @@ void BindPopulation(const PopulationRecord& p, Statement* s) {
   s->BindInt(c++, p.target_generation);
   s->BindInt(c++, p.create_time_ms);
   s->BindText(c++, p.owner);
+  s->BindInt(c++, static_cast<int>(p.visibility));
 }
 
 std::string InsertPopulationSql() {
@@ -245,14 +248,17 @@ absl::StatusOr<PopulationRecord> LoadPopulation(Connection& db, int64_t id) {
   return ReadPopulation(s);
 }
 
-absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(Connection& db,
-                                                              int64_t after_id,
-                                                              int limit) {
+absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
+    Connection& db, int64_t after_id, int limit, const std::string& viewer) {
   EVO_STORAGE_ASSIGN_OR_RETURN(
       Statement s,
-      db.Prepare(SelectPopulations("WHERE id > ?1 ORDER BY id LIMIT ?2")));
+      db.Prepare(SelectPopulations(absl::StrCat(
+          "WHERE id > ?1 AND (?3 = '' OR owner = ?3 OR owner = '' OR "
+          "visibility = ",
+          static_cast<int>(Visibility::kPublic), ") ORDER BY id LIMIT ?2"))));
   s.BindInt(1, after_id);
   s.BindInt(2, limit);
+  s.BindText(3, viewer);
   std::vector<PopulationRecord> populations;
   while (true) {
     EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());

@@ -28,9 +28,9 @@ absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
 // Populations.
 absl::Status PopulationNotFound(int64_t id);  // "population 7 does not exist"
 absl::StatusOr<PopulationRecord> LoadPopulation(Connection& db, int64_t id);
-absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(Connection& db,
-                                                              int64_t after_id,
-                                                              int limit);
+// Store::ListPopulations (viewer "": every population).
+absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
+    Connection& db, int64_t after_id, int limit, const std::string& viewer);
 // Inserts every field but id (returned); create_time_ms is taken from `record`.
 absl::StatusOr<int64_t> InsertPopulation(Connection& db,
                                          const PopulationRecord& record);

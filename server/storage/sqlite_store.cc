@@ -155,6 +155,12 @@ absl::Status CheckPopulation(const PopulationRecord& p) {
   for (const auto& [value, name] : doubles) {
     EVO_STORAGE_RETURN_IF_ERROR(NotNaN(value, name));
   }
+  if (p.visibility != Visibility::kPrivate &&
+      p.visibility != Visibility::kPublic) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("visibility ", static_cast<int>(p.visibility),
+                     " is neither private (1) nor public (2)"));
+  }
   return absl::OkStatus();
 }
 
@@ -303,8 +309,9 @@ class SqliteStoreImpl final : public Store {
       const PopulationRecord& population,
       const std::vector<NewGenome>& generation0) override;
   absl::StatusOr<PopulationRecord> GetPopulation(int64_t id) override;
+  using Store::ListPopulations;
   absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
-      int64_t after_id, int limit) override;
+      int64_t after_id, int limit, const std::string& viewer) override;
   absl::Status DeletePopulation(int64_t id) override;
   absl::StatusOr<PopulationRecord> AddTargetGenerations(
       int64_t id, int64_t generations) override;
@@ -396,10 +403,10 @@ absl::StatusOr<PopulationRecord> SqliteStoreImpl::GetPopulation(int64_t id) {
 }
 
 absl::StatusOr<std::vector<PopulationRecord>> SqliteStoreImpl::ListPopulations(
-    int64_t after_id, int limit) {
+    int64_t after_id, int limit, const std::string& viewer) {
   EVO_STORAGE_RETURN_IF_ERROR(CheckLimit(limit));
   return Read<std::vector<PopulationRecord>>([&](Connection& db) {
-    return internal::LoadPopulations(db, after_id, limit);
+    return internal::LoadPopulations(db, after_id, limit, viewer);
   });
 }
 

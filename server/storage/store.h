@@ -29,6 +29,9 @@ namespace evo::storage {
 // Which evaluation metric is a population's fitness.
 enum class FitnessMetric { kDisplacement = 0, kDistance = 1, kHeadHeight = 2 };
 
+// Who may see a population (server/service/access.h has the rules).
+enum class Visibility { kPrivate = 1, kPublic = 2 };
+
 enum class GenomeState { kPending = 0, kRunning = 1, kDone = 2, kFailed = 3 };
 
 struct PopulationRecord {
@@ -44,6 +47,7 @@ struct PopulationRecord {
   int64_t target_generation = 0;  // Evolve's goal; == generation when idle
   int64_t create_time_ms = 0;     // Unix ms, assigned by the store
   std::string owner;  // the user who created it; "" without authentication
+  Visibility visibility = Visibility::kPrivate;
 };
 
 // An account: a name and the SHA-256 of its API token (never the token).
@@ -142,9 +146,16 @@ class Store {
       const PopulationRecord& population,
       const std::vector<NewGenome>& generation0) = 0;
   virtual absl::StatusOr<PopulationRecord> GetPopulation(int64_t id) = 0;
-  // Populations with id > after_id, by id, at most `limit` ([1, 10000]).
+  // Populations with id > after_id, by id, at most `limit` ([1, 10000]), that
+  // `viewer` may see: with viewer "" all of them, otherwise those it owns, the
+  // public ones and those with owner "".
   virtual absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
-      int64_t after_id, int limit) = 0;
+      int64_t after_id, int limit, const std::string& viewer) = 0;
+  // Every population (viewer ""): for the engine and the server's statistics.
+  absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(int64_t after_id,
+                                                                int limit) {
+    return ListPopulations(after_id, limit, "");
+  }
   // Deletes the population and all its genomes.
   virtual absl::Status DeletePopulation(int64_t id) = 0;
 

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <string>
+#include <vector>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -105,6 +106,61 @@ TEST_F(UsersTest, PopulationOwnerIsStored) {
       store_->CreatePopulation(SamplePopulation(), {});
   ASSERT_TRUE(anonymous.ok());
   EXPECT_EQ(store_->GetPopulation(anonymous->id)->owner, "");
+}
+
+TEST_F(UsersTest, PopulationVisibilityIsStoredAndDefaultsToPrivate) {
+  PopulationRecord p = SamplePopulation();
+  EXPECT_EQ(p.visibility, Visibility::kPrivate);
+  p.visibility = Visibility::kPublic;
+  absl::StatusOr<PopulationRecord> created = store_->CreatePopulation(p, {});
+  ASSERT_TRUE(created.ok()) << created.status();
+  EXPECT_EQ(store_->GetPopulation(created->id)->visibility,
+            Visibility::kPublic);
+  p.visibility = static_cast<Visibility>(3);
+  const absl::Status bad = store_->CreatePopulation(p, {}).status();
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument) << bad;
+  EXPECT_THAT(bad.message(), HasSubstr("visibility 3"));
+}
+
+// A viewer sees its own populations, public ones and those without an owner,
+// page by page; viewer "" sees every one.
+TEST_F(UsersTest, ListPopulationsShowsAViewerWhatItMaySee) {
+  struct Made {
+    std::string owner;
+    Visibility visibility;
+    bool bob_sees;
+  };
+  const Made made[] = {{"alice", Visibility::kPrivate, false},
+                       {"bob", Visibility::kPrivate, true},
+                       {"alice", Visibility::kPublic, true},
+                       {"", Visibility::kPrivate, true},
+                       {"alice", Visibility::kPrivate, false},
+                       {"carol", Visibility::kPublic, true}};
+  std::vector<int64_t> all;
+  std::vector<int64_t> bobs;
+  for (const Made& m : made) {
+    PopulationRecord p = SamplePopulation();
+    p.owner = m.owner;
+    p.visibility = m.visibility;
+    absl::StatusOr<PopulationRecord> created = store_->CreatePopulation(p, {});
+    ASSERT_TRUE(created.ok()) << created.status();
+    all.push_back(created->id);
+    if (m.bob_sees) bobs.push_back(created->id);
+  }
+  auto listed = [&](const std::string& viewer) {
+    std::vector<int64_t> ids;
+    for (int64_t after = 0;;) {
+      const std::vector<PopulationRecord> page =
+          store_->ListPopulations(after, 2, viewer).value();
+      if (page.empty()) return ids;
+      for (const PopulationRecord& p : page) ids.push_back(p.id);
+      after = page.back().id;
+    }
+  };
+  EXPECT_EQ(listed("bob"), bobs);
+  EXPECT_EQ(listed(""), all);
+  EXPECT_EQ(store_->ListPopulations(0, 100).value().size(), all.size());
+  EXPECT_EQ(listed("alice").size(), 5u);
 }
 
 // The store holds the lock file: the admin functions write beside it, and the
