@@ -23,6 +23,8 @@ constexpr std::pair<absl::string_view, int> kFitness[] = {
     {"displacement", v1::DISPLACEMENT},
     {"distance", v1::DISTANCE},
     {"head_height", v1::HEAD_HEIGHT}};
+constexpr std::pair<absl::string_view, int> kVisibility[] = {
+    {"private", v1::PRIVATE}, {"public", v1::PUBLIC}};
 constexpr std::pair<absl::string_view, int> kCrossover[] = {
     {"uniform", v1::UNIFORM}, {"one_point", v1::ONE_POINT}};
 constexpr std::pair<absl::string_view, int> kReproduction[] = {
@@ -70,6 +72,9 @@ int RunCreate(Context& ctx, Args& args) {
   }
   if (auto v = args.Double("duration")) {
     request.mutable_settings()->set_duration_s(*v);
+  }
+  if (auto v = args.Choice("visibility", kVisibility)) {
+    request.set_visibility(static_cast<v1::Visibility>(*v));
   }
   ReadBreeding(args, request.mutable_breeding());
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
@@ -216,8 +221,10 @@ std::vector<Command> PopulationCommands() {
        "[--fitness displacement|distance|head_height] [--mutation-rate R] "
        "[--mutation-sigma S] [--crossover uniform|one_point] "
        "[--reproduction sexual|asexual] [--selection tournament|proportional] "
-       "[--tournament-size N] [--elitism N] [--vote-weight W] [--duration S]",
-       "create a population and its random generation 0",
+       "[--tournament-size N] [--elitism N] [--vote-weight W] [--duration S] "
+       "[--visibility private|public]",
+       "create a population and its random generation 0 (private: only you "
+       "see it; public: everyone reads it, only you change it)",
        {{"species"},
         {"size"},
         {"seed"},
@@ -231,9 +238,10 @@ std::vector<Command> PopulationCommands() {
         {"tournament-size"},
         {"elitism"},
         {"vote-weight"},
-        {"duration"}},
+        {"duration"},
+        {"visibility"}},
        RunCreate},
-      {"population list", "", "list every population", {}, RunList},
+      {"population list", "", "list the populations you can see", {}, RunList},
       {"population show",
        "POP [--svg FILE [--frame-rate F]]",
        "show a population; --svg: the best 12 of its newest generation, "

@@ -173,6 +173,11 @@ std::string Best(const v1::Population& p) {
   return FormatFitness(p.latest().best_fitness());
 }
 
+// "private" or "public", as `population create --visibility` takes them.
+std::string VisibilityWord(v1::Visibility visibility) {
+  return visibility == v1::PUBLIC ? "public" : "private";
+}
+
 }  // namespace
 
 void PrintPopulation(const v1::Population& p) {
@@ -183,6 +188,8 @@ void PrintPopulation(const v1::Population& p) {
       .Add("size", absl::StrCat(p.size()))
       .Add("seed", absl::StrCat(p.seed()))
       .Add("fitness", v1::FitnessMetric_Name(p.fitness()))
+      .Add("owner", p.owner().empty() ? "-" : p.owner())
+      .Add("visibility", VisibilityWord(p.visibility()))
       .Add("generation", absl::StrCat(p.generation(), " (target ",
                                       p.target_generation(), ")"))
       .Add("state", v1::EvolutionState_Name(p.state()))
@@ -195,12 +202,14 @@ void PrintPopulation(const v1::Population& p) {
 
 void PrintPopulationTable(absl::Span<const v1::Population> populations) {
   Table table({"NAME", "SPECIES", "SIZE", "GEN", "TARGET", "STATE", "BEST",
-               "DISPLAY NAME"});
+               "OWNER", "VISIBILITY", "DISPLAY NAME"});
   for (const v1::Population& p : populations) {
-    table.AddRow(
-        {p.name(), p.species(), absl::StrCat(p.size()),
-         absl::StrCat(p.generation()), absl::StrCat(p.target_generation()),
-         v1::EvolutionState_Name(p.state()), Best(p), p.display_name()});
+    table.AddRow({p.name(), p.species(), absl::StrCat(p.size()),
+                  absl::StrCat(p.generation()),
+                  absl::StrCat(p.target_generation()),
+                  v1::EvolutionState_Name(p.state()), Best(p),
+                  p.owner().empty() ? "-" : p.owner(),
+                  VisibilityWord(p.visibility()), p.display_name()});
   }
   table.Print();
 }

@@ -1,5 +1,6 @@
 # The gRPC service layer: evo.v1 on top of storage, evolution and sim.
 add_library(evo_service STATIC
+  access.cc
   auth.cc
   convert.cc
   engine.cc

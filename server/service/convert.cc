@@ -152,6 +152,25 @@ v1::FitnessMetric FitnessToProto(storage::FitnessMetric metric) {
   }
 }
 
+absl::StatusOr<storage::Visibility> VisibilityFromProto(
+    v1::Visibility visibility) {
+  switch (visibility) {
+    case v1::VISIBILITY_UNSPECIFIED:
+    case v1::PRIVATE:
+      return storage::Visibility::kPrivate;
+    case v1::PUBLIC:
+      return storage::Visibility::kPublic;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("visibility ", static_cast<int>(visibility),
+                       " is not PRIVATE (1) or PUBLIC (2)"));
+  }
+}
+
+v1::Visibility VisibilityToProto(storage::Visibility visibility) {
+  return visibility == storage::Visibility::kPublic ? v1::PUBLIC : v1::PRIVATE;
+}
+
 double FitnessOf(const sim::Evaluation& e, storage::FitnessMetric metric) {
   switch (metric) {
     case storage::FitnessMetric::kDistance:
@@ -264,6 +283,8 @@ void PopulationToProto(const storage::PopulationRecord& r,
   p->set_state(state);
   SummaryToProto(latest, p->mutable_latest());
   *p->mutable_create_time() = TimestampFromMs(r.create_time_ms);
+  p->set_owner(r.owner);
+  p->set_visibility(VisibilityToProto(r.visibility));
 }
 
 void GenomeToProto(const storage::GenomeRecord& g,

@@ -34,6 +34,10 @@ void BreedingToProto(const evolution::BreedingSettings& settings,
 absl::StatusOr<storage::FitnessMetric> FitnessFromProto(
     v1::FitnessMetric metric);
 v1::FitnessMetric FitnessToProto(storage::FitnessMetric metric);
+// UNSPECIFIED means PRIVATE; an unknown value is INVALID_ARGUMENT.
+absl::StatusOr<storage::Visibility> VisibilityFromProto(
+    v1::Visibility visibility);
+v1::Visibility VisibilityToProto(storage::Visibility visibility);
 double FitnessOf(const sim::Evaluation& evaluation,
                  storage::FitnessMetric metric);
 

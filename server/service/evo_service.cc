@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "server/service/access.h"
 #include "server/service/convert.h"
 #include "server/service/names.h"
 #include "server/service/page_token.h"
@@ -190,7 +191,10 @@ grpc::Status EvoService::CreatePopulation(
       FitnessFromProto(request->fitness());
   if (!fitness.ok()) return ToGrpc(fitness.status());
   record.fitness = *fitness;
-
+  absl::StatusOr<storage::Visibility> visibility =
+      VisibilityFromProto(request->visibility());
+  if (!visibility.ok()) return ToGrpc(visibility.status());
+  record.visibility = *visibility;
   record.owner = caller.user;
   const std::vector<storage::NewGenome> generation0 =
       RandomMembers((*species)->gene_count, record.size, record.seed);
@@ -207,10 +211,11 @@ grpc::Status EvoService::CreatePopulation(
 grpc::Status EvoService::GetPopulation(grpc::ServerContext* context,
                                        const v1::GetPopulationRequest* request,
                                        v1::Population* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id = ParsePopulationName(request->name(), "name");
   if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::PopulationRecord> record = store_->GetPopulation(*id);
+  absl::StatusOr<storage::PopulationRecord> record =
+      ReadablePopulation(store_, caller, *id);
   if (!record.ok()) return ToGrpc(record.status());
   return ToGrpc(FillPopulation(*record, response));
 }
@@ -218,7 +223,7 @@ grpc::Status EvoService::GetPopulation(grpc::ServerContext* context,
 grpc::Status EvoService::ListPopulations(
     grpc::ServerContext* context, const v1::ListPopulationsRequest* request,
     v1::ListPopulationsResponse* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int> page_size = PageSize(request->page_size());
   if (!page_size.ok()) return ToGrpc(page_size.status());
   constexpr absl::string_view kQuery = "populations";
@@ -230,7 +235,7 @@ grpc::Status EvoService::ListPopulations(
     after = position->last_id;
   }
   absl::StatusOr<std::vector<storage::PopulationRecord>> page =
-      store_->ListPopulations(after, *page_size + 1);
+      store_->ListPopulations(after, *page_size + 1, caller.user);
   if (!page.ok()) return ToGrpc(page.status());
   const bool more = page->size() > static_cast<size_t>(*page_size);
   if (more) page->pop_back();
@@ -248,9 +253,12 @@ grpc::Status EvoService::ListPopulations(
 grpc::Status EvoService::DeletePopulation(
     grpc::ServerContext* context, const v1::DeletePopulationRequest* request,
     v1::DeletePopulationResponse*) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id = ParsePopulationName(request->name(), "name");
   if (!id.ok()) return ToGrpc(id.status());
+  absl::Status writable =
+      WritablePopulation(store_, caller, *id, "delete").status();
+  if (!writable.ok()) return ToGrpc(writable);
   absl::Status deleted = store_->DeletePopulation(*id);
   if (!deleted.ok()) return ToGrpc(deleted);
   engine_->Forget(*id);

@@ -5,7 +5,9 @@
 //
 // Every RPC first authenticates its caller (auth.h): UNAUTHENTICATED without a
 // valid API token, unless ServiceOptions::require_auth is off (evod
-// --insecure-no-auth).
+// --insecure-no-auth). Every RPC that touches a population or genome then
+// checks the caller against the population's owner and visibility (access.h):
+// a private one of another user is NOT_FOUND, a public one read-only.
 //
 // Thread-safe; the store and engine are borrowed and must outlive the service.
 #ifndef EVO_SERVER_SERVICE_EVO_SERVICE_H_

@@ -6,6 +6,7 @@
 // population's version (or once a second) and sends the latest state, so a slow
 // client skips states rather than slowing anyone down.
 #include "absl/strings/str_cat.h"
+#include "server/service/access.h"
 #include "server/service/convert.h"
 #include "server/service/evo_service.h"
 #include "server/service/names.h"
@@ -88,7 +89,7 @@ grpc::Status EvoService::StreamProgress(
 grpc::Status EvoService::Evolve(
     grpc::ServerContext* context, const v1::EvolveRequest* request,
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
@@ -97,6 +98,9 @@ grpc::Status EvoService::Evolve(
         absl::StrCat("generations is ", request->generations(),
                      "; it must be in [1, ", kMaxGenerations, "]")));
   }
+  absl::Status writable =
+      WritablePopulation(store_, caller, *id, "evolve").status();
+  if (!writable.ok()) return ToGrpc(writable);
   absl::StatusOr<storage::PopulationRecord> record =
       store_->AddTargetGenerations(*id, request->generations());
   if (!record.ok()) return ToGrpc(record.status());
@@ -114,11 +118,12 @@ grpc::Status EvoService::Evolve(
 grpc::Status EvoService::WatchEvolution(
     grpc::ServerContext* context, const v1::WatchEvolutionRequest* request,
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::PopulationRecord> record = store_->GetPopulation(*id);
+  absl::StatusOr<storage::PopulationRecord> record =
+      ReadablePopulation(store_, caller, *id);
   if (!record.ok()) return ToGrpc(record.status());
   return StreamProgress(context, *id, writer);
 }
@@ -126,10 +131,14 @@ grpc::Status EvoService::WatchEvolution(
 grpc::Status EvoService::CancelEvolution(
     grpc::ServerContext* context, const v1::CancelEvolutionRequest* request,
     v1::Population* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
+  absl::Status writable =
+      WritablePopulation(store_, caller, *id, "cancel the evolution of")
+          .status();
+  if (!writable.ok()) return ToGrpc(writable);
   absl::StatusOr<storage::PopulationRecord> record =
       store_->CancelEvolution(*id);
   if (!record.ok()) return ToGrpc(record.status());

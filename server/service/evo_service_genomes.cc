@@ -1,8 +1,11 @@
 // EvoService: genomes, their children and their traces.
 #include <algorithm>
+#include <map>
+#include <optional>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "server/service/access.h"
 #include "server/service/convert.h"
 #include "server/service/evo_service.h"
 #include "server/service/names.h"
@@ -67,7 +70,7 @@ std::string GenomeQueryKey(const v1::ListGenomesRequest& r) {
 grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
                                        const v1::SubmitGenomesRequest* request,
                                        v1::SubmitGenomesResponse* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
@@ -77,7 +80,7 @@ grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
                      " entries; send 1 to ", kMaxSubmitted)));
   }
   absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(*id);
+      WritablePopulation(store_, caller, *id, "submit genomes to");
   if (!population.ok()) return ToGrpc(population.status());
   const sim::Species& species = **sim::FindSpecies(population->species);
   std::vector<storage::NewGenome> genomes;
@@ -102,15 +105,12 @@ grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
 grpc::Status EvoService::GetGenome(grpc::ServerContext* context,
                                    const v1::GetGenomeRequest* request,
                                    v1::Genome* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id = ParseGenomeName(request->name(), "name");
   if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::GenomeRecord> genome = store_->GetGenome(*id);
+  auto genome = ReadableGenome(store_, caller, *id);
   if (!genome.ok()) return ToGrpc(genome.status());
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(genome->population_id);
-  if (!population.ok()) return ToGrpc(population.status());
-  GenomeToProto(*genome, *population, response);
+  GenomeToProto(genome->first, genome->second, response);
   return grpc::Status::OK;
 }
 
@@ -156,7 +156,7 @@ absl::StatusOr<storage::GenomeQuery> GenomeQueryFrom(
 grpc::Status EvoService::ListGenomes(grpc::ServerContext* context,
                                      const v1::ListGenomesRequest* request,
                                      v1::ListGenomesResponse* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id =
       ParsePopulationName(request->population(), "population");
   if (!id.ok()) return ToGrpc(id.status());
@@ -175,7 +175,7 @@ grpc::Status EvoService::ListGenomes(grpc::ServerContext* context,
     }
   }
   absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(*id);
+      ReadablePopulation(store_, caller, *id);
   if (!population.ok()) return ToGrpc(population.status());
   query->limit = *page_size + 1;
   absl::StatusOr<std::vector<storage::GenomeRecord>> page =
@@ -196,7 +196,7 @@ grpc::Status EvoService::ListGenomes(grpc::ServerContext* context,
 grpc::Status EvoService::GetLineage(grpc::ServerContext* context,
                                     const v1::GetLineageRequest* request,
                                     v1::GetLineageResponse* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
   if (!id.ok()) return ToGrpc(id.status());
   const int depth =
@@ -206,27 +206,30 @@ grpc::Status EvoService::GetLineage(grpc::ServerContext* context,
         absl::StrCat("depth is ", request->depth(), "; it must be in [1, ",
                      kMaxLineageDepth, "]")));
   }
-  absl::StatusOr<storage::GenomeRecord> genome = store_->GetGenome(*id);
+  auto genome = ReadableGenome(store_, caller, *id);
   if (!genome.ok()) return ToGrpc(genome.status());
   absl::StatusOr<std::vector<storage::GenomeRecord>> ancestors =
       store_->ListAncestors(*id, depth);
   if (!ancestors.ok()) return ToGrpc(ancestors.status());
   // Ancestors may belong to other populations; a deleted one leaves its
-  // genomes' population fields empty.
-  std::map<int64_t, storage::PopulationRecord> populations;
-  auto population_of =
-      [&](int64_t population_id) -> const storage::PopulationRecord& {
+  // genomes' population fields empty. Those the caller cannot read are left
+  // out.
+  std::map<int64_t, std::optional<storage::PopulationRecord>> populations;
+  auto population_of = [&](int64_t population_id)
+      -> const std::optional<storage::PopulationRecord>& {
     auto it = populations.find(population_id);
     if (it != populations.end()) return it->second;
     absl::StatusOr<storage::PopulationRecord> p =
         store_->GetPopulation(population_id);
+    if (p.ok() && !Readable(caller, *p)) return populations[population_id];
     return populations[population_id] =
                p.ok() ? *p : storage::PopulationRecord{};
   };
-  GenomeToProto(*genome, population_of(genome->population_id),
-                response->mutable_genome());
+  GenomeToProto(genome->first, genome->second, response->mutable_genome());
   for (const storage::GenomeRecord& a : *ancestors) {
-    GenomeToProto(a, population_of(a.population_id), response->add_ancestors());
+    const std::optional<storage::PopulationRecord>& p =
+        population_of(a.population_id);
+    if (p.has_value()) GenomeToProto(a, *p, response->add_ancestors());
   }
   return grpc::Status::OK;
 }
@@ -252,37 +255,37 @@ absl::Status EvoService::StoreChildren(
 grpc::Status EvoService::Mutate(grpc::ServerContext* context,
                                 const v1::MutateRequest* request,
                                 v1::MutateResponse* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id = ParseGenomeName(request->parent(), "parent");
   if (!id.ok()) return ToGrpc(id.status());
   absl::StatusOr<int> count = ChildCount(request->count());
   if (!count.ok()) return ToGrpc(count.status());
-  absl::StatusOr<storage::GenomeRecord> parent = store_->GetGenome(*id);
-  if (!parent.ok()) return ToGrpc(parent.status());
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(parent->population_id);
-  if (!population.ok()) return ToGrpc(population.status());
+  auto found = ReadableGenome(store_, caller, *id);
+  if (!found.ok()) return ToGrpc(found.status());
+  const auto& [parent, population] = *found;
+  absl::Status writable = CanWrite(caller, population, "add children to");
+  if (!writable.ok()) return ToGrpc(writable);
   absl::StatusOr<evolution::BreedingSettings> breeding =
-      ChildBreeding(request->breeding(), *population);
+      ChildBreeding(request->breeding(), population);
   if (!breeding.ok()) return ToGrpc(breeding.status());
   const uint64_t seed =
       request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
   std::vector<storage::NewGenome> children;
   for (int i = 0; i < *count; ++i) {
     evolution::RandomStream stream(seed + static_cast<uint64_t>(i));
-    std::vector<double> genes = parent->genes;
+    std::vector<double> genes = parent.genes;
     evolution::Mutate(breeding->mutation_rate, breeding->mutation_sigma,
                       &stream, &genes);
     children.push_back({0,
                         0,
                         std::move(genes),
                         evolution::Origin::kMutation,
-                        {parent->id},
+                        {parent.id},
                         seed + static_cast<uint64_t>(i),
                         ""});
   }
-  return ToGrpc(StoreChildren(*parent, std::move(children),
-                              response->mutable_children()));
+  return ToGrpc(
+      StoreChildren(parent, std::move(children), response->mutable_children()));
 }
 
 // Child i: stream seeded seed + i; genes = crossover of the parents, then
@@ -290,7 +293,7 @@ grpc::Status EvoService::Mutate(grpc::ServerContext* context,
 grpc::Status EvoService::Crossover(grpc::ServerContext* context,
                                    const v1::CrossoverRequest* request,
                                    v1::CrossoverResponse* response) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   if (request->parents_size() != 2) {
     return ToGrpc(absl::InvalidArgumentError(
         absl::StrCat("parents has ", request->parents_size(),
@@ -299,29 +302,25 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
   absl::StatusOr<int> count = ChildCount(request->count());
   if (!count.ok()) return ToGrpc(count.status());
   std::vector<storage::GenomeRecord> parents;
-  std::vector<std::string> species;
+  std::vector<storage::PopulationRecord> populations;
   for (int p = 0; p < 2; ++p) {
     const std::string field = absl::StrCat("parents[", p, "]");
     absl::StatusOr<int64_t> id = ParseGenomeName(request->parents(p), field);
     if (!id.ok()) return ToGrpc(id.status());
-    absl::StatusOr<storage::GenomeRecord> parent = store_->GetGenome(*id);
-    if (!parent.ok()) return ToGrpc(parent.status());
-    absl::StatusOr<storage::PopulationRecord> population =
-        store_->GetPopulation(parent->population_id);
-    if (!population.ok()) return ToGrpc(population.status());
-    species.push_back(population->species);
-    parents.push_back(*std::move(parent));
+    auto found = ReadableGenome(store_, caller, *id);
+    if (!found.ok()) return ToGrpc(found.status());
+    parents.push_back(std::move(found->first));
+    populations.push_back(std::move(found->second));
   }
-  if (species[0] != species[1]) {
-    return ToGrpc(absl::InvalidArgumentError(
-        absl::StrCat("parents are of different species (", species[0], ", ",
-                     species[1], ")")));
+  if (populations[0].species != populations[1].species) {
+    return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
+        "parents are of different species (", populations[0].species, ", ",
+        populations[1].species, ")")));
   }
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(parents[0].population_id);
-  if (!population.ok()) return ToGrpc(population.status());
+  absl::Status writable = CanWrite(caller, populations[0], "add children to");
+  if (!writable.ok()) return ToGrpc(writable);
   absl::StatusOr<evolution::BreedingSettings> breeding =
-      ChildBreeding(request->breeding(), *population);
+      ChildBreeding(request->breeding(), populations[0]);
   if (!breeding.ok()) return ToGrpc(breeding.status());
   const uint64_t seed =
       request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
@@ -389,7 +388,7 @@ grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
 grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
                                   const v1::GetTraceRequest* request,
                                   grpc::ServerWriter<v1::TraceChunk>* writer) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
   if (!id.ok()) return ToGrpc(id.status());
   const int per_chunk = request->frames_per_chunk() == 0
@@ -400,24 +399,22 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
         absl::StrCat("frames_per_chunk is ", request->frames_per_chunk(),
                      "; it must be in [1, ", kMaxFramesPerChunk, "]")));
   }
-  absl::StatusOr<storage::GenomeRecord> genome = store_->GetGenome(*id);
-  if (!genome.ok()) return ToGrpc(genome.status());
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(genome->population_id);
-  if (!population.ok()) return ToGrpc(population.status());
-  sim::Settings settings = population->settings;
+  auto found = ReadableGenome(store_, caller, *id);
+  if (!found.ok()) return ToGrpc(found.status());
+  const auto& [genome, population] = *found;
+  sim::Settings settings = population.settings;
   if (request->has_frame_rate()) settings.frame_rate = request->frame_rate();
   absl::Status valid = sim::ValidateSettings(settings);
   if (!valid.ok()) return ToGrpc(Prefixed("frame_rate: ", valid));
   absl::StatusOr<sim::Evaluation> e = sim::Evaluate(
-      population->species, genome->genes, settings, {.record_trace = true});
+      population.species, genome.genes, settings, {.record_trace = true});
   if (!e.ok()) return ToGrpc(e.status());
-  if (genome->state == storage::GenomeState::kDone &&
-      e->trace_hash != genome->trace_hash) {
+  if (genome.state == storage::GenomeState::kDone &&
+      e->trace_hash != genome.trace_hash) {
     return ToGrpc(absl::InternalError(absl::StrCat(
         "replay of ", GenomeName(*id),
         " differs from its stored evaluation (hash ", e->trace_hash, " vs ",
-        genome->trace_hash, "): this build simulates differently")));
+        genome.trace_hash, "): this build simulates differently")));
   }
   return StreamTrace(GenomeName(*id), *e, per_chunk, context, writer);
 }

@@ -69,6 +69,17 @@ TEST(ConvertTest, FitnessPicksTheMetric) {
   EXPECT_FALSE(FitnessFromProto(static_cast<v1::FitnessMetric>(9)).ok());
 }
 
+TEST(ConvertTest, VisibilityDefaultsToPrivate) {
+  EXPECT_EQ(*VisibilityFromProto(v1::VISIBILITY_UNSPECIFIED),
+            storage::Visibility::kPrivate);
+  EXPECT_EQ(*VisibilityFromProto(v1::PRIVATE), storage::Visibility::kPrivate);
+  EXPECT_EQ(*VisibilityFromProto(v1::PUBLIC), storage::Visibility::kPublic);
+  EXPECT_EQ(VisibilityFromProto(static_cast<v1::Visibility>(3)).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(VisibilityToProto(storage::Visibility::kPublic), v1::PUBLIC);
+  EXPECT_EQ(VisibilityToProto(storage::Visibility::kPrivate), v1::PRIVATE);
+}
+
 TEST(ConvertTest, GenomesCarryEverythingStored) {
   storage::GenomeRecord g;
   g.id = 5;

@@ -1,7 +1,8 @@
 // Accounts and access against real evod processes: API tokens from
 // `evod user add` (with the server running or not), revocation taking effect at
 // the very next call, --insecure-no-auth only on loopback, and TLS with a
-// self-signed certificate made here.
+// self-signed certificate made here; population ownership and visibility
+// (private ones do not exist for others, public ones are read-only for them).
 #include <grpcpp/grpcpp.h>
 
 #include <atomic>
@@ -302,6 +303,269 @@ TEST_F(EvodTlsTest, TlsWithInsecureNoAuthIsStillLoopbackOnly) {
   tls.use_tls = true;
   tls.tls_root_certificates_pem = PemOf(cert_);
   EXPECT_TRUE(ConnectWith(tls)->Evaluate(WalkerRequest()).ok());
+}
+
+// --- Population ownership and visibility -------------------------------------
+
+class EvodAccessTest : public EvodAuthTest {
+ protected:
+  void SetUp() override {
+    EvodAuthTest::SetUp();
+    StartSecure();
+    alice_token_ = AddUser("alice");
+    alice_ = ConnectWithToken(alice_token_);
+    bob_ = ConnectWithToken(AddUser("bob"));
+  }
+
+  v1::Population Create(client::EvoClient* c, v1::Visibility visibility) {
+    v1::CreatePopulationRequest request;
+    request.set_species("walker2d");
+    request.set_size(4);
+    request.set_seed(1);
+    request.set_visibility(visibility);
+    absl::StatusOr<v1::Population> p = c->CreatePopulation(request);
+    EXPECT_TRUE(p.ok()) << p.status();
+    return p.ok() ? *p : v1::Population();
+  }
+
+  static std::string Id(const std::string& name) {
+    return name.substr(name.find('/') + 1);
+  }
+
+  std::string alice_token_;
+  std::unique_ptr<client::EvoClient> alice_;
+  std::unique_ptr<client::EvoClient> bob_;
+};
+
+constexpr char kMissingPopulation[] = "populations/999";
+constexpr char kMissingGenome[] = "genomes/999999";
+
+// NOT_FOUND with the message a never-existing `missing` gets, but naming
+// `name`.
+void ExpectLikeMissing(const absl::Status& hidden, const absl::Status& missing,
+                       const std::string& name, const std::string& missing_id) {
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound) << missing;
+  EXPECT_EQ(hidden.code(), absl::StatusCode::kNotFound) << hidden;
+  std::string expected(missing.message());
+  const std::string id = name.substr(name.find('/') + 1);
+  expected.replace(expected.find(missing_id), missing_id.size(), id);
+  EXPECT_EQ(hidden.message(), expected);
+}
+
+void ExpectDenied(const absl::Status& status) {
+  EXPECT_EQ(status.code(), absl::StatusCode::kPermissionDenied) << status;
+  EXPECT_THAT(status.message(), HasSubstr("only its owner (alice) can"));
+}
+
+v1::EvolutionProgress Watch(client::EvoClient* c, const std::string& name,
+                            absl::Status* status) {
+  v1::WatchEvolutionRequest request;
+  request.set_population(name);
+  v1::EvolutionProgress last;
+  *status = c->WatchEvolution(request, [&](const v1::EvolutionProgress& p) {
+    last = p;
+    return true;
+  });
+  return last;
+}
+
+// Every population-level call of a stranger on alice's private population
+// fails exactly as on a population that never existed.
+TEST_F(EvodAccessTest, APrivatePopulationDoesNotExistForOthers) {
+  const v1::Population p = Create(alice_.get(), v1::VISIBILITY_UNSPECIFIED);
+  EXPECT_EQ(p.owner(), "alice");
+  EXPECT_EQ(p.visibility(), v1::PRIVATE);
+  auto both = [&](auto call) {
+    ExpectLikeMissing(call(p.name()), call(kMissingPopulation), p.name(),
+                      "999");
+  };
+  both([&](const std::string& n) {
+    v1::GetPopulationRequest r;
+    r.set_name(n);
+    return bob_->GetPopulation(r).status();
+  });
+  both([&](const std::string& n) {
+    v1::ListGenomesRequest r;
+    r.set_population(n);
+    return bob_->ListGenomes(r).status();
+  });
+  both([&](const std::string& n) {
+    absl::Status status;
+    Watch(bob_.get(), n, &status);
+    return status;
+  });
+  both([&](const std::string& n) {
+    v1::EvolveRequest r;
+    r.set_population(n);
+    r.set_generations(1);
+    return bob_->Evolve(r, [](const v1::EvolutionProgress&) { return true; });
+  });
+  both([&](const std::string& n) {
+    v1::SubmitGenomesRequest r;
+    r.set_population(n);
+    *r.add_genomes()->mutable_genes() = WalkerRequest().genes();
+    return bob_->SubmitGenomes(r).status();
+  });
+  both([&](const std::string& n) {
+    v1::CancelEvolutionRequest r;
+    r.set_population(n);
+    return bob_->CancelEvolution(r).status();
+  });
+  both([&](const std::string& n) {
+    v1::DeletePopulationRequest r;
+    r.set_name(n);
+    return bob_->DeletePopulation(r).status();
+  });
+  ASSERT_OK_AND_ASSIGN(bobs, bob_->ListPopulations({}));
+  EXPECT_EQ(bobs.populations_size(), 0);
+  ASSERT_OK_AND_ASSIGN(alices, alice_->ListPopulations({}));
+  EXPECT_EQ(alices.populations_size(), 1);
+}
+
+// The same for its genomes: each call fails as on a genome that never existed.
+TEST_F(EvodAccessTest, APrivatePopulationsGenomesDoNotExistForOthers) {
+  const v1::Population p = Create(alice_.get(), v1::PRIVATE);
+  const v1::Population own = Create(bob_.get(), v1::PRIVATE);
+  const std::string genome = AllGenomes(alice_.get(), p.name()).at(0).name();
+  const std::string bobs = AllGenomes(bob_.get(), own.name()).at(0).name();
+  auto both = [&](auto call) {
+    ExpectLikeMissing(call(genome), call(kMissingGenome), genome, "999999");
+  };
+  both([&](const std::string& n) {
+    v1::GetGenomeRequest r;
+    r.set_name(n);
+    return bob_->GetGenome(r).status();
+  });
+  both([&](const std::string& n) {
+    v1::GetTraceRequest r;
+    r.set_genome(n);
+    return bob_->FetchTrace(r).status();
+  });
+  both([&](const std::string& n) {
+    v1::MutateRequest r;
+    r.set_parent(n);
+    return bob_->Mutate(r).status();
+  });
+  both([&](const std::string& n) {
+    v1::GetLineageRequest r;
+    r.set_genome(n);
+    return bob_->GetLineage(r).status();
+  });
+  both([&](const std::string& n) {
+    v1::CrossoverRequest r;
+    r.add_parents(bobs);
+    r.add_parents(n);
+    return bob_->Crossover(r).status();
+  });
+  // Alice herself may do all of it.
+  v1::MutateRequest mutate;
+  mutate.set_parent(genome);
+  EXPECT_TRUE(alice_->Mutate(mutate).ok());
+  v1::GetTraceRequest trace;
+  trace.set_genome(genome);
+  EXPECT_TRUE(alice_->FetchTrace(trace).ok());
+}
+
+// Bob reads alice's public population; every change is PERMISSION_DENIED.
+TEST_F(EvodAccessTest, APublicPopulationIsReadOnlyForOthers) {
+  const v1::Population p = Create(alice_.get(), v1::PUBLIC);
+  v1::GetPopulationRequest get;
+  get.set_name(p.name());
+  ASSERT_OK_AND_ASSIGN(seen, bob_->GetPopulation(get));
+  EXPECT_EQ(seen.owner(), "alice");
+  EXPECT_EQ(seen.visibility(), v1::PUBLIC);
+  ASSERT_OK_AND_ASSIGN(listed, bob_->ListPopulations({}));
+  ASSERT_EQ(listed.populations_size(), 1);
+  const std::vector<v1::Genome> genomes = AllGenomes(bob_.get(), p.name());
+  ASSERT_EQ(genomes.size(), 4u);
+  v1::GetTraceRequest trace;
+  trace.set_genome(genomes[0].name());
+  EXPECT_TRUE(bob_->FetchTrace(trace).ok());
+  absl::Status watched;
+  Watch(bob_.get(), p.name(), &watched);
+  EXPECT_TRUE(watched.ok()) << watched;
+
+  v1::EvolveRequest evolve;
+  evolve.set_population(p.name());
+  evolve.set_generations(1);
+  ExpectDenied(
+      bob_->Evolve(evolve, [](const v1::EvolutionProgress&) { return true; }));
+  v1::SubmitGenomesRequest submit;
+  submit.set_population(p.name());
+  *submit.add_genomes()->mutable_genes() = WalkerRequest().genes();
+  ExpectDenied(bob_->SubmitGenomes(submit).status());
+  v1::CancelEvolutionRequest cancel;
+  cancel.set_population(p.name());
+  ExpectDenied(bob_->CancelEvolution(cancel).status());
+  v1::DeletePopulationRequest del;
+  del.set_name(p.name());
+  ExpectDenied(bob_->DeletePopulation(del).status());
+  v1::MutateRequest mutate;
+  mutate.set_parent(genomes[0].name());
+  ExpectDenied(bob_->Mutate(mutate).status());
+
+  // Alice may: the denied calls changed nothing.
+  EXPECT_EQ(AllGenomes(alice_.get(), p.name()).size(), 4u);
+  EXPECT_EQ(Evolve(alice_.get(), p.name(), 1).generation(), 1);
+  EXPECT_TRUE(alice_->SubmitGenomes(submit).ok());
+  EXPECT_TRUE(alice_->Mutate(mutate).ok());
+  EXPECT_TRUE(alice_->CancelEvolution(cancel).ok());
+  EXPECT_TRUE(alice_->DeletePopulation(del).ok());
+}
+
+// Children go into the first parent's population: bob may cross alice's public
+// genome into his own population, not into hers. Lineage leaves out ancestors
+// the caller cannot read.
+TEST_F(EvodAccessTest, CrossoverWritesTheFirstParentsPopulation) {
+  const v1::Population pub = Create(alice_.get(), v1::PUBLIC);
+  const v1::Population priv = Create(alice_.get(), v1::PRIVATE);
+  const v1::Population own = Create(bob_.get(), v1::PRIVATE);
+  const std::string alices = AllGenomes(alice_.get(), pub.name()).at(0).name();
+  const std::string secret = AllGenomes(alice_.get(), priv.name()).at(0).name();
+  const std::string bobs = AllGenomes(bob_.get(), own.name()).at(0).name();
+  v1::CrossoverRequest cross;
+  cross.add_parents(bobs);
+  cross.add_parents(alices);
+  ASSERT_OK_AND_ASSIGN(made, bob_->Crossover(cross));
+  ASSERT_EQ(made.children_size(), 1);
+  EXPECT_EQ(made.children(0).population(), own.name());
+  cross.clear_parents();
+  cross.add_parents(alices);
+  cross.add_parents(bobs);
+  ExpectDenied(bob_->Crossover(cross).status());
+
+  // A public child of a public and a private parent: bob sees one ancestor.
+  cross.clear_parents();
+  cross.add_parents(alices);
+  cross.add_parents(secret);
+  ASSERT_OK_AND_ASSIGN(mixed, alice_->Crossover(cross));
+  v1::GetLineageRequest lineage;
+  lineage.set_genome(mixed.children(0).name());
+  lineage.set_depth(1);
+  ASSERT_OK_AND_ASSIGN(for_bob, bob_->GetLineage(lineage));
+  ASSERT_EQ(for_bob.ancestors_size(), 1);
+  EXPECT_EQ(for_bob.ancestors(0).name(), alices);
+  ASSERT_OK_AND_ASSIGN(for_alice, alice_->GetLineage(lineage));
+  EXPECT_EQ(for_alice.ancestors_size(), 2);
+}
+
+// The CLI: --visibility, and owner and visibility in its human output.
+TEST_F(EvodAccessTest, TheCliCreatesAndShowsVisibility) {
+  CommandResult created =
+      Evo({"--token", alice_token_, "population", "create", "--species",
+           "walker2d", "--size", "4", "--seed", "1", "--visibility", "public"});
+  ASSERT_EQ(created.exit_code, 0) << created.err;
+  EXPECT_THAT(created.out, HasSubstr("owner"));
+  EXPECT_THAT(created.out, HasSubstr("alice"));
+  EXPECT_THAT(created.out, HasSubstr("public"));
+  CommandResult listed = Evo({"--token", alice_token_, "population", "list"});
+  ASSERT_EQ(listed.exit_code, 0) << listed.err;
+  EXPECT_THAT(listed.out, HasSubstr("VISIBILITY"));
+  EXPECT_THAT(listed.out, HasSubstr("public"));
+  CommandResult bad =
+      Evo({"--token", alice_token_, "population", "create", "--species",
+           "walker2d", "--size", "4", "--seed", "1", "--visibility", "secret"});
+  EXPECT_NE(bad.exit_code, 0);
 }
 
 }  // namespace
