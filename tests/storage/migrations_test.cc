@@ -111,6 +111,39 @@ TEST(MigrationsTest, EachRunsInItsOwnTransaction) {
   EXPECT_EQ(db->QueryInt("SELECT COUNT(*) FROM two").value(), 1);
 }
 
+// A population stored before 0003 (with an owner, from 0002) becomes private;
+// a visibility outside (1, 2) is refused by the schema.
+TEST(MigrationsTest, VisibilityOfOlderPopulationsIsPrivate) {
+  const std::string path = FreshDatabasePath();
+  {
+    std::unique_ptr<Connection> db = OpenRaw(path);
+    ASSERT_TRUE(internal::ApplyMigrations(
+                    *db, internal::EmbeddedMigrations().subspan(0, 2))
+                    .ok());
+    ASSERT_TRUE(
+        db->Exec(
+              "INSERT INTO populations (display_name, species, size, seed, "
+              "duration_s, frame_rate, steps_per_second, gravity, "
+              "restitution, restitution_threshold, friction, linear_damping, "
+              "angular_damping, impulse_iterations, muscle_strength, "
+              "mutation_rate, mutation_sigma, crossover, reproduction, "
+              "selection, tournament_size, elitism, vote_weight, picks_only, "
+              "fitness_metric, generation, target_generation, create_time_ms, "
+              "owner) VALUES ('old', 'walker2d', 4, 1, 10.0, 30.0, 120, 9.81, "
+              "0.2, 0.5, 0.9, 0.1, 0.5, 4, 3.0, 0.1, 0.1, 0, 0, 0, 3, 2, 0.0, "
+              "0, 0, 0, 0, 1, 'alice')")
+            .ok());
+  }
+  std::unique_ptr<Store> store = OpenSqliteStore(path).value();
+  const PopulationRecord old = store->GetPopulation(1).value();
+  EXPECT_EQ(old.owner, "alice");
+  EXPECT_EQ(old.visibility, Visibility::kPrivate);
+  EXPECT_TRUE(store->ListPopulations(0, 10, "bob").value().empty());
+  store.reset();
+  std::unique_ptr<Connection> db = OpenRaw(path);
+  EXPECT_FALSE(db->Exec("UPDATE populations SET visibility = 3").ok());
+}
+
 TEST(OpenTest, SecondStoreOnTheSameFileIsRefused) {
   const std::string path = FreshDatabasePath();
   {
