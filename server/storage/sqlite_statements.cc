@@ -419,6 +419,22 @@ absl::StatusOr<int64_t> CountAllUnfinished(Connection& db) {
       "WHERE state < 2");
 }
 
+// The owner's populations (a scan of the small populations table), then each
+// one's unfinished genomes by the (population_id, state) index: the cost grows
+// with that user's queue, not with the genomes stored.
+absl::StatusOr<int64_t> CountUnfinishedOfOwner(Connection& db,
+                                               const std::string& owner) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT COUNT(*) FROM genomes INDEXED BY genomes_by_state "
+                 "WHERE population_id IN "
+                 "(SELECT id FROM populations WHERE owner = ?1) "
+                 "AND state < 2"));
+  s.BindText(1, owner);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
+  return s.Int(0);
+}
+
 absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
                                           int64_t generation) {
   EVO_STORAGE_ASSIGN_OR_RETURN(

@@ -59,6 +59,9 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
                                                           int64_t generation);
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db);
 absl::StatusOr<int64_t> CountAllUnfinished(Connection& db);
+// Unfinished genomes of the populations with this owner.
+absl::StatusOr<int64_t> CountUnfinishedOfOwner(Connection& db,
+                                               const std::string& owner);
 absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
                                           int64_t generation);
 // MAX(idx) + 1 of the generation, 0 when it has no member.

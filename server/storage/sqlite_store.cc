@@ -338,6 +338,8 @@ class SqliteStoreImpl final : public Store {
   absl::StatusOr<UserRecord> FindUserByTokenHash(
       const std::string& token_sha256) override;
   absl::StatusOr<int64_t> CountUnfinished() override;
+  absl::StatusOr<int64_t> CountUnfinishedByOwner(
+      const std::string& owner) override;
   absl::StatusOr<int64_t> DatabaseSizeBytes() override;
 
  private:
@@ -621,6 +623,13 @@ absl::StatusOr<UserRecord> SqliteStoreImpl::FindUserByTokenHash(
 absl::StatusOr<int64_t> SqliteStoreImpl::CountUnfinished() {
   return Read<int64_t>(
       [&](Connection& db) { return internal::CountAllUnfinished(db); });
+}
+
+absl::StatusOr<int64_t> SqliteStoreImpl::CountUnfinishedByOwner(
+    const std::string& owner) {
+  return Read<int64_t>([&](Connection& db) {
+    return internal::CountUnfinishedOfOwner(db, owner);
+  });
 }
 
 absl::StatusOr<int64_t> SqliteStoreImpl::DatabaseSizeBytes() {

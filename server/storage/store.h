@@ -227,6 +227,9 @@ class Store {
       const std::string& token_sha256) = 0;
 
   virtual absl::StatusOr<int64_t> CountUnfinished() = 0;
+  // Genomes still pending or running in the populations `owner` owns ("": those made
+  // without authentication): a user's queued evaluations, for the quota.
+  virtual absl::StatusOr<int64_t> CountUnfinishedByOwner(const std::string& owner) = 0;
   // The database's size (SQLite: page_count * page_size, committed WAL pages included).
   virtual absl::StatusOr<int64_t> DatabaseSizeBytes() = 0;
 };

@@ -456,6 +456,34 @@ TEST_F(GenomeTest, MarkRunningAndListUnfinishedSurviveReopen) {
   check();
 }
 
+TEST_F(GenomeTest, CountUnfinishedByOwnerCountsThatOwnersPopulations) {
+  PopulationRecord alices = SamplePopulation();
+  alices.owner = "alice";
+  PopulationRecord bobs = alices;
+  bobs.owner = "bob";
+  const PopulationRecord a1 =
+      store_->CreatePopulation(alices, SampleGeneration(3)).value();
+  ASSERT_TRUE(store_->CreatePopulation(alices, SampleGeneration(2)).ok());
+  ASSERT_TRUE(store_->CreatePopulation(bobs, SampleGeneration(4)).ok());
+  Create(5);  // owner ""
+  EXPECT_EQ(store_->CountUnfinishedByOwner("alice").value(), 5);
+  EXPECT_EQ(store_->CountUnfinishedByOwner("bob").value(), 4);
+  EXPECT_EQ(store_->CountUnfinishedByOwner("").value(), 5);
+  EXPECT_EQ(store_->CountUnfinishedByOwner("carol").value(), 0);
+  GenomeQuery query;
+  query.population_id = a1.id;
+  const std::vector<GenomeRecord> genomes = store_->ListGenomes(query).value();
+  ASSERT_TRUE(store_->MarkRunning({genomes[0].id, genomes[1].id}).ok());
+  EXPECT_EQ(store_->CountUnfinishedByOwner("alice").value(), 5);  // running
+  ASSERT_TRUE(store_
+                  ->RecordOutcomes({DoneOutcome(genomes[0].id, 1),
+                                    FailedOutcome(genomes[2].id, "x")})
+                  .ok());
+  EXPECT_EQ(store_->CountUnfinishedByOwner("alice").value(), 3);
+  ASSERT_TRUE(store_->DeletePopulation(a1.id).ok());
+  EXPECT_EQ(store_->CountUnfinishedByOwner("alice").value(), 2);
+}
+
 TEST_F(GenomeTest, CountAndListUnfinishedWhenEmpty) {
   EXPECT_THAT(store_->ListUnfinished().value(), IsEmpty());
   EXPECT_EQ(store_->CountUnfinished().value(), 0);
