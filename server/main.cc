@@ -4,6 +4,7 @@
 //
 //   evod [--db PATH] [--listen HOST:PORT] [--workers N]
 //        [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]
+//        [--max-queued-per-user N] [--max-population-size N]
 //   evod user add|revoke NAME [--db PATH]
 //
 // Every call needs an API token (`evod user add`) unless --insecure-no-auth,
@@ -44,6 +45,8 @@ struct Flags {
   bool insecure_no_auth = false;
   std::string tls_cert;  // PEM files; both or neither
   std::string tls_key;
+  int max_queued_per_user = 100000;
+  int max_population_size = 100000;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
@@ -51,6 +54,7 @@ constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
 constexpr char kUsage[] =
     "usage: evod [--db PATH] [--listen HOST:PORT] [--workers N]\n"
     "            [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]\n"
+    "            [--max-queued-per-user N] [--max-population-size N]\n"
     "       evod user add|revoke NAME [--db PATH]  (evod user --help)\n"
     "  --db PATH          SQLite database file (default ./evo.db; created if "
     "missing)\n"
@@ -63,7 +67,13 @@ constexpr char kUsage[] =
     "  --insecure-no-auth no API tokens: every caller may do anything "
     "(local\n"
     "                     single-user use; refused unless --listen is "
-    "loopback)\n";
+    "loopback)\n"
+    "  --max-queued-per-user N  evaluations a user may have queued (pending "
+    "or\n"
+    "                     running) in its populations (default 100000)\n"
+    "  --max-population-size N  largest population size, in [2, 100000] "
+    "(default\n"
+    "                     100000)\n";
 
 // The HOST of HOST:PORT ("[::1]:80" gives "::1").
 std::string ListenHost(const std::string& listen) {
@@ -109,6 +119,15 @@ bool CheckFlags(const Flags& flags, std::string* error) {
   return true;
 }
 
+// `value` as an int in [low, high] into *out, or false with *error set.
+bool ParseInt(const std::string& flag, const std::string& value, int low,
+              int high, int* out, std::string* error) {
+  if (absl::SimpleAtoi(value, out) && *out >= low && *out <= high) return true;
+  *error = absl::StrCat(flag, " is \"", value, "\"; it must be in [", low, ", ",
+                        high, "]");
+  return false;
+}
+
 // Accepts "--flag value" and "--flag=value".
 bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
   for (int i = 1; i < argc; ++i) {
@@ -140,10 +159,15 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
     } else if (arg == "--tls-key") {
       flags->tls_key = value;
     } else if (arg == "--workers") {
-      if (!absl::SimpleAtoi(value, &flags->workers) || flags->workers < 1 ||
-          flags->workers > 256) {
-        *error = absl::StrCat("--workers is \"", value,
-                              "\"; it must be in [1, 256]");
+      if (!ParseInt(arg, value, 1, 256, &flags->workers, error)) return false;
+    } else if (arg == "--max-queued-per-user") {
+      if (!ParseInt(arg, value, 1, 1000000000, &flags->max_queued_per_user,
+                    error)) {
+        return false;
+      }
+    } else if (arg == "--max-population-size") {
+      if (!ParseInt(arg, value, 2, 100000, &flags->max_population_size,
+                    error)) {
         return false;
       }
     } else {
@@ -181,6 +205,12 @@ std::string BoundAddress(const std::string& listen, int port) {
   return absl::StrCat(listen.substr(0, colon), ":", port);
 }
 
+// --workers, or one per core.
+int WorkerCount(const Flags& flags) {
+  if (flags.workers > 0) return flags.workers;
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
 int Run(const Flags& flags) {
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
       Credentials(flags);
@@ -194,19 +224,19 @@ int Run(const Flags& flags) {
     std::fprintf(stderr, "evod: %s\n", store.status().ToString().c_str());
     return 1;
   }
-  const int workers =
-      flags.workers > 0
-          ? flags.workers
-          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   evo::service::LocalEvaluator evaluator;
-  evo::service::Engine engine(store->get(), &evaluator, {.workers = workers});
+  evo::service::Engine engine(store->get(), &evaluator,
+                              {.workers = WorkerCount(flags)});
   absl::Status started = engine.Start();
   if (!started.ok()) {
     std::fprintf(stderr, "evod: %s\n", started.ToString().c_str());
     return 1;
   }
-  evo::service::EvoService service(store->get(), &engine,
-                                   {.require_auth = !flags.insecure_no_auth});
+  evo::service::EvoService service(
+      store->get(), &engine,
+      {.max_population_size = flags.max_population_size,
+       .max_queued_per_user = flags.max_queued_per_user,
+       .require_auth = !flags.insecure_no_auth});
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;

@@ -25,6 +25,20 @@ absl::Status CheckSpecies(const std::string& species, const char* field) {
       absl::StrCat(field, ": ", found.status().message()));
 }
 
+// INVALID_ARGUMENT below 2, RESOURCE_EXHAUSTED above the quota.
+absl::Status CheckSize(int size, int max_size) {
+  if (size < 2) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("size is ", size, "; it must be at least 2"));
+  }
+  if (size > max_size) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("size is ", size, "; the limit is ", max_size,
+                     " (evod --max-population-size)"));
+  }
+  return absl::OkStatus();
+}
+
 // Evaluates one EvaluateRequest (validation included).
 absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
     const v1::EvaluateRequest& request) {
@@ -136,6 +150,19 @@ grpc::Status EvoService::BatchEvaluate(
   return context->IsCancelled() ? grpc::Status::CANCELLED : grpc::Status::OK;
 }
 
+absl::Status EvoService::CheckQueue(const std::string& owner, int64_t adding) {
+  absl::StatusOr<int64_t> queued = store_->CountUnfinishedByOwner(owner);
+  if (!queued.ok()) return queued.status();
+  if (*queued + adding <= options_.max_queued_per_user) {
+    return absl::OkStatus();
+  }
+  return absl::ResourceExhaustedError(absl::StrCat(
+      "user ", owner.empty() ? "\"\" (no authentication)" : owner, " has ",
+      *queued, " evaluations queued and this request adds ", adding,
+      "; the limit is ", options_.max_queued_per_user,
+      " (evod --max-queued-per-user)"));
+}
+
 absl::Status EvoService::FillPopulation(const storage::PopulationRecord& record,
                                         v1::Population* proto) {
   absl::StatusOr<storage::GenerationSummary> latest =
@@ -161,11 +188,8 @@ grpc::Status EvoService::CreatePopulation(
     return ToGrpc(absl::InvalidArgumentError(
         absl::StrCat("species: ", species.status().message())));
   }
-  if (request->size() < 2 || request->size() > options_.max_population_size) {
-    return ToGrpc(absl::InvalidArgumentError(
-        absl::StrCat("size is ", request->size(), "; it must be in [2, ",
-                     options_.max_population_size, "]")));
-  }
+  absl::Status size = CheckSize(request->size(), options_.max_population_size);
+  if (!size.ok()) return ToGrpc(size);
   if (request->display_name().size() > kMaxDisplayName) {
     return ToGrpc(absl::InvalidArgumentError(
         absl::StrCat("display_name is ", request->display_name().size(),
@@ -196,6 +220,8 @@ grpc::Status EvoService::CreatePopulation(
   if (!visibility.ok()) return ToGrpc(visibility.status());
   record.visibility = *visibility;
   record.owner = caller.user;
+  absl::Status queue = CheckQueue(record.owner, record.size);
+  if (!queue.ok()) return ToGrpc(queue);
   const std::vector<storage::NewGenome> generation0 =
       RandomMembers((*species)->gene_count, record.size, record.seed);
   absl::StatusOr<storage::PopulationRecord> created =

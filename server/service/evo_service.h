@@ -9,6 +9,12 @@
 // checks the caller against the population's owner and visibility (access.h):
 // a private one of another user is NOT_FOUND, a public one read-only.
 //
+// Quotas (RESOURCE_EXHAUSTED): a population's size may not exceed
+// ServiceOptions::max_population_size, and a request may not take a user's
+// queued evaluations (unfinished genomes of the populations it owns; owner ""
+// counts as one user) past max_queued_per_user. The queue is counted in the
+// store at each request, before anything is written.
+//
 // Thread-safe; the store and engine are borrowed and must outlive the service.
 #ifndef EVO_SERVER_SERVICE_EVO_SERVICE_H_
 #define EVO_SERVER_SERVICE_EVO_SERVICE_H_
@@ -26,7 +32,8 @@ namespace evo::service {
 
 struct ServiceOptions {
   std::string version = "evod 0.1";
-  int max_population_size = 100000;
+  int max_population_size = 100000;  // evod --max-population-size
+  int max_queued_per_user = 100000;  // evod --max-queued-per-user
   // false: no token checks, every caller is anonymous (local single-user use).
   bool require_auth = true;
 };
@@ -106,6 +113,9 @@ class EvoService final : public v1::Evo::Service {
   absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context) {
     return service::Authenticate(context, store_, options_.require_auth);
   }
+  // OK, or RESOURCE_EXHAUSTED when `adding` more evaluations would take the
+  // owner's queue past the quota.
+  absl::Status CheckQueue(const std::string& owner, int64_t adding);
   absl::Status FillPopulation(const storage::PopulationRecord& record,
                               v1::Population* proto);
   absl::StatusOr<v1::EvolutionProgress> Progress(int64_t population_id);

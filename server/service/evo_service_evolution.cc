@@ -98,9 +98,12 @@ grpc::Status EvoService::Evolve(
         absl::StrCat("generations is ", request->generations(),
                      "; it must be in [1, ", kMaxGenerations, "]")));
   }
-  absl::Status writable =
-      WritablePopulation(store_, caller, *id, "evolve").status();
-  if (!writable.ok()) return ToGrpc(writable);
+  absl::StatusOr<storage::PopulationRecord> population =
+      WritablePopulation(store_, caller, *id, "evolve");
+  if (!population.ok()) return ToGrpc(population.status());
+  // The next generation's members join the owner's queue.
+  absl::Status queue = CheckQueue(population->owner, population->size);
+  if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<storage::PopulationRecord> record =
       store_->AddTargetGenerations(*id, request->generations());
   if (!record.ok()) return ToGrpc(record.status());

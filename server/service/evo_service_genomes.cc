@@ -89,9 +89,16 @@ grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
     absl::Status valid = sim::ValidateGenes(species, genes);
     if (!valid.ok())
       return ToGrpc(Prefixed(absl::StrCat("genomes[", i, "]."), valid));
-    genomes.push_back(
-        {0, 0, std::move(genes), evolution::Origin::kSubmitted, {}, 0, ""});
+    genomes.push_back({0,
+                       0,
+                       std::move(genes),
+                       evolution::Origin::kSubmitted,
+                       {},
+                       0,
+                       caller.user});
   }
+  absl::Status queue = CheckQueue(population->owner, request->genomes_size());
+  if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<std::vector<storage::GenomeRecord>> stored =
       store_->AddGenomes(*id, genomes);
   if (!stored.ok()) return ToGrpc(stored.status());
@@ -265,6 +272,8 @@ grpc::Status EvoService::Mutate(grpc::ServerContext* context,
   const auto& [parent, population] = *found;
   absl::Status writable = CanWrite(caller, population, "add children to");
   if (!writable.ok()) return ToGrpc(writable);
+  absl::Status queue = CheckQueue(population.owner, *count);
+  if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<evolution::BreedingSettings> breeding =
       ChildBreeding(request->breeding(), population);
   if (!breeding.ok()) return ToGrpc(breeding.status());
@@ -282,7 +291,7 @@ grpc::Status EvoService::Mutate(grpc::ServerContext* context,
                         evolution::Origin::kMutation,
                         {parent.id},
                         seed + static_cast<uint64_t>(i),
-                        ""});
+                        caller.user});
   }
   return ToGrpc(
       StoreChildren(parent, std::move(children), response->mutable_children()));
@@ -319,6 +328,8 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
   }
   absl::Status writable = CanWrite(caller, populations[0], "add children to");
   if (!writable.ok()) return ToGrpc(writable);
+  absl::Status queue = CheckQueue(populations[0].owner, *count);
+  if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<evolution::BreedingSettings> breeding =
       ChildBreeding(request->breeding(), populations[0]);
   if (!breeding.ok()) return ToGrpc(breeding.status());
@@ -337,7 +348,7 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
                         evolution::Origin::kCrossover,
                         {parents[0].id, parents[1].id},
                         seed + static_cast<uint64_t>(i),
-                        ""});
+                        caller.user});
   }
   return ToGrpc(StoreChildren(parents[0], std::move(children),
                               response->mutable_children()));

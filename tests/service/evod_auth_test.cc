@@ -2,7 +2,8 @@
 // `evod user add` (with the server running or not), revocation taking effect at
 // the very next call, --insecure-no-auth only on loopback, and TLS with a
 // self-signed certificate made here; population ownership and visibility
-// (private ones do not exist for others, public ones are read-only for them).
+// (private ones do not exist for others, public ones are read-only for them);
+// quotas (queued evaluations per user, population size) and genome creators.
 #include <grpcpp/grpcpp.h>
 
 #include <atomic>
@@ -566,6 +567,125 @@ TEST_F(EvodAccessTest, TheCliCreatesAndShowsVisibility) {
       Evo({"--token", alice_token_, "population", "create", "--species",
            "walker2d", "--size", "4", "--seed", "1", "--visibility", "secret"});
   EXPECT_NE(bad.exit_code, 0);
+}
+
+// --- Quotas ------------------------------------------------------------------
+
+// evod --max-queued-per-user 50 --max-population-size 100, users alice and bob.
+class EvodQuotaTest : public EvodAuthTest {
+ protected:
+  void SetUp() override {
+    EvodAuthTest::SetUp();
+    StartSecure(
+        {"--max-queued-per-user", "50", "--max-population-size", "100"});
+    alice_ = ConnectWithToken(AddUser("alice"));
+    bob_ = ConnectWithToken(AddUser("bob"));
+  }
+
+  // Slow evaluations (120 s at 1000 steps/s, about 25 ms each with one
+  // worker) keep a population's genomes queued for a second or so.
+  static absl::StatusOr<v1::Population> Create(client::EvoClient* c, int size,
+                                               bool slow = false) {
+    v1::CreatePopulationRequest request;
+    request.set_species("walker2d");
+    request.set_size(size);
+    request.set_seed(3);
+    if (slow) {
+      request.mutable_settings()->set_duration_s(120);
+      request.mutable_settings()->set_steps_per_second(1000);
+    }
+    return c->CreatePopulation(request);
+  }
+
+  int PopulationCount(client::EvoClient* c) {
+    absl::StatusOr<v1::ListPopulationsResponse> listed = c->ListPopulations({});
+    EXPECT_TRUE(listed.ok()) << listed.status();
+    return listed.ok() ? listed->populations_size() : -1;
+  }
+
+  std::unique_ptr<client::EvoClient> alice_;
+  std::unique_ptr<client::EvoClient> bob_;
+};
+
+void ExpectQueueFull(const absl::Status& status) {
+  EXPECT_EQ(status.code(), absl::StatusCode::kResourceExhausted) << status;
+  EXPECT_THAT(status.message(), HasSubstr("user alice has"));
+  EXPECT_THAT(status.message(),
+              HasSubstr("the limit is 50 (evod --max-queued-per-user)"));
+}
+
+TEST_F(EvodQuotaTest, CreatingPastTheQueueCapIsRefusedForThatUserOnly) {
+  ASSERT_OK_AND_ASSIGN(first, Create(alice_.get(), 40, /*slow=*/true));
+  ExpectQueueFull(Create(alice_.get(), 40).status());
+  EXPECT_EQ(PopulationCount(alice_.get()), 1);  // nothing was created
+  // bob's queue is his own.
+  ASSERT_OK_AND_ASSIGN(bobs, Create(bob_.get(), 40));
+  EXPECT_EQ(bobs.owner(), "bob");
+  // Once alice's first population is evaluated her queue is empty again.
+  WaitIdle(alice_.get(), first.name());
+  ASSERT_OK_AND_ASSIGN(second, Create(alice_.get(), 40));
+  EXPECT_EQ(PopulationCount(alice_.get()), 2);
+}
+
+TEST_F(EvodQuotaTest, EvolvingPastTheQueueCapIsRefused) {
+  ASSERT_OK_AND_ASSIGN(idle, Create(alice_.get(), 20));
+  WaitIdle(alice_.get(), idle.name());
+  ASSERT_OK_AND_ASSIGN(busy, Create(alice_.get(), 40, /*slow=*/true));
+  v1::EvolveRequest evolve;
+  evolve.set_population(idle.name());
+  evolve.set_generations(1);
+  ExpectQueueFull(alice_->Evolve(
+      evolve, [](const v1::EvolutionProgress&) { return true; }));
+  v1::GetPopulationRequest get;
+  get.set_name(idle.name());
+  ASSERT_OK_AND_ASSIGN(unchanged, alice_->GetPopulation(get));
+  EXPECT_EQ(unchanged.target_generation(), 0);
+  WaitIdle(alice_.get(), busy.name());
+  EXPECT_EQ(Evolve(alice_.get(), idle.name(), 1).generation(), 1);
+}
+
+// Submit and Mutate past the cap are refused and add nothing; within it the
+// new genomes name their creator.
+TEST_F(EvodQuotaTest, SubmitAndMutateCountAgainstTheCapAndRecordTheCreator) {
+  ASSERT_OK_AND_ASSIGN(p, Create(alice_.get(), 10));
+  WaitIdle(alice_.get(), p.name());
+  v1::SubmitGenomesRequest submit;
+  submit.set_population(p.name());
+  for (int i = 0; i < 51; ++i) {
+    *submit.add_genomes()->mutable_genes() = WalkerRequest().genes();
+  }
+  ExpectQueueFull(alice_->SubmitGenomes(submit).status());
+  EXPECT_EQ(AllGenomes(alice_.get(), p.name()).size(), 10u);
+  submit.mutable_genomes()->DeleteSubrange(0, 48);
+  ASSERT_OK_AND_ASSIGN(submitted, alice_->SubmitGenomes(submit));
+  ASSERT_EQ(submitted.genomes_size(), 3);
+  EXPECT_EQ(submitted.genomes(0).creator(), "alice");
+  v1::MutateRequest mutate;
+  mutate.set_parent(submitted.genomes(0).name());
+  mutate.set_count(51);
+  ExpectQueueFull(alice_->Mutate(mutate).status());
+  EXPECT_EQ(AllGenomes(alice_.get(), p.name()).size(), 13u);
+  mutate.set_count(2);
+  ASSERT_OK_AND_ASSIGN(mutated, alice_->Mutate(mutate));
+  ASSERT_EQ(mutated.children_size(), 2);
+  EXPECT_EQ(mutated.children(1).creator(), "alice");
+  v1::CrossoverRequest cross;
+  cross.add_parents(submitted.genomes(0).name());
+  cross.add_parents(submitted.genomes(1).name());
+  ASSERT_OK_AND_ASSIGN(crossed, alice_->Crossover(cross));
+  EXPECT_EQ(crossed.children(0).creator(), "alice");
+  // Random and bred genomes have no creator.
+  EXPECT_EQ(AllGenomes(alice_.get(), p.name()).at(0).creator(), "");
+}
+
+TEST_F(EvodQuotaTest, APopulationBeyondTheSizeLimitIsResourceExhausted) {
+  const absl::Status big = Create(alice_.get(), 101).status();
+  EXPECT_EQ(big.code(), absl::StatusCode::kResourceExhausted) << big;
+  EXPECT_THAT(big.message(),
+              HasSubstr("the limit is 100 (evod --max-population-size)"));
+  EXPECT_EQ(Create(alice_.get(), 1).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(PopulationCount(alice_.get()), 0);
 }
 
 }  // namespace
