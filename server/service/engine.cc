@@ -31,6 +31,8 @@ evolution::Candidate CandidateFrom(const storage::GenomeRecord& genome) {
   c.id = genome.id;
   c.genes = genome.genes;
   c.fitness = genome.fitness;
+  c.points = genome.points;  // votes (storage fills them for breeding)
+  c.picked = genome.picked;
   return c;
 }
 

@@ -21,6 +21,7 @@ add_library(evo_storage STATIC
   batch_writer.cc
   migrations.cc
   sqlite_db.cc
+  sqlite_session_statements.cc
   sqlite_statements.cc
   sqlite_store.cc
   ${EVO_MIGRATIONS_CC}

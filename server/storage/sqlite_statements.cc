@@ -401,7 +401,11 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
   s.BindInt(1, population_id);
   s.BindInt(2, generation);
   s.BindInt(3, kDone);
-  return ReadGenomes(db, s);
+  EVO_STORAGE_ASSIGN_OR_RETURN(std::vector<GenomeRecord> genomes,
+                               ReadGenomes(db, s));
+  EVO_STORAGE_RETURN_IF_ERROR(
+      FillInteractive(db, population_id, generation, &genomes));
+  return genomes;
 }
 
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db) {

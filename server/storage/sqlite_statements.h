@@ -85,6 +85,32 @@ absl::Status RevokeUserRow(Connection& db, const std::string& name,
 absl::StatusOr<UserRecord> FindUserByHash(Connection& db,
                                           const std::string& token_sha256);
 
+// Sessions, votes and picks (sqlite_session_statements.cc).
+absl::Status SessionNotFound(int64_t id);  // "session 3 does not exist"
+absl::StatusOr<int64_t> InsertSession(Connection& db,
+                                      const SessionRecord& session);
+absl::StatusOr<std::optional<int64_t>> FindSessionIdByCode(
+    Connection& db, const std::string& join_code);
+// With its members.
+absl::StatusOr<SessionRecord> LoadSession(Connection& db, int64_t id);
+absl::Status UpsertMember(Connection& db, int64_t session_id,
+                          const SessionMember& member, int64_t now_ms);
+absl::StatusOr<bool> UserExists(Connection& db, const std::string& name);
+absl::Status SetBreedingMode(Connection& db, int64_t population_id,
+                             double vote_weight, bool picks_only);
+// table "votes" or "picks"; no value deletes the user's row on the genome.
+absl::Status WriteBallot(Connection& db, const char* table, int64_t session_id,
+                         int64_t genome_id, const std::string& user,
+                         std::optional<int> value, int64_t now_ms);
+absl::StatusOr<std::vector<Ballot>> LoadBallots(Connection& db,
+                                                int64_t population_id,
+                                                int64_t generation);
+// Adds each genome's votes to its points and sets picked (genomes of the
+// population's `generation`).
+absl::Status FillInteractive(Connection& db, int64_t population_id,
+                             int64_t generation,
+                             std::vector<GenomeRecord>* genomes);
+
 }  // namespace evo::storage::internal
 
 #endif  // EVO_SERVER_STORAGE_SQLITE_STATEMENTS_H_

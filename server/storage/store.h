@@ -1,14 +1,15 @@
-// The durable store of populations and genomes. An interface, so that a PostgreSQL
-// store can sit beside the SQLite one (sqlite_store.h); the service layer sees only
-// this header.
+// The durable store of populations and genomes. An interface, so that a
+// PostgreSQL store can sit beside the SQLite one (sqlite_store.h); the service
+// layer sees only this header.
 //
-// Every method is thread-safe. Writes are durable when they return OK: the data is
-// committed (SQLite: WAL, one writer thread batching concurrent writes into one
-// transaction) and survives a kill -9 of the process. Reads see every write that
-// returned before the read started.
+// Every method is thread-safe. Writes are durable when they return OK: the data
+// is committed (SQLite: WAL, one writer thread batching concurrent writes into
+// one transaction) and survives a kill -9 of the process. Reads see every write
+// that returned before the read started.
 //
 // Errors: NOT_FOUND naming the missing thing ("population 7 does not exist"),
-// FAILED_PRECONDITION when the state forbids a write, INTERNAL for database failures.
+// FAILED_PRECONDITION when the state forbids a write, INTERNAL for database
+// failures.
 #ifndef EVO_SERVER_STORAGE_STORE_H_
 #define EVO_SERVER_STORAGE_STORE_H_
 
@@ -40,7 +41,7 @@ struct PopulationRecord {
   std::string species;
   int size = 0;  // genomes bred per generation
   uint64_t seed = 0;
-  sim::Settings settings;               // every field stored bit-exact
+  sim::Settings settings;                // every field stored bit-exact
   evolution::BreedingSettings breeding;  // every field stored bit-exact
   FitnessMetric fitness = FitnessMetric::kDisplacement;
   int64_t generation = 0;         // newest generation that exists
@@ -58,7 +59,8 @@ struct UserRecord {
   std::optional<int64_t> revoked_ms;  // set once revoked
 };
 
-// A genome to insert. The store assigns id and create time; state starts kPending.
+// A genome to insert. The store assigns id and create time; state starts
+// kPending.
 struct NewGenome {
   int64_t generation = 0;
   int index = 0;  // position within its generation (the breeding child index)
@@ -89,6 +91,40 @@ struct GenomeRecord {
   // Set when state == kFailed.
   std::string error;
   int64_t create_time_ms = 0;
+  // Interactive breeding, filled by AdvanceGeneration's `done` only (elsewhere
+  // 0 / false): the sum of every user's vote (+1 / -1) on the genome, and
+  // whether any user picked it.
+  double points = 0;
+  bool picked = false;
+};
+
+// Breeding sessions (migration 0004).
+enum class SessionRole { kBreeder = 1, kWatcher = 2 };
+
+struct SessionMember {
+  std::string user;
+  SessionRole role = SessionRole::kBreeder;
+};
+
+struct SessionRecord {
+  int64_t id = 0;  // assigned by the store, >= 1, never reused
+  int64_t population_id = 0;
+  std::string owner;      // the population's owner; a breeder member
+  std::string join_code;  // unique among sessions
+  double vote_weight = 1.0;
+  bool picks_only = false;
+  int brood_size = 12;                 // >= 1
+  int64_t create_time_ms = 0;          // Unix ms, assigned by the store
+  std::vector<SessionMember> members;  // by user name; the owner included
+};
+
+// One user's vote and pick on one genome; a vote's value is +1 or -1, 0 for
+// none.
+struct Ballot {
+  int64_t genome_id = 0;
+  std::string user;
+  int value = 0;
+  bool picked = false;
 };
 
 // The result of evaluating one genome, as the workers report it.
@@ -116,8 +152,9 @@ struct GenerationSummary {
 };
 
 enum class GenomeOrder {
-  kById = 0,            // id ascending
-  kByFitnessDesc = 1,  // done genomes only: fitness descending, then id ascending
+  kById = 0,  // id ascending
+  kByFitnessDesc =
+      1,  // done genomes only: fitness descending, then id ascending
 };
 
 struct GenomeQuery {
@@ -127,8 +164,9 @@ struct GenomeQuery {
   GenomeOrder order = GenomeOrder::kById;
   // Keyset paging. kById: only ids > after_id (also "since id" following).
   int64_t after_id = 0;
-  // kByFitnessDesc: only rows strictly after (after_fitness, after_id) in the order.
-  // Without it, kByFitnessDesc starts at the best (after_id is then ignored).
+  // kByFitnessDesc: only rows strictly after (after_fitness, after_id) in the
+  // order. Without it, kByFitnessDesc starts at the best (after_id is then
+  // ignored).
   std::optional<double> after_fitness;
   int limit = 100;  // [1, 10000] (room for a page of 1000 plus one)
 };
@@ -137,11 +175,11 @@ class Store {
  public:
   virtual ~Store() = default;
 
-  // Creates the population (id and create time assigned) and its generation 0 in one
-  // transaction. generation / target_generation are stored as given (normally 0).
-  // generation0's members are stored as generation 0 (their `generation` is ignored)
-  // with their own `index`; INVALID_ARGUMENT when an index is negative or repeated,
-  // or a double of the record is NaN.
+  // Creates the population (id and create time assigned) and its generation 0
+  // in one transaction. generation / target_generation are stored as given
+  // (normally 0). generation0's members are stored as generation 0 (their
+  // `generation` is ignored) with their own `index`; INVALID_ARGUMENT when an
+  // index is negative or repeated, or a double of the record is NaN.
   virtual absl::StatusOr<PopulationRecord> CreatePopulation(
       const PopulationRecord& population,
       const std::vector<NewGenome>& generation0) = 0;
@@ -152,17 +190,19 @@ class Store {
   virtual absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
       int64_t after_id, int limit, const std::string& viewer) = 0;
   // Every population (viewer ""): for the engine and the server's statistics.
-  absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(int64_t after_id,
-                                                                int limit) {
+  absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
+      int64_t after_id, int limit) {
     return ListPopulations(after_id, limit, "");
   }
   // Deletes the population and all its genomes.
   virtual absl::Status DeletePopulation(int64_t id) = 0;
 
-  // Atomically: target = max(target, generation) + generations. Returns the record.
+  // Atomically: target = max(target, generation) + generations. Returns the
+  // record.
   virtual absl::StatusOr<PopulationRecord> AddTargetGenerations(
       int64_t id, int64_t generations) = 0;
-  // Atomically: target = generation (evolution stops at this generation boundary).
+  // Atomically: target = generation (evolution stops at this generation
+  // boundary).
   virtual absl::StatusOr<PopulationRecord> CancelEvolution(int64_t id) = 0;
 
   // Inserts genomes into the population's current (newest) generation; each
@@ -171,66 +211,105 @@ class Store {
   virtual absl::StatusOr<std::vector<GenomeRecord>> AddGenomes(
       int64_t population_id, const std::vector<NewGenome>& genomes) = 0;
   virtual absl::StatusOr<GenomeRecord> GetGenome(int64_t id) = 0;
-  // NOT_FOUND for a missing population; INVALID_ARGUMENT for a limit out of range or
-  // a NaN after_fitness. kByFitnessDesc with a state other than kDone is empty.
+  // NOT_FOUND for a missing population; INVALID_ARGUMENT for a limit out of
+  // range or a NaN after_fitness. kByFitnessDesc with a state other than kDone
+  // is empty.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
       const GenomeQuery& query) = 0;
-  // NOT_FOUND unless 0 <= generation <= the population's generation. The mean sums
-  // the done members' fitness in id order.
+  // NOT_FOUND unless 0 <= generation <= the population's generation. The mean
+  // sums the done members' fitness in id order.
   virtual absl::StatusOr<GenerationSummary> SummarizeGeneration(
       int64_t population_id, int64_t generation) = 0;
 
-  // Every genome still pending or running (after a restart: to be run again), by id.
+  // Every genome still pending or running (after a restart: to be run again),
+  // by id.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() = 0;
-  // Pending genomes become running; others (and ids that no longer exist) are left.
+  // Pending genomes become running; others (and ids that no longer exist) are
+  // left.
   virtual absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) = 0;
-  // Stores results (state kDone or kFailed). Outcomes for genomes that no longer
-  // exist (population deleted) are ignored. An ok outcome with a NaN measure is
-  // stored as failed ("the evaluation's fitness is NaN"): NaN cannot be stored.
+  // Stores results (state kDone or kFailed). Outcomes for genomes that no
+  // longer exist (population deleted) are ignored. An ok outcome with a NaN
+  // measure is stored as failed ("the evaluation's fitness is NaN"): NaN cannot
+  // be stored.
   virtual absl::Status RecordOutcomes(
       const std::vector<EvaluationOutcome>& outcomes) = 0;
 
-  // Breeds the next generation in one read-then-write transaction (BEGIN IMMEDIATE
-  // in SQLite): if the population's generation is `from_generation`, its target is
-  // beyond it and none of that generation's genomes is unfinished, calls `breed`
-  // with the population and that generation's done genomes (by id), inserts what it
-  // returns as generation from_generation + 1 (pending), advances the population's
-  // generation and returns the new genomes. Otherwise changes nothing and returns an
-  // empty vector. An error from `breed` aborts the transaction and is returned.
-  // The children keep their own `index` (INVALID_ARGUMENT when negative or repeated).
-  // `breed` runs inside the write transaction, on the store's writer thread, so
-  // every other write waits for it: it must be quick, and must not write to the
-  // store (such a write returns FAILED_PRECONDITION instead of deadlocking).
+  // Breeds the next generation in one read-then-write transaction (BEGIN
+  // IMMEDIATE in SQLite): if the population's generation is `from_generation`,
+  // its target is beyond it and none of that generation's genomes is
+  // unfinished, calls `breed` with the population and that generation's done
+  // genomes (by id), inserts what it returns as generation from_generation + 1
+  // (pending), advances the population's generation and returns the new
+  // genomes. Otherwise changes nothing and returns an empty vector. An error
+  // from `breed` aborts the transaction and is returned. The children keep
+  // their own `index` (INVALID_ARGUMENT when negative or repeated). `breed`
+  // runs inside the write transaction, on the store's writer thread, so every
+  // other write waits for it: it must be quick, and must not write to the store
+  // (such a write returns FAILED_PRECONDITION instead of deadlocking).
   using Breeder = std::function<absl::StatusOr<std::vector<NewGenome>>(
-      const PopulationRecord& population, const std::vector<GenomeRecord>& done)>;
+      const PopulationRecord& population,
+      const std::vector<GenomeRecord>& done)>;
   virtual absl::StatusOr<std::vector<GenomeRecord>> AdvanceGeneration(
       int64_t population_id, int64_t from_generation, const Breeder& breed) = 0;
 
-  // Ancestors of a genome, breadth first, up to `depth` generations back (the genome
-  // itself excluded), each once. Within a level: in the order the level before lists
-  // them, each genome's parents in order. Parents that no longer exist are skipped.
-  // INVALID_ARGUMENT for a negative depth; 0 gives none.
-  virtual absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
-                                                                  int depth) = 0;
+  // Ancestors of a genome, breadth first, up to `depth` generations back (the
+  // genome itself excluded), each once. Within a level: in the order the level
+  // before lists them, each genome's parents in order. Parents that no longer
+  // exist are skipped. INVALID_ARGUMENT for a negative depth; 0 gives none.
+  virtual absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(
+      int64_t genome_id, int depth) = 0;
 
   // Users. AddUser: ALREADY_EXISTS when an unrevoked user of that name exists;
   // re-adding a revoked user gives it the new token hash and clears revoked.
-  // INVALID_ARGUMENT for a bad name or a hash that is not 64 lowercase hex digits
-  // (or is another user's). RevokeUser: NOT_FOUND when there is no such user;
-  // revoking a revoked user changes nothing. FindUserByTokenHash: NOT_FOUND when
-  // no user has that hash or it is revoked. Never cached: a revocation counts at
-  // once.
-  virtual absl::StatusOr<UserRecord> AddUser(const std::string& name,
-                                             const std::string& token_sha256) = 0;
+  // INVALID_ARGUMENT for a bad name or a hash that is not 64 lowercase hex
+  // digits (or is another user's). RevokeUser: NOT_FOUND when there is no such
+  // user; revoking a revoked user changes nothing. FindUserByTokenHash:
+  // NOT_FOUND when no user has that hash or it is revoked. Never cached: a
+  // revocation counts at once.
+  virtual absl::StatusOr<UserRecord> AddUser(
+      const std::string& name, const std::string& token_sha256) = 0;
   virtual absl::Status RevokeUser(const std::string& name) = 0;
   virtual absl::StatusOr<UserRecord> FindUserByTokenHash(
       const std::string& token_sha256) = 0;
 
+  // Sessions. CreateSession: NOT_FOUND for a missing population, ALREADY_EXISTS
+  // for a join code in use, INVALID_ARGUMENT for a brood_size < 1 or a NaN
+  // vote_weight; the owner becomes a breeder member. It also sets the
+  // population's breeding vote_weight and picks_only to the session's (the last
+  // session created decides), in the same transaction, so that an automatic
+  // Evolve run breeds with the votes too. Get/FindSessionByJoinCode: NOT_FOUND
+  // ("session 3 does not exist", "join code ... does not exist").
+  // SetSessionMember adds the user or changes its role (NOT_FOUND for a missing
+  // session or user; the owner's role stays breeder: FAILED_PRECONDITION).
+  virtual absl::StatusOr<SessionRecord> CreateSession(
+      const SessionRecord& session) = 0;
+  virtual absl::StatusOr<SessionRecord> GetSession(int64_t id) = 0;
+  virtual absl::StatusOr<SessionRecord> FindSessionByJoinCode(
+      const std::string& join_code) = 0;
+  virtual absl::StatusOr<SessionRecord> SetSessionMember(
+      int64_t session_id, const SessionMember& member) = 0;
+  // Records `user`'s vote (value +1 / -1; 0 withdraws it) or pick on a genome,
+  // replacing that user's earlier one, in one read-then-write transaction: the
+  // genome must be in the session population's current generation, else
+  // FAILED_PRECONDITION "genome 12 is not in the current generation 4"
+  // (NOT_FOUND for a missing session or genome, INVALID_ARGUMENT for another
+  // value). The caller checks the user's role.
+  virtual absl::Status SetVote(int64_t session_id, int64_t genome_id,
+                               const std::string& user, int value) = 0;
+  virtual absl::Status SetPick(int64_t session_id, int64_t genome_id,
+                               const std::string& user, bool picked) = 0;
+  // Every vote and pick on the genomes of a population's generation, by genome
+  // id then user.
+  virtual absl::StatusOr<std::vector<Ballot>> ListBallots(
+      int64_t population_id, int64_t generation) = 0;
+
   virtual absl::StatusOr<int64_t> CountUnfinished() = 0;
-  // Genomes still pending or running in the populations `owner` owns ("": those made
-  // without authentication): a user's queued evaluations, for the quota.
-  virtual absl::StatusOr<int64_t> CountUnfinishedByOwner(const std::string& owner) = 0;
-  // The database's size (SQLite: page_count * page_size, committed WAL pages included).
+  // Genomes still pending or running in the populations `owner` owns ("": those
+  // made without authentication): a user's queued evaluations, for the quota.
+  virtual absl::StatusOr<int64_t> CountUnfinishedByOwner(
+      const std::string& owner) = 0;
+  // The database's size (SQLite: page_count * page_size, committed WAL pages
+  // included).
   virtual absl::StatusOr<int64_t> DatabaseSizeBytes() = 0;
 };
 

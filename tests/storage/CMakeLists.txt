@@ -4,6 +4,7 @@ evo_test(storage_sqlite_store_test
     migrations_test.cc
     sqlite_store_concurrency_test.cc
     sqlite_store_lineage_test.cc
+    sqlite_store_sessions_test.cc
     sqlite_store_test.cc
     sqlite_store_users_test.cc
   LIBS evo_storage)

@@ -1,0 +1,208 @@
+// The SQL of breeding sessions, votes and picks (migrations/0004_sessions.sql).
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
+#include "server/storage/sqlite_statements.h"
+#include "server/storage/status_macros.h"
+
+namespace evo::storage::internal {
+namespace {
+
+absl::Status LoadMembers(Connection& db, SessionRecord* session) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("SELECT user, role FROM session_members "
+                              "WHERE session_id = ?1 ORDER BY user"));
+  s.BindInt(1, session->id);
+  session->members.clear();
+  while (true) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return absl::OkStatus();
+    session->members.push_back({s.Text(0), static_cast<SessionRole>(s.Int(1))});
+  }
+}
+
+// The votes (or, with `picks`, the picks) on a generation's genomes.
+absl::StatusOr<Statement> PrepareGenerationRows(Connection& db,
+                                                int64_t population_id,
+                                                int64_t generation,
+                                                const char* columns,
+                                                const char* table) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare(absl::StrCat(
+                       "SELECT ", columns, " FROM ", table,
+                       " t JOIN genomes g ON g.id = t.genome_id "
+                       "WHERE g.population_id = ?1 AND g.generation = ?2 ",
+                       "ORDER BY t.genome_id, t.user")));
+  s.BindInt(1, population_id);
+  s.BindInt(2, generation);
+  return s;
+}
+
+}  // namespace
+
+absl::Status SessionNotFound(int64_t id) {
+  return absl::NotFoundError(absl::StrCat("session ", id, " does not exist"));
+}
+
+absl::StatusOr<int64_t> InsertSession(Connection& db,
+                                      const SessionRecord& session) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("INSERT INTO sessions (population_id, owner, join_code, "
+                 "vote_weight, picks_only, brood_size, create_time_ms) "
+                 "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)"));
+  s.BindInt(1, session.population_id);
+  s.BindText(2, session.owner);
+  s.BindText(3, session.join_code);
+  s.BindDouble(4, session.vote_weight);
+  s.BindInt(5, session.picks_only ? 1 : 0);
+  s.BindInt(6, session.brood_size);
+  s.BindInt(7, session.create_time_ms);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  return db.LastInsertRowId();
+}
+
+absl::StatusOr<std::optional<int64_t>> FindSessionIdByCode(
+    Connection& db, const std::string& join_code) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("SELECT id FROM sessions WHERE join_code = ?1"));
+  s.BindText(1, join_code);
+  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  if (!row) return std::optional<int64_t>();
+  return std::optional<int64_t>(s.Int(0));
+}
+
+absl::StatusOr<SessionRecord> LoadSession(Connection& db, int64_t id) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT id, population_id, owner, join_code, vote_weight, "
+                 "picks_only, brood_size, create_time_ms "
+                 "FROM sessions WHERE id = ?1"));
+  s.BindInt(1, id);
+  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  if (!row) return SessionNotFound(id);
+  SessionRecord session;
+  session.id = s.Int(0);
+  session.population_id = s.Int(1);
+  session.owner = s.Text(2);
+  session.join_code = s.Text(3);
+  session.vote_weight = s.Double(4);
+  session.picks_only = s.Int(5) != 0;
+  session.brood_size = static_cast<int>(s.Int(6));
+  session.create_time_ms = s.Int(7);
+  EVO_STORAGE_RETURN_IF_ERROR(LoadMembers(db, &session));
+  return session;
+}
+
+absl::Status UpsertMember(Connection& db, int64_t session_id,
+                          const SessionMember& member, int64_t now_ms) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("INSERT INTO session_members (session_id, user, role, "
+                 "joined_ms) VALUES (?1, ?2, ?3, ?4) "
+                 "ON CONFLICT (session_id, user) DO UPDATE SET role = ?3"));
+  s.BindInt(1, session_id);
+  s.BindText(2, member.user);
+  s.BindInt(3, static_cast<int>(member.role));
+  s.BindInt(4, now_ms);
+  return s.Run();
+}
+
+absl::StatusOr<bool> UserExists(Connection& db, const std::string& name) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s,
+                               db.Prepare("SELECT 1 FROM users WHERE name = ?1 "
+                                          "AND revoked_ms IS NULL"));
+  s.BindText(1, name);
+  return s.Step();
+}
+
+absl::Status SetBreedingMode(Connection& db, int64_t population_id,
+                             double vote_weight, bool picks_only) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("UPDATE populations SET vote_weight = ?2, "
+                              "picks_only = ?3 WHERE id = ?1"));
+  s.BindInt(1, population_id);
+  s.BindDouble(2, vote_weight);
+  s.BindInt(3, picks_only ? 1 : 0);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  if (db.Changes() == 0) return PopulationNotFound(population_id);
+  return absl::OkStatus();
+}
+
+absl::Status WriteBallot(Connection& db, const char* table, int64_t session_id,
+                         int64_t genome_id, const std::string& user,
+                         std::optional<int> value, int64_t now_ms) {
+  const bool is_vote = std::string(table) == "votes";
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare(!value.has_value()
+                     ? absl::StrCat("DELETE FROM ", table,
+                                    " WHERE genome_id = ?2 AND user = ?3")
+                 : is_vote ? "INSERT INTO votes (session_id, genome_id, user, "
+                             "value, updated_ms) VALUES (?1, ?2, ?3, ?4, ?5) "
+                             "ON CONFLICT (genome_id, user) DO UPDATE SET "
+                             "session_id = ?1, value = ?4, updated_ms = ?5"
+                           : "INSERT INTO picks (session_id, genome_id, user, "
+                             "updated_ms) VALUES (?1, ?2, ?3, ?5) "
+                             "ON CONFLICT (genome_id, user) DO UPDATE SET "
+                             "session_id = ?1, updated_ms = ?5"));
+  if (value.has_value()) s.BindInt(1, session_id);
+  s.BindInt(2, genome_id);
+  s.BindText(3, user);
+  if (value.has_value()) {
+    if (is_vote) s.BindInt(4, *value);
+    s.BindInt(5, now_ms);
+  }
+  return s.Run();
+}
+
+absl::StatusOr<std::vector<Ballot>> LoadBallots(Connection& db,
+                                                int64_t population_id,
+                                                int64_t generation) {
+  std::map<std::pair<int64_t, std::string>, Ballot> ballots;
+  for (const bool picks : {false, true}) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        Statement s,
+        PrepareGenerationRows(
+            db, population_id, generation,
+            picks ? "t.genome_id, t.user, 0" : "t.genome_id, t.user, t.value",
+            picks ? "picks" : "votes"));
+    while (true) {
+      EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+      if (!row) break;
+      Ballot& b = ballots[{s.Int(0), s.Text(1)}];
+      b.genome_id = s.Int(0);
+      b.user = s.Text(1);
+      if (picks) b.picked = true;
+      if (!picks) b.value = static_cast<int>(s.Int(2));
+    }
+  }
+  std::vector<Ballot> result;
+  for (auto& [key, ballot] : ballots) result.push_back(std::move(ballot));
+  return result;
+}
+
+absl::Status FillInteractive(Connection& db, int64_t population_id,
+                             int64_t generation,
+                             std::vector<GenomeRecord>* genomes) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(const std::vector<Ballot> ballots,
+                               LoadBallots(db, population_id, generation));
+  std::map<int64_t, GenomeRecord*> by_id;
+  for (GenomeRecord& g : *genomes) by_id[g.id] = &g;
+  for (const Ballot& b : ballots) {
+    auto it = by_id.find(b.genome_id);
+    if (it == by_id.end()) continue;  // not done
+    it->second->points += b.value;
+    it->second->picked = it->second->picked || b.picked;
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace evo::storage::internal

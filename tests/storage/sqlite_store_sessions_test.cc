@@ -1,0 +1,178 @@
+// Breeding sessions, votes and picks in the SQLite store (migration 0004).
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "server/storage/sqlite_store.h"
+#include "tests/storage/test_util.h"
+
+namespace evo::storage::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+class SessionsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = FreshDatabasePath();
+    Open();
+    PopulationRecord p = SamplePopulation();
+    p.owner = "alice";
+    p.target_generation = 1;
+    population_ = store_->CreatePopulation(p, SampleGeneration(4)).value();
+    GenomeQuery query;
+    query.population_id = population_.id;
+    genomes_ = Ids(store_->ListGenomes(query).value());
+    for (const char* user : {"alice", "bob", "carol"}) {
+      ASSERT_TRUE(store_->AddUser(user, std::string(64, user[0])).ok());
+    }
+  }
+
+  void Open() {
+    store_.reset();
+    absl::StatusOr<std::unique_ptr<Store>> store = OpenSqliteStore(path_);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
+  }
+
+  SessionRecord NewSession(const std::string& code = "code1") {
+    SessionRecord s;
+    s.population_id = population_.id;
+    s.owner = "alice";
+    s.join_code = code;
+    s.vote_weight = 3;
+    s.picks_only = false;
+    s.brood_size = 4;
+    return store_->CreateSession(s).value();
+  }
+
+  std::string path_;
+  std::unique_ptr<Store> store_;
+  PopulationRecord population_;
+  std::vector<int64_t> genomes_;
+};
+
+TEST_F(SessionsTest, CreateSessionMakesTheOwnerABreederAndSetsBreeding) {
+  const SessionRecord s = NewSession();
+  EXPECT_GE(s.id, 1);
+  ASSERT_EQ(s.members.size(), 1u);
+  EXPECT_EQ(s.members[0].user, "alice");
+  EXPECT_EQ(s.members[0].role, SessionRole::kBreeder);
+  const PopulationRecord p = store_->GetPopulation(population_.id).value();
+  EXPECT_EQ(p.breeding.vote_weight, 3);
+  EXPECT_FALSE(p.breeding.picks_only);
+  EXPECT_EQ(store_->FindSessionByJoinCode("code1")->id, s.id);
+  EXPECT_EQ(store_->FindSessionByJoinCode("nope").status().code(),
+            absl::StatusCode::kNotFound);
+  SessionRecord again = s;
+  EXPECT_EQ(store_->CreateSession(again).status().code(),
+            absl::StatusCode::kAlreadyExists);
+  again.join_code = "other";
+  again.population_id = 99;
+  EXPECT_EQ(store_->CreateSession(again).status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_THAT(store_->GetSession(77).status().message(),
+              HasSubstr("session 77 does not exist"));
+}
+
+TEST_F(SessionsTest, MembersNeedAnExistingUserAndTheOwnerStaysABreeder) {
+  const SessionRecord s = NewSession();
+  const SessionRecord with =
+      store_->SetSessionMember(s.id, {"bob", SessionRole::kWatcher}).value();
+  ASSERT_EQ(with.members.size(), 2u);
+  EXPECT_EQ(with.members[1].user, "bob");
+  EXPECT_EQ(with.members[1].role, SessionRole::kWatcher);
+  EXPECT_EQ(store_->SetSessionMember(s.id, {"bob", SessionRole::kBreeder})
+                ->members[1]
+                .role,
+            SessionRole::kBreeder);
+  EXPECT_THAT(store_->SetSessionMember(s.id, {"zed", SessionRole::kBreeder})
+                  .status()
+                  .message(),
+              HasSubstr("user zed does not exist"));
+  EXPECT_EQ(store_->SetSessionMember(s.id, {"alice", SessionRole::kWatcher})
+                .status()
+                .code(),
+            absl::StatusCode::kFailedPrecondition);
+}
+
+TEST_F(SessionsTest, VotesReplaceWithdrawAndSurviveARestart) {
+  const SessionRecord s = NewSession();
+  ASSERT_TRUE(store_->SetVote(s.id, genomes_[0], "bob", 1).ok());
+  ASSERT_TRUE(store_->SetVote(s.id, genomes_[0], "bob", -1).ok());
+  ASSERT_TRUE(store_->SetVote(s.id, genomes_[0], "carol", -1).ok());
+  ASSERT_TRUE(store_->SetVote(s.id, genomes_[1], "carol", 1).ok());
+  ASSERT_TRUE(store_->SetVote(s.id, genomes_[1], "carol", 0).ok());
+  ASSERT_TRUE(store_->SetPick(s.id, genomes_[2], "bob", true).ok());
+  ASSERT_TRUE(store_->SetPick(s.id, genomes_[3], "bob", true).ok());
+  ASSERT_TRUE(store_->SetPick(s.id, genomes_[3], "bob", false).ok());
+  EXPECT_EQ(store_->SetVote(s.id, genomes_[0], "bob", 2).code(),
+            absl::StatusCode::kInvalidArgument);
+  Open();
+  const std::vector<Ballot> ballots =
+      store_->ListBallots(population_.id, 0).value();
+  ASSERT_EQ(ballots.size(), 3u);
+  EXPECT_EQ(ballots[0].genome_id, genomes_[0]);
+  EXPECT_EQ(ballots[0].user, "bob");
+  EXPECT_EQ(ballots[0].value, -1);
+  EXPECT_EQ(ballots[1].user, "carol");
+  EXPECT_EQ(ballots[1].value, -1);
+  EXPECT_EQ(ballots[2].genome_id, genomes_[2]);
+  EXPECT_TRUE(ballots[2].picked);
+  EXPECT_EQ(ballots[2].value, 0);
+  EXPECT_EQ(store_->GetSession(s.id)->join_code, "code1");
+}
+
+TEST_F(SessionsTest, BreedingSeesPointsAndPicksAndOldGenerationsAreClosed) {
+  const SessionRecord s = NewSession();
+  ASSERT_TRUE(store_->SetVote(s.id, genomes_[1], "alice", 1).ok());
+  ASSERT_TRUE(store_->SetVote(s.id, genomes_[1], "bob", 1).ok());
+  ASSERT_TRUE(store_->SetVote(s.id, genomes_[2], "carol", -1).ok());
+  ASSERT_TRUE(store_->SetPick(s.id, genomes_[3], "carol", true).ok());
+  std::vector<EvaluationOutcome> outcomes;
+  for (int64_t id : genomes_) outcomes.push_back(DoneOutcome(id, 1));
+  ASSERT_TRUE(store_->RecordOutcomes(outcomes).ok());
+  std::vector<GenomeRecord> seen;
+  const auto breed = [&](const PopulationRecord&,
+                         const std::vector<GenomeRecord>& done) {
+    seen = done;
+    return absl::StatusOr<std::vector<NewGenome>>(SampleGeneration(4));
+  };
+  ASSERT_EQ(store_->AdvanceGeneration(population_.id, 0, breed)->size(), 4u);
+  ASSERT_EQ(seen.size(), 4u);
+  EXPECT_EQ(seen[0].points, 0);
+  EXPECT_EQ(seen[1].points, 2);
+  EXPECT_EQ(seen[2].points, -1);
+  EXPECT_FALSE(seen[2].picked);
+  EXPECT_TRUE(seen[3].picked);
+  const absl::Status late = store_->SetVote(s.id, genomes_[0], "bob", 1);
+  EXPECT_EQ(late.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(late.message(), HasSubstr("not in the current generation 1"));
+}
+
+TEST_F(SessionsTest, ConcurrentVotesAreEachCountedOnce) {
+  const SessionRecord s = NewSession();
+  constexpr int kUsers = 40;
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kUsers; ++i) {
+    threads.emplace_back([&, i] {
+      const std::string user = "u" + std::to_string(i);
+      for (int64_t id : genomes_) {
+        ASSERT_TRUE(store_->SetVote(s.id, id, user, -1).ok());
+        ASSERT_TRUE(store_->SetVote(s.id, id, user, i % 2 ? 1 : -1).ok());
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  const std::vector<Ballot> ballots =
+      store_->ListBallots(population_.id, 0).value();
+  ASSERT_EQ(ballots.size(), genomes_.size() * kUsers);
+  int sum = 0;
+  for (const Ballot& b : ballots) sum += b.value;
+  EXPECT_EQ(sum, 0);
+}
+
+}  // namespace
+}  // namespace evo::storage::testing
