@@ -330,6 +330,9 @@ class SqliteStoreImpl final : public Store {
   absl::StatusOr<std::vector<GenomeRecord>> AdvanceGeneration(
       int64_t population_id, int64_t from_generation,
       const Breeder& breed) override;
+  absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
+      int64_t population_id, int64_t expected_generation,
+      const Breeder& breed) override;
   absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
                                                           int depth) override;
   absl::StatusOr<UserRecord> AddUser(const std::string& name,
@@ -546,6 +549,26 @@ absl::Status SqliteStoreImpl::RecordOutcomes(
   });
 }
 
+// Inside a write: breeds generation p.generation + 1 from the done genomes of
+// p.generation (complete), inserts it and advances the population to it with
+// the given target.
+absl::StatusOr<std::vector<GenomeRecord>> BreedAndInsert(
+    Connection& db, const PopulationRecord& p, int64_t target,
+    const Store::Breeder& breed) {
+  using Genomes = std::vector<GenomeRecord>;
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      const Genomes done, internal::LoadDoneGenomes(db, p.id, p.generation));
+  EVO_STORAGE_ASSIGN_OR_RETURN(const std::vector<NewGenome> children,
+                               breed(p, done));
+  EVO_STORAGE_RETURN_IF_ERROR(CheckIndexes(children));
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Genomes inserted,
+      InsertGeneration(db, p.id, p.generation + 1, children, -1, NowMs()));
+  EVO_STORAGE_RETURN_IF_ERROR(
+      internal::UpdateProgress(db, p.id, p.generation + 1, target));
+  return inserted;
+}
+
 absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceGeneration(
     int64_t population_id, int64_t from_generation, const Breeder& breed) {
   using Genomes = std::vector<GenomeRecord>;
@@ -560,19 +583,29 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceGeneration(
         const int64_t unfinished,
         internal::CountUnfinishedIn(db, population_id, from_generation));
     if (unfinished > 0) return Genomes();
+    return BreedAndInsert(db, p, p.target_generation, breed);
+  });
+}
+
+absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceNow(
+    int64_t population_id, int64_t expected_generation, const Breeder& breed) {
+  using Genomes = std::vector<GenomeRecord>;
+  return Write<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const PopulationRecord p,
+                                 internal::LoadPopulation(db, population_id));
+    if (p.generation != expected_generation) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("the current generation is ", p.generation));
+    }
     EVO_STORAGE_ASSIGN_OR_RETURN(
-        const Genomes done,
-        internal::LoadDoneGenomes(db, population_id, from_generation));
-    EVO_STORAGE_ASSIGN_OR_RETURN(const std::vector<NewGenome> children,
-                                 breed(p, done));
-    EVO_STORAGE_RETURN_IF_ERROR(CheckIndexes(children));
-    EVO_STORAGE_ASSIGN_OR_RETURN(
-        Genomes inserted,
-        InsertGeneration(db, population_id, from_generation + 1, children, -1,
-                         NowMs()));
-    EVO_STORAGE_RETURN_IF_ERROR(internal::UpdateProgress(
-        db, population_id, from_generation + 1, p.target_generation));
-    return inserted;
+        const int64_t unfinished,
+        internal::CountUnfinishedIn(db, population_id, p.generation));
+    if (unfinished > 0) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "generation ", p.generation, " is still being evaluated"));
+    }
+    return BreedAndInsert(
+        db, p, std::max(p.target_generation, p.generation + 1), breed);
   });
 }
 

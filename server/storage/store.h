@@ -252,6 +252,17 @@ class Store {
   virtual absl::StatusOr<std::vector<GenomeRecord>> AdvanceGeneration(
       int64_t population_id, int64_t from_generation, const Breeder& breed) = 0;
 
+  // Breeds the next generation now (a breeding session's Advance), in one
+  // read-then-write transaction: FAILED_PRECONDITION "the current generation is
+  // N" unless the population's generation is `expected_generation`, and
+  // "generation N is still being evaluated" while one of its genomes is
+  // unfinished; otherwise raises the target to at least N + 1 and breeds as
+  // AdvanceGeneration does, returning the new genomes. Of concurrent calls with
+  // the same expected generation exactly one succeeds.
+  virtual absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
+      int64_t population_id, int64_t expected_generation,
+      const Breeder& breed) = 0;
+
   // Ancestors of a genome, breadth first, up to `depth` generations back (the
   // genome itself excluded), each once. Within a level: in the order the level
   // before lists them, each genome's parents in order. Parents that no longer

@@ -174,5 +174,42 @@ TEST_F(SessionsTest, ConcurrentVotesAreEachCountedOnce) {
   EXPECT_EQ(sum, 0);
 }
 
+TEST_F(SessionsTest, AdvanceNowNeedsTheExpectedCompleteGeneration) {
+  const auto breed = [](const PopulationRecord&,
+                        const std::vector<GenomeRecord>&) {
+    return absl::StatusOr<std::vector<NewGenome>>(SampleGeneration(4));
+  };
+  const absl::Status busy =
+      store_->AdvanceNow(population_.id, 0, breed).status();
+  EXPECT_EQ(busy.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(busy.message(),
+              HasSubstr("generation 0 is still being evaluated"));
+  std::vector<EvaluationOutcome> outcomes;
+  for (int64_t id : genomes_) outcomes.push_back(DoneOutcome(id, 1));
+  ASSERT_TRUE(store_->RecordOutcomes(outcomes).ok());
+  constexpr int kCallers = 8;
+  std::vector<absl::Status> results(kCallers);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kCallers; ++i) {
+    threads.emplace_back([&, i] {
+      results[i] = store_->AdvanceNow(population_.id, 0, breed).status();
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  int won = 0;
+  for (const absl::Status& r : results) {
+    if (r.ok()) {
+      ++won;
+      continue;
+    }
+    EXPECT_EQ(r.code(), absl::StatusCode::kFailedPrecondition);
+    EXPECT_THAT(r.message(), HasSubstr("the current generation is 1"));
+  }
+  EXPECT_EQ(won, 1);
+  const PopulationRecord p = store_->GetPopulation(population_.id).value();
+  EXPECT_EQ(p.generation, 1);
+  EXPECT_EQ(p.target_generation, 1);
+}
+
 }  // namespace
 }  // namespace evo::storage::testing
