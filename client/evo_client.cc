@@ -356,6 +356,46 @@ absl::Status EvoClient::WatchEvolution(
                       options);
 }
 
+absl::StatusOr<v1::Session> EvoClient::CreateSession(
+    const v1::CreateSessionRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::CreateSession, request, options);
+}
+
+absl::StatusOr<v1::Session> EvoClient::InviteToSession(
+    const v1::InviteToSessionRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::InviteToSession, request, options);
+}
+
+absl::StatusOr<v1::Session> EvoClient::JoinSession(
+    const v1::JoinSessionRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::JoinSession, request, options);
+}
+
+absl::StatusOr<v1::Session> EvoClient::GetSession(
+    const v1::GetSessionRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::GetSession, request, options);
+}
+
+absl::StatusOr<v1::ListBroodResponse> EvoClient::ListBrood(
+    const v1::ListBroodRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::ListBrood, request, options);
+}
+
+absl::StatusOr<v1::VoteResponse> EvoClient::Vote(const v1::VoteRequest& request,
+                                                 const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::Vote, request, options);
+}
+
+absl::StatusOr<v1::PickResponse> EvoClient::Pick(const v1::PickRequest& request,
+                                                 const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::Pick, request, options);
+}
+
+absl::StatusOr<v1::Session> EvoClient::Advance(
+    const v1::AdvanceRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::Advance, request, options);
+}
+
 absl::StatusOr<v1::Population> EvoClient::CancelEvolution(
     const v1::CancelEvolutionRequest& request, const CallOptions& options) {
   return Unary(&v1::Evo::Stub::CancelEvolution, request, options);

@@ -236,6 +236,25 @@ class EvoClient {
   absl::StatusOr<Trace> FetchTrace(const v1::GetTraceRequest& request,
                                    const CallOptions& options = {});
 
+  // --- Breeding sessions
+  absl::StatusOr<v1::Session> CreateSession(
+      const v1::CreateSessionRequest& request, const CallOptions& options = {});
+  absl::StatusOr<v1::Session> InviteToSession(
+      const v1::InviteToSessionRequest& request,
+      const CallOptions& options = {});
+  absl::StatusOr<v1::Session> JoinSession(const v1::JoinSessionRequest& request,
+                                          const CallOptions& options = {});
+  absl::StatusOr<v1::Session> GetSession(const v1::GetSessionRequest& request,
+                                         const CallOptions& options = {});
+  absl::StatusOr<v1::ListBroodResponse> ListBrood(
+      const v1::ListBroodRequest& request, const CallOptions& options = {});
+  absl::StatusOr<v1::VoteResponse> Vote(const v1::VoteRequest& request,
+                                        const CallOptions& options = {});
+  absl::StatusOr<v1::PickResponse> Pick(const v1::PickRequest& request,
+                                        const CallOptions& options = {});
+  absl::StatusOr<v1::Session> Advance(const v1::AdvanceRequest& request,
+                                      const CallOptions& options = {});
+
   // --- Server
   absl::StatusOr<v1::ServerStatus> GetServerStatus(
       const v1::GetServerStatusRequest& request = {},

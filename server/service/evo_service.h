@@ -108,6 +108,31 @@ class EvoService final : public v1::Evo::Service {
   grpc::Status GetServerStatus(grpc::ServerContext* context,
                                const v1::GetServerStatusRequest* request,
                                v1::ServerStatus* response) override;
+  // Breeding sessions (evo_service_sessions.cc).
+  grpc::Status CreateSession(grpc::ServerContext* context,
+                             const v1::CreateSessionRequest* request,
+                             v1::Session* response) override;
+  grpc::Status InviteToSession(grpc::ServerContext* context,
+                               const v1::InviteToSessionRequest* request,
+                               v1::Session* response) override;
+  grpc::Status JoinSession(grpc::ServerContext* context,
+                           const v1::JoinSessionRequest* request,
+                           v1::Session* response) override;
+  grpc::Status GetSession(grpc::ServerContext* context,
+                          const v1::GetSessionRequest* request,
+                          v1::Session* response) override;
+  grpc::Status ListBrood(grpc::ServerContext* context,
+                         const v1::ListBroodRequest* request,
+                         v1::ListBroodResponse* response) override;
+  grpc::Status Vote(grpc::ServerContext* context,
+                    const v1::VoteRequest* request,
+                    v1::VoteResponse* response) override;
+  grpc::Status Pick(grpc::ServerContext* context,
+                    const v1::PickRequest* request,
+                    v1::PickResponse* response) override;
+  grpc::Status Advance(grpc::ServerContext* context,
+                       const v1::AdvanceRequest* request,
+                       v1::Session* response) override;
 
  private:
   absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context) {

@@ -44,6 +44,13 @@ std::string PopulationName(int64_t id) {
 }
 std::string GenomeName(int64_t id) { return absl::StrCat("genomes/", id); }
 
+std::string SessionName(int64_t id) { return absl::StrCat("sessions/", id); }
+
+absl::StatusOr<int64_t> ParseSessionName(absl::string_view name,
+                                         absl::string_view field) {
+  return ParseName(name, "sessions", field);
+}
+
 absl::StatusOr<int64_t> ParsePopulationName(absl::string_view name,
                                             absl::string_view field) {
   return ParseName(name, "populations", field);

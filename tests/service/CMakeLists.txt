@@ -45,4 +45,6 @@ if(EVO_BUILD_CLIENT)
     EVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     EVO_PY_STUBS="${PROJECT_BINARY_DIR}/proto/python")
   add_dependencies(evod_auth_test evo evo_proto_python)
+  evo_test(evod_sessions_test SOURCES evod_sessions_test.cc
+    LIBS evo_test_evod evo_client_lib)
 endif()

@@ -1,0 +1,318 @@
+// EvoService: breeding sessions (CreateSession, InviteToSession, JoinSession,
+// GetSession, ListBrood, Vote, Pick, Advance). The rules are in evo.proto.
+#include <map>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "server/evolution/breeding.h"
+#include "server/service/access.h"
+#include "server/service/convert.h"
+#include "server/service/evo_service.h"
+#include "server/service/names.h"
+#include "server/service/page_token.h"
+
+namespace evo::service {
+namespace {
+
+constexpr int kDefaultBroodSize = 12;
+constexpr int kMaxBroodSize = 1000;
+
+// 128 random bits as 32 hex digits.
+std::string NewJoinCode() {
+  std::random_device device;
+  std::string code;
+  for (int i = 0; i < 4; ++i) {
+    absl::StrAppend(&code, absl::Hex(device(), absl::kZeroPad8));
+  }
+  return code;
+}
+
+std::optional<storage::SessionRole> FindRole(
+    const storage::SessionRecord& session, const std::string& user) {
+  for (const storage::SessionMember& m : session.members) {
+    if (m.user == user) return m.role;
+  }
+  return std::nullopt;
+}
+
+// The session if the caller is a member (anonymous callers are members of
+// every session); otherwise NOT_FOUND as for a missing id.
+absl::StatusOr<storage::SessionRecord> MemberSession(storage::Store* store,
+                                                     const Caller& caller,
+                                                     absl::string_view name) {
+  absl::StatusOr<int64_t> id = ParseSessionName(name, "session");
+  if (!id.ok()) return id.status();
+  absl::StatusOr<storage::SessionRecord> session = store->GetSession(*id);
+  if (!session.ok()) return session.status();
+  if (!caller.user.empty() && !FindRole(*session, caller.user).has_value()) {
+    return absl::NotFoundError(
+        absl::StrCat("session ", *id, " does not exist"));
+  }
+  return session;
+}
+
+// As MemberSession, and PERMISSION_DENIED unless the caller is a breeder.
+absl::StatusOr<storage::SessionRecord> BreederSession(
+    storage::Store* store, const Caller& caller, absl::string_view name,
+    absl::string_view action) {
+  absl::StatusOr<storage::SessionRecord> session =
+      MemberSession(store, caller, name);
+  if (!session.ok() || caller.user.empty()) return session;
+  if (FindRole(*session, caller.user) != storage::SessionRole::kBreeder) {
+    return absl::PermissionDeniedError(
+        absl::StrCat(caller.user, " is a watcher of ", SessionName(session->id),
+                     " and cannot ", action));
+  }
+  return session;
+}
+
+absl::Status FillSession(storage::Store* store, const Caller& caller,
+                         const storage::SessionRecord& session,
+                         v1::Session* proto) {
+  absl::StatusOr<storage::PopulationRecord> population =
+      store->GetPopulation(session.population_id);
+  if (!population.ok()) return population.status();
+  proto->set_name(SessionName(session.id));
+  proto->set_population(PopulationName(session.population_id));
+  proto->set_owner(session.owner);
+  if (caller.user == session.owner) proto->set_join_code(session.join_code);
+  for (const storage::SessionMember& m : session.members) {
+    v1::SessionMember* member = proto->add_members();
+    member->set_user(m.user);
+    member->set_role(m.role == storage::SessionRole::kWatcher ? v1::WATCHER
+                                                              : v1::BREEDER);
+  }
+  proto->set_vote_weight(session.vote_weight);
+  proto->set_picks_only(session.picks_only);
+  proto->set_brood_size(session.brood_size);
+  proto->set_generation(population->generation);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<storage::SessionRecord> NewSessionRecord(
+    const v1::CreateSessionRequest& request,
+    const storage::PopulationRecord& population) {
+  storage::SessionRecord s;
+  s.population_id = population.id;
+  s.owner = population.owner;
+  s.join_code = NewJoinCode();
+  s.vote_weight = request.has_vote_weight() ? request.vote_weight() : 1.0;
+  s.picks_only = request.picks_only();
+  s.brood_size =
+      request.brood_size() == 0 ? kDefaultBroodSize : request.brood_size();
+  if (s.brood_size < 1 || s.brood_size > kMaxBroodSize) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("brood_size is ", s.brood_size, "; it must be in [1, ",
+                     kMaxBroodSize, "]"));
+  }
+  evolution::BreedingSettings breeding = population.breeding;
+  breeding.vote_weight = s.vote_weight;
+  breeding.picks_only = s.picks_only;
+  absl::Status valid =
+      evolution::ValidateBreedingSettings(breeding, population.size);
+  if (!valid.ok()) return valid;
+  return s;
+}
+
+}  // namespace
+
+grpc::Status EvoService::CreateSession(grpc::ServerContext* context,
+                                       const v1::CreateSessionRequest* request,
+                                       v1::Session* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<int64_t> id =
+      ParsePopulationName(request->population(), "population");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<storage::PopulationRecord> population =
+      WritablePopulation(store_, caller, *id, "create a session on");
+  if (!population.ok()) return ToGrpc(population.status());
+  absl::StatusOr<storage::SessionRecord> record =
+      NewSessionRecord(*request, *population);
+  if (!record.ok()) return ToGrpc(record.status());
+  absl::StatusOr<storage::SessionRecord> session =
+      store_->CreateSession(*record);
+  if (!session.ok()) return ToGrpc(session.status());
+  return ToGrpc(FillSession(store_, caller, *session, response));
+}
+
+grpc::Status EvoService::InviteToSession(
+    grpc::ServerContext* context, const v1::InviteToSessionRequest* request,
+    v1::Session* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session =
+      MemberSession(store_, caller, request->session());
+  if (!session.ok()) return ToGrpc(session.status());
+  if (!caller.user.empty() && caller.user != session->owner) {
+    return ToGrpc(absl::PermissionDeniedError(
+        absl::StrCat("only its owner (", session->owner, ") can invite to ",
+                     SessionName(session->id))));
+  }
+  if (request->user().empty()) {
+    return ToGrpc(absl::InvalidArgumentError("user is required"));
+  }
+  const storage::SessionRole role = request->role() == v1::WATCHER
+                                        ? storage::SessionRole::kWatcher
+                                        : storage::SessionRole::kBreeder;
+  absl::StatusOr<storage::SessionRecord> updated =
+      store_->SetSessionMember(session->id, {request->user(), role});
+  if (!updated.ok()) return ToGrpc(updated.status());
+  return ToGrpc(FillSession(store_, caller, *updated, response));
+}
+
+grpc::Status EvoService::JoinSession(grpc::ServerContext* context,
+                                     const v1::JoinSessionRequest* request,
+                                     v1::Session* response) {
+  EVO_AUTHENTICATE(caller, context);
+  if (request->join_code().empty()) {
+    return ToGrpc(absl::InvalidArgumentError("join_code is required"));
+  }
+  absl::StatusOr<storage::SessionRecord> session =
+      store_->FindSessionByJoinCode(request->join_code());
+  if (!session.ok()) return ToGrpc(session.status());
+  if (!caller.user.empty() && !FindRole(*session, caller.user).has_value()) {
+    session = store_->SetSessionMember(
+        session->id, {caller.user, storage::SessionRole::kBreeder});
+    if (!session.ok()) return ToGrpc(session.status());
+  }
+  return ToGrpc(FillSession(store_, caller, *session, response));
+}
+
+grpc::Status EvoService::GetSession(grpc::ServerContext* context,
+                                    const v1::GetSessionRequest* request,
+                                    v1::Session* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session =
+      MemberSession(store_, caller, request->session());
+  if (!session.ok()) return ToGrpc(session.status());
+  return ToGrpc(FillSession(store_, caller, *session, response));
+}
+
+grpc::Status EvoService::Vote(grpc::ServerContext* context,
+                              const v1::VoteRequest* request,
+                              v1::VoteResponse* /*response*/) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session =
+      BreederSession(store_, caller, request->session(), "vote");
+  if (!session.ok()) return ToGrpc(session.status());
+  absl::StatusOr<int64_t> genome = ParseGenomeName(request->genome(), "genome");
+  if (!genome.ok()) return ToGrpc(genome.status());
+  if (request->value() < -1 || request->value() > 1) {
+    return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
+        "value is ", request->value(), "; it must be +1, -1 or 0")));
+  }
+  return ToGrpc(
+      store_->SetVote(session->id, *genome, caller.user, request->value()));
+}
+
+grpc::Status EvoService::Pick(grpc::ServerContext* context,
+                              const v1::PickRequest* request,
+                              v1::PickResponse* /*response*/) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session =
+      BreederSession(store_, caller, request->session(), "pick");
+  if (!session.ok()) return ToGrpc(session.status());
+  absl::StatusOr<int64_t> genome = ParseGenomeName(request->genome(), "genome");
+  if (!genome.ok()) return ToGrpc(genome.status());
+  return ToGrpc(
+      store_->SetPick(session->id, *genome, caller.user, request->picked()));
+}
+
+grpc::Status EvoService::Advance(grpc::ServerContext* context,
+                                 const v1::AdvanceRequest* request,
+                                 v1::Session* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session =
+      BreederSession(store_, caller, request->session(), "advance");
+  if (!session.ok()) return ToGrpc(session.status());
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(session->population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  absl::Status queue = CheckQueue(population->owner, population->size);
+  if (!queue.ok()) return ToGrpc(queue);
+  absl::StatusOr<std::vector<storage::GenomeRecord>> children =
+      store_->AdvanceNow(session->population_id, request->expected_generation(),
+                         BreedNext);
+  if (!children.ok()) return ToGrpc(children.status());
+  population = store_->GetPopulation(session->population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  engine_->Enqueue(*population, *children);
+  engine_->Kick(session->population_id).IgnoreError();
+  return ToGrpc(FillSession(store_, caller, *session, response));
+}
+
+namespace {
+
+// Tallies of the ballots into the brood members of `genomes`.
+void FillBrood(const std::vector<storage::GenomeRecord>& genomes,
+               const storage::PopulationRecord& population,
+               const std::vector<storage::Ballot>& ballots,
+               const std::string& caller, v1::ListBroodResponse* response) {
+  std::map<int64_t, v1::BroodMember*> by_id;
+  for (const storage::GenomeRecord& g : genomes) {
+    v1::BroodMember* member = response->add_brood();
+    GenomeToProto(g, population, member->mutable_genome());
+    by_id[g.id] = member;
+  }
+  for (const storage::Ballot& b : ballots) {
+    auto it = by_id.find(b.genome_id);
+    if (it == by_id.end()) continue;
+    v1::BroodMember* m = it->second;
+    if (b.value > 0) m->set_up_votes(m->up_votes() + 1);
+    if (b.value < 0) m->set_down_votes(m->down_votes() + 1);
+    m->set_points(m->up_votes() - m->down_votes());
+    if (b.picked) m->set_picks(m->picks() + 1);
+    if (b.user == caller) {
+      m->set_my_vote(b.value);
+      m->set_my_pick(b.picked);
+    }
+  }
+}
+
+}  // namespace
+
+grpc::Status EvoService::ListBrood(grpc::ServerContext* context,
+                                   const v1::ListBroodRequest* request,
+                                   v1::ListBroodResponse* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session =
+      MemberSession(store_, caller, request->session());
+  if (!session.ok()) return ToGrpc(session.status());
+  absl::StatusOr<int> size = PageSize(request->page_size());
+  if (!size.ok()) return ToGrpc(size.status());
+  if (request->page_size() == 0) *size = session->brood_size;
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(session->population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  const std::string query =
+      absl::StrCat("brood/", session->id, "/", population->generation);
+  storage::GenomeQuery genomes_query;
+  genomes_query.population_id = population->id;
+  genomes_query.generation = population->generation;
+  genomes_query.limit = *size + 1;
+  if (!request->page_token().empty()) {
+    absl::StatusOr<PagePosition> position =
+        DecodePageToken(request->page_token(), query);
+    if (!position.ok()) return ToGrpc(position.status());
+    genomes_query.after_id = position->last_id;
+  }
+  absl::StatusOr<std::vector<storage::GenomeRecord>> genomes =
+      store_->ListGenomes(genomes_query);
+  if (!genomes.ok()) return ToGrpc(genomes.status());
+  const bool more = genomes->size() > static_cast<size_t>(*size);
+  if (more) genomes->resize(*size);
+  absl::StatusOr<std::vector<storage::Ballot>> ballots =
+      store_->ListBallots(population->id, population->generation);
+  if (!ballots.ok()) return ToGrpc(ballots.status());
+  FillBrood(*genomes, *population, *ballots, caller.user, response);
+  response->set_generation(population->generation);
+  if (more) {
+    response->set_next_page_token(
+        EncodePageToken(query, {.last_id = genomes->back().id}));
+  }
+  return grpc::Status::OK;
+}
+
+}  // namespace evo::service

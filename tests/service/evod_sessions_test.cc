@@ -1,0 +1,230 @@
+// Breeding sessions against real evod processes with authentication on: users
+// from `evod user add`, each with its own connection, voting on and advancing
+// one population; roles, concurrency, restarts and the effect of votes.
+#include <atomic>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "gmock/gmock.h"
+#include "tests/service/test_fixture.h"
+
+namespace evo::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+class EvodSessionsTest : public EvodTest {
+ protected:
+  void StartSecure() {
+    absl::StatusOr<EvodProcess> server =
+        EvodProcess::Start(db_, 2, {}, Auth::kRequired);
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = std::make_unique<EvodProcess>(*std::move(server));
+  }
+
+  // `evod user add NAME` and a connection with its token.
+  std::unique_ptr<client::EvoClient> AddUser(const std::string& name) {
+    CommandResult added =
+        RunCommand({EvodPath(), "user", "add", name, "--db", db_});
+    EXPECT_EQ(added.exit_code, 0) << added.err;
+    std::string token = added.out;
+    if (!token.empty() && token.back() == '\n') token.pop_back();
+    tokens_[name] = token;
+    return ConnectAs(name);
+  }
+
+  std::unique_ptr<client::EvoClient> ConnectAs(const std::string& name) {
+    client::ChannelOptions options;
+    options.bearer_token = tokens_[name];
+    options.default_timeout = absl::Seconds(60);
+    absl::StatusOr<std::unique_ptr<client::EvoClient>> c =
+        client::EvoClient::Connect(server_->address(), options);
+    EXPECT_TRUE(c.ok()) << c.status();
+    return c.ok() ? *std::move(c) : nullptr;
+  }
+
+  v1::Session NewSession(client::EvoClient* c, const std::string& population,
+                         double vote_weight) {
+    v1::CreateSessionRequest request;
+    request.set_population(population);
+    request.set_vote_weight(vote_weight);
+    absl::StatusOr<v1::Session> s = c->CreateSession(request);
+    EXPECT_TRUE(s.ok()) << s.status();
+    return s.ok() ? *s : v1::Session();
+  }
+
+  v1::ListBroodResponse Brood(client::EvoClient* c, const v1::Session& s) {
+    v1::ListBroodRequest request;
+    request.set_session(s.name());
+    request.set_page_size(1000);
+    absl::StatusOr<v1::ListBroodResponse> brood = c->ListBrood(request);
+    EXPECT_TRUE(brood.ok()) << brood.status();
+    return brood.ok() ? *brood : v1::ListBroodResponse();
+  }
+
+  absl::Status Vote(client::EvoClient* c, const v1::Session& s,
+                    const std::string& genome, int value) {
+    v1::VoteRequest request;
+    request.set_session(s.name());
+    request.set_genome(genome);
+    request.set_value(value);
+    return c->Vote(request).status();
+  }
+
+  absl::StatusOr<v1::Session> Advance(client::EvoClient* c,
+                                      const v1::Session& s, int64_t expected) {
+    v1::AdvanceRequest request;
+    request.set_session(s.name());
+    request.set_expected_generation(expected);
+    return c->Advance(request);
+  }
+
+  std::map<std::string, std::string> tokens_;
+};
+
+TEST_F(EvodSessionsTest, ThreeUsersBreedFiveGenerationsWithVotes) {
+  StartSecure();
+  auto alice = AddUser("alice");
+  auto bob = AddUser("bob");
+  auto carol = AddUser("carol");
+  auto walt = AddUser("walt");
+  auto eve = AddUser("eve");
+  const v1::Population p = CreatePopulation(alice.get(), "walker2d", 6, 5);
+  const v1::Session s = NewSession(alice.get(), p.name(), 1);
+  EXPECT_FALSE(s.join_code().empty());
+  v1::JoinSessionRequest join;
+  join.set_join_code(s.join_code());
+  ASSERT_TRUE(bob->JoinSession(join).ok());
+  v1::InviteToSessionRequest invite;
+  invite.set_session(s.name());
+  invite.set_user("carol");
+  ASSERT_TRUE(alice->InviteToSession(invite).ok());
+  invite.set_user("walt");
+  invite.set_role(v1::WATCHER);
+  ASSERT_OK_AND_ASSIGN(invited, alice->InviteToSession(invite));
+  EXPECT_EQ(invited.members_size(), 4);
+  v1::GetSessionRequest get;
+  get.set_session(s.name());
+  EXPECT_TRUE(bob->GetSession(get)->join_code().empty());
+  EXPECT_EQ(eve->GetSession(get).status().code(), absl::StatusCode::kNotFound);
+  std::vector<client::EvoClient*> breeders = {alice.get(), bob.get(),
+                                              carol.get()};
+  for (int generation = 0; generation < 5; ++generation) {
+    WaitIdle(alice.get(), p.name());
+    const v1::ListBroodResponse brood = Brood(bob.get(), s);
+    ASSERT_EQ(brood.generation(), generation);
+    ASSERT_EQ(brood.brood_size(), 6);
+    for (size_t u = 0; u < breeders.size(); ++u) {
+      ASSERT_TRUE(Vote(breeders[u], s, brood.brood(u).genome().name(), 1).ok());
+      ASSERT_TRUE(
+          Vote(breeders[u], s, brood.brood(5).genome().name(), -1).ok());
+    }
+    const absl::Status watcher =
+        Vote(walt.get(), s, brood.brood(0).genome().name(), 1);
+    EXPECT_EQ(watcher.code(), absl::StatusCode::kPermissionDenied);
+    const v1::ListBroodResponse tallied = Brood(carol.get(), s);
+    EXPECT_EQ(tallied.brood(0).points(), 1);
+    EXPECT_EQ(tallied.brood(5).down_votes(), 3);
+    EXPECT_EQ(tallied.brood(2).my_vote(), 1);
+    EXPECT_EQ(tallied.brood(0).my_vote(), 0);
+    ASSERT_OK_AND_ASSIGN(advanced,
+                         Advance(breeders[generation % 3], s, generation));
+    EXPECT_EQ(advanced.generation(), generation + 1);
+    if (generation == 0) {
+      const absl::Status late =
+          Vote(bob.get(), s, brood.brood(0).genome().name(), 1);
+      EXPECT_EQ(late.code(), absl::StatusCode::kFailedPrecondition);
+      EXPECT_THAT(late.message(), HasSubstr("current generation 1"));
+    }
+  }
+  EXPECT_EQ(WaitIdle(alice.get(), p.name()).generation(), 5);
+}
+
+TEST_F(EvodSessionsTest, FiftyConcurrentVotersAndTwoAdvances) {
+  StartSecure();
+  auto alice = AddUser("alice");
+  const v1::Population p = CreatePopulation(alice.get(), "walker2d", 4, 9);
+  const v1::Session s = NewSession(alice.get(), p.name(), 1);
+  constexpr int kVoters = 50;
+  std::vector<std::unique_ptr<client::EvoClient>> voters;
+  v1::JoinSessionRequest join;
+  join.set_join_code(s.join_code());
+  for (int i = 0; i < kVoters; ++i) {
+    voters.push_back(AddUser(absl::StrCat("voter", i)));
+    ASSERT_TRUE(voters.back()->JoinSession(join).ok());
+  }
+  const v1::ListBroodResponse brood = Brood(alice.get(), s);
+  ASSERT_EQ(brood.brood_size(), 4);
+  std::atomic<int> failures{0};
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kVoters; ++i) {
+    threads.emplace_back([&, i] {
+      for (int g = 0; g < 4; ++g) {
+        if (!Vote(voters[i].get(), s, brood.brood(g).genome().name(), -1)
+                 .ok() ||
+            !Vote(voters[i].get(), s, brood.brood(g).genome().name(),
+                  g % 2 == 0 ? 1 : -1)
+                 .ok()) {
+          ++failures;
+        }
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(failures.load(), 0);
+  const v1::ListBroodResponse tallied = Brood(alice.get(), s);
+  for (int g = 0; g < 4; ++g) {
+    EXPECT_EQ(tallied.brood(g).up_votes(), g % 2 == 0 ? kVoters : 0);
+    EXPECT_EQ(tallied.brood(g).down_votes(), g % 2 == 0 ? 0 : kVoters);
+  }
+
+  // The votes survive a restart.
+  server_->Stop();
+  StartSecure();
+  alice = ConnectAs("alice");
+  EXPECT_EQ(Brood(alice.get(), s).brood(0).up_votes(), kVoters);
+
+  WaitIdle(alice.get(), p.name());
+  auto bob = ConnectAs("voter0");
+  absl::StatusOr<v1::Session> first, second;
+  std::thread a([&] { first = Advance(alice.get(), s, 0); });
+  std::thread b([&] { second = Advance(bob.get(), s, 0); });
+  a.join();
+  b.join();
+  EXPECT_NE(first.ok(), second.ok());
+  const absl::Status lost = first.ok() ? second.status() : first.status();
+  EXPECT_EQ(lost.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(lost.message(), HasSubstr("the current generation is 1"));
+}
+
+TEST_F(EvodSessionsTest, VotesMakeAnEliteOfTheWorst) {
+  StartSecure();
+  auto alice = AddUser("alice");
+  const v1::Population p = CreatePopulation(alice.get(), "walker2d", 8, 3);
+  const v1::Session s = NewSession(alice.get(), p.name(), 100);
+  WaitIdle(alice.get(), p.name());
+  const v1::ListBroodResponse brood = Brood(alice.get(), s);
+  int worst = 0;
+  for (int i = 0; i < brood.brood_size(); ++i) {
+    if (brood.brood(i).genome().fitness() <
+        brood.brood(worst).genome().fitness()) {
+      worst = i;
+    }
+  }
+  const std::string chosen = brood.brood(worst).genome().name();
+  ASSERT_TRUE(Vote(alice.get(), s, chosen, 1).ok());
+  ASSERT_TRUE(Advance(alice.get(), s, 0).ok());
+  bool elite = false;
+  for (const v1::Genome& g : AllGenomes(alice.get(), p.name())) {
+    if (g.generation() == 1 && g.index() == 0) {
+      ASSERT_EQ(g.parents_size(), 1);
+      elite = g.parents(0) == chosen;
+    }
+  }
+  EXPECT_TRUE(elite) << "the voted genome " << chosen << " is not elite 0";
+}
+
+}  // namespace
+}  // namespace evo::testing
