@@ -226,5 +226,33 @@ TEST_F(EvodSessionsTest, VotesMakeAnEliteOfTheWorst) {
   EXPECT_TRUE(elite) << "the voted genome " << chosen << " is not elite 0";
 }
 
+// Mixed mode: an automatic Evolve run breeds with the session's votes too.
+TEST_F(EvodSessionsTest, EvolveCountsTheVotes) {
+  StartSecure();
+  auto alice = AddUser("alice");
+  const v1::Population p = CreatePopulation(alice.get(), "walker2d", 8, 4);
+  const v1::Session s = NewSession(alice.get(), p.name(), 100);
+  WaitIdle(alice.get(), p.name());
+  const v1::ListBroodResponse brood = Brood(alice.get(), s);
+  int worst = 0;
+  int best = 0;
+  for (int i = 0; i < brood.brood_size(); ++i) {
+    const double fitness = brood.brood(i).genome().fitness();
+    if (fitness < brood.brood(worst).genome().fitness()) worst = i;
+    if (fitness > brood.brood(best).genome().fitness()) best = i;
+  }
+  ASSERT_NE(worst, best);
+  const std::string chosen = brood.brood(worst).genome().name();
+  ASSERT_TRUE(Vote(alice.get(), s, chosen, 1).ok());
+  EXPECT_EQ(Evolve(alice.get(), p.name(), 1).generation(), 1);
+  std::string elite;
+  for (const v1::Genome& g : AllGenomes(alice.get(), p.name())) {
+    if (g.generation() == 1 && g.index() == 0 && g.parents_size() == 1) {
+      elite = g.parents(0);
+    }
+  }
+  EXPECT_EQ(elite, chosen);
+}
+
 }  // namespace
 }  // namespace evo::testing
