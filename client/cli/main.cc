@@ -69,8 +69,8 @@ client::CallOptions Context::StreamCall() const {
 const std::vector<Command>& AllCommands() {
   static const std::vector<Command>* const commands = [] {
     auto* all = new std::vector<Command>();
-    for (auto group :
-         {OtherCommands, PopulationCommands, GenomeCommands, EvolveCommands}) {
+    for (auto group : {OtherCommands, PopulationCommands, GenomeCommands,
+                       EvolveCommands, SessionCommands}) {
       for (Command& command : group()) all->push_back(std::move(command));
     }
     return all;

@@ -47,4 +47,7 @@ if(EVO_BUILD_CLIENT)
   add_dependencies(evod_auth_test evo evo_proto_python)
   evo_test(evod_sessions_test SOURCES evod_sessions_test.cc
     LIBS evo_test_evod evo_client_lib)
+  target_compile_definitions(evod_sessions_test PRIVATE
+    EVO_CLI_PATH="$<TARGET_FILE:evo>")
+  add_dependencies(evod_sessions_test evo)
 endif()

@@ -14,6 +14,7 @@ namespace evo::testing {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 class EvodSessionsTest : public EvodTest {
  protected:
@@ -79,6 +80,15 @@ class EvodSessionsTest : public EvodTest {
     request.set_session(s.name());
     request.set_expected_generation(expected);
     return c->Advance(request);
+  }
+
+  // The evo CLI (a separate process) as `user`.
+  CommandResult Evo(const std::string& user, std::vector<std::string> args) {
+    std::vector<std::string> argv = {
+        "/usr/bin/env", absl::StrCat("EVO_TOKEN=", tokens_[user]), EVO_CLI_PATH,
+        "--server", server_->address()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return RunCommand(argv);
   }
 
   std::map<std::string, std::string> tokens_;
@@ -252,6 +262,56 @@ TEST_F(EvodSessionsTest, EvolveCountsTheVotes) {
     }
   }
   EXPECT_EQ(elite, chosen);
+}
+
+TEST_F(EvodSessionsTest, TheCliBreedsInASession) {
+  StartSecure();
+  auto alice = AddUser("alice");
+  AddUser("bob");
+  AddUser("walt");
+  const v1::Population p = CreatePopulation(alice.get(), "walker2d", 4, 2);
+  CommandResult created = Evo("alice", {"session", "create", p.name()});
+  ASSERT_EQ(created.exit_code, 0) << created.err;
+  const size_t at = created.out.find("join code ");
+  ASSERT_NE(at, std::string::npos) << created.out;
+  const std::string code = created.out.substr(at + 10, 32);
+  CommandResult joined = Evo("bob", {"session", "join", code});
+  ASSERT_EQ(joined.exit_code, 0) << joined.err;
+  EXPECT_THAT(joined.out, HasSubstr("bob breeder"));
+  EXPECT_THAT(joined.out, Not(HasSubstr("join code")));
+  ASSERT_EQ(Evo("alice", {"session", "invite", "sessions/1", "walt", "--role",
+                          "watcher"})
+                .exit_code,
+            0);
+  WaitIdle(alice.get(), p.name());
+  const v1::Session s = [&] {
+    v1::Session session;
+    session.set_name("sessions/1");
+    return session;
+  }();
+  const std::string genome = Brood(alice.get(), s).brood(1).genome().name();
+  CommandResult voted = Evo("bob", {"session", "vote", "1", genome, "+1"});
+  EXPECT_EQ(voted.exit_code, 0) << voted.err;
+  CommandResult down = Evo("alice", {"session", "vote", "1", genome, "-1"});
+  EXPECT_EQ(down.exit_code, 0) << down.err;
+  EXPECT_EQ(Evo("bob", {"session", "pick", "1", genome}).exit_code, 0);
+  CommandResult watcher = Evo("walt", {"session", "vote", "1", genome, "+1"});
+  EXPECT_EQ(watcher.exit_code, 1);
+  EXPECT_THAT(watcher.err, HasSubstr("PERMISSION_DENIED"));
+  CommandResult shown = Evo("bob", {"session", "show", "1"});
+  ASSERT_EQ(shown.exit_code, 0) << shown.err;
+  EXPECT_THAT(shown.out, HasSubstr(genome));
+  EXPECT_EQ(Brood(alice.get(), s).brood(1).up_votes(), 1);
+  EXPECT_EQ(Brood(alice.get(), s).brood(1).down_votes(), 1);
+  EXPECT_EQ(Brood(alice.get(), s).brood(1).picks(), 1);
+  CommandResult advanced =
+      Evo("bob", {"session", "advance", "1", "--generation", "0"});
+  EXPECT_EQ(advanced.exit_code, 0) << advanced.err;
+  EXPECT_THAT(advanced.out, HasSubstr("generation 1"));
+  CommandResult again =
+      Evo("bob", {"session", "advance", "1", "--generation", "0"});
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_THAT(again.err, HasSubstr("the current generation is 1"));
 }
 
 }  // namespace

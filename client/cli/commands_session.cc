@@ -1,0 +1,196 @@
+// evo session create | invite | join | show | vote | pick | advance
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "client/cli/commands.h"
+#include "client/cli/output.h"
+
+namespace evo::cli {
+namespace {
+
+constexpr int64_t kInt32Max = std::numeric_limits<int32_t>::max();
+constexpr std::pair<absl::string_view, int> kRole[] = {
+    {"breeder", v1::BREEDER}, {"watcher", v1::WATCHER}};
+
+// "sessions/3" from "sessions/3" or "3".
+std::string SessionName(const std::string& text) {
+  return absl::StartsWith(text, "sessions/") ? text
+                                             : absl::StrCat("sessions/", text);
+}
+
+void PrintSession(const v1::Session& s) {
+  std::printf("%s on %s (owner %s), generation %lld\n", s.name().c_str(),
+              s.population().c_str(), s.owner().c_str(),
+              static_cast<long long>(s.generation()));
+  std::printf("vote_weight %s, picks_only %s, brood_size %d\n",
+              FormatDouble(s.vote_weight()).c_str(),
+              s.picks_only() ? "yes" : "no", s.brood_size());
+  if (!s.join_code().empty()) {
+    std::printf("join code %s\n", s.join_code().c_str());
+  }
+  for (const v1::SessionMember& m : s.members()) {
+    std::printf("  %s %s\n", m.user().c_str(),
+                m.role() == v1::WATCHER ? "watcher" : "breeder");
+  }
+}
+
+int Finish(const Context& ctx, const absl::StatusOr<v1::Session>& session) {
+  if (!session.ok()) return RpcFailure(session.status());
+  if (ctx.json) {
+    PrintJson(*session);
+  } else {
+    PrintSession(*session);
+  }
+  return kExitOk;
+}
+
+int RunCreate(Context& ctx, Args& args) {
+  v1::CreateSessionRequest request;
+  request.set_population(args.Positional(0, "POP"));
+  args.AtMostPositionals(1);
+  if (auto v = args.Double("vote-weight")) request.set_vote_weight(*v);
+  request.set_picks_only(args.Has("picks-only"));
+  if (auto v = args.Int("brood-size", 1, kInt32Max)) {
+    request.set_brood_size(static_cast<int32_t>(*v));
+  }
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  return Finish(ctx, ctx.client->CreateSession(request, ctx.Call()));
+}
+
+int RunInvite(Context& ctx, Args& args) {
+  v1::InviteToSessionRequest request;
+  request.set_session(SessionName(args.Positional(0, "SESSION")));
+  request.set_user(args.Positional(1, "USER"));
+  args.AtMostPositionals(2);
+  if (auto v = args.Choice("role", kRole)) {
+    request.set_role(static_cast<v1::SessionRole>(*v));
+  }
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  return Finish(ctx, ctx.client->InviteToSession(request, ctx.Call()));
+}
+
+int RunJoin(Context& ctx, Args& args) {
+  v1::JoinSessionRequest request;
+  request.set_join_code(args.Positional(0, "CODE"));
+  args.AtMostPositionals(1);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  return Finish(ctx, ctx.client->JoinSession(request, ctx.Call()));
+}
+
+int RunShow(Context& ctx, Args& args) {
+  const std::string name = SessionName(args.Positional(0, "SESSION"));
+  args.AtMostPositionals(1);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  v1::GetSessionRequest get;
+  get.set_session(name);
+  absl::StatusOr<v1::Session> session = ctx.client->GetSession(get, ctx.Call());
+  if (!session.ok()) return RpcFailure(session.status());
+  v1::ListBroodRequest request;
+  request.set_session(name);
+  request.set_page_size(1000);
+  absl::StatusOr<v1::ListBroodResponse> brood =
+      ctx.client->ListBrood(request, ctx.Call());
+  if (!brood.ok()) return RpcFailure(brood.status());
+  if (ctx.json) {
+    PrintJson(*session);
+    PrintJson(*brood);
+    return kExitOk;
+  }
+  PrintSession(*session);
+  std::printf("%-14s %12s %4s %4s %5s %4s %4s\n", "genome", "fitness", "up",
+              "down", "picks", "mine", "pick");
+  for (const v1::BroodMember& m : brood->brood()) {
+    std::printf("%-14s %12s %4d %4d %5d %+4d %4s\n", m.genome().name().c_str(),
+                FormatFitness(m.genome().fitness()).c_str(), m.up_votes(),
+                m.down_votes(), m.picks(), m.my_vote(),
+                m.my_pick() ? "yes" : "");
+  }
+  return kExitOk;
+}
+
+int RunVote(Context& ctx, Args& args) {
+  v1::VoteRequest request;
+  request.set_session(SessionName(args.Positional(0, "SESSION")));
+  request.set_genome(args.Positional(1, "GENOME"));
+  const std::string value = args.Positional(2, "VALUE");
+  args.AtMostPositionals(3);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  const absl::StatusOr<int64_t> parsed = ParseInt("VALUE", value, -1, 1);
+  if (!parsed.ok()) return UsageFailure(ctx, parsed.status());
+  request.set_value(static_cast<int32_t>(*parsed));
+  absl::StatusOr<v1::VoteResponse> voted =
+      ctx.client->Vote(request, ctx.Call());
+  if (!voted.ok()) return RpcFailure(voted.status());
+  return kExitOk;
+}
+
+int RunPick(Context& ctx, Args& args) {
+  v1::PickRequest request;
+  request.set_session(SessionName(args.Positional(0, "SESSION")));
+  request.set_genome(args.Positional(1, "GENOME"));
+  args.AtMostPositionals(2);
+  request.set_picked(!args.Has("unpick"));
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::PickResponse> picked =
+      ctx.client->Pick(request, ctx.Call());
+  if (!picked.ok()) return RpcFailure(picked.status());
+  return kExitOk;
+}
+
+int RunAdvance(Context& ctx, Args& args) {
+  v1::AdvanceRequest request;
+  request.set_session(SessionName(args.Positional(0, "SESSION")));
+  args.AtMostPositionals(1);
+  args.Require("generation");
+  if (auto v = args.Int("generation", 0, std::numeric_limits<int64_t>::max())) {
+    request.set_expected_generation(*v);
+  }
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  return Finish(ctx, ctx.client->Advance(request, ctx.Call()));
+}
+
+}  // namespace
+
+std::vector<Command> SessionCommands() {
+  return {
+      {"session create",
+       "POP [--vote-weight W] [--picks-only] [--brood-size N]",
+       "start a breeding session on your population (prints its join code)",
+       {{"vote-weight"}, {"picks-only", false}, {"brood-size"}},
+       RunCreate},
+      {"session invite",
+       "SESSION USER [--role breeder|watcher]",
+       "add a user to your session, or change its role",
+       {{"role"}},
+       RunInvite},
+      {"session join", "CODE", "join a session as a breeder", {}, RunJoin},
+      {"session show",
+       "SESSION",
+       "show a session and its brood with the votes",
+       {},
+       RunShow},
+      {"session vote",
+       "SESSION GENOME +1|-1|0",
+       "vote on a genome of the current generation (0 withdraws)",
+       {},
+       RunVote},
+      {"session pick",
+       "SESSION GENOME [--unpick]",
+       "pick (or unpick) a genome of the current generation",
+       {{"unpick", false}},
+       RunPick},
+      {"session advance",
+       "SESSION --generation N",
+       "breed the next generation now, if generation N is the current one",
+       {{"generation"}},
+       RunAdvance},
+  };
+}
+
+}  // namespace evo::cli
