@@ -92,12 +92,14 @@ absl::Status FillSession(storage::Store* store, const Caller& caller,
   return absl::OkStatus();
 }
 
+// The session `caller` (who may write the population) asks for. Its owner is
+// the caller: the population's owner, or anyone for an ownerless population.
 absl::StatusOr<storage::SessionRecord> NewSessionRecord(
-    const v1::CreateSessionRequest& request,
+    const Caller& caller, const v1::CreateSessionRequest& request,
     const storage::PopulationRecord& population) {
   storage::SessionRecord s;
   s.population_id = population.id;
-  s.owner = population.owner;
+  s.owner = caller.user;
   s.join_code = NewJoinCode();
   s.vote_weight = request.has_vote_weight() ? request.vote_weight() : 1.0;
   s.picks_only = request.picks_only();
@@ -130,7 +132,7 @@ grpc::Status EvoService::CreateSession(grpc::ServerContext* context,
       WritablePopulation(store_, caller, *id, "create a session on");
   if (!population.ok()) return ToGrpc(population.status());
   absl::StatusOr<storage::SessionRecord> record =
-      NewSessionRecord(*request, *population);
+      NewSessionRecord(caller, *request, *population);
   if (!record.ok()) return ToGrpc(record.status());
   absl::StatusOr<storage::SessionRecord> session =
       store_->CreateSession(*record);
