@@ -24,116 +24,17 @@
 #include "server/storage/migrations.h"
 #include "server/storage/sqlite_db.h"
 #include "server/storage/sqlite_statements.h"
+#include "server/storage/sqlite_store_impl.h"
 #include "server/storage/status_macros.h"
 
 namespace evo::storage {
 namespace {
 
 using internal::Connection;
+using internal::NotNaN;
+using internal::NowMs;
 
 constexpr int kMaxLimit = 10000;
-
-int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-// An exclusive flock on "<database>-lock", held while the store is open.
-class FileLock {
- public:
-  // nullptr (and OK) when another store holds the lock.
-  static absl::StatusOr<std::unique_ptr<FileLock>> TryAcquire(
-      const std::string& database) {
-    const std::string path = database + "-lock";
-    const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0) {
-      return absl::InternalError(
-          absl::StrCat("cannot open ", path, ": ", std::strerror(errno)));
-    }
-    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
-      const int error = errno;
-      close(fd);
-      if (error == EWOULDBLOCK) return nullptr;
-      return absl::InternalError(
-          absl::StrCat("cannot lock ", path, ": ", std::strerror(error)));
-    }
-    return std::unique_ptr<FileLock>(new FileLock(fd));
-  }
-  static absl::StatusOr<std::unique_ptr<FileLock>> Acquire(
-      const std::string& database) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
-                                 TryAcquire(database));
-    if (lock == nullptr) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "the database ", database, " is in use by another store (", database,
-          "-lock is locked)"));
-    }
-    return lock;
-  }
-  FileLock(const FileLock&) = delete;
-  FileLock& operator=(const FileLock&) = delete;
-  ~FileLock() { close(fd_); }  // releases the lock
-
- private:
-  explicit FileLock(int fd) : fd_(fd) {}
-  int fd_;
-};
-
-// The read-only connections; each is lent to one thread at a time.
-class ReadPool {
- public:
-  explicit ReadPool(std::vector<std::unique_ptr<Connection>> connections)
-      : connections_(std::move(connections)) {
-    for (auto& connection : connections_) free_.push_back(connection.get());
-  }
-
-  class Lease {
-   public:
-    Lease(ReadPool* pool, Connection* connection)
-        : pool_(pool), connection_(connection) {}
-    Lease(const Lease&) = delete;
-    Lease& operator=(const Lease&) = delete;
-    ~Lease() { pool_->Release(connection_); }
-    Connection& connection() const { return *connection_; }
-
-   private:
-    ReadPool* pool_;
-    Connection* connection_;
-  };
-
-  // Waits for a free connection.
-  Connection* Take() {
-    std::unique_lock<std::mutex> lock(mu_);
-    freed_.wait(lock, [this] { return !free_.empty(); });
-    Connection* connection = free_.back();
-    free_.pop_back();
-    return connection;
-  }
-
- private:
-  void Release(Connection* connection) {
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      free_.push_back(connection);
-    }
-    freed_.notify_one();
-  }
-
-  std::vector<std::unique_ptr<Connection>> connections_;
-  // std::mutex, not absl::Mutex: see batch_writer.h.
-  std::mutex mu_;
-  std::condition_variable freed_;
-  std::vector<Connection*> free_;  // guarded by mu_
-};
-
-absl::Status NotNaN(double value, absl::string_view name) {
-  if (std::isnan(value)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(name, " is NaN, which cannot be stored"));
-  }
-  return absl::OkStatus();
-}
 
 absl::Status CheckPopulation(const PopulationRecord& p) {
   const sim::Settings& s = p.settings;
@@ -232,169 +133,15 @@ absl::StatusOr<std::vector<GenomeRecord>> InsertGeneration(
 
 }  // namespace
 
-namespace {
+namespace internal {
 
-// Checkpoints the WAL on its own thread and connection (PASSIVE: never blocks
-// the writer or readers). The writer's automatic checkpoints are off, so a
-// commit never pays for copying the WAL back and syncing the database file;
-// without this a write's p99 latency is a checkpoint's (several ms).
-class Checkpointer {
- public:
-  explicit Checkpointer(std::unique_ptr<Connection> db)
-      : db_(std::move(db)), thread_([this] { Run(); }) {}
-  ~Checkpointer() {
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      stopping_ = true;
-    }
-    cv_.notify_one();
-    thread_.join();
+absl::Status NotNaN(double value, absl::string_view name) {
+  if (std::isnan(value)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, " is NaN, which cannot be stored"));
   }
-
- private:
-  static constexpr std::chrono::milliseconds kInterval{1000};
-
-  void Run() {
-    std::unique_lock<std::mutex> lock(mu_);
-    while (!cv_.wait_for(lock, kInterval, [this] { return stopping_; })) {
-      lock.unlock();
-      // Best effort: a busy or failed checkpoint is retried at the next tick.
-      db_->Exec("PRAGMA wal_checkpoint(PASSIVE)").IgnoreError();
-      lock.lock();
-    }
-  }
-
-  std::unique_ptr<Connection> db_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  bool stopping_ = false;
-  std::thread thread_;
-};
-
-class SqliteStoreImpl final : public Store {
- public:
-  SqliteStoreImpl(std::unique_ptr<FileLock> lock,
-                  std::unique_ptr<Connection> writer,
-                  std::vector<std::unique_ptr<Connection>> readers,
-                  std::unique_ptr<Connection> checkpointer, int max_batch,
-                  int64_t schema_version)
-      : lock_(std::move(lock)),
-        checkpointer_(std::make_unique<Checkpointer>(std::move(checkpointer))),
-        writer_(std::make_unique<internal::BatchWriter>(std::move(writer),
-                                                        max_batch)),
-        readers_(std::make_unique<ReadPool>(std::move(readers))),
-        schema_version_(schema_version) {}
-
-  ~SqliteStoreImpl() override {
-    checkpointer_.reset();
-    std::unique_ptr<Connection> writer = writer_->Stop();
-    readers_.reset();
-    if (writer != nullptr) {
-      // Best effort: a failure here loses nothing (everything is committed).
-      writer->Exec("PRAGMA optimize").IgnoreError();
-      writer->Exec("PRAGMA wal_checkpoint(TRUNCATE)").IgnoreError();
-    }
-    writer.reset();
-    lock_.reset();
-  }
-
-  SqliteStoreStats Stats() const {
-    SqliteStoreStats stats;
-    writer_->AddStats(&stats);
-    stats.schema_version = schema_version_;
-    return stats;
-  }
-
-  absl::StatusOr<PopulationRecord> CreatePopulation(
-      const PopulationRecord& population,
-      const std::vector<NewGenome>& generation0) override;
-  absl::StatusOr<PopulationRecord> GetPopulation(int64_t id) override;
-  using Store::ListPopulations;
-  absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
-      int64_t after_id, int limit, const std::string& viewer) override;
-  absl::Status DeletePopulation(int64_t id) override;
-  absl::StatusOr<PopulationRecord> AddTargetGenerations(
-      int64_t id, int64_t generations) override;
-  absl::StatusOr<PopulationRecord> CancelEvolution(int64_t id) override;
-  absl::StatusOr<std::vector<GenomeRecord>> AddGenomes(
-      int64_t population_id, const std::vector<NewGenome>& genomes) override;
-  absl::StatusOr<GenomeRecord> GetGenome(int64_t id) override;
-  absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
-      const GenomeQuery& query) override;
-  absl::StatusOr<GenerationSummary> SummarizeGeneration(
-      int64_t population_id, int64_t generation) override;
-  absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() override;
-  absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) override;
-  absl::Status RecordOutcomes(
-      const std::vector<EvaluationOutcome>& outcomes) override;
-  absl::StatusOr<std::vector<GenomeRecord>> AdvanceGeneration(
-      int64_t population_id, int64_t from_generation,
-      const Breeder& breed) override;
-  absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
-      int64_t population_id, int64_t expected_generation,
-      const Breeder& breed) override;
-  absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
-                                                          int depth) override;
-  absl::StatusOr<UserRecord> AddUser(const std::string& name,
-                                     const std::string& token_sha256) override;
-  absl::Status RevokeUser(const std::string& name) override;
-  absl::StatusOr<UserRecord> FindUserByTokenHash(
-      const std::string& token_sha256) override;
-  absl::StatusOr<SessionRecord> CreateSession(
-      const SessionRecord& session) override;
-  absl::StatusOr<SessionRecord> GetSession(int64_t id) override;
-  absl::StatusOr<SessionRecord> FindSessionByJoinCode(
-      const std::string& join_code) override;
-  absl::StatusOr<SessionRecord> SetSessionMember(
-      int64_t session_id, const SessionMember& member) override;
-  absl::Status SetVote(int64_t session_id, int64_t genome_id,
-                       const std::string& user, int value) override;
-  absl::Status SetPick(int64_t session_id, int64_t genome_id,
-                       const std::string& user, bool picked) override;
-  absl::StatusOr<std::vector<Ballot>> ListBallots(int64_t population_id,
-                                                  int64_t generation) override;
-  absl::StatusOr<int64_t> CountUnfinished() override;
-  absl::StatusOr<int64_t> CountUnfinishedByOwner(
-      const std::string& owner) override;
-  absl::StatusOr<int64_t> DatabaseSizeBytes() override;
-
- private:
-  // Runs `work` as one request of the writer's next batch (see batch_writer.h).
-  template <typename T>
-  absl::StatusOr<T> Write(
-      absl::FunctionRef<absl::StatusOr<T>(Connection&)> work) {
-    std::optional<T> result;
-    EVO_STORAGE_RETURN_IF_ERROR(
-        writer_->Submit([&](Connection& db) -> absl::Status {
-          EVO_STORAGE_ASSIGN_OR_RETURN(result, work(db));
-          return absl::OkStatus();
-        }));
-    return *std::move(result);
-  }
-
-  absl::Status WriteStatus(absl::FunctionRef<absl::Status(Connection&)> work) {
-    return writer_->Submit(work);
-  }
-
-  // Runs `work` on a read connection, in one read transaction (one snapshot).
-  template <typename T>
-  absl::StatusOr<T> Read(
-      absl::FunctionRef<absl::StatusOr<T>(Connection&)> work) {
-    ReadPool::Lease lease(readers_.get(), readers_->Take());
-    Connection& db = lease.connection();
-    EVO_STORAGE_RETURN_IF_ERROR(db.Run("BEGIN"));
-    absl::StatusOr<T> result = work(db);
-    const absl::Status ended = db.Run(result.ok() ? "COMMIT" : "ROLLBACK");
-    if (result.ok() && !ended.ok()) return ended;
-    return result;
-  }
-
-  std::unique_ptr<FileLock> lock_;
-  std::unique_ptr<Checkpointer> checkpointer_;
-  std::unique_ptr<internal::BatchWriter> writer_;
-  std::unique_ptr<ReadPool> readers_;
-  const int64_t schema_version_;
-};
+  return absl::OkStatus();
+}
 
 absl::StatusOr<PopulationRecord> SqliteStoreImpl::CreatePopulation(
     const PopulationRecord& population,
@@ -666,132 +413,6 @@ absl::StatusOr<UserRecord> SqliteStoreImpl::FindUserByTokenHash(
   });
 }
 
-absl::StatusOr<SessionRecord> SqliteStoreImpl::CreateSession(
-    const SessionRecord& session) {
-  if (session.brood_size < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("session brood_size ", session.brood_size, " is below 1"));
-  }
-  EVO_STORAGE_RETURN_IF_ERROR(NotNaN(session.vote_weight, "vote_weight"));
-  return Write<SessionRecord>(
-      [&](Connection& db) -> absl::StatusOr<SessionRecord> {
-        EVO_STORAGE_RETURN_IF_ERROR(
-            internal::LoadPopulation(db, session.population_id).status());
-        EVO_STORAGE_ASSIGN_OR_RETURN(
-            const std::optional<int64_t> taken,
-            internal::FindSessionIdByCode(db, session.join_code));
-        if (taken.has_value()) {
-          return absl::AlreadyExistsError("the session join_code is in use");
-        }
-        SessionRecord record = session;
-        record.create_time_ms = NowMs();
-        EVO_STORAGE_ASSIGN_OR_RETURN(record.id,
-                                     internal::InsertSession(db, record));
-        EVO_STORAGE_RETURN_IF_ERROR(internal::UpsertMember(
-            db, record.id, {record.owner, SessionRole::kBreeder},
-            record.create_time_ms));
-        EVO_STORAGE_RETURN_IF_ERROR(internal::SetBreedingMode(
-            db, record.population_id, record.vote_weight, record.picks_only));
-        return internal::LoadSession(db, record.id);
-      });
-}
-
-absl::StatusOr<SessionRecord> SqliteStoreImpl::GetSession(int64_t id) {
-  return Read<SessionRecord>(
-      [&](Connection& db) { return internal::LoadSession(db, id); });
-}
-
-absl::StatusOr<SessionRecord> SqliteStoreImpl::FindSessionByJoinCode(
-    const std::string& join_code) {
-  return Read<SessionRecord>(
-      [&](Connection& db) -> absl::StatusOr<SessionRecord> {
-        EVO_STORAGE_ASSIGN_OR_RETURN(
-            const std::optional<int64_t> id,
-            internal::FindSessionIdByCode(db, join_code));
-        if (!id.has_value()) {
-          return absl::NotFoundError("join code does not exist");
-        }
-        return internal::LoadSession(db, *id);
-      });
-}
-
-absl::StatusOr<SessionRecord> SqliteStoreImpl::SetSessionMember(
-    int64_t session_id, const SessionMember& member) {
-  return Write<SessionRecord>(
-      [&](Connection& db) -> absl::StatusOr<SessionRecord> {
-        EVO_STORAGE_ASSIGN_OR_RETURN(const SessionRecord session,
-                                     internal::LoadSession(db, session_id));
-        EVO_STORAGE_ASSIGN_OR_RETURN(const bool exists,
-                                     internal::UserExists(db, member.user));
-        if (!exists) {
-          return absl::NotFoundError(
-              absl::StrCat("user ", member.user, " does not exist"));
-        }
-        if (member.user == session.owner &&
-            member.role != SessionRole::kBreeder) {
-          return absl::FailedPreconditionError(
-              "the session's owner is always a breeder");
-        }
-        EVO_STORAGE_RETURN_IF_ERROR(
-            internal::UpsertMember(db, session_id, member, NowMs()));
-        return internal::LoadSession(db, session_id);
-      });
-}
-
-// Inside a write: NOT_FOUND / FAILED_PRECONDITION unless the genome is in the
-// session population's current generation.
-absl::Status CheckBallotTarget(Connection& db, int64_t session_id,
-                               int64_t genome_id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(const SessionRecord session,
-                               internal::LoadSession(db, session_id));
-  EVO_STORAGE_ASSIGN_OR_RETURN(
-      const PopulationRecord population,
-      internal::LoadPopulation(db, session.population_id));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const GenomeRecord genome,
-                               internal::LoadGenome(db, genome_id));
-  if (genome.population_id != population.id ||
-      genome.generation != population.generation) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("genome ", genome_id, " is not in the current generation ",
-                     population.generation));
-  }
-  return absl::OkStatus();
-}
-
-absl::Status SqliteStoreImpl::SetVote(int64_t session_id, int64_t genome_id,
-                                      const std::string& user, int value) {
-  if (value < -1 || value > 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("vote value ", value, " is not -1, 0 or +1"));
-  }
-  return WriteStatus([&](Connection& db) -> absl::Status {
-    EVO_STORAGE_RETURN_IF_ERROR(CheckBallotTarget(db, session_id, genome_id));
-    return internal::WriteBallot(
-        db, "votes", session_id, genome_id, user,
-        value == 0 ? std::nullopt : std::optional<int>(value), NowMs());
-  });
-}
-
-absl::Status SqliteStoreImpl::SetPick(int64_t session_id, int64_t genome_id,
-                                      const std::string& user, bool picked) {
-  return WriteStatus([&](Connection& db) -> absl::Status {
-    EVO_STORAGE_RETURN_IF_ERROR(CheckBallotTarget(db, session_id, genome_id));
-    return internal::WriteBallot(db, "picks", session_id, genome_id, user,
-                                 picked ? std::optional<int>(1) : std::nullopt,
-                                 NowMs());
-  });
-}
-
-absl::StatusOr<std::vector<Ballot>> SqliteStoreImpl::ListBallots(
-    int64_t population_id, int64_t generation) {
-  return Read<std::vector<Ballot>>(
-      [&](Connection& db) -> absl::StatusOr<std::vector<Ballot>> {
-        EVO_STORAGE_RETURN_IF_ERROR(
-            internal::LoadPopulation(db, population_id).status());
-        return internal::LoadBallots(db, population_id, generation);
-      });
-}
-
 absl::StatusOr<int64_t> SqliteStoreImpl::CountUnfinished() {
   return Read<int64_t>(
       [&](Connection& db) { return internal::CountAllUnfinished(db); });
@@ -811,6 +432,13 @@ absl::StatusOr<int64_t> SqliteStoreImpl::DatabaseSizeBytes() {
         "pragma_page_size()");
   });
 }
+
+}  // namespace internal
+
+namespace {
+
+using internal::FileLock;
+using internal::SqliteStoreImpl;
 
 absl::Status CheckOptions(const std::string& path,
                           const SqliteStoreOptions& options) {
