@@ -206,3 +206,232 @@ absl::Status FillInteractive(Connection& db, int64_t population_id,
 }
 
 }  // namespace evo::storage::internal
+
+namespace evo::storage::internal {
+
+// --- Session events (migrations/0005_sharing.sql) --------------------------
+
+absl::Status InsertEvent(Connection& db, const SessionEvent& e) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("INSERT INTO session_events (session_id, kind, actor, "
+                 "subject, role, genome_id, value, generation, time_ms) "
+                 "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)"));
+  s.BindInt(1, e.session_id);
+  s.BindInt(2, static_cast<int>(e.kind));
+  s.BindText(3, e.actor);
+  s.BindText(4, e.subject);
+  s.BindInt(5, e.role.has_value() ? static_cast<int>(*e.role) : 0);
+  s.BindInt(6, e.genome_id);
+  s.BindInt(7, e.value);
+  s.BindInt(8, e.generation);
+  s.BindInt(9, e.time_ms);
+  return s.Run();
+}
+
+absl::Status InsertAdvancedEvents(Connection& db, int64_t population_id,
+                                  int64_t generation, const std::string& actor,
+                                  int64_t now_ms) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare(absl::StrCat(
+          "INSERT INTO session_events (session_id, kind, actor, subject, "
+          "role, genome_id, value, generation, time_ms) "
+          "SELECT id, ",
+          static_cast<int>(SessionEventKind::kAdvanced),
+          ", ?2, '', 0, 0, 0, ?3, ?4 FROM sessions WHERE population_id = ?1 "
+          "ORDER BY id")));
+  s.BindInt(1, population_id);
+  s.BindText(2, actor);
+  s.BindInt(3, generation);
+  s.BindInt(4, now_ms);
+  return s.Run();
+}
+
+absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
+                                                     int64_t session_id,
+                                                     int64_t after_id,
+                                                     int limit) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT id, kind, actor, subject, role, genome_id, value, "
+                 "generation, time_ms FROM session_events "
+                 "WHERE session_id = ?1 AND id > ?2 ORDER BY id LIMIT ?3"));
+  s.BindInt(1, session_id);
+  s.BindInt(2, after_id);
+  s.BindInt(3, limit);
+  std::vector<SessionEvent> events;
+  while (true) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return events;
+    SessionEvent& e = events.emplace_back();
+    e.id = s.Int(0);
+    e.session_id = session_id;
+    e.kind = static_cast<SessionEventKind>(s.Int(1));
+    e.actor = s.Text(2);
+    e.subject = s.Text(3);
+    if (s.Int(4) != 0) e.role = static_cast<SessionRole>(s.Int(4));
+    e.genome_id = s.Int(5);
+    e.value = static_cast<int>(s.Int(6));
+    e.generation = s.Int(7);
+    e.time_ms = s.Int(8);
+  }
+}
+
+absl::Status DeleteMemberRow(Connection& db, int64_t session_id,
+                             const std::string& user) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("DELETE FROM session_members "
+                              "WHERE session_id = ?1 AND user = ?2"));
+  s.BindInt(1, session_id);
+  s.BindText(2, user);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  if (db.Changes() == 0) {
+    return absl::NotFoundError(
+        absl::StrCat(user, " is not a member of session ", session_id));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status DeleteSessionRow(Connection& db, int64_t session_id) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("DELETE FROM sessions WHERE id = ?1"));
+  s.BindInt(1, session_id);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  if (db.Changes() == 0) return SessionNotFound(session_id);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<int64_t>> ListSessionIds(Connection& db,
+                                                    const std::string& member,
+                                                    int64_t after_id,
+                                                    int limit) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT id FROM sessions WHERE id > ?1 AND (?2 = '' OR "
+                 "EXISTS (SELECT 1 FROM session_members m "
+                 "WHERE m.session_id = sessions.id AND m.user = ?2)) "
+                 "ORDER BY id LIMIT ?3"));
+  s.BindInt(1, after_id);
+  s.BindText(2, member);
+  s.BindInt(3, limit);
+  std::vector<int64_t> ids;
+  while (true) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return ids;
+    ids.push_back(s.Int(0));
+  }
+}
+
+absl::StatusOr<bool> IsMemberOfPopulation(Connection& db, int64_t population_id,
+                                          const std::string& user) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT 1 FROM sessions t JOIN session_members m "
+                 "ON m.session_id = t.id "
+                 "WHERE t.population_id = ?1 AND m.user = ?2 LIMIT 1"));
+  s.BindInt(1, population_id);
+  s.BindText(2, user);
+  return s.Step();
+}
+
+absl::StatusOr<int64_t> CountSessionsOf(Connection& db, int64_t population_id) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT COUNT(*) FROM sessions WHERE population_id = ?1"));
+  s.BindInt(1, population_id);
+  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  return row ? s.Int(0) : 0;
+}
+
+absl::Status SetVisibilityRow(Connection& db, int64_t population_id,
+                              Visibility visibility) {
+  const bool members = visibility == Visibility::kMembers;
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("UPDATE populations SET visibility = ?2, "
+                              "members_read = ?3 WHERE id = ?1"));
+  s.BindInt(1, population_id);
+  s.BindInt(2, static_cast<int>(members ? Visibility::kPrivate : visibility));
+  s.BindInt(3, members ? 1 : 0);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  if (db.Changes() == 0) return PopulationNotFound(population_id);
+  return absl::OkStatus();
+}
+
+// --- The gallery -------------------------------------------------------------
+
+absl::Status GalleryEntryNotFound(int64_t id) {
+  return absl::NotFoundError(
+      absl::StrCat("gallery entry ", id, " does not exist"));
+}
+
+absl::StatusOr<int64_t> InsertGalleryEntry(Connection& db, int64_t genome_id,
+                                           const std::string& title,
+                                           const std::string& publisher,
+                                           int64_t now_ms) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("INSERT INTO gallery (genome_id, title, publisher, "
+                 "publish_time_ms) VALUES (?1, ?2, ?3, ?4)"));
+  s.BindInt(1, genome_id);
+  s.BindText(2, title);
+  s.BindText(3, publisher);
+  s.BindInt(4, now_ms);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  return db.LastInsertRowId();
+}
+
+absl::StatusOr<std::optional<int64_t>> FindGalleryIdByGenome(
+    Connection& db, int64_t genome_id) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("SELECT id FROM gallery WHERE genome_id = ?1"));
+  s.BindInt(1, genome_id);
+  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  if (!row) return std::optional<int64_t>();
+  return std::optional<int64_t>(s.Int(0));
+}
+
+absl::StatusOr<std::vector<GalleryEntry>> LoadGallery(
+    Connection& db, std::optional<int64_t> id, int64_t before_id, int limit,
+    const std::string& species) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT e.id, e.genome_id, e.title, e.publisher, "
+                 "e.publish_time_ms, p.species FROM gallery e "
+                 "JOIN genomes g ON g.id = e.genome_id "
+                 "JOIN populations p ON p.id = g.population_id "
+                 "WHERE (?1 = 0 OR e.id = ?1) AND (?2 = 0 OR e.id < ?2) "
+                 "AND (?3 = '' OR p.species = ?3) "
+                 "ORDER BY e.id DESC LIMIT ?4"));
+  s.BindInt(1, id.value_or(0));
+  s.BindInt(2, before_id);
+  s.BindText(3, species);
+  s.BindInt(4, limit);
+  std::vector<GalleryEntry> entries;
+  while (true) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) break;
+    GalleryEntry& e = entries.emplace_back();
+    e.id = s.Int(0);
+    e.genome.id = s.Int(1);
+    e.title = s.Text(2);
+    e.publisher = s.Text(3);
+    e.publish_time_ms = s.Int(4);
+    e.species = s.Text(5);
+  }
+  for (GalleryEntry& e : entries) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(e.genome, LoadGenome(db, e.genome.id));
+  }
+  return entries;
+}
+
+absl::Status DeleteGalleryRow(Connection& db, int64_t id) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s,
+                               db.Prepare("DELETE FROM gallery WHERE id = ?1"));
+  s.BindInt(1, id);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  if (db.Changes() == 0) return GalleryEntryNotFound(id);
+  return absl::OkStatus();
+}
+
+}  // namespace evo::storage::internal

@@ -24,8 +24,8 @@ constexpr char kPopulationFields[] =
     "mutation_rate, mutation_sigma, crossover, reproduction, selection, "
     "tournament_size, elitism, vote_weight, picks_only, "
     "fitness_metric, generation, target_generation, create_time_ms, owner, "
-    "visibility";
-constexpr int kPopulationFieldCount = 30;
+    "visibility, members_read";
+constexpr int kPopulationFieldCount = 31;
 
 std::string SelectPopulations(absl::string_view where) {
   return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
@@ -67,7 +67,11 @@ PopulationRecord ReadPopulation(const Statement& s) {
   p.target_generation = s.Int(c++);
   p.create_time_ms = s.Int(c++);
   p.owner = s.Text(c++);
+  // kMembers is stored as private plus members_read (migrations/0005).
   p.visibility = static_cast<Visibility>(s.Int(c++));
+  if (s.Int(c++) != 0 && p.visibility == Visibility::kPrivate) {
+    p.visibility = Visibility::kMembers;
+  }
   return p;
 }
 
@@ -104,7 +108,10 @@ void BindPopulation(const PopulationRecord& p, Statement* s) {
   s->BindInt(c++, p.target_generation);
   s->BindInt(c++, p.create_time_ms);
   s->BindText(c++, p.owner);
-  s->BindInt(c++, static_cast<int>(p.visibility));
+  const bool members = p.visibility == Visibility::kMembers;
+  s->BindInt(c++,
+             static_cast<int>(members ? Visibility::kPrivate : p.visibility));
+  s->BindInt(c++, members ? 1 : 0);
 }
 
 std::string InsertPopulationSql() {
@@ -255,7 +262,11 @@ absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
       db.Prepare(SelectPopulations(absl::StrCat(
           "WHERE id > ?1 AND (?3 = '' OR owner = ?3 OR owner = '' OR "
           "visibility = ",
-          static_cast<int>(Visibility::kPublic), ") ORDER BY id LIMIT ?2"))));
+          static_cast<int>(Visibility::kPublic),
+          " OR (members_read = 1 AND EXISTS (SELECT 1 FROM sessions t "
+          "JOIN session_members m ON m.session_id = t.id "
+          "WHERE t.population_id = populations.id AND m.user = ?3))) "
+          "ORDER BY id LIMIT ?2"))));
   s.BindInt(1, after_id);
   s.BindInt(2, limit);
   s.BindText(3, viewer);

@@ -111,6 +111,46 @@ absl::Status FillInteractive(Connection& db, int64_t population_id,
                              int64_t generation,
                              std::vector<GenomeRecord>* genomes);
 
+// Session events, membership and visibility (migrations/0005_sharing.sql).
+absl::Status InsertEvent(Connection& db, const SessionEvent& event);
+// A kAdvanced event in every session of the population.
+absl::Status InsertAdvancedEvents(Connection& db, int64_t population_id,
+                                  int64_t generation, const std::string& actor,
+                                  int64_t now_ms);
+absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
+                                                     int64_t session_id,
+                                                     int64_t after_id,
+                                                     int limit);
+// NOT_FOUND "bob is not a member of session 3".
+absl::Status DeleteMemberRow(Connection& db, int64_t session_id,
+                             const std::string& user);
+absl::Status DeleteSessionRow(Connection& db, int64_t session_id);
+absl::StatusOr<std::vector<int64_t>> ListSessionIds(Connection& db,
+                                                    const std::string& member,
+                                                    int64_t after_id,
+                                                    int limit);
+absl::StatusOr<bool> IsMemberOfPopulation(Connection& db, int64_t population_id,
+                                          const std::string& user);
+absl::StatusOr<int64_t> CountSessionsOf(Connection& db, int64_t population_id);
+absl::Status SetVisibilityRow(Connection& db, int64_t population_id,
+                              Visibility visibility);
+
+// The gallery.
+absl::Status GalleryEntryNotFound(
+    int64_t id);  // "gallery entry 3 does not exist"
+absl::StatusOr<int64_t> InsertGalleryEntry(Connection& db, int64_t genome_id,
+                                           const std::string& title,
+                                           const std::string& publisher,
+                                           int64_t now_ms);
+absl::StatusOr<std::optional<int64_t>> FindGalleryIdByGenome(Connection& db,
+                                                             int64_t genome_id);
+// Entries newest first: only `id` when set; ids < before_id unless 0; of
+// `species` unless "".
+absl::StatusOr<std::vector<GalleryEntry>> LoadGallery(
+    Connection& db, std::optional<int64_t> id, int64_t before_id, int limit,
+    const std::string& species);
+absl::Status DeleteGalleryRow(Connection& db, int64_t id);
+
 }  // namespace evo::storage::internal
 
 #endif  // EVO_SERVER_STORAGE_SQLITE_STATEMENTS_H_

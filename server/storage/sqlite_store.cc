@@ -30,6 +30,7 @@
 namespace evo::storage {
 namespace {
 
+using internal::CheckLimit;
 using internal::Connection;
 using internal::NotNaN;
 using internal::NowMs;
@@ -57,10 +58,11 @@ absl::Status CheckPopulation(const PopulationRecord& p) {
     EVO_STORAGE_RETURN_IF_ERROR(NotNaN(value, name));
   }
   if (p.visibility != Visibility::kPrivate &&
-      p.visibility != Visibility::kPublic) {
+      p.visibility != Visibility::kPublic &&
+      p.visibility != Visibility::kMembers) {
     return absl::InvalidArgumentError(
         absl::StrCat("visibility ", static_cast<int>(p.visibility),
-                     " is neither private (1) nor public (2)"));
+                     " is not private (1), public (2) or members (3)"));
   }
   return absl::OkStatus();
 }
@@ -102,14 +104,6 @@ EvaluationOutcome Storable(const EvaluationOutcome& o) {
   return o;
 }
 
-absl::Status CheckLimit(int limit) {
-  if (limit < 1 || limit > kMaxLimit) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("limit ", limit, " is outside [1, ", kMaxLimit, "]"));
-  }
-  return absl::OkStatus();
-}
-
 // Inserts `genomes` as members of one generation, created at `now`;
 // `next_index` < 0 keeps each genome's own index, otherwise they get
 // next_index, next_index + 1, ...
@@ -134,6 +128,14 @@ absl::StatusOr<std::vector<GenomeRecord>> InsertGeneration(
 }  // namespace
 
 namespace internal {
+
+absl::Status CheckLimit(int limit) {
+  if (limit < 1 || limit > kMaxLimit) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("limit ", limit, " is outside [1, ", kMaxLimit, "]"));
+  }
+  return absl::OkStatus();
+}
 
 absl::Status NotNaN(double value, absl::string_view name) {
   if (std::isnan(value)) {
@@ -301,7 +303,7 @@ absl::Status SqliteStoreImpl::RecordOutcomes(
 // the given target.
 absl::StatusOr<std::vector<GenomeRecord>> BreedAndInsert(
     Connection& db, const PopulationRecord& p, int64_t target,
-    const Store::Breeder& breed) {
+    const Store::Breeder& breed, const std::string& actor) {
   using Genomes = std::vector<GenomeRecord>;
   EVO_STORAGE_ASSIGN_OR_RETURN(
       const Genomes done, internal::LoadDoneGenomes(db, p.id, p.generation));
@@ -313,6 +315,8 @@ absl::StatusOr<std::vector<GenomeRecord>> BreedAndInsert(
       InsertGeneration(db, p.id, p.generation + 1, children, -1, NowMs()));
   EVO_STORAGE_RETURN_IF_ERROR(
       internal::UpdateProgress(db, p.id, p.generation + 1, target));
+  EVO_STORAGE_RETURN_IF_ERROR(internal::InsertAdvancedEvents(
+      db, p.id, p.generation + 1, actor, NowMs()));
   return inserted;
 }
 
@@ -330,12 +334,13 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceGeneration(
         const int64_t unfinished,
         internal::CountUnfinishedIn(db, population_id, from_generation));
     if (unfinished > 0) return Genomes();
-    return BreedAndInsert(db, p, p.target_generation, breed);
+    return BreedAndInsert(db, p, p.target_generation, breed, "");
   });
 }
 
 absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceNow(
-    int64_t population_id, int64_t expected_generation, const Breeder& breed) {
+    int64_t population_id, int64_t expected_generation, const Breeder& breed,
+    const std::string& actor) {
   using Genomes = std::vector<GenomeRecord>;
   return Write<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
     EVO_STORAGE_ASSIGN_OR_RETURN(const PopulationRecord p,
@@ -352,7 +357,7 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceNow(
           "generation ", p.generation, " is still being evaluated"));
     }
     return BreedAndInsert(
-        db, p, std::max(p.target_generation, p.generation + 1), breed);
+        db, p, std::max(p.target_generation, p.generation + 1), breed, actor);
   });
 }
 

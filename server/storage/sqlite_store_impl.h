@@ -42,6 +42,8 @@ inline int64_t NowMs() {
 
 // INVALID_ARGUMENT "NAME is NaN, which cannot be stored" for a NaN.
 absl::Status NotNaN(double value, absl::string_view name);
+// INVALID_ARGUMENT unless 1 <= limit <= 10000.
+absl::Status CheckLimit(int limit);
 
 // An exclusive flock on "<database>-lock", held while the store is open.
 class FileLock {
@@ -227,9 +229,10 @@ class SqliteStoreImpl final : public Store {
   absl::StatusOr<std::vector<GenomeRecord>> AdvanceGeneration(
       int64_t population_id, int64_t from_generation,
       const Breeder& breed) override;
+  using Store::AdvanceNow;
   absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
-      int64_t population_id, int64_t expected_generation,
-      const Breeder& breed) override;
+      int64_t population_id, int64_t expected_generation, const Breeder& breed,
+      const std::string& actor) override;
   absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
                                                           int depth) override;
   absl::StatusOr<UserRecord> AddUser(const std::string& name,
@@ -242,8 +245,32 @@ class SqliteStoreImpl final : public Store {
   absl::StatusOr<SessionRecord> GetSession(int64_t id) override;
   absl::StatusOr<SessionRecord> FindSessionByJoinCode(
       const std::string& join_code) override;
+  using Store::SetSessionMember;
   absl::StatusOr<SessionRecord> SetSessionMember(
-      int64_t session_id, const SessionMember& member) override;
+      int64_t session_id, const SessionMember& member,
+      const std::string& actor) override;
+  absl::StatusOr<SessionRecord> RemoveSessionMember(
+      int64_t session_id, const std::string& user,
+      const std::string& actor) override;
+  absl::Status DeleteSession(int64_t session_id) override;
+  absl::StatusOr<std::vector<SessionRecord>> ListSessions(
+      const std::string& member, int64_t after_id, int limit) override;
+  absl::StatusOr<bool> IsSessionMember(int64_t population_id,
+                                       const std::string& user) override;
+  absl::StatusOr<std::vector<SessionEvent>> ListSessionEvents(
+      int64_t session_id, int64_t after_id, int limit) override;
+  absl::StatusOr<int64_t> LastSessionEventId(int64_t session_id) override;
+  absl::StatusOr<PopulationRecord> SetVisibility(
+      int64_t population_id, Visibility visibility) override;
+  absl::StatusOr<GalleryEntry> Publish(int64_t genome_id,
+                                       const std::string& title,
+                                       const std::string& publisher) override;
+  absl::StatusOr<GalleryEntry> GetGalleryEntry(int64_t id) override;
+  absl::StatusOr<std::vector<GalleryEntry>> ListGallery(
+      int64_t before_id, int limit, const std::string& species) override;
+  absl::StatusOr<std::optional<int64_t>> FindGalleryEntry(
+      int64_t genome_id) override;
+  absl::Status Unpublish(int64_t entry_id) override;
   absl::Status SetVote(int64_t session_id, int64_t genome_id,
                        const std::string& user, int value) override;
   absl::Status SetPick(int64_t session_id, int64_t genome_id,

@@ -30,8 +30,9 @@ namespace evo::storage {
 // Which evaluation metric is a population's fitness.
 enum class FitnessMetric { kDisplacement = 0, kDistance = 1, kHeadHeight = 2 };
 
-// Who may see a population (server/service/access.h has the rules).
-enum class Visibility { kPrivate = 1, kPublic = 2 };
+// Who may see a population (server/service/access.h has the rules): the owner
+// only; everyone; or the owner and the members of the population's sessions.
+enum class Visibility { kPrivate = 1, kPublic = 2, kMembers = 3 };
 
 enum class GenomeState { kPending = 0, kRunning = 1, kDone = 2, kFailed = 3 };
 
@@ -125,6 +126,41 @@ struct Ballot {
   std::string user;
   int value = 0;
   bool picked = false;
+};
+
+// What happened in a session (WatchSession's events), stored in order with the
+// change it reports, in the same transaction.
+enum class SessionEventKind {
+  kCreated = 1,      // the owner opened the session
+  kJoined = 2,       // `subject` became a member with `role`
+  kRoleChanged = 3,  // `subject`'s role became `role`
+  kLeft = 4,         // `subject` left (actor == subject) or was removed
+  kVote = 5,         // `actor` voted `value` (+1 / -1; 0 withdrew) on genome
+  kPick = 6,         // `actor` picked (value 1) or unpicked (0) genome
+  kAdvanced = 7,     // the population bred `generation` (actor "" : Evolve)
+};
+
+struct SessionEvent {
+  int64_t id = 0;  // increasing, unique across sessions; never reused
+  int64_t session_id = 0;
+  SessionEventKind kind = SessionEventKind::kCreated;
+  std::string actor;    // who did it; "" for the server
+  std::string subject;  // kJoined, kRoleChanged, kLeft: the member concerned
+  std::optional<SessionRole> role;  // kJoined, kRoleChanged
+  int64_t genome_id = 0;            // kVote, kPick
+  int value = 0;                    // kVote, kPick
+  int64_t generation = 0;  // the population's current generation after it
+  int64_t time_ms = 0;     // Unix ms
+};
+
+// A published genome (the gallery).
+struct GalleryEntry {
+  int64_t id = 0;  // assigned by the store, >= 1, never reused
+  std::string title;
+  std::string publisher;  // user name ("" without authentication)
+  int64_t publish_time_ms = 0;
+  GenomeRecord genome;  // as it is now
+  std::string species;  // the genome's population's
 };
 
 // The result of evaluating one genome, as the workers report it.
@@ -259,9 +295,16 @@ class Store {
   // unfinished; otherwise raises the target to at least N + 1 and breeds as
   // AdvanceGeneration does, returning the new genomes. Of concurrent calls with
   // the same expected generation exactly one succeeds.
+  // Both record a kAdvanced event in every session of the population (actor
+  // `actor` for AdvanceNow, "" for AdvanceGeneration).
   virtual absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
+      int64_t population_id, int64_t expected_generation, const Breeder& breed,
+      const std::string& actor) = 0;
+  absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
       int64_t population_id, int64_t expected_generation,
-      const Breeder& breed) = 0;
+      const Breeder& breed) {
+    return AdvanceNow(population_id, expected_generation, breed, "");
+  }
 
   // Ancestors of a genome, breadth first, up to `depth` generations back (the
   // genome itself excluded), each once. Within a level: in the order the level
@@ -288,7 +331,9 @@ class Store {
   // vote_weight; the owner becomes a breeder member. It also sets the
   // population's breeding vote_weight and picks_only to the session's (the last
   // session created decides), in the same transaction, so that an automatic
-  // Evolve run breeds with the votes too. Get/FindSessionByJoinCode: NOT_FOUND
+  // Evolve run breeds with the votes too, and makes a kPrivate population
+  // kMembers (a session shares it with its members). Records a kCreated event.
+  // Get/FindSessionByJoinCode: NOT_FOUND
   // ("session 3 does not exist", "join code ... does not exist").
   // SetSessionMember adds the user or changes its role (NOT_FOUND for a missing
   // session or user; the owner's role stays breeder: FAILED_PRECONDITION).
@@ -297,14 +342,50 @@ class Store {
   virtual absl::StatusOr<SessionRecord> GetSession(int64_t id) = 0;
   virtual absl::StatusOr<SessionRecord> FindSessionByJoinCode(
       const std::string& join_code) = 0;
+  // `actor` is recorded in the kJoined / kRoleChanged event (nothing is
+  // recorded when the role does not change).
   virtual absl::StatusOr<SessionRecord> SetSessionMember(
-      int64_t session_id, const SessionMember& member) = 0;
+      int64_t session_id, const SessionMember& member,
+      const std::string& actor) = 0;
+  absl::StatusOr<SessionRecord> SetSessionMember(int64_t session_id,
+                                                 const SessionMember& member) {
+    return SetSessionMember(session_id, member, member.user);
+  }
+  // Removes a member (a kLeft event by `actor`). NOT_FOUND for a missing
+  // session or a user who is not a member ("bob is not a member of session
+  // 3"); FAILED_PRECONDITION for the owner (who deletes the session instead).
+  // The member's votes and picks stay, attributed to it.
+  virtual absl::StatusOr<SessionRecord> RemoveSessionMember(
+      int64_t session_id, const std::string& user,
+      const std::string& actor) = 0;
+  // Deletes the session, its members and events (votes and picks stay, with
+  // no session). NOT_FOUND for a missing one.
+  virtual absl::Status DeleteSession(int64_t session_id) = 0;
+  // Sessions with id > after_id, by id, at most `limit` ([1, 10000]), that
+  // `member` belongs to ("": every session).
+  virtual absl::StatusOr<std::vector<SessionRecord>> ListSessions(
+      const std::string& member, int64_t after_id, int limit) = 0;
+  // Whether `user` is a member of any session on the population.
+  virtual absl::StatusOr<bool> IsSessionMember(int64_t population_id,
+                                               const std::string& user) = 0;
+  // The session's events with id > after_id, by id, at most `limit` ([1,
+  // 10000]); NOT_FOUND for a missing session. LastSessionEventId: the newest
+  // event's id (0 when none).
+  virtual absl::StatusOr<std::vector<SessionEvent>> ListSessionEvents(
+      int64_t session_id, int64_t after_id, int limit) = 0;
+  virtual absl::StatusOr<int64_t> LastSessionEventId(int64_t session_id) = 0;
+  // Changes a population's visibility. FAILED_PRECONDITION for kPrivate while
+  // the population has sessions (their members would lose sight of it).
+  virtual absl::StatusOr<PopulationRecord> SetVisibility(
+      int64_t population_id, Visibility visibility) = 0;
   // Records `user`'s vote (value +1 / -1; 0 withdraws it) or pick on a genome,
   // replacing that user's earlier one, in one read-then-write transaction: the
   // genome must be in the session population's current generation, else
   // FAILED_PRECONDITION "genome 12 is not in the current generation 4"
   // (NOT_FOUND for a missing session or genome, INVALID_ARGUMENT for another
-  // value). The caller checks the user's role.
+  // value), and PERMISSION_DENIED unless `user` is a breeder member ("" : the
+  // anonymous user of single-user mode, always allowed). Records a kVote /
+  // kPick event.
   virtual absl::Status SetVote(int64_t session_id, int64_t genome_id,
                                const std::string& user, int value) = 0;
   virtual absl::Status SetPick(int64_t session_id, int64_t genome_id,
@@ -313,6 +394,23 @@ class Store {
   // id then user.
   virtual absl::StatusOr<std::vector<Ballot>> ListBallots(
       int64_t population_id, int64_t generation) = 0;
+
+  // The gallery. Publish: FAILED_PRECONDITION unless the genome is evaluated
+  // (kDone), ALREADY_EXISTS when it is already published ("genome 12 is
+  // already in the gallery as entry 3"), NOT_FOUND for a missing genome.
+  // ListGallery: newest first, entries with id < before_id (0: from the
+  // newest), at most `limit` ([1, 10000]), of one species unless "".
+  // FindGalleryEntry: the entry of a genome, if it is published.
+  virtual absl::StatusOr<GalleryEntry> Publish(
+      int64_t genome_id, const std::string& title,
+      const std::string& publisher) = 0;
+  virtual absl::StatusOr<GalleryEntry> GetGalleryEntry(int64_t id) = 0;
+  virtual absl::StatusOr<std::vector<GalleryEntry>> ListGallery(
+      int64_t before_id, int limit, const std::string& species) = 0;
+  virtual absl::StatusOr<std::optional<int64_t>> FindGalleryEntry(
+      int64_t genome_id) = 0;
+  // NOT_FOUND for a missing entry.
+  virtual absl::Status Unpublish(int64_t entry_id) = 0;
 
   virtual absl::StatusOr<int64_t> CountUnfinished() = 0;
   // Genomes still pending or running in the populations `owner` owns ("": those

@@ -45,7 +45,13 @@ class SessionsTest : public ::testing::Test {
     s.vote_weight = 3;
     s.picks_only = false;
     s.brood_size = 4;
-    return store_->CreateSession(s).value();
+    const SessionRecord created = store_->CreateSession(s).value();
+    for (const char* user : {"bob", "carol"}) {
+      EXPECT_TRUE(
+          store_->SetSessionMember(created.id, {user, SessionRole::kBreeder})
+              .ok());
+    }
+    return store_->GetSession(created.id).value();
   }
 
   std::string path_;
@@ -57,7 +63,7 @@ class SessionsTest : public ::testing::Test {
 TEST_F(SessionsTest, CreateSessionMakesTheOwnerABreederAndSetsBreeding) {
   const SessionRecord s = NewSession();
   EXPECT_GE(s.id, 1);
-  ASSERT_EQ(s.members.size(), 1u);
+  ASSERT_EQ(s.members.size(), 3u);
   EXPECT_EQ(s.members[0].user, "alice");
   EXPECT_EQ(s.members[0].role, SessionRole::kBreeder);
   const PopulationRecord p = store_->GetPopulation(population_.id).value();
@@ -81,7 +87,7 @@ TEST_F(SessionsTest, MembersNeedAnExistingUserAndTheOwnerStaysABreeder) {
   const SessionRecord s = NewSession();
   const SessionRecord with =
       store_->SetSessionMember(s.id, {"bob", SessionRole::kWatcher}).value();
-  ASSERT_EQ(with.members.size(), 2u);
+  ASSERT_EQ(with.members.size(), 3u);
   EXPECT_EQ(with.members[1].user, "bob");
   EXPECT_EQ(with.members[1].role, SessionRole::kWatcher);
   EXPECT_EQ(store_->SetSessionMember(s.id, {"bob", SessionRole::kBreeder})
@@ -155,6 +161,14 @@ TEST_F(SessionsTest, BreedingSeesPointsAndPicksAndOldGenerationsAreClosed) {
 TEST_F(SessionsTest, ConcurrentVotesAreEachCountedOnce) {
   const SessionRecord s = NewSession();
   constexpr int kUsers = 40;
+  for (int i = 0; i < kUsers; ++i) {
+    const std::string user = "u" + std::to_string(i);
+    std::string hash(64, 'e');
+    hash.replace(0, std::to_string(i).size(), std::to_string(i));
+    ASSERT_TRUE(store_->AddUser(user, hash).ok());
+    ASSERT_TRUE(
+        store_->SetSessionMember(s.id, {user, SessionRole::kBreeder}).ok());
+  }
   std::vector<std::thread> threads;
   for (int i = 0; i < kUsers; ++i) {
     threads.emplace_back([&, i] {

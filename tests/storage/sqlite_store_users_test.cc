@@ -116,10 +116,15 @@ TEST_F(UsersTest, PopulationVisibilityIsStoredAndDefaultsToPrivate) {
   ASSERT_TRUE(created.ok()) << created.status();
   EXPECT_EQ(store_->GetPopulation(created->id)->visibility,
             Visibility::kPublic);
-  p.visibility = static_cast<Visibility>(3);
+  p.visibility = Visibility::kMembers;
+  created = store_->CreatePopulation(p, {});
+  ASSERT_TRUE(created.ok()) << created.status();
+  EXPECT_EQ(store_->GetPopulation(created->id)->visibility,
+            Visibility::kMembers);
+  p.visibility = static_cast<Visibility>(7);
   const absl::Status bad = store_->CreatePopulation(p, {}).status();
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument) << bad;
-  EXPECT_THAT(bad.message(), HasSubstr("visibility 3"));
+  EXPECT_THAT(bad.message(), HasSubstr("visibility 7"));
 }
 
 // A viewer sees its own populations, public ones and those without an owner,
