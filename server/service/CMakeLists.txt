@@ -7,6 +7,7 @@ add_library(evo_service STATIC
   evaluator.cc
   evo_service.cc
   evo_service_evolution.cc
+  evo_service_gallery.cc
   evo_service_sessions.cc
   evo_service_genomes.cc
   names.cc

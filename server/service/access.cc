@@ -1,29 +1,51 @@
 #include "server/service/access.h"
 
+#include <optional>
+
 #include "absl/strings/str_cat.h"
 #include "server/service/names.h"
 
 namespace evo::service {
 
 bool Readable(const Caller& caller, const storage::PopulationRecord& p) {
-  return caller.user.empty() || p.owner.empty() || p.owner == caller.user ||
-         p.visibility == storage::Visibility::kPublic;
+  return Writable(caller, p) || p.visibility == storage::Visibility::kPublic;
 }
+
+bool Writable(const Caller& caller, const storage::PopulationRecord& p) {
+  return caller.user.empty() || p.owner.empty() || p.owner == caller.user;
+}
+
+absl::StatusOr<bool> ReadableBy(storage::Store* store, const Caller& caller,
+                                const storage::PopulationRecord& p) {
+  if (Readable(caller, p)) return true;
+  if (p.visibility != storage::Visibility::kMembers) return false;
+  return store->IsSessionMember(p.id, caller.user);
+}
+
+namespace {
+
+absl::Status PopulationNotFound(int64_t id) {
+  // Word for word the store's NOT_FOUND for a missing population.
+  return absl::NotFoundError(
+      absl::StrCat("population ", id, " does not exist"));
+}
+
+}  // namespace
 
 absl::Status CanRead(const Caller& caller, const storage::PopulationRecord& p) {
   if (Readable(caller, p)) return absl::OkStatus();
-  // Word for word the store's NOT_FOUND for a missing population.
-  return absl::NotFoundError(
-      absl::StrCat("population ", p.id, " does not exist"));
+  return PopulationNotFound(p.id);
 }
 
 absl::Status CanWrite(const Caller& caller, const storage::PopulationRecord& p,
                       absl::string_view action) {
-  absl::Status readable = CanRead(caller, p);
-  if (!readable.ok()) return readable;
-  if (caller.user.empty() || p.owner.empty() || p.owner == caller.user) {
-    return absl::OkStatus();
-  }
+  return CanWrite(caller, p, action, Readable(caller, p));
+}
+
+absl::Status CanWrite(const Caller& caller, const storage::PopulationRecord& p,
+                      absl::string_view action, bool readable) {
+  if (Writable(caller, p)) return absl::OkStatus();
+  if (!readable) return PopulationNotFound(p.id);
   return absl::PermissionDeniedError(absl::StrCat("only its owner (", p.owner,
                                                   ") can ", action, " ",
                                                   PopulationName(p.id)));
@@ -33,8 +55,9 @@ absl::StatusOr<storage::PopulationRecord> ReadablePopulation(
     storage::Store* store, const Caller& caller, int64_t id) {
   absl::StatusOr<storage::PopulationRecord> p = store->GetPopulation(id);
   if (!p.ok()) return p.status();
-  absl::Status readable = CanRead(caller, *p);
-  if (!readable.ok()) return readable;
+  absl::StatusOr<bool> readable = ReadableBy(store, caller, *p);
+  if (!readable.ok()) return readable.status();
+  if (!*readable) return PopulationNotFound(id);
   return p;
 }
 
@@ -43,7 +66,10 @@ absl::StatusOr<storage::PopulationRecord> WritablePopulation(
     absl::string_view action) {
   absl::StatusOr<storage::PopulationRecord> p = store->GetPopulation(id);
   if (!p.ok()) return p.status();
-  absl::Status writable = CanWrite(caller, *p, action);
+  if (Writable(caller, *p)) return p;
+  absl::StatusOr<bool> readable = ReadableBy(store, caller, *p);
+  if (!readable.ok()) return readable.status();
+  absl::Status writable = CanWrite(caller, *p, action, *readable);
   if (!writable.ok()) return writable;
   return p;
 }
@@ -55,7 +81,14 @@ ReadableGenome(storage::Store* store, const Caller& caller, int64_t id) {
   absl::StatusOr<storage::PopulationRecord> p =
       store->GetPopulation(genome->population_id);
   if (!p.ok()) return p.status();
-  if (!Readable(caller, *p)) {
+  absl::StatusOr<bool> readable = ReadableBy(store, caller, *p);
+  if (!readable.ok()) return readable.status();
+  if (!*readable) {
+    absl::StatusOr<std::optional<int64_t>> entry = store->FindGalleryEntry(id);
+    if (!entry.ok()) return entry.status();
+    readable = entry->has_value();
+  }
+  if (!*readable) {
     // Word for word the store's NOT_FOUND for a missing genome.
     return absl::NotFoundError(absl::StrCat("genome ", id, " does not exist"));
   }

@@ -160,15 +160,52 @@ absl::StatusOr<storage::Visibility> VisibilityFromProto(
       return storage::Visibility::kPrivate;
     case v1::PUBLIC:
       return storage::Visibility::kPublic;
+    case v1::MEMBERS:
+      return storage::Visibility::kMembers;
     default:
       return absl::InvalidArgumentError(
           absl::StrCat("visibility ", static_cast<int>(visibility),
-                       " is not PRIVATE (1) or PUBLIC (2)"));
+                       " is not PRIVATE (1), PUBLIC (2) or MEMBERS (3)"));
   }
 }
 
 v1::Visibility VisibilityToProto(storage::Visibility visibility) {
-  return visibility == storage::Visibility::kPublic ? v1::PUBLIC : v1::PRIVATE;
+  switch (visibility) {
+    case storage::Visibility::kPublic:
+      return v1::PUBLIC;
+    case storage::Visibility::kMembers:
+      return v1::MEMBERS;
+    default:
+      return v1::PRIVATE;
+  }
+}
+
+v1::SessionRole RoleToProto(storage::SessionRole role) {
+  return role == storage::SessionRole::kWatcher ? v1::WATCHER : v1::BREEDER;
+}
+
+void SessionEventToProto(const storage::SessionEvent& event,
+                         v1::SessionEvent* proto) {
+  static constexpr v1::SessionEventKind kKinds[] = {
+      v1::SESSION_EVENT_KIND_UNSPECIFIED,
+      v1::CREATED,
+      v1::JOINED,
+      v1::ROLE_CHANGED,
+      v1::LEFT,
+      v1::VOTE,
+      v1::PICK,
+      v1::ADVANCED};
+  const int kind = static_cast<int>(event.kind);
+  proto->set_id(event.id);
+  proto->set_kind(kind >= 1 && kind <= 7 ? kKinds[kind]
+                                         : v1::SESSION_EVENT_KIND_UNSPECIFIED);
+  *proto->mutable_time() = TimestampFromMs(event.time_ms);
+  proto->set_actor(event.actor);
+  proto->set_subject(event.subject);
+  if (event.role.has_value()) proto->set_role(RoleToProto(*event.role));
+  if (event.genome_id != 0) proto->set_genome(GenomeName(event.genome_id));
+  proto->set_value(event.value);
+  proto->set_generation(event.generation);
 }
 
 double FitnessOf(const sim::Evaluation& e, storage::FitnessMetric metric) {
@@ -311,6 +348,17 @@ void GenomeToProto(const storage::GenomeRecord& g,
   }
   if (g.state == storage::GenomeState::kFailed) p->set_error(g.error);
   *p->mutable_create_time() = TimestampFromMs(g.create_time_ms);
+}
+
+void GalleryEntryToProto(const storage::GalleryEntry& entry,
+                         const storage::PopulationRecord& population,
+                         v1::GalleryEntry* proto) {
+  proto->set_name(GalleryName(entry.id));
+  proto->set_title(entry.title);
+  proto->set_publisher(entry.publisher);
+  *proto->mutable_publish_time() = TimestampFromMs(entry.publish_time_ms);
+  proto->set_species(entry.species);
+  GenomeToProto(entry.genome, population, proto->mutable_genome());
 }
 
 }  // namespace evo::service

@@ -63,6 +63,15 @@ void GenomeToProto(const storage::GenomeRecord& genome,
 void SummaryToProto(const storage::GenerationSummary& summary,
                     v1::GenerationStats* proto);
 
+v1::SessionRole RoleToProto(storage::SessionRole role);
+// A stored event (never SNAPSHOT or PROGRESS, which are not stored).
+void SessionEventToProto(const storage::SessionEvent& event,
+                         v1::SessionEvent* proto);
+// `population` is the entry's genome's own.
+void GalleryEntryToProto(const storage::GalleryEntry& entry,
+                         const storage::PopulationRecord& population,
+                         v1::GalleryEntry* proto);
+
 }  // namespace evo::service
 
 #endif  // EVO_SERVER_SERVICE_CONVERT_H_

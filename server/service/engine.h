@@ -74,6 +74,9 @@ class Engine {
   // Breeds the population's next generation now if it is due (after a target
   // change), and wakes its watchers.
   absl::Status Kick(int64_t population_id);
+  // Wakes the population's watchers after a change made outside the engine
+  // (a vote, a member joining: WatchSession waits on the same counter).
+  void Touch(int64_t population_id) { Bump(population_id); }
   // Drops a deleted population's queued work and wakes its watchers.
   void Forget(int64_t population_id);
 

@@ -14,7 +14,6 @@
 namespace evo::service {
 namespace {
 
-constexpr size_t kMaxDisplayName = 200;
 constexpr int kDefaultPageSize = 50;
 constexpr int kMaxPageSize = 1000;
 
@@ -23,20 +22,6 @@ absl::Status CheckSpecies(const std::string& species, const char* field) {
   if (found.ok()) return absl::OkStatus();
   return absl::InvalidArgumentError(
       absl::StrCat(field, ": ", found.status().message()));
-}
-
-// INVALID_ARGUMENT below 2, RESOURCE_EXHAUSTED above the quota.
-absl::Status CheckSize(int size, int max_size) {
-  if (size < 2) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("size is ", size, "; it must be at least 2"));
-  }
-  if (size > max_size) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat("size is ", size, "; the limit is ", max_size,
-                     " (evod --max-population-size)"));
-  }
-  return absl::OkStatus();
 }
 
 // Evaluates one EvaluateRequest (validation included).
@@ -175,6 +160,20 @@ absl::Status EvoService::FillPopulation(const storage::PopulationRecord& record,
     state = v1::FINISHING;
   }
   PopulationToProto(record, *latest, state, proto);
+  return absl::OkStatus();
+}
+
+// INVALID_ARGUMENT below 2, RESOURCE_EXHAUSTED above the quota.
+absl::Status CheckSize(int size, int max_size) {
+  if (size < 2) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("size is ", size, "; it must be at least 2"));
+  }
+  if (size > max_size) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("size is ", size, "; the limit is ", max_size,
+                     " (evod --max-population-size)"));
+  }
   return absl::OkStatus();
 }
 

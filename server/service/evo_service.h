@@ -133,6 +133,37 @@ class EvoService final : public v1::Evo::Service {
   grpc::Status Advance(grpc::ServerContext* context,
                        const v1::AdvanceRequest* request,
                        v1::Session* response) override;
+  grpc::Status ListSessions(grpc::ServerContext* context,
+                            const v1::ListSessionsRequest* request,
+                            v1::ListSessionsResponse* response) override;
+  grpc::Status LeaveSession(grpc::ServerContext* context,
+                            const v1::LeaveSessionRequest* request,
+                            v1::Session* response) override;
+  grpc::Status DeleteSession(grpc::ServerContext* context,
+                             const v1::DeleteSessionRequest* request,
+                             v1::DeleteSessionResponse* response) override;
+  grpc::Status WatchSession(
+      grpc::ServerContext* context, const v1::WatchSessionRequest* request,
+      grpc::ServerWriter<v1::SessionEvent>* writer) override;
+  grpc::Status UpdatePopulation(grpc::ServerContext* context,
+                                const v1::UpdatePopulationRequest* request,
+                                v1::Population* response) override;
+  // The gallery (evo_service_gallery.cc).
+  grpc::Status Publish(grpc::ServerContext* context,
+                       const v1::PublishRequest* request,
+                       v1::GalleryEntry* response) override;
+  grpc::Status ListGallery(grpc::ServerContext* context,
+                           const v1::ListGalleryRequest* request,
+                           v1::ListGalleryResponse* response) override;
+  grpc::Status GetGalleryEntry(grpc::ServerContext* context,
+                               const v1::GetGalleryEntryRequest* request,
+                               v1::GalleryEntry* response) override;
+  grpc::Status Unpublish(grpc::ServerContext* context,
+                         const v1::UnpublishRequest* request,
+                         v1::UnpublishResponse* response) override;
+  grpc::Status Branch(grpc::ServerContext* context,
+                      const v1::BranchRequest* request,
+                      v1::Population* response) override;
 
  private:
   absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context) {
@@ -147,6 +178,28 @@ class EvoService final : public v1::Evo::Service {
   grpc::Status StreamProgress(
       grpc::ServerContext* context, int64_t population_id,
       grpc::ServerWriter<v1::EvolutionProgress>* writer);
+  // One WatchSession stream's position.
+  struct SessionWatch {
+    int64_t session_id = 0;
+    int64_t population_id = 0;
+    int64_t cursor = 0;         // the last event id sent
+    std::string last_progress;  // serialized, to send only changes
+    absl::Time last_progress_time = absl::InfinitePast();
+  };
+  // Sends the stored events after the cursor. false: the caller left (the
+  // stream ends); ABORTED when the session was deleted; CANCELLED when the
+  // client went away.
+  absl::StatusOr<bool> SendSessionEvents(
+      const Caller& caller, SessionWatch* watch,
+      grpc::ServerWriter<v1::SessionEvent>* writer);
+  // Sends a PROGRESS event if the population's progress changed and the rate
+  // allows; returns how long to wait for the next change (negative: the
+  // client went away).
+  absl::Duration SendSessionProgress(
+      SessionWatch* watch, grpc::ServerWriter<v1::SessionEvent>* writer);
+  // The gallery entry or readable genome a Branch starts from.
+  absl::StatusOr<std::pair<storage::GenomeRecord, storage::PopulationRecord>>
+  BranchSource(const Caller& caller, absl::string_view source);
   absl::Status StoreChildren(
       const storage::GenomeRecord& first_parent,
       std::vector<storage::NewGenome> children,
@@ -169,6 +222,16 @@ absl::StatusOr<std::vector<storage::GenomeRecord>> ListGeneration(
 // A request's page_size: 0 means the default (50), at most 1000; negative is
 // INVALID_ARGUMENT.
 absl::StatusOr<int> PageSize(int requested);
+
+// Display names and titles: at most this many bytes.
+inline constexpr size_t kMaxDisplayName = 200;
+
+// A population size: INVALID_ARGUMENT below 2, RESOURCE_EXHAUSTED above
+// max_size (evod --max-population-size).
+absl::Status CheckSize(int size, int max_size);
+
+// A server-chosen seed for a request without one: unpredictable but recorded.
+uint64_t FreshSeed(std::atomic<uint64_t>* counter);
 
 }  // namespace evo::service
 

@@ -35,14 +35,6 @@ absl::StatusOr<int> ChildCount(int requested) {
   return requested;
 }
 
-// A server-chosen seed for Mutate/Crossover without one: unpredictable but
-// recorded.
-uint64_t FreshSeed(std::atomic<uint64_t>* counter) {
-  return evolution::Mix64(
-      static_cast<uint64_t>(absl::ToUnixNanos(absl::Now())) ^
-      evolution::Mix64(counter->fetch_add(1)));
-}
-
 // The breeding settings of a Mutate or Crossover call: the request's over the
 // population's, validated.
 absl::StatusOr<evolution::BreedingSettings> ChildBreeding(
@@ -66,6 +58,14 @@ std::string GenomeQueryKey(const v1::ListGenomesRequest& r) {
 }
 
 }  // namespace
+
+// A server-chosen seed for Mutate/Crossover without one: unpredictable but
+// recorded.
+uint64_t FreshSeed(std::atomic<uint64_t>* counter) {
+  return evolution::Mix64(
+      static_cast<uint64_t>(absl::ToUnixNanos(absl::Now())) ^
+      evolution::Mix64(counter->fetch_add(1)));
+}
 
 grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
                                        const v1::SubmitGenomesRequest* request,
@@ -218,25 +218,30 @@ grpc::Status EvoService::GetLineage(grpc::ServerContext* context,
   absl::StatusOr<std::vector<storage::GenomeRecord>> ancestors =
       store_->ListAncestors(*id, depth);
   if (!ancestors.ok()) return ToGrpc(ancestors.status());
-  // Ancestors may belong to other populations; a deleted one leaves its
-  // genomes' population fields empty. Those the caller cannot read are left
-  // out.
-  std::map<int64_t, std::optional<storage::PopulationRecord>> populations;
+  // Ancestors may belong to other populations (and users: Branch); a deleted
+  // one leaves its genomes' population fields empty. Those the caller cannot
+  // read (neither their population nor the genome itself, if published) are
+  // left out.
+  std::map<int64_t, std::pair<storage::PopulationRecord, bool>> populations;
   auto population_of = [&](int64_t population_id)
-      -> const std::optional<storage::PopulationRecord>& {
+      -> const std::pair<storage::PopulationRecord, bool>& {
     auto it = populations.find(population_id);
     if (it != populations.end()) return it->second;
     absl::StatusOr<storage::PopulationRecord> p =
         store_->GetPopulation(population_id);
-    if (p.ok() && !Readable(caller, *p)) return populations[population_id];
-    return populations[population_id] =
-               p.ok() ? *p : storage::PopulationRecord{};
+    if (!p.ok()) return populations[population_id] = {{}, true};
+    absl::StatusOr<bool> readable = ReadableBy(store_, caller, *p);
+    return populations[population_id] = {*p, readable.ok() && *readable};
   };
   GenomeToProto(genome->first, genome->second, response->mutable_genome());
   for (const storage::GenomeRecord& a : *ancestors) {
-    const std::optional<storage::PopulationRecord>& p =
-        population_of(a.population_id);
-    if (p.has_value()) GenomeToProto(a, *p, response->add_ancestors());
+    const auto& [p, readable] = population_of(a.population_id);
+    if (!readable) {
+      absl::StatusOr<std::optional<int64_t>> entry =
+          store_->FindGalleryEntry(a.id);
+      if (!entry.ok() || !entry->has_value()) continue;
+    }
+    GenomeToProto(a, p, response->add_ancestors());
   }
   return grpc::Status::OK;
 }
@@ -270,7 +275,7 @@ grpc::Status EvoService::Mutate(grpc::ServerContext* context,
   auto found = ReadableGenome(store_, caller, *id);
   if (!found.ok()) return ToGrpc(found.status());
   const auto& [parent, population] = *found;
-  absl::Status writable = CanWrite(caller, population, "add children to");
+  absl::Status writable = CanWrite(caller, population, "add children to", true);
   if (!writable.ok()) return ToGrpc(writable);
   absl::Status queue = CheckQueue(population.owner, *count);
   if (!queue.ok()) return ToGrpc(queue);
@@ -326,7 +331,8 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
         "parents are of different species (", populations[0].species, ", ",
         populations[1].species, ")")));
   }
-  absl::Status writable = CanWrite(caller, populations[0], "add children to");
+  absl::Status writable =
+      CanWrite(caller, populations[0], "add children to", true);
   if (!writable.ok()) return ToGrpc(writable);
   absl::Status queue = CheckQueue(populations[0].owner, *count);
   if (!queue.ok()) return ToGrpc(queue);

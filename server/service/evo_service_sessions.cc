@@ -1,5 +1,6 @@
 // EvoService: breeding sessions (CreateSession, InviteToSession, JoinSession,
 // GetSession, ListBrood, Vote, Pick, Advance). The rules are in evo.proto.
+#include <algorithm>
 #include <map>
 #include <optional>
 #include <random>
@@ -7,6 +8,8 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/time.h"
+#include "google/protobuf/util/time_util.h"
 #include "server/evolution/breeding.h"
 #include "server/service/access.h"
 #include "server/service/convert.h"
@@ -158,9 +161,10 @@ grpc::Status EvoService::InviteToSession(
   const storage::SessionRole role = request->role() == v1::WATCHER
                                         ? storage::SessionRole::kWatcher
                                         : storage::SessionRole::kBreeder;
-  absl::StatusOr<storage::SessionRecord> updated =
-      store_->SetSessionMember(session->id, {request->user(), role});
+  absl::StatusOr<storage::SessionRecord> updated = store_->SetSessionMember(
+      session->id, {request->user(), role}, caller.user);
   if (!updated.ok()) return ToGrpc(updated.status());
+  engine_->Touch(session->population_id);
   return ToGrpc(FillSession(store_, caller, *updated, response));
 }
 
@@ -176,8 +180,10 @@ grpc::Status EvoService::JoinSession(grpc::ServerContext* context,
   if (!session.ok()) return ToGrpc(session.status());
   if (!caller.user.empty() && !FindRole(*session, caller.user).has_value()) {
     session = store_->SetSessionMember(
-        session->id, {caller.user, storage::SessionRole::kBreeder});
+        session->id, {caller.user, storage::SessionRole::kBreeder},
+        caller.user);
     if (!session.ok()) return ToGrpc(session.status());
+    engine_->Touch(session->population_id);
   }
   return ToGrpc(FillSession(store_, caller, *session, response));
 }
@@ -205,8 +211,10 @@ grpc::Status EvoService::Vote(grpc::ServerContext* context,
     return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
         "value is ", request->value(), "; it must be +1, -1 or 0")));
   }
-  return ToGrpc(
-      store_->SetVote(session->id, *genome, caller.user, request->value()));
+  absl::Status voted =
+      store_->SetVote(session->id, *genome, caller.user, request->value());
+  if (voted.ok()) engine_->Touch(session->population_id);
+  return ToGrpc(voted);
 }
 
 grpc::Status EvoService::Pick(grpc::ServerContext* context,
@@ -218,8 +226,10 @@ grpc::Status EvoService::Pick(grpc::ServerContext* context,
   if (!session.ok()) return ToGrpc(session.status());
   absl::StatusOr<int64_t> genome = ParseGenomeName(request->genome(), "genome");
   if (!genome.ok()) return ToGrpc(genome.status());
-  return ToGrpc(
-      store_->SetPick(session->id, *genome, caller.user, request->picked()));
+  absl::Status picked =
+      store_->SetPick(session->id, *genome, caller.user, request->picked());
+  if (picked.ok()) engine_->Touch(session->population_id);
+  return ToGrpc(picked);
 }
 
 grpc::Status EvoService::Advance(grpc::ServerContext* context,
@@ -236,7 +246,7 @@ grpc::Status EvoService::Advance(grpc::ServerContext* context,
   if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<std::vector<storage::GenomeRecord>> children =
       store_->AdvanceNow(session->population_id, request->expected_generation(),
-                         BreedNext);
+                         BreedNext, caller.user);
   if (!children.ok()) return ToGrpc(children.status());
   population = store_->GetPopulation(session->population_id);
   if (!population.ok()) return ToGrpc(population.status());
@@ -315,6 +325,198 @@ grpc::Status EvoService::ListBrood(grpc::ServerContext* context,
         EncodePageToken(query, {.last_id = genomes->back().id}));
   }
   return grpc::Status::OK;
+}
+
+}  // namespace evo::service
+
+namespace evo::service {
+namespace {
+
+constexpr int kEventsPerRead = 500;
+// A watcher re-reads the store at least this often, so that events written by
+// another server on the same database (a future fleet) reach it too.
+constexpr absl::Duration kWatchPoll = absl::Seconds(1);
+// PROGRESS events: at most 10 a second, the latest state only.
+constexpr absl::Duration kMinProgressInterval = absl::Milliseconds(100);
+
+// The session only if `caller` owns it (or is anonymous); NOT_FOUND as
+// MemberSession for strangers, PERMISSION_DENIED for other members.
+absl::StatusOr<storage::SessionRecord> OwnedSession(storage::Store* store,
+                                                    const Caller& caller,
+                                                    absl::string_view name,
+                                                    absl::string_view action) {
+  absl::StatusOr<storage::SessionRecord> session =
+      MemberSession(store, caller, name);
+  if (!session.ok() || caller.user.empty() || caller.user == session->owner) {
+    return session;
+  }
+  return absl::PermissionDeniedError(
+      absl::StrCat("only its owner (", session->owner, ") can ", action, " ",
+                   SessionName(session->id)));
+}
+
+}  // namespace
+
+grpc::Status EvoService::ListSessions(grpc::ServerContext* context,
+                                      const v1::ListSessionsRequest* request,
+                                      v1::ListSessionsResponse* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<int> page_size = PageSize(request->page_size());
+  if (!page_size.ok()) return ToGrpc(page_size.status());
+  constexpr absl::string_view kQuery = "sessions";
+  int64_t after = 0;
+  if (!request->page_token().empty()) {
+    absl::StatusOr<PagePosition> position =
+        DecodePageToken(request->page_token(), kQuery);
+    if (!position.ok()) return ToGrpc(position.status());
+    after = position->last_id;
+  }
+  absl::StatusOr<std::vector<storage::SessionRecord>> page =
+      store_->ListSessions(caller.user, after, *page_size + 1);
+  if (!page.ok()) return ToGrpc(page.status());
+  const bool more = page->size() > static_cast<size_t>(*page_size);
+  if (more) page->pop_back();
+  for (const storage::SessionRecord& session : *page) {
+    absl::Status filled =
+        FillSession(store_, caller, session, response->add_sessions());
+    if (!filled.ok()) return ToGrpc(filled);
+  }
+  if (more) {
+    response->set_next_page_token(
+        EncodePageToken(kQuery, {.last_id = page->back().id}));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::LeaveSession(grpc::ServerContext* context,
+                                      const v1::LeaveSessionRequest* request,
+                                      v1::Session* response) {
+  EVO_AUTHENTICATE(caller, context);
+  const bool self = request->user().empty() || request->user() == caller.user;
+  if (self && caller.user.empty()) {
+    return ToGrpc(absl::InvalidArgumentError(
+        "user is required without authentication (the anonymous user is in "
+        "every session and cannot leave)"));
+  }
+  absl::StatusOr<storage::SessionRecord> session =
+      self ? MemberSession(store_, caller, request->session())
+           : OwnedSession(store_, caller, request->session(),
+                          "remove "
+                          "members from");
+  if (!session.ok()) return ToGrpc(session.status());
+  const std::string user = self ? caller.user : request->user();
+  absl::StatusOr<storage::SessionRecord> updated =
+      store_->RemoveSessionMember(session->id, user, caller.user);
+  if (!updated.ok()) return ToGrpc(updated.status());
+  engine_->Touch(session->population_id);
+  return ToGrpc(FillSession(store_, caller, *updated, response));
+}
+
+grpc::Status EvoService::DeleteSession(
+    grpc::ServerContext* context, const v1::DeleteSessionRequest* request,
+    v1::DeleteSessionResponse* /*response*/) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session =
+      OwnedSession(store_, caller, request->session(), "delete");
+  if (!session.ok()) return ToGrpc(session.status());
+  absl::Status deleted = store_->DeleteSession(session->id);
+  if (!deleted.ok()) return ToGrpc(deleted);
+  engine_->Touch(session->population_id);
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::WatchSession(
+    grpc::ServerContext* context, const v1::WatchSessionRequest* request,
+    grpc::ServerWriter<v1::SessionEvent>* writer) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session =
+      MemberSession(store_, caller, request->session());
+  if (!session.ok()) return ToGrpc(session.status());
+  if (request->after_event() < 0) {
+    return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
+        "after_event is ", request->after_event(), "; it must be >= 0")));
+  }
+  const int64_t population_id = session->population_id;
+  uint64_t version = engine_->Version(population_id);
+  absl::StatusOr<int64_t> last = store_->LastSessionEventId(session->id);
+  if (!last.ok()) return ToGrpc(last.status());
+  v1::SessionEvent snapshot;
+  snapshot.set_kind(v1::SNAPSHOT);
+  snapshot.set_id(*last);
+  *snapshot.mutable_time() = google::protobuf::util::TimeUtil::GetCurrentTime();
+  absl::Status filled =
+      FillSession(store_, caller, *session, snapshot.mutable_session());
+  if (!filled.ok()) return ToGrpc(filled);
+  snapshot.set_generation(snapshot.session().generation());
+  if (!writer->Write(snapshot)) return grpc::Status::CANCELLED;
+  SessionWatch watch;
+  watch.session_id = session->id;
+  watch.population_id = population_id;
+  watch.cursor = request->after_event() > 0
+                     ? std::min(request->after_event(), *last)
+                     : *last;
+  for (;;) {
+    absl::StatusOr<bool> open = SendSessionEvents(caller, &watch, writer);
+    if (!open.ok()) return ToGrpc(open.status());
+    if (!*open) return grpc::Status::OK;
+    const absl::Duration wait = SendSessionProgress(&watch, writer);
+    if (wait < absl::ZeroDuration()) return grpc::Status::CANCELLED;
+    engine_->WaitForChange(population_id, version, wait);
+    version = engine_->Version(population_id);
+    if (context->IsCancelled()) return grpc::Status::CANCELLED;
+    if (engine_->stopping()) {
+      return grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                          "the server is shutting down; watch again (with "
+                          "after_event) when it is back");
+    }
+  }
+}
+
+absl::StatusOr<bool> EvoService::SendSessionEvents(
+    const Caller& caller, SessionWatch* watch,
+    grpc::ServerWriter<v1::SessionEvent>* writer) {
+  for (;;) {
+    absl::StatusOr<std::vector<storage::SessionEvent>> events =
+        store_->ListSessionEvents(watch->session_id, watch->cursor,
+                                  kEventsPerRead);
+    if (absl::IsNotFound(events.status())) {
+      return absl::AbortedError(
+          absl::StrCat(SessionName(watch->session_id), " was deleted"));
+    }
+    if (!events.ok()) return events.status();
+    for (const storage::SessionEvent& event : *events) {
+      v1::SessionEvent proto;
+      SessionEventToProto(event, &proto);
+      if (!writer->Write(proto)) return absl::CancelledError("cancelled");
+      watch->cursor = event.id;
+      if (event.kind == storage::SessionEventKind::kLeft &&
+          !caller.user.empty() && event.subject == caller.user) {
+        return false;
+      }
+    }
+    if (events->size() < static_cast<size_t>(kEventsPerRead)) return true;
+  }
+}
+
+absl::Duration EvoService::SendSessionProgress(
+    SessionWatch* watch, grpc::ServerWriter<v1::SessionEvent>* writer) {
+  const absl::Time now = absl::Now();
+  const absl::Duration since = now - watch->last_progress_time;
+  if (since < kMinProgressInterval) return kMinProgressInterval - since;
+  absl::StatusOr<v1::EvolutionProgress> progress =
+      Progress(watch->population_id);
+  if (!progress.ok()) return kWatchPoll;  // the session's end is reported next
+  std::string serialized = progress->SerializeAsString();
+  if (serialized == watch->last_progress) return kWatchPoll;
+  v1::SessionEvent event;
+  event.set_kind(v1::PROGRESS);
+  *event.mutable_time() = google::protobuf::util::TimeUtil::GetCurrentTime();
+  event.set_generation(progress->generation());
+  *event.mutable_progress() = *std::move(progress);
+  if (!writer->Write(event)) return -absl::Seconds(1);
+  watch->last_progress = std::move(serialized);
+  watch->last_progress_time = now;
+  return kWatchPoll;
 }
 
 }  // namespace evo::service

@@ -46,6 +46,13 @@ std::string GenomeName(int64_t id) { return absl::StrCat("genomes/", id); }
 
 std::string SessionName(int64_t id) { return absl::StrCat("sessions/", id); }
 
+std::string GalleryName(int64_t id) { return absl::StrCat("gallery/", id); }
+
+absl::StatusOr<int64_t> ParseGalleryName(absl::string_view name,
+                                         absl::string_view field) {
+  return ParseName(name, "gallery", field);
+}
+
 absl::StatusOr<int64_t> ParseSessionName(absl::string_view name,
                                          absl::string_view field) {
   return ParseName(name, "sessions", field);

@@ -14,6 +14,7 @@ namespace evo::service {
 std::string PopulationName(int64_t id);
 std::string GenomeName(int64_t id);
 std::string SessionName(int64_t id);
+std::string GalleryName(int64_t id);  // "gallery/{id}"
 
 // The id in a population name, or INVALID_ARGUMENT naming `field`
 // ("population", "name", ...) when empty or malformed.
@@ -22,6 +23,8 @@ absl::StatusOr<int64_t> ParsePopulationName(absl::string_view name,
 absl::StatusOr<int64_t> ParseGenomeName(absl::string_view name,
                                         absl::string_view field);
 absl::StatusOr<int64_t> ParseSessionName(absl::string_view name,
+                                         absl::string_view field);
+absl::StatusOr<int64_t> ParseGalleryName(absl::string_view name,
                                          absl::string_view field);
 
 }  // namespace evo::service

@@ -74,10 +74,53 @@ TEST(ConvertTest, VisibilityDefaultsToPrivate) {
             storage::Visibility::kPrivate);
   EXPECT_EQ(*VisibilityFromProto(v1::PRIVATE), storage::Visibility::kPrivate);
   EXPECT_EQ(*VisibilityFromProto(v1::PUBLIC), storage::Visibility::kPublic);
-  EXPECT_EQ(VisibilityFromProto(static_cast<v1::Visibility>(3)).status().code(),
+  EXPECT_EQ(*VisibilityFromProto(v1::MEMBERS), storage::Visibility::kMembers);
+  EXPECT_EQ(VisibilityFromProto(static_cast<v1::Visibility>(4)).status().code(),
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(VisibilityToProto(storage::Visibility::kPublic), v1::PUBLIC);
+  EXPECT_EQ(VisibilityToProto(storage::Visibility::kMembers), v1::MEMBERS);
   EXPECT_EQ(VisibilityToProto(storage::Visibility::kPrivate), v1::PRIVATE);
+}
+
+TEST(ConvertTest, SessionEventsCarryEveryField) {
+  storage::SessionEvent e;
+  e.id = 9;
+  e.session_id = 3;
+  e.kind = storage::SessionEventKind::kVote;
+  e.actor = "bob";
+  e.genome_id = 12;
+  e.value = -1;
+  e.generation = 4;
+  e.time_ms = 1700000000123;
+  v1::SessionEvent p;
+  SessionEventToProto(e, &p);
+  EXPECT_EQ(p.id(), 9);
+  EXPECT_EQ(p.kind(), v1::VOTE);
+  EXPECT_EQ(p.actor(), "bob");
+  EXPECT_EQ(p.genome(), "genomes/12");
+  EXPECT_EQ(p.value(), -1);
+  EXPECT_EQ(p.generation(), 4);
+  EXPECT_EQ(p.time().seconds(), 1700000000);
+  EXPECT_EQ(p.time().nanos(), 123000000);
+  const std::pair<storage::SessionEventKind, v1::SessionEventKind> kinds[] = {
+      {storage::SessionEventKind::kCreated, v1::CREATED},
+      {storage::SessionEventKind::kJoined, v1::JOINED},
+      {storage::SessionEventKind::kRoleChanged, v1::ROLE_CHANGED},
+      {storage::SessionEventKind::kLeft, v1::LEFT},
+      {storage::SessionEventKind::kPick, v1::PICK},
+      {storage::SessionEventKind::kAdvanced, v1::ADVANCED}};
+  for (const auto& [kind, proto] : kinds) {
+    e.kind = kind;
+    e.genome_id = 0;
+    e.subject = "carol";
+    e.role = storage::SessionRole::kWatcher;
+    p.Clear();
+    SessionEventToProto(e, &p);
+    EXPECT_EQ(p.kind(), proto);
+    EXPECT_EQ(p.genome(), "");
+    EXPECT_EQ(p.subject(), "carol");
+    EXPECT_EQ(p.role(), v1::WATCHER);
+  }
 }
 
 TEST(ConvertTest, GenomesCarryEverythingStored) {

@@ -1,0 +1,242 @@
+// EvoService: changing a population's visibility, and the gallery (Publish,
+// ListGallery, GetGalleryEntry, Unpublish, Branch). The rules are in
+// evo.proto.
+#include <algorithm>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "server/evolution/breeding.h"
+#include "server/service/access.h"
+#include "server/service/convert.h"
+#include "server/service/evo_service.h"
+#include "server/service/names.h"
+#include "server/service/page_token.h"
+#include "server/sim/species.h"
+
+namespace evo::service {
+namespace {
+
+absl::Status CheckTitle(const std::string& title, absl::string_view field) {
+  if (title.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(field, " is required"));
+  }
+  if (title.size() > kMaxDisplayName) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, " is ", title.size(), " bytes; at most ",
+                     kMaxDisplayName, " are allowed"));
+  }
+  return absl::OkStatus();
+}
+
+// Generation 0 of a branch: the source genome unchanged (index 0, ELITE), then
+// size - 1 mutants of it, child i from RandomStream(StreamSeed(seed, 0, i)),
+// all with the source as their parent.
+std::vector<storage::NewGenome> BranchMembers(
+    const storage::GenomeRecord& source,
+    const evolution::BreedingSettings& breeding, int size, uint64_t seed,
+    const std::string& creator) {
+  std::vector<storage::NewGenome> members;
+  members.push_back({0,
+                     0,
+                     source.genes,
+                     evolution::Origin::kElite,
+                     {source.id},
+                     evolution::StreamSeed(seed, 0, 0),
+                     creator});
+  for (int i = 1; i < size; ++i) {
+    const uint64_t child_seed =
+        evolution::StreamSeed(seed, 0, static_cast<uint64_t>(i));
+    evolution::RandomStream stream(child_seed);
+    std::vector<double> genes = source.genes;
+    evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
+                      &genes);
+    members.push_back({0,
+                       i,
+                       std::move(genes),
+                       evolution::Origin::kMutation,
+                       {source.id},
+                       child_seed,
+                       creator});
+  }
+  return members;
+}
+
+}  // namespace
+
+grpc::Status EvoService::UpdatePopulation(
+    grpc::ServerContext* context, const v1::UpdatePopulationRequest* request,
+    v1::Population* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<int64_t> id =
+      ParsePopulationName(request->population(), "population");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<storage::PopulationRecord> record =
+      WritablePopulation(store_, caller, *id, "change");
+  if (!record.ok()) return ToGrpc(record.status());
+  if (request->has_visibility()) {
+    absl::StatusOr<storage::Visibility> visibility =
+        VisibilityFromProto(request->visibility());
+    if (!visibility.ok()) return ToGrpc(visibility.status());
+    record = store_->SetVisibility(*id, *visibility);
+    if (!record.ok()) return ToGrpc(record.status());
+  }
+  return ToGrpc(FillPopulation(*record, response));
+}
+
+grpc::Status EvoService::Publish(grpc::ServerContext* context,
+                                 const v1::PublishRequest* request,
+                                 v1::GalleryEntry* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::Status title = CheckTitle(request->title(), "title");
+  if (!title.ok()) return ToGrpc(title);
+  auto found = ReadableGenome(store_, caller, *id);
+  if (!found.ok()) return ToGrpc(found.status());
+  absl::StatusOr<storage::GalleryEntry> entry =
+      store_->Publish(*id, request->title(), caller.user);
+  if (!entry.ok()) return ToGrpc(entry.status());
+  GalleryEntryToProto(*entry, found->second, response);
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::ListGallery(grpc::ServerContext* context,
+                                     const v1::ListGalleryRequest* request,
+                                     v1::ListGalleryResponse* response) {
+  EVO_REQUIRE_AUTH(context);
+  absl::StatusOr<int> page_size = PageSize(request->page_size());
+  if (!page_size.ok()) return ToGrpc(page_size.status());
+  if (!request->species().empty()) {
+    absl::StatusOr<const sim::Species*> species =
+        sim::FindSpecies(request->species());
+    if (!species.ok()) {
+      return ToGrpc(absl::InvalidArgumentError(
+          absl::StrCat("species: ", species.status().message())));
+    }
+  }
+  const std::string query = absl::StrCat("gallery/", request->species());
+  int64_t before = 0;
+  if (!request->page_token().empty()) {
+    absl::StatusOr<PagePosition> position =
+        DecodePageToken(request->page_token(), query);
+    if (!position.ok()) return ToGrpc(position.status());
+    before = position->last_id;
+  }
+  absl::StatusOr<std::vector<storage::GalleryEntry>> page =
+      store_->ListGallery(before, *page_size + 1, request->species());
+  if (!page.ok()) return ToGrpc(page.status());
+  const bool more = page->size() > static_cast<size_t>(*page_size);
+  if (more) page->pop_back();
+  for (const storage::GalleryEntry& entry : *page) {
+    absl::StatusOr<storage::PopulationRecord> population =
+        store_->GetPopulation(entry.genome.population_id);
+    if (!population.ok()) return ToGrpc(population.status());
+    GalleryEntryToProto(entry, *population, response->add_entries());
+  }
+  if (more) {
+    response->set_next_page_token(
+        EncodePageToken(query, {.last_id = page->back().id}));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::GetGalleryEntry(
+    grpc::ServerContext* context, const v1::GetGalleryEntryRequest* request,
+    v1::GalleryEntry* response) {
+  EVO_REQUIRE_AUTH(context);
+  absl::StatusOr<int64_t> id = ParseGalleryName(request->entry(), "entry");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<storage::GalleryEntry> entry = store_->GetGalleryEntry(*id);
+  if (!entry.ok()) return ToGrpc(entry.status());
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(entry->genome.population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  GalleryEntryToProto(*entry, *population, response);
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::Unpublish(grpc::ServerContext* context,
+                                   const v1::UnpublishRequest* request,
+                                   v1::UnpublishResponse* /*response*/) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<int64_t> id = ParseGalleryName(request->entry(), "entry");
+  if (!id.ok()) return ToGrpc(id.status());
+  absl::StatusOr<storage::GalleryEntry> entry = store_->GetGalleryEntry(*id);
+  if (!entry.ok()) return ToGrpc(entry.status());
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(entry->genome.population_id);
+  if (!population.ok()) return ToGrpc(population.status());
+  if (!caller.user.empty() && caller.user != entry->publisher &&
+      !Writable(caller, *population)) {
+    return ToGrpc(absl::PermissionDeniedError(absl::StrCat(
+        "only its publisher (", entry->publisher, ") or the owner of ",
+        PopulationName(population->id), " can unpublish ", GalleryName(*id))));
+  }
+  return ToGrpc(store_->Unpublish(*id));
+}
+
+absl::StatusOr<std::pair<storage::GenomeRecord, storage::PopulationRecord>>
+EvoService::BranchSource(const Caller& caller, absl::string_view source) {
+  if (absl::StartsWith(source, "gallery/")) {
+    absl::StatusOr<int64_t> entry_id = ParseGalleryName(source, "source");
+    if (!entry_id.ok()) return entry_id.status();
+    absl::StatusOr<storage::GalleryEntry> entry =
+        store_->GetGalleryEntry(*entry_id);
+    if (!entry.ok()) return entry.status();
+    absl::StatusOr<storage::PopulationRecord> population =
+        store_->GetPopulation(entry->genome.population_id);
+    if (!population.ok()) return population.status();
+    return std::make_pair(entry->genome, *std::move(population));
+  }
+  absl::StatusOr<int64_t> genome_id = ParseGenomeName(source, "source");
+  if (!genome_id.ok()) return genome_id.status();
+  return ReadableGenome(store_, caller, *genome_id);
+}
+
+grpc::Status EvoService::Branch(grpc::ServerContext* context,
+                                const v1::BranchRequest* request,
+                                v1::Population* response) {
+  EVO_AUTHENTICATE(caller, context);
+  auto found = BranchSource(caller, request->source());
+  if (!found.ok()) return ToGrpc(found.status());
+  const auto& [genome, source] = *found;
+  storage::PopulationRecord record = source;
+  record.size = request->size() == 0 ? source.size : request->size();
+  absl::Status size = CheckSize(record.size, options_.max_population_size);
+  if (!size.ok()) return ToGrpc(size);
+  record.display_name = request->display_name().empty()
+                            ? absl::StrCat("branch of ", GenomeName(genome.id))
+                            : request->display_name();
+  absl::Status name = CheckTitle(record.display_name, "display_name");
+  if (!name.ok()) return ToGrpc(name);
+  absl::StatusOr<storage::Visibility> visibility =
+      VisibilityFromProto(request->visibility());
+  if (!visibility.ok()) return ToGrpc(visibility.status());
+  record.visibility = *visibility;
+  record.owner = caller.user;
+  record.seed =
+      request->seed() != 0 ? request->seed() : FreshSeed(&seed_counter_);
+  record.generation = 0;
+  record.target_generation = 0;
+  // The source's sessions set its vote weight and picks; a branch starts
+  // without sessions.
+  record.breeding.vote_weight = evolution::BreedingSettings{}.vote_weight;
+  record.breeding.picks_only = false;
+  record.breeding.elitism = std::min(record.breeding.elitism, record.size);
+  absl::Status queue = CheckQueue(record.owner, record.size);
+  if (!queue.ok()) return ToGrpc(queue);
+  absl::StatusOr<storage::PopulationRecord> created = store_->CreatePopulation(
+      record, BranchMembers(genome, record.breeding, record.size, record.seed,
+                            caller.user));
+  if (!created.ok()) return ToGrpc(created.status());
+  absl::StatusOr<std::vector<storage::GenomeRecord>> members =
+      ListGeneration(store_, created->id, 0);
+  if (!members.ok()) return ToGrpc(members.status());
+  engine_->Enqueue(*created, *members);
+  return ToGrpc(FillPopulation(*created, response));
+}
+
+}  // namespace evo::service
