@@ -45,6 +45,8 @@ if(EVO_BUILD_CLIENT)
     EVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     EVO_PY_STUBS="${PROJECT_BINARY_DIR}/proto/python")
   add_dependencies(evod_auth_test evo evo_proto_python)
+  evo_test(evod_crash_test SOURCES evod_crash_test.cc
+    LIBS evo_test_evod evo_client_lib SQLite::SQLite3)
   evo_test(evod_sessions_test SOURCES evod_sessions_test.cc
     LIBS evo_test_evod evo_client_lib)
   target_compile_definitions(evod_sessions_test PRIVATE

@@ -110,13 +110,17 @@ class EvodTest : public ::testing::Test {
   }
 
   // A lineage in terms that do not depend on id assignment: per (generation,
-  // index), the genes, origin, fitness and parents as (generation, index).
+  // index), the genes, origin, fitness, parents as (generation, index) and
+  // everything else bit-exact.
   using Position = std::pair<int64_t, int>;
   struct Member {
     std::vector<double> genes;
     int origin;
     double fitness;
     std::vector<Position> parents;
+    // Every other field, bit-exact (metrics, trace hash, seed, state...): the
+    // Genome serialized without the fields that depend on id assignment.
+    std::string rest;
     bool operator==(const Member&) const = default;
   };
   std::map<Position, Member> Lineage(const std::vector<v1::Genome>& genomes) {
@@ -125,10 +129,19 @@ class EvodTest : public ::testing::Test {
       where[g.name()] = {g.generation(), g.index()};
     std::map<Position, Member> lineage;
     for (const v1::Genome& g : genomes) {
-      Member m{
-          {g.genes().begin(), g.genes().end()}, g.origin(), g.fitness(), {}};
+      Member m{{g.genes().begin(), g.genes().end()},
+               g.origin(),
+               g.fitness(),
+               {},
+               {}};
       for (const std::string& parent : g.parents())
         m.parents.push_back(where[parent]);
+      v1::Genome rest = g;
+      rest.clear_name();
+      rest.clear_population();
+      rest.clear_parents();
+      rest.clear_create_time();
+      m.rest = rest.SerializeAsString();
       lineage[{g.generation(), g.index()}] = m;
     }
     return lineage;
