@@ -20,8 +20,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <set>
 #include <string>
@@ -312,6 +314,22 @@ class Writer {
   std::mt19937_64 rng_;
 };
 
+// Runs the writer on its own thread; stops and joins it on every way out.
+class WriterThread {
+ public:
+  WriterThread(ServerAddress* address, std::function<void()> run)
+      : address_(address), thread_(std::move(run)) {}
+  ~WriterThread() { Join(); }
+  void Join() {
+    address_->Stop();
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  ServerAddress* address_;
+  std::thread thread_;
+};
+
 // The database file opened read-only with the SQLite C API, while no server
 // runs on it (a killed evod leaves its WAL behind, which SQLite reads).
 class ReadOnlyDb {
@@ -404,6 +422,59 @@ class EvodCrashTest : public EvodTest {
     absl::StatusOr<v1::Population> p = c->CreatePopulation(request);
     EXPECT_TRUE(p.ok()) << p.status();
     return p.ok() ? *p : v1::Population();
+  }
+
+  // The reference: an uninterrupted run on its own database; its lineage.
+  std::map<Position, Member> RunReference(double* ms) {
+    db_ = dir_ + "/reference.db";
+    StartServer(kWorkers);
+    if (server_ == nullptr) return {};
+    const v1::Population reference = CreateP(client_.get());
+    const Clock::time_point start = Clock::now();
+    EXPECT_EQ(
+        Evolve(client_.get(), reference.name(), kGenerations).generation(),
+        kGenerations);
+    *ms = MsSince(start);
+    auto lineage = Lineage(AllGenomes(client_.get(), reference.name()));
+    EXPECT_EQ(server_->Stop(), 0);
+    return lineage;
+  }
+
+  // Q, the writer's population, and a breeding session on it.
+  struct SideRecord {
+    v1::Population q;
+    v1::Session session;
+    std::vector<int64_t> ids;  // Q's generation 0
+  };
+  SideRecord CreateSide() {
+    SideRecord side;
+    side.q = CreatePopulation(client_.get(), "walker2d", kQSize, kQSeed);
+    q_id_ = IdOf(side.q.name());
+    v1::CreateSessionRequest request;
+    request.set_population(side.q.name());
+    absl::StatusOr<v1::Session> session = client_->CreateSession(request);
+    EXPECT_TRUE(session.ok()) << session.status();
+    if (session.ok()) side.session = *session;
+    for (const v1::Genome& g : AllGenomes(client_.get(), side.q.name()))
+      side.ids.push_back(IdOf(g.name()));
+    return side;
+  }
+
+  // Prints what the writer did; no call failed while its server was up, and
+  // every kind of write was acknowledged more often than there were kills.
+  static void ExpectWriterBehaved(WriteLog* log) {
+    std::lock_guard<std::mutex> lock(log->mu);
+    EXPECT_TRUE(log->unexpected.empty())
+        << absl::StrJoin(log->unexpected, "\n");
+    std::printf("acknowledged writes to Q: ");
+    for (const auto& [kind, n] : log->acknowledged)
+      std::printf("%s %d  ", kind.c_str(), n);
+    std::printf("\nwrites cut off by a kill: ");
+    for (const auto& [kind, n] : log->failed_by_kill)
+      std::printf("%s %d  ", kind.c_str(), n);
+    std::printf("\n");
+    for (const char* kind : {"submit", "mutate", "vote"})
+      EXPECT_GT(log->acknowledged[kind], kKills) << kind;
   }
 
   // Waits (bounded) for a population's run to end; the last progress message.
@@ -611,39 +682,22 @@ TEST_F(EvodCrashTest, KillsAtRandomMomentsLoseNothingAndKeepTheLineage) {
               static_cast<unsigned long long>(schedule_seed),
               static_cast<unsigned long long>(schedule_seed));
   RecordProperty("schedule_seed", std::to_string(schedule_seed));
-
-  // The reference: an uninterrupted run on its own database.
-  db_ = dir_ + "/reference.db";
-  StartServer(kWorkers);
-  const v1::Population reference = CreateP(client_.get());
-  Clock::time_point start = Clock::now();
-  EXPECT_EQ(Evolve(client_.get(), reference.name(), kGenerations).generation(),
-            kGenerations);
-  const double reference_ms = MsSince(start);
-  const auto expected = Lineage(AllGenomes(client_.get(), reference.name()));
+  double reference_ms = 0;
+  const std::map<Position, Member> expected = RunReference(&reference_ms);
   ASSERT_EQ(expected.size(),
             static_cast<size_t>(kPopulationSize * (kGenerations + 1)));
-  EXPECT_EQ(server_->Stop(), 0);
   const int generation_ms = static_cast<int>(reference_ms / (kGenerations + 1));
   const int wall_max_ms = 2 * generation_ms + 20;
 
   // The same population on a fresh database, with Q and a session beside it.
   db_ = dir_ + "/crashed.db";
   ServerAddress address;
-  start = Clock::now();
+  const Clock::time_point start = Clock::now();
   Restart(&address);
   ASSERT_NE(server_, nullptr);
   const v1::Population p = CreateP(client_.get());
-  const v1::Population q =
-      CreatePopulation(client_.get(), "walker2d", kQSize, kQSeed);
-  q_id_ = IdOf(q.name());
-  v1::CreateSessionRequest create_session;
-  create_session.set_population(q.name());
-  ASSERT_OK_AND_ASSIGN(session, client_->CreateSession(create_session));
-  std::vector<int64_t> q_ids;
-  for (const v1::Genome& g : AllGenomes(client_.get(), q.name()))
-    q_ids.push_back(IdOf(g.name()));
-  ASSERT_EQ(q_ids.size(), static_cast<size_t>(kQSize));
+  const SideRecord side = CreateSide();
+  ASSERT_EQ(side.ids.size(), static_cast<size_t>(kQSize));
   v1::EvolveRequest evolve;
   evolve.set_population(p.name());
   evolve.set_generations(kGenerations);
@@ -651,8 +705,9 @@ TEST_F(EvodCrashTest, KillsAtRandomMomentsLoseNothingAndKeepTheLineage) {
   ASSERT_TRUE(client_->Evolve(evolve, [](const auto&) { return true; }).ok());
 
   WriteLog log;
-  Writer writer(&address, &log, q.name(), session.name(), q_ids, rng_());
-  std::thread writer_thread([&writer] { writer.Run(); });
+  Writer writer(&address, &log, side.q.name(), side.session.name(), side.ids,
+                rng_());
+  WriterThread writer_thread(&address, [&writer] { writer.Run(); });
   // Half the kills after a progress event, half at random times, shuffled.
   std::vector<bool> after_progress(kKills);
   for (int i = 0; i < kKills; ++i) after_progress[i] = i % 2 == 0;
@@ -666,14 +721,13 @@ TEST_F(EvodCrashTest, KillsAtRandomMomentsLoseNothingAndKeepTheLineage) {
   }
   PrintMoments(moments);
 
-  const v1::EvolutionProgress last = WaitRunEnds(p.name());
-  EXPECT_EQ(last.generation(), kGenerations);
+  EXPECT_EQ(WaitRunEnds(p.name()).generation(), kGenerations);
   const double crashed_ms = MsSince(start);
-  address.Stop();
-  writer_thread.join();
-  WaitIdle(client_.get(), q.name());
+  writer_thread.Join();
+  WaitIdle(client_.get(), side.q.name());
   const WriteLog::Snapshot acknowledged = log.Take();
-  ExpectAcknowledgedThroughApi(q.name(), session.name(), acknowledged);
+  ExpectAcknowledgedThroughApi(side.q.name(), side.session.name(),
+                               acknowledged);
   const auto actual = Lineage(AllGenomes(client_.get(), p.name()));
   EXPECT_TRUE(actual == expected)
       << "the lineage differs from the uninterrupted run's; first: "
@@ -684,21 +738,7 @@ TEST_F(EvodCrashTest, KillsAtRandomMomentsLoseNothingAndKeepTheLineage) {
     EXPECT_EQ(db.Text("PRAGMA integrity_check"), "ok");
     ExpectAcknowledgedInDb(&db, acknowledged);
   }
-
-  {
-    std::lock_guard<std::mutex> lock(log.mu);
-    EXPECT_TRUE(log.unexpected.empty()) << absl::StrJoin(log.unexpected, "\n");
-    std::printf("acknowledged writes to Q: ");
-    for (const auto& [kind, n] : log.acknowledged)
-      std::printf("%s %d  ", kind.c_str(), n);
-    std::printf("\nwrites cut off by a kill: ");
-    for (const auto& [kind, n] : log.failed_by_kill)
-      std::printf("%s %d  ", kind.c_str(), n);
-    std::printf("\n");
-    EXPECT_GT(log.acknowledged["submit"], kKills);
-    EXPECT_GT(log.acknowledged["mutate"], kKills);
-    EXPECT_GT(log.acknowledged["vote"], kKills);
-  }
+  ExpectWriterBehaved(&log);
   double restart_total = 0;
   for (double ms : restart_ms_) restart_total += ms;
   std::printf(
