@@ -373,7 +373,7 @@ class ReadOnlyDb {
     return blob;
   }
 
- private:
+  // Calls on_row for every row of `sql` with `args` bound in order.
   template <typename OnRow>
   void Query(const std::string& sql, const std::vector<int64_t>& args,
              OnRow on_row) {
@@ -388,6 +388,7 @@ class ReadOnlyDb {
     sqlite3_finalize(s);
   }
 
+ private:
   sqlite3* db_ = nullptr;
 };
 
@@ -400,6 +401,7 @@ struct KillMoment {
   int64_t generation = 0;  // P's newest generation in the database
   int64_t pending = 0, running = 0, done = 0;  // of that generation
   int acknowledged_writes = 0;
+  int64_t evaluated = 0;  // P's evaluated genomes, all checked
 };
 
 class EvodCrashTest : public EvodTest {
@@ -435,7 +437,11 @@ class EvodCrashTest : public EvodTest {
         Evolve(client_.get(), reference.name(), kGenerations).generation(),
         kGenerations);
     *ms = MsSince(start);
-    auto lineage = Lineage(AllGenomes(client_.get(), reference.name()));
+    const std::vector<v1::Genome> genomes =
+        AllGenomes(client_.get(), reference.name());
+    for (const v1::Genome& g : genomes)
+      reference_[{g.generation(), g.index()}] = g;
+    auto lineage = Lineage(genomes);
     EXPECT_EQ(server_->Stop(), 0);
     return lineage;
   }
@@ -564,7 +570,40 @@ class EvodCrashTest : public EvodTest {
     EXPECT_FALSE(k.generation == kGenerations && k.running + k.pending == 0)
         << "the run had ended before this kill; raise kGenerations";
     ExpectAcknowledgedInDb(&db, acknowledged);
+    k.evaluated = ExpectEvaluatedAsReference(&db, p_id);
     return k;
+  }
+
+  // Every genome of P evaluated so far is in the file exactly as in the
+  // reference run (genes, fitness and trace hash bit-exact); their count.
+  int64_t ExpectEvaluatedAsReference(ReadOnlyDb* db, int64_t p_id) {
+    int64_t checked = 0;
+    db->Query(
+        "SELECT generation, idx, genes, fitness, trace_hash FROM genomes "
+        "WHERE population_id = ? AND state = 2",
+        {p_id}, [&](sqlite3_stmt* s) {
+          const Position at{sqlite3_column_int64(s, 0),
+                            sqlite3_column_int(s, 1)};
+          auto it = reference_.find(at);
+          ++checked;
+          if (it == reference_.end()) {
+            ADD_FAILURE() << "generation " << at.first << " index " << at.second
+                          << " is not in the reference run";
+            return;
+          }
+          const std::string genes(
+              static_cast<const char*>(sqlite3_column_blob(s, 2)),
+              static_cast<size_t>(sqlite3_column_bytes(s, 2)));
+          const double fitness = sqlite3_column_double(s, 3);
+          const auto hash = static_cast<uint64_t>(sqlite3_column_int64(s, 4));
+          EXPECT_TRUE(genes == GeneBytes(GenesOf(it->second)) &&
+                      std::bit_cast<uint64_t>(fitness) ==
+                          std::bit_cast<uint64_t>(it->second.fitness()) &&
+                      hash == it->second.metrics().trace_hash())
+              << "generation " << at.first << " index " << at.second
+              << " differs from the reference run";
+        });
+    return checked;
   }
 
   // Every acknowledged genome is in the file with its genes, every vote with
@@ -653,6 +692,7 @@ class EvodCrashTest : public EvodTest {
   }
 
   std::mt19937_64 rng_;
+  std::map<Position, v1::Genome> reference_;  // the reference run's P
   int64_t q_id_ = -1;
   std::vector<double> restart_ms_;
 };
@@ -660,18 +700,19 @@ class EvodCrashTest : public EvodTest {
 void PrintMoments(const std::vector<KillMoment>& moments) {
   std::printf(
       "kill  moment                              at_ms  generation  "
-      "pending running done  acked_writes\n");
+      "pending running done  acked_writes  P_evaluated\n");
   for (size_t i = 0; i < moments.size(); ++i) {
     const KillMoment& k = moments[i];
     const std::string how =
         k.after_progress ? absl::StrCat("+", k.generations_waited,
                                         " gen(s) then ", k.delay_ms, " ms")
                          : absl::StrCat("restart + ", k.delay_ms, " ms");
-    std::printf("%4zu  %-34s %7.0f  %10lld  %7lld %7lld %4lld  %12d\n", i + 1,
-                how.c_str(), k.at_ms, static_cast<long long>(k.generation),
-                static_cast<long long>(k.pending),
-                static_cast<long long>(k.running),
-                static_cast<long long>(k.done), k.acknowledged_writes);
+    std::printf(
+        "%4zu  %-34s %7.0f  %10lld  %7lld %7lld %4lld  %12d  %11lld\n", i + 1,
+        how.c_str(), k.at_ms, static_cast<long long>(k.generation),
+        static_cast<long long>(k.pending), static_cast<long long>(k.running),
+        static_cast<long long>(k.done), k.acknowledged_writes,
+        static_cast<long long>(k.evaluated));
   }
 }
 
