@@ -13,7 +13,6 @@
 // the database and printed.
 #include <sqlite3.h>
 
-#include <atomic>
 #include <bit>
 #include <chrono>
 #include <condition_variable>
