@@ -11,3 +11,44 @@ if(EVO_BUILD_CLIENT)
   evo_target_options(service_bench)
   target_link_libraries(service_bench PRIVATE evo_test_evod evo_client_lib evo_service)
 endif()
+
+# box2d_bench: evo's walker2d against Box2D 2.4 simulating the same five-limb chain
+# with the same motor program (scripts/bench runs it). Built only where Box2D is
+# installed (Debian's libbox2d-dev). The ctest is a smoke test of --quick (a few
+# genomes, well under 5 s): it proves the bench runs and prints its table, so the
+# bench cannot silently rot; its timings are not pass/fail.
+find_package(box2d CONFIG QUIET)
+if(NOT TARGET box2d::box2d)
+  find_library(EVO_BOX2D_LIBRARY box2d)
+  find_path(EVO_BOX2D_INCLUDE box2d/box2d.h)
+  if(EVO_BOX2D_LIBRARY AND EVO_BOX2D_INCLUDE)
+    add_library(box2d::box2d UNKNOWN IMPORTED)
+    set_target_properties(box2d::box2d PROPERTIES
+      IMPORTED_LOCATION "${EVO_BOX2D_LIBRARY}"
+      INTERFACE_INCLUDE_DIRECTORIES "${EVO_BOX2D_INCLUDE}")
+  endif()
+endif()
+if(TARGET box2d::box2d)
+  add_executable(box2d_bench box2d_bench.cc)
+  evo_target_options(box2d_bench)
+  target_link_libraries(box2d_bench PRIVATE evo_sim box2d::box2d)
+  add_test(NAME box2d_bench_smoke COMMAND box2d_bench --quick)
+  set_tests_properties(box2d_bench_smoke PROPERTIES TIMEOUT 60
+    PASS_REGULAR_EXPRESSION "ratio evo EvaluateBatch / Box2D: [0-9.]+x"
+    FAIL_REGULAR_EXPRESSION "FAILED")
+else()
+  message(STATUS "Box2D not found: box2d_bench is not built")
+endif()
+
+# scale_bench: one generation's time, database size and evod's memory for
+# populations of 100 to 100,000 walkers, a fresh real evod per size (scripts/bench
+# runs it). The ctest runs --quick (sizes 20 and 200, a few seconds) as a smoke test.
+if(EVO_BUILD_CLIENT)
+  add_executable(scale_bench scale_bench.cc)
+  evo_target_options(scale_bench)
+  target_link_libraries(scale_bench PRIVATE evo_test_evod evo_client_lib)
+  add_test(NAME scale_bench_smoke COMMAND scale_bench --quick)
+  set_tests_properties(scale_bench_smoke PROPERTIES TIMEOUT 60
+    PASS_REGULAR_EXPRESSION "scale_bench: 2 sizes measured"
+    FAIL_REGULAR_EXPRESSION "FAILED")
+endif()
