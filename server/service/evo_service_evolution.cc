@@ -5,6 +5,8 @@
 // is watching. Streams only report. Each wakes when the engine bumps the
 // population's version (or once a second) and sends the latest state, so a slow
 // client skips states rather than slowing anyone down.
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "server/service/access.h"
 #include "server/service/convert.h"
@@ -19,6 +21,12 @@ constexpr absl::Duration kProgressPoll = absl::Seconds(1);
 // At most ten progress messages a second per stream: each costs two store
 // reads, and a client cannot watch faster anyway.
 constexpr absl::Duration kMinProgressInterval = absl::Milliseconds(100);
+// A progress read summarises the whole newest generation, O(members): about
+// 100 ms for 100,000 genomes, which at ten a second took a third of evod's CPU
+// from the evaluations (scale_bench). So a stream also waits this many times
+// as long as its last read took, which keeps its reads under a tenth of one
+// thread whatever the population size.
+constexpr int kProgressCostFactor = 10;
 
 bool Finished(const v1::EvolutionProgress& p) {
   return p.generation() >= p.target_generation() &&
@@ -55,12 +63,15 @@ grpc::Status EvoService::StreamProgress(
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
   std::string last_sent;
   absl::Time last_time = absl::InfinitePast();
+  absl::Duration interval = kMinProgressInterval;
   for (;;) {
     const absl::Duration since = absl::Now() - last_time;
-    if (since < kMinProgressInterval)
-      absl::SleepFor(kMinProgressInterval - since);
+    if (since < interval) absl::SleepFor(interval - since);
     const uint64_t version = engine_->Version(population_id);
+    const absl::Time read_start = absl::Now();
     absl::StatusOr<v1::EvolutionProgress> progress = Progress(population_id);
+    interval = std::max(kMinProgressInterval,
+                        kProgressCostFactor * (absl::Now() - read_start));
     if (absl::IsNotFound(progress.status())) {
       return grpc::Status(grpc::StatusCode::ABORTED,
                           absl::StrCat(PopulationName(population_id),
