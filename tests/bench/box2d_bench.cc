@@ -338,25 +338,39 @@ void PrintRow(const char* name, const Rate& r, const Rate& box2d) {
               r.mean_abs_displacement);
 }
 
-int Main(int argc, char** argv) {
+struct Flags {
   int genome_count = 64;
-  double min_seconds = 2.0;
+  double min_seconds = 2.0;  // of CPU time per figure
+};
+
+Flags ParseFlags(int argc, char** argv) {
+  Flags flags;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     const bool has_value = i + 1 < argc;
     if (flag == "--quick") {
-      genome_count = 4;
-      min_seconds = 0.2;
+      flags.genome_count = 4;
+      flags.min_seconds = 0.2;
     } else if (flag == "--genomes" && has_value) {
-      if (!absl::SimpleAtoi(argv[++i], &genome_count) || genome_count < 1) {
+      if (!absl::SimpleAtoi(argv[++i], &flags.genome_count) ||
+          flags.genome_count < 1) {
         Fail("--genomes wants a positive integer");
       }
     } else if (flag == "--min-seconds" && has_value) {
-      if (!absl::SimpleAtod(argv[++i], &min_seconds)) Fail("bad --min-seconds");
+      if (!absl::SimpleAtod(argv[++i], &flags.min_seconds)) {
+        Fail("bad --min-seconds");
+      }
     } else {
       Fail("usage: box2d_bench [--quick] [--genomes N] [--min-seconds S]");
     }
   }
+  return flags;
+}
+
+int Main(int argc, char** argv) {
+  const Flags flags = ParseFlags(argc, argv);
+  const int genome_count = flags.genome_count;
+  const double min_seconds = flags.min_seconds;
   const std::vector<std::vector<double>> genomes =
       RandomWalkerGenomes(genome_count);
   const sim::Settings settings;  // MODEL.md defaults: 1/120 s, 10 s
