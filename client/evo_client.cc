@@ -396,6 +396,57 @@ absl::StatusOr<v1::Session> EvoClient::Advance(
   return Unary(&v1::Evo::Stub::Advance, request, options);
 }
 
+absl::StatusOr<v1::ListSessionsResponse> EvoClient::ListSessions(
+    const v1::ListSessionsRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::ListSessions, request, options);
+}
+
+absl::StatusOr<v1::Session> EvoClient::LeaveSession(
+    const v1::LeaveSessionRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::LeaveSession, request, options);
+}
+
+absl::StatusOr<v1::DeleteSessionResponse> EvoClient::DeleteSession(
+    const v1::DeleteSessionRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::DeleteSession, request, options);
+}
+
+absl::Status EvoClient::WatchSession(const v1::WatchSessionRequest& request,
+                                     const Callback<v1::SessionEvent>& on_event,
+                                     const CallOptions& options) {
+  return ServerStream(&v1::Evo::Stub::WatchSession, request, on_event, options);
+}
+
+absl::StatusOr<v1::Population> EvoClient::UpdatePopulation(
+    const v1::UpdatePopulationRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::UpdatePopulation, request, options);
+}
+
+absl::StatusOr<v1::GalleryEntry> EvoClient::Publish(
+    const v1::PublishRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::Publish, request, options);
+}
+
+absl::StatusOr<v1::ListGalleryResponse> EvoClient::ListGallery(
+    const v1::ListGalleryRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::ListGallery, request, options);
+}
+
+absl::StatusOr<v1::GalleryEntry> EvoClient::GetGalleryEntry(
+    const v1::GetGalleryEntryRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::GetGalleryEntry, request, options);
+}
+
+absl::StatusOr<v1::UnpublishResponse> EvoClient::Unpublish(
+    const v1::UnpublishRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::Unpublish, request, options);
+}
+
+absl::StatusOr<v1::Population> EvoClient::Branch(
+    const v1::BranchRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::Branch, request, options);
+}
+
 absl::StatusOr<v1::Population> EvoClient::CancelEvolution(
     const v1::CancelEvolutionRequest& request, const CallOptions& options) {
   return Unary(&v1::Evo::Stub::CancelEvolution, request, options);

@@ -254,6 +254,33 @@ class EvoClient {
                                         const CallOptions& options = {});
   absl::StatusOr<v1::Session> Advance(const v1::AdvanceRequest& request,
                                       const CallOptions& options = {});
+  absl::StatusOr<v1::ListSessionsResponse> ListSessions(
+      const v1::ListSessionsRequest& request, const CallOptions& options = {});
+  absl::StatusOr<v1::Session> LeaveSession(
+      const v1::LeaveSessionRequest& request, const CallOptions& options = {});
+  absl::StatusOr<v1::DeleteSessionResponse> DeleteSession(
+      const v1::DeleteSessionRequest& request, const CallOptions& options = {});
+  // Streams the session's events (a SNAPSHOT first) until the callback
+  // returns false, the call is cancelled, or the server ends the stream.
+  absl::Status WatchSession(const v1::WatchSessionRequest& request,
+                            const Callback<v1::SessionEvent>& on_event,
+                            const CallOptions& options = {});
+  absl::StatusOr<v1::Population> UpdatePopulation(
+      const v1::UpdatePopulationRequest& request,
+      const CallOptions& options = {});
+
+  // --- The gallery
+  absl::StatusOr<v1::GalleryEntry> Publish(const v1::PublishRequest& request,
+                                           const CallOptions& options = {});
+  absl::StatusOr<v1::ListGalleryResponse> ListGallery(
+      const v1::ListGalleryRequest& request, const CallOptions& options = {});
+  absl::StatusOr<v1::GalleryEntry> GetGalleryEntry(
+      const v1::GetGalleryEntryRequest& request,
+      const CallOptions& options = {});
+  absl::StatusOr<v1::UnpublishResponse> Unpublish(
+      const v1::UnpublishRequest& request, const CallOptions& options = {});
+  absl::StatusOr<v1::Population> Branch(const v1::BranchRequest& request,
+                                        const CallOptions& options = {});
 
   // --- Server
   absl::StatusOr<v1::ServerStatus> GetServerStatus(

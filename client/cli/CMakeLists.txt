@@ -6,6 +6,7 @@ add_library(evo_cli_lib STATIC
   commands_genome.cc
   commands_other.cc
   commands_population.cc
+  commands_gallery.cc
   commands_session.cc
   interrupt.cc
   output.cc

@@ -47,6 +47,7 @@ std::vector<Command> PopulationCommands();  // commands_population.cc
 std::vector<Command> GenomeCommands();      // commands_genome.cc
 std::vector<Command> EvolveCommands();      // commands_evolve.cc
 std::vector<Command> SessionCommands();     // commands_session.cc
+std::vector<Command> GalleryCommands();     // commands_gallery.cc
 std::vector<Command> OtherCommands();  // commands_other.cc: eval, trace, status
 
 // Every command, in the order `evo --help` lists them.

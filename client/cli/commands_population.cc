@@ -24,7 +24,7 @@ constexpr std::pair<absl::string_view, int> kFitness[] = {
     {"distance", v1::DISTANCE},
     {"head_height", v1::HEAD_HEIGHT}};
 constexpr std::pair<absl::string_view, int> kVisibility[] = {
-    {"private", v1::PRIVATE}, {"public", v1::PUBLIC}};
+    {"private", v1::PRIVATE}, {"public", v1::PUBLIC}, {"members", v1::MEMBERS}};
 constexpr std::pair<absl::string_view, int> kCrossover[] = {
     {"uniform", v1::UNIFORM}, {"one_point", v1::ONE_POINT}};
 constexpr std::pair<absl::string_view, int> kReproduction[] = {
@@ -222,7 +222,7 @@ std::vector<Command> PopulationCommands() {
        "[--mutation-sigma S] [--crossover uniform|one_point] "
        "[--reproduction sexual|asexual] [--selection tournament|proportional] "
        "[--tournament-size N] [--elitism N] [--vote-weight W] [--duration S] "
-       "[--visibility private|public]",
+       "[--visibility private|members|public]",
        "create a population and its random generation 0 (private: only you "
        "see it; public: everyone reads it, only you change it)",
        {{"species"},

@@ -1,4 +1,5 @@
-// evo session create | invite | join | show | vote | pick | advance
+// evo session create | invite | join | show | vote | pick | advance | watch |
+//             list | leave | remove | delete
 #include <cstdint>
 #include <cstdio>
 #include <limits>
@@ -9,6 +10,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "client/cli/commands.h"
+#include "client/cli/interrupt.h"
 #include "client/cli/output.h"
 
 namespace evo::cli {
@@ -155,6 +157,152 @@ int RunAdvance(Context& ctx, Args& args) {
   return Finish(ctx, ctx.client->Advance(request, ctx.Call()));
 }
 
+int RunList(Context& ctx, Args& args) {
+  args.AtMostPositionals(0);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  v1::ListSessionsRequest request;
+  request.set_page_size(1000);
+  std::vector<v1::Session> sessions;
+  do {
+    absl::StatusOr<v1::ListSessionsResponse> page =
+        ctx.client->ListSessions(request, ctx.Call());
+    if (!page.ok()) return RpcFailure(page.status());
+    for (const v1::Session& s : page->sessions()) sessions.push_back(s);
+    request.set_page_token(page->next_page_token());
+  } while (!request.page_token().empty());
+  for (const v1::Session& s : sessions) {
+    if (ctx.json) {
+      PrintJson(s);
+      continue;
+    }
+    std::printf("%-14s %-16s owner %-12s generation %lld, %d members\n",
+                s.name().c_str(), s.population().c_str(), s.owner().c_str(),
+                static_cast<long long>(s.generation()), s.members_size());
+  }
+  return kExitOk;
+}
+
+// leave: the caller; remove: another member (the owner only).
+int RunLeaveOrRemove(Context& ctx, Args& args, bool remove) {
+  v1::LeaveSessionRequest request;
+  request.set_session(SessionName(args.Positional(0, "SESSION")));
+  if (remove) request.set_user(args.Positional(1, "USER"));
+  args.AtMostPositionals(remove ? 2 : 1);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::Session> session =
+      ctx.client->LeaveSession(request, ctx.Call());
+  if (!session.ok() || !remove) {
+    if (!session.ok()) return RpcFailure(session.status());
+    if (ctx.json) PrintJson(*session);
+    return kExitOk;
+  }
+  return Finish(ctx, session);
+}
+
+int RunLeave(Context& ctx, Args& args) {
+  return RunLeaveOrRemove(ctx, args, false);
+}
+int RunRemove(Context& ctx, Args& args) {
+  return RunLeaveOrRemove(ctx, args, true);
+}
+
+int RunDelete(Context& ctx, Args& args) {
+  v1::DeleteSessionRequest request;
+  request.set_session(SessionName(args.Positional(0, "SESSION")));
+  args.AtMostPositionals(1);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::DeleteSessionResponse> deleted =
+      ctx.client->DeleteSession(request, ctx.Call());
+  if (!deleted.ok()) return RpcFailure(deleted.status());
+  return kExitOk;
+}
+
+// One event as a line: "#15 12:00:01Z vote bob +1 genomes/12 (generation 3)".
+std::string EventLine(const v1::SessionEvent& e) {
+  const std::string head =
+      absl::StrCat("#", e.id(), " ", FormatTime(e.time()), " ");
+  const std::string generation =
+      absl::StrCat(" (generation ", e.generation(), ")");
+  const std::string role = e.role() == v1::WATCHER ? "watcher" : "breeder";
+  const std::string actor = e.actor().empty() ? "evolve" : e.actor();
+  switch (e.kind()) {
+    case v1::SNAPSHOT:
+      return absl::StrCat(head, "watching ", e.session().name(), " on ",
+                          e.session().population(), ", ",
+                          e.session().members_size(), " members", generation);
+    case v1::CREATED:
+      return absl::StrCat(head, "created by ", actor, generation);
+    case v1::JOINED:
+      return absl::StrCat(head, "joined ", e.subject(), " as ", role,
+                          e.actor() == e.subject()
+                              ? ""
+                              : absl::StrCat(" (invited by ", actor, ")"));
+    case v1::ROLE_CHANGED:
+      return absl::StrCat(head, "role ", e.subject(), " is now ", role);
+    case v1::LEFT:
+      return absl::StrCat(head, "left ", e.subject(),
+                          e.actor() == e.subject()
+                              ? ""
+                              : absl::StrCat(" (removed by ", actor, ")"));
+    case v1::VOTE:
+      return absl::StrCat(head, "vote ", actor, " ",
+                          e.value() > 0 ? "+1" : (e.value() < 0 ? "-1" : "0"),
+                          " ", e.genome(), generation);
+    case v1::PICK:
+      return absl::StrCat(head, e.value() ? "pick " : "unpick ", actor, " ",
+                          e.genome(), generation);
+    case v1::ADVANCED:
+      return absl::StrCat(head, "advanced by ", actor, " to generation ",
+                          e.generation());
+    case v1::PROGRESS:
+      return absl::StrCat(
+          FormatTime(e.time()), " progress generation ",
+          e.progress().generation(), "/", e.progress().target_generation(),
+          ", ", e.progress().evaluated(), "/", e.progress().members(),
+          " evaluated, best ", FormatFitness(e.progress().best_fitness()));
+    default:
+      return absl::StrCat(head, "event ", static_cast<int>(e.kind()));
+  }
+}
+
+int RunWatch(Context& ctx, Args& args) {
+  v1::WatchSessionRequest request;
+  request.set_session(SessionName(args.Positional(0, "SESSION")));
+  args.AtMostPositionals(1);
+  if (auto v = args.Int("after", 0, std::numeric_limits<int64_t>::max())) {
+    request.set_after_event(*v);
+  }
+  const std::optional<int64_t> max_events =
+      args.Int("max-events", 1, std::numeric_limits<int64_t>::max());
+  const std::optional<int64_t> until =
+      args.Int("until-generation", 0, std::numeric_limits<int64_t>::max());
+  const bool progress = !args.Has("no-progress");
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  int64_t seen = 0;
+  absl::Status status;
+  {
+    CatchInterrupts catching;
+    status = ctx.client->WatchSession(
+        request,
+        [&](const v1::SessionEvent& e) {
+          if (e.kind() == v1::PROGRESS && !progress) return true;
+          if (ctx.json) {
+            PrintJson(e);
+          } else {
+            std::printf("%s\n", EventLine(e).c_str());
+          }
+          std::fflush(stdout);
+          if (e.kind() != v1::PROGRESS && e.kind() != v1::SNAPSHOT) ++seen;
+          if (max_events.has_value() && seen >= *max_events) return false;
+          return !(until.has_value() && e.generation() >= *until);
+        },
+        ctx.StreamCall());
+  }
+  if (!status.ok() && Interrupted()) return kExitInterrupted;
+  if (!status.ok()) return RpcFailure(status);
+  return kExitOk;
+}
+
 }  // namespace
 
 std::vector<Command> SessionCommands() {
@@ -190,6 +338,27 @@ std::vector<Command> SessionCommands() {
        "breed the next generation now, if generation N is the current one",
        {{"generation"}},
        RunAdvance},
+      {"session watch",
+       "SESSION [--after EVENT_ID] [--max-events N] [--until-generation G] "
+       "[--no-progress]",
+       "follow a session live: joins, votes, picks, advances and progress",
+       {{"after"},
+        {"max-events"},
+        {"until-generation"},
+        {"no-progress", false}},
+       RunWatch},
+      {"session list",
+       "",
+       "list the sessions you are a member of",
+       {},
+       RunList},
+      {"session leave", "SESSION", "leave a session", {}, RunLeave},
+      {"session remove",
+       "SESSION USER",
+       "remove a member from your session",
+       {},
+       RunRemove},
+      {"session delete", "SESSION", "delete your session", {}, RunDelete},
   };
 }
 

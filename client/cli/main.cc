@@ -70,7 +70,7 @@ const std::vector<Command>& AllCommands() {
   static const std::vector<Command>* const commands = [] {
     auto* all = new std::vector<Command>();
     for (auto group : {OtherCommands, PopulationCommands, GenomeCommands,
-                       EvolveCommands, SessionCommands}) {
+                       EvolveCommands, SessionCommands, GalleryCommands}) {
       for (Command& command : group()) all->push_back(std::move(command));
     }
     return all;

@@ -173,9 +173,17 @@ std::string Best(const v1::Population& p) {
   return FormatFitness(p.latest().best_fitness());
 }
 
-// "private" or "public", as `population create --visibility` takes them.
+// "private", "public" or "members", as `population create --visibility`
+// takes them.
 std::string VisibilityWord(v1::Visibility visibility) {
-  return visibility == v1::PUBLIC ? "public" : "private";
+  switch (visibility) {
+    case v1::PUBLIC:
+      return "public";
+    case v1::MEMBERS:
+      return "members";
+    default:
+      return "private";
+  }
 }
 
 }  // namespace
