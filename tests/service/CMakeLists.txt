@@ -53,3 +53,11 @@ if(EVO_BUILD_CLIENT)
     EVO_CLI_PATH="$<TARGET_FILE:evo>")
   add_dependencies(evod_sessions_test evo)
 endif()
+
+if(EVO_BUILD_CLIENT)
+  evo_test(evod_sharing_test SOURCES evod_sharing_test.cc
+    LIBS evo_test_evod evo_client_lib absl::synchronization)
+  target_compile_definitions(evod_sharing_test PRIVATE
+    EVO_CLI_PATH="$<TARGET_FILE:evo>")
+  add_dependencies(evod_sharing_test evo)
+endif()
