@@ -4,6 +4,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "server/evolution/breeding.h"
+#include "server/sim/exact_number.h"
 
 namespace evo::evolution {
 namespace {
@@ -13,9 +14,9 @@ absl::Status CheckRange(const char* field, double value, double lo, double hi) {
   if (std::isfinite(value) && value >= lo && value <= hi) {
     return absl::OkStatus();
   }
-  return absl::InvalidArgumentError(absl::StrCat("breeding.", field, " is ",
-                                                 value, "; it must be in [", lo,
-                                                 ", ", hi, "]"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("breeding.", field, " is ", sim::ExactNumber(value),
+                   "; it must be in [", lo, ", ", hi, "]"));
 }
 
 absl::Status CheckIntRange(const char* field, int value, int lo, int hi) {

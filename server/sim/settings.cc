@@ -4,6 +4,7 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "server/sim/exact_number.h"
 
 namespace evo::sim {
 namespace {
@@ -16,9 +17,10 @@ absl::Status CheckRange(const char* field, double value, double lo, double hi,
                   (lo_open ? value > lo : value >= lo) &&
                   (hi_open ? value < hi : value <= hi);
   if (ok) return absl::OkStatus();
-  return absl::InvalidArgumentError(absl::StrCat(
-      "settings.", field, " is ", value, "; it must be a finite number in ",
-      lo_open ? "(" : "[", lo, ", ", hi, hi_open ? ")" : "]"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("settings.", field, " is ", ExactNumber(value),
+                   "; it must be a finite number in ", lo_open ? "(" : "[", lo,
+                   ", ", hi, hi_open ? ")" : "]"));
 }
 
 }  // namespace
@@ -60,7 +62,7 @@ absl::Status ValidateSettings(const Settings& s) {
   }
   if (s.step_count() < 1) {
     return absl::InvalidArgumentError(
-        absl::StrCat("settings.duration_s is ", s.duration_s,
+        absl::StrCat("settings.duration_s is ", ExactNumber(s.duration_s),
                      "; it must cover at least one step of ", s.dt(), " s"));
   }
   if (s.impulse_iterations < 1 ||

@@ -7,6 +7,7 @@
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "server/sim/exact_number.h"
 #include "server/sim/math.h"
 #include "server/sim/series.h"
 
@@ -166,7 +167,7 @@ absl::Status ValidateGenes(const Species& species,
     const double g = genes[i];
     if (!(g >= 0.0 && g <= 1.0)) {  // Also rejects NaN.
       return absl::InvalidArgumentError(
-          absl::StrCat("genes[", i, "] is ", g,
+          absl::StrCat("genes[", i, "] is ", ExactNumber(g),
                        "; every gene must be a finite number in [0, 1]"));
     }
   }
