@@ -53,3 +53,9 @@ if(EVO_BUILD_CLIENT)
     EVO_CLI_PATH="$<TARGET_FILE:evo>")
   add_dependencies(evod_sessions_test evo)
 endif()
+
+# Bad input (issue 5): every kind of malformed request against a real evod.
+if(EVO_BUILD_CLIENT)
+  evo_test(evod_bad_input_test SOURCES evod_bad_input_test.cc
+    LIBS evo_test_evod evo_client_lib)
+endif()

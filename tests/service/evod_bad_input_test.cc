@@ -1,0 +1,1097 @@
+// Bad input against a real evod (issue 5): a table of malformed requests, one
+// or more for every RPC that takes input, each with the status code it must
+// get and a piece of the message that names the offending field. After every
+// case the whole observable state (populations, every genome with its genes,
+// the session, its brood and the server's counters) must be exactly as before:
+// a failed request changes nothing.
+//
+// Also here: names full of quotes, SQL and NUL bytes are stored byte for byte
+// (accepted, never mangled), and bytes that are not valid UTF-8 in a string
+// field, sent raw with grpc::GenericStub (the C++ runtime refuses them while
+// parsing, before any handler runs).
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <future>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "absl/strings/escaping.h"
+#include "absl/strings/str_cat.h"
+#include "client/status_conversion.h"
+#include "gmock/gmock.h"
+#include "grpcpp/generic/generic_stub.h"
+#include "tests/service/test_fixture.h"
+
+namespace evo::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using Code = absl::StatusCode;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kMaxPopulationSize = 500;  // evod --max-population-size
+constexpr int kMaxQueued = 10;           // evod --max-queued-per-user
+const std::string kSql = "'; DROP TABLE genomes; --";
+
+struct BadCase {
+  std::string name;
+  std::function<absl::Status()> call;
+  Code code;
+  std::string message;  // must appear in the status message
+};
+
+// One name field of one RPC: `call` sends a request with that name.
+struct NameTarget {
+  std::string rpc, field, collection;
+  std::string foreign;  // a valid name of another collection
+  std::string missing;  // NOT_FOUND message for an unknown id ("": none)
+  std::function<absl::Status(const std::string&)> call;
+  bool required = true;  // "" is refused
+};
+
+std::vector<double> Genes(int count, double value = 0.5) {
+  return std::vector<double>(count, value);
+}
+
+std::vector<double> With(std::vector<double> genes, size_t i, double value) {
+  genes[i] = value;
+  return genes;
+}
+
+void AddGenome(const std::vector<double>& genes,
+               v1::SubmitGenomesRequest* request) {
+  v1::GenomeInput* genome = request->add_genomes();
+  for (double g : genes) genome->add_genes(g);
+}
+
+v1::EvaluateRequest EvalRequest(const std::vector<double>& genes,
+                                const std::string& species = "walker2d") {
+  v1::EvaluateRequest request;
+  request.set_species(species);
+  for (double g : genes) request.add_genes(g);
+  return request;
+}
+
+// A streaming call's final status (the progress or chunks are dropped).
+template <typename Message>
+std::function<bool(const Message&)> Ignore() {
+  return [](const Message&) { return true; };
+}
+
+class EvodBadInputTest : public EvodTest {
+ protected:
+  void SetUp() override {
+    EvodTest::SetUp();
+    absl::StatusOr<EvodProcess> server = EvodProcess::Start(
+        db_, 1,
+        {"--max-population-size", absl::StrCat(kMaxPopulationSize),
+         "--max-queued-per-user", absl::StrCat(kMaxQueued)});
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = std::make_unique<EvodProcess>(*std::move(server));
+    client_ = Connect(server_->address());
+    ASSERT_NE(client_, nullptr);
+    CommandResult added =
+        RunCommand({EvodPath(), "user", "add", "bob", "--db", db_});
+    ASSERT_EQ(added.exit_code, 0) << added.err;
+    MakeWorld();
+  }
+
+  // Two evaluated populations of different species and a session on the
+  // first; the names the cases refer to.
+  void MakeWorld() {
+    walkers_ = CreatePopulation(client_.get(), "walker2d", 6, 1).name();
+    morphs_ = CreatePopulation(client_.get(), "morph2d", 4, 2).name();
+    WaitIdle(client_.get(), walkers_);
+    WaitIdle(client_.get(), morphs_);
+    walker_ = AllGenomes(client_.get(), walkers_).at(0).name();
+    morph_ = AllGenomes(client_.get(), morphs_).at(0).name();
+    v1::CreateSessionRequest request;
+    request.set_population(walkers_);
+    absl::StatusOr<v1::Session> session = client_->CreateSession(request);
+    ASSERT_TRUE(session.ok()) << session.status();
+    session_ = session->name();
+    v1::ListGenomesRequest page;
+    page.set_population(walkers_);
+    page.set_page_size(2);
+    absl::StatusOr<v1::ListGenomesResponse> first = client_->ListGenomes(page);
+    ASSERT_TRUE(first.ok()) << first.status();
+    walkers_token_ = first->next_page_token();
+    ASSERT_FALSE(walkers_token_.empty());
+  }
+
+  // Everything a client can observe that a request could change, as text.
+  std::string Snapshot() {
+    std::string out;
+    absl::StatusOr<std::vector<v1::Population>> populations =
+        client_->ListAllPopulations({});
+    EXPECT_TRUE(populations.ok()) << populations.status();
+    if (!populations.ok()) return out;
+    for (const v1::Population& p : *populations) {
+      absl::StrAppend(&out, p.ShortDebugString(), "\n");
+      for (const v1::Genome& g : AllGenomes(client_.get(), p.name())) {
+        absl::StrAppend(&out, "  ", g.ShortDebugString(), "\n");
+      }
+    }
+    v1::GetSessionRequest get;
+    get.set_session(session_);
+    absl::StatusOr<v1::Session> session = client_->GetSession(get);
+    absl::StrAppend(&out,
+                    session.ok() ? session->ShortDebugString()
+                                 : session.status().ToString(),
+                    "\n");
+    v1::ListBroodRequest brood;
+    brood.set_session(session_);
+    absl::StatusOr<v1::ListBroodResponse> members = client_->ListBrood(brood);
+    absl::StrAppend(&out,
+                    members.ok() ? members->ShortDebugString()
+                                 : members.status().ToString(),
+                    "\n");
+    absl::StatusOr<v1::ServerStatus> status = client_->GetServerStatus();
+    if (status.ok()) {
+      absl::StrAppend(&out, "queue ", status->queue_depth(), " total ",
+                      status->evaluations_total(), " evolving ",
+                      status->evolving_populations(), "\n");
+    }
+    return out;
+  }
+
+  // Runs every case; checks code, message and that nothing changed.
+  void RunCases(const std::vector<BadCase>& cases) {
+    std::string before = Snapshot();
+    for (const BadCase& c : cases) {
+      SCOPED_TRACE(c.name);
+      const absl::Status status = c.call();
+      EXPECT_EQ(status.code(), c.code) << status;
+      if (c.message.empty()) {
+        EXPECT_EQ(status.message(), "");
+      } else {
+        EXPECT_THAT(std::string(status.message()), HasSubstr(c.message));
+      }
+      const std::string after = Snapshot();
+      EXPECT_EQ(after, before) << "the request changed the server's state";
+      before = after;  // report each change once
+    }
+  }
+
+  // A unary call with the request's bytes exactly as given.
+  grpc::Status RawUnary(const std::string& method, const std::string& bytes) {
+    grpc::GenericStub stub(client_->channel());
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() +
+                         std::chrono::seconds(30));
+    grpc::Slice slice(bytes);
+    grpc::ByteBuffer request(&slice, 1), response;
+    std::promise<grpc::Status> done;
+    stub.UnaryCall(&context, absl::StrCat("/evo.v1.Evo/", method), {}, &request,
+                   &response,
+                   [&done](grpc::Status s) { done.set_value(std::move(s)); });
+    return done.get_future().get();
+  }
+
+  std::vector<BadCase> GeneCases();
+  std::vector<BadCase> SettingsCases();
+  std::vector<BadCase> PopulationCases();
+  std::vector<BadCase> BreedingCases();
+  std::vector<BadCase> ListCases();
+  std::vector<BadCase> ChildCases();
+  std::vector<BadCase> EvolutionAndTraceCases();
+  std::vector<BadCase> SessionCases();
+  std::vector<NameTarget> PopulationTargets();
+  std::vector<NameTarget> GenomeTargets();
+  std::vector<NameTarget> SessionTargets();
+  std::vector<BadCase> NameCases();
+  std::vector<BadCase> OversizedCases();
+  std::vector<BadCase> Utf8Cases();
+
+  std::string walkers_, morphs_;  // "populations/{id}"
+  std::string walker_, morph_;    // a genome of each
+  std::string session_;           // on walkers_
+  std::string walkers_token_;     // ListGenomes(walkers_, page_size 2)'s
+};
+
+// Evaluate (and BatchEvaluate, SubmitGenomes) with genes that are wrong.
+std::vector<BadCase> EvodBadInputTest::GeneCases() {
+  struct BadGenes {
+    std::string name;
+    std::vector<double> genes;
+    std::string message;
+  };
+  const std::vector<BadGenes> bad = {
+      {"16 genes", Genes(16), "genes has 16 values; species walker2d"},
+      {"18 genes", Genes(18), "genes has 18 values"},
+      {"no genes", {}, "genes has 0 values"},
+      {"morph2d's 32 genes", Genes(32), "genes has 32 values"},
+      {"NaN", With(Genes(17), 3, kNaN), "genes[3] is nan"},
+      {"+inf", With(Genes(17), 0, kInf), "genes[0] is inf"},
+      {"-inf", With(Genes(17), 16, -kInf), "genes[16] is -inf"},
+      {"above 1", With(Genes(17), 5, 1.5), "genes[5] is 1.5"},
+      {"just above 1", With(Genes(17), 5, 1.0000001), "genes[5] is 1.0000001"},
+      {"below 0", With(Genes(17), 7, -1e-9), "genes[7] is -1e-09"},
+      {"huge", With(Genes(17), 1, 1e308), "genes[1] is 1e+308"},
+  };
+  std::vector<BadCase> cases;
+  for (const BadGenes& b : bad) {
+    const v1::EvaluateRequest request = EvalRequest(b.genes);
+    cases.push_back(
+        {"Evaluate " + b.name,
+         [this, request] { return client_->Evaluate(request).status(); },
+         Code::kInvalidArgument, b.message});
+    cases.push_back({"BatchEvaluate " + b.name,
+                     [this, request] {
+                       auto all = client_->BatchEvaluateAll({request});
+                       if (!all.ok()) return all.status();
+                       return absl::Status(
+                           static_cast<Code>(all->at(0).error_code()),
+                           all->at(0).error_message());
+                     },
+                     Code::kInvalidArgument, b.message});
+    v1::SubmitGenomesRequest submit;
+    submit.set_population(walkers_);
+    AddGenome(Genes(17), &submit);
+    AddGenome(b.genes, &submit);
+    cases.push_back(
+        {"SubmitGenomes second genome " + b.name,
+         [this, submit] { return client_->SubmitGenomes(submit).status(); },
+         Code::kInvalidArgument, "genomes[1]." + b.message});
+  }
+  for (const std::string& species :
+       {std::string("walker9d"), std::string(""), kSql,
+        std::string("walker2d\0", 9), std::string("\"walker2d\"")}) {
+    cases.push_back(
+        {"Evaluate species " + species,
+         [this, species] {
+           return client_->Evaluate(EvalRequest(Genes(17), species)).status();
+         },
+         Code::kInvalidArgument, "species: species \""});
+  }
+  return cases;
+}
+
+// SimulationSettings out of range, through Evaluate and CreatePopulation.
+std::vector<BadCase> EvodBadInputTest::SettingsCases() {
+  struct BadSettings {
+    std::string name;
+    std::function<void(v1::SimulationSettings*)> set;
+    std::string message;
+  };
+  using S = v1::SimulationSettings;
+  const std::vector<BadSettings> bad = {
+      {"10^6 s", [](S* s) { s->set_duration_s(1e6); },
+       "settings.duration_s is 1e+06"},
+      {"just over 120 s", [](S* s) { s->set_duration_s(120.000001); },
+       "settings.duration_s is 120.000001"},
+      {"0 s", [](S* s) { s->set_duration_s(0); }, "settings.duration_s is 0"},
+      {"NaN s", [](S* s) { s->set_duration_s(kNaN); },
+       "settings.duration_s is nan"},
+      {"less than a step", [](S* s) { s->set_duration_s(1e-4); },
+       "settings.duration_s is 0.0001; it must cover at least one step"},
+      {"10^6 frames/s", [](S* s) { s->set_frame_rate(1e6); },
+       "settings.frame_rate is 1e+06"},
+      {"inf frames/s", [](S* s) { s->set_frame_rate(kInf); },
+       "settings.frame_rate is inf"},
+      {"0 frames/s", [](S* s) { s->set_frame_rate(0); },
+       "settings.frame_rate is 0"},
+      {"10^6 steps/s", [](S* s) { s->set_steps_per_second(1000000); },
+       "settings.steps_per_second is 1000000"},
+      {"negative steps/s", [](S* s) { s->set_steps_per_second(-120); },
+       "settings.steps_per_second is -120"},
+      {"gravity inf", [](S* s) { s->set_gravity(kInf); },
+       "settings.gravity is inf"},
+      {"restitution -1", [](S* s) { s->set_restitution(-1); },
+       "settings.restitution is -1"},
+      {"friction NaN", [](S* s) { s->set_friction(kNaN); },
+       "settings.friction is nan"},
+      {"damping = steps/s", [](S* s) { s->set_linear_damping(120); },
+       "settings.linear_damping is 120"},
+      {"angular damping -inf", [](S* s) { s->set_angular_damping(-kInf); },
+       "settings.angular_damping is -inf"},
+      {"10^6 impulse iterations",
+       [](S* s) { s->set_impulse_iterations(1000000); },
+       "settings.impulse_iterations is 1000000"},
+      {"muscle strength 0", [](S* s) { s->set_muscle_strength(0); },
+       "settings.muscle_strength is 0"},
+  };
+  std::vector<BadCase> cases;
+  for (const BadSettings& b : bad) {
+    v1::EvaluateRequest eval = EvalRequest(Genes(17));
+    eval.set_include_trace(true);
+    b.set(eval.mutable_settings());
+    cases.push_back({"Evaluate " + b.name,
+                     [this, eval] { return client_->Evaluate(eval).status(); },
+                     Code::kInvalidArgument, b.message});
+    v1::CreatePopulationRequest create;
+    create.set_species("walker2d");
+    create.set_size(4);
+    b.set(create.mutable_settings());
+    cases.push_back(
+        {"CreatePopulation " + b.name,
+         [this, create] { return client_->CreatePopulation(create).status(); },
+         Code::kInvalidArgument, b.message});
+  }
+  return cases;
+}
+
+std::vector<BadCase> EvodBadInputTest::PopulationCases() {
+  auto create = [this](std::function<void(v1::CreatePopulationRequest*)> set) {
+    v1::CreatePopulationRequest request;
+    request.set_species("walker2d");
+    request.set_size(4);
+    set(&request);
+    return
+        [this, request] { return client_->CreatePopulation(request).status(); };
+  };
+  using R = v1::CreatePopulationRequest;
+  return {
+      {"size 10^9", create([](R* r) { r->set_size(1000000000); }),
+       Code::kResourceExhausted,
+       "size is 1000000000; the limit is 500 (evod --max-population-size)"},
+      {"size just over the limit",
+       create([](R* r) { r->set_size(kMaxPopulationSize + 1); }),
+       Code::kResourceExhausted, "size is 501"},
+      {"size over the queue quota",
+       create([](R* r) { r->set_size(kMaxQueued + 1); }),
+       Code::kResourceExhausted, "(evod --max-queued-per-user)"},
+      {"size 1", create([](R* r) { r->set_size(1); }), Code::kInvalidArgument,
+       "size is 1; it must be at least 2"},
+      {"size 0", create([](R* r) { r->set_size(0); }), Code::kInvalidArgument,
+       "size is 0"},
+      {"size INT32_MIN",
+       create([](R* r) { r->set_size(std::numeric_limits<int32_t>::min()); }),
+       Code::kInvalidArgument, "size is -2147483648"},
+      {"unknown species", create([](R* r) { r->set_species("walker9d"); }),
+       Code::kInvalidArgument, "species: species \"walker9d\" is unknown"},
+      {"species SQL", create([](R* r) { r->set_species(kSql); }),
+       Code::kInvalidArgument, "species: species \"\\'; DROP TABLE"},
+      {"display_name 201 bytes",
+       create([](R* r) { r->set_display_name(std::string(201, 'x')); }),
+       Code::kInvalidArgument, "display_name is 201 bytes; at most 200"},
+      {"display_name 201 NULs",
+       create([](R* r) { r->set_display_name(std::string(201, '\0')); }),
+       Code::kInvalidArgument, "display_name is 201 bytes"},
+      {"fitness 9",
+       create([](R* r) { r->set_fitness(static_cast<v1::FitnessMetric>(9)); }),
+       Code::kInvalidArgument, "fitness 9 is not a known metric"},
+      {"visibility -1",
+       create([](R* r) { r->set_visibility(static_cast<v1::Visibility>(-1)); }),
+       Code::kInvalidArgument, "visibility -1 is not PRIVATE"},
+  };
+}
+
+// BreedingSettings out of range, through CreatePopulation, Mutate, Crossover.
+std::vector<BadCase> EvodBadInputTest::BreedingCases() {
+  struct BadBreeding {
+    std::string name;
+    std::function<void(v1::BreedingSettings*)> set;
+    std::string message;
+  };
+  using B = v1::BreedingSettings;
+  const std::vector<BadBreeding> bad = {
+      {"mutation_rate NaN", [](B* b) { b->set_mutation_rate(kNaN); },
+       "breeding.mutation_rate is nan"},
+      {"mutation_rate just over 1",
+       [](B* b) { b->set_mutation_rate(1.0000001); },
+       "breeding.mutation_rate is 1.0000001"},
+      {"mutation_sigma -inf", [](B* b) { b->set_mutation_sigma(-kInf); },
+       "breeding.mutation_sigma is -inf"},
+      {"crossover 9",
+       [](B* b) { b->set_crossover(static_cast<v1::CrossoverMode>(9)); },
+       "breeding.crossover 9 is not a known mode"},
+  };
+  std::vector<BadCase> cases;
+  for (const BadBreeding& b : bad) {
+    v1::CreatePopulationRequest create;
+    create.set_species("walker2d");
+    create.set_size(4);
+    b.set(create.mutable_breeding());
+    cases.push_back(
+        {"CreatePopulation " + b.name,
+         [this, create] { return client_->CreatePopulation(create).status(); },
+         Code::kInvalidArgument, b.message});
+    v1::MutateRequest mutate;
+    mutate.set_parent(walker_);
+    b.set(mutate.mutable_breeding());
+    cases.push_back(
+        {"Mutate " + b.name,
+         [this, mutate] { return client_->Mutate(mutate).status(); },
+         Code::kInvalidArgument, b.message});
+    v1::CrossoverRequest cross;
+    cross.add_parents(walker_);
+    cross.add_parents(walker_);
+    b.set(cross.mutable_breeding());
+    cases.push_back(
+        {"Crossover " + b.name,
+         [this, cross] { return client_->Crossover(cross).status(); },
+         Code::kInvalidArgument, b.message});
+  }
+  auto create = [this](std::function<void(B*)> set) {
+    v1::CreatePopulationRequest request;
+    request.set_species("walker2d");
+    request.set_size(4);
+    set(request.mutable_breeding());
+    return
+        [this, request] { return client_->CreatePopulation(request).status(); };
+  };
+  cases.push_back({"elitism above size",
+                   create([](B* b) { b->set_elitism(5); }),
+                   Code::kInvalidArgument, "breeding.elitism is 5"});
+  cases.push_back({"tournament 0",
+                   create([](B* b) { b->set_tournament_size(0); }),
+                   Code::kInvalidArgument, "breeding.tournament_size is 0"});
+  cases.push_back({"reproduction 5", create([](B* b) {
+                     b->set_reproduction(static_cast<v1::ReproductionMode>(5));
+                   }),
+                   Code::kInvalidArgument, "breeding.reproduction 5"});
+  cases.push_back({"selection -3", create([](B* b) {
+                     b->set_selection(static_cast<v1::SelectionMode>(-3));
+                   }),
+                   Code::kInvalidArgument, "breeding.selection -3"});
+  cases.push_back({"vote_weight 101",
+                   create([](B* b) { b->set_vote_weight(101); }),
+                   Code::kInvalidArgument, "breeding.vote_weight is 101"});
+  return cases;
+}
+
+// Page sizes, page tokens and filters of the List calls.
+std::vector<BadCase> EvodBadInputTest::ListCases() {
+  auto pops = [this](int size, std::string token) {
+    v1::ListPopulationsRequest request;
+    request.set_page_size(size);
+    request.set_page_token(token);
+    return
+        [this, request] { return client_->ListPopulations(request).status(); };
+  };
+  auto genomes = [this](std::function<void(v1::ListGenomesRequest*)> set) {
+    v1::ListGenomesRequest request;
+    request.set_population(walkers_);
+    set(&request);
+    return [this, request] { return client_->ListGenomes(request).status(); };
+  };
+  using G = v1::ListGenomesRequest;
+  const std::string malformed = "page_token is malformed";
+  const std::string other_query = "page_token was made for another query";
+  // Well-formed base64 of what the server could never have written.
+  const std::string negative_id = "MToxOi01OjA";  // "1:1:-5:0"
+  std::vector<BadCase> cases = {
+      {"ListPopulations page_size -1", pops(-1, ""), Code::kInvalidArgument,
+       "page_size is -1"},
+      {"ListPopulations page_size INT32_MIN",
+       pops(std::numeric_limits<int32_t>::min(), ""), Code::kInvalidArgument,
+       "page_size is -2147483648"},
+      {"ListPopulations token garbage", pops(0, "not a token!"),
+       Code::kInvalidArgument, malformed},
+      {"ListPopulations token SQL", pops(0, kSql), Code::kInvalidArgument,
+       malformed},
+      {"ListPopulations token NULs", pops(0, std::string(8, '\0')),
+       Code::kInvalidArgument, malformed},
+      {"ListPopulations token 10^4 bytes", pops(0, std::string(10000, 'A')),
+       Code::kInvalidArgument, malformed},
+      {"ListPopulations negative id token", pops(0, negative_id),
+       Code::kInvalidArgument, malformed},
+      {"ListPopulations ListGenomes' token", pops(0, walkers_token_),
+       Code::kInvalidArgument, other_query},
+      {"ListGenomes page_size -5", genomes([](G* r) { r->set_page_size(-5); }),
+       Code::kInvalidArgument, "page_size is -5"},
+      {"ListGenomes token garbage",
+       genomes([](G* r) { r->set_page_token("%%%"); }), Code::kInvalidArgument,
+       malformed},
+      {"ListGenomes token of another population", genomes([this](G* r) {
+         r->set_population(morphs_);
+         r->set_page_token(walkers_token_);
+       }),
+       Code::kInvalidArgument, other_query},
+      {"ListGenomes token with another order", genomes([this](G* r) {
+         r->set_order(v1::BY_FITNESS);
+         r->set_page_token(walkers_token_);
+       }),
+       Code::kInvalidArgument, other_query},
+      {"ListGenomes order 7",
+       genomes([](G* r) { r->set_order(static_cast<v1::GenomeOrder>(7)); }),
+       Code::kInvalidArgument, "order 7 is not known"},
+      {"ListGenomes state 9",
+       genomes([](G* r) { r->set_state(static_cast<v1::EvaluationState>(9)); }),
+       Code::kInvalidArgument, "state 9 is not a known state"},
+      {"ListGenomes after with BY_FITNESS", genomes([this](G* r) {
+         r->set_order(v1::BY_FITNESS);
+         r->set_after(walker_);
+       }),
+       Code::kInvalidArgument, "after needs order BY_ID"},
+  };
+  return cases;
+}
+
+std::vector<BadCase> EvodBadInputTest::ChildCases() {
+  auto mutate = [this](std::function<void(v1::MutateRequest*)> set) {
+    v1::MutateRequest request;
+    request.set_parent(walker_);
+    set(&request);
+    return [this, request] { return client_->Mutate(request).status(); };
+  };
+  auto cross = [this](std::vector<std::string> parents, int count) {
+    v1::CrossoverRequest request;
+    for (const std::string& p : parents) request.add_parents(p);
+    request.set_count(count);
+    return [this, request] { return client_->Crossover(request).status(); };
+  };
+  v1::SubmitGenomesRequest none, too_many, over_quota;
+  none.set_population(walkers_);
+  too_many.set_population(walkers_);
+  over_quota.set_population(walkers_);
+  for (int i = 0; i < 1001; ++i) too_many.add_genomes();
+  for (int i = 0; i <= kMaxQueued; ++i) AddGenome(Genes(17), &over_quota);
+  auto submit = [this](v1::SubmitGenomesRequest request) {
+    return [this, request] { return client_->SubmitGenomes(request).status(); };
+  };
+  using M = v1::MutateRequest;
+  return {
+      {"SubmitGenomes none", submit(none), Code::kInvalidArgument,
+       "genomes has 0 entries; send 1 to 1000"},
+      {"SubmitGenomes 1001", submit(too_many), Code::kInvalidArgument,
+       "genomes has 1001 entries"},
+      {"SubmitGenomes over the queue quota", submit(over_quota),
+       Code::kResourceExhausted, "(evod --max-queued-per-user)"},
+      {"Mutate count -1", mutate([](M* r) { r->set_count(-1); }),
+       Code::kInvalidArgument, "count is -1; it must be in [1, 100]"},
+      {"Mutate count 10^6", mutate([](M* r) { r->set_count(1000000); }),
+       Code::kInvalidArgument, "count is 1000000"},
+      {"Mutate over the queue quota",
+       mutate([](M* r) { r->set_count(kMaxQueued + 1); }),
+       Code::kResourceExhausted, "(evod --max-queued-per-user)"},
+      {"Crossover one parent", cross({walker_}, 1), Code::kInvalidArgument,
+       "parents has 1 entries; it needs exactly 2"},
+      {"Crossover no parents", cross({}, 1), Code::kInvalidArgument,
+       "parents has 0 entries"},
+      {"Crossover three parents", cross({walker_, walker_, walker_}, 1),
+       Code::kInvalidArgument, "parents has 3 entries"},
+      {"Crossover of two species", cross({walker_, morph_}, 1),
+       Code::kInvalidArgument,
+       "parents are of different species (walker2d, morph2d)"},
+      {"Crossover count 101", cross({walker_, walker_}, 101),
+       Code::kInvalidArgument, "count is 101"},
+      {"Crossover parents[1] a population", cross({walker_, walkers_}, 1),
+       Code::kInvalidArgument, "parents[1] \"populations/"},
+      {"Crossover parents[0] missing", cross({"genomes/999999", walker_}, 1),
+       Code::kNotFound, "genome 999999 does not exist"},
+  };
+}
+
+std::vector<BadCase> EvodBadInputTest::EvolutionAndTraceCases() {
+  auto evolve = [this](int generations) {
+    v1::EvolveRequest request;
+    request.set_population(walkers_);
+    request.set_generations(generations);
+    return [this, request] {
+      return client_->Evolve(request, Ignore<v1::EvolutionProgress>());
+    };
+  };
+  auto trace = [this](std::function<void(v1::GetTraceRequest*)> set) {
+    v1::GetTraceRequest request;
+    request.set_genome(walker_);
+    set(&request);
+    return [this, request] {
+      return client_->GetTrace(request, Ignore<v1::TraceChunk>());
+    };
+  };
+  v1::GetLineageRequest deep, negative;
+  deep.set_genome(walker_);
+  deep.set_depth(101);
+  negative.set_genome(walker_);
+  negative.set_depth(-1);
+  using T = v1::GetTraceRequest;
+  return {
+      {"Evolve 0 generations", evolve(0), Code::kInvalidArgument,
+       "generations is 0; it must be in [1, 10000]"},
+      {"Evolve -1 generations", evolve(-1), Code::kInvalidArgument,
+       "generations is -1"},
+      {"Evolve 10^6 generations", evolve(1000000), Code::kInvalidArgument,
+       "generations is 1000000"},
+      {"Evolve INT32_MAX generations",
+       evolve(std::numeric_limits<int32_t>::max()), Code::kInvalidArgument,
+       "generations is 2147483647"},
+      {"GetLineage depth 101",
+       [this, deep] { return client_->GetLineage(deep).status(); },
+       Code::kInvalidArgument, "depth is 101; it must be in [1, 100]"},
+      {"GetLineage depth -1",
+       [this, negative] { return client_->GetLineage(negative).status(); },
+       Code::kInvalidArgument, "depth is -1"},
+      {"GetTrace 10^6 frames/s", trace([](T* r) { r->set_frame_rate(1e6); }),
+       Code::kInvalidArgument, "frame_rate: settings.frame_rate is 1e+06"},
+      {"GetTrace NaN frames/s", trace([](T* r) { r->set_frame_rate(kNaN); }),
+       Code::kInvalidArgument, "frame_rate: settings.frame_rate is nan"},
+      {"GetTrace 0 frames/s", trace([](T* r) { r->set_frame_rate(0); }),
+       Code::kInvalidArgument, "frame_rate: settings.frame_rate is 0"},
+      {"GetTrace -inf frames/s", trace([](T* r) { r->set_frame_rate(-kInf); }),
+       Code::kInvalidArgument, "frame_rate: settings.frame_rate is -inf"},
+      {"GetTrace 10^6 frames per chunk",
+       trace([](T* r) { r->set_frames_per_chunk(1000000); }),
+       Code::kInvalidArgument, "frames_per_chunk is 1000000"},
+      {"GetTrace -1 frames per chunk",
+       trace([](T* r) { r->set_frames_per_chunk(-1); }), Code::kInvalidArgument,
+       "frames_per_chunk is -1"},
+  };
+}
+
+std::vector<BadCase> EvodBadInputTest::SessionCases() {
+  auto create = [this](std::function<void(v1::CreateSessionRequest*)> set) {
+    v1::CreateSessionRequest request;
+    request.set_population(walkers_);
+    set(&request);
+    return [this, request] { return client_->CreateSession(request).status(); };
+  };
+  auto invite = [this](std::string user) {
+    v1::InviteToSessionRequest request;
+    request.set_session(session_);
+    request.set_user(user);
+    return
+        [this, request] { return client_->InviteToSession(request).status(); };
+  };
+  auto join = [this](std::string code) {
+    v1::JoinSessionRequest request;
+    request.set_join_code(code);
+    return [this, request] { return client_->JoinSession(request).status(); };
+  };
+  auto vote = [this](std::string genome, int value) {
+    v1::VoteRequest request;
+    request.set_session(session_);
+    request.set_genome(genome);
+    request.set_value(value);
+    return [this, request] { return client_->Vote(request).status(); };
+  };
+  auto pick = [this](std::string genome) {
+    v1::PickRequest request;
+    request.set_session(session_);
+    request.set_genome(genome);
+    request.set_picked(true);
+    return [this, request] { return client_->Pick(request).status(); };
+  };
+  auto brood = [this](int size, std::string token) {
+    v1::ListBroodRequest request;
+    request.set_session(session_);
+    request.set_page_size(size);
+    request.set_page_token(token);
+    return [this, request] { return client_->ListBrood(request).status(); };
+  };
+  auto advance = [this](int64_t expected) {
+    v1::AdvanceRequest request;
+    request.set_session(session_);
+    request.set_expected_generation(expected);
+    return [this, request] { return client_->Advance(request).status(); };
+  };
+  using C = v1::CreateSessionRequest;
+  const std::string not_current = " is not in the current generation 0";
+  return {
+      {"CreateSession vote_weight NaN",
+       create([](C* r) { r->set_vote_weight(kNaN); }), Code::kInvalidArgument,
+       "vote_weight is nan"},
+      {"CreateSession vote_weight -1",
+       create([](C* r) { r->set_vote_weight(-1); }), Code::kInvalidArgument,
+       "vote_weight is -1"},
+      {"CreateSession brood_size -1",
+       create([](C* r) { r->set_brood_size(-1); }), Code::kInvalidArgument,
+       "brood_size is -1; it must be in [1, 1000]"},
+      {"CreateSession brood_size 10^6",
+       create([](C* r) { r->set_brood_size(1000000); }), Code::kInvalidArgument,
+       "brood_size is 1000000"},
+      {"InviteToSession no user", invite(""), Code::kInvalidArgument,
+       "user is required"},
+      {"InviteToSession unknown user", invite("mallory"), Code::kNotFound,
+       "user mallory does not exist"},
+      {"InviteToSession SQL user", invite(kSql), Code::kNotFound,
+       "user '; DROP TABLE genomes; -- does not exist"},
+      {"JoinSession no code", join(""), Code::kInvalidArgument,
+       "join_code is required"},
+      {"JoinSession wrong code", join(std::string(32, '0')), Code::kNotFound,
+       "join code does not exist"},
+      {"JoinSession SQL code", join("' OR '1'='1"), Code::kNotFound,
+       "join code does not exist"},
+      {"Vote 2", vote(walker_, 2), Code::kInvalidArgument,
+       "value is 2; it must be +1, -1 or 0"},
+      {"Vote INT32_MIN", vote(walker_, std::numeric_limits<int32_t>::min()),
+       Code::kInvalidArgument, "value is -2147483648"},
+      {"Vote on another population's genome", vote(morph_, 1),
+       Code::kFailedPrecondition,
+       absl::StrCat("genome ", morph_.substr(8), not_current)},
+      {"Vote on a missing genome", vote("genomes/999999", 1), Code::kNotFound,
+       "genome 999999 does not exist"},
+      {"Pick another population's genome", pick(morph_),
+       Code::kFailedPrecondition, not_current},
+      {"Pick a population", pick(walkers_), Code::kInvalidArgument,
+       "genome \"populations/"},
+      {"ListBrood page_size -1", brood(-1, ""), Code::kInvalidArgument,
+       "page_size is -1"},
+      {"ListBrood token garbage", brood(0, "!!"), Code::kInvalidArgument,
+       "page_token is malformed"},
+      {"ListBrood ListGenomes' token", brood(0, walkers_token_),
+       Code::kInvalidArgument, "page_token was made for another query"},
+      {"Advance from generation 5", advance(5), Code::kFailedPrecondition,
+       "the current generation is 0"},
+      {"Advance from generation -1", advance(-1), Code::kFailedPrecondition,
+       "the current generation is 0"},
+  };
+}
+
+// Every kind of bad resource name for one field of one RPC.
+void AddNameCases(const NameTarget& t, std::vector<BadCase>* cases) {
+  const std::string& c = t.collection;
+  const std::string quoted = t.field + " \"";
+  const std::vector<std::string> malformed = {
+      "0",
+      "-1",
+      c + "/0",
+      c + "/-7",
+      c + "/9223372036854775807",  // INT64_MAX: more digits than any id
+      c + "/9223372036854775808",  // beyond int64
+      c + "/99999999999999999999999999999999",
+      c + "/1/",
+      c + "//1",
+      " 1",
+      "1 ",
+      "+1",
+      "0x1f",
+      "1e3",
+      c + "/" + kSql,
+      std::string("1\0", 2),
+      c + "/\"1\"",
+      std::string(10000, '7'),
+      t.foreign,  // a name of another collection
+      "sessions/x",
+  };
+  if (t.required) {
+    cases->push_back({t.rpc + " " + t.field + " empty",
+                      [t] { return t.call(""); }, Code::kInvalidArgument,
+                      t.field + " is required"});
+  }
+  for (const std::string& name : malformed) {
+    cases->push_back({absl::StrCat(t.rpc, " ", t.field, " ",
+                                   absl::CHexEscape(name.substr(0, 40))),
+                      [t, name] { return t.call(name); },
+                      Code::kInvalidArgument, quoted});
+  }
+  if (t.missing.empty()) return;
+  for (const std::string& name : {c + "/999999", std::string("999999")}) {
+    cases->push_back({t.rpc + " " + t.field + " missing " + name,
+                      [t, name] { return t.call(name); }, Code::kNotFound,
+                      t.missing});
+  }
+}
+
+std::vector<NameTarget> EvodBadInputTest::PopulationTargets() {
+  const std::string foreign = walker_;
+  const std::string missing = "population 999999 does not exist";
+  auto target = [&](std::string rpc, std::string field,
+                    std::function<absl::Status(const std::string&)> call) {
+    return NameTarget{rpc, field, "populations", foreign, missing, call};
+  };
+  return {
+      target("GetPopulation", "name",
+             [this](const std::string& n) {
+               v1::GetPopulationRequest r;
+               r.set_name(n);
+               return client_->GetPopulation(r).status();
+             }),
+      target("DeletePopulation", "name",
+             [this](const std::string& n) {
+               v1::DeletePopulationRequest r;
+               r.set_name(n);
+               return client_->DeletePopulation(r).status();
+             }),
+      target("SubmitGenomes", "population",
+             [this](const std::string& n) {
+               v1::SubmitGenomesRequest r;
+               r.set_population(n);
+               AddGenome(Genes(17), &r);
+               return client_->SubmitGenomes(r).status();
+             }),
+      target("ListGenomes", "population",
+             [this](const std::string& n) {
+               v1::ListGenomesRequest r;
+               r.set_population(n);
+               return client_->ListGenomes(r).status();
+             }),
+      target("Evolve", "population",
+             [this](const std::string& n) {
+               v1::EvolveRequest r;
+               r.set_population(n);
+               r.set_generations(1);
+               return client_->Evolve(r, Ignore<v1::EvolutionProgress>());
+             }),
+      target("WatchEvolution", "population",
+             [this](const std::string& n) {
+               v1::WatchEvolutionRequest r;
+               r.set_population(n);
+               return client_->WatchEvolution(r,
+                                              Ignore<v1::EvolutionProgress>());
+             }),
+      target("CancelEvolution", "population",
+             [this](const std::string& n) {
+               v1::CancelEvolutionRequest r;
+               r.set_population(n);
+               return client_->CancelEvolution(r).status();
+             }),
+      target("CreateSession", "population",
+             [this](const std::string& n) {
+               v1::CreateSessionRequest r;
+               r.set_population(n);
+               return client_->CreateSession(r).status();
+             }),
+  };
+}
+
+std::vector<NameTarget> EvodBadInputTest::GenomeTargets() {
+  const std::string foreign = walkers_;
+  const std::string missing = "genome 999999 does not exist";
+  auto target = [&](std::string rpc, std::string field,
+                    std::function<absl::Status(const std::string&)> call) {
+    return NameTarget{rpc, field, "genomes", foreign, missing, call};
+  };
+  std::vector<NameTarget> targets = {
+      target("GetGenome", "name",
+             [this](const std::string& n) {
+               v1::GetGenomeRequest r;
+               r.set_name(n);
+               return client_->GetGenome(r).status();
+             }),
+      target("GetLineage", "genome",
+             [this](const std::string& n) {
+               v1::GetLineageRequest r;
+               r.set_genome(n);
+               return client_->GetLineage(r).status();
+             }),
+      target("Mutate", "parent",
+             [this](const std::string& n) {
+               v1::MutateRequest r;
+               r.set_parent(n);
+               return client_->Mutate(r).status();
+             }),
+      target("Crossover", "parents[1]",
+             [this](const std::string& n) {
+               v1::CrossoverRequest r;
+               r.add_parents(walker_);
+               r.add_parents(n);
+               return client_->Crossover(r).status();
+             }),
+      target("GetTrace", "genome",
+             [this](const std::string& n) {
+               v1::GetTraceRequest r;
+               r.set_genome(n);
+               return client_->GetTrace(r, Ignore<v1::TraceChunk>());
+             }),
+      target("Vote", "genome",
+             [this](const std::string& n) {
+               v1::VoteRequest r;
+               r.set_session(session_);
+               r.set_genome(n);
+               r.set_value(1);
+               return client_->Vote(r).status();
+             }),
+      target("Pick", "genome",
+             [this](const std::string& n) {
+               v1::PickRequest r;
+               r.set_session(session_);
+               r.set_genome(n);
+               return client_->Pick(r).status();
+             }),
+  };
+  // `after` is an optional lower bound, not a reference: "" and a missing id
+  // are fine there.
+  targets.push_back({"ListGenomes", "after", "genomes", foreign, "",
+                     [this](const std::string& n) {
+                       v1::ListGenomesRequest r;
+                       r.set_population(walkers_);
+                       r.set_after(n);
+                       return client_->ListGenomes(r).status();
+                     },
+                     /*required=*/false});
+  return targets;
+}
+
+std::vector<NameTarget> EvodBadInputTest::SessionTargets() {
+  const std::string foreign = walkers_;
+  const std::string missing = "session 999999 does not exist";
+  auto target = [&](std::string rpc,
+                    std::function<absl::Status(const std::string&)> call) {
+    return NameTarget{rpc, "session", "sessions", foreign, missing, call};
+  };
+  return {
+      target("GetSession",
+             [this](const std::string& n) {
+               v1::GetSessionRequest r;
+               r.set_session(n);
+               return client_->GetSession(r).status();
+             }),
+      target("InviteToSession",
+             [this](const std::string& n) {
+               v1::InviteToSessionRequest r;
+               r.set_session(n);
+               r.set_user("bob");
+               return client_->InviteToSession(r).status();
+             }),
+      target("ListBrood",
+             [this](const std::string& n) {
+               v1::ListBroodRequest r;
+               r.set_session(n);
+               return client_->ListBrood(r).status();
+             }),
+      target("Vote",
+             [this](const std::string& n) {
+               v1::VoteRequest r;
+               r.set_session(n);
+               r.set_genome(walker_);
+               r.set_value(1);
+               return client_->Vote(r).status();
+             }),
+      target("Pick",
+             [this](const std::string& n) {
+               v1::PickRequest r;
+               r.set_session(n);
+               r.set_genome(walker_);
+               return client_->Pick(r).status();
+             }),
+      target("Advance",
+             [this](const std::string& n) {
+               v1::AdvanceRequest r;
+               r.set_session(n);
+               return client_->Advance(r).status();
+             }),
+  };
+}
+
+std::vector<BadCase> EvodBadInputTest::NameCases() {
+  std::vector<BadCase> cases;
+  for (const auto& targets :
+       {PopulationTargets(), GenomeTargets(), SessionTargets()}) {
+    for (const NameTarget& t : targets) AddNameCases(t, &cases);
+  }
+  return cases;
+}
+
+// Requests over gRPC's default 4 MiB receive limit (evod sets none).
+std::vector<BadCase> EvodBadInputTest::OversizedCases() {
+  const v1::EvaluateRequest huge = EvalRequest(Genes(600000));  // 4.8 MB
+  v1::SubmitGenomesRequest submit;
+  submit.set_population(walkers_);
+  for (int i = 0; i < 1000; ++i) AddGenome(Genes(600), &submit);
+  v1::CreatePopulationRequest create;
+  create.set_species("walker2d");
+  create.set_size(4);
+  create.set_display_name(std::string(5 << 20, 'x'));
+  const std::string limit = "larger than max";
+  return {
+      {"Evaluate 4.8 MB",
+       [this, huge] { return client_->Evaluate(huge).status(); },
+       Code::kResourceExhausted, limit},
+      {"BatchEvaluate 4.8 MB",
+       [this, huge] { return client_->BatchEvaluateAll({huge}).status(); },
+       Code::kResourceExhausted, limit},
+      {"SubmitGenomes 4.8 MB",
+       [this, submit] { return client_->SubmitGenomes(submit).status(); },
+       Code::kResourceExhausted, limit},
+      {"CreatePopulation 5 MiB display_name",
+       [this, create] { return client_->CreatePopulation(create).status(); },
+       Code::kResourceExhausted, limit},
+  };
+}
+
+// Bytes that are not UTF-8 in a proto3 string field, sent raw (appended to a
+// valid request: the last value of a field wins).
+std::vector<BadCase> EvodBadInputTest::Utf8Cases() {
+  auto raw = [this](std::string method, const google::protobuf::Message& base,
+                    std::string field_bytes) {
+    const std::string bytes = base.SerializeAsString() + field_bytes;
+    return [this, method, bytes] {
+      return client::ToAbslStatus(RawUnary(method, bytes));
+    };
+  };
+  // A length-delimited field: tag (number << 3 | 2), length, bytes.
+  auto field = [](int number, std::string value) {
+    return absl::StrCat(std::string(1, static_cast<char>(number << 3 | 2)),
+                        std::string(1, static_cast<char>(value.size())), value);
+  };
+  const std::string bad = "\xff\xfe\xc0\xafz";
+  v1::CreatePopulationRequest create;
+  create.set_species("walker2d");
+  create.set_size(4);
+  const v1::EvaluateRequest eval = EvalRequest(Genes(17));
+  v1::GetPopulationRequest get;
+  v1::JoinSessionRequest join;
+  v1::InviteToSessionRequest invite;
+  invite.set_session(session_);
+  // What gRPC's generated handler answers when a request does not parse,
+  // before evod's code runs: INTERNAL with an empty message (protobuf's
+  // InitializationErrorString, empty in proto3). Not ideal (it is the client's
+  // fault), but consistent, and nothing is stored.
+  const Code code = Code::kInternal;
+  const std::string message = "";
+  return {
+      {"CreatePopulation display_name",
+       raw("CreatePopulation", create, field(4, bad)), code, message},
+      {"Evaluate species", raw("Evaluate", eval, field(1, bad)), code, message},
+      {"GetPopulation name", raw("GetPopulation", get, field(1, bad)), code,
+       message},
+      {"JoinSession join_code", raw("JoinSession", join, field(1, bad)), code,
+       message},
+      {"InviteToSession user", raw("InviteToSession", invite, field(2, bad)),
+       code, message},
+      {"CreatePopulation truncated",
+       raw("CreatePopulation", create, "\x22\x7f"), code, message},
+  };
+}
+
+TEST_F(EvodBadInputTest, EveryBadRequestIsRefusedAndChangesNothing) {
+  std::vector<BadCase> cases;
+  for (const auto& group :
+       {GeneCases(), SettingsCases(), PopulationCases(), BreedingCases(),
+        ListCases(), ChildCases(), EvolutionAndTraceCases(), SessionCases(),
+        NameCases(), OversizedCases(), Utf8Cases()}) {
+    cases.insert(cases.end(), group.begin(), group.end());
+  }
+  std::printf("%zu bad requests\n", cases.size());
+  RunCases(cases);
+  // The server is still up and well.
+  absl::StatusOr<v1::ServerStatus> status = client_->GetServerStatus();
+  EXPECT_TRUE(status.ok()) << status.status();
+}
+
+// Display names are free text: quotes, SQL and NUL bytes are accepted and come
+// back byte for byte (the 200-byte limit counts NULs); nothing is executed.
+TEST_F(EvodBadInputTest, OddDisplayNamesAreStoredByteForByte) {
+  const std::vector<std::string> names = {
+      kSql,
+      "Robert'); DROP TABLE populations;--",
+      "\"double\" 'single' `back` \\ %s %n",
+      std::string("nul\0inside\0", 11),
+      std::string(200, '\0'),
+      std::string("\0", 1),
+      "\xc3\xa9t\xc3\xa9 \xe2\x80\x94 \xf0\x9f\xa6\x8e",  // valid UTF-8
+  };
+  for (const std::string& display_name : names) {
+    SCOPED_TRACE(absl::CHexEscape(display_name));
+    v1::CreatePopulationRequest request;
+    request.set_species("walker2d");
+    request.set_size(2);
+    request.set_display_name(display_name);
+    absl::StatusOr<v1::Population> created = client_->CreatePopulation(request);
+    ASSERT_TRUE(created.ok()) << created.status();
+    EXPECT_EQ(created->display_name(), display_name);
+    v1::GetPopulationRequest get;
+    get.set_name(created->name());
+    absl::StatusOr<v1::Population> read = client_->GetPopulation(get);
+    ASSERT_TRUE(read.ok()) << read.status();
+    EXPECT_EQ(read->display_name(), display_name);
+    WaitIdle(client_.get(), created->name());  // keeps the queue quota free
+  }
+  absl::StatusOr<std::vector<v1::Population>> all =
+      client_->ListAllPopulations({});
+  ASSERT_TRUE(all.ok()) << all.status();
+  ASSERT_EQ(all->size(), names.size() + 2);
+  for (size_t i = 0; i < names.size(); ++i) {
+    EXPECT_EQ(all->at(i + 2).display_name(), names[i]);
+  }
+  // The tables the SQL names would drop are all there.
+  EXPECT_EQ(AllGenomes(client_.get(), walkers_).size(), 6u);
+}
+
+}  // namespace
+}  // namespace evo::testing
