@@ -9,14 +9,21 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
+# -DEVO_FUZZ=ON (with clang): a separate tree with only the libFuzzer targets
+# of tests/fuzz and what they need (protos, evo_sim, evo_evolution, the
+# service's conversion and validation sources), all built with sanitizers.
+option(EVO_FUZZ "Build only the libFuzzer targets (tests/fuzz; needs clang)" OFF)
+
 find_package(absl CONFIG REQUIRED)
-find_package(GTest CONFIG REQUIRED)
-find_package(benchmark CONFIG REQUIRED)
 find_package(Protobuf REQUIRED)   # module mode on Debian
-find_package(gRPC CONFIG REQUIRED)
-find_package(SQLite3 REQUIRED)
-find_package(OpenSSL REQUIRED)  # libcrypto: SHA-256 of API tokens
-find_package(Threads REQUIRED)
+if(NOT EVO_FUZZ)
+  find_package(GTest CONFIG REQUIRED)
+  find_package(benchmark CONFIG REQUIRED)
+  find_package(gRPC CONFIG REQUIRED)
+  find_package(SQLite3 REQUIRED)
+  find_package(OpenSSL REQUIRED)  # libcrypto: SHA-256 of API tokens
+  find_package(Threads REQUIRED)
+endif()
 
 enable_testing()
 
@@ -31,6 +38,19 @@ endfunction()
 # never x87). -fno-math-errno only lets sqrt inline; it changes no result.
 # MODEL.md section 5.
 set(EVO_DETERMINISTIC_FP_FLAGS -ffp-contract=off -fno-fast-math -fno-math-errno)
+
+if(EVO_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "EVO_FUZZ needs clang: CXX=clang++ cmake -DEVO_FUZZ=ON ...")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  add_subdirectory(server/sim)
+  add_subdirectory(server/evolution)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 add_subdirectory(proto)
 add_subdirectory(server)
