@@ -5,6 +5,7 @@ add_library(evo_service STATIC
   convert.cc
   engine.cc
   evaluator.cc
+  malformed_request.cc
   evo_service.cc
   evo_service_evolution.cc
   evo_service_gallery.cc
