@@ -1018,16 +1018,16 @@ std::vector<BadCase> EvodBadInputTest::Utf8Cases() {
   v1::JoinSessionRequest join;
   v1::InviteToSessionRequest invite;
   invite.set_session(session_);
-  // What gRPC's generated handler answers when a request does not parse,
-  // before evod's code runs: INTERNAL with an empty message (protobuf's
-  // InitializationErrorString, empty in proto3). Not ideal (it is the client's
-  // fault), but consistent, and nothing is stored.
-  const Code code = Code::kInternal;
-  const std::string message = "";
+  // gRPC's generated handler refuses them before evod's code runs, with
+  // INTERNAL and no message; evod's MalformedRequestInterceptor makes that
+  // INVALID_ARGUMENT naming the method.
+  const Code code = Code::kInvalidArgument;
+  const std::string message = " does not parse: a string field holds bytes";
   return {
       {"CreatePopulation display_name",
        raw("CreatePopulation", create, field(4, bad)), code, message},
-      {"Evaluate species", raw("Evaluate", eval, field(1, bad)), code, message},
+      {"Evaluate species", raw("Evaluate", eval, field(1, bad)), code,
+       "the request to /evo.v1.Evo/Evaluate does not parse"},
       {"GetPopulation name", raw("GetPopulation", get, field(1, bad)), code,
        message},
       {"JoinSession join_code", raw("JoinSession", join, field(1, bad)), code,
