@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "evo/v1/evo.pb.h"
+#include "google/protobuf/stubs/logging.h"
 #include "server/evolution/breeding.h"
 #include "server/service/convert.h"
 #include "server/service/names.h"
@@ -339,6 +340,13 @@ void FuzzOne(uint8_t kind, const uint8_t* data, size_t size) {
 
 }  // namespace
 }  // namespace evo::fuzz
+
+// Protobuf logs every string field that is not UTF-8; at thousands of inputs a
+// second that is only noise (and slows the run down).
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
