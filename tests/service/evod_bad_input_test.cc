@@ -176,6 +176,16 @@ class EvodBadInputTest : public EvodTest {
     }
   }
 
+  // A unary call of `method` with `request`: its status.
+  template <typename Request, typename Response>
+  std::function<absl::Status()> Unary(
+      absl::StatusOr<Response> (client::EvoClient::*method)(
+          const Request&, const client::CallOptions&),
+      Request request) {
+    client::EvoClient* c = client_.get();
+    return [=] { return (c->*method)(request, {}).status(); };
+  }
+
   // A unary call with the request's bytes exactly as given.
   grpc::Status RawUnary(const std::string& method, const std::string& bytes) {
     grpc::GenericStub stub(client_->channel());
@@ -235,10 +245,9 @@ std::vector<BadCase> EvodBadInputTest::GeneCases() {
   std::vector<BadCase> cases;
   for (const BadGenes& b : bad) {
     const v1::EvaluateRequest request = EvalRequest(b.genes);
-    cases.push_back(
-        {"Evaluate " + b.name,
-         [this, request] { return client_->Evaluate(request).status(); },
-         Code::kInvalidArgument, b.message});
+    cases.push_back({"Evaluate " + b.name,
+                     Unary(&client::EvoClient::Evaluate, request),
+                     Code::kInvalidArgument, b.message});
     cases.push_back({"BatchEvaluate " + b.name,
                      [this, request] {
                        auto all = client_->BatchEvaluateAll({request});
@@ -252,10 +261,9 @@ std::vector<BadCase> EvodBadInputTest::GeneCases() {
     submit.set_population(walkers_);
     AddGenome(Genes(17), &submit);
     AddGenome(b.genes, &submit);
-    cases.push_back(
-        {"SubmitGenomes second genome " + b.name,
-         [this, submit] { return client_->SubmitGenomes(submit).status(); },
-         Code::kInvalidArgument, "genomes[1]." + b.message});
+    cases.push_back({"SubmitGenomes second genome " + b.name,
+                     Unary(&client::EvoClient::SubmitGenomes, submit),
+                     Code::kInvalidArgument, "genomes[1]." + b.message});
   }
   for (const std::string& species :
        {std::string("walker9d"), std::string(""), kSql,
@@ -320,16 +328,15 @@ std::vector<BadCase> EvodBadInputTest::SettingsCases() {
     eval.set_include_trace(true);
     b.set(eval.mutable_settings());
     cases.push_back({"Evaluate " + b.name,
-                     [this, eval] { return client_->Evaluate(eval).status(); },
+                     Unary(&client::EvoClient::Evaluate, eval),
                      Code::kInvalidArgument, b.message});
     v1::CreatePopulationRequest create;
     create.set_species("walker2d");
     create.set_size(4);
     b.set(create.mutable_settings());
-    cases.push_back(
-        {"CreatePopulation " + b.name,
-         [this, create] { return client_->CreatePopulation(create).status(); },
-         Code::kInvalidArgument, b.message});
+    cases.push_back({"CreatePopulation " + b.name,
+                     Unary(&client::EvoClient::CreatePopulation, create),
+                     Code::kInvalidArgument, b.message});
   }
   return cases;
 }
@@ -340,8 +347,7 @@ std::vector<BadCase> EvodBadInputTest::PopulationCases() {
     request.set_species("walker2d");
     request.set_size(4);
     set(&request);
-    return
-        [this, request] { return client_->CreatePopulation(request).status(); };
+    return Unary(&client::EvoClient::CreatePopulation, request);
   };
   using R = v1::CreatePopulationRequest;
   return {
@@ -406,33 +412,29 @@ std::vector<BadCase> EvodBadInputTest::BreedingCases() {
     create.set_species("walker2d");
     create.set_size(4);
     b.set(create.mutable_breeding());
-    cases.push_back(
-        {"CreatePopulation " + b.name,
-         [this, create] { return client_->CreatePopulation(create).status(); },
-         Code::kInvalidArgument, b.message});
+    cases.push_back({"CreatePopulation " + b.name,
+                     Unary(&client::EvoClient::CreatePopulation, create),
+                     Code::kInvalidArgument, b.message});
     v1::MutateRequest mutate;
     mutate.set_parent(walker_);
     b.set(mutate.mutable_breeding());
-    cases.push_back(
-        {"Mutate " + b.name,
-         [this, mutate] { return client_->Mutate(mutate).status(); },
-         Code::kInvalidArgument, b.message});
+    cases.push_back({"Mutate " + b.name,
+                     Unary(&client::EvoClient::Mutate, mutate),
+                     Code::kInvalidArgument, b.message});
     v1::CrossoverRequest cross;
     cross.add_parents(walker_);
     cross.add_parents(walker_);
     b.set(cross.mutable_breeding());
-    cases.push_back(
-        {"Crossover " + b.name,
-         [this, cross] { return client_->Crossover(cross).status(); },
-         Code::kInvalidArgument, b.message});
+    cases.push_back({"Crossover " + b.name,
+                     Unary(&client::EvoClient::Crossover, cross),
+                     Code::kInvalidArgument, b.message});
   }
   auto create = [this](std::function<void(B*)> set) {
     v1::CreatePopulationRequest request;
     request.set_species("walker2d");
     request.set_size(4);
     set(request.mutable_breeding());
-    return
-        [this, request] { return client_->CreatePopulation(request).status(); };
+    return Unary(&client::EvoClient::CreatePopulation, request);
   };
   cases.push_back({"elitism above size",
                    create([](B* b) { b->set_elitism(5); }),
@@ -460,14 +462,13 @@ std::vector<BadCase> EvodBadInputTest::ListCases() {
     v1::ListPopulationsRequest request;
     request.set_page_size(size);
     request.set_page_token(token);
-    return
-        [this, request] { return client_->ListPopulations(request).status(); };
+    return Unary(&client::EvoClient::ListPopulations, request);
   };
   auto genomes = [this](std::function<void(v1::ListGenomesRequest*)> set) {
     v1::ListGenomesRequest request;
     request.set_population(walkers_);
     set(&request);
-    return [this, request] { return client_->ListGenomes(request).status(); };
+    return Unary(&client::EvoClient::ListGenomes, request);
   };
   using G = v1::ListGenomesRequest;
   const std::string malformed = "page_token is malformed";
@@ -527,13 +528,13 @@ std::vector<BadCase> EvodBadInputTest::ChildCases() {
     v1::MutateRequest request;
     request.set_parent(walker_);
     set(&request);
-    return [this, request] { return client_->Mutate(request).status(); };
+    return Unary(&client::EvoClient::Mutate, request);
   };
   auto cross = [this](std::vector<std::string> parents, int count) {
     v1::CrossoverRequest request;
     for (const std::string& p : parents) request.add_parents(p);
     request.set_count(count);
-    return [this, request] { return client_->Crossover(request).status(); };
+    return Unary(&client::EvoClient::Crossover, request);
   };
   v1::SubmitGenomesRequest none, too_many, over_quota;
   none.set_population(walkers_);
@@ -542,7 +543,7 @@ std::vector<BadCase> EvodBadInputTest::ChildCases() {
   for (int i = 0; i < 1001; ++i) too_many.add_genomes();
   for (int i = 0; i <= kMaxQueued; ++i) AddGenome(Genes(17), &over_quota);
   auto submit = [this](v1::SubmitGenomesRequest request) {
-    return [this, request] { return client_->SubmitGenomes(request).status(); };
+    return Unary(&client::EvoClient::SubmitGenomes, request);
   };
   using M = v1::MutateRequest;
   return {
@@ -610,11 +611,9 @@ std::vector<BadCase> EvodBadInputTest::EvolutionAndTraceCases() {
       {"Evolve INT32_MAX generations",
        evolve(std::numeric_limits<int32_t>::max()), Code::kInvalidArgument,
        "generations is 2147483647"},
-      {"GetLineage depth 101",
-       [this, deep] { return client_->GetLineage(deep).status(); },
+      {"GetLineage depth 101", Unary(&client::EvoClient::GetLineage, deep),
        Code::kInvalidArgument, "depth is 101; it must be in [1, 100]"},
-      {"GetLineage depth -1",
-       [this, negative] { return client_->GetLineage(negative).status(); },
+      {"GetLineage depth -1", Unary(&client::EvoClient::GetLineage, negative),
        Code::kInvalidArgument, "depth is -1"},
       {"GetTrace 10^6 frames/s", trace([](T* r) { r->set_frame_rate(1e6); }),
        Code::kInvalidArgument, "frame_rate: settings.frame_rate is 1e+06"},
@@ -638,46 +637,45 @@ std::vector<BadCase> EvodBadInputTest::SessionCases() {
     v1::CreateSessionRequest request;
     request.set_population(walkers_);
     set(&request);
-    return [this, request] { return client_->CreateSession(request).status(); };
+    return Unary(&client::EvoClient::CreateSession, request);
   };
   auto invite = [this](std::string user) {
     v1::InviteToSessionRequest request;
     request.set_session(session_);
     request.set_user(user);
-    return
-        [this, request] { return client_->InviteToSession(request).status(); };
+    return Unary(&client::EvoClient::InviteToSession, request);
   };
   auto join = [this](std::string code) {
     v1::JoinSessionRequest request;
     request.set_join_code(code);
-    return [this, request] { return client_->JoinSession(request).status(); };
+    return Unary(&client::EvoClient::JoinSession, request);
   };
   auto vote = [this](std::string genome, int value) {
     v1::VoteRequest request;
     request.set_session(session_);
     request.set_genome(genome);
     request.set_value(value);
-    return [this, request] { return client_->Vote(request).status(); };
+    return Unary(&client::EvoClient::Vote, request);
   };
   auto pick = [this](std::string genome) {
     v1::PickRequest request;
     request.set_session(session_);
     request.set_genome(genome);
     request.set_picked(true);
-    return [this, request] { return client_->Pick(request).status(); };
+    return Unary(&client::EvoClient::Pick, request);
   };
   auto brood = [this](int size, std::string token) {
     v1::ListBroodRequest request;
     request.set_session(session_);
     request.set_page_size(size);
     request.set_page_token(token);
-    return [this, request] { return client_->ListBrood(request).status(); };
+    return Unary(&client::EvoClient::ListBrood, request);
   };
   auto advance = [this](int64_t expected) {
     v1::AdvanceRequest request;
     request.set_session(session_);
     request.set_expected_generation(expected);
-    return [this, request] { return client_->Advance(request).status(); };
+    return Unary(&client::EvoClient::Advance, request);
   };
   using C = v1::CreateSessionRequest;
   const std::string not_current = " is not in the current generation 0";
@@ -777,94 +775,92 @@ void AddNameCases(const NameTarget& t, std::vector<BadCase>* cases) {
   }
 }
 
-std::vector<NameTarget> EvodBadInputTest::PopulationTargets() {
-  const std::string foreign = walker_;
-  const std::string missing = "population 999999 does not exist";
-  auto target = [&](std::string rpc, std::string field,
-                    std::function<absl::Status(const std::string&)> call) {
-    return NameTarget{rpc, field, "populations", foreign, missing, call};
+// A unary call of `method` with `base`, its name field (`field`) set to the
+// name given: the status.
+template <typename Request, typename Response>
+std::function<absl::Status(const std::string&)> WithName(
+    client::EvoClient* c,
+    absl::StatusOr<Response> (client::EvoClient::*method)(
+        const Request&, const client::CallOptions&),
+    std::string* (Request::*field)(), Request base = {}) {
+  return [=](const std::string& name) {
+    Request request = base;
+    *(request.*field)() = name;
+    return (c->*method)(request, {}).status();
   };
+}
+
+std::vector<NameTarget> EvodBadInputTest::PopulationTargets() {
+  using client::EvoClient;
+  auto target = [this](std::string rpc, std::string field,
+                       std::function<absl::Status(const std::string&)> call) {
+    return NameTarget{
+        rpc, field, "populations", walker_, "population 999999 does not exist",
+        call};
+  };
+  EvoClient* c = client_.get();
+  v1::SubmitGenomesRequest submit;
+  AddGenome(Genes(17), &submit);
   return {
       target("GetPopulation", "name",
-             [this](const std::string& n) {
-               v1::GetPopulationRequest r;
-               r.set_name(n);
-               return client_->GetPopulation(r).status();
-             }),
+             WithName(c, &EvoClient::GetPopulation,
+                      &v1::GetPopulationRequest::mutable_name)),
       target("DeletePopulation", "name",
-             [this](const std::string& n) {
-               v1::DeletePopulationRequest r;
-               r.set_name(n);
-               return client_->DeletePopulation(r).status();
-             }),
+             WithName(c, &EvoClient::DeletePopulation,
+                      &v1::DeletePopulationRequest::mutable_name)),
       target("SubmitGenomes", "population",
-             [this](const std::string& n) {
-               v1::SubmitGenomesRequest r;
-               r.set_population(n);
-               AddGenome(Genes(17), &r);
-               return client_->SubmitGenomes(r).status();
-             }),
+             WithName(c, &EvoClient::SubmitGenomes,
+                      &v1::SubmitGenomesRequest::mutable_population, submit)),
       target("ListGenomes", "population",
-             [this](const std::string& n) {
-               v1::ListGenomesRequest r;
-               r.set_population(n);
-               return client_->ListGenomes(r).status();
-             }),
+             WithName(c, &EvoClient::ListGenomes,
+                      &v1::ListGenomesRequest::mutable_population)),
       target("Evolve", "population",
-             [this](const std::string& n) {
+             [c](const std::string& n) {
                v1::EvolveRequest r;
                r.set_population(n);
                r.set_generations(1);
-               return client_->Evolve(r, Ignore<v1::EvolutionProgress>());
+               return c->Evolve(r, Ignore<v1::EvolutionProgress>());
              }),
       target("WatchEvolution", "population",
-             [this](const std::string& n) {
+             [c](const std::string& n) {
                v1::WatchEvolutionRequest r;
                r.set_population(n);
-               return client_->WatchEvolution(r,
-                                              Ignore<v1::EvolutionProgress>());
+               return c->WatchEvolution(r, Ignore<v1::EvolutionProgress>());
              }),
       target("CancelEvolution", "population",
-             [this](const std::string& n) {
-               v1::CancelEvolutionRequest r;
-               r.set_population(n);
-               return client_->CancelEvolution(r).status();
-             }),
+             WithName(c, &EvoClient::CancelEvolution,
+                      &v1::CancelEvolutionRequest::mutable_population)),
       target("CreateSession", "population",
-             [this](const std::string& n) {
-               v1::CreateSessionRequest r;
-               r.set_population(n);
-               return client_->CreateSession(r).status();
-             }),
+             WithName(c, &EvoClient::CreateSession,
+                      &v1::CreateSessionRequest::mutable_population)),
   };
 }
 
 std::vector<NameTarget> EvodBadInputTest::GenomeTargets() {
-  const std::string foreign = walkers_;
-  const std::string missing = "genome 999999 does not exist";
-  auto target = [&](std::string rpc, std::string field,
-                    std::function<absl::Status(const std::string&)> call) {
-    return NameTarget{rpc, field, "genomes", foreign, missing, call};
+  using client::EvoClient;
+  auto target = [this](std::string rpc, std::string field,
+                       std::function<absl::Status(const std::string&)> call) {
+    return NameTarget{
+        rpc, field, "genomes", walkers_, "genome 999999 does not exist", call};
   };
+  EvoClient* c = client_.get();
+  v1::VoteRequest vote;
+  vote.set_session(session_);
+  vote.set_value(1);
+  v1::PickRequest pick;
+  pick.set_session(session_);
+  v1::ListGenomesRequest list;
+  list.set_population(walkers_);
   std::vector<NameTarget> targets = {
       target("GetGenome", "name",
-             [this](const std::string& n) {
-               v1::GetGenomeRequest r;
-               r.set_name(n);
-               return client_->GetGenome(r).status();
-             }),
+             WithName(c, &EvoClient::GetGenome,
+                      &v1::GetGenomeRequest::mutable_name)),
       target("GetLineage", "genome",
-             [this](const std::string& n) {
-               v1::GetLineageRequest r;
-               r.set_genome(n);
-               return client_->GetLineage(r).status();
-             }),
-      target("Mutate", "parent",
-             [this](const std::string& n) {
-               v1::MutateRequest r;
-               r.set_parent(n);
-               return client_->Mutate(r).status();
-             }),
+             WithName(c, &EvoClient::GetLineage,
+                      &v1::GetLineageRequest::mutable_genome)),
+      target(
+          "Mutate", "parent",
+          WithName(c, &EvoClient::Mutate, &v1::MutateRequest::mutable_parent)),
       target("Crossover", "parents[1]",
              [this](const std::string& n) {
                v1::CrossoverRequest r;
@@ -873,88 +869,57 @@ std::vector<NameTarget> EvodBadInputTest::GenomeTargets() {
                return client_->Crossover(r).status();
              }),
       target("GetTrace", "genome",
-             [this](const std::string& n) {
+             [c](const std::string& n) {
                v1::GetTraceRequest r;
                r.set_genome(n);
-               return client_->GetTrace(r, Ignore<v1::TraceChunk>());
+               return c->GetTrace(r, Ignore<v1::TraceChunk>());
              }),
       target("Vote", "genome",
-             [this](const std::string& n) {
-               v1::VoteRequest r;
-               r.set_session(session_);
-               r.set_genome(n);
-               r.set_value(1);
-               return client_->Vote(r).status();
-             }),
+             WithName(c, &EvoClient::Vote, &v1::VoteRequest::mutable_genome,
+                      vote)),
       target("Pick", "genome",
-             [this](const std::string& n) {
-               v1::PickRequest r;
-               r.set_session(session_);
-               r.set_genome(n);
-               return client_->Pick(r).status();
-             }),
+             WithName(c, &EvoClient::Pick, &v1::PickRequest::mutable_genome,
+                      pick)),
   };
   // `after` is an optional lower bound, not a reference: "" and a missing id
   // are fine there.
-  targets.push_back({"ListGenomes", "after", "genomes", foreign, "",
-                     [this](const std::string& n) {
-                       v1::ListGenomesRequest r;
-                       r.set_population(walkers_);
-                       r.set_after(n);
-                       return client_->ListGenomes(r).status();
-                     },
+  targets.push_back({"ListGenomes", "after", "genomes", walkers_, "",
+                     WithName(c, &EvoClient::ListGenomes,
+                              &v1::ListGenomesRequest::mutable_after, list),
                      /*required=*/false});
   return targets;
 }
 
 std::vector<NameTarget> EvodBadInputTest::SessionTargets() {
-  const std::string foreign = walkers_;
-  const std::string missing = "session 999999 does not exist";
-  auto target = [&](std::string rpc,
-                    std::function<absl::Status(const std::string&)> call) {
-    return NameTarget{rpc, "session", "sessions", foreign, missing, call};
+  using client::EvoClient;
+  auto target = [this](std::string rpc,
+                       std::function<absl::Status(const std::string&)> call) {
+    return NameTarget{
+        rpc, "session", "sessions", walkers_, "session 999999 does not exist",
+        call};
   };
+  EvoClient* c = client_.get();
+  v1::InviteToSessionRequest invite;
+  invite.set_user("bob");
+  v1::VoteRequest vote;
+  vote.set_genome(walker_);
+  vote.set_value(1);
+  v1::PickRequest pick;
+  pick.set_genome(walker_);
   return {
-      target("GetSession",
-             [this](const std::string& n) {
-               v1::GetSessionRequest r;
-               r.set_session(n);
-               return client_->GetSession(r).status();
-             }),
+      target("GetSession", WithName(c, &EvoClient::GetSession,
+                                    &v1::GetSessionRequest::mutable_session)),
       target("InviteToSession",
-             [this](const std::string& n) {
-               v1::InviteToSessionRequest r;
-               r.set_session(n);
-               r.set_user("bob");
-               return client_->InviteToSession(r).status();
-             }),
-      target("ListBrood",
-             [this](const std::string& n) {
-               v1::ListBroodRequest r;
-               r.set_session(n);
-               return client_->ListBrood(r).status();
-             }),
-      target("Vote",
-             [this](const std::string& n) {
-               v1::VoteRequest r;
-               r.set_session(n);
-               r.set_genome(walker_);
-               r.set_value(1);
-               return client_->Vote(r).status();
-             }),
-      target("Pick",
-             [this](const std::string& n) {
-               v1::PickRequest r;
-               r.set_session(n);
-               r.set_genome(walker_);
-               return client_->Pick(r).status();
-             }),
-      target("Advance",
-             [this](const std::string& n) {
-               v1::AdvanceRequest r;
-               r.set_session(n);
-               return client_->Advance(r).status();
-             }),
+             WithName(c, &EvoClient::InviteToSession,
+                      &v1::InviteToSessionRequest::mutable_session, invite)),
+      target("ListBrood", WithName(c, &EvoClient::ListBrood,
+                                   &v1::ListBroodRequest::mutable_session)),
+      target("Vote", WithName(c, &EvoClient::Vote,
+                              &v1::VoteRequest::mutable_session, vote)),
+      target("Pick", WithName(c, &EvoClient::Pick,
+                              &v1::PickRequest::mutable_session, pick)),
+      target("Advance", WithName(c, &EvoClient::Advance,
+                                 &v1::AdvanceRequest::mutable_session)),
   };
 }
 
@@ -979,17 +944,15 @@ std::vector<BadCase> EvodBadInputTest::OversizedCases() {
   create.set_display_name(std::string(5 << 20, 'x'));
   const std::string limit = "larger than max";
   return {
-      {"Evaluate 4.8 MB",
-       [this, huge] { return client_->Evaluate(huge).status(); },
+      {"Evaluate 4.8 MB", Unary(&client::EvoClient::Evaluate, huge),
        Code::kResourceExhausted, limit},
       {"BatchEvaluate 4.8 MB",
        [this, huge] { return client_->BatchEvaluateAll({huge}).status(); },
        Code::kResourceExhausted, limit},
-      {"SubmitGenomes 4.8 MB",
-       [this, submit] { return client_->SubmitGenomes(submit).status(); },
+      {"SubmitGenomes 4.8 MB", Unary(&client::EvoClient::SubmitGenomes, submit),
        Code::kResourceExhausted, limit},
       {"CreatePopulation 5 MiB display_name",
-       [this, create] { return client_->CreatePopulation(create).status(); },
+       Unary(&client::EvoClient::CreatePopulation, create),
        Code::kResourceExhausted, limit},
   };
 }
