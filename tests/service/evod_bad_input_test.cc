@@ -93,6 +93,7 @@ class EvodBadInputTest : public EvodTest {
     server_ = std::make_unique<EvodProcess>(*std::move(server));
     client_ = Connect(server_->address());
     ASSERT_NE(client_, nullptr);
+    stub_ = v1::Evo::NewStub(client_->channel());
     CommandResult added =
         RunCommand({EvodPath(), "user", "add", "bob", "--db", db_});
     ASSERT_EQ(added.exit_code, 0) << added.err;
@@ -149,6 +150,14 @@ class EvodBadInputTest : public EvodTest {
                     members.ok() ? members->ShortDebugString()
                                  : members.status().ToString(),
                     "\n");
+    grpc::ClientContext gallery_context, sessions_context;
+    v1::ListGalleryResponse gallery;
+    v1::ListSessionsResponse sessions;
+    absl::StrAppend(
+        &out, stub_->ListGallery(&gallery_context, {}, &gallery).error_code(),
+        gallery.ShortDebugString(), "\n",
+        stub_->ListSessions(&sessions_context, {}, &sessions).error_code(),
+        sessions.ShortDebugString(), "\n");
     absl::StatusOr<v1::ServerStatus> status = client_->GetServerStatus();
     if (status.ok()) {
       absl::StrAppend(&out, "queue ", status->queue_depth(), " total ",
@@ -186,6 +195,26 @@ class EvodBadInputTest : public EvodTest {
     return [=] { return (c->*method)(request, {}).status(); };
   }
 
+  // A unary call through the generated stub (for RPCs the client library
+  // does not wrap yet): its status.
+  template <typename Request, typename Response>
+  std::function<absl::Status(const std::string&)> StubWithName(
+      grpc::Status (v1::Evo::Stub::*method)(grpc::ClientContext*,
+                                            const Request&, Response*),
+      std::string* (Request::*field)(), Request base = {}) {
+    v1::Evo::Stub* stub = stub_.get();
+    return [=](const std::string& name) {
+      Request request = base;
+      *(request.*field)() = name;
+      grpc::ClientContext context;
+      context.set_deadline(std::chrono::system_clock::now() +
+                           std::chrono::seconds(30));
+      Response response;
+      return client::ToAbslStatus(
+          (stub->*method)(&context, request, &response));
+    };
+  }
+
   // A unary call with the request's bytes exactly as given.
   grpc::Status RawUnary(const std::string& method, const std::string& bytes) {
     grpc::GenericStub stub(client_->channel());
@@ -212,6 +241,8 @@ class EvodBadInputTest : public EvodTest {
   std::vector<NameTarget> PopulationTargets();
   std::vector<NameTarget> GenomeTargets();
   std::vector<NameTarget> SessionTargets();
+  std::vector<NameTarget> NewerTargets();
+  std::vector<BadCase> NewerCases();
   std::vector<BadCase> NameCases();
   std::vector<BadCase> OversizedCases();
   std::vector<BadCase> Utf8Cases();
@@ -220,6 +251,7 @@ class EvodBadInputTest : public EvodTest {
   std::string walker_, morph_;    // a genome of each
   std::string session_;           // on walkers_
   std::string walkers_token_;     // ListGenomes(walkers_, page_size 2)'s
+  std::unique_ptr<v1::Evo::Stub> stub_;
 };
 
 // Evaluate (and BatchEvaluate, SubmitGenomes) with genes that are wrong.
@@ -923,10 +955,103 @@ std::vector<NameTarget> EvodBadInputTest::SessionTargets() {
   };
 }
 
+// The RPCs added with sharing and the gallery, through the generated stub.
+std::vector<NameTarget> EvodBadInputTest::NewerTargets() {
+  using S = v1::Evo::Stub;
+  v1::PublishRequest publish;
+  publish.set_title("best");
+  v1::LeaveSessionRequest leave;  // without authentication a user is needed
+  leave.set_user("bob");
+  auto population = [&](auto call) {
+    return NameTarget{"UpdatePopulation",
+                      "population",
+                      "populations",
+                      walker_,
+                      "population 999999 does not exist",
+                      call};
+  };
+  auto entry = [&](std::string rpc, auto call) {
+    return NameTarget{
+        rpc, "entry", "gallery", walker_, "gallery entry 999999 does not exist",
+        call};
+  };
+  auto session = [&](std::string rpc, auto call) {
+    return NameTarget{
+        rpc, "session", "sessions", walkers_, "session 999999 does not exist",
+        call};
+  };
+  return {
+      population(
+          StubWithName(&S::UpdatePopulation,
+                       &v1::UpdatePopulationRequest::mutable_population)),
+      {"Publish", "genome", "genomes", walkers_, "genome 999999 does not exist",
+       StubWithName(&S::Publish, &v1::PublishRequest::mutable_genome, publish)},
+      entry("GetGalleryEntry",
+            StubWithName(&S::GetGalleryEntry,
+                         &v1::GetGalleryEntryRequest::mutable_entry)),
+      entry("Unpublish",
+            StubWithName(&S::Unpublish, &v1::UnpublishRequest::mutable_entry)),
+      session("LeaveSession",
+              StubWithName(&S::LeaveSession,
+                           &v1::LeaveSessionRequest::mutable_session, leave)),
+      session("DeleteSession",
+              StubWithName(&S::DeleteSession,
+                           &v1::DeleteSessionRequest::mutable_session)),
+  };
+}
+
+std::vector<BadCase> EvodBadInputTest::NewerCases() {
+  using S = v1::Evo::Stub;
+  auto publish = [this](std::string title) {
+    v1::PublishRequest r;
+    r.set_title(title);
+    auto call =
+        StubWithName(&S::Publish, &v1::PublishRequest::mutable_genome, r);
+    return [call, this] { return call(walker_); };
+  };
+  v1::ListSessionsRequest sessions;
+  sessions.set_page_size(-1);
+  v1::ListGalleryRequest gallery;
+  gallery.set_page_size(-1);
+  v1::UpdatePopulationRequest update;
+  update.set_visibility(static_cast<v1::Visibility>(9));
+  auto list_sessions = StubWithName(
+      &S::ListSessions, &v1::ListSessionsRequest::mutable_page_token, sessions);
+  auto list_gallery = StubWithName(
+      &S::ListGallery, &v1::ListGalleryRequest::mutable_page_token, gallery);
+  auto sessions_token = StubWithName(
+      &S::ListSessions, &v1::ListSessionsRequest::mutable_page_token);
+  auto gallery_token = StubWithName(
+      &S::ListGallery, &v1::ListGalleryRequest::mutable_page_token);
+  auto update_call =
+      StubWithName(&S::UpdatePopulation,
+                   &v1::UpdatePopulationRequest::mutable_population, update);
+  return {
+      {"Publish no title", publish(""), Code::kInvalidArgument,
+       "title is required"},
+      {"Publish 201-byte title", publish(std::string(201, 't')),
+       Code::kInvalidArgument, "title is 201 bytes"},
+      {"ListSessions page_size -1", [=] { return list_sessions(""); },
+       Code::kInvalidArgument, "page_size is -1"},
+      {"ListSessions token garbage", [=] { return sessions_token("!!"); },
+       Code::kInvalidArgument, "page_token is malformed"},
+      {"ListSessions ListGenomes' token",
+       [=, this] { return sessions_token(walkers_token_); },
+       Code::kInvalidArgument, "page_token was made for another query"},
+      {"ListGallery page_size -1", [=] { return list_gallery(""); },
+       Code::kInvalidArgument, "page_size is -1"},
+      {"ListGallery token garbage", [=] { return gallery_token("%"); },
+       Code::kInvalidArgument, "page_token is malformed"},
+      {"UpdatePopulation visibility 9",
+       [=, this] { return update_call(walkers_); }, Code::kInvalidArgument,
+       "visibility 9"},
+  };
+}
+
 std::vector<BadCase> EvodBadInputTest::NameCases() {
   std::vector<BadCase> cases;
-  for (const auto& targets :
-       {PopulationTargets(), GenomeTargets(), SessionTargets()}) {
+  for (const auto& targets : {PopulationTargets(), GenomeTargets(),
+                              SessionTargets(), NewerTargets()}) {
     for (const NameTarget& t : targets) AddNameCases(t, &cases);
   }
   return cases;
@@ -1007,7 +1132,7 @@ TEST_F(EvodBadInputTest, EveryBadRequestIsRefusedAndChangesNothing) {
   for (const auto& group :
        {GeneCases(), SettingsCases(), PopulationCases(), BreedingCases(),
         ListCases(), ChildCases(), EvolutionAndTraceCases(), SessionCases(),
-        NameCases(), OversizedCases(), Utf8Cases()}) {
+        NameCases(), NewerCases(), OversizedCases(), Utf8Cases()}) {
     cases.insert(cases.end(), group.begin(), group.end());
   }
   std::printf("%zu bad requests\n", cases.size());
