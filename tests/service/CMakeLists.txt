@@ -57,5 +57,6 @@ endif()
 # Bad input (issue 5): every kind of malformed request against a real evod.
 if(EVO_BUILD_CLIENT)
   evo_test(evod_bad_input_test SOURCES evod_bad_input_test.cc
+    evod_bad_input_names.cc
     LIBS evo_test_evod evo_client_lib)
 endif()
