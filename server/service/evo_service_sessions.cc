@@ -158,6 +158,12 @@ grpc::Status EvoService::InviteToSession(
   if (request->user().empty()) {
     return ToGrpc(absl::InvalidArgumentError("user is required"));
   }
+  if (request->role() != v1::SESSION_ROLE_UNSPECIFIED &&
+      request->role() != v1::BREEDER && request->role() != v1::WATCHER) {
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("role ", static_cast<int>(request->role()),
+                     " is not BREEDER (1) or WATCHER (2)")));
+  }
   const storage::SessionRole role = request->role() == v1::WATCHER
                                         ? storage::SessionRole::kWatcher
                                         : storage::SessionRole::kBreeder;
