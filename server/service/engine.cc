@@ -262,8 +262,9 @@ void Engine::RunBatch(std::vector<Job> batch) {
     o.head_height = results[i]->head_height;
     o.trace_hash = results[i]->trace_hash;
   }
-  absl::Status recorded = store_->RecordOutcomes(outcomes);
-  if (!recorded.ok()) LogError("recording outcomes", recorded);
+  // The counters drop before the outcomes are stored, so that once a watcher
+  // sees the generation done in the store, GetServerStatus no longer counts
+  // the batch as queued.
   const int64_t population_id = batch.front().population_id;
   bool generation_may_be_complete = false;
   {
@@ -277,6 +278,8 @@ void Engine::RunBatch(std::vector<Job> batch) {
     }
   }
   CountEvaluations(static_cast<int64_t>(batch.size()));
+  absl::Status recorded = store_->RecordOutcomes(outcomes);
+  if (!recorded.ok()) LogError("recording outcomes", recorded);
   busy_.fetch_sub(1);
   if (generation_may_be_complete) {
     absl::Status advanced = AdvanceIfDue(population_id);

@@ -216,6 +216,13 @@ TEST_F(EvodSharingTest, LeavingRemovingListingAndDeletingSessions) {
   const v1::Session s = NewSession(alice.get(), p.name(), 1);
   Invite(alice.get(), s, "bob", v1::BREEDER);
   Invite(alice.get(), s, "carol", v1::WATCHER);
+  v1::InviteToSessionRequest odd;
+  odd.set_session(s.name());
+  odd.set_user("eve");
+  odd.set_role(static_cast<v1::SessionRole>(9));
+  const absl::Status role = alice->InviteToSession(odd).status();
+  EXPECT_EQ(role.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(role.message(), HasSubstr("role 9"));
   EXPECT_EQ(bob->ListSessions({})->sessions_size(), 1);
   EXPECT_EQ(eve->ListSessions({})->sessions_size(), 0);
   v1::LeaveSessionRequest leave;
