@@ -52,3 +52,26 @@ if(EVO_BUILD_CLIENT)
     PASS_REGULAR_EXPRESSION "scale_bench: 2 sizes measured"
     FAIL_REGULAR_EXPRESSION "FAILED")
 endif()
+
+# load_bench: a bounded load test of a real evod (100 clients x 60 s by default;
+# scripts/bench runs it). The ctest smoke run fails on any error or busy/locked
+# line in evod's stderr; it checks no timings.
+if(EVO_BUILD_CLIENT)
+  add_executable(load_bench load_bench.cc)
+  evo_target_options(load_bench)
+  target_link_libraries(load_bench PRIVATE evo_test_evod evo_client_lib)
+  add_test(NAME load_bench_smoke
+    COMMAND load_bench --clients 10 --seconds 3 --workers 2)
+  set_tests_properties(load_bench_smoke PROPERTIES TIMEOUT 60)
+endif()
+
+# optuna_bench.py: Optuna's ask-and-tell on SQLite against evod's
+# SubmitGenomes, both with 2 worker processes (scripts/bench runs it). The
+# ctest smoke run (--quick) fails if either side errors or evo reports a lock
+# error; it checks no timings.
+if(EVO_BUILD_CLIENT AND EXISTS /usr/bin/python3)
+  add_test(NAME optuna_bench_smoke
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/optuna_bench.py
+            --quick --build ${CMAKE_BINARY_DIR})
+  set_tests_properties(optuna_bench_smoke PROPERTIES TIMEOUT 120)
+endif()
