@@ -12,6 +12,7 @@
 //   build/tests/bench/load_bench [--clients 100] [--seconds 60] [--workers 2]
 //                                [--max-requests 200000]   (per client)
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -338,6 +339,11 @@ int64_t VmRssKb(pid_t pid) {
   return -1;
 }
 
+int64_t FileBytes(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0 ? static_cast<int64_t>(st.st_size) : 0;
+}
+
 std::vector<std::string> BusyLines(const std::string& stderr_path) {
   std::ifstream in(stderr_path);
   std::vector<std::string> lines;
@@ -408,7 +414,14 @@ int64_t Report(const std::vector<ClientStats>& clients, double seconds) {
   return total_errors;
 }
 
-void ReportRss(const std::vector<int64_t>& rss_kb) {
+// evod's VmRSS and WAL size, sampled once a second.
+struct ServerSamples {
+  std::vector<int64_t> rss_kb;
+  std::vector<int64_t> wal_bytes;
+};
+
+void ReportSamples(const ServerSamples& samples) {
+  const std::vector<int64_t>& rss_kb = samples.rss_kb;
   if (rss_kb.empty()) return;
   const size_t at10 = std::min<size_t>(10, rss_kb.size()) - 1;
   std::printf(
@@ -417,6 +430,15 @@ void ReportRss(const std::vector<int64_t>& rss_kb) {
       rss_kb.size(), at10 + 1, rss_kb[at10] / 1024.0, rss_kb.back() / 1024.0,
       *std::max_element(rss_kb.begin(), rss_kb.end()) / 1024.0,
       rss_kb.front() / 1024.0);
+  std::printf("evod VmRSS every 10 s (MiB):");
+  for (size_t i = 9; i < rss_kb.size(); i += 10) {
+    std::printf(" %.1f", rss_kb[i] / 1024.0);
+  }
+  std::printf(
+      "\nevod WAL file (MiB): at the end %.1f, max %.1f\n",
+      samples.wal_bytes.back() / 1048576.0,
+      *std::max_element(samples.wal_bytes.begin(), samples.wal_bytes.end()) /
+          1048576.0);
 }
 
 int Main(int argc, char** argv) {
@@ -436,12 +458,15 @@ int Main(int argc, char** argv) {
       start +
       std::chrono::milliseconds(static_cast<int64_t>(flags.seconds * 1e3));
   std::atomic<bool> done{false};
-  std::vector<int64_t> rss_kb;
+  ServerSamples samples;
+  const std::string wal_path = dir + "/load.db-wal";
   std::thread sampler([&] {
     for (Clock::time_point next = start + std::chrono::seconds(1); !done;
          next += std::chrono::seconds(1)) {
       std::this_thread::sleep_until(next);
-      if (!done) rss_kb.push_back(VmRssKb(server.pid()));
+      if (done) break;
+      samples.rss_kb.push_back(VmRssKb(server.pid()));
+      samples.wal_bytes.push_back(FileBytes(wal_path));
     }
   });
   std::vector<std::thread> threads;
@@ -461,7 +486,7 @@ int Main(int argc, char** argv) {
       server.address().c_str(), flags.workers, flags.clients, seconds,
       kEvalSeconds);
   const int64_t errors = Report(stats, seconds);
-  ReportRss(rss_kb);
+  ReportSamples(samples);
   requesters.clear();
   const int exit_code = server.Stop();
   const std::vector<std::string> busy = BusyLines(stderr_path);
