@@ -37,6 +37,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 _REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -69,7 +70,8 @@ def _optuna_retry(call, locks):
     raise BenchError("optuna: database is locked 1000 times in a row")
 
 
-def _optuna_worker(url, study_name, trials, claimed, locks, barrier, errors):
+def _optuna_worker(url, study_name, trials, claimed, locks, told, barrier,
+                   errors):
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -88,6 +90,8 @@ def _optuna_worker(url, study_name, trials, claimed, locks, barrier, errors):
                 value += _optuna_retry(
                     lambda: trial.suggest_float("x%d" % i, 0.0, 1.0), locks)
             _optuna_retry(lambda: study.tell(trial, value), locks)
+            with told.get_lock():  # when the last trial was told
+                told.value = max(told.value, time.monotonic())
     except Exception as e:
         errors.put("optuna worker: %r" % e)
         barrier.abort()
@@ -102,17 +106,19 @@ def run_optuna(tmp, trials):
     optuna.create_study(study_name="bench", storage=url, direction="maximize")
     ctx = multiprocessing.get_context("spawn")
     claimed, locks = ctx.Value("i", 0), ctx.Value("i", 0)
+    told = ctx.Value("d", 0.0)  # CLOCK_MONOTONIC is shared by all processes
     barrier, errors = ctx.Barrier(WORKERS + 1), ctx.Queue()
     procs = [ctx.Process(target=_optuna_worker,
-                         args=(url, "bench", trials, claimed, locks, barrier, errors))
+                         args=(url, "bench", trials, claimed, locks, told, barrier,
+                               errors))
              for _ in range(WORKERS)]
     for p in procs:
         p.start()
-    barrier.wait(timeout=120)
+    _start_together(barrier, errors, procs)
     start = time.monotonic()
     for p in procs:
         p.join()
-    seconds = time.monotonic() - start
+    seconds = told.value - start
     _raise_errors(errors, procs)
     study = optuna.load_study(study_name="bench", storage=url)
     complete = [t for t in study.get_trials(deepcopy=False)
@@ -121,6 +127,17 @@ def run_optuna(tmp, trials):
         raise BenchError("optuna: %d complete trials, expected %d" % (
             len(complete), trials))
     return trials / seconds, locks.value
+
+
+def _start_together(barrier, errors, procs):
+    """Waits at the barrier with the workers; a worker's failure is raised."""
+    try:
+        barrier.wait(timeout=120)
+    except threading.BrokenBarrierError:
+        for p in procs:
+            p.join(timeout=60)
+        _raise_errors(errors, procs)
+        raise BenchError("a worker did not reach the start")
 
 
 def _raise_errors(errors, procs):
@@ -195,12 +212,16 @@ def _evo_client(address, population, count, batch, seed, barrier, locks, errors)
         errors.put("evo client: %s" % (
             evo_client.error_line(e) if hasattr(e, "code") else repr(e)))
         barrier.abort()
+        sys.exit(1)  # a non-zero exit code stops the main process's polling
 
 
-def _wait_evaluated(client, population, expected, timeout_s):
-    """Polls GetPopulation until `expected` genomes of generation 0 are done."""
+def _wait_evaluated(client, population, expected, timeout_s, procs=()):
+    """Polls GetPopulation until `expected` genomes of generation 0 are done
+    (or one of `procs` has failed)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
+        if any(p.exitcode for p in procs):
+            return
         latest = client.get_population(population, timeout=30).latest
         if latest.evaluated >= expected:
             if latest.failed or latest.members != expected:
@@ -245,13 +266,16 @@ def _timed_submissions(address, population, genomes, batch, locks, client):
              for w in range(WORKERS)]
     for p in procs:
         p.start()
-    barrier.wait(timeout=120)
+    _start_together(barrier, errors, procs)
     start = time.monotonic()
+    # The clock stops when the server has evaluated them all, not when the
+    # client processes have exited (Python's teardown takes ~0.2 s).
+    _wait_evaluated(client, population, 2 + genomes, 600, procs)
+    seconds = time.monotonic() - start
     for p in procs:
         p.join()
     _raise_errors(errors, procs)
-    _wait_evaluated(client, population, 2 + genomes, 600)
-    return time.monotonic() - start
+    return seconds
 
 
 # ---------------------------------------------------------------------------
