@@ -6,12 +6,14 @@
 #define EVO_SERVER_STORAGE_SQLITE_STORE_IMPL_H_
 
 #include <fcntl.h>
+#include <sqlite3.h>
 #include <sys/file.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <cstring>
 #include <memory>
 #include <mutex>
@@ -44,6 +46,12 @@ inline int64_t NowMs() {
 absl::Status NotNaN(double value, absl::string_view name);
 // INVALID_ARGUMENT unless 1 <= limit <= 10000.
 absl::Status CheckLimit(int limit);
+
+// Replaces db's busy handler (busy_timeout) with one that polls the lock every
+// 100 us for the first 20 ms, then every ms, and gives up after timeout_ms.
+// SQLite's own sleeps 1, 2, 5, 10 ms... and so would hold a commit up to
+// twice as long as the lock it waits for (a RESTART checkpoint's few ms).
+void PollWhenBusy(sqlite3* db, int timeout_ms);
 
 // An exclusive flock on "<database>-lock", held while the store is open.
 class FileLock {
@@ -133,40 +141,74 @@ class ReadPool {
   std::vector<Connection*> free_;  // guarded by mu_
 };
 
-// Checkpoints the WAL on its own thread and connection (PASSIVE: never blocks
-// the writer or readers). The writer's automatic checkpoints are off, so a
-// commit never pays for copying the WAL back and syncing the database file;
-// without this a write's p99 latency is a checkpoint's (several ms).
+// Keeps the WAL short without making commits pay for checkpoints.
+//
+// The writer's automatic checkpoints are off: a commit would otherwise copy the
+// WAL back and sync the database file itself, and a write's p99 latency became
+// a checkpoint's (several ms). Instead this thread checkpoints on its own
+// connection, once a second and whenever a commit leaves kRestartFrames or
+// more in the WAL (the writer's WAL hook wakes it):
+//  * first PASSIVE, which waits for no one and copies back all it can;
+//  * then, when the WAL still holds kRestartFrames or more, RESTART: it takes
+//    the write lock (waiting at most ~kLockWaitMs for a batch to commit),
+//    copies the few frames committed since, and waits (again at most
+//    ~kLockWaitMs per lock) until no reader is using the WAL, so that the next
+//    commit writes the WAL over from its start. The writer is held up only
+//    while the checkpointer has the write lock: a few ms, a few times a
+//    second at most under sustained writes.
+// Why the RESTART: SQLite can only start the WAL over when a commit finds it
+// entirely copied back and no reader in it. Under sustained writes PASSIVE
+// never leaves it so (each commit appends while it copies), so the WAL only
+// grew: 0.75-1.4 GB at 100,000 genomes in scale_bench.
+//
+// Backpressure: a commit that leaves kLimitFrames or more (the checkpointer
+// starved of CPU, or its RESTARTs failing on busy readers) makes the writer
+// thread wait in its WAL hook (after the commit, holding no lock) for the
+// checkpointer's next round, at most kWriterWait. So the WAL's size is bounded
+// by what a commit finds, not by how often a timer fires.
+//
+// Durability is unchanged: checkpoints copy only committed frames, sync the
+// database file before the WAL may be reused, and a commit is acknowledged
+// once it is in the WAL, as before.
 class Checkpointer {
  public:
-  explicit Checkpointer(std::unique_ptr<Connection> db)
-      : db_(std::move(db)), thread_([this] { Run(); }) {}
-  ~Checkpointer() {
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      stopping_ = true;
-    }
-    cv_.notify_one();
-    thread_.join();
-  }
+  // WAL frames (a page, 4 KiB by default, plus 24 bytes each).
+  static constexpr int kRestartFrames = 1000;              // ~4 MiB
+  static constexpr int kLimitFrames = 4 * kRestartFrames;  // ~16 MiB
+  // How long a RESTART waits for each lock (the writer's, a reader's), in ms;
+  // past kLimitFrames as long as a read may take.
+  static constexpr int kLockWaitMs = 20;
+  static constexpr int kLongLockWaitMs = 1000;
+
+  explicit Checkpointer(std::unique_ptr<Connection> db);
+  Checkpointer(const Checkpointer&) = delete;
+  Checkpointer& operator=(const Checkpointer&) = delete;
+  ~Checkpointer();
+
+  // Hooks the writer connection's commits to this checkpointer and returns
+  // it. Unwatch before this checkpointer goes.
+  std::unique_ptr<Connection> Watch(std::unique_ptr<Connection> writer);
+  static void Unwatch(Connection& writer);
 
  private:
   static constexpr std::chrono::milliseconds kInterval{1000};
+  static constexpr std::chrono::milliseconds kWriterWait{5000};
 
-  void Run() {
-    std::unique_lock<std::mutex> lock(mu_);
-    while (!cv_.wait_for(lock, kInterval, [this] { return stopping_; })) {
-      lock.unlock();
-      // Best effort: a busy or failed checkpoint is retried at the next tick.
-      db_->Exec("PRAGMA wal_checkpoint(PASSIVE)").IgnoreError();
-      lock.lock();
-    }
-  }
+  // sqlite3_wal_hook's callback, on the writer thread after each commit.
+  static int OnCommit(void* self, sqlite3* db, const char* name, int frames);
+  void AfterCommit(int frames);
+  void Run();
+  // One round: PASSIVE, then RESTART when the WAL is still long.
+  void Checkpoint();
 
   std::unique_ptr<Connection> db_;
   std::mutex mu_;
-  std::condition_variable cv_;
-  bool stopping_ = false;
+  std::condition_variable wake_;   // a round requested, or stopping
+  std::condition_variable round_;  // a round finished
+  bool stopping_ = false;          // guarded by mu_
+  bool requested_ = false;         // guarded by mu_
+  bool running_ = false;           // a round in progress; guarded by mu_
+  int64_t rounds_ = 0;             // rounds finished; guarded by mu_
   std::thread thread_;
 };
 
@@ -179,14 +221,16 @@ class SqliteStoreImpl final : public Store {
                   int64_t schema_version)
       : lock_(std::move(lock)),
         checkpointer_(std::make_unique<Checkpointer>(std::move(checkpointer))),
-        writer_(std::make_unique<internal::BatchWriter>(std::move(writer),
-                                                        max_batch)),
+        writer_(std::make_unique<internal::BatchWriter>(
+            checkpointer_->Watch(std::move(writer)), max_batch)),
         readers_(std::make_unique<ReadPool>(std::move(readers))),
         schema_version_(schema_version) {}
 
   ~SqliteStoreImpl() override {
-    checkpointer_.reset();
+    // The writer's last commits may still wait for the checkpointer.
     std::unique_ptr<Connection> writer = writer_->Stop();
+    if (writer != nullptr) Checkpointer::Unwatch(*writer);
+    checkpointer_.reset();
     readers_.reset();
     if (writer != nullptr) {
       // Best effort: a failure here loses nothing (everything is committed).
