@@ -172,9 +172,11 @@ class ReadPool {
 // once it is in the WAL, as before.
 class Checkpointer {
  public:
-  // WAL frames (a page, 4 KiB by default, plus 24 bytes each).
-  static constexpr int kRestartFrames = 1000;              // ~4 MiB
-  static constexpr int kLimitFrames = 4 * kRestartFrames;  // ~16 MiB
+  // WAL frames (a page, 4 KiB by default, plus 24 bytes each). Each RESTART
+  // holds the writer up for a sync of the database file, so not much lower:
+  // at 1000 frames, service_bench's Mutate p99 went from ~2 ms to 4.5-9.6 ms.
+  static constexpr int kRestartFrames = 2000;              // ~8 MiB
+  static constexpr int kLimitFrames = 4 * kRestartFrames;  // ~32 MiB
   // How long a RESTART waits for each lock (the writer's, a reader's), in ms;
   // past kLimitFrames as long as a read may take.
   static constexpr int kLockWaitMs = 20;

@@ -1,7 +1,7 @@
 // The SQLite store's WAL stays bounded under sustained writes with concurrent
 // reads. The store's checkpointer (server/storage/sqlite_store_impl.h) starts
-// the WAL over once a commit leaves ~4 MiB in it, and a commit that leaves
-// ~16 MiB waits for it to try; before that the WAL only grew while the store
+// the WAL over once a commit leaves ~8 MiB in it, and a commit that leaves
+// ~32 MiB waits for it to try; before that the WAL only grew while the store
 // was busy (its once-a-second PASSIVE checkpoint never found a moment to let
 // it start over). Sizes are checked, never times.
 #include <sys/stat.h>
@@ -16,21 +16,23 @@
 
 #include "gtest/gtest.h"
 #include "server/storage/sqlite_store.h"
+#include "server/storage/sqlite_store_impl.h"
 #include "server/storage/store.h"
 #include "tests/storage/test_util.h"
 
 namespace evo::storage::testing {
 namespace {
 
-// The checkpointer's limit: 4000 frames of a 4 KiB page and a 24-byte header.
-constexpr int64_t kWalLimitBytes = 4000 * (4096 + 24);
+// The checkpointer's limit, in frames of a 4 KiB page and a 24-byte header.
+constexpr int64_t kWalLimitBytes =
+    int64_t{internal::Checkpointer::kLimitFrames} * (4096 + 24);
 // What the WAL may reach: the limit plus generous room for the commits that
 // run while the checkpointer works.
 constexpr int64_t kWalBoundBytes = kWalLimitBytes * 3 / 2;
 // The test writes until the database has grown by this much: every new page
 // goes through the WAL, so a WAL that never started over would be at least
-// this big, 2.5 times the bound.
-constexpr int64_t kGrowthBytes = kWalBoundBytes * 5 / 2;
+// this big, twice the bound.
+constexpr int64_t kGrowthBytes = 2 * kWalBoundBytes;
 constexpr int kGenomesPerRound = 100;
 constexpr int kMaxRounds = 20000;  // far more than kGrowthBytes needs
 constexpr int kReaders = 2;
