@@ -154,8 +154,9 @@ class ReadPool {
 //    copies the few frames committed since, and waits (again at most
 //    ~kLockWaitMs per lock) until no reader is using the WAL, so that the next
 //    commit writes the WAL over from its start. The writer is held up only
-//    while the checkpointer has the write lock: a few ms, a few times a
-//    second at most under sustained writes.
+//    while the checkpointer has the write lock: a few ms (a sync of the
+//    database file), once per kRestartFrames written; past kLimitFrames the
+//    RESTART waits up to kLongLockWaitMs for long reads to end.
 // Why the RESTART: SQLite can only start the WAL over when a commit finds it
 // entirely copied back and no reader in it. Under sustained writes PASSIVE
 // never leaves it so (each commit appends while it copies), so the WAL only
@@ -174,7 +175,7 @@ class Checkpointer {
  public:
   // WAL frames (a page, 4 KiB by default, plus 24 bytes each). Each RESTART
   // holds the writer up for a sync of the database file, so not much lower:
-  // at 1000 frames, service_bench's Mutate p99 went from ~2 ms to 4.5-9.6 ms.
+  // at 1000 frames, service_bench's Mutate p99 went from 2-3 ms to 4.5-9.6 ms.
   static constexpr int kRestartFrames = 2000;              // ~8 MiB
   static constexpr int kLimitFrames = 4 * kRestartFrames;  // ~32 MiB
   // How long a RESTART waits for each lock (the writer's, a reader's), in ms;
