@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "server/sim/sincos_lanes.h"
+
 namespace evo::sim {
 
 namespace {
@@ -21,25 +23,23 @@ inline void StartKinematics(const Model& model, Kinematics2* kin,
   shape->angle[0] = 0.0;
 }
 
-// Forward kinematics of limb k >= 1 in the body frame (MODEL.md 3, 4.1):
-//   theta_k = rest_k + A_k sin(omega t + phi_k)   (model.h: one motor clock a
-//   step) dir_k = Rot(theta_k) ref_k,  ref_k = dir_{ref_limb(k)}, negated when
-//   reversed b_{k+1} = b_{p_k} + L_k dir_k
-inline void PlaceLimb(const Model& model, int k, SinCosResult clock,
-                      Kinematics2* kin, Shape2* shape) {
+// The joint angle of limb k >= 1 at the step's motor clock (model.h: one motor
+// clock a step): theta_k = rest_k + A_k sin(omega t + phi_k), or rest_k when
+// the joint is off (whose SinCos is then exactly the precomputed rest_cos and
+// rest_sin, model.cc).
+inline double LimbAngle(const Model& model, int k, double clock_sin,
+                        double clock_cos) {
+  const CompiledMotor& motor = model.pitch[static_cast<size_t>(k)];
+  return motor.on ? JointAngle(motor, {clock_sin, clock_cos}) : motor.rest;
+}
+
+// Forward kinematics of limb k >= 1 in the body frame (MODEL.md 3, 4.1), given
+// theta_k and its cosine and sine:
+//   dir_k = Rot(theta_k) ref_k,  ref_k = dir_{ref_limb(k)}, negated when
+//   reversed;  b_{k+1} = b_{p_k} + L_k dir_k
+inline void PlaceLimb(const Model& model, int k, double theta, double c,
+                      double s, Kinematics2* kin, Shape2* shape) {
   const size_t i = static_cast<size_t>(k);
-  const CompiledMotor& motor = model.pitch[i];
-  double theta, c, s;
-  if (motor.on) {
-    theta = JointAngle(motor, clock);
-    const SinCosResult cs = SinCos(theta);
-    c = cs.cos;
-    s = cs.sin;
-  } else {
-    theta = motor.rest;
-    c = motor.rest_cos;
-    s = motor.rest_sin;
-  }
   const size_t ref = static_cast<size_t>(model.ref_limb[i]);
   Vec2 ref_dir = kin->dir[ref];
   if (model.reversed[i]) ref_dir = {-ref_dir.x, -ref_dir.y};
@@ -86,17 +86,26 @@ template <int W>
 void ComputeShapeLanes(const Model* const* models, const double* t,
                        Shape2* const* shapes) {
   Kinematics2 kin[W];
-  SinCosResult clock[W];
+  double clock_arg[W], clock_sin[W], clock_cos[W];
   int most = 0;
   for (int l = 0; l < W; ++l) {
     StartKinematics(*models[l], &kin[l], shapes[l]);
-    clock[l] = MotorClock(*models[l], t[l]);
+    clock_arg[l] = models[l]->omega * t[l];  // MotorClock
     most = std::max(most, models[l]->limb_count);
   }
+  SinCosLanes<W>(clock_arg, clock_sin, clock_cos);
   for (int k = 1; k < most; ++k) {
+    // A lane with fewer limbs computes a sine it does not use.
+    double theta[W], s[W], c[W];
+    for (int l = 0; l < W; ++l) {
+      theta[l] = k < models[l]->limb_count
+                     ? LimbAngle(*models[l], k, clock_sin[l], clock_cos[l])
+                     : 0.0;
+    }
+    SinCosLanes<W>(theta, s, c);
     for (int l = 0; l < W; ++l) {
       if (k < models[l]->limb_count)
-        PlaceLimb(*models[l], k, clock[l], &kin[l], shapes[l]);
+        PlaceLimb(*models[l], k, theta[l], c[l], s[l], &kin[l], shapes[l]);
     }
   }
   for (int l = 0; l < W; ++l) FinishShape(*models[l], kin[l], shapes[l]);
@@ -322,10 +331,11 @@ void StepLanes(const Model* const* models, State2* const* states) {
   // chains (w -> a -> sin a -> node heights) overlap.
   StepWork2 work[W];
   for (int l = 0; l < W; ++l) Integrate(*models[l], states[l], &work[l]);
-  SinCosResult rot[W];
-  for (int l = 0; l < W; ++l) rot[l] = SinCos(states[l]->a);
+  double angle[W], rot_sin[W], rot_cos[W];
+  for (int l = 0; l < W; ++l) angle[l] = states[l]->a;
+  SinCosLanes<W>(angle, rot_sin, rot_cos);
   for (int l = 0; l < W; ++l)
-    DetectContacts(*models[l], rot[l], states[l], &work[l]);
+    DetectContacts(*models[l], {rot_sin[l], rot_cos[l]}, states[l], &work[l]);
   SolveLanes<W>(models, states, work);
   for (int l = 0; l < W; ++l) FinishStep(work[l], states[l]);
 }
