@@ -221,8 +221,16 @@ void RunLaneGroup(const Model* const* models, int count,
       return RunLanes<2>(models, results);
     case 3:
       return RunLanes<3>(models, results);
-    default:
+    case 4:
       return RunLanes<4>(models, results);
+    case 5:
+      return RunLanes<5>(models, results);
+    case 6:
+      return RunLanes<6>(models, results);
+    case 7:
+      return RunLanes<7>(models, results);
+    default:
+      return RunLanes<8>(models, results);
   }
 }
 

@@ -1,7 +1,10 @@
 #include "server/sim/physics2d.h"
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "server/sim/sincos_lanes.h"
 
@@ -137,60 +140,106 @@ State2 InitialState2(const Model& model, double initial_angle) {
 
 namespace {
 
-// One node touching the ground, with what the impulse loop needs of it.
-struct Contact2 {
-  Vec2 r;                // world offset from c
-  Vec2 u;                // node velocity from the shape change alone
-  double normal_mass;    // 1 / (1/M + (r x n)^2 / I), n = (0, 1)
-  double tangent_mass;   // 1 / (1/M + (r x t)^2 / I), t = (1, 0)
-  double w_per_normal;   // r.x / I: spin per unit normal impulse
-  double w_per_tangent;  // r.y / I: spin per unit (negative) tangent impulse
-  double target_vn;      // normal velocity the normal impulse aims for
-  double jn, jt;         // accumulated impulses this step, from 0
+// The contacts of two lanes, structure-of-arrays: field[slot][lane of the
+// pair], so that one SSE2 instruction serves both lanes. A slot at or beyond a
+// lane's contact count is padding (active[slot][lane] clear).
+struct ContactPair2 {
+  struct alignas(16) Slot {
+    double rx[2], ry[2];      // r: world offset from c
+    double ux[2], uy[2];      // u: node velocity from the shape change alone
+    double normal_mass[2];    // 1 / (1/M + (r x n)^2 / I), n = (0, 1)
+    double tangent_mass[2];   // 1 / (1/M + (r x t)^2 / I), t = (1, 0)
+    double w_per_normal[2];   // r.x / I: spin per unit normal impulse
+    double w_per_tangent[2];  // r.y / I: spin per unit (negative) tangent
+    double target_vn[2];      // normal velocity the normal impulse aims for
+    // All ones where the slot holds a contact; all zeros for padding.
+    uint64_t active[2];
+    // -0.0 for padding, +0.0 (all zeros) where active: what an impulse change
+    // becomes in a padding slot.
+    double padding_delta[2];
+  };
+  std::array<Slot, kMaxNodes> slot;
 };
+
+// Padding whose impulse changes, forced to -0, leave a lane's velocities
+// exactly as they are: x + (-0) == x, and 1 * (-0) == -0, -1 * (-0) == +0 and
+// x - (+0) == x for every x (including -0). The other fields only keep the
+// discarded arithmetic finite.
+inline void PadContact(ContactPair2::Slot* c, int lane) {
+  c->rx[lane] = 1.0;
+  c->ry[lane] = -1.0;
+  c->ux[lane] = 0.0;
+  c->uy[lane] = 0.0;
+  c->normal_mass[lane] = 0.0;
+  c->tangent_mass[lane] = 0.0;
+  c->w_per_normal[lane] = 1.0;
+  c->w_per_tangent[lane] = -1.0;
+  c->target_vn[lane] = 0.0;
+  c->active[lane] = 0;
+  c->padding_delta[lane] = -0.0;
+}
 
 // Everything one lane's step carries from contact detection to the impulse
 // solve.
 struct StepWork2 {
-  std::array<Contact2, kMaxNodes> contacts;
-  int count;           // contacts in use, in node order
-  double deepest;      // deepest penetration before any impulse, m
-  double w;            // body angular velocity (L - L_int) / I, rad/s
-  double inv_inertia;  // 1 / I at t_{k+1}
+  ContactPair2::Slot* contacts;  // its pair's slots
+  int lane;                      // 0 or 1 within the pair
+  int count;                     // contacts in use, in node order
+  double deepest;                // deepest penetration before any impulse, m
+  double w;                      // body angular velocity (L - L_int) / I, rad/s
+  double inv_inertia;            // 1 / I at t_{k+1}
 };
 
-// Step 5, one contact of one iteration (sequential impulses):
+// Step 5, one contact of one iteration (sequential impulses), for both lanes
+// of a pair:
 //   v_p = v + w x r + u
-//   normal:   jn' = clamp(jn + m_n (target - v_p.y), 0, F_max dt),  apply (0,
-//   jn' - jn) friction: jt' = clamp(jt - m_t v_p.x, -mu jn', mu jn'), apply
-//   (jt' - jt, 0)
+//   normal:   jn' = clamp(jn + m_n (target - v_p.y), 0, F_max dt),
+//             apply (0, jn' - jn)
+//   friction: jt' = clamp(jt - m_t v_p.x, -mu jn', mu jn'), apply (jt' - jt, 0)
 // where applying j gives v += j / M, L += r x j and w += (r x j) / I, the same
 // as recomputing w = (L - L_int) / I but off the serial chain from impulse to
-// impulse. The solve's working copy of one lane: velocities in locals, so the
-// serial chain from impulse to impulse does not pass through memory.
-struct SolveLane2 {
-  double vx, vy, L, w;
-  double inv_mass, max_normal_impulse, friction;
+// impulse. Per lane, exactly a lone figure's operations: clamp(v, lo, hi) is
+// max(lo, min(hi, v)) in SSE2's sense (minpd returns its second operand
+// unless the first is smaller, maxpd unless the first is larger), which
+// equals std::clamp's v < lo ? lo : hi < v ? hi : v whenever lo <= hi, for
+// NaN, infinities and signed zeros alike.
+struct SolvePair2 {
+  __m128d vx, vy, L, w;
+  __m128d inv_mass, max_normal_impulse, friction;
 };
 
-inline void ApplyContactImpulses(Contact2* c, SolveLane2* s) {
-  const double vpy = (s->vy + c->u.y) + s->w * c->r.x;
-  const double jn = std::clamp(c->jn + c->normal_mass * (c->target_vn - vpy),
-                               0.0, s->max_normal_impulse);
-  const double dn = jn - c->jn;
-  c->jn = jn;
-  s->vy += dn * s->inv_mass;
-  s->L += c->r.x * dn;
-  s->w += c->w_per_normal * dn;
+inline void ApplyContactImpulses(const ContactPair2::Slot& c, __m128d* jn_acc,
+                                 __m128d* jt_acc, SolvePair2* s) {
+  const __m128d rx = _mm_load_pd(c.rx), ry = _mm_load_pd(c.ry);
+  const __m128d active = _mm_load_pd(reinterpret_cast<const double*>(c.active));
+  const __m128d padding = _mm_load_pd(c.padding_delta);
+  const __m128d vpy =
+      _mm_add_pd(_mm_add_pd(s->vy, _mm_load_pd(c.uy)), _mm_mul_pd(s->w, rx));
+  const __m128d jn_raw = _mm_add_pd(
+      *jn_acc, _mm_mul_pd(_mm_load_pd(c.normal_mass),
+                          _mm_sub_pd(_mm_load_pd(c.target_vn), vpy)));
+  const __m128d jn =
+      _mm_max_pd(_mm_setzero_pd(), _mm_min_pd(s->max_normal_impulse, jn_raw));
+  const __m128d dn =
+      _mm_or_pd(_mm_and_pd(active, _mm_sub_pd(jn, *jn_acc)), padding);
+  *jn_acc = jn;
+  s->vy = _mm_add_pd(s->vy, _mm_mul_pd(dn, s->inv_mass));
+  s->L = _mm_add_pd(s->L, _mm_mul_pd(rx, dn));
+  s->w = _mm_add_pd(s->w, _mm_mul_pd(_mm_load_pd(c.w_per_normal), dn));
 
-  const double vpx = (s->vx + c->u.x) - s->w * c->r.y;
-  const double limit = s->friction * jn;
-  const double jt = std::clamp(c->jt - c->tangent_mass * vpx, -limit, limit);
-  const double dt = jt - c->jt;
-  c->jt = jt;
-  s->vx += dt * s->inv_mass;
-  s->L -= c->r.y * dt;
-  s->w -= c->w_per_tangent * dt;
+  const __m128d vpx =
+      _mm_sub_pd(_mm_add_pd(s->vx, _mm_load_pd(c.ux)), _mm_mul_pd(s->w, ry));
+  const __m128d limit = _mm_mul_pd(s->friction, jn);
+  const __m128d neg_limit = _mm_xor_pd(limit, _mm_set1_pd(-0.0));
+  const __m128d jt_raw =
+      _mm_sub_pd(*jt_acc, _mm_mul_pd(_mm_load_pd(c.tangent_mass), vpx));
+  const __m128d jt = _mm_max_pd(neg_limit, _mm_min_pd(limit, jt_raw));
+  const __m128d dt =
+      _mm_or_pd(_mm_and_pd(active, _mm_sub_pd(jt, *jt_acc)), padding);
+  *jt_acc = jt;
+  s->vx = _mm_add_pd(s->vx, _mm_mul_pd(dt, s->inv_mass));
+  s->L = _mm_sub_pd(s->L, _mm_mul_pd(ry, dt));
+  s->w = _mm_sub_pd(s->w, _mm_mul_pd(_mm_load_pd(c.w_per_tangent), dt));
 }
 
 // The shape a step computes: at t_{k+1}, into the state's spare shape buffer.
@@ -245,6 +294,7 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
   const Shape2& next = *NextShape(s);
   const double inv_inertia = work->inv_inertia;
   const double w = work->w;
+  const int lane = work->lane;
   int count = 0;
   double deepest = 0.0;
   const double bounce = model.settings.restitution;
@@ -255,58 +305,87 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
     s->offset[j] = r;
     const double height = s->c.y + r.y;
     if (!(height < 0.0)) continue;
-    Contact2& c = work->contacts[static_cast<size_t>(count++)];
-    c.r = r;
-    c.u = model.inv_dt * Rotate(next.node[j] - prev.node[j], rot.cos, rot.sin);
-    c.normal_mass = 1.0 / (model.inv_mass + r.x * r.x * inv_inertia);
-    c.tangent_mass = 1.0 / (model.inv_mass + r.y * r.y * inv_inertia);
-    c.w_per_normal = r.x * inv_inertia;
-    c.w_per_tangent = r.y * inv_inertia;
+    ContactPair2::Slot& c = work->contacts[count++];
+    c.rx[lane] = r.x;
+    c.ry[lane] = r.y;
+    const Vec2 u =
+        model.inv_dt * Rotate(next.node[j] - prev.node[j], rot.cos, rot.sin);
+    c.ux[lane] = u.x;
+    c.uy[lane] = u.y;
+    c.normal_mass[lane] = 1.0 / (model.inv_mass + r.x * r.x * inv_inertia);
+    c.tangent_mass[lane] = 1.0 / (model.inv_mass + r.y * r.y * inv_inertia);
+    c.w_per_normal[lane] = r.x * inv_inertia;
+    c.w_per_tangent[lane] = r.y * inv_inertia;
     // Approach speed before any impulse: v_n0 = (v + w x r + u).y.
-    const double vn0 = s->v.y + w * r.x + c.u.y;
-    c.target_vn = -vn0 > threshold ? -bounce * vn0 : 0.0;
-    c.jn = 0.0;
-    c.jt = 0.0;
+    const double vn0 = s->v.y + w * r.x + u.y;
+    c.target_vn[lane] = -vn0 > threshold ? -bounce * vn0 : 0.0;
+    c.active[lane] = ~uint64_t{0};
+    c.padding_delta[lane] = 0.0;
     deepest = std::max(deepest, -height);
   }
   work->count = count;
   work->deepest = deepest;
 }
 
-// The impulse solve for W lanes at once. Each lane sees exactly the sequence of
-// operations a lone Step2 performs; interleaving independent lanes only lets
-// the CPU overlap their (long, serial) dependency chains.
+// The impulse solve for W lanes, two per SSE2 register, the pairs interleaved
+// so that the CPU overlaps their serial chains. Padding fills every pair up to
+// the most contacts of any lane (a lane beyond W is all padding). A lane's
+// result is its state after its own iteration count; iterations that other
+// lanes go on with leave it untouched.
 template <int W>
 void SolveLanes(const Model* const* models, State2* const* states,
                 StepWork2* work) {
-  int iterations = 0, most = 0;
-  SolveLane2 lane[W];
+  constexpr int kPairs = (W + 1) / 2;
+  int most = 0, total = 0;
   for (int l = 0; l < W; ++l) {
-    iterations = std::max(iterations, models[l]->settings.impulse_iterations);
     most = std::max(most, work[l].count);
-    const State2& s = *states[l];
-    lane[l] = {s.v.x,
-               s.v.y,
-               s.L,
-               work[l].w,
-               models[l]->inv_mass,
-               models[l]->max_normal_impulse,
-               models[l]->settings.friction};
+    total = std::max(total, models[l]->settings.impulse_iterations);
   }
-  for (int iter = 0; iter < iterations; ++iter) {
+  SolvePair2 pair[kPairs];
+  double lane_value[7][2 * kPairs];
+  for (int l = 0; l < 2 * kPairs; ++l) {
+    const int m = std::min(l, W - 1);  // a lane beyond W mirrors the last
+    const Model& model = *models[m];
+    const State2& st = *states[m];
+    for (int ci = l < W ? work[l].count : 0; ci < most; ++ci)
+      PadContact(&work[m].contacts[ci], l % 2);
+    const double v[7] = {st.v.x,
+                         st.v.y,
+                         st.L,
+                         work[m].w,
+                         model.inv_mass,
+                         model.max_normal_impulse,
+                         model.settings.friction};
+    for (int f = 0; f < 7; ++f) lane_value[f][l] = v[f];
+  }
+  for (int p = 0; p < kPairs; ++p) {
+    __m128d* fields[7] = {&pair[p].vx,       &pair[p].vy,
+                          &pair[p].L,        &pair[p].w,
+                          &pair[p].inv_mass, &pair[p].max_normal_impulse,
+                          &pair[p].friction};
+    for (int f = 0; f < 7; ++f)
+      *fields[f] = _mm_loadu_pd(&lane_value[f][2 * p]);
+  }
+  __m128d jn[kPairs][kMaxNodes], jt[kPairs][kMaxNodes];
+  for (int p = 0; p < kPairs; ++p) {
+    for (int ci = 0; ci < most; ++ci) jn[p][ci] = jt[p][ci] = _mm_setzero_pd();
+  }
+  for (int iter = 0; iter < total; ++iter) {
     for (int ci = 0; ci < most; ++ci) {
-      for (int l = 0; l < W; ++l) {
-        if (ci < work[l].count &&
-            iter < models[l]->settings.impulse_iterations) {
-          ApplyContactImpulses(&work[l].contacts[static_cast<size_t>(ci)],
-                               &lane[l]);
-        }
+      for (int p = 0; p < kPairs; ++p) {
+        ApplyContactImpulses(work[2 * p].contacts[ci], &jn[p][ci], &jt[p][ci],
+                             &pair[p]);
       }
     }
-  }
-  for (int l = 0; l < W; ++l) {
-    states[l]->v = {lane[l].vx, lane[l].vy};
-    states[l]->L = lane[l].L;
+    for (int l = 0; l < W; ++l) {
+      if (iter + 1 != models[l]->settings.impulse_iterations) continue;
+      double vx[2], vy[2], L[2];
+      _mm_storeu_pd(vx, pair[l / 2].vx);
+      _mm_storeu_pd(vy, pair[l / 2].vy);
+      _mm_storeu_pd(L, pair[l / 2].L);
+      states[l]->v = {vx[l % 2], vy[l % 2]};
+      states[l]->L = L[l % 2];
+    }
   }
 }
 
@@ -329,8 +408,13 @@ void StepLanes(const Model* const* models, State2* const* states) {
   ComputeShapeLanes<W>(models, t, next);
   // 2-4, then 5: each phase across all lanes before the next, so the lanes'
   // chains (w -> a -> sin a -> node heights) overlap.
+  ContactPair2 pairs[(W + 1) / 2];
   StepWork2 work[W];
-  for (int l = 0; l < W; ++l) Integrate(*models[l], states[l], &work[l]);
+  for (int l = 0; l < W; ++l) {
+    work[l].contacts = pairs[l / 2].slot.data();
+    work[l].lane = l % 2;
+    Integrate(*models[l], states[l], &work[l]);
+  }
   double angle[W], rot_sin[W], rot_cos[W];
   for (int l = 0; l < W; ++l) angle[l] = states[l]->a;
   SinCosLanes<W>(angle, rot_sin, rot_cos);
@@ -356,8 +440,16 @@ void StepLanes2(const Model* const* models, State2* const* states, int count) {
       return StepLanes<2>(models, states);
     case 3:
       return StepLanes<3>(models, states);
-    default:
+    case 4:
       return StepLanes<4>(models, states);
+    case 5:
+      return StepLanes<5>(models, states);
+    case 6:
+      return StepLanes<6>(models, states);
+    case 7:
+      return StepLanes<7>(models, states);
+    default:
+      return StepLanes<8>(models, states);
   }
 }
 

@@ -67,7 +67,7 @@ inline const Shape2& CurrentShape(const State2& s) {
 }
 
 // Up to this many states advance together in StepLanes2.
-inline constexpr int kMaxLanes = 4;
+inline constexpr int kMaxLanes = 8;
 
 // Advances `count` (1..kMaxLanes) independent states by one step each, exactly
 // as Step2 would, bit for bit; faster per state, because the lanes' long serial
