@@ -328,18 +328,19 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
 }
 
 // The impulse solve for W lanes, two per SSE2 register, the pairs interleaved
-// so that the CPU overlaps their serial chains. Padding fills every pair up to
-// the most contacts of any lane (a lane beyond W is all padding). A lane's
-// result is its state after its own iteration count; iterations that other
-// lanes go on with leave it untouched.
+// so that the CPU overlaps their serial chains. Padding fills each pair up to
+// the more contacts of its two lanes (a lane beyond W is all padding). A
+// lane's result is its state after its own iteration count; iterations that
+// other lanes go on with leave it untouched.
 template <int W>
 void SolveLanes(const Model* const* models, State2* const* states,
                 StepWork2* work) {
   constexpr int kPairs = (W + 1) / 2;
-  int most = 0, total = 0;
-  for (int l = 0; l < W; ++l) {
-    most = std::max(most, work[l].count);
-    total = std::max(total, models[l]->settings.impulse_iterations);
+  int most = 0, total = 0, pair_most[kPairs];
+  for (int p = 0; p < kPairs; ++p) {
+    const int second = 2 * p + 1 < W ? work[2 * p + 1].count : 0;
+    pair_most[p] = std::max(work[2 * p].count, second);
+    most = std::max(most, pair_most[p]);
   }
   SolvePair2 pair[kPairs];
   double lane_value[7][2 * kPairs];
@@ -347,7 +348,8 @@ void SolveLanes(const Model* const* models, State2* const* states,
     const int m = std::min(l, W - 1);  // a lane beyond W mirrors the last
     const Model& model = *models[m];
     const State2& st = *states[m];
-    for (int ci = l < W ? work[l].count : 0; ci < most; ++ci)
+    total = std::max(total, model.settings.impulse_iterations);
+    for (int ci = l < W ? work[l].count : 0; ci < pair_most[l / 2]; ++ci)
       PadContact(&work[m].contacts[ci], l % 2);
     const double v[7] = {st.v.x,
                          st.v.y,
@@ -368,15 +370,22 @@ void SolveLanes(const Model* const* models, State2* const* states,
   }
   __m128d jn[kPairs][kMaxNodes], jt[kPairs][kMaxNodes];
   for (int p = 0; p < kPairs; ++p) {
-    for (int ci = 0; ci < most; ++ci) jn[p][ci] = jt[p][ci] = _mm_setzero_pd();
+    for (int ci = 0; ci < pair_most[p]; ++ci)
+      jn[p][ci] = jt[p][ci] = _mm_setzero_pd();
   }
+  bool uniform = true;  // every lane iterates `total` times
+  for (int l = 0; l < W; ++l)
+    uniform = uniform && models[l]->settings.impulse_iterations == total;
   for (int iter = 0; iter < total; ++iter) {
     for (int ci = 0; ci < most; ++ci) {
       for (int p = 0; p < kPairs; ++p) {
-        ApplyContactImpulses(work[2 * p].contacts[ci], &jn[p][ci], &jt[p][ci],
-                             &pair[p]);
+        if (ci < pair_most[p]) {
+          ApplyContactImpulses(work[2 * p].contacts[ci], &jn[p][ci], &jt[p][ci],
+                               &pair[p]);
+        }
       }
     }
+    if (uniform && iter + 1 < total) continue;
     for (int l = 0; l < W; ++l) {
       if (iter + 1 != models[l]->settings.impulse_iterations) continue;
       double vx[2], vy[2], L[2];
