@@ -170,6 +170,14 @@ void HashStates(const State2* const* states, uint64_t* hashes) {
   for (int l = 0; l < W; ++l) hashes[l] = h[l];
 }
 
+// IsFinite(s), cheaper: x - x is +0 for every finite x and NaN for infinities
+// and NaN, so the sum is +0 exactly when all six are finite.
+inline bool AllFinite(const State2& s) {
+  const double zero = (s.c.x - s.c.x) + (s.c.y - s.c.y) + (s.v.x - s.v.x) +
+                      (s.v.y - s.v.y) + (s.a - s.a) + (s.L - s.L);
+  return zero == 0.0;
+}
+
 // Runs W planar models with the same step count in lockstep. A lane that goes
 // non-finite gets its error; it is then restarted and its results ignored, so
 // the other lanes carry on untouched.
@@ -192,7 +200,7 @@ void RunLanes(const Model* const* models,
   for (int64_t k = 0; k < steps; ++k) {
     StepLanes2(models, lanes, W);
     for (int l = 0; l < W; ++l) {
-      if (IsFinite(states[l])) continue;
+      if (AllFinite(states[l])) continue;
       if (!failed[l]) results[l] = NonFiniteError(*models[l], states[l].step);
       failed[l] = true;
       states[l] = InitialState2(*models[l]);
