@@ -85,6 +85,31 @@ inline void FinishShape(const Model& model, const Kinematics2& kin,
 // The shapes of W lanes at their times t[l], limb by limb across the lanes so
 // that the CPU overlaps the lanes' chains (motor clock, joint sine, direction,
 // position). Per lane, exactly the operations of a lone ComputeShape2.
+// s[l], c[l] = SinCos(theta[l]) for the lanes that have limb k, two lanes at a
+// time; a pair (or lone lane) whose joints are both off takes the precomputed
+// rest_sin and rest_cos, which are exactly SinCos(rest) (model.cc).
+template <int W>
+void JointSinCos(const Model* const* models, int k, const double* theta,
+                 double* s, double* c) {
+  const size_t i = static_cast<size_t>(k);
+  for (int l = 0; l < W; l += 2) {
+    const bool two = l + 1 < W;
+    bool on = false;
+    for (int m = l; m < (two ? l + 2 : l + 1); ++m)
+      on = on || (k < models[m]->limb_count && models[m]->pitch[i].on);
+    if (on && two) {
+      SinCosLanes<2>(theta + l, s + l, c + l);
+    } else if (on) {
+      SinCosLanes<1>(theta + l, s + l, c + l);
+    } else {
+      for (int m = l; m < (two ? l + 2 : l + 1); ++m) {
+        s[m] = models[m]->pitch[i].rest_sin;
+        c[m] = models[m]->pitch[i].rest_cos;
+      }
+    }
+  }
+}
+
 template <int W>
 void ComputeShapeLanes(const Model* const* models, const double* t,
                        Shape2* const* shapes) {
@@ -105,7 +130,7 @@ void ComputeShapeLanes(const Model* const* models, const double* t,
                      ? LimbAngle(*models[l], k, clock_sin[l], clock_cos[l])
                      : 0.0;
     }
-    SinCosLanes<W>(theta, s, c);
+    JointSinCos<W>(models, k, theta, s, c);
     for (int l = 0; l < W; ++l) {
       if (k < models[l]->limb_count)
         PlaceLimb(*models[l], k, theta[l], c[l], s[l], &kin[l], shapes[l]);
@@ -327,6 +352,45 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
   work->deepest = deepest;
 }
 
+// The impulse solve of a lone figure (Step2, traces): the same operations as
+// ApplyContactImpulses, in scalars, with nothing to pad.
+inline void SolveLone(const Model& model, State2* state,
+                      const StepWork2& work) {
+  double vx = state->v.x, vy = state->v.y, L = state->L, w = work.w;
+  const double inv_mass = model.inv_mass;
+  const double max_normal_impulse = model.max_normal_impulse;
+  const double friction = model.settings.friction;
+  // The accumulated impulses start at +0; read only once written.
+  double jn_acc[kMaxNodes], jt_acc[kMaxNodes];
+  for (int iter = 0; iter < model.settings.impulse_iterations; ++iter) {
+    for (int ci = 0; ci < work.count; ++ci) {
+      if (iter == 0) jn_acc[ci] = jt_acc[ci] = 0.0;
+      const ContactPair2::Slot& c = work.contacts[ci];
+      const double vpy = (vy + c.uy[0]) + w * c.rx[0];
+      const double jn =
+          std::clamp(jn_acc[ci] + c.normal_mass[0] * (c.target_vn[0] - vpy),
+                     0.0, max_normal_impulse);
+      const double dn = jn - jn_acc[ci];
+      jn_acc[ci] = jn;
+      vy += dn * inv_mass;
+      L += c.rx[0] * dn;
+      w += c.w_per_normal[0] * dn;
+
+      const double vpx = (vx + c.ux[0]) - w * c.ry[0];
+      const double limit = friction * jn;
+      const double jt =
+          std::clamp(jt_acc[ci] - c.tangent_mass[0] * vpx, -limit, limit);
+      const double dt = jt - jt_acc[ci];
+      jt_acc[ci] = jt;
+      vx += dt * inv_mass;
+      L -= c.ry[0] * dt;
+      w -= c.w_per_tangent[0] * dt;
+    }
+  }
+  state->v = {vx, vy};
+  state->L = L;
+}
+
 // The impulse solve for W lanes, two per SSE2 register, the pairs interleaved
 // so that the CPU overlaps their serial chains. Padding fills each pair up to
 // the more contacts of its two lanes (a lane beyond W is all padding). A
@@ -335,6 +399,7 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
 template <int W>
 void SolveLanes(const Model* const* models, State2* const* states,
                 StepWork2* work) {
+  if constexpr (W == 1) return SolveLone(*models[0], states[0], work[0]);
   constexpr int kPairs = (W + 1) / 2;
   int most = 0, total = 0, pair_most[kPairs];
   for (int p = 0; p < kPairs; ++p) {

@@ -78,6 +78,12 @@ inline void SinCosx2(__m128d x, __m128d* sin_out, __m128d* cos_out) {
 template <int W>
 inline void SinCosLanes(const double* x, double* sin_out, double* cos_out) {
   using sincos_lanes_internal::SinCosx2;
+  if constexpr (W == 1) {  // a lone figure: no partner to share a register
+    const SinCosResult r = SinCos(x[0]);
+    sin_out[0] = r.sin;
+    cos_out[0] = r.cos;
+    return;
+  }
   for (int l = 0; l + 1 < W; l += 2) {
     __m128d s, c;
     SinCosx2(_mm_loadu_pd(x + l), &s, &c);
