@@ -324,25 +324,49 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
   double deepest = 0.0;
   const double bounce = model.settings.restitution;
   const double threshold = model.settings.restitution_threshold;
+  // Vec2 arithmetic on (x, y) in one SSE2 register, each element exactly its
+  // scalar operation: Rotate's c x - s y is c x + (-s) y (a - b is a + (-b)
+  // in IEEE-754, and (-s) y is -(s y)), and s x + c y is c y + s x.
+  const __m128d cos2 = _mm_set1_pd(rot.cos);
+  const __m128d sin2 = _mm_set_pd(rot.sin, -rot.sin);
+  const auto rotate = [&](__m128d v) {
+    return _mm_add_pd(_mm_mul_pd(cos2, v),
+                      _mm_mul_pd(sin2, _mm_shuffle_pd(v, v, 1)));
+  };
+  const __m128d inv_mass = _mm_set1_pd(model.inv_mass);
+  const __m128d inv_inertia2 = _mm_set1_pd(inv_inertia);
   for (int i = 0; i < model.node_count; ++i) {
     const size_t j = static_cast<size_t>(i);
-    const Vec2 r = Rotate(next.node[j], rot.cos, rot.sin);
-    s->offset[j] = r;
+    const __m128d r2 = rotate(_mm_loadu_pd(&next.node[j].x));
+    _mm_storeu_pd(&s->offset[j].x, r2);
+    const Vec2 r = s->offset[j];
     const double height = s->c.y + r.y;
     if (!(height < 0.0)) continue;
     ContactPair2::Slot& c = work->contacts[count++];
     c.rx[lane] = r.x;
     c.ry[lane] = r.y;
-    const Vec2 u =
-        model.inv_dt * Rotate(next.node[j] - prev.node[j], rot.cos, rot.sin);
-    c.ux[lane] = u.x;
-    c.uy[lane] = u.y;
-    c.normal_mass[lane] = 1.0 / (model.inv_mass + r.x * r.x * inv_inertia);
-    c.tangent_mass[lane] = 1.0 / (model.inv_mass + r.y * r.y * inv_inertia);
-    c.w_per_normal[lane] = r.x * inv_inertia;
-    c.w_per_tangent[lane] = r.y * inv_inertia;
+    // u = inv_dt * Rotate(next - prev), then 1 / (1/M + r.x^2 / I) and
+    // 1 / (1/M + r.y^2 / I) side by side, and r / I.
+    const __m128d u2 =
+        _mm_mul_pd(_mm_set1_pd(model.inv_dt),
+                   rotate(_mm_sub_pd(_mm_loadu_pd(&next.node[j].x),
+                                     _mm_loadu_pd(&prev.node[j].x))));
+    const __m128d masses = _mm_div_pd(
+        _mm_set1_pd(1.0),
+        _mm_add_pd(inv_mass, _mm_mul_pd(_mm_mul_pd(r2, r2), inv_inertia2)));
+    const __m128d w_per = _mm_mul_pd(r2, inv_inertia2);
+    double u[2], mass[2], per[2];
+    _mm_storeu_pd(u, u2);
+    _mm_storeu_pd(mass, masses);
+    _mm_storeu_pd(per, w_per);
+    c.ux[lane] = u[0];
+    c.uy[lane] = u[1];
+    c.normal_mass[lane] = mass[0];
+    c.tangent_mass[lane] = mass[1];
+    c.w_per_normal[lane] = per[0];
+    c.w_per_tangent[lane] = per[1];
     // Approach speed before any impulse: v_n0 = (v + w x r + u).y.
-    const double vn0 = s->v.y + w * r.x + u.y;
+    const double vn0 = s->v.y + w * r.x + u[1];
     c.target_vn[lane] = -vn0 > threshold ? -bounce * vn0 : 0.0;
     c.active[lane] = ~uint64_t{0};
     c.padding_delta[lane] = 0.0;
@@ -433,11 +457,9 @@ void SolveLanes(const Model* const* models, State2* const* states,
     for (int f = 0; f < 7; ++f)
       *fields[f] = _mm_loadu_pd(&lane_value[f][2 * p]);
   }
+  // Accumulated impulses, from +0 (set in the first iteration: a loop of its
+  // own would become a memset call).
   __m128d jn[kPairs][kMaxNodes], jt[kPairs][kMaxNodes];
-  for (int p = 0; p < kPairs; ++p) {
-    for (int ci = 0; ci < pair_most[p]; ++ci)
-      jn[p][ci] = jt[p][ci] = _mm_setzero_pd();
-  }
   bool uniform = true;  // every lane iterates `total` times
   for (int l = 0; l < W; ++l)
     uniform = uniform && models[l]->settings.impulse_iterations == total;
@@ -445,6 +467,7 @@ void SolveLanes(const Model* const* models, State2* const* states,
     for (int ci = 0; ci < most; ++ci) {
       for (int p = 0; p < kPairs; ++p) {
         if (ci < pair_most[p]) {
+          if (iter == 0) jn[p][ci] = jt[p][ci] = _mm_setzero_pd();
           ApplyContactImpulses(work[2 * p].contacts[ci], &jn[p][ci], &jt[p][ci],
                                &pair[p]);
         }
