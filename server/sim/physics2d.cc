@@ -18,6 +18,18 @@ struct Kinematics2 {
   std::array<Vec2, kMaxNodes> node;
 };
 
+// Vec2 arithmetic on (x, y) in one SSE2 register: each element is exactly
+// its scalar operation. Rotate's c x - s y is computed as c x + (-s) y (in
+// IEEE-754 a - b is a + (-b), and (-s) y is -(s y)), and s x + c y as
+// c y + s x.
+inline __m128d LoadVec2(const Vec2& v) { return _mm_loadu_pd(&v.x); }
+inline void StoreVec2(__m128d v, Vec2* out) { _mm_storeu_pd(&out->x, v); }
+// Rotate(v, c, s), given sin_pair = (-s, s).
+inline __m128d RotateVec2(__m128d v, double c, __m128d sin_pair) {
+  return _mm_add_pd(_mm_mul_pd(_mm_set1_pd(c), v),
+                    _mm_mul_pd(sin_pair, _mm_shuffle_pd(v, v, 1)));
+}
+
 inline void StartKinematics(const Model& model, Kinematics2* kin,
                             Shape2* shape) {
   kin->dir[0] = {1.0, 0.0};
@@ -44,12 +56,15 @@ inline void PlaceLimb(const Model& model, int k, double theta, double c,
                       double s, Kinematics2* kin, Shape2* shape) {
   const size_t i = static_cast<size_t>(k);
   const size_t ref = static_cast<size_t>(model.ref_limb[i]);
-  Vec2 ref_dir = kin->dir[ref];
-  if (model.reversed[i]) ref_dir = {-ref_dir.x, -ref_dir.y};
-  kin->dir[i] = Rotate(ref_dir, c, s);
+  __m128d ref_dir = LoadVec2(kin->dir[ref]);
+  if (model.reversed[i]) ref_dir = _mm_xor_pd(ref_dir, _mm_set1_pd(-0.0));
+  const __m128d dir = RotateVec2(ref_dir, c, _mm_set_pd(s, -s));
+  StoreVec2(dir, &kin->dir[i]);
   shape->angle[i] = shape->angle[ref] + theta;
-  kin->node[i + 1] = kin->node[static_cast<size_t>(model.start_node[i])] +
-                     model.length[i] * kin->dir[i];
+  StoreVec2(
+      _mm_add_pd(LoadVec2(kin->node[static_cast<size_t>(model.start_node[i])]),
+                 _mm_mul_pd(_mm_set1_pd(model.length[i]), dir)),
+      &kin->node[i + 1]);
 }
 
 // The centre of mass and inertia of the rods, and the offsets from it:
@@ -59,32 +74,35 @@ inline void FinishShape(const Model& model, const Kinematics2& kin,
                         Shape2* shape) {
   const int n = model.limb_count;
   std::array<Vec2, kMaxLimbs> mid;
-  Vec2 weighted{0.0, 0.0};
+  __m128d weighted = _mm_setzero_pd();
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
-    mid[i] = 0.5 * (kin.node[static_cast<size_t>(model.start_node[i])] +
-                    kin.node[i + 1]);
-    weighted = weighted + model.mass[i] * mid[i];
+    const __m128d m = _mm_mul_pd(
+        _mm_set1_pd(0.5),
+        _mm_add_pd(LoadVec2(kin.node[static_cast<size_t>(model.start_node[i])]),
+                   LoadVec2(kin.node[i + 1])));
+    StoreVec2(m, &mid[i]);
+    weighted = _mm_add_pd(weighted, _mm_mul_pd(_mm_set1_pd(model.mass[i]), m));
   }
-  const Vec2 com = model.inv_mass * weighted;
+  const __m128d com = _mm_mul_pd(_mm_set1_pd(model.inv_mass), weighted);
   double inertia = 0.0;
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
-    const Vec2 d = mid[i] - com;
-    shape->rod[i] = d;
-    inertia += model.rod_inertia[i] + model.mass[i] * Dot(d, d);
+    const __m128d d = _mm_sub_pd(LoadVec2(mid[i]), com);
+    StoreVec2(d, &shape->rod[i]);
+    const __m128d dd = _mm_mul_pd(d, d);  // Dot(d, d) = d.x d.x + d.y d.y
+    const double dot =
+        _mm_cvtsd_f64(dd) + _mm_cvtsd_f64(_mm_unpackhi_pd(dd, dd));
+    inertia += model.rod_inertia[i] + model.mass[i] * dot;
   }
   for (int i = 0; i <= n; ++i) {
-    shape->node[static_cast<size_t>(i)] =
-        kin.node[static_cast<size_t>(i)] - com;
+    const size_t j = static_cast<size_t>(i);
+    StoreVec2(_mm_sub_pd(LoadVec2(kin.node[j]), com), &shape->node[j]);
   }
-  shape->com = com;
+  StoreVec2(com, &shape->com);
   shape->inertia = inertia;
 }
 
-// The shapes of W lanes at their times t[l], limb by limb across the lanes so
-// that the CPU overlaps the lanes' chains (motor clock, joint sine, direction,
-// position). Per lane, exactly the operations of a lone ComputeShape2.
 // s[l], c[l] = SinCos(theta[l]) for the lanes that have limb k, two lanes at a
 // time; a pair (or lone lane) whose joints are both off takes the precomputed
 // rest_sin and rest_cos, which are exactly SinCos(rest) (model.cc).
@@ -324,14 +342,9 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
   double deepest = 0.0;
   const double bounce = model.settings.restitution;
   const double threshold = model.settings.restitution_threshold;
-  // Vec2 arithmetic on (x, y) in one SSE2 register, each element exactly its
-  // scalar operation: Rotate's c x - s y is c x + (-s) y (a - b is a + (-b)
-  // in IEEE-754, and (-s) y is -(s y)), and s x + c y is c y + s x.
-  const __m128d cos2 = _mm_set1_pd(rot.cos);
-  const __m128d sin2 = _mm_set_pd(rot.sin, -rot.sin);
+  const __m128d sin_pair = _mm_set_pd(rot.sin, -rot.sin);
   const auto rotate = [&](__m128d v) {
-    return _mm_add_pd(_mm_mul_pd(cos2, v),
-                      _mm_mul_pd(sin2, _mm_shuffle_pd(v, v, 1)));
+    return RotateVec2(v, rot.cos, sin_pair);
   };
   const __m128d inv_mass = _mm_set1_pd(model.inv_mass);
   const __m128d inv_inertia2 = _mm_set1_pd(inv_inertia);
