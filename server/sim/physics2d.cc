@@ -428,29 +428,18 @@ inline void SolveLone(const Model& model, State2* state,
   state->L = L;
 }
 
-// The impulse solve for W lanes, two per SSE2 register, the pairs interleaved
-// so that the CPU overlaps their serial chains. Padding fills each pair up to
-// the more contacts of its two lanes (a lane beyond W is all padding). A
-// lane's result is its state after its own iteration count; iterations that
-// other lanes go on with leave it untouched.
+// The solve's start for W lanes in pairs: pads each pair up to pair_most[p]
+// contacts (a lane beyond W, mirroring the last, is all padding) and loads
+// each pair's velocities and constants.
 template <int W>
-void SolveLanes(const Model* const* models, State2* const* states,
-                StepWork2* work) {
-  if constexpr (W == 1) return SolveLone(*models[0], states[0], work[0]);
+void StartPairs(const Model* const* models, State2* const* states,
+                StepWork2* work, const int* pair_most, SolvePair2* pair) {
   constexpr int kPairs = (W + 1) / 2;
-  int most = 0, total = 0, pair_most[kPairs];
-  for (int p = 0; p < kPairs; ++p) {
-    const int second = 2 * p + 1 < W ? work[2 * p + 1].count : 0;
-    pair_most[p] = std::max(work[2 * p].count, second);
-    most = std::max(most, pair_most[p]);
-  }
-  SolvePair2 pair[kPairs];
   double lane_value[7][2 * kPairs];
   for (int l = 0; l < 2 * kPairs; ++l) {
-    const int m = std::min(l, W - 1);  // a lane beyond W mirrors the last
+    const int m = std::min(l, W - 1);
     const Model& model = *models[m];
     const State2& st = *states[m];
-    total = std::max(total, model.settings.impulse_iterations);
     for (int ci = l < W ? work[l].count : 0; ci < pair_most[l / 2]; ++ci)
       PadContact(&work[m].contacts[ci], l % 2);
     const double v[7] = {st.v.x,
@@ -470,6 +459,28 @@ void SolveLanes(const Model* const* models, State2* const* states,
     for (int f = 0; f < 7; ++f)
       *fields[f] = _mm_loadu_pd(&lane_value[f][2 * p]);
   }
+}
+
+// The impulse solve for W lanes, two per SSE2 register, the pairs interleaved
+// so that the CPU overlaps their serial chains. Padding fills each pair up to
+// the more contacts of its two lanes (a lane beyond W is all padding). A
+// lane's result is its state after its own iteration count; iterations that
+// other lanes go on with leave it untouched.
+template <int W>
+void SolveLanes(const Model* const* models, State2* const* states,
+                StepWork2* work) {
+  if constexpr (W == 1) return SolveLone(*models[0], states[0], work[0]);
+  constexpr int kPairs = (W + 1) / 2;
+  int most = 0, total = 0, pair_most[kPairs];
+  for (int p = 0; p < kPairs; ++p) {
+    const int second = 2 * p + 1 < W ? work[2 * p + 1].count : 0;
+    pair_most[p] = std::max(work[2 * p].count, second);
+    most = std::max(most, pair_most[p]);
+  }
+  for (int l = 0; l < W; ++l)
+    total = std::max(total, models[l]->settings.impulse_iterations);
+  SolvePair2 pair[kPairs];
+  StartPairs<W>(models, states, work, pair_most, pair);
   // Accumulated impulses, from +0 (set in the first iteration: a loop of its
   // own would become a memset call).
   __m128d jn[kPairs][kMaxNodes], jt[kPairs][kMaxNodes];
