@@ -70,8 +70,12 @@ inline void PlaceLimb(const Model& model, int k, double theta, double c,
 // The centre of mass and inertia of the rods, and the offsets from it:
 //   mid_k = (b_{p_k} + b_{k+1}) / 2,  b_c = sum m_k mid_k / M,
 //   I = sum (m_k L_k^2 / 12 + m_k |mid_k - b_c|^2).
-inline void FinishShape(const Model& model, const Kinematics2& kin,
-                        Shape2* shape) {
+// Given the shape one step earlier (`prev`, or null), also returns Integrate's
+// sum for L_int, sum m_k d_k(t_k) x d_k(t_{k+1}) + (m_k L_k^2 / 12)
+// (beta_k(t_{k+1}) - beta_k(t_k)), in limb order as Integrate would add it,
+// while d_k is still in a register; else 0.
+inline double FinishShape(const Model& model, const Kinematics2& kin,
+                          const Shape2* prev, Shape2* shape) {
   const int n = model.limb_count;
   std::array<Vec2, kMaxLimbs> mid;
   __m128d weighted = _mm_setzero_pd();
@@ -85,11 +89,16 @@ inline void FinishShape(const Model& model, const Kinematics2& kin,
     weighted = _mm_add_pd(weighted, _mm_mul_pd(_mm_set1_pd(model.mass[i]), m));
   }
   const __m128d com = _mm_mul_pd(_mm_set1_pd(model.inv_mass), weighted);
-  double inertia = 0.0;
+  double inertia = 0.0, l_int = 0.0;
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
     const __m128d d = _mm_sub_pd(LoadVec2(mid[i]), com);
     StoreVec2(d, &shape->rod[i]);
+    if (prev != nullptr) {
+      const Vec2 rod{_mm_cvtsd_f64(d), _mm_cvtsd_f64(_mm_unpackhi_pd(d, d))};
+      l_int += model.mass[i] * Cross(prev->rod[i], rod) +
+               model.rod_inertia[i] * (shape->angle[i] - prev->angle[i]);
+    }
     const __m128d dd = _mm_mul_pd(d, d);  // Dot(d, d) = d.x d.x + d.y d.y
     const double dot =
         _mm_cvtsd_f64(dd) + _mm_cvtsd_f64(_mm_unpackhi_pd(dd, dd));
@@ -101,6 +110,7 @@ inline void FinishShape(const Model& model, const Kinematics2& kin,
   }
   StoreVec2(com, &shape->com);
   shape->inertia = inertia;
+  return l_int;
 }
 
 // s[l], c[l] = SinCos(theta[l]) for the lanes that have limb k, two lanes at a
@@ -130,7 +140,8 @@ void JointSinCos(const Model* const* models, int k, const double* theta,
 
 template <int W>
 void ComputeShapeLanes(const Model* const* models, const double* t,
-                       Shape2* const* shapes) {
+                       const Shape2* const* prev, Shape2* const* shapes,
+                       double* l_int) {
   Kinematics2 kin[W];
   double clock_arg[W], clock_sin[W], clock_cos[W];
   int most = 0;
@@ -154,7 +165,10 @@ void ComputeShapeLanes(const Model* const* models, const double* t,
         PlaceLimb(*models[l], k, theta[l], c[l], s[l], &kin[l], shapes[l]);
     }
   }
-  for (int l = 0; l < W; ++l) FinishShape(*models[l], kin[l], shapes[l]);
+  for (int l = 0; l < W; ++l) {
+    l_int[l] = FinishShape(*models[l], kin[l],
+                           prev == nullptr ? nullptr : prev[l], shapes[l]);
+  }
 }
 
 }  // namespace
@@ -162,7 +176,8 @@ void ComputeShapeLanes(const Model* const* models, const double* t,
 void ComputeShape2(const Model& model, double t, Shape2* shape) {
   const Model* models[1] = {&model};
   Shape2* shapes[1] = {shape};
-  ComputeShapeLanes<1>(models, &t, shapes);
+  double unused;
+  ComputeShapeLanes<1>(models, &t, nullptr, shapes, &unused);
 }
 
 State2 InitialState2(const Model& model, double initial_angle) {
@@ -294,22 +309,17 @@ inline double NextTime(const Model& model, const State2& s) {
 }
 
 // Steps 2-4 for one lane, once step 1 has put the shape at t_{k+1} into
-// NextShape(s). Leaves w and 1 / I for step 5 in work.
-inline void Integrate(const Model& model, State2* s, StepWork2* work) {
-  const Shape2& prev = s->shapes[static_cast<size_t>(s->step & 1)];
+// NextShape(s) and summed `l_int_sum` (FinishShape). Leaves w and 1 / I for
+// step 5 in work.
+inline void Integrate(const Model& model, double l_int_sum, State2* s,
+                      StepWork2* work) {
   const Shape2& next = *NextShape(s);
 
   // 2. Internal angular momentum of the shape change (a scalar,
   // frame-independent):
   //   L_int = sum m_k d_k x d_k' + (m_k L_k^2 / 12) beta_k'
   // with d_k' = (d_k(t_{k+1}) - d_k(t_k)) / dt, so d x d' = d_old x d_new / dt.
-  double l_int = 0.0;
-  for (int k = 0; k < model.limb_count; ++k) {
-    const size_t i = static_cast<size_t>(k);
-    l_int += model.mass[i] * Cross(prev.rod[i], next.rod[i]) +
-             model.rod_inertia[i] * (next.angle[i] - prev.angle[i]);
-  }
-  l_int *= model.inv_dt;
+  const double l_int = l_int_sum * model.inv_dt;
 
   // 3. Gravity and damping: v.y -= g dt; v *= 1 - c_v dt; L *= 1 - c_w dt;
   //    w = (L - L_int) / I.
@@ -520,13 +530,15 @@ inline void FinishStep(const StepWork2& work, State2* s) {
 template <int W>
 void StepLanes(const Model* const* models, State2* const* states) {
   // 1. Shapes at t_{k+1}.
-  double t[W];
+  double t[W], l_int[W];
+  const Shape2* prev[W];
   Shape2* next[W];
   for (int l = 0; l < W; ++l) {
     t[l] = NextTime(*models[l], *states[l]);
+    prev[l] = &CurrentShape(*states[l]);
     next[l] = NextShape(states[l]);
   }
-  ComputeShapeLanes<W>(models, t, next);
+  ComputeShapeLanes<W>(models, t, prev, next, l_int);
   // 2-4, then 5: each phase across all lanes before the next, so the lanes'
   // chains (w -> a -> sin a -> node heights) overlap.
   ContactPair2 pairs[(W + 1) / 2];
@@ -534,7 +546,7 @@ void StepLanes(const Model* const* models, State2* const* states) {
   for (int l = 0; l < W; ++l) {
     work[l].contacts = pairs[l / 2].slot.data();
     work[l].lane = l % 2;
-    Integrate(*models[l], states[l], &work[l]);
+    Integrate(*models[l], l_int[l], states[l], &work[l]);
   }
   double angle[W], rot_sin[W], rot_cos[W];
   for (int l = 0; l < W; ++l) angle[l] = states[l]->a;
