@@ -219,8 +219,15 @@ std::vector<Engine::Job> Engine::TakeBatch() {
   turns_.pop_front();
   std::deque<Job>& queue = queues_[population_id];
   std::vector<Job> batch;
-  const size_t take = std::min(
-      queue.size(), static_cast<size_t>(std::max(1, options_.batch_size)));
+  // A full batch while there is plenty; near the end of a queue, an even share
+  // per worker, so that the last genomes of a generation do not wait on one
+  // worker while the others idle (a generation cannot be bred until all of it
+  // is evaluated).
+  const size_t workers = static_cast<size_t>(std::max(1, options_.workers));
+  const size_t share = (queue.size() + workers - 1) / workers;
+  const size_t take =
+      std::min({queue.size(), share,
+                static_cast<size_t>(std::max(1, options_.batch_size))});
   for (size_t i = 0; i < take; ++i) {
     batch.push_back(std::move(queue.front()));
     queue.pop_front();
