@@ -269,14 +269,22 @@ void Engine::RunBatch(std::vector<Job> batch) {
     o.head_height = results[i]->head_height;
     o.trace_hash = results[i]->trace_hash;
   }
-  // The counters drop before the outcomes are stored, so that once a watcher
-  // sees the generation done in the store, GetServerStatus no longer counts
-  // the batch as queued.
+  // The statistics drop before the outcomes are stored, so that once a
+  // watcher sees the generation done in the store, GetServerStatus no longer
+  // counts the batch as queued. The outstanding count drops only after: the
+  // worker that takes it to zero breeds, and must find every outcome of the
+  // generation stored (another worker's included).
   const int64_t population_id = batch.front().population_id;
-  bool generation_may_be_complete = false;
   {
     absl::MutexLock lock(&mu_);
     running_ -= static_cast<int64_t>(batch.size());
+  }
+  CountEvaluations(static_cast<int64_t>(batch.size()));
+  absl::Status recorded = store_->RecordOutcomes(outcomes);
+  if (!recorded.ok()) LogError("recording outcomes", recorded);
+  bool generation_may_be_complete = false;
+  {
+    absl::MutexLock lock(&mu_);
     auto it = outstanding_.find(population_id);
     if (it != outstanding_.end()) {
       it->second -= static_cast<int64_t>(batch.size());
@@ -284,9 +292,6 @@ void Engine::RunBatch(std::vector<Job> batch) {
       if (generation_may_be_complete) outstanding_.erase(it);
     }
   }
-  CountEvaluations(static_cast<int64_t>(batch.size()));
-  absl::Status recorded = store_->RecordOutcomes(outcomes);
-  if (!recorded.ok()) LogError("recording outcomes", recorded);
   busy_.fetch_sub(1);
   if (generation_may_be_complete) {
     absl::Status advanced = AdvanceIfDue(population_id);
