@@ -28,13 +28,12 @@
 //     took ~29% of evod's CPU (perf) and made the row 1.3x per genome, until
 //     streams spaced their reads by ten times their cost
 //     (server/service/evo_service_evolution.cc).
-//   - Disk: ~320 bytes per genome once checkpointed (after a clean stop), but
-//     while serving the WAL grows faster than linearly: ~3 KB per genome up to
-//     1,000, ~5.7 KB at 10,000 and 4-7 KB (0.75-1.4 GB) at 100,000, because
-//     under a sustained write load the checkpointer's once-a-second PASSIVE
-//     checkpoint never catches up, so the WAL never restarts (the likely
-//     cause; not changed here: it is the storage layer's commit-latency
-//     trade-off).
+//   - Disk: ~320 bytes per genome once checkpointed (after a clean stop).
+//     While serving, the WAL used to grow faster than linearly (0.75-1.4 GB at
+//     100,000): under sustained writes the once-a-second PASSIVE checkpoint
+//     never let it restart. The store now restarts it every ~8 MiB and holds
+//     commits past ~32 MiB (server/storage/sqlite_store_impl.h); peak WAL at
+//     100,000 is ~29 MiB.
 //   - Memory: peak RSS grows ~2.3 KB per genome of the population, linearly.
 //
 //   build/tests/bench/scale_bench [--quick] [--sizes 100,1000] [--workers N]
