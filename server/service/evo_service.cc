@@ -223,14 +223,21 @@ grpc::Status EvoService::CreatePopulation(
   if (!queue.ok()) return ToGrpc(queue);
   const std::vector<storage::NewGenome> generation0 =
       RandomMembers((*species)->gene_count, record.size, record.seed);
+  return ToGrpc(StartPopulation(record, generation0, response));
+}
+
+absl::Status EvoService::StartPopulation(
+    const storage::PopulationRecord& record,
+    const std::vector<storage::NewGenome>& generation0,
+    v1::Population* response) {
   absl::StatusOr<storage::PopulationRecord> created =
       store_->CreatePopulation(record, generation0);
-  if (!created.ok()) return ToGrpc(created.status());
+  if (!created.ok()) return created.status();
   absl::StatusOr<std::vector<storage::GenomeRecord>> members =
       ListGeneration(store_, created->id, 0);
-  if (!members.ok()) return ToGrpc(members.status());
+  if (!members.ok()) return members.status();
   engine_->Enqueue(*created, *members);
-  return ToGrpc(FillPopulation(*created, response));
+  return FillPopulation(*created, response);
 }
 
 grpc::Status EvoService::GetPopulation(grpc::ServerContext* context,

@@ -197,6 +197,14 @@ class EvoService final : public v1::Evo::Service {
   // client went away).
   absl::Duration SendSessionProgress(
       SessionWatch* watch, grpc::ServerWriter<v1::SessionEvent>* writer);
+  // Creates the population with its generation 0 and queues it
+  // (CreatePopulation and Branch).
+  absl::Status StartPopulation(
+      const storage::PopulationRecord& record,
+      const std::vector<storage::NewGenome>& generation0,
+      v1::Population* response);
+  absl::StatusOr<std::pair<storage::GalleryEntry, storage::PopulationRecord>>
+  FindEntry(absl::string_view name, absl::string_view field);
   // The gallery entry or readable genome a Branch starts from.
   absl::StatusOr<std::pair<storage::GenomeRecord, storage::PopulationRecord>>
   BranchSource(const Caller& caller, absl::string_view source);

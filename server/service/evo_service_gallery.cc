@@ -143,18 +143,26 @@ grpc::Status EvoService::ListGallery(grpc::ServerContext* context,
   return grpc::Status::OK;
 }
 
+// The gallery entry named `name` and its genome's population.
+absl::StatusOr<std::pair<storage::GalleryEntry, storage::PopulationRecord>>
+EvoService::FindEntry(absl::string_view name, absl::string_view field) {
+  absl::StatusOr<int64_t> id = ParseGalleryName(name, field);
+  if (!id.ok()) return id.status();
+  absl::StatusOr<storage::GalleryEntry> entry = store_->GetGalleryEntry(*id);
+  if (!entry.ok()) return entry.status();
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(entry->genome.population_id);
+  if (!population.ok()) return population.status();
+  return std::make_pair(*std::move(entry), *std::move(population));
+}
+
 grpc::Status EvoService::GetGalleryEntry(
     grpc::ServerContext* context, const v1::GetGalleryEntryRequest* request,
     v1::GalleryEntry* response) {
   EVO_REQUIRE_AUTH(context);
-  absl::StatusOr<int64_t> id = ParseGalleryName(request->entry(), "entry");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::GalleryEntry> entry = store_->GetGalleryEntry(*id);
-  if (!entry.ok()) return ToGrpc(entry.status());
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(entry->genome.population_id);
-  if (!population.ok()) return ToGrpc(population.status());
-  GalleryEntryToProto(*entry, *population, response);
+  auto found = FindEntry(request->entry(), "entry");
+  if (!found.ok()) return ToGrpc(found.status());
+  GalleryEntryToProto(found->first, found->second, response);
   return grpc::Status::OK;
 }
 
@@ -162,34 +170,25 @@ grpc::Status EvoService::Unpublish(grpc::ServerContext* context,
                                    const v1::UnpublishRequest* request,
                                    v1::UnpublishResponse* /*response*/) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id = ParseGalleryName(request->entry(), "entry");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::GalleryEntry> entry = store_->GetGalleryEntry(*id);
-  if (!entry.ok()) return ToGrpc(entry.status());
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(entry->genome.population_id);
-  if (!population.ok()) return ToGrpc(population.status());
-  if (!caller.user.empty() && caller.user != entry->publisher &&
-      !Writable(caller, *population)) {
-    return ToGrpc(absl::PermissionDeniedError(absl::StrCat(
-        "only its publisher (", entry->publisher, ") or the owner of ",
-        PopulationName(population->id), " can unpublish ", GalleryName(*id))));
+  auto found = FindEntry(request->entry(), "entry");
+  if (!found.ok()) return ToGrpc(found.status());
+  const auto& [entry, population] = *found;
+  if (!caller.user.empty() && caller.user != entry.publisher &&
+      !Writable(caller, population)) {
+    return ToGrpc(absl::PermissionDeniedError(
+        absl::StrCat("only its publisher (", entry.publisher,
+                     ") or the owner of ", PopulationName(population.id),
+                     " can unpublish ", GalleryName(entry.id))));
   }
-  return ToGrpc(store_->Unpublish(*id));
+  return ToGrpc(store_->Unpublish(entry.id));
 }
 
 absl::StatusOr<std::pair<storage::GenomeRecord, storage::PopulationRecord>>
 EvoService::BranchSource(const Caller& caller, absl::string_view source) {
   if (absl::StartsWith(source, "gallery/")) {
-    absl::StatusOr<int64_t> entry_id = ParseGalleryName(source, "source");
-    if (!entry_id.ok()) return entry_id.status();
-    absl::StatusOr<storage::GalleryEntry> entry =
-        store_->GetGalleryEntry(*entry_id);
-    if (!entry.ok()) return entry.status();
-    absl::StatusOr<storage::PopulationRecord> population =
-        store_->GetPopulation(entry->genome.population_id);
-    if (!population.ok()) return population.status();
-    return std::make_pair(entry->genome, *std::move(population));
+    auto found = FindEntry(source, "source");
+    if (!found.ok()) return found.status();
+    return std::make_pair(found->first.genome, found->second);
   }
   absl::StatusOr<int64_t> genome_id = ParseGenomeName(source, "source");
   if (!genome_id.ok()) return genome_id.status();
@@ -228,15 +227,11 @@ grpc::Status EvoService::Branch(grpc::ServerContext* context,
   record.breeding.elitism = std::min(record.breeding.elitism, record.size);
   absl::Status queue = CheckQueue(record.owner, record.size);
   if (!queue.ok()) return ToGrpc(queue);
-  absl::StatusOr<storage::PopulationRecord> created = store_->CreatePopulation(
-      record, BranchMembers(genome, record.breeding, record.size, record.seed,
-                            caller.user));
-  if (!created.ok()) return ToGrpc(created.status());
-  absl::StatusOr<std::vector<storage::GenomeRecord>> members =
-      ListGeneration(store_, created->id, 0);
-  if (!members.ok()) return ToGrpc(members.status());
-  engine_->Enqueue(*created, *members);
-  return ToGrpc(FillPopulation(*created, response));
+  return ToGrpc(
+      StartPopulation(record,
+                      BranchMembers(genome, record.breeding, record.size,
+                                    record.seed, caller.user),
+                      response));
 }
 
 }  // namespace evo::service
