@@ -13,30 +13,8 @@ namespace {
 
 using ::testing::HasSubstr;
 
-class SharingTest : public ::testing::Test {
+class SharingTest : public SessionStoreTest {
  protected:
-  void SetUp() override {
-    path_ = FreshDatabasePath();
-    Open();
-    PopulationRecord p = SamplePopulation();
-    p.owner = "alice";
-    p.target_generation = 1;
-    population_ = store_->CreatePopulation(p, SampleGeneration(4)).value();
-    GenomeQuery query;
-    query.population_id = population_.id;
-    genomes_ = Ids(store_->ListGenomes(query).value());
-    for (const char* user : {"alice", "bob", "carol"}) {
-      ASSERT_TRUE(store_->AddUser(user, std::string(64, user[0])).ok());
-    }
-  }
-
-  void Open() {
-    store_.reset();
-    absl::StatusOr<std::unique_ptr<Store>> store = OpenSqliteStore(path_);
-    ASSERT_TRUE(store.ok()) << store.status();
-    store_ = *std::move(store);
-  }
-
   SessionRecord NewSession(const std::string& code = "code1") {
     SessionRecord s;
     s.population_id = population_.id;
@@ -48,11 +26,6 @@ class SharingTest : public ::testing::Test {
   std::vector<SessionEvent> Events(int64_t session, int64_t after = 0) {
     return store_->ListSessionEvents(session, after, 1000).value();
   }
-
-  std::string path_;
-  std::unique_ptr<Store> store_;
-  PopulationRecord population_;
-  std::vector<int64_t> genomes_;
 };
 
 TEST_F(SharingTest, EveryChangeRecordsItsEventInOrderAndTheySurviveARestart) {

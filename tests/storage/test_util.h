@@ -187,6 +187,39 @@ class StoreTest : public ::testing::Test {
   std::unique_ptr<Store> store_;
 };
 
+// A store holding alice's population of 4 genomes (generation 0, target 1) and
+// the users alice, bob and carol: the sessions and sharing tests start here.
+class SessionStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = FreshDatabasePath();
+    Open();
+    PopulationRecord p = SamplePopulation();
+    p.owner = "alice";
+    p.target_generation = 1;
+    population_ = store_->CreatePopulation(p, SampleGeneration(4)).value();
+    GenomeQuery query;
+    query.population_id = population_.id;
+    genomes_ = Ids(store_->ListGenomes(query).value());
+    for (const char* user : {"alice", "bob", "carol"}) {
+      ASSERT_TRUE(store_->AddUser(user, std::string(64, user[0])).ok());
+    }
+  }
+
+  // (Re)opens the store on the test's database.
+  void Open() {
+    store_.reset();
+    absl::StatusOr<std::unique_ptr<Store>> store = OpenSqliteStore(path_);
+    ASSERT_TRUE(store.ok()) << store.status();
+    store_ = *std::move(store);
+  }
+
+  std::string path_;
+  std::unique_ptr<Store> store_;
+  PopulationRecord population_;
+  std::vector<int64_t> genomes_;
+};
+
 }  // namespace evo::storage::testing
 
 #endif  // EVO_TESTS_STORAGE_TEST_UTIL_H_
