@@ -42,7 +42,9 @@ static_assert(std::endian::native == std::endian::little,
 
 constexpr int kWorkers = 2;
 constexpr int kPopulationSize = 40;
-constexpr int kGenerations = 60;
+// Enough that the run outlasts all kills with room to spare (a kill after a
+// progress event can let up to ~5 generations pass).
+constexpr int kGenerations = 150;
 constexpr uint64_t kPopulationSeed = 5150;
 // Longer evaluations than the default 10 s make a generation take long enough
 // for the progress stream (at most 10 messages a second) to see most of them.
