@@ -184,6 +184,70 @@ class Client:
         return header, times, positions
 
 
+    # --- Breeding sessions
+    def create_session(self, population, vote_weight=None, picks_only=False,
+                       brood_size=0, timeout=None):
+        request = pb.CreateSessionRequest(
+            population=population, picks_only=picks_only, brood_size=brood_size)
+        if vote_weight is not None:
+            request.vote_weight = vote_weight
+        return self.stub.CreateSession(request, timeout=timeout)
+
+    def join_session(self, join_code, timeout=None):
+        return self.stub.JoinSession(
+            pb.JoinSessionRequest(join_code=join_code), timeout=timeout)
+
+    def brood(self, session, timeout=None):
+        """Every member of the current generation, with its vote tallies."""
+        request = pb.ListBroodRequest(session=session, page_size=1000)
+        while True:
+            page = self.stub.ListBrood(request, timeout=timeout)
+            yield from page.brood
+            if not page.next_page_token:
+                return
+            request.page_token = page.next_page_token
+
+    def vote(self, session, genome, value, timeout=None):
+        """value: +1, -1, or 0 to withdraw."""
+        return self.stub.Vote(
+            pb.VoteRequest(session=session, genome=genome, value=value),
+            timeout=timeout)
+
+    def advance(self, session, expected_generation, timeout=None):
+        return self.stub.Advance(
+            pb.AdvanceRequest(session=session,
+                              expected_generation=expected_generation),
+            timeout=timeout)
+
+    def watch_session(self, session, after_event=0, timeout=None):
+        """Iterates over SessionEvent messages (a SNAPSHOT first) until
+        cancelled or the server ends the stream."""
+        return self.stub.WatchSession(
+            pb.WatchSessionRequest(session=session, after_event=after_event),
+            timeout=timeout)
+
+    # --- The gallery
+    def publish(self, genome, title, timeout=None):
+        return self.stub.Publish(
+            pb.PublishRequest(genome=genome, title=title), timeout=timeout)
+
+    def gallery(self, species="", timeout=None):
+        """Every published genome, newest first."""
+        request = pb.ListGalleryRequest(species=species, page_size=1000)
+        while True:
+            page = self.stub.ListGallery(request, timeout=timeout)
+            yield from page.entries
+            if not page.next_page_token:
+                return
+            request.page_token = page.next_page_token
+
+    def branch(self, source, size=0, seed=0, display_name="", timeout=None):
+        """A new population from a gallery entry or a readable genome."""
+        return self.stub.Branch(
+            pb.BranchRequest(source=source, size=size, seed=seed,
+                             display_name=display_name), timeout=timeout)
+
+
 class _BearerToken(grpc.UnaryUnaryClientInterceptor,
                    grpc.UnaryStreamClientInterceptor,
                    grpc.StreamUnaryClientInterceptor,

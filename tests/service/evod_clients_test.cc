@@ -125,5 +125,31 @@ TEST_F(EvodClientsTest, ThePythonExampleBreedsAndPrintsTheBest) {
   EXPECT_EQ(genome.fitness(), bred.latest().best_fitness());
 }
 
+TEST_F(EvodClientsTest, ThePythonSessionExampleVotesPublishesAndBranches) {
+  CommandResult run = RunCommand(
+      {"/usr/bin/python3", EVO_SOURCE_DIR "/client/python/session_example.py",
+       "--server", server_->address(), "--generations", "2", "--stubs",
+       EVO_PY_STUBS, "--timeout", "60"});
+  ASSERT_EQ(run.exit_code, 0) << run.err << run.out;
+  EXPECT_THAT(
+      run.out,
+      HasSubstr("events SNAPSHOT VOTE VOTE ADVANCED VOTE VOTE ADVANCED\n"));
+  EXPECT_THAT(run.out, HasSubstr("published gallery/1 "));
+  EXPECT_THAT(run.out,
+              HasSubstr("branched populations/2 from gallery/1, size 8"));
+  // The branch exists, its generation 0 descends from the published genome.
+  v1::GetGalleryEntryRequest entry;
+  entry.set_entry("gallery/1");
+  ASSERT_OK_AND_ASSIGN(published, client_->GetGalleryEntry(entry));
+  EXPECT_EQ(published.genome().generation(), 2);
+  const std::vector<v1::Genome> branch =
+      AllGenomes(client_.get(), "populations/2");
+  ASSERT_EQ(branch.size(), 8u);
+  for (const v1::Genome& g : branch) {
+    ASSERT_EQ(g.parents_size(), 1);
+    EXPECT_EQ(g.parents(0), published.genome().name());
+  }
+}
+
 }  // namespace
 }  // namespace evo::testing
