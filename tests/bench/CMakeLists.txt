@@ -63,6 +63,10 @@ if(EVO_BUILD_CLIENT)
   add_test(NAME load_bench_smoke
     COMMAND load_bench --clients 10 --seconds 3 --workers 2)
   set_tests_properties(load_bench_smoke PROPERTIES TIMEOUT 60)
+  # The same with tokens: 3 users, each with its own population.
+  add_test(NAME load_bench_users_smoke
+    COMMAND load_bench --clients 9 --seconds 3 --workers 2 --users 3)
+  set_tests_properties(load_bench_users_smoke PROPERTIES TIMEOUT 60)
 endif()
 
 # optuna_bench.py: Optuna's ask-and-tell on SQLite against evod's

@@ -9,8 +9,15 @@
 // evod's stderr mentioning busy or locked. Exits 1 on any error or such line,
 // so a short run is the ctest smoke test; timings are printed, never checked.
 //
+// With --users N (N >= 1) evod checks API tokens: N users are made with
+// `evod user add` before it starts, client i calls as user i % N, each user
+// submits to, mutates, lists and traces its own population, and all vote in
+// one session on user 0's population (the others invited as breeders). So
+// every call also pays for its token lookup and each user's own queue quota.
+// Without it (the default, 0) evod runs --insecure-no-auth as one user.
+//
 //   build/tests/bench/load_bench [--clients 100] [--seconds 60] [--workers 2]
-//                                [--max-requests 200000]   (per client)
+//                                [--users 0] [--max-requests 200000]
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -55,6 +62,7 @@ struct Flags {
   double seconds = 60;
   int workers = 2;
   int64_t max_requests = 200000;  // per client: a bound besides the deadline
+  int users = 0;                  // 0: --insecure-no-auth
 };
 
 [[noreturn]] void Die(const std::string& what, const absl::Status& status) {
@@ -74,6 +82,9 @@ Flags ParseFlags(int argc, char** argv) {
       ok = absl::SimpleAtod(value, &flags.seconds) && flags.seconds > 0;
     } else if (flag == "--workers") {
       ok = absl::SimpleAtoi(value, &flags.workers) && flags.workers > 0;
+    } else if (flag == "--users") {
+      ok = absl::SimpleAtoi(value, &flags.users) && flags.users >= 0 &&
+           flags.users <= 1000;
     } else if (flag == "--max-requests") {
       ok = absl::SimpleAtoi(value, &flags.max_requests) &&
            flags.max_requests > 0;
@@ -106,12 +117,19 @@ struct ClientStats {
   OpStats ops[kOpCount];
 };
 
+// One user's part: its token ("" without authentication), its population
+// and that population's generation 0 (evaluated).
+struct UserTarget {
+  std::string token;
+  std::string population;
+  std::vector<std::string> genomes;
+};
+
 // What the clients share, read-only: names made during setup.
 struct Target {
   std::string address;
-  std::string population;
-  std::string session;
-  std::vector<std::string> genomes;  // generation 0, evaluated; the brood
+  std::vector<UserTarget> users;  // at least one
+  std::string session;            // on users[0]'s population
 };
 
 v1::SimulationSettings ShortSettings() {
@@ -123,7 +141,8 @@ v1::SimulationSettings ShortSettings() {
 
 // A client on its own TCP connection: without a local subchannel pool,
 // channels to the same target would share one connection.
-std::unique_ptr<client::EvoClient> NewClient(const std::string& address) {
+std::unique_ptr<client::EvoClient> NewClient(const std::string& address,
+                                             const std::string& token) {
   grpc::ChannelArguments args;
   args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
   args.SetMaxReceiveMessageSize(64 << 20);
@@ -135,6 +154,7 @@ std::unique_ptr<client::EvoClient> NewClient(const std::string& address) {
   }
   client::ChannelOptions options;
   options.default_timeout = absl::Seconds(30);
+  options.bearer_token = token;
   return std::make_unique<client::EvoClient>(std::move(channel), options);
 }
 
@@ -142,8 +162,11 @@ std::unique_ptr<client::EvoClient> NewClient(const std::string& address) {
 // answer is DATA_LOSS).
 class Requester {
  public:
-  Requester(const Target& target, uint64_t seed)
-      : target_(target), client_(NewClient(target.address)), rng_(seed) {}
+  Requester(const Target& target, size_t user, uint64_t seed)
+      : target_(target),
+        mine_(target.users[user]),
+        client_(NewClient(target.address, mine_.token)),
+        rng_(seed) {}
 
   absl::Status Run(Op op) {
     switch (op) {
@@ -172,8 +195,14 @@ class Requester {
     std::uniform_real_distribution<double> gene(0.0, 1.0);
     for (int i = 0; i < kGenes; ++i) genes->Add(gene(rng_));
   }
+  // A genome of the caller's own population (parents, traces).
   const std::string& SomeGenome() {
-    return target_.genomes[rng_() % target_.genomes.size()];
+    return mine_.genomes[rng_() % mine_.genomes.size()];
+  }
+  // A genome of the session's brood (votes).
+  const std::string& SomeBroodGenome() {
+    const std::vector<std::string>& brood = target_.users[0].genomes;
+    return brood[rng_() % brood.size()];
   }
   static absl::Status Check(bool ok, const char* what) {
     return ok ? absl::OkStatus() : absl::DataLossError(what);
@@ -190,7 +219,7 @@ class Requester {
   }
   absl::Status Submit() {
     v1::SubmitGenomesRequest request;
-    request.set_population(target_.population);
+    request.set_population(mine_.population);
     const int count = 1 + static_cast<int>(rng_() % 4);
     for (int i = 0; i < count; ++i) {
       RandomGenes(request.add_genomes()->mutable_genes());
@@ -209,7 +238,7 @@ class Requester {
   }
   absl::Status List() {
     v1::ListGenomesRequest request;
-    request.set_population(target_.population);
+    request.set_population(mine_.population);
     request.set_page_size(kListPageSize);
     request.set_order(rng_() % 2 == 0 ? v1::BY_ID : v1::BY_FITNESS);
     absl::StatusOr<v1::ListGenomesResponse> r = client_->ListGenomes(request);
@@ -228,12 +257,13 @@ class Requester {
   absl::Status Vote() {
     v1::VoteRequest request;
     request.set_session(target_.session);
-    request.set_genome(SomeGenome());
+    request.set_genome(SomeBroodGenome());
     request.set_value(rng_() % 2 == 0 ? 1 : -1);
     return client_->Vote(request).status();
   }
 
   const Target& target_;
+  const UserTarget& mine_;
   std::unique_ptr<client::EvoClient> client_;
   std::mt19937_64 rng_;
 };
@@ -265,7 +295,7 @@ void ClientLoop(Requester* requester, Clock::time_point deadline,
 
 // Starts evod with its stderr going to `stderr_path` (the child inherits our
 // stderr, so ours points there while it starts).
-testing::EvodProcess StartEvod(const std::string& dir, int workers,
+testing::EvodProcess StartEvod(const std::string& dir, int workers, bool auth,
                                const std::string& stderr_path) {
   const int file =
       open(stderr_path.c_str(), O_CREAT | O_WRONLY | O_TRUNC, 0644);
@@ -273,7 +303,8 @@ testing::EvodProcess StartEvod(const std::string& dir, int workers,
   if (file < 0 || saved < 0) Die("stderr file", absl::InternalError(""));
   dup2(file, STDERR_FILENO);
   absl::StatusOr<testing::EvodProcess> server = testing::EvodProcess::Start(
-      dir + "/load.db", workers, {}, testing::Auth::kInsecureNoAuth);
+      dir + "/load.db", workers, {},
+      auth ? testing::Auth::kRequired : testing::Auth::kInsecureNoAuth);
   dup2(saved, STDERR_FILENO);
   close(saved);
   close(file);
@@ -281,41 +312,78 @@ testing::EvodProcess StartEvod(const std::string& dir, int workers,
   return *std::move(server);
 }
 
-Target Prepare(const std::string& address) {
-  std::unique_ptr<client::EvoClient> c = NewClient(address);
-  Target target{address, "", "", {}};
+// `evod user add u0 .. u{n-1}` on the database before evod starts: the tokens.
+std::vector<std::string> AddUsers(const std::string& db, int n) {
+  std::vector<std::string> tokens;
+  for (int k = 0; k < n; ++k) {
+    testing::CommandResult added = testing::RunCommand(
+        {testing::EvodPath(), "user", "add", absl::StrCat("u", k), "--db", db});
+    if (added.exit_code != 0) {
+      Die("evod user add", absl::InternalError(added.err));
+    }
+    tokens.push_back(
+        std::string(absl::StripTrailingAsciiWhitespace(added.out)));
+  }
+  return tokens;
+}
+
+// A population of `user`'s, with its generation 0 evaluated.
+UserTarget PreparePopulation(const std::string& address,
+                             const std::string& token, uint64_t seed) {
+  std::unique_ptr<client::EvoClient> c = NewClient(address, token);
+  UserTarget user{token, "", {}};
   v1::CreatePopulationRequest create;
   create.set_species("walker2d");
   create.set_size(kPopulationSize);
-  create.set_seed(11);
+  create.set_seed(seed);
   create.set_display_name("load_bench");
   *create.mutable_settings() = ShortSettings();
   absl::StatusOr<v1::Population> p = c->CreatePopulation(create);
   if (!p.ok()) Die("CreatePopulation", p.status());
-  target.population = p->name();
+  user.population = p->name();
   v1::WatchEvolutionRequest watch;
   watch.set_population(p->name());
   absl::Status idle =
       c->WatchEvolution(watch, [](const auto&) { return true; });
   if (!idle.ok()) Die("WatchEvolution", idle);
+  v1::ListGenomesRequest list;
+  list.set_population(p->name());
+  list.set_page_size(kPopulationSize);
+  absl::StatusOr<v1::ListGenomesResponse> genomes = c->ListGenomes(list);
+  if (!genomes.ok()) Die("ListGenomes", genomes.status());
+  for (const v1::Genome& g : genomes->genomes()) {
+    if (g.state() != v1::DONE) {
+      Die("setup", absl::InternalError(g.name() + " not evaluated"));
+    }
+    user.genomes.push_back(g.name());
+  }
+  if (user.genomes.size() != kPopulationSize) {
+    Die("setup", absl::InternalError("generation 0 is incomplete"));
+  }
+  return user;
+}
+
+// Every user's population, and a session on user 0's with every user a
+// breeder.
+Target Prepare(const std::string& address,
+               const std::vector<std::string>& tokens) {
+  Target target{address, {}, ""};
+  for (size_t k = 0; k < tokens.size(); ++k) {
+    target.users.push_back(PreparePopulation(address, tokens[k], 11 + k));
+  }
+  std::unique_ptr<client::EvoClient> owner = NewClient(address, tokens[0]);
   v1::CreateSessionRequest session;
-  session.set_population(p->name());
-  absl::StatusOr<v1::Session> s = c->CreateSession(session);
+  session.set_population(target.users[0].population);
+  absl::StatusOr<v1::Session> s = owner->CreateSession(session);
   if (!s.ok()) Die("CreateSession", s.status());
   target.session = s->name();
-  v1::ListBroodRequest brood;
-  brood.set_session(s->name());
-  brood.set_page_size(kPopulationSize);
-  absl::StatusOr<v1::ListBroodResponse> b = c->ListBrood(brood);
-  if (!b.ok()) Die("ListBrood", b.status());
-  for (const v1::BroodMember& m : b->brood()) {
-    if (m.genome().state() != v1::DONE) {
-      Die("setup", absl::InternalError(m.genome().name() + " not evaluated"));
-    }
-    target.genomes.push_back(m.genome().name());
-  }
-  if (target.genomes.size() != kPopulationSize) {
-    Die("setup", absl::InternalError("brood is not generation 0"));
+  for (size_t k = 1; k < tokens.size(); ++k) {
+    v1::InviteToSessionRequest invite;
+    invite.set_session(s->name());
+    invite.set_user(absl::StrCat("u", k));
+    invite.set_role(v1::BREEDER);
+    absl::StatusOr<v1::Session> invited = owner->InviteToSession(invite);
+    if (!invited.ok()) Die("InviteToSession", invited.status());
   }
   return target;
 }
@@ -445,12 +513,17 @@ int Main(int argc, char** argv) {
   const Flags flags = ParseFlags(argc, argv);
   const std::string dir = testing::MakeTempDir();
   const std::string stderr_path = dir + "/evod.stderr";
-  testing::EvodProcess server = StartEvod(dir, flags.workers, stderr_path);
-  const Target target = Prepare(server.address());
+  const std::vector<std::string> tokens =
+      flags.users > 0 ? AddUsers(dir + "/load.db", flags.users)
+                      : std::vector<std::string>{""};
+  testing::EvodProcess server =
+      StartEvod(dir, flags.workers, flags.users > 0, stderr_path);
+  const Target target = Prepare(server.address(), tokens);
 
   std::vector<std::unique_ptr<Requester>> requesters;
   for (int i = 0; i < flags.clients; ++i) {
-    requesters.push_back(std::make_unique<Requester>(target, 1000 + i));
+    requesters.push_back(std::make_unique<Requester>(
+        target, static_cast<size_t>(i) % tokens.size(), 1000 + i));
   }
   std::vector<ClientStats> stats(static_cast<size_t>(flags.clients));
   const Clock::time_point start = Clock::now();
@@ -482,9 +555,11 @@ int Main(int argc, char** argv) {
 
   std::printf(
       "load_bench: evod on %s, %d workers, %d clients (one channel and TCP "
-      "connection each), %.1f s, walker2d, %.0f s evaluations\n\n",
-      server.address().c_str(), flags.workers, flags.clients, seconds,
-      kEvalSeconds);
+      "connection each), %s, %.1f s, walker2d, %.0f s evaluations\n\n",
+      server.address().c_str(), flags.workers, flags.clients,
+      flags.users > 0 ? absl::StrCat(flags.users, " users with tokens").c_str()
+                      : "one user, --insecure-no-auth",
+      seconds, kEvalSeconds);
   const int64_t errors = Report(stats, seconds);
   ReportSamples(samples);
   requesters.clear();
