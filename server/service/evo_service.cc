@@ -259,15 +259,10 @@ grpc::Status EvoService::ListPopulations(
   absl::StatusOr<int> page_size = PageSize(request->page_size());
   if (!page_size.ok()) return ToGrpc(page_size.status());
   constexpr absl::string_view kQuery = "populations";
-  int64_t after = 0;
-  if (!request->page_token().empty()) {
-    absl::StatusOr<PagePosition> position =
-        DecodePageToken(request->page_token(), kQuery);
-    if (!position.ok()) return ToGrpc(position.status());
-    after = position->last_id;
-  }
+  absl::StatusOr<int64_t> after = PageStartId(request->page_token(), kQuery);
+  if (!after.ok()) return ToGrpc(after.status());
   absl::StatusOr<std::vector<storage::PopulationRecord>> page =
-      store_->ListPopulations(after, *page_size + 1, caller.user);
+      store_->ListPopulations(*after, *page_size + 1, caller.user);
   if (!page.ok()) return ToGrpc(page.status());
   const bool more = page->size() > static_cast<size_t>(*page_size);
   if (more) page->pop_back();

@@ -118,15 +118,10 @@ grpc::Status EvoService::ListGallery(grpc::ServerContext* context,
     }
   }
   const std::string query = absl::StrCat("gallery/", request->species());
-  int64_t before = 0;
-  if (!request->page_token().empty()) {
-    absl::StatusOr<PagePosition> position =
-        DecodePageToken(request->page_token(), query);
-    if (!position.ok()) return ToGrpc(position.status());
-    before = position->last_id;
-  }
+  absl::StatusOr<int64_t> before = PageStartId(request->page_token(), query);
+  if (!before.ok()) return ToGrpc(before.status());
   absl::StatusOr<std::vector<storage::GalleryEntry>> page =
-      store_->ListGallery(before, *page_size + 1, request->species());
+      store_->ListGallery(*before, *page_size + 1, request->species());
   if (!page.ok()) return ToGrpc(page.status());
   const bool more = page->size() > static_cast<size_t>(*page_size);
   if (more) page->pop_back();

@@ -310,12 +310,9 @@ grpc::Status EvoService::ListBrood(grpc::ServerContext* context,
   genomes_query.population_id = population->id;
   genomes_query.generation = population->generation;
   genomes_query.limit = *size + 1;
-  if (!request->page_token().empty()) {
-    absl::StatusOr<PagePosition> position =
-        DecodePageToken(request->page_token(), query);
-    if (!position.ok()) return ToGrpc(position.status());
-    genomes_query.after_id = position->last_id;
-  }
+  absl::StatusOr<int64_t> after = PageStartId(request->page_token(), query);
+  if (!after.ok()) return ToGrpc(after.status());
+  genomes_query.after_id = *after;
   absl::StatusOr<std::vector<storage::GenomeRecord>> genomes =
       store_->ListGenomes(genomes_query);
   if (!genomes.ok()) return ToGrpc(genomes.status());
@@ -370,15 +367,10 @@ grpc::Status EvoService::ListSessions(grpc::ServerContext* context,
   absl::StatusOr<int> page_size = PageSize(request->page_size());
   if (!page_size.ok()) return ToGrpc(page_size.status());
   constexpr absl::string_view kQuery = "sessions";
-  int64_t after = 0;
-  if (!request->page_token().empty()) {
-    absl::StatusOr<PagePosition> position =
-        DecodePageToken(request->page_token(), kQuery);
-    if (!position.ok()) return ToGrpc(position.status());
-    after = position->last_id;
-  }
+  absl::StatusOr<int64_t> after = PageStartId(request->page_token(), kQuery);
+  if (!after.ok()) return ToGrpc(after.status());
   absl::StatusOr<std::vector<storage::SessionRecord>> page =
-      store_->ListSessions(caller.user, after, *page_size + 1);
+      store_->ListSessions(caller.user, *after, *page_size + 1);
   if (!page.ok()) return ToGrpc(page.status());
   const bool more = page->size() > static_cast<size_t>(*page_size);
   if (more) page->pop_back();

@@ -65,4 +65,12 @@ absl::StatusOr<PagePosition> DecodePageToken(absl::string_view token,
   return position;
 }
 
+absl::StatusOr<int64_t> PageStartId(absl::string_view token,
+                                    absl::string_view query) {
+  if (token.empty()) return 0;
+  absl::StatusOr<PagePosition> position = DecodePageToken(token, query);
+  if (!position.ok()) return position.status();
+  return position->last_id;
+}
+
 }  // namespace evo::service

@@ -24,6 +24,11 @@ std::string EncodePageToken(absl::string_view query,
 absl::StatusOr<PagePosition> DecodePageToken(absl::string_view token,
                                              absl::string_view query);
 
+// For listings keyed by id alone: 0 for an empty token (the first page),
+// otherwise the decoded position's last_id; errors as DecodePageToken.
+absl::StatusOr<int64_t> PageStartId(absl::string_view token,
+                                    absl::string_view query);
+
 }  // namespace evo::service
 
 #endif  // EVO_SERVER_SERVICE_PAGE_TOKEN_H_

@@ -35,5 +35,18 @@ TEST(PageTokenTest, RejectsForeignAndMalformedTokens) {
   }
 }
 
+TEST(PageTokenTest, PageStartIdIsZeroForTheFirstPage) {
+  EXPECT_EQ(*PageStartId("", "sessions"), 0);
+  EXPECT_EQ(*PageStartId(EncodePageToken("sessions", {.last_id = 41}),
+                         "sessions"),
+            41);
+  const absl::Status foreign =
+      PageStartId(EncodePageToken("populations", {.last_id = 41}), "sessions")
+          .status();
+  EXPECT_EQ(foreign.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(PageStartId("!!", "sessions").status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace evo::service
