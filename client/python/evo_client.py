@@ -308,3 +308,38 @@ def connect(address=None, stubs=None, ready_timeout=None, token=None,
     if token:
         channel = grpc.intercept_channel(channel, _BearerToken(token))
     return Client(channel)
+
+
+# --- Scaffolding shared by command-line programs (example.py, session_example.py)
+
+def add_connection_args(parser):
+    """--server, --token, --tls-ca, --stubs and --timeout on an argparse parser."""
+    parser.add_argument(
+        "--server", default=os.environ.get("EVO_SERVER") or "127.0.0.1:50051",
+        help="HOST:PORT of evod (default $EVO_SERVER, else 127.0.0.1:50051)")
+    parser.add_argument(
+        "--token", default=os.environ.get("EVO_TOKEN"),
+        help="API token from `evod user add` (default $EVO_TOKEN)")
+    parser.add_argument("--tls-ca", default=None,
+                        help="PEM certificates to trust: connect with TLS")
+    parser.add_argument("--stubs", default=None,
+                        help="directory holding evo/v1/evo_pb2.py")
+    parser.add_argument("--timeout", type=float, default=60,
+                        help="deadline of each call, seconds (default 60)")
+
+
+def run_program(name, args, run):
+    """Loads the stubs, connects as add_connection_args's flags say and returns
+    run(client, args); exit code 2 without stubs, 1 on a gRPC error (printed as
+    "NAME: CODE_NAME: message" on stderr)."""
+    try:
+        load_stubs(args.stubs)
+    except ImportError as error:
+        print("%s: %s" % (name, error), file=sys.stderr)
+        return 2
+    try:
+        with connect(args.server, token=args.token, tls_ca=args.tls_ca) as client:
+            return run(client, args)
+    except grpc.RpcError as error:
+        print("%s: %s" % (name, error_line(error)), file=sys.stderr)
+        return 1

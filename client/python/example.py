@@ -26,27 +26,14 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import grpc  # noqa: E402
-
 import evo_client  # noqa: E402
 
 
 def parse_args():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--server", default=os.environ.get("EVO_SERVER") or "127.0.0.1:50051",
-        help="HOST:PORT of evod (default $EVO_SERVER, else 127.0.0.1:50051)")
-    parser.add_argument(
-        "--token", default=os.environ.get("EVO_TOKEN"),
-        help="API token from `evod user add` (default $EVO_TOKEN)")
-    parser.add_argument("--tls-ca", default=None,
-                        help="PEM certificates to trust: connect with TLS")
+    evo_client.add_connection_args(parser)
     parser.add_argument("--generations", type=int, default=5,
                         help="generations to evolve (default 5)")
-    parser.add_argument("--stubs", default=None,
-                        help="directory holding evo/v1/evo_pb2.py")
-    parser.add_argument("--timeout", type=float, default=60,
-                        help="deadline of each unary call, seconds (default 60)")
     return parser.parse_args()
 
 
@@ -75,19 +62,7 @@ def run(client, args):
 
 
 def main():
-    args = parse_args()
-    try:
-        evo_client.load_stubs(args.stubs)
-    except ImportError as error:
-        print("example.py: %s" % error, file=sys.stderr)
-        return 2
-    try:
-        with evo_client.connect(args.server, token=args.token,
-                                tls_ca=args.tls_ca) as client:
-            return run(client, args)
-    except grpc.RpcError as error:
-        print("example.py: " + evo_client.error_line(error), file=sys.stderr)
-        return 1
+    return evo_client.run_program("example.py", parse_args(), run)
 
 
 if __name__ == "__main__":
