@@ -1,0 +1,76 @@
+// The fitness chart: best, mean, median and the quartile band of every
+// generation (ListGenerationStats), drawn with uPlot and grown in place as
+// generations arrive.
+import uPlot from '/static/vendor/uPlot.esm.js';
+import {num} from './api.js';
+
+const SERIES = [
+  {label: 'best', key: 'bestFitness', stroke: '#e4572e', width: 2},
+  {label: 'q3', key: 'q3Fitness', stroke: '#9bb7d4', width: 1},
+  {label: 'median', key: 'medianFitness', stroke: '#2e86de', width: 1.5, dash: [4, 3]},
+  {label: 'q1', key: 'q1Fitness', stroke: '#9bb7d4', width: 1},
+  {label: 'mean', key: 'meanFitness', stroke: '#1f2a3c', width: 1.5},
+];
+
+// A chart in `container`; update(stats) merges per-generation statistics
+// (entries replace those of the same generation). points() counts them.
+export class FitnessChart {
+  constructor(container, {width = 640, height = 260} = {}) {
+    this.byGeneration = new Map();
+    this.container = container;
+    const opts = {
+      width, height,
+      title: 'Fitness by generation (m)',
+      scales: {x: {time: false}},
+      axes: [{label: 'generation'}, {label: 'fitness (m)'}],
+      series: [{label: 'generation'}, ...SERIES.map(s => ({
+        label: s.label, stroke: s.stroke, width: s.width, dash: s.dash,
+        points: {show: false},
+        value: (_u, v) => (v == null ? '—' : v.toFixed(2)),
+      }))],
+      bands: [{series: [2, 4], fill: 'rgba(46, 134, 222, 0.12)'}],
+      legend: {live: true},
+    };
+    this.plot = new uPlot(opts, this.data(), container);
+    container.setAttribute('role', 'img');
+    container.setAttribute('aria-label', 'fitness chart: no generations yet');
+  }
+
+  data() {
+    const gens = [...this.byGeneration.keys()].sort((a, b) => a - b);
+    const columns = [gens];
+    for (const s of SERIES) {
+      columns.push(gens.map(g => {
+        const stat = this.byGeneration.get(g);
+        return num(stat.evaluated) - num(stat.failed) > 0 ? Number(stat[s.key] || 0) : null;
+      }));
+    }
+    return columns;
+  }
+
+  // Largest generation held, or -1.
+  lastGeneration() {
+    let last = -1;
+    for (const g of this.byGeneration.keys()) last = Math.max(last, g);
+    return last;
+  }
+
+  points() {
+    return this.byGeneration.size;
+  }
+
+  update(stats) {
+    for (const stat of stats) this.byGeneration.set(num(stat.generation), stat);
+    this.plot.setData(this.data());
+    const last = this.byGeneration.get(this.lastGeneration());
+    this.container.setAttribute('aria-label', last ?
+        `fitness chart: ${this.points()} generations; generation ${num(last.generation)} ` +
+        `best ${Number(last.bestFitness || 0).toFixed(2)} m, mean ${Number(last.meanFitness || 0).toFixed(2)} m` :
+        'fitness chart: no generations yet');
+    this.container.dataset.points = String(this.points());
+  }
+
+  resize(width) {
+    this.plot.setSize({width, height: this.plot.height});
+  }
+}

@@ -1,0 +1,111 @@
+// Home: the populations the caller can read, its breeding sessions and the
+// public gallery, each population and entry with an animated thumbnail of its
+// best figure; forms to start a population and to join a session by code.
+import {call, num} from './api.js';
+import {h, act, field, genomeTile, hrefOf, metres, notice} from './ui.js';
+
+const SPECIES = ['walker2d', 'morph2d', 'morph3d'];
+
+// The best genome to show for a population: its newest generation's best, or
+// the best evaluated genome of any generation while the newest is running.
+async function bestGenomeOf(population, signal) {
+  if (population.latest && population.latest.bestGenome) {
+    return call('GetGenome', {name: population.latest.bestGenome}, {signal});
+  }
+  const page = await call('ListGenomes', {population: population.name, order: 'BY_FITNESS',
+                                         pageSize: 1}, {signal});
+  return page.genomes && page.genomes[0];
+}
+
+function populationCard(population, signal) {
+  const holder = h('div', {class: 'thumb-holder'});
+  const title = population.displayName || population.name;
+  const card = h('li', {class: 'card population-card'},
+      holder,
+      h('h3', {}, h('a', {href: hrefOf(population.name)}, title)),
+      h('p', {class: 'muted'},
+        `${population.name} · ${population.species} · generation ${num(population.generation)}`,
+        ` · ${population.state.toLowerCase()} · ${population.visibility.toLowerCase()}`),
+      population.latest && num(population.latest.evaluated) > 0 ?
+          h('p', {}, `best ${metres(population.latest.bestFitness)}, mean ${metres(population.latest.meanFitness)}`) :
+          null);
+  bestGenomeOf(population, signal).then(genome => {
+    if (genome) holder.replaceChildren(genomeTile(genome, {caption: `best: ${genome.name}`}));
+    else holder.replaceChildren(h('p', {class: 'muted empty-thumb'}, 'not evaluated yet'));
+  }).catch(() => holder.replaceChildren(h('p', {class: 'muted empty-thumb'}, 'no thumbnail')));
+  return card;
+}
+
+function galleryCard(entry) {
+  return h('li', {class: 'card gallery-card'},
+      genomeTile(entry.genome, {caption: entry.genome.name}),
+      h('h3', {}, entry.title),
+      h('p', {class: 'muted'}, `${entry.name} · ${entry.species} · by ${entry.publisher || 'anonymous'}`));
+}
+
+function createForm() {
+  const species = h('select', {name: 'species'}, SPECIES.map(s => h('option', {value: s}, s)));
+  const size = h('input', {name: 'size', type: 'number', min: 2, max: 100000, value: 60});
+  const seed = h('input', {name: 'seed', type: 'number', min: 0, value: Math.floor(Math.random() * 1e6)});
+  const display = h('input', {name: 'display', type: 'text', maxlength: 200, value: 'walkers'});
+  const visibility = h('select', {name: 'visibility'},
+      ['PRIVATE', 'PUBLIC'].map(v => h('option', {value: v}, v.toLowerCase())));
+  const submit = h('button', {type: 'submit'}, 'Create population');
+  const form = h('form', {class: 'card form', 'aria-labelledby': 'create-title'},
+      h('h2', {id: 'create-title'}, 'New population'),
+      field('Species', species), field('Size', size), field('Seed', seed),
+      field('Name', display), field('Visibility', visibility), submit);
+  form.addEventListener('submit', event => {
+    event.preventDefault();
+    act(submit, async () => {
+      const population = await call('CreatePopulation', {
+        species: species.value, size: Number(size.value), seed: seed.value,
+        displayName: display.value, visibility: visibility.value,
+      });
+      location.hash = hrefOf(population.name);
+    });
+  });
+  return form;
+}
+
+function joinForm() {
+  const code = h('input', {name: 'code', type: 'text', autocomplete: 'off', required: true});
+  const submit = h('button', {type: 'submit'}, 'Join session');
+  const form = h('form', {class: 'card form', 'aria-labelledby': 'join-title'},
+      h('h2', {id: 'join-title'}, 'Join a breeding session'),
+      field('Join code', code), submit);
+  form.addEventListener('submit', event => {
+    event.preventDefault();
+    act(submit, async () => {
+      const session = await call('JoinSession', {joinCode: code.value.trim()});
+      notice(`joined ${session.name}`);
+      location.hash = hrefOf(session.name);
+    });
+  });
+  return form;
+}
+
+export async function renderHome(root, _params, signal) {
+  const [populations, sessions, gallery] = await Promise.all([
+    call('ListPopulations', {pageSize: 50}, {signal}),
+    call('ListSessions', {pageSize: 50}, {signal}),
+    call('ListGallery', {pageSize: 24}, {signal}),
+  ]);
+  const pops = populations.populations || [];
+  const entries = gallery.entries || [];
+  const mine = sessions.sessions || [];
+  root.append(
+      h('h1', {}, 'Populations'),
+      pops.length ? h('ul', {class: 'cards', id: 'populations'}, pops.map(p => populationCard(p, signal))) :
+          h('p', {class: 'muted'}, 'No populations yet: create one below.'),
+      h('h2', {}, 'Breeding sessions'),
+      mine.length ?
+          h('ul', {class: 'plain', id: 'sessions'}, mine.map(s => h('li', {},
+              h('a', {href: hrefOf(s.name)}, s.name), ` on ${s.population}, generation ${num(s.generation)}, `,
+              `${(s.members || []).length} members, owner ${s.owner || 'anonymous'}`))) :
+          h('p', {class: 'muted'}, 'You are in no session.'),
+      h('h2', {}, 'Gallery'),
+      entries.length ? h('ul', {class: 'cards', id: 'gallery'}, entries.map(galleryCard)) :
+          h('p', {class: 'muted'}, 'Nothing published yet.'),
+      h('div', {class: 'forms'}, createForm(), joinForm()));
+}

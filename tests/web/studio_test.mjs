@@ -1,0 +1,241 @@
+// The studio in a real browser (Debian's chromium, headless, through
+// playwright-core) against a real evod with authentication: two users breed
+// one population together in two browser contexts, figures animate, the chart
+// grows, the 3D view renders, errors are the server's own, and no page logs a
+// console error or a failed request it did not provoke on purpose.
+//
+//   node --test-reporter=spec tests/web/studio_test.mjs --evod build/server/evod \
+//        --evo build/client/evo [--screenshots DIR]
+import {test, before, after} from 'node:test';
+import assert from 'node:assert/strict';
+import {execFileSync} from 'node:child_process';
+import {mkdirSync} from 'node:fs';
+import {join} from 'node:path';
+import {args, Evod, launchBrowser, watchPage, signIn} from './harness.mjs';
+
+const opts = args();
+const evod = new Evod(opts.evod);
+let browser, alice, bob, carol;
+let walkers, morphs, session, joinCode;
+const watchers = [];
+const SECOND = 1000;
+
+async function contextFor(label) {
+  const context = await browser.newContext({viewport: {width: 1280, height: 900}});
+  const page = await context.newPage();
+  const watcher = watchPage(page, label);
+  watchers.push(watcher);
+  return {context, page, watcher};
+}
+
+async function screenshot(page, name) {
+  if (!opts.screenshots) return;
+  mkdirSync(opts.screenshots, {recursive: true});
+  await page.screenshot({path: join(opts.screenshots, name)});
+}
+
+// The canvas's pixels as a data URL, to compare frames.
+function canvasPixels(page, selector) {
+  return page.$eval(selector, c => c.toDataURL());
+}
+
+// Counts pixels that differ from the background: a blank tile has none.
+function inkedPixels(page, selector) {
+  return page.$eval(selector, c => {
+    const data = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let inked = 0;
+    for (let i = 0; i < data.length; i += 4) {
+      if (data[i] < 120 && data[i + 1] < 120 && data[i + 2] < 120) ++inked;
+    }
+    return inked;
+  });
+}
+
+before(async () => {
+  const tokens = {alice: evod.addUser('alice'), bob: evod.addUser('bob'), carol: evod.addUser('carol')};
+  await evod.start();
+  evod.tokens = tokens;
+  walkers = await evod.call('CreatePopulation', {species: 'walker2d', size: 24, seed: 7,
+                                                 displayName: 'walkers'}, tokens.alice);
+  await evod.call('Evolve', {population: walkers.name, generations: 3, detach: true}, tokens.alice);
+  morphs = await evod.call('CreatePopulation', {species: 'morph3d', size: 6, seed: 3,
+                                                displayName: 'morphs'}, tokens.alice);
+  await evod.waitIdle(walkers.name, tokens.alice);
+  await evod.waitIdle(morphs.name, tokens.alice);
+  session = await evod.call('CreateSession', {population: walkers.name}, tokens.alice);
+  joinCode = session.joinCode;
+  browser = await launchBrowser();
+  alice = await contextFor('alice');
+  bob = await contextFor('bob');
+  carol = await contextFor('carol');
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  await evod.stop();
+});
+
+test('a wrong token shows the server\'s error', async () => {
+  const {page, watcher} = carol;
+  watcher.expect(/HTTP 401: .*GetServerStatus/);  // the check of the stored (none) token
+  watcher.expect(/HTTP 401: .*GetServerStatus/);  // the wrong token
+  watcher.expect(/console: Failed to load resource.*401/);
+  watcher.expect(/console: Failed to load resource.*401/);
+  await page.goto(evod.url);
+  await page.fill('#token', 'evo_this-is-not-a-token');
+  await page.click('form.login button[type=submit]');
+  await page.waitForFunction(() => document.querySelector('#login-error').textContent.length > 0);
+  const text = await page.textContent('#login-error');
+  assert.match(text, /^UNAUTHENTICATED: /);
+  // Word for word what gRPC clients get.
+  const grpc = await evod.call('GetServerStatus', {}, 'evo_this-is-not-a-token').catch(e => e.body);
+  assert.equal(text, `UNAUTHENTICATED: ${grpc.message}`);
+});
+
+test('home lists the population with an animated thumbnail', async () => {
+  const {page} = alice;
+  await signIn(page, evod.url, evod.tokens.alice);
+  await page.waitForSelector('#populations .tile canvas[data-ready=true]');
+  const titles = await page.$$eval('#populations h3', hs => hs.map(x => x.textContent));
+  assert.deepEqual(titles.sort(), ['morphs', 'walkers']);
+  await screenshot(page, 'studio-home.png');
+});
+
+test('a population: 12 animated tiles, one chart point per generation', async () => {
+  const {page} = alice;
+  await page.goto(`${evod.url}#/${walkers.name}`);
+  await page.waitForFunction(() => document.querySelectorAll('#grid .tile canvas[data-ready=true]').length === 12,
+                             null, {timeout: 20 * SECOND});
+  const labels = await page.$$eval('#grid .tile', ts => ts.map(t => t.getAttribute('aria-label')));
+  assert.equal(labels.length, 12);
+  for (const label of labels) assert.match(label, /^genomes\/\d+, fitness -?\d+\.\d\d m/);
+  // Best first.
+  const fitness = labels.map(l => Number(l.match(/fitness (-?[\d.]+) m/)[1]));
+  assert.deepEqual(fitness, [...fitness].sort((a, b) => b - a));
+  const first = '#grid .tile:first-child canvas';
+  const a = await canvasPixels(page, first);
+  await page.waitForTimeout(200);
+  const b = await canvasPixels(page, first);
+  assert.notEqual(a, b, 'the tile did not move in 200 ms');
+  assert.ok(await inkedPixels(page, first) > 50, 'the tile is blank');
+  await page.waitForFunction(() => document.querySelector('#chart').dataset.points === '4');
+  await screenshot(page, 'studio-population.png');
+});
+
+test('the chart grows live while the population evolves', async () => {
+  const {page} = alice;
+  await page.fill('#evolve-count', '2');
+  await page.click('#evolve');
+  await page.waitForFunction(() => document.querySelector('#chart').dataset.points === '6',
+                             null, {timeout: 60 * SECOND});
+  await page.waitForFunction(() => document.querySelector('#progress-text').textContent.includes('idle'),
+                             null, {timeout: 30 * SECOND});
+  const stats = await evod.call('ListGenerationStats', {population: walkers.name}, evod.tokens.alice);
+  assert.equal(stats.stats.length, 6);
+  await page.waitForFunction(() => document.querySelector('#grid').dataset.generation === '5',
+                             null, {timeout: 20 * SECOND});
+});
+
+test('two users breed one session: votes, CLI votes and Advance reach both pages', async () => {
+  const a = alice.page, b = bob.page;
+  await signIn(b, evod.url, evod.tokens.bob);
+  await b.fill('#join-title ~ label input, form[aria-labelledby=join-title] input', joinCode);
+  await b.click('form[aria-labelledby=join-title] button');
+  await b.waitForURL(/#\/sessions\/\d+$/);
+  await a.goto(`${evod.url}#/${session.name}`);
+  for (const page of [a, b]) {
+    await page.waitForFunction(() => document.querySelectorAll('#brood .tile canvas[data-ready=true]').length === 12,
+                               null, {timeout: 20 * SECOND});
+  }
+  assert.equal(await a.textContent('#join-code'), joinCode, 'the owner sees the join code');
+  assert.equal(await b.$('#join-code'), null, 'a member does not');
+  await a.waitForFunction(() => document.querySelector('#members').textContent.includes('bob'));
+
+  const genome = await a.$eval('#brood .tile', t => t.dataset.genome);
+  const tile = `#brood .tile[data-genome="${genome}"]`;
+  // Alice votes in her page; Bob's page shows it within a second.
+  const clicked = Date.now();
+  await a.click(`button[aria-label="vote up ${genome}"]`);
+  await b.waitForFunction(sel => document.querySelector(sel).dataset.points === '1', tile, {timeout: SECOND});
+  const seen = Date.now() - clicked;
+  // Bob votes from the keyboard.
+  await b.focus(`button[aria-label="vote up ${genome}"]`);
+  await b.keyboard.press('Enter');
+  await a.waitForFunction(sel => document.querySelector(sel).dataset.points === '2', tile, {timeout: SECOND});
+  // A vote made with the CLI (Bob withdraws) shows in both pages.
+  execFileSync(opts.evo, ['--server', evod.grpc, '--token', evod.tokens.bob,
+                          'session', 'vote', session.name, genome, '0']);
+  for (const page of [a, b]) {
+    await page.waitForFunction(sel => document.querySelector(sel).dataset.points === '1', tile, {timeout: 2 * SECOND});
+  }
+  await b.click(`button[aria-label="pick ${genome}"]`);
+  await a.waitForFunction(sel => document.querySelector(sel).textContent.includes('1 picks'), tile, {timeout: SECOND});
+  await screenshot(a, 'studio-session.png');
+  // Advance in Bob's page moves both to the next generation.
+  const before = Number(await a.$eval('#brood', g => g.dataset.generation));
+  await b.click('#advance');
+  for (const page of [a, b]) {
+    await page.waitForFunction(g => Number(document.querySelector('#brood').dataset.generation) === g + 1,
+                               before, {timeout: 5 * SECOND});
+  }
+  console.log(`# vote seen in the other browser after ${seen} ms`);
+});
+
+test('a stranger cannot open a private population: the same NOT_FOUND as gRPC', async () => {
+  const {page, watcher} = carol;
+  watcher.expect(/HTTP 404: .*GetPopulation/);
+  watcher.expect(/console: Failed to load resource.*404/);
+  await signIn(page, evod.url, evod.tokens.carol);
+  await page.goto(`${evod.url}#/${morphs.name}`);
+  await page.waitForSelector('#alert:not([hidden])');
+  const shown = await page.textContent('#alert .alert-text');
+  const id = morphs.name.split('/')[1];
+  assert.equal(shown, `NOT_FOUND: population ${id} does not exist`);
+  const missing = await evod.call('GetPopulation', {name: 'populations/99999'}, evod.tokens.carol)
+      .catch(e => e.body);
+  assert.equal(missing.message, 'population 99999 does not exist');
+});
+
+test('a genome page plays, scrubs and shows its family tree', async () => {
+  const {page} = alice;
+  const best = (await evod.call('ListGenomes', {population: walkers.name, order: 'BY_FITNESS', pageSize: 1},
+                                evod.tokens.alice)).genomes[0];
+  await page.goto(`${evod.url}#/${best.name}`);
+  await page.waitForSelector('#large-figure');
+  await page.waitForSelector('#lineage .tile');
+  const t0 = await page.textContent('#time');
+  await page.waitForTimeout(300);
+  assert.notEqual(await page.textContent('#time'), t0, 'the time readout did not advance');
+  await page.click('#play');  // pause
+  await page.$eval('#scrub', s => { s.value = '5'; s.dispatchEvent(new Event('input')); });
+  assert.match(await page.textContent('#time'), /^t = 5\.00 s \/ 10\.00 s$/);
+  const genes = await page.$$eval('#genes tbody tr', rows => rows.length);
+  assert.equal(genes, 17);
+  await screenshot(page, 'studio-genome.png');
+});
+
+test('morph3d renders in 3D and orbits by dragging', async () => {
+  const {page} = alice;
+  const genome = (await evod.call('ListGenomes', {population: morphs.name, order: 'BY_FITNESS', pageSize: 1},
+                                  evod.tokens.alice)).genomes[0];
+  await page.goto(`${evod.url}#/${genome.name}`);
+  const canvas = await page.waitForSelector('#view3d');
+  await page.click('#play');  // pause, so only the orbit moves the picture
+  const still = await canvas.screenshot();
+  const box = await canvas.boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 30, {steps: 5});
+  await page.mouse.up();
+  await page.waitForTimeout(100);
+  const orbited = await canvas.screenshot();
+  assert.ok(!still.equals(orbited), 'dragging did not orbit the camera');
+  // Not blank: the screenshot is far larger than a flat colour compresses to.
+  assert.ok(still.length > 20000, `3D view looks blank (${still.length} bytes)`);
+  await screenshot(page, 'studio-3d.png');
+});
+
+test('no page logged a console error or a failed request', () => {
+  const problems = watchers.flatMap(w => w.problems());
+  assert.deepEqual(problems, []);
+});
