@@ -131,7 +131,7 @@ test('the chart grows live while the population evolves', async () => {
   await page.waitForFunction(() => document.querySelector('#progress-text').textContent.includes('idle'),
                              null, {timeout: 30 * SECOND});
   const stats = await evod.call('ListGenerationStats', {population: walkers.name}, evod.tokens.alice);
-  assert.equal(stats.stats.length, 6);
+  assert.equal(stats.generations.length, 6);
   await page.waitForFunction(() => document.querySelector('#grid').dataset.generation === '5',
                              null, {timeout: 20 * SECOND});
 });
@@ -209,7 +209,7 @@ test('a genome page plays, scrubs and shows its family tree', async () => {
   await page.click('#play');  // pause
   await page.$eval('#scrub', s => { s.value = '5'; s.dispatchEvent(new Event('input')); });
   assert.match(await page.textContent('#time'), /^t = 5\.00 s \/ 10\.00 s$/);
-  const genes = await page.$$eval('#genes tbody tr', rows => rows.length);
+  const genes = await page.$$eval('#genes li', items => items.length);
   assert.equal(genes, 17);
   await screenshot(page, 'studio-genome.png');
 });

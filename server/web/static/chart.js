@@ -22,7 +22,10 @@ export class FitnessChart {
       width, height,
       title: 'Fitness by generation (m)',
       scales: {x: {time: false}},
-      axes: [{label: 'generation'}, {label: 'fitness (m)'}],
+      // Whole generations only on the x axis.
+      axes: [{label: 'generation', incrs: [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000],
+              values: (_u, ticks) => ticks.map(t => String(t))},
+             {label: 'fitness (m)'}],
       series: [{label: 'generation'}, ...SERIES.map(s => ({
         label: s.label, stroke: s.stroke, width: s.width, dash: s.dash,
         points: {show: false},

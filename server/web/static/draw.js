@@ -157,25 +157,42 @@ function drawCom(ctx, x, y, radius) {
 }
 
 // A perspective camera looking at `target` from azimuth az and elevation el
-// (radians) at distance dist; project([x, y, z]) gives [sx, sy, depth] or null
-// behind the camera.
+// (radians) at distance dist. view(p) gives camera coordinates [x, y, depth]
+// of a world point; screen(c) the pixel of camera coordinates in front of the
+// near plane.
+const NEAR = 0.1;
+
 function camera(w, h, target, az, el, dist) {
   const d = [-Math.cos(el) * Math.cos(az), -Math.cos(el) * Math.sin(az), -Math.sin(el)];
   const eye = [target[0] - d[0] * dist, target[1] - d[1] * dist, target[2] - d[2] * dist];
   // right = d x z_up, up = right x d.
-  let r = [d[1], -d[0], 0];
-  const rn = Math.hypot(r[0], r[1]) || 1;
-  r = [r[0] / rn, r[1] / rn, 0];
+  const rn = Math.hypot(d[0], d[1]) || 1;
+  const r = [d[1] / rn, -d[0] / rn, 0];
   const u = [r[1] * d[2] - r[2] * d[1], r[2] * d[0] - r[0] * d[2], r[0] * d[1] - r[1] * d[0]];
-  const focal = h * 1.4;
-  return p => {
+  const focal = h * 1.5;
+  const view = p => {
     const v = [p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]];
-    const zc = v[0] * d[0] + v[1] * d[1] + v[2] * d[2];
-    if (zc < 0.05) return null;
-    const xc = v[0] * r[0] + v[1] * r[1] + v[2] * r[2];
-    const yc = v[0] * u[0] + v[1] * u[1] + v[2] * u[2];
-    return [w / 2 + focal * xc / zc, h * 0.55 - focal * yc / zc, zc];
+    return [v[0] * r[0] + v[1] * r[1] + v[2] * r[2],
+            v[0] * u[0] + v[1] * u[1] + v[2] * u[2],
+            v[0] * d[0] + v[1] * d[1] + v[2] * d[2]];
   };
+  const screen = c => [w / 2 + focal * c[0] / c[2], h * 0.55 - focal * c[1] / c[2]];
+  // The segment a-b clipped to the near plane, as two pixels, or null.
+  const segment = (a, b) => {
+    let ca = view(a), cb = view(b);
+    if (ca[2] < NEAR && cb[2] < NEAR) return null;
+    if (ca[2] < NEAR || cb[2] < NEAR) {
+      const s = (NEAR - ca[2]) / (cb[2] - ca[2]);
+      const cut = [ca[0] + s * (cb[0] - ca[0]), ca[1] + s * (cb[1] - ca[1]), NEAR];
+      if (ca[2] < NEAR) ca = cut; else cb = cut;
+    }
+    return [screen(ca), screen(cb)];
+  };
+  const point = p => {
+    const c = view(p);
+    return c[2] < NEAR ? null : screen(c);
+  };
+  return {segment, point};
 }
 
 // A 3D figure (dims 3) at time t, projected: ground grid, shadows, limbs.
@@ -185,57 +202,61 @@ export function draw3D(canvas, trace, t, opts = {}) {
   ctx.fillStyle = COLORS.sky;
   ctx.fillRect(0, 0, w, h);
   const [cx, cy] = trace.cameraAt(t);
-  const target = [cx, cy, trace.height * 0.35];
-  const project = camera(w, h, target, opts.azimuth ?? -0.9, opts.elevation ?? 0.42,
-                         Math.max(2.2, trace.reach * 4.2));
-  drawGrid(ctx, project, cx, cy);
+  const target = [cx, cy, trace.height * 0.3];
+  const cam = camera(w, h, target, opts.azimuth ?? -1.1, opts.elevation ?? 0.45,
+                     Math.max(1.4, trace.reach * 3.4));
+  drawGrid(ctx, cam, cx, cy);
   const point = [0, 0, 0];
-  const screen = [], shadow = [];
+  const nodes = [], shadows = [];
   for (let p = 0; p < trace.nodeCount; ++p) {
     trace.pointAt(t, p, point);
-    screen.push(project(point));
-    shadow.push(project([point[0], point[1], 0]));
+    nodes.push(point.slice());
+    shadows.push([point[0], point[1], 0]);
   }
   ctx.lineCap = 'round';
   ctx.strokeStyle = COLORS.shadow;
   ctx.lineWidth = 3;
-  strokeLimbs(ctx, trace.limbs, shadow);
+  strokeLimbs(ctx, cam, trace.limbs, shadows);
   ctx.strokeStyle = COLORS.limb;
   ctx.lineWidth = 3.5;
-  strokeLimbs(ctx, trace.limbs, screen);
-  const xs = screen.map(s => (s ? s[0] : -99)), ys = screen.map(s => (s ? s[1] : -99));
-  drawNodes(ctx, xs, ys, trace.nodeCount, 2.5);
+  strokeLimbs(ctx, cam, trace.limbs, nodes);
+  const screen = nodes.map(p => cam.point(p) || [-99, -99]);
+  drawNodes(ctx, screen.map(s => s[0]), screen.map(s => s[1]), trace.nodeCount, 2.5);
 }
 
-function strokeLimbs(ctx, limbs, pts) {
+function strokeLimbs(ctx, cam, limbs, pts) {
   ctx.beginPath();
   for (const [a, b] of limbs) {
-    if (!pts[a] || !pts[b]) continue;
-    ctx.moveTo(pts[a][0], pts[a][1]);
-    ctx.lineTo(pts[b][0], pts[b][1]);
+    const s = cam.segment(pts[a], pts[b]);
+    if (!s) continue;
+    ctx.moveTo(s[0][0], s[0][1]);
+    ctx.lineTo(s[1][0], s[1][1]);
   }
   ctx.stroke();
 }
 
-// Metre grid lines on the ground around the camera, labelled along x.
-function drawGrid(ctx, project, cx, cy) {
-  const x0 = Math.floor(cx) - 6, y0 = Math.floor(cy) - 6;
+// Metre grid lines on the ground around the camera's target, labelled along x.
+function drawGrid(ctx, cam, cx, cy) {
+  const R = 4;
+  const x0 = Math.round(cx) - R, y0 = Math.round(cy) - R;
   ctx.strokeStyle = COLORS.grid;
   ctx.lineWidth = 1;
   ctx.beginPath();
-  for (let i = 0; i <= 12; ++i) {
-    const a = project([x0 + i, y0, 0]), b = project([x0 + i, y0 + 12, 0]);
-    const c = project([x0, y0 + i, 0]), d = project([x0 + 12, y0 + i, 0]);
-    if (a && b) { ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]); }
-    if (c && d) { ctx.moveTo(c[0], c[1]); ctx.lineTo(d[0], d[1]); }
+  for (let i = 0; i <= 2 * R; ++i) {
+    for (const s of [cam.segment([x0 + i, y0, 0], [x0 + i, y0 + 2 * R, 0]),
+                     cam.segment([x0, y0 + i, 0], [x0 + 2 * R, y0 + i, 0])]) {
+      if (!s) continue;
+      ctx.moveTo(s[0][0], s[0][1]);
+      ctx.lineTo(s[1][0], s[1][1]);
+    }
   }
   ctx.stroke();
   ctx.fillStyle = COLORS.label;
   ctx.font = '9px system-ui, sans-serif';
   ctx.textAlign = 'center';
-  for (let i = 2; i <= 10; i += 2) {
-    const p = project([x0 + i, Math.round(cy), 0]);
-    if (p) ctx.fillText(label(x0 + i), p[0], p[1] + 10);
+  for (let i = 1; i < 2 * R; ++i) {
+    const p = cam.point([x0 + i, y0 + R + 0.5, 0]);
+    if (p) ctx.fillText(label(x0 + i), p[0], p[1]);
   }
 }
 

@@ -96,12 +96,12 @@ function metricsTable(genome, trace) {
 
 function genesTable(genome) {
   const genes = genome.genes || [];
-  return h('table', {class: 'facts genes', id: 'genes'},
-      h('caption', {}, `Genes (${genes.length}, each in [0, 1])`),
-      h('tbody', {}, genes.map((g, i) => h('tr', {},
-          h('th', {scope: 'row'}, String(i)),
-          h('td', {}, Number(g).toFixed(4)),
-          h('td', {class: 'bar-cell'}, h('span', {class: 'bar', dataset: {w: g}}))))));
+  return h('section', {class: 'genes-box', 'aria-labelledby': 'genes-title'},
+      h('h3', {id: 'genes-title'}, `Genes (${genes.length}, each in [0, 1])`),
+      h('ol', {class: 'genes', id: 'genes', start: 0}, genes.map((g, i) => h('li', {},
+          h('span', {class: 'gene-index'}, String(i)),
+          h('span', {}, Number(g).toFixed(4)),
+          h('span', {class: 'bar', dataset: {w: g}})))));
 }
 
 // The family tree: the genome and its ancestors in rows by generation (oldest

@@ -45,7 +45,7 @@ class PopulationPage {
         h('section', {'aria-labelledby': 'chart-title'},
           h('h2', {id: 'chart-title', class: 'visually-hidden'}, 'Fitness by generation'), this.chartBox),
         h('section', {'aria-labelledby': 'grid-title'}, this.gridTitle, this.grid, this.pager));
-    this.chart = new FitnessChart(this.chartBox, {width: Math.min(960, this.root.clientWidth || 900)});
+    this.chart = new FitnessChart(this.chartBox, {width: Math.max(320, (this.chartBox.clientWidth || 900) - 20)});
     this.renderHeader(p);
     this.showProgress(null);
     await Promise.all([this.refreshChart(true), this.refreshGrid(true)]);
@@ -136,8 +136,10 @@ class PopulationPage {
         showError(e);
         if (e.status === 'NOT_FOUND') return;
       }
-      await this.refreshChart(true).catch(() => {});
+      const before = this.gridSignature;
       await this.refreshGrid(false).catch(() => {});
+      // The tail of the chart (the last generation it holds and any after it).
+      await this.refreshChart(this.gridSignature !== before && this.chart.points() === 0).catch(() => {});
       await new Promise(resolve => {
         this.wake = resolve;
         sleep(2000, this.signal).then(resolve);
@@ -163,7 +165,7 @@ class PopulationPage {
     for (;;) {
       const response = await call('ListGenerationStats',
           {population: this.name, startGeneration: start}, {signal: this.signal});
-      const stats = response.stats || [];
+      const stats = response.generations || [];
       this.chart.update(stats);
       const next = response.nextStartGeneration;
       if (!next || !stats.length || num(next) <= start) break;
@@ -179,6 +181,11 @@ class PopulationPage {
     this.population = p;
     const newest = num(p.generation);
     const generation = num(p.latest?.evaluated) > 0 || newest === 0 ? newest : newest - 1;
+    // Redraw only when what the grid shows changed: replacing the tiles
+    // restarts their animations.
+    const signature = `${generation}:${num(p.latest?.evaluated)}`;
+    if (signature === this.gridSignature && !reset) return;
+    this.gridSignature = signature;
     if (generation !== this.shownGeneration || reset) {
       this.shownGeneration = generation;
       this.pageTokens = [''];

@@ -6,6 +6,7 @@
 import * as THREE from '/static/vendor/three.module.js';
 
 const LIMB_RADIUS = 0.025;
+const LABEL_REACH = 6;  // metre labels this far either side of the target
 
 function toThree(trace, t, p, out) {
   const q = trace.pointAt(t, p, [0, 0, 0]);
@@ -17,13 +18,13 @@ export class View3D {
     this.trace = trace;
     this.azimuth = -0.9;
     this.elevation = 0.38;
-    this.distance = Math.max(2.5, trace.reach * 5);
-    const width = Math.min(900, container.clientWidth || 900), height = 440;
-    this.renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
+    this.distance = Math.max(1.6, trace.reach * 3.4);
+    const width = container.clientWidth || 900, height = 440;
+    this.renderer = new THREE.WebGLRenderer({antialias: true});
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
-    this.renderer.setSize(width, height);
+    this.renderer.setSize(width, height, false);  // CSS sizes the element
     this.renderer.shadowMap.enabled = true;
-    this.renderer.shadowMap.type = THREE.PCFSoftShadowMap;
+    this.renderer.shadowMap.type = THREE.PCFShadowMap;
     const canvas = this.renderer.domElement;
     canvas.id = 'view3d';
     canvas.tabIndex = 0;
@@ -36,6 +37,7 @@ export class View3D {
     this.addLights();
     this.addGround();
     this.addFigure();
+    this.addLabels();
     this.bindOrbit(canvas, signal);
     signal.addEventListener('abort', () => this.renderer.dispose(), {once: true});
   }
@@ -50,16 +52,70 @@ export class View3D {
     this.scene.add(this.sun, this.sun.target);
   }
 
+  // A 200 m ground whose texture draws a line every metre (every fifth
+  // darker), so the grid takes shadows and recedes smoothly with the ground.
   addGround() {
-    const ground = new THREE.Mesh(new THREE.PlaneGeometry(400, 400),
-        new THREE.MeshStandardMaterial({color: 0xdfe4ea, roughness: 1}));
+    const cells = 5, size = 640;
+    const canvas = document.createElement('canvas');
+    canvas.width = canvas.height = size;
+    const ctx = canvas.getContext('2d');
+    ctx.fillStyle = '#d4dae2';
+    ctx.fillRect(0, 0, size, size);
+    ctx.fillStyle = '#9aa3b1';
+    const cell = size / cells;
+    for (let i = 0; i < cells; ++i) {
+      ctx.fillRect(i * cell, 0, 3, size);
+      ctx.fillRect(0, i * cell, size, 3);
+    }
+    ctx.fillStyle = '#5d6778';
+    ctx.fillRect(0, 0, 5, size);
+    ctx.fillRect(0, 0, size, 5);
+    const texture = new THREE.CanvasTexture(canvas);
+    texture.wrapS = texture.wrapT = THREE.RepeatWrapping;
+    texture.repeat.set(200 / cells, 200 / cells);
+    texture.anisotropy = this.renderer.capabilities.getMaxAnisotropy();
+    texture.colorSpace = THREE.SRGBColorSpace;
+    const ground = new THREE.Mesh(new THREE.PlaneGeometry(200, 200),
+        new THREE.MeshStandardMaterial({map: texture, roughness: 1}));
     ground.rotation.x = -Math.PI / 2;
     ground.receiveShadow = true;
     this.scene.add(ground);
-    // One line a metre, darker every fifth, over a 200 m square.
-    const grid = new THREE.GridHelper(200, 200, 0x8a93a3, 0xb6bdc8);
-    grid.position.y = 0.001;
-    this.scene.add(grid);
+    this.scene.fog = new THREE.Fog(0xf3f6fa, 12, 40);
+  }
+
+  // Metre labels along the x axis (the direction fitness counts), a pool of
+  // sprites around the camera's target, each redrawn when its metre changes.
+  addLabels() {
+    this.labels = [];
+    for (let i = 0; i < 2 * LABEL_REACH + 1; ++i) {
+      const canvas = document.createElement('canvas');
+      canvas.width = 128;
+      canvas.height = 48;
+      const texture = new THREE.CanvasTexture(canvas);
+      texture.colorSpace = THREE.SRGBColorSpace;
+      const sprite = new THREE.Sprite(new THREE.SpriteMaterial({map: texture, depthWrite: false}));
+      sprite.scale.set(0.32, 0.12, 1);
+      this.scene.add(sprite);
+      this.labels.push({sprite, canvas, texture, metre: null});
+    }
+  }
+
+  placeLabels(centreX) {
+    const first = Math.round(centreX) - LABEL_REACH;
+    this.labels.forEach((label, i) => {
+      const metre = first + i;
+      label.sprite.position.set(metre, 0.07, 0.18);
+      if (label.metre === metre) return;
+      label.metre = metre;
+      const ctx = label.canvas.getContext('2d');
+      ctx.clearRect(0, 0, 128, 48);
+      ctx.fillStyle = '#2b3444';
+      ctx.font = 'bold 30px system-ui, sans-serif';
+      ctx.textAlign = 'center';
+      ctx.textBaseline = 'middle';
+      ctx.fillText(`${metre} m`, 64, 24);
+      label.texture.needsUpdate = true;
+    });
   }
 
   addFigure() {
@@ -133,6 +189,7 @@ export class View3D {
                              target.y + this.distance * Math.sin(this.elevation),
                              target.z - this.distance * c * Math.sin(this.azimuth));
     this.camera.lookAt(target);
+    this.placeLabels(cx);
     this.sun.position.set(target.x + 3, 8, target.z + 4);
     this.sun.target.position.copy(target);
     this.renderer.render(this.scene, this.camera);
