@@ -10,9 +10,6 @@
 namespace evo::storage::internal {
 namespace {
 
-constexpr int kDone = static_cast<int>(GenomeState::kDone);
-constexpr int kFailed = static_cast<int>(GenomeState::kFailed);
-
 // --- Populations -----------------------------------------------------------
 
 // Every column but id, in the order ReadPopulation and BindPopulation use.
@@ -471,46 +468,6 @@ absl::StatusOr<int64_t> NextIndex(Connection& db, int64_t population_id,
   s.BindInt(2, generation);
   EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
   return s.Int(0);
-}
-
-absl::StatusOr<GenerationSummary> Summarize(Connection& db,
-                                            int64_t population_id,
-                                            int64_t generation) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
-      Statement s,
-      db.Prepare("SELECT id, state, fitness FROM genomes "
-                 "INDEXED BY genomes_by_generation "
-                 "WHERE population_id = ?1 AND generation = ?2 ORDER BY id"));
-  s.BindInt(1, population_id);
-  s.BindInt(2, generation);
-  GenerationSummary summary;
-  summary.generation = generation;
-  double sum = 0;  // in id order, so the mean is reproducible
-  while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
-    if (!row) break;
-    ++summary.members;
-    const int state = static_cast<int>(s.Int(1));
-    if (state == kFailed) {
-      ++summary.failed;
-      continue;
-    }
-    if (state != kDone) {
-      ++summary.unfinished;
-      continue;
-    }
-    const double fitness = s.Double(2);
-    if (summary.done == 0 || fitness > summary.best_fitness) {
-      summary.best_fitness = fitness;
-      summary.best_genome_id = s.Int(0);  // ids ascend: the first best wins
-    }
-    ++summary.done;
-    sum += fitness;
-  }
-  if (summary.done > 0) {
-    summary.mean_fitness = sum / static_cast<double>(summary.done);
-  }
-  return summary;
 }
 
 absl::Status SetRunning(Connection& db, int64_t genome_id) {

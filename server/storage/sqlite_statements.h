@@ -19,6 +19,10 @@
 
 namespace evo::storage::internal {
 
+// GenomeState values as stored (the genomes.state column).
+inline constexpr int kDone = static_cast<int>(GenomeState::kDone);
+inline constexpr int kFailed = static_cast<int>(GenomeState::kFailed);
+
 // Genes as a BLOB: 8 bytes per gene, the IEEE bits little-endian.
 std::string EncodeGenes(const std::vector<double>& genes);
 // INTERNAL naming the genome when the size is not a multiple of 8.
@@ -67,9 +71,14 @@ absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
 // MAX(idx) + 1 of the generation, 0 when it has no member.
 absl::StatusOr<int64_t> NextIndex(Connection& db, int64_t population_id,
                                   int64_t generation);
-absl::StatusOr<GenerationSummary> Summarize(Connection& db,
-                                            int64_t population_id,
-                                            int64_t generation);
+// Store::SummarizeGenerations of generations first..last (validated by the
+// caller: 0 <= first <= last <= the population's generation), one summary
+// each, in order (generation_stats.cc).
+absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(
+    Connection& db, int64_t population_id, int64_t first, int64_t last);
+// The p-quantile (p in [0, 1]) of `sorted` (ascending, not empty), linearly
+// interpolated between closest ranks: GenerationSummary's quartiles.
+double Quantile(const std::vector<double>& sorted, double p);
 // pending -> running; any other state (or a missing genome) is left alone.
 absl::Status SetRunning(Connection& db, int64_t genome_id);
 // Stores the outcome (done or failed); a missing genome is ignored.

@@ -372,7 +372,34 @@ absl::StatusOr<GenerationSummary> SqliteStoreImpl::SummarizeGeneration(
               absl::StrCat("generation ", generation, " of population ",
                            population_id, " does not exist"));
         }
-        return internal::Summarize(db, population_id, generation);
+        EVO_STORAGE_ASSIGN_OR_RETURN(
+            std::vector<GenerationSummary> summaries,
+            internal::SummarizeGenerations(db, population_id, generation,
+                                           generation));
+        return summaries.front();
+      });
+}
+
+absl::StatusOr<std::vector<GenerationSummary>>
+SqliteStoreImpl::SummarizeGenerations(int64_t population_id,
+                                      int64_t first_generation, int limit) {
+  EVO_STORAGE_RETURN_IF_ERROR(CheckLimit(limit));
+  if (first_generation < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "first_generation is ", first_generation, "; it must be >= 0"));
+  }
+  return Read<std::vector<GenerationSummary>>(
+      [&](Connection& db) -> absl::StatusOr<std::vector<GenerationSummary>> {
+        EVO_STORAGE_ASSIGN_OR_RETURN(
+            const PopulationRecord p,
+            internal::LoadPopulation(db, population_id));
+        if (first_generation > p.generation) {
+          return std::vector<GenerationSummary>();
+        }
+        const int64_t last =
+            std::min(p.generation, first_generation + (limit - 1));
+        return internal::SummarizeGenerations(db, population_id,
+                                              first_generation, last);
       });
 }
 

@@ -269,6 +269,8 @@ class SqliteStoreImpl final : public Store {
       const GenomeQuery& query) override;
   absl::StatusOr<GenerationSummary> SummarizeGeneration(
       int64_t population_id, int64_t generation) override;
+  absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(
+      int64_t population_id, int64_t first_generation, int limit) override;
   absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() override;
   absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) override;
   absl::Status RecordOutcomes(

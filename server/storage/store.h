@@ -181,10 +181,18 @@ struct GenerationSummary {
   int64_t done = 0;
   int64_t failed = 0;
   int64_t unfinished = 0;  // pending or running
-  // Over the done members; 0 / 0 / 0 when none is done.
-  double best_fitness = 0;
-  double mean_fitness = 0;
+  // Over the done members' fitnesses, every field 0 when none is done. With
+  // them sorted ascending, x[0] <= ... <= x[n-1] (n = done):
+  double best_fitness = 0;     // x[n-1]
+  double mean_fitness = 0;     // (x[0] + x[1] + ... + x[n-1]) / n, added in order
   int64_t best_genome_id = 0;  // lowest id among the best
+  double worst_fitness = 0;    // x[0]
+  // Quartiles, linearly interpolated between closest ranks (numpy's default
+  // "linear" method): for p = 0.25, 0.5, 0.75 and h = (n - 1) * p,
+  // x[floor(h)] + (h - floor(h)) * (x[floor(h) + 1] - x[floor(h)]).
+  double q1_fitness = 0;
+  double median_fitness = 0;
+  double q3_fitness = 0;
 };
 
 enum class GenomeOrder {
@@ -252,10 +260,18 @@ class Store {
   // is empty.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
       const GenomeQuery& query) = 0;
-  // NOT_FOUND unless 0 <= generation <= the population's generation. The mean
-  // sums the done members' fitness in id order.
+  // NOT_FOUND unless 0 <= generation <= the population's generation. As
+  // SummarizeGenerations(population_id, generation, 1) gives it.
   virtual absl::StatusOr<GenerationSummary> SummarizeGeneration(
       int64_t population_id, int64_t generation) = 0;
+  // The summaries of generations first_generation, first_generation + 1, ...
+  // up to the population's newest, at most `limit` ([1, 10000]) of them, in
+  // order, one per generation: from one read of just those generations'
+  // genomes (one query, one snapshot). Empty when first_generation is past
+  // the newest. NOT_FOUND for a missing population; INVALID_ARGUMENT for a
+  // negative first_generation or a limit out of range.
+  virtual absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(
+      int64_t population_id, int64_t first_generation, int limit) = 0;
 
   // Every genome still pending or running (after a restart: to be run again),
   // by id.

@@ -6,6 +6,7 @@ evo_test(storage_sqlite_store_test
     sqlite_store_lineage_test.cc
     sqlite_store_sessions_test.cc
     sqlite_store_sharing_test.cc
+    sqlite_store_stats_test.cc
     sqlite_store_test.cc
     sqlite_store_users_test.cc
     sqlite_store_wal_test.cc
