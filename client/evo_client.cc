@@ -290,6 +290,26 @@ absl::StatusOr<v1::DeletePopulationResponse> EvoClient::DeletePopulation(
   return Unary(&v1::Evo::Stub::DeletePopulation, request, options);
 }
 
+absl::StatusOr<v1::ListGenerationStatsResponse> EvoClient::ListGenerationStats(
+    const v1::ListGenerationStatsRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::ListGenerationStats, request, options);
+}
+
+absl::StatusOr<std::vector<v1::GenerationStats>>
+EvoClient::ListAllGenerationStats(v1::ListGenerationStatsRequest request,
+                                  const CallOptions& options) {
+  std::vector<v1::GenerationStats> generations;
+  for (;;) {
+    absl::StatusOr<v1::ListGenerationStatsResponse> page =
+        ListGenerationStats(request, options);
+    if (!page.ok()) return page.status();
+    generations.insert(generations.end(), page->generations().begin(),
+                       page->generations().end());
+    if (page->next_start_generation() == 0) return generations;
+    request.set_start_generation(page->next_start_generation());
+  }
+}
+
 // ---------------------------------------------------------------------------
 // Genomes
 

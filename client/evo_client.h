@@ -193,6 +193,15 @@ class EvoClient {
   absl::StatusOr<v1::DeletePopulationResponse> DeletePopulation(
       const v1::DeletePopulationRequest& request,
       const CallOptions& options = {});
+  // One page of per-generation statistics, from request.start_generation on.
+  absl::StatusOr<v1::ListGenerationStatsResponse> ListGenerationStats(
+      const v1::ListGenerationStatsRequest& request,
+      const CallOptions& options = {});
+  // Every generation's statistics from request.start_generation to the
+  // newest, following next_start_generation (each page is a call with its
+  // own deadline).
+  absl::StatusOr<std::vector<v1::GenerationStats>> ListAllGenerationStats(
+      v1::ListGenerationStatsRequest request, const CallOptions& options = {});
 
   // --- Genomes
   absl::StatusOr<v1::SubmitGenomesResponse> SubmitGenomes(

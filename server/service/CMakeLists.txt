@@ -13,6 +13,7 @@ add_library(evo_service STATIC
   evo_service_genomes.cc
   names.cc
   page_token.cc
+  rounding.cc
 )
 evo_target_options(evo_service)
 target_link_libraries(evo_service PUBLIC

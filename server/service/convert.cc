@@ -302,6 +302,10 @@ void SummaryToProto(const storage::GenerationSummary& s,
   p->set_best_fitness(s.best_fitness);
   p->set_mean_fitness(s.mean_fitness);
   if (s.best_genome_id > 0) p->set_best_genome(GenomeName(s.best_genome_id));
+  p->set_worst_fitness(s.worst_fitness);
+  p->set_q1_fitness(s.q1_fitness);
+  p->set_median_fitness(s.median_fitness);
+  p->set_q3_fitness(s.q3_fitness);
 }
 
 void PopulationToProto(const storage::PopulationRecord& r,

@@ -14,7 +14,6 @@
 namespace evo::service {
 namespace {
 
-constexpr int kDefaultPageSize = 50;
 constexpr int kMaxPageSize = 1000;
 
 absl::Status CheckSpecies(const std::string& species, const char* field) {
@@ -86,12 +85,12 @@ absl::StatusOr<std::vector<storage::GenomeRecord>> ListGeneration(
   }
 }
 
-absl::StatusOr<int> PageSize(int requested) {
+absl::StatusOr<int> PageSize(int requested, int default_size) {
   if (requested < 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("page_size is ", requested, "; it must be >= 0"));
   }
-  if (requested == 0) return kDefaultPageSize;
+  if (requested == 0) return default_size;
   return std::min(requested, kMaxPageSize);
 }
 
@@ -273,6 +272,36 @@ grpc::Status EvoService::ListPopulations(
   if (more) {
     response->set_next_page_token(
         EncodePageToken(kQuery, {page->back().id, 0}));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status EvoService::ListGenerationStats(
+    grpc::ServerContext* context, const v1::ListGenerationStatsRequest* request,
+    v1::ListGenerationStatsResponse* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<int64_t> id =
+      ParsePopulationName(request->population(), "population");
+  if (!id.ok()) return ToGrpc(id.status());
+  const int64_t start = request->start_generation();
+  if (start < 0) {
+    return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
+        "start_generation is ", start, "; it must be >= 0")));
+  }
+  absl::StatusOr<int> page_size = PageSize(request->page_size(), kMaxPageSize);
+  if (!page_size.ok()) return ToGrpc(page_size.status());
+  absl::Status readable = ReadablePopulation(store_, caller, *id).status();
+  if (!readable.ok()) return ToGrpc(readable);
+  // One more than the page, to see whether another page follows.
+  absl::StatusOr<std::vector<storage::GenerationSummary>> page =
+      store_->SummarizeGenerations(*id, start, *page_size + 1);
+  if (!page.ok()) return ToGrpc(page.status());
+  if (page->size() > static_cast<size_t>(*page_size)) {
+    page->pop_back();
+    response->set_next_start_generation(page->back().generation + 1);
+  }
+  for (const storage::GenerationSummary& summary : *page) {
+    SummaryToProto(summary, response->add_generations());
   }
   return grpc::Status::OK;
 }

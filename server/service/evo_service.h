@@ -72,6 +72,10 @@ class EvoService final : public v1::Evo::Service {
   grpc::Status ListPopulations(grpc::ServerContext* context,
                                const v1::ListPopulationsRequest* request,
                                v1::ListPopulationsResponse* response) override;
+  grpc::Status ListGenerationStats(
+      grpc::ServerContext* context,
+      const v1::ListGenerationStatsRequest* request,
+      v1::ListGenerationStatsResponse* response) override;
   grpc::Status DeletePopulation(
       grpc::ServerContext* context, const v1::DeletePopulationRequest* request,
       v1::DeletePopulationResponse* response) override;
@@ -227,9 +231,11 @@ grpc::Status ToGrpc(const absl::Status& status);
 absl::StatusOr<std::vector<storage::GenomeRecord>> ListGeneration(
     storage::Store* store, int64_t population_id, int64_t generation);
 
-// A request's page_size: 0 means the default (50), at most 1000; negative is
+// A request's page_size: 0 means `default_size`, at most 1000; negative is
 // INVALID_ARGUMENT.
-absl::StatusOr<int> PageSize(int requested);
+inline constexpr int kDefaultPageSize = 50;
+absl::StatusOr<int> PageSize(int requested,
+                             int default_size = kDefaultPageSize);
 
 // Display names and titles: at most this many bytes.
 inline constexpr size_t kMaxDisplayName = 200;

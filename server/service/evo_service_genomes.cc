@@ -10,6 +10,7 @@
 #include "server/service/evo_service.h"
 #include "server/service/names.h"
 #include "server/service/page_token.h"
+#include "server/service/rounding.h"
 #include "server/sim/species.h"
 
 namespace evo::service {
@@ -362,10 +363,26 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
 
 namespace {
 
-// Streams a replayed evaluation's trace: a header, then chunks of `per_chunk`
-// frames.
+// Appends values [first, last) of `from`, each rounded when `rounding` is set.
+void AddValues(const std::vector<double>& from, size_t first, size_t last,
+               const std::optional<Rounding>& rounding,
+               google::protobuf::RepeatedField<double>* to) {
+  const auto begin = from.begin() + static_cast<std::ptrdiff_t>(first);
+  const auto end = from.begin() + static_cast<std::ptrdiff_t>(last);
+  if (!rounding.has_value()) {
+    to->Add(begin, end);
+    return;
+  }
+  to->Reserve(to->size() + static_cast<int>(last - first));
+  for (auto it = begin; it != end; ++it) to->Add((*rounding)(*it));
+}
+
+// Streams a replayed evaluation's trace: a header (exact), then chunks of
+// `per_chunk` frames, their times and positions rounded when `rounding` is
+// set.
 grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
-                         int per_chunk, grpc::ServerContext* context,
+                         int per_chunk, const std::optional<Rounding>& rounding,
+                         grpc::ServerContext* context,
                          grpc::ServerWriter<v1::TraceChunk>* writer) {
   const sim::MotionTrace& t = *e.trace;
   v1::TraceChunk head;
@@ -389,11 +406,11 @@ grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
     v1::TraceChunk chunk;
     v1::TraceFrames* frames = chunk.mutable_frames();
     frames->set_first_frame(first);
-    frames->mutable_times()->Add(t.times.begin() + first,
-                                 t.times.begin() + last);
-    frames->mutable_positions()->Add(
-        t.positions.begin() + static_cast<std::ptrdiff_t>(first * per_frame),
-        t.positions.begin() + static_cast<std::ptrdiff_t>(last * per_frame));
+    AddValues(t.times, static_cast<size_t>(first), static_cast<size_t>(last),
+              rounding, frames->mutable_times());
+    AddValues(t.positions, static_cast<size_t>(first) * per_frame,
+              static_cast<size_t>(last) * per_frame, rounding,
+              frames->mutable_positions());
     if (!writer->Write(chunk)) return grpc::Status::CANCELLED;
   }
   return grpc::Status::OK;
@@ -416,6 +433,13 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
         absl::StrCat("frames_per_chunk is ", request->frames_per_chunk(),
                      "; it must be in [1, ", kMaxFramesPerChunk, "]")));
   }
+  std::optional<Rounding> rounding;
+  if (request->has_position_resolution()) {
+    absl::StatusOr<Rounding> made =
+        Rounding::Make(request->position_resolution(), "position_resolution");
+    if (!made.ok()) return ToGrpc(made.status());
+    rounding = *made;
+  }
   auto found = ReadableGenome(store_, caller, *id);
   if (!found.ok()) return ToGrpc(found.status());
   const auto& [genome, population] = *found;
@@ -433,7 +457,8 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
         " differs from its stored evaluation (hash ", e->trace_hash, " vs ",
         genome.trace_hash, "): this build simulates differently")));
   }
-  return StreamTrace(GenomeName(*id), *e, per_chunk, context, writer);
+  return StreamTrace(GenomeName(*id), *e, per_chunk, rounding, context,
+                     writer);
 }
 
 }  // namespace evo::service

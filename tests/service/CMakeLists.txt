@@ -24,12 +24,15 @@ evo_test(service_page_token_test SOURCES page_token_test.cc LIBS evo_service)
 evo_test(service_convert_test SOURCES convert_test.cc LIBS evo_service)
 evo_test(service_auth_test SOURCES auth_test.cc LIBS evo_service)
 evo_test(service_access_test SOURCES access_test.cc LIBS evo_service)
+evo_test(service_rounding_test SOURCES rounding_test.cc LIBS evo_service)
 
 # Integration tests against a real evod.
 if(EVO_BUILD_CLIENT)
   evo_test(evod_rpc_test SOURCES evod_rpc_test.cc
     LIBS evo_test_evod evo_client_lib evo_test_protos evo_sim)
   evo_test(evod_evolution_test SOURCES evod_evolution_test.cc
+    LIBS evo_test_evod evo_client_lib)
+  evo_test(evod_stats_test SOURCES evod_stats_test.cc
     LIBS evo_test_evod evo_client_lib)
   evo_test(evod_clients_test SOURCES evod_clients_test.cc
     LIBS evo_test_evod evo_client_lib)

@@ -391,6 +391,11 @@ TEST_F(EvodAccessTest, APrivatePopulationDoesNotExistForOthers) {
     return bob_->ListGenomes(r).status();
   });
   both([&](const std::string& n) {
+    v1::ListGenerationStatsRequest r;
+    r.set_population(n);
+    return bob_->ListGenerationStats(r).status();
+  });
+  both([&](const std::string& n) {
     absl::Status status;
     Watch(bob_.get(), n, &status);
     return status;
@@ -485,6 +490,10 @@ TEST_F(EvodAccessTest, APublicPopulationIsReadOnlyForOthers) {
   absl::Status watched;
   Watch(bob_.get(), p.name(), &watched);
   EXPECT_TRUE(watched.ok()) << watched;
+  v1::ListGenerationStatsRequest stats;
+  stats.set_population(p.name());
+  ASSERT_OK_AND_ASSIGN(generations, bob_->ListGenerationStats(stats));
+  EXPECT_EQ(generations.generations_size(), 1);
 
   v1::EvolveRequest evolve;
   evolve.set_population(p.name());

@@ -94,6 +94,9 @@ std::vector<NameTarget> EvodBadInputTest::PopulationTargets() {
       target("ListGenomes", "population",
              WithName(c, &EvoClient::ListGenomes,
                       &v1::ListGenomesRequest::mutable_population)),
+      target("ListGenerationStats", "population",
+             WithName(c, &EvoClient::ListGenerationStats,
+                      &v1::ListGenerationStatsRequest::mutable_population)),
       target("Evolve", "population",
              [c](const std::string& n) {
                v1::EvolveRequest r;

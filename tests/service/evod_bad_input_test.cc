@@ -265,6 +265,13 @@ std::vector<BadCase> EvodBadInputTest::ListCases() {
     set(&request);
     return Unary(&client::EvoClient::ListGenomes, request);
   };
+  auto stats = [this](int64_t start, int page_size) {
+    v1::ListGenerationStatsRequest request;
+    request.set_population(walkers_);
+    request.set_start_generation(start);
+    request.set_page_size(page_size);
+    return Unary(&client::EvoClient::ListGenerationStats, request);
+  };
   using G = v1::ListGenomesRequest;
   const std::string malformed = "page_token is malformed";
   const std::string other_query = "page_token was made for another query";
@@ -314,6 +321,13 @@ std::vector<BadCase> EvodBadInputTest::ListCases() {
          r->set_after(walker_);
        }),
        Code::kInvalidArgument, "after needs order BY_ID"},
+      {"ListGenerationStats start_generation -1", stats(-1, 0),
+       Code::kInvalidArgument, "start_generation is -1; it must be >= 0"},
+      {"ListGenerationStats start_generation INT64_MIN",
+       stats(std::numeric_limits<int64_t>::min(), 0), Code::kInvalidArgument,
+       "start_generation is -9223372036854775808"},
+      {"ListGenerationStats page_size -1", stats(0, -1),
+       Code::kInvalidArgument, "page_size is -1"},
   };
   return cases;
 }
@@ -424,6 +438,21 @@ std::vector<BadCase> EvodBadInputTest::EvolutionAndTraceCases() {
       {"GetTrace -1 frames per chunk",
        trace([](T* r) { r->set_frames_per_chunk(-1); }), Code::kInvalidArgument,
        "frames_per_chunk is -1"},
+      {"GetTrace position_resolution 0",
+       trace([](T* r) { r->set_position_resolution(0); }),
+       Code::kInvalidArgument, "position_resolution is 0; it must be in (0, 1]"},
+      {"GetTrace position_resolution 2",
+       trace([](T* r) { r->set_position_resolution(2); }),
+       Code::kInvalidArgument, "position_resolution is 2"},
+      {"GetTrace position_resolution -0.001",
+       trace([](T* r) { r->set_position_resolution(-0.001); }),
+       Code::kInvalidArgument, "position_resolution is -0.001"},
+      {"GetTrace position_resolution NaN",
+       trace([](T* r) { r->set_position_resolution(kNaN); }),
+       Code::kInvalidArgument, "position_resolution is nan"},
+      {"GetTrace position_resolution inf",
+       trace([](T* r) { r->set_position_resolution(kInf); }),
+       Code::kInvalidArgument, "position_resolution is inf"},
   };
 }
 
