@@ -1,4 +1,4 @@
-// evo population create | list | show | delete
+// evo population create | list | show | stats | delete
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
@@ -196,6 +196,35 @@ int RunShow(Context& ctx, Args& args) {
   return kExitOk;
 }
 
+int RunStats(Context& ctx, Args& args) {
+  v1::ListGenerationStatsRequest request;
+  request.set_population(args.Positional(0, "POP"));
+  args.AtMostPositionals(1);
+  if (auto v = args.Int("from", 0, std::numeric_limits<int64_t>::max())) {
+    request.set_start_generation(*v);
+  }
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  std::vector<v1::GenerationStats> generations;
+  for (;;) {
+    absl::StatusOr<v1::ListGenerationStatsResponse> page =
+        ctx.client->ListGenerationStats(request, ctx.Call());
+    if (!page.ok()) return RpcFailure(page.status());
+    if (ctx.json) PrintJson(*page);
+    generations.insert(generations.end(), page->generations().begin(),
+                       page->generations().end());
+    if (page->next_start_generation() == 0) break;
+    request.set_start_generation(page->next_start_generation());
+  }
+  if (ctx.json) return kExitOk;
+  if (generations.empty()) {
+    std::printf("no generations from %lld on\n",
+                static_cast<long long>(request.start_generation()));
+  } else {
+    PrintGenerationStatsTable(generations);
+  }
+  return kExitOk;
+}
+
 int RunDelete(Context& ctx, Args& args) {
   v1::DeletePopulationRequest request;
   request.set_name(args.Positional(0, "POP"));
@@ -249,6 +278,12 @@ std::vector<Command> PopulationCommands() {
        "smaller files)",
        {{"svg"}, {"frame-rate"}},
        RunShow},
+      {"population stats",
+       "POP [--from N]",
+       "fitness per generation (best, mean, quartiles, worst over the "
+       "evaluated members), from generation N (default 0) to the newest",
+       {{"from"}},
+       RunStats},
       {"population delete",
        "POP",
        "delete a population and all its genomes (a running evolution stops)",

@@ -222,6 +222,25 @@ void PrintPopulationTable(absl::Span<const v1::Population> populations) {
   table.Print();
 }
 
+void PrintGenerationStatsTable(
+    absl::Span<const v1::GenerationStats> generations) {
+  Table table({"GEN", "MEMBERS", "EVALUATED", "BEST", "MEAN", "Q1", "MEDIAN",
+               "Q3", "WORST"});
+  for (const v1::GenerationStats& s : generations) {
+    std::vector<std::string> row = {absl::StrCat(s.generation()),
+                                    absl::StrCat(s.members()),
+                                    absl::StrCat(s.evaluated())};
+    const bool any_done = s.evaluated() > s.failed();
+    for (double fitness : {s.best_fitness(), s.mean_fitness(), s.q1_fitness(),
+                           s.median_fitness(), s.q3_fitness(),
+                           s.worst_fitness()}) {
+      row.push_back(any_done ? FormatFitness(fitness) : "-");
+    }
+    table.AddRow(std::move(row));
+  }
+  table.Print();
+}
+
 void PrintGenome(const v1::Genome& g) {
   KeyValues kv;
   kv.Add("name", g.name())

@@ -75,6 +75,10 @@ std::string FormatBytes(int64_t bytes);                           // "1.5 MB"
 
 void PrintPopulation(const v1::Population& population);
 void PrintPopulationTable(absl::Span<const v1::Population> populations);
+// One row per generation: members, evaluated and the fitness statistics
+// ("-" while none is done).
+void PrintGenerationStatsTable(
+    absl::Span<const v1::GenerationStats> generations);
 void PrintGenome(const v1::Genome& genome);
 void PrintGenomeTable(const std::vector<v1::Genome>& genomes);
 void PrintGenomeTable(

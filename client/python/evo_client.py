@@ -130,6 +130,18 @@ class Client:
     def get_population(self, name, timeout=None):
         return self.stub.GetPopulation(pb.GetPopulationRequest(name=name), timeout=timeout)
 
+    def generation_stats(self, population, start_generation=0, timeout=None):
+        """GenerationStats of every generation from start_generation to the
+        newest (best, mean, quartiles and worst fitness), following pages."""
+        request = pb.ListGenerationStatsRequest(
+            population=population, start_generation=start_generation)
+        while True:
+            page = self.stub.ListGenerationStats(request, timeout=timeout)
+            yield from page.generations
+            if not page.next_start_generation:
+                return
+            request.start_generation = page.next_start_generation
+
     def get_genome(self, name, timeout=None):
         return self.stub.GetGenome(pb.GetGenomeRequest(name=name), timeout=timeout)
 
@@ -169,11 +181,15 @@ class Client:
         return self.stub.CancelEvolution(
             pb.CancelEvolutionRequest(population=population), timeout=timeout)
 
-    def trace(self, genome, frame_rate=None, timeout=None):
-        """(TraceHeader, times, positions) of a stored genome's motion."""
+    def trace(self, genome, frame_rate=None, timeout=None,
+              position_resolution=None):
+        """(TraceHeader, times, positions) of a stored genome's motion;
+        position_resolution (e.g. 0.001): times and positions rounded to it."""
         request = pb.GetTraceRequest(genome=genome)
         if frame_rate is not None:
             request.frame_rate = frame_rate
+        if position_resolution is not None:
+            request.position_resolution = position_resolution
         header, times, positions = None, [], []
         for chunk in self.stub.GetTrace(request, timeout=timeout):
             if chunk.HasField("header"):

@@ -43,6 +43,16 @@ class FakeEvo(pb_grpc.EvoServicer):
                 best_fitness=g * 0.5, mean_fitness=0.1,
                 state=pb.IDLE if g == request.generations else pb.EVOLVING)
 
+    def ListGenerationStats(self, request, context):
+        """Generations 0..4 of populations/7, two per page."""
+        first = request.start_generation
+        generations = [pb.GenerationStats(generation=g, members=20,
+                                          median_fitness=g * 0.25)
+                       for g in range(first, min(first + 2, 5))]
+        more = first + 2 < 5
+        return pb.ListGenerationStatsResponse(
+            generations=generations, next_start_generation=first + 2 if more else 0)
+
     def ListGenomes(self, request, context):
         assert request.order == pb.BY_FITNESS and request.page_size == 1
         return pb.ListGenomesResponse(genomes=[pb.Genome(
@@ -97,6 +107,11 @@ class PythonClientTest(unittest.TestCase):
             progress = list(client.evolve("populations/7", 2))
             self.assertEqual([p.generation for p in progress], [1, 2])
             self.assertEqual(client.best_genome("populations/7").name, "genomes/42")
+            stats = list(client.generation_stats("populations/7"))
+            self.assertEqual([s.generation for s in stats], [0, 1, 2, 3, 4])
+            self.assertEqual(stats[3].median_fitness, 0.75)
+            tail = list(client.generation_stats("populations/7", start_generation=3))
+            self.assertEqual([s.generation for s in tail], [3, 4])
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ namespace evo::testing {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 using ::testing::StartsWith;
 
 class EvodClientsTest : public EvodTest {
@@ -77,6 +78,21 @@ TEST_F(EvodClientsTest, TheCliDrivesAWholeRun) {
   CommandResult show = Evo({"population", "show", population, "--svg", grid});
   ASSERT_EQ(show.exit_code, 0) << show.err;
   EXPECT_THAT(ReadFile(grid), HasSubstr("<svg"));
+
+  // One row per generation (a header, then 0..3), or from --from on.
+  CommandResult stats = Evo({"population", "stats", population});
+  ASSERT_EQ(stats.exit_code, 0) << stats.err;
+  EXPECT_THAT(stats.out, StartsWith("GEN  MEMBERS  EVALUATED  BEST"));
+  EXPECT_THAT(stats.out, HasSubstr("MEDIAN"));
+  EXPECT_EQ(std::count(stats.out.begin(), stats.out.end(), '\n'), 5);
+  CommandResult tail =
+      Evo({"--json", "population", "stats", population, "--from", "2"});
+  ASSERT_EQ(tail.exit_code, 0) << tail.err;
+  EXPECT_THAT(tail.out, HasSubstr("\"generation\":\"2\""));
+  EXPECT_THAT(tail.out, HasSubstr("\"median_fitness\":"));
+  EXPECT_THAT(tail.out, Not(HasSubstr("\"generation\":\"1\"")));
+  EXPECT_EQ(Evo({"population", "stats", population, "--from", "-1"}).exit_code,
+            2);
 
   CommandResult lineage = Evo({"genome", "lineage", best, "--depth", "2"});
   EXPECT_EQ(lineage.exit_code, 0) << lineage.err;
