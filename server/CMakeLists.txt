@@ -1,14 +1,17 @@
 # Layers, each depending only on those before it:
 #   sim <- evolution <- storage <- service <- main (evod)
+# and web (the HTTP gateway), a client of the API beside them: it depends on
+# the generated protos only, never on storage or service.
 add_subdirectory(sim)
 add_subdirectory(evolution)
 add_subdirectory(storage)
 add_subdirectory(service)
+add_subdirectory(web)
 
 # evod: the server.
 add_executable(evod main.cc evod_user.cc)
 evo_target_options(evod)
-target_link_libraries(evod PRIVATE evo_service gRPC::grpc++_reflection)
+target_link_libraries(evod PRIVATE evo_service evo_web gRPC::grpc++_reflection)
 
 # evo-sim: evaluates one genome in-process, without a server (diagnostics, demos).
 add_executable(evo-sim tools/evo_sim.cc)

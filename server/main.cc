@@ -1,18 +1,23 @@
 // evod: the evo server. Holds populations in SQLite, evaluates genomes on
 // worker threads and serves the evo.v1 gRPC API (with health checking and
-// reflection).
+// reflection), and with --http the web studio and the same API as JSON over
+// HTTP (server/web, proto/evo/v1/HTTP.md), through the server's in-process
+// channel.
 //
 //   evod [--db PATH] [--listen HOST:PORT] [--workers N]
+//        [--http HOST:PORT [--http-max-streams N]]
 //        [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]
 //        [--max-queued-per-user N] [--max-population-size N]
 //   evod user add|revoke NAME [--db PATH]
 //
 // Every call needs an API token (`evod user add`) unless --insecure-no-auth,
-// which is refused on any address but loopback.
+// which is refused unless --listen (and --http) are loopback addresses. TLS
+// files serve gRPC and HTTP alike.
 //
-// Prints "evod listening on HOST:PORT" once ready. SIGINT / SIGTERM: stop
-// accepting, finish in-flight work (queued work stays pending in the database),
-// close cleanly.
+// Prints "evod web on http://HOST:PORT/" (https with TLS) when serving HTTP,
+// then "evod listening on HOST:PORT" once both are ready. SIGINT / SIGTERM:
+// stop the HTTP server (ending its streams), stop accepting, finish in-flight
+// work (queued work stays pending in the database), close cleanly.
 #include <arpa/inet.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
@@ -37,12 +42,15 @@
 #include "server/service/evo_service.h"
 #include "server/service/malformed_request.h"
 #include "server/storage/sqlite_store.h"
+#include "server/web/http_gateway.h"
 
 namespace {
 
 struct Flags {
   std::string db = "evo.db";
   std::string listen = "127.0.0.1:50051";
+  std::string http;  // empty: no HTTP
+  int http_max_streams = 64;
   int workers = 0;  // 0: one per core
   bool insecure_no_auth = false;
   std::string tls_cert;  // PEM files; both or neither
@@ -55,6 +63,7 @@ constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
 
 constexpr char kUsage[] =
     "usage: evod [--db PATH] [--listen HOST:PORT] [--workers N]\n"
+    "            [--http HOST:PORT [--http-max-streams N]]\n"
     "            [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]\n"
     "            [--max-queued-per-user N] [--max-population-size N]\n"
     "       evod user add|revoke NAME [--db PATH]  (evod user --help)\n"
@@ -64,12 +73,20 @@ constexpr char kUsage[] =
     "picks\n"
     "                     a free port)\n"
     "  --workers N        evaluation threads (default: one per core)\n"
-    "  --tls-cert FILE    serve TLS with this PEM certificate (chain) ...\n"
+    "  --http HOST:PORT   also serve the web studio and the API as JSON over "
+    "HTTP\n"
+    "                     (proto/evo/v1/HTTP.md; port 0 picks a free port; "
+    "default:\n"
+    "                     no HTTP)\n"
+    "  --http-max-streams N  HTTP streams open at once (default 64)\n"
+    "  --tls-cert FILE    serve TLS (gRPC and HTTPS) with this PEM "
+    "certificate ...\n"
     "  --tls-key FILE     ... and its PEM private key\n"
     "  --insecure-no-auth no API tokens: every caller may do anything "
     "(local\n"
-    "                     single-user use; refused unless --listen is "
-    "loopback)\n"
+    "                     single-user use; refused unless --listen and "
+    "--http are\n"
+    "                     loopback)\n"
     "  --max-queued-per-user N  evaluations a user may have queued (pending "
     "or\n"
     "                     running) in its populations (default 100000)\n"
@@ -100,6 +117,18 @@ bool IsLoopback(const std::string& listen) {
          IN6_IS_ADDR_LOOPBACK(&v6);
 }
 
+// The PORT of HOST:PORT, or -1 when it is not a number in [0, 65535].
+int ListenPort(const std::string& listen) {
+  const size_t colon = listen.rfind(':');
+  int port = -1;
+  if (colon == std::string::npos ||
+      !absl::SimpleAtoi(listen.substr(colon + 1), &port) || port < 0 ||
+      port > 65535) {
+    return -1;
+  }
+  return port;
+}
+
 // Checks between flags, once all are parsed.
 bool CheckFlags(const Flags& flags, std::string* error) {
   if (flags.db.empty()) {
@@ -110,13 +139,21 @@ bool CheckFlags(const Flags& flags, std::string* error) {
     *error = "--tls-cert and --tls-key go together";
     return false;
   }
-  if (flags.insecure_no_auth && !IsLoopback(flags.listen)) {
-    *error = absl::StrCat(
-        "--insecure-no-auth is refused on ", flags.listen,
-        ": without authentication evod may only listen on a loopback address "
-        "(127.0.0.0/8, [::1], localhost); add users with `evod user add` "
-        "instead");
+  if (!flags.http.empty() &&
+      (ListenHost(flags.http).empty() || ListenPort(flags.http) < 0)) {
+    *error =
+        absl::StrCat("--http is \"", flags.http, "\"; it must be HOST:PORT");
     return false;
+  }
+  for (const std::string& address : {flags.listen, flags.http}) {
+    if (flags.insecure_no_auth && !address.empty() && !IsLoopback(address)) {
+      *error = absl::StrCat(
+          "--insecure-no-auth is refused on ", address,
+          ": without authentication evod may only listen on a loopback "
+          "address (127.0.0.0/8, [::1], localhost); add users with `evod user "
+          "add` instead");
+      return false;
+    }
   }
   return true;
 }
@@ -156,6 +193,12 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
       flags->db = value;
     } else if (arg == "--listen") {
       flags->listen = value;
+    } else if (arg == "--http") {
+      flags->http = value;
+    } else if (arg == "--http-max-streams") {
+      if (!ParseInt(arg, value, 1, 10000, &flags->http_max_streams, error)) {
+        return false;
+      }
     } else if (arg == "--tls-cert") {
       flags->tls_cert = value;
     } else if (arg == "--tls-key") {
@@ -207,10 +250,48 @@ std::string BoundAddress(const std::string& listen, int port) {
   return absl::StrCat(listen.substr(0, colon), ":", port);
 }
 
+// The HTTP gateway of --http, calling `server` through its in-process channel.
+absl::StatusOr<std::unique_ptr<evo::web::HttpGateway>> StartWeb(
+    const Flags& flags, grpc::Server* server) {
+  evo::web::GatewayOptions options;
+  options.host = ListenHost(flags.http);
+  options.port = ListenPort(flags.http);
+  options.max_streams = flags.http_max_streams;
+  options.tls_cert_file = flags.tls_cert;
+  options.tls_key_file = flags.tls_key;
+  options.loopback = IsLoopback(flags.http);
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(256 << 20);  // as the C++ client's default
+  return evo::web::HttpGateway::Start(server->InProcessChannel(args), options);
+}
+
 // --workers, or one per core.
 int WorkerCount(const Flags& flags) {
   if (flags.workers > 0) return flags.workers;
   return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+// Waits for SIGINT or SIGTERM, then stops everything in order.
+void ServeUntilSignal(evo::web::HttpGateway* web, evo::service::Engine* engine,
+                      grpc::Server* server) {
+  // Signals were blocked in every thread before any was made; wait for one
+  // here.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  int received = 0;
+  sigwait(&signals, &received);
+  std::fprintf(stderr, "evod: signal %d: shutting down\n", received);
+  // The HTTP server first: its streams end (their calls cancelled) and no
+  // request reaches the service any more. Then the engine: it finishes
+  // in-flight batches and ends every progress stream. Then give unary calls in
+  // flight a grace period; connections that idle clients keep open would
+  // otherwise hold Shutdown until its deadline.
+  if (web != nullptr) web->Stop();
+  engine->Stop();
+  server->Shutdown(std::chrono::system_clock::now() + kShutdownGrace);
+  server->Wait();
 }
 
 int Run(const Flags& flags) {
@@ -256,26 +337,26 @@ int Run(const Flags& flags) {
     std::fprintf(stderr, "evod: cannot listen on %s\n", flags.listen.c_str());
     return 1;
   }
+  std::unique_ptr<evo::web::HttpGateway> web;
+  if (!flags.http.empty()) {
+    absl::StatusOr<std::unique_ptr<evo::web::HttpGateway>> started_web =
+        StartWeb(flags, server.get());
+    if (!started_web.ok()) {
+      std::fprintf(stderr, "evod: %s\n",
+                   started_web.status().ToString().c_str());
+      engine.Stop();
+      server->Shutdown(std::chrono::system_clock::now());
+      server->Wait();
+      return 1;
+    }
+    web = *std::move(started_web);
+    std::printf("evod web on %s://%s/\n", web->scheme(),
+                BoundAddress(flags.http, web->port()).c_str());
+  }
   std::printf("evod listening on %s\n",
               BoundAddress(flags.listen, port).c_str());
   std::fflush(stdout);
-
-  // Signals were blocked in every thread before any was made; wait for one
-  // here.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  int received = 0;
-  sigwait(&signals, &received);
-  std::fprintf(stderr, "evod: signal %d: shutting down\n", received);
-  // Stop the engine first: it finishes in-flight batches and ends every
-  // progress stream. Then give unary calls in flight a grace period;
-  // connections that idle clients keep open would otherwise hold Shutdown until
-  // its deadline.
-  engine.Stop();
-  server->Shutdown(std::chrono::system_clock::now() + kShutdownGrace);
-  server->Wait();
+  ServeUntilSignal(web.get(), &engine, server.get());
   return 0;
 }
 
