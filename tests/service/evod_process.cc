@@ -21,6 +21,7 @@ namespace evo::testing {
 namespace {
 
 constexpr char kReady[] = "evod listening on ";
+constexpr char kWebReady[] = "evod web on ";
 constexpr int kStartTimeoutMs = 30000;
 
 std::vector<char*> Argv(std::vector<std::string>& args) {
@@ -106,6 +107,16 @@ absl::StatusOr<EvodProcess> EvodProcess::Start(const std::string& db_path,
   absl::StatusOr<std::string> line = ReadLine(out[0], kStartTimeoutMs);
   EvodProcess process;
   process.pid_ = pid;
+  if (line.ok() && absl::StartsWith(*line, kWebReady)) {
+    process.web_url_ = line->substr(sizeof kWebReady - 1);
+    const size_t scheme_end = process.web_url_.find("://");
+    process.web_address_ = process.web_url_.substr(
+        scheme_end == std::string::npos ? 0 : scheme_end + 3);
+    if (absl::EndsWith(process.web_address_, "/")) {
+      process.web_address_.pop_back();
+    }
+    line = ReadLine(out[0], kStartTimeoutMs);
+  }
   if (!line.ok() || !absl::StartsWith(*line, kReady)) {
     process.Kill();
     close(out[0]);
@@ -124,7 +135,10 @@ absl::StatusOr<EvodProcess> EvodProcess::Start(const std::string& db_path,
 }
 
 EvodProcess::EvodProcess(EvodProcess&& other) noexcept
-    : pid_(other.pid_), address_(std::move(other.address_)) {
+    : pid_(other.pid_),
+      address_(std::move(other.address_)),
+      web_url_(std::move(other.web_url_)),
+      web_address_(std::move(other.web_address_)) {
   other.pid_ = -1;
 }
 
@@ -133,6 +147,8 @@ EvodProcess& EvodProcess::operator=(EvodProcess&& other) noexcept {
     if (pid_ > 0) Stop();
     pid_ = other.pid_;
     address_ = std::move(other.address_);
+    web_url_ = std::move(other.web_url_);
+    web_address_ = std::move(other.web_address_);
     other.pid_ = -1;
   }
   return *this;

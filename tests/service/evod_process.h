@@ -27,7 +27,8 @@ class EvodProcess {
  public:
   // Starts `evod --db db_path --listen 127.0.0.1:0 --workers workers` (plus
   // --insecure-no-auth for Auth::kInsecureNoAuth, plus `extra` flags) and
-  // waits for its "evod listening on HOST:PORT" line.
+  // waits for its "evod listening on HOST:PORT" line (after the "evod web on
+  // URL" line when `extra` has --http).
   static absl::StatusOr<EvodProcess> Start(const std::string& db_path,
                                            int workers,
                                            std::vector<std::string> extra = {},
@@ -37,6 +38,10 @@ class EvodProcess {
   ~EvodProcess();  // Stop()s if still running.
 
   const std::string& address() const { return address_; }
+  // With --http: the URL of the "evod web on" line ("http://127.0.0.1:PORT/")
+  // and its HOST:PORT; empty otherwise.
+  const std::string& web_url() const { return web_url_; }
+  const std::string& web_address() const { return web_address_; }
   pid_t pid() const { return pid_; }
 
   // SIGTERM and wait; returns the exit status (0 for a clean shutdown).
@@ -48,6 +53,8 @@ class EvodProcess {
   EvodProcess() = default;
   pid_t pid_ = -1;
   std::string address_;
+  std::string web_url_;
+  std::string web_address_;
 };
 
 // The evod binary under test (set by CMake).
