@@ -227,6 +227,9 @@ absl::Status HttpGateway::Listen() {
     int yes = 1;
     setsockopt(socket, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
   });
+  // Headers and body go out in separate writes: without TCP_NODELAY the body
+  // waits for the client's delayed ACK (40 ms a call).
+  server_->set_tcp_nodelay(true);
   server_->set_read_timeout(kReadTimeoutSeconds);
   server_->set_write_timeout(kWriteTimeoutSeconds);
   server_->set_keep_alive_timeout(kKeepAliveTimeoutSeconds);
