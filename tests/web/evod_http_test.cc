@@ -252,6 +252,25 @@ TEST_F(EvodHttpTest, UnaryCallsGiveWhatGrpcGives) {
   EXPECT_EQ(listed->body, JsonOf(grpc_listed));
 }
 
+// Over one keep-alive connection a call takes well under the 40 ms a delayed
+// ACK would add (the gateway sets TCP_NODELAY; headers and body are separate
+// writes).
+TEST_F(EvodHttpTest, KeepAliveCallsAreNotDelayedByNagle) {
+  StartWeb();
+  http_->set_keep_alive(true);
+  http_->set_tcp_nodelay(true);
+  ASSERT_TRUE(Call("GetServerStatus", "{}"));  // connected
+  constexpr int kCalls = 20;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < kCalls; ++i) {
+    httplib::Result status = Call("GetServerStatus", "{}");
+    ASSERT_TRUE(status);
+    ASSERT_EQ(status->status, 200);
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start,
+            kCalls * std::chrono::milliseconds(20));
+}
+
 TEST_F(EvodHttpTest, ServerStreamsAreNdjsonLines) {
   StartWeb();
   const std::string name = CreateOverHttp(6);
