@@ -250,6 +250,15 @@ TEST_F(EvodHttpTest, UnaryCallsGiveWhatGrpcGives) {
   EXPECT_EQ(listed->status, 200) << listed->body;
   ASSERT_OK_AND_ASSIGN(grpc_listed, client_->ListPopulations({}));
   EXPECT_EQ(listed->body, JsonOf(grpc_listed));
+  // A response of 1 KiB or more is gzip-encoded when the client accepts it.
+  httplib::Result page =
+      Call("ListGenomes", R"({"population":"populations/1"})",
+           {{"Accept-Encoding", "gzip"}});
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200) << page->body;
+  EXPECT_GT(page->body.size(), 1024u);
+  EXPECT_EQ(page->get_header_value("Content-Encoding"), "gzip");
+  EXPECT_EQ(Parse<v1::ListGenomesResponse>(page->body).genomes_size(), 6);
 }
 
 // Over one keep-alive connection a call takes well under the 40 ms a delayed
