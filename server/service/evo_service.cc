@@ -2,6 +2,7 @@
 // evo_service_genomes.cc, evolution streams in evo_service_evolution.cc.
 #include "server/service/evo_service.h"
 
+#include <algorithm>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -15,6 +16,9 @@ namespace evo::service {
 namespace {
 
 constexpr int kMaxPageSize = 1000;
+// ListGenerationStats: the genomes (population size times generations) one
+// page may summarise.
+constexpr int64_t kMaxStatsGenomes = 200000;
 
 absl::Status CheckSpecies(const std::string& species, const char* field) {
   absl::StatusOr<const sim::Species*> found = sim::FindSpecies(species);
@@ -290,13 +294,20 @@ grpc::Status EvoService::ListGenerationStats(
   }
   absl::StatusOr<int> page_size = PageSize(request->page_size(), kMaxPageSize);
   if (!page_size.ok()) return ToGrpc(page_size.status());
-  absl::Status readable = ReadablePopulation(store_, caller, *id).status();
-  if (!readable.ok()) return ToGrpc(readable);
+  absl::StatusOr<storage::PopulationRecord> record =
+      ReadablePopulation(store_, caller, *id);
+  if (!record.ok()) return ToGrpc(record.status());
+  // A page reads every genome of its generations: at most about
+  // kMaxStatsGenomes of them (a few tenths of a second), so large
+  // populations get fewer generations.
+  const int64_t per_page = kMaxStatsGenomes / std::max(1, record->size);
+  const int generations = static_cast<int>(
+      std::clamp<int64_t>(per_page, 1, *page_size));
   // One more than the page, to see whether another page follows.
   absl::StatusOr<std::vector<storage::GenerationSummary>> page =
-      store_->SummarizeGenerations(*id, start, *page_size + 1);
+      store_->SummarizeGenerations(*id, start, generations + 1);
   if (!page.ok()) return ToGrpc(page.status());
-  if (page->size() > static_cast<size_t>(*page_size)) {
+  if (page->size() > static_cast<size_t>(generations)) {
     page->pop_back();
     response->set_next_start_generation(page->back().generation + 1);
   }
