@@ -358,7 +358,7 @@ void HttpGateway::HandleStatic(const httplib::Request& request,
       }
     }
   }
-  response.status = 200;
+  // The status stays unset: httplib makes it 206 for a Range request.
   SetView(response, data, asset->content_type, nullptr);
 }
 
@@ -523,6 +523,10 @@ bool HttpGateway::CheckSameOrigin(const httplib::Request& request,
 void HttpGateway::SetBody(const httplib::Request& request,
                           httplib::Response& response, std::string body,
                           absl::string_view content_type) {
+  // A Range header is for the static files only: httplib would cut a JSON
+  // body to it. (The request is httplib's own, not const; handlers only see
+  // it as const.)
+  const_cast<httplib::Request&>(request).ranges.clear();
   if (WantsGzip(request, body)) {
     std::string encoded = Gzip(body, kDynamicGzipLevel);
     if (!encoded.empty()) {

@@ -410,6 +410,14 @@ TEST_F(EvodHttpTest, BadRequestsAreRefusedWithTheirStatus) {
               "evo.v1.Evo has no method \\\"NoSuchMethod\\\"");
   ExpectError(Call("BatchEvaluate", "{}"), 501, "UNIMPLEMENTED", 12,
               "use gRPC");
+  // Range is for the static files: ignored here and on errors.
+  httplib::Result ranged =
+      Call("GetServerStatus", "{}", {{"Range", "bytes=0-3"}});
+  ASSERT_TRUE(ranged);
+  EXPECT_EQ(ranged->status, 200);
+  EXPECT_THAT(ranged->body, StartsWith("{\"workers\":1,"));
+  ExpectError(Call("NoSuchMethod", "{}", {{"Range", "bytes=0-3"}}), 404,
+              "UNIMPLEMENTED", 12, "NoSuchMethod");
   ExpectError(Call("GetServerStatus", std::string((4 << 20) + 1, ' ')), 413,
               "RESOURCE_EXHAUSTED", 8, "larger than 4194304 bytes");
   ExpectError(http_->Get("/api/evo.v1.Evo/GetServerStatus"), 404, "NOT_FOUND",
@@ -516,6 +524,11 @@ TEST_F(EvodHttpTest, ThePageAndTheVendorFilesAreServed) {
   EXPECT_EQ(license->get_header_value("Content-Type"),
             "text/plain; charset=utf-8");
   EXPECT_THAT(license->body, HasSubstr("MIT"));
+  httplib::Result range =
+      http_->Get("/static/vendor/uPlot-LICENSE.txt", {{"Range", "bytes=4-9"}});
+  ASSERT_TRUE(range);
+  EXPECT_EQ(range->status, 206);
+  EXPECT_EQ(range->body, license->body.substr(4, 6));
 
   // gzip when accepted, never brotli (httplib's would cost seconds).
   const httplib::Headers browser = {{"Accept-Encoding", "gzip, deflate, br"}};
