@@ -657,12 +657,25 @@ TEST_F(EvodHttpTest, AWatchSessionStreamLastsAndShutdownEndsIt) {
   const std::string watch = absl::StrCat(
       R"({"session":")", Parse<v1::Session>(session->body).name(), "\"}");
   const std::string host = server_->web_address();
-  RawConnection first(host), second(host);
+  RawConnection first(host);
+  auto second = std::make_unique<RawConnection>(host);
   OpenStream(first, "WatchSession", watch, host);
-  OpenStream(second, "WatchSession", watch, host);
+  OpenStream(*second, "WatchSession", watch, host);
   EXPECT_THAT(first.ReadUntil("SNAPSHOT", 10000), HasSubstr("\"SNAPSHOT\""));
   ExpectError(Call("WatchSession", watch), 429, "RESOURCE_EXHAUSTED", 8,
               "at most 2 at once over HTTP (evod --http-max-streams)");
+  // A quiet stream whose client leaves frees its slot too (within a poll):
+  // nothing is written to it, so the gateway notices the closed socket.
+  second.reset();
+  bool reopened = false;
+  for (int attempt = 0; attempt < 40 && !reopened; ++attempt) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    second = std::make_unique<RawConnection>(host);
+    second->Post("WatchSession", watch, host);
+    reopened = absl::StartsWith(second->ReadUntil("\r\n\r\n", 10000),
+                                "HTTP/1.1 200 OK\r\n");
+  }
+  ASSERT_TRUE(reopened);
   // A quiet stream sends blank keep-alive lines (every 5 s).
   EXPECT_THAT(first.ReadUntil("\r\n1\r\n\n\r\n", 15000),
               HasSubstr("\r\n1\r\n\n\r\n"));
@@ -672,7 +685,7 @@ TEST_F(EvodHttpTest, AWatchSessionStreamLastsAndShutdownEndsIt) {
   EXPECT_EQ(server_->Stop(), 0);
   const auto stop_time = std::chrono::steady_clock::now() - stop_start;
   EXPECT_LT(stop_time, std::chrono::seconds(10));
-  for (RawConnection* stream : {&first, &second}) {
+  for (RawConnection* stream : {&first, second.get()}) {
     const std::string& read = stream->ReadUntil("\r\n0\r\n\r\n", 10000);
     EXPECT_THAT(read, HasSubstr("{\"error\":{\"code\":14,\"status\":"
                                 "\"UNAVAILABLE\",\"message\":\"evod is "
