@@ -75,10 +75,11 @@ class HttpGateway {
   // "http" or "https".
   const char* scheme() const;
 
-  // Stops accepting, ends every open stream and unary call (their gRPC calls
-  // cancelled) within about 250 ms, and returns when every worker is done
-  // (an idle keep-alive connection may take up to its 2 s timeout).
-  // Idempotent.
+  // Ends every open stream within about 250 ms (a last UNAVAILABLE line, its
+  // gRPC call cancelled), gives unary calls in flight 1 s before cancelling
+  // them, stops accepting and returns when every worker is done (an idle
+  // keep-alive connection may take up to its 2 s timeout). New API calls
+  // meanwhile get 503 UNAVAILABLE. Idempotent.
   void Stop();
 
  private:
