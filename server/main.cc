@@ -260,6 +260,7 @@ absl::StatusOr<std::unique_ptr<evo::web::HttpGateway>> StartWeb(
   options.tls_cert_file = flags.tls_cert;
   options.tls_key_file = flags.tls_key;
   options.loopback = IsLoopback(flags.http);
+  options.auth_required = !flags.insecure_no_auth;
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);  // as the C++ client's default
   return evo::web::HttpGateway::Start(server->InProcessChannel(args), options);

@@ -283,6 +283,10 @@ void HttpGateway::InstallRoutes() {
                                       httplib::Response& response) {
     HandleStatic(request, response, request.matches[1].str());
   });
+  server_->Get("/api/config", [this](const httplib::Request& request,
+                                     httplib::Response& response) {
+    HandleConfig(request, response);
+  });
   server_->Get(".*", [this](const httplib::Request& request,
                             httplib::Response& response) {
     if (!CheckHost(request, response)) return;
@@ -334,6 +338,18 @@ void HttpGateway::InstallErrorHandlers() {
           response.set_header("Cache-Control", "no-store");
         }
       });
+}
+
+void HttpGateway::HandleConfig(const httplib::Request& request,
+                               httplib::Response& response) {
+  if (!CheckHost(request, response) || !CheckSameOrigin(request, response)) {
+    return;
+  }
+  response.set_header("Cache-Control", "no-store");
+  SetBody(request, response,
+          absl::StrCat("{\"authRequired\":",
+                       options_.auth_required ? "true" : "false", "}"),
+          "application/json");
 }
 
 void HttpGateway::HandleStatic(const httplib::Request& request,

@@ -54,6 +54,10 @@ struct GatewayOptions {
   // Whether `host` is a loopback address: then the Host header must name a
   // loopback host too (localhost, 127.0.0.0/8, [::1]).
   bool loopback = false;
+  // Whether evod checks API tokens (false with --insecure-no-auth). Only
+  // reported to the page (GET /api/config), so it can ask for a token or not
+  // without provoking an UNAUTHENTICATED answer; the service enforces it.
+  bool auth_required = true;
 };
 
 class HttpGateway {
@@ -94,6 +98,9 @@ class HttpGateway {
   void HandleStatic(const httplib::Request& request,
                     httplib::Response& response, absl::string_view path);
   void HandleApi(const httplib::Request& request, httplib::Response& response);
+  // GET /api/config: {"authRequired": bool}.
+  void HandleConfig(const httplib::Request& request,
+                    httplib::Response& response);
   // Waits for a unary call's end and answers with its response or error.
   void FinishUnary(const Method& method, GenericCall& call,
                    const httplib::Request& request,

@@ -391,6 +391,24 @@ TEST_F(EvodHttpTest, TokensAndAccessAreTheServicesOwn) {
       "UNAUTHENTICATED", 16, "unknown or revoked");
 }
 
+// The page learns whether to ask for a token without calling anything that
+// would refuse it; the answer follows --insecure-no-auth and is not cached.
+TEST_F(EvodHttpTest, ConfigTellsThePageWhetherTokensAreNeeded) {
+  StartWeb();
+  httplib::Result open = http_->Get("/api/config");
+  ASSERT_TRUE(open);
+  EXPECT_EQ(open->status, 200);
+  EXPECT_EQ(open->body, R"({"authRequired":false})");
+  EXPECT_EQ(open->get_header_value("Cache-Control"), "no-store");
+  EXPECT_EQ(http_->Get("/api/config", {{"Origin", "http://evil.example"}})->status,
+            403);
+  server_->Stop();
+  StartWeb({}, Auth::kRequired);
+  httplib::Result closed = http_->Get("/api/config");
+  ASSERT_TRUE(closed);
+  EXPECT_EQ(closed->body, R"({"authRequired":true})");
+}
+
 TEST_F(EvodHttpTest, BadRequestsAreRefusedWithTheirStatus) {
   StartWeb();
   ExpectError(Call("GetPopulation", R"({"name":)"), 400, "INVALID_ARGUMENT", 3,

@@ -77,9 +77,7 @@ after(async () => {
 
 test('a wrong token shows the server\'s error', async () => {
   const {page, watcher} = carol;
-  watcher.expect(/HTTP 401: .*GetServerStatus/);  // the check of the stored (none) token
-  watcher.expect(/HTTP 401: .*GetServerStatus/);  // the wrong token
-  watcher.expect(/console: Failed to load resource.*401/);
+  watcher.expect(/HTTP 401: .*GetServerStatus/);  // the wrong token, on purpose
   watcher.expect(/console: Failed to load resource.*401/);
   await page.goto(evod.url);
   await page.fill('#token', 'evo_this-is-not-a-token');
@@ -169,7 +167,7 @@ test('two users breed one session: votes, CLI votes and Advance reach both pages
     await page.waitForFunction(sel => document.querySelector(sel).dataset.points === '1', tile, {timeout: 2 * SECOND});
   }
   await b.click(`button[aria-label="pick ${genome}"]`);
-  await a.waitForFunction(sel => document.querySelector(sel).textContent.includes('1 picks'), tile, {timeout: SECOND});
+  await a.waitForFunction(sel => document.querySelector(sel).textContent.includes('1 pick'), tile, {timeout: SECOND});
   await screenshot(a, 'studio-session.png');
   // Advance in Bob's page moves both to the next generation.
   const before = Number(await a.$eval('#brood', g => g.dataset.generation));

@@ -74,18 +74,30 @@ function renderLogin(message) {
   input.focus();
 }
 
-// Whether the server answers without a token (--insecure-no-auth), with the
-// stored one, or neither.
+// Whether this evod needs a token (GET /api/config), and if so whether the
+// tab holds one the server accepts. Without a token the sign-in form shows
+// and nothing is called, so no call is refused for want of one.
 async function checkAccess() {
+  const response = await fetch('/api/config', {credentials: 'omit', cache: 'no-store'});
+  const config = await response.json();
+  if (!config.authRequired) {
+    signedIn = true;
+    renderAccount('open');
+    return true;
+  }
+  if (!token()) {
+    renderLogin('');
+    return false;
+  }
   try {
     await call('GetServerStatus', {});
     signedIn = true;
-    renderAccount(token() ? 'token' : 'open');
+    renderAccount('token');
     return true;
   } catch (e) {
     if (e.status === 'UNAUTHENTICATED') {
-      renderLogin(token() ? String(e) : '');
       setToken('');
+      renderLogin(String(e));
       return false;
     }
     throw e;

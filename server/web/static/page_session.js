@@ -77,7 +77,9 @@ class SessionPage {
   }
 
   tallyText(b) {
-    return `+${b.upVotes || 0} −${b.downVotes || 0} · ${b.points || 0} points · ${b.picks || 0} picks`;
+    const points = b.points || 0, picks = b.picks || 0;
+    return `+${b.upVotes || 0} −${b.downVotes || 0} · ${points} point${Math.abs(points) === 1 ? '' : 's'} · ` +
+        `${picks} pick${picks === 1 ? '' : 's'}`;
   }
 
   // The brood's tiles; a new generation replaces them, the same one only

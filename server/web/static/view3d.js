@@ -20,7 +20,7 @@ export class View3D {
     this.elevation = 0.38;
     this.distance = Math.max(1.6, trace.reach * 3.4);
     const width = container.clientWidth || 900, height = 440;
-    this.renderer = new THREE.WebGLRenderer({antialias: true});
+    this.renderer = new THREE.WebGLRenderer({antialias: false});
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     this.renderer.setSize(width, height, false);  // CSS sizes the element
     this.renderer.shadowMap.enabled = true;
@@ -46,7 +46,7 @@ export class View3D {
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8090a0, 1.4));
     this.sun = new THREE.DirectionalLight(0xffffff, 2.2);
     this.sun.castShadow = true;
-    this.sun.shadow.mapSize.set(2048, 2048);
+    this.sun.shadow.mapSize.set(1024, 1024);
     const s = this.sun.shadow.camera;
     s.left = -4; s.right = 4; s.top = 4; s.bottom = -4; s.near = 0.5; s.far = 30;
     this.scene.add(this.sun, this.sun.target);
@@ -73,10 +73,10 @@ export class View3D {
     const texture = new THREE.CanvasTexture(canvas);
     texture.wrapS = texture.wrapT = THREE.RepeatWrapping;
     texture.repeat.set(200 / cells, 200 / cells);
-    texture.anisotropy = this.renderer.capabilities.getMaxAnisotropy();
+    texture.anisotropy = Math.min(4, this.renderer.capabilities.getMaxAnisotropy());
     texture.colorSpace = THREE.SRGBColorSpace;
     const ground = new THREE.Mesh(new THREE.PlaneGeometry(200, 200),
-        new THREE.MeshStandardMaterial({map: texture, roughness: 1}));
+        new THREE.MeshLambertMaterial({map: texture}));
     ground.rotation.x = -Math.PI / 2;
     ground.receiveShadow = true;
     this.scene.add(ground);
@@ -119,8 +119,8 @@ export class View3D {
   }
 
   addFigure() {
-    const limbMaterial = new THREE.MeshStandardMaterial({color: 0x1f2a3c, roughness: 0.6});
-    const headMaterial = new THREE.MeshStandardMaterial({color: 0xe4572e, roughness: 0.5});
+    const limbMaterial = new THREE.MeshLambertMaterial({color: 0x1f2a3c});
+    const headMaterial = new THREE.MeshLambertMaterial({color: 0xe4572e});
     const rod = new THREE.CylinderGeometry(LIMB_RADIUS, LIMB_RADIUS, 1, 12);
     rod.translate(0, 0.5, 0);
     rod.rotateX(Math.PI / 2);  // along +z, so lookAt aims it
