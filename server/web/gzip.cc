@@ -46,6 +46,50 @@ std::string Gzip(absl::string_view data, int level) {
   return result == Z_STREAM_END ? out : std::string();
 }
 
+struct GzipStream::State {
+  z_stream stream{};
+};
+
+GzipStream::GzipStream(int level) : state_(std::make_unique<State>()) {
+  ok_ = deflateInit2(&state_->stream, level, Z_DEFLATED, 15 + 16, 8,
+                     Z_DEFAULT_STRATEGY) == Z_OK;
+}
+
+GzipStream::~GzipStream() {
+  if (ok_) deflateEnd(&state_->stream);
+}
+
+std::string GzipStream::Write(absl::string_view data) {
+  return Deflate(data, Z_SYNC_FLUSH);
+}
+
+std::string GzipStream::Finish() { return Deflate("", Z_FINISH); }
+
+// Feeds `data` and drains the output until zlib has flushed all of it
+// (Z_SYNC_FLUSH: output space left over; Z_FINISH: the stream's end).
+std::string GzipStream::Deflate(absl::string_view data, int flush) {
+  if (!ok_) return std::string();
+  z_stream& stream = state_->stream;
+  stream.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
+  stream.avail_in = static_cast<uInt>(data.size());
+  std::string out;
+  char buffer[16384];
+  for (;;) {
+    stream.next_out = reinterpret_cast<Bytef*>(buffer);
+    stream.avail_out = sizeof(buffer);
+    const int result = deflate(&stream, flush);
+    if (result == Z_STREAM_ERROR) {
+      ok_ = false;
+      return std::string();
+    }
+    out.append(buffer, sizeof(buffer) - stream.avail_out);
+    if (flush == Z_FINISH ? result == Z_STREAM_END
+                          : stream.avail_out != 0 && stream.avail_in == 0) {
+      return out;
+    }
+  }
+}
+
 GzipCache::GzipCache(size_t slots) {
   entries_.reserve(slots);
   for (size_t i = 0; i < slots; ++i) {

@@ -23,6 +23,33 @@ bool AcceptsGzip(absl::string_view accept_encoding);
 // `data` as a gzip member at zlib `level` (1 fastest .. 9 smallest). Pure.
 std::string Gzip(absl::string_view data, int level);
 
+// One gzip member written piece by piece, for a stream whose every piece
+// must reach the client at once (an NDJSON line): Write() compresses a piece
+// and sync-flushes, so its output decodes to everything written so far;
+// Finish() ends the member. About 300 KiB of zlib state while open. Not
+// thread-safe; one per stream.
+class GzipStream {
+ public:
+  explicit GzipStream(int level);
+  GzipStream(const GzipStream&) = delete;
+  GzipStream& operator=(const GzipStream&) = delete;
+  ~GzipStream();
+
+  // Whether zlib could be set up; if not, Write and Finish return "".
+  bool ok() const { return ok_; }
+  // The compressed bytes for `data`, flushed.
+  std::string Write(absl::string_view data);
+  // The member's last bytes (and trailer). Call once, after the last Write.
+  std::string Finish();
+
+ private:
+  std::string Deflate(absl::string_view data, int flush);
+
+  struct State;
+  std::unique_ptr<State> state_;
+  bool ok_ = false;
+};
+
 // The gzip encodings of a fixed set of immutable texts (the static files),
 // each made on first use at level 9 and kept for the life of the cache.
 // Thread-safe.

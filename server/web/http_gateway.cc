@@ -31,6 +31,9 @@ constexpr auto kFirstMessageWait = std::chrono::seconds(5);
 // How long unary calls in flight may go on once the gateway stops (as the
 // gRPC server's own shutdown grace).
 constexpr auto kStopGrace = std::chrono::seconds(1);
+// gzip level of NDJSON streams (zlib's default balance of time and size);
+// each line is flushed on its own.
+constexpr int kStreamGzipLevel = 6;
 constexpr size_t kMaxRequestBytes = 4 << 20;
 constexpr time_t kReadTimeoutSeconds = 10;
 constexpr time_t kWriteTimeoutSeconds = 10;
@@ -130,6 +133,8 @@ class StreamState {
   const Method& method() const { return method_; }
   // The line the body starts with (the first message's).
   void set_pending(std::string line) { pending_ = std::move(line); }
+  // gzip-encodes the body from now on (before the first write).
+  void set_gzip() { gzip_ = std::make_unique<GzipStream>(kStreamGzipLevel); }
 
   // Writes what is due and waits up to one poll for the next message.
   // Returns false to abort the body (the client is gone).
@@ -163,14 +168,22 @@ class StreamState {
   }
 
  private:
+  // Each line is flushed through gzip on its own, so it reaches the client
+  // at once.
   bool Write(httplib::DataSink& sink, const std::string& line) {
     last_write_ = Clock::now();
-    return sink.write(line.data(), line.size());
+    if (gzip_ == nullptr) return sink.write(line.data(), line.size());
+    const std::string encoded = gzip_->Write(line);
+    return gzip_->ok() && sink.write(encoded.data(), encoded.size());
   }
 
   // The end of the body: an error line unless `status` is OK.
   bool End(httplib::DataSink& sink, const absl::Status& status) {
     if (!status.ok() && !Write(sink, ErrorLine(status))) return false;
+    if (gzip_ != nullptr) {
+      const std::string last = gzip_->Finish();
+      if (!gzip_->ok() || !sink.write(last.data(), last.size())) return false;
+    }
     sink.done();
     return true;
   }
@@ -179,6 +192,7 @@ class StreamState {
   const Method method_;
   std::unique_ptr<GenericCall> call_;
   std::string pending_;
+  std::unique_ptr<GzipStream> gzip_;  // null: identity encoding
   Clock::time_point last_write_ = Clock::now();
 };
 
@@ -511,6 +525,11 @@ void HttpGateway::StartStream(Method method, std::unique_ptr<GenericCall> call,
     state->set_pending(ResultLine(*json));
   }
   response.status = 200;
+  response.set_header("Vary", "Accept-Encoding");
+  if (AcceptsGzip(request.get_header_value("Accept-Encoding"))) {
+    state->set_gzip();
+    response.set_header("Content-Encoding", "gzip");
+  }
   response.set_chunked_content_provider(
       kNdjson,
       [state](size_t, httplib::DataSink& sink) { return state->Pump(sink); });

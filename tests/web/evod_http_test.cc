@@ -320,6 +320,19 @@ TEST_F(EvodHttpTest, ServerStreamsAreNdjsonLines) {
   for (size_t i = 1; i < lines.size(); ++i) {
     EXPECT_TRUE(Parse<v1::TraceChunk>(ResultOf(lines[i])).has_frames());
   }
+
+  // A client that accepts gzip gets the stream gzip-encoded, line by line;
+  // it decodes to the same lines (httplib's client inflates it).
+  httplib::Result gzipped =
+      Call("GetTrace",
+           absl::StrCat(R"({"genome":")", last.best_genome(),
+                        R"(","framesPerChunk":100})"),
+           {{"Accept-Encoding", "gzip"}});
+  ASSERT_TRUE(gzipped);
+  EXPECT_EQ(gzipped->status, 200);
+  EXPECT_EQ(gzipped->get_header_value("Content-Encoding"), "gzip");
+  EXPECT_EQ(gzipped->body, trace->body);
+  EXPECT_EQ(trace->get_header_value("Content-Encoding"), "");
 }
 
 // A stream whose call fails before its first message is a plain error.

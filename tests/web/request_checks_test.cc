@@ -121,6 +121,34 @@ TEST(GzipTest, RoundTripsAndCaches) {
   EXPECT_EQ(cache.Get(1, text).data(), first.data());  // made once
 }
 
+// A stream's pieces decode, as they arrive, to everything written so far;
+// Finish ends the member so the whole decodes as one gzip file.
+TEST(GzipTest, StreamFlushesEveryPiece) {
+  GzipStream gzip(6);
+  ASSERT_TRUE(gzip.ok());
+  std::string sent, plain;
+  for (int i = 0; i < 50; ++i) {
+    const std::string line = "{\"result\":{\"frame\":" + std::to_string(i) + "}}\n";
+    plain += line;
+    sent += gzip.Write(line);
+    z_stream stream{};
+    ASSERT_EQ(inflateInit2(&stream, 15 + 16), Z_OK);
+    std::string out(1 << 16, '\0');
+    stream.next_in = reinterpret_cast<Bytef*>(sent.data());
+    stream.avail_in = static_cast<uInt>(sent.size());
+    stream.next_out = reinterpret_cast<Bytef*>(out.data());
+    stream.avail_out = static_cast<uInt>(out.size());
+    const int result = inflate(&stream, Z_SYNC_FLUSH);
+    EXPECT_TRUE(result == Z_OK || result == Z_BUF_ERROR) << result;
+    out.resize(stream.total_out);
+    inflateEnd(&stream);
+    ASSERT_EQ(out, plain) << "after line " << i;
+  }
+  sent += gzip.Finish();
+  EXPECT_EQ(Gunzip(sent), plain);
+  EXPECT_LT(sent.size(), plain.size());
+}
+
 TEST(StaticAssetsTest, ThePageAndTheVendorFilesAreEmbedded) {
   const StaticAsset* index = FindStaticAsset("index.html");
   ASSERT_NE(index, nullptr);

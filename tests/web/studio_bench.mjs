@@ -31,14 +31,6 @@ async function measure(browser, evod, session) {
   for (let run = 0; run < RUNS; ++run) {
     const context = await browser.newContext({viewport: {width: 1280, height: 900}});
     const page = await context.newPage();
-    const sizes = [];
-    page.on('requestfinished', async request => {
-      if (!request.url().endsWith('/GetTrace')) return;
-      const response = await request.response();
-      const body = await response.body();
-      const s = await request.sizes();
-      sizes.push([s.responseBodySize, body.length]);
-    });
     const start = Date.now();
     await page.goto(`${evod.url}#/${session.name}`);
     await page.waitForFunction(() => document.querySelectorAll('#brood .tile canvas[data-ready=true]').length === 12,
@@ -48,6 +40,11 @@ async function measure(browser, evod, session) {
     loads.push(Date.now() - start);
     await page.waitForTimeout(200);
     if (run === 0) {
+      // Resource Timing: the body bytes as sent (gzip or not) and decoded.
+      await page.waitForFunction(() => performance.getEntriesByType('resource')
+          .filter(e => e.name.endsWith('/GetTrace')).length >= 12);
+      const sizes = await page.evaluate(() => performance.getEntriesByType('resource')
+          .filter(e => e.name.endsWith('/GetTrace')).map(e => [e.encodedBodySize, e.decodedBodySize]));
       for (const [e, d] of sizes) { encoded += e; decoded += d; ++traces; }
       const before = await page.evaluate(() => window.evoStudioStats.frames);
       await page.waitForTimeout(FPS_SECONDS * 1000);

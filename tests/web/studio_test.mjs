@@ -210,6 +210,16 @@ test('a genome page plays, scrubs and shows its family tree', async () => {
   const genes = await page.$$eval('#genes li', items => items.length);
   assert.equal(genes, 17);
   await screenshot(page, 'studio-genome.png');
+  // Publish it, then branch a population of one's own from it.
+  await page.fill('#publish-title', 'the hopper');
+  await page.click('#publish');
+  await page.waitForFunction(() => /published as gallery\/\d+/.test(document.querySelector('#notice').textContent));
+  await page.click('#branch');
+  await page.waitForURL(/#\/populations\/\d+$/);
+  await page.waitForFunction(name => document.querySelector('h1')?.textContent === `branch of ${name}`, best.name);
+  await page.goto(`${evod.url}#/`);
+  await page.waitForSelector('#gallery .tile canvas[data-ready=true]');
+  assert.deepEqual(await page.$$eval('#gallery h3', hs => hs.map(x => x.textContent)), ['the hopper']);
 });
 
 test('morph3d renders in 3D and orbits by dragging', async () => {
