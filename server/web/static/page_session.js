@@ -179,7 +179,13 @@ class SessionPage {
         const p = event.progress || {};
         this.status.textContent = `Generation ${num(p.generation)}: ${num(p.evaluated)}/${num(p.members)} ` +
             `evaluated · ${String(p.state).toLowerCase()}`;
-        if (num(p.evaluated) === num(p.members)) this.scheduleRefresh(100);
+        // A generation just finished evaluating: show its fitness.
+        const key = `${num(p.generation)}:${num(p.evaluated)}`;
+        if (num(p.evaluated) === num(p.members) && this.progressKey !== undefined &&
+            key !== this.progressKey) {
+          this.scheduleRefresh(100);
+        }
+        this.progressKey = key;
         return;
       }
       default:

@@ -10,7 +10,9 @@ export const TILE_FRAME_RATE = 20;
 export const LARGE_FRAME_RATE = 30;
 const RESOLUTION_M = 0.001;
 const MAX_CACHED = 96;
-const MAX_CONCURRENT = 4;
+// Browsers open at most 6 HTTP/1.1 connections to one origin, and a page
+// keeps one for its watch stream: 5 traces load at once.
+const MAX_CONCURRENT = 5;
 
 const cache = new Map();  // key -> Promise<Trace>, in insertion (LRU) order
 let running = 0;
