@@ -123,9 +123,11 @@ export function watchPage(page, label) {
   page.on('console', m => { if (m.type() === 'error') record(`console: ${m.text()}`); });
   page.on('pageerror', e => record(`page error: ${e.message}`));
   page.on('requestfailed', r => {
-    // A stream the page cancels itself when it navigates away is not a failure.
+    // A call the page cancels itself when it navigates away (its pages abort
+    // their calls and streams) is not a failure: ERR_ABORTED comes only from
+    // the browser's side; a server that fails gives another error.
     const text = r.failure()?.errorText || '';
-    if (text === 'net::ERR_ABORTED' && /\/api\/evo\.v1\.Evo\/(Watch|GetTrace)/.test(r.url())) return;
+    if (text === 'net::ERR_ABORTED' && r.url().includes('/api/evo.v1.Evo/')) return;
     record(`request failed: ${r.url()} ${text}`);
   });
   page.on('response', r => { if (r.status() >= 400) record(`HTTP ${r.status()}: ${r.url()}`); });
