@@ -37,6 +37,15 @@ export class FitnessChart {
     this.plot = new uPlot(opts, this.data(), container);
     container.setAttribute('role', 'img');
     container.setAttribute('aria-label', 'fitness chart: no generations yet');
+    // The newest generation's figures in words, whatever the cursor does.
+    this.summary = document.createElement('p');
+    this.summary.className = 'chart-summary';
+    this.summary.id = 'chart-summary';
+    container.after(this.summary);
+    new ResizeObserver(() => {
+      const width = Math.max(320, container.clientWidth - 20);
+      if (Math.abs(width - this.plot.width) > 8) this.plot.setSize({width, height: this.plot.height});
+    }).observe(container);
   }
 
   data() {
@@ -66,14 +75,14 @@ export class FitnessChart {
     for (const stat of stats) this.byGeneration.set(num(stat.generation), stat);
     this.plot.setData(this.data());
     const last = this.byGeneration.get(this.lastGeneration());
-    this.container.setAttribute('aria-label', last ?
-        `fitness chart: ${this.points()} generations; generation ${num(last.generation)} ` +
-        `best ${Number(last.bestFitness || 0).toFixed(2)} m, mean ${Number(last.meanFitness || 0).toFixed(2)} m` :
-        'fitness chart: no generations yet');
+    const m = key => `${Number(last?.[key] || 0).toFixed(2)} m`;
+    const words = last ? `generation ${num(last.generation)}: best ${m('bestFitness')}, ` +
+        `quartiles ${m('q1Fitness')} / ${m('medianFitness')} / ${m('q3Fitness')}, ` +
+        `mean ${m('meanFitness')}, worst ${m('worstFitness')} ` +
+        `(${num(last.evaluated)} of ${num(last.members)} evaluated)` : 'no generations yet';
+    this.container.setAttribute('aria-label', `fitness chart of ${this.points()} generations; ${words}`);
+    this.summary.textContent = words;
     this.container.dataset.points = String(this.points());
   }
 
-  resize(width) {
-    this.plot.setSize({width, height: this.plot.height});
-  }
 }
