@@ -326,6 +326,9 @@ int Run(const Flags& flags) {
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(flags.listen, *credentials, &port);
+  // gRPC sets SO_REUSEPORT on Linux by default: a second evod on the same
+  // port would then "listen" too and take half of the connections.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(&service);
   std::vector<
       std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>>
@@ -335,7 +338,10 @@ int Run(const Flags& flags) {
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || port == 0) {
-    std::fprintf(stderr, "evod: cannot listen on %s\n", flags.listen.c_str());
+    std::fprintf(stderr,
+                 "evod: cannot listen on %s: the address is in use or not "
+                 "available\n",
+                 flags.listen.c_str());
     return 1;
   }
   std::unique_ptr<evo::web::HttpGateway> web;

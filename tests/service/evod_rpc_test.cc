@@ -415,5 +415,21 @@ TEST_F(EvodRpcTest, ServerStatusHealthAndReflection) {
   stream->WritesDone();
 }
 
+// gRPC sets SO_REUSEPORT by default: a second evod on the same port used to
+// "listen" too and take some of the first one's connections.
+TEST_F(EvodRpcTest, ASecondEvodOnTheSamePortIsRefused) {
+  // `timeout` bounds the run should the second evod serve.
+  const CommandResult second = RunCommand(
+      {"/usr/bin/timeout", "20", EvodPath(), "--db", dir_ + "/second.db",
+       "--listen", server_->address(), "--insecure-no-auth"});
+  EXPECT_EQ(second.exit_code, 1) << second.out;
+  EXPECT_THAT(second.err,
+              HasSubstr("evod: cannot listen on " + server_->address() +
+                        ": the address is in use or not available"));
+  EXPECT_THAT(second.out, ::testing::Not(HasSubstr("listening")));
+  // The first one still serves.
+  EXPECT_TRUE(client_->GetServerStatus(v1::GetServerStatusRequest()).ok());
+}
+
 }  // namespace
 }  // namespace evo::testing
