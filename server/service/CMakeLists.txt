@@ -14,6 +14,7 @@ add_library(evo_service STATIC
   names.cc
   page_token.cc
   rounding.cc
+  stream_recheck.cc
 )
 evo_target_options(evo_service)
 target_link_libraries(evo_service PUBLIC

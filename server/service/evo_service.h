@@ -8,6 +8,10 @@
 // --insecure-no-auth). Every RPC that touches a population or genome then
 // checks the caller against the population's owner and visibility (access.h):
 // a private one of another user is NOT_FOUND, a public one read-only.
+// Streams (Evolve, WatchEvolution, WatchSession, GetTrace) repeat both checks
+// while open (stream_recheck.h), so a revoked token, a population made
+// private or a removed member ends them within a second, with the status a
+// new call would get.
 //
 // Quotas (RESOURCE_EXHAUSTED): a population's size may not exceed
 // ServiceOptions::max_population_size, and a request may not take a user's
@@ -21,11 +25,13 @@
 
 #include <atomic>
 #include <string>
+#include <utility>
 
 #include "absl/time/time.h"
 #include "evo/v1/evo.grpc.pb.h"
 #include "server/service/auth.h"
 #include "server/service/engine.h"
+#include "server/service/stream_recheck.h"
 #include "server/storage/store.h"
 
 namespace evo::service {
@@ -173,6 +179,13 @@ class EvoService final : public v1::Evo::Service {
   absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context) {
     return service::Authenticate(context, store_, options_.require_auth);
   }
+  // The re-check of an open stream's caller: its token again, then `access`
+  // (the RPC's own check).
+  StreamRecheck Recheck(const grpc::ServerContext* context,
+                        StreamRecheck::AccessCheck access) {
+    return StreamRecheck([this, context] { return Authenticate(*context); },
+                         std::move(access));
+  }
   // OK, or RESOURCE_EXHAUSTED when `adding` more evaluations would take the
   // owner's queue past the quota.
   absl::Status CheckQueue(const std::string& owner, int64_t adding);
@@ -181,6 +194,7 @@ class EvoService final : public v1::Evo::Service {
   absl::StatusOr<v1::EvolutionProgress> Progress(int64_t population_id);
   grpc::Status StreamProgress(
       grpc::ServerContext* context, int64_t population_id,
+      StreamRecheck* recheck,
       grpc::ServerWriter<v1::EvolutionProgress>* writer);
   // One WatchSession stream's position.
   struct SessionWatch {
@@ -190,6 +204,11 @@ class EvoService final : public v1::Evo::Service {
     std::string last_progress;  // serialized, to send only changes
     absl::Time last_progress_time = absl::InfinitePast();
   };
+  // Sends the SNAPSHOT event; returns the id of the last stored event.
+  // CANCELLED when the client went away.
+  absl::StatusOr<int64_t> SendSessionSnapshot(
+      const Caller& caller, const storage::SessionRecord& session,
+      grpc::ServerWriter<v1::SessionEvent>* writer);
   // Sends the stored events after the cursor. false: the caller left (the
   // stream ends); ABORTED when the session was deleted; CANCELLED when the
   // client went away.

@@ -57,9 +57,10 @@ absl::StatusOr<v1::EvolutionProgress> EvoService::Progress(
 }
 
 // Sends progress whenever it changes, until the population is idle at its
-// target, the client goes away, the population is deleted or the server stops.
+// target, the client goes away, the population is deleted, the caller loses
+// access (`recheck`) or the server stops.
 grpc::Status EvoService::StreamProgress(
-    grpc::ServerContext* context, int64_t population_id,
+    grpc::ServerContext* context, int64_t population_id, StreamRecheck* recheck,
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
   std::string last_sent;
   absl::Time last_time = absl::InfinitePast();
@@ -68,6 +69,8 @@ grpc::Status EvoService::StreamProgress(
     const absl::Duration since = absl::Now() - last_time;
     if (since < interval) absl::SleepFor(interval - since);
     const uint64_t version = engine_->Version(population_id);
+    // Checked before the read, so that a deletion is reported as such below.
+    const absl::Status allowed = recheck->Due();
     const absl::Time read_start = absl::Now();
     absl::StatusOr<v1::EvolutionProgress> progress = Progress(population_id);
     interval = std::max(kMinProgressInterval,
@@ -78,6 +81,7 @@ grpc::Status EvoService::StreamProgress(
                                        " was deleted while evolving"));
     }
     if (!progress.ok()) return ToGrpc(progress.status());
+    if (!allowed.ok()) return ToGrpc(allowed);
     const std::string serialized = progress->SerializeAsString();
     if (serialized != last_sent) {
       if (!writer->Write(*progress)) return grpc::Status::CANCELLED;
@@ -85,7 +89,8 @@ grpc::Status EvoService::StreamProgress(
       last_time = absl::Now();
     }
     if (Finished(*progress)) return grpc::Status::OK;
-    while (!engine_->WaitForChange(population_id, version, kProgressPoll)) {
+    while (!engine_->WaitForChange(
+        population_id, version, std::min(kProgressPoll, recheck->UntilDue()))) {
       if (context->IsCancelled()) return grpc::Status::CANCELLED;
       if (engine_->stopping()) {
         return grpc::Status(
@@ -93,6 +98,8 @@ grpc::Status EvoService::StreamProgress(
             "the server is shutting down; the run resumes when it "
             "restarts");
       }
+      // A lost access is returned by the read above (it stays lost).
+      if (!recheck->Due().ok()) break;
     }
   }
 }
@@ -126,7 +133,11 @@ grpc::Status EvoService::Evolve(
     writer->Write(*progress);
     return grpc::Status::OK;
   }
-  return StreamProgress(context, *id, writer);
+  StreamRecheck recheck =
+      Recheck(context, [this, id = *id](const Caller& again) {
+        return WritablePopulation(store_, again, id, "evolve").status();
+      });
+  return StreamProgress(context, *id, &recheck, writer);
 }
 
 grpc::Status EvoService::WatchEvolution(
@@ -139,7 +150,11 @@ grpc::Status EvoService::WatchEvolution(
   absl::StatusOr<storage::PopulationRecord> record =
       ReadablePopulation(store_, caller, *id);
   if (!record.ok()) return ToGrpc(record.status());
-  return StreamProgress(context, *id, writer);
+  StreamRecheck recheck =
+      Recheck(context, [this, id = *id](const Caller& again) {
+        return ReadablePopulation(store_, again, id).status();
+      });
+  return StreamProgress(context, *id, &recheck, writer);
 }
 
 grpc::Status EvoService::CancelEvolution(

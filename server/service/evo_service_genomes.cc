@@ -379,10 +379,10 @@ void AddValues(const std::vector<double>& from, size_t first, size_t last,
 
 // Streams a replayed evaluation's trace: a header (exact), then chunks of
 // `per_chunk` frames, their times and positions rounded when `rounding` is
-// set.
+// set; ends early when the caller loses access (`recheck`).
 grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
                          int per_chunk, const std::optional<Rounding>& rounding,
-                         grpc::ServerContext* context,
+                         grpc::ServerContext* context, StreamRecheck* recheck,
                          grpc::ServerWriter<v1::TraceChunk>* writer) {
   const sim::MotionTrace& t = *e.trace;
   v1::TraceChunk head;
@@ -402,6 +402,9 @@ grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
   const size_t per_frame = static_cast<size_t>((t.node_count + 1) * t.dims);
   for (int first = 0; first < t.frame_count(); first += per_chunk) {
     if (context->IsCancelled()) return grpc::Status::CANCELLED;
+    // A clock read per chunk; the store only about once a second.
+    const absl::Status allowed = recheck->Due();
+    if (!allowed.ok()) return ToGrpc(allowed);
     const int last = std::min(t.frame_count(), first + per_chunk);
     v1::TraceChunk chunk;
     v1::TraceFrames* frames = chunk.mutable_frames();
@@ -442,6 +445,10 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
   }
   auto found = ReadableGenome(store_, caller, *id);
   if (!found.ok()) return ToGrpc(found.status());
+  StreamRecheck recheck =
+      Recheck(context, [this, id = *id](const Caller& again) {
+        return ReadableGenome(store_, again, id).status();
+      });
   const auto& [genome, population] = *found;
   sim::Settings settings = population.settings;
   if (request->has_frame_rate()) settings.frame_rate = request->frame_rate();
@@ -458,7 +465,7 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
         genome.trace_hash, "): this build simulates differently")));
   }
   return StreamTrace(GenomeName(*id), *e, per_chunk, rounding, context,
-                     writer);
+                     &recheck, writer);
 }
 
 }  // namespace evo::service

@@ -436,30 +436,31 @@ grpc::Status EvoService::WatchSession(
   }
   const int64_t population_id = session->population_id;
   uint64_t version = engine_->Version(population_id);
-  absl::StatusOr<int64_t> last = store_->LastSessionEventId(session->id);
+  absl::StatusOr<int64_t> last = SendSessionSnapshot(caller, *session, writer);
   if (!last.ok()) return ToGrpc(last.status());
-  v1::SessionEvent snapshot;
-  snapshot.set_kind(v1::SNAPSHOT);
-  snapshot.set_id(*last);
-  *snapshot.mutable_time() = google::protobuf::util::TimeUtil::GetCurrentTime();
-  absl::Status filled =
-      FillSession(store_, caller, *session, snapshot.mutable_session());
-  if (!filled.ok()) return ToGrpc(filled);
-  snapshot.set_generation(snapshot.session().generation());
-  if (!writer->Write(snapshot)) return grpc::Status::CANCELLED;
   SessionWatch watch;
   watch.session_id = session->id;
   watch.population_id = population_id;
   watch.cursor = request->after_event() > 0
                      ? std::min(request->after_event(), *last)
                      : *last;
+  StreamRecheck recheck =
+      Recheck(context, [this, name = request->session()](const Caller& again) {
+        return MemberSession(store_, again, name).status();
+      });
   for (;;) {
+    // Checked before the events are read, so that a member who was removed
+    // still gets the LEFT event (and OK, as after leaving) and a deleted
+    // session is reported as such.
+    const absl::Status allowed = recheck.Due();
     absl::StatusOr<bool> open = SendSessionEvents(caller, &watch, writer);
     if (!open.ok()) return ToGrpc(open.status());
     if (!*open) return grpc::Status::OK;
+    if (!allowed.ok()) return ToGrpc(allowed);
     const absl::Duration wait = SendSessionProgress(&watch, writer);
     if (wait < absl::ZeroDuration()) return grpc::Status::CANCELLED;
-    engine_->WaitForChange(population_id, version, wait);
+    engine_->WaitForChange(population_id, version,
+                           std::min(wait, recheck.UntilDue()));
     version = engine_->Version(population_id);
     if (context->IsCancelled()) return grpc::Status::CANCELLED;
     if (engine_->stopping()) {
@@ -468,6 +469,23 @@ grpc::Status EvoService::WatchSession(
                           "after_event) when it is back");
     }
   }
+}
+
+absl::StatusOr<int64_t> EvoService::SendSessionSnapshot(
+    const Caller& caller, const storage::SessionRecord& session,
+    grpc::ServerWriter<v1::SessionEvent>* writer) {
+  absl::StatusOr<int64_t> last = store_->LastSessionEventId(session.id);
+  if (!last.ok()) return last.status();
+  v1::SessionEvent snapshot;
+  snapshot.set_kind(v1::SNAPSHOT);
+  snapshot.set_id(*last);
+  *snapshot.mutable_time() = google::protobuf::util::TimeUtil::GetCurrentTime();
+  absl::Status filled =
+      FillSession(store_, caller, session, snapshot.mutable_session());
+  if (!filled.ok()) return filled;
+  snapshot.set_generation(snapshot.session().generation());
+  if (!writer->Write(snapshot)) return absl::CancelledError("cancelled");
+  return last;
 }
 
 absl::StatusOr<bool> EvoService::SendSessionEvents(

@@ -71,3 +71,12 @@ if(EVO_BUILD_CLIENT)
     evod_bad_input_names.cc
     LIBS evo_test_evod evo_client_lib)
 endif()
+
+# Open streams end when their caller loses access (issue 10).
+if(EVO_BUILD_CLIENT)
+  evo_test(evod_stream_access_test SOURCES evod_stream_access_test.cc
+    LIBS evo_test_evod evo_client_lib absl::synchronization)
+  target_compile_definitions(evod_stream_access_test PRIVATE
+    EVO_CLI_PATH="$<TARGET_FILE:evo>")
+  add_dependencies(evod_stream_access_test evo)
+endif()

@@ -1,0 +1,248 @@
+// Open streams against a real evod lose their caller's access as new calls
+// do: Evolve, WatchEvolution, WatchSession and GetTrace end within about a
+// second of the token's revocation (`evod user revoke`), the population being
+// made private, or the member being removed from the session, with the status
+// and message a new call gets.
+#include <grpcpp/grpcpp.h>
+
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "absl/synchronization/notification.h"
+#include "absl/time/clock.h"
+#include "evo/v1/evo.grpc.pb.h"
+#include "gmock/gmock.h"
+#include "tests/service/sessions_fixture.h"
+
+namespace evo::testing {
+namespace {
+
+// The longest a stream may take to end after its caller lost access: the
+// server's one-second bound plus slack for a loaded machine.
+constexpr absl::Duration kStopBound = absl::Milliseconds(1500);
+// A stream that is not stopped ends at this deadline (the code before the
+// fix), so that a failing test still ends.
+constexpr absl::Duration kStreamDeadline = absl::Seconds(10);
+
+// How a stream ended, and how long after the loss of access.
+struct Ended {
+  absl::Status status;
+  absl::Duration after_loss;
+};
+
+// What GetPopulation says to a stranger about a private population.
+std::string NotFound(const v1::Population& p) {
+  return absl::StrCat("population ",
+                      absl::StripPrefix(p.name(), "populations/"),
+                      " does not exist");
+}
+
+class EvodStreamAccessTest : public EvodSessionsTest {
+ protected:
+  using Stream =
+      std::function<absl::Status(const std::function<void()>& opened)>;
+
+  void SetUp() override {
+    EvodSessionsTest::SetUp();
+    StartSecure();
+    alice_ = AddUser("alice");
+    bob_ = AddUser("bob");
+  }
+
+  // Runs `stream` (which calls `opened` once its first message arrives) on a
+  // thread, then `lose` once it is open; returns how the stream ended.
+  Ended EndAfterLoss(const Stream& stream, const std::function<void()>& lose) {
+    absl::Notification open, done;
+    absl::Status status;
+    absl::Time end;
+    std::thread runner([&] {
+      status = stream([&] {
+        if (!open.HasBeenNotified()) open.Notify();
+      });
+      end = absl::Now();
+      done.Notify();
+    });
+    EXPECT_TRUE(open.WaitForNotificationWithTimeout(absl::Seconds(30)));
+    lose();
+    const absl::Time lost = absl::Now();
+    EXPECT_TRUE(done.WaitForNotificationWithTimeout(kStreamDeadline * 2));
+    runner.join();
+    return {status, end - lost};
+  }
+
+  void Revoke(const std::string& user) {
+    CommandResult revoked =
+        RunCommand({EvodPath(), "user", "revoke", user, "--db", db_});
+    ASSERT_EQ(revoked.exit_code, 0) << revoked.err;
+  }
+
+  void SetVisibility(const std::string& population, v1::Visibility v) {
+    v1::UpdatePopulationRequest request;
+    request.set_population(population);
+    request.set_visibility(v);
+    ASSERT_TRUE(alice_->UpdatePopulation(request).ok());
+  }
+
+  // A run far longer than any test: the streams stay open and busy.
+  void EvolveDetached(const std::string& population) {
+    v1::EvolveRequest request;
+    request.set_population(population);
+    request.set_generations(10000);
+    request.set_detach(true);
+    ASSERT_TRUE(alice_->Evolve(request, [](const auto&) { return true; }).ok());
+  }
+
+  static client::CallOptions Bounded() {
+    client::CallOptions options;
+    options.timeout = kStreamDeadline;
+    return options;
+  }
+
+  // The stream `rpc` of `c` for EndAfterLoss: it calls `opened` at each
+  // message and reads until the stream ends.
+  template <typename Request, typename Message>
+  static Stream Open(client::EvoClient* c,
+                     absl::Status (client::EvoClient::*rpc)(
+                         const Request&,
+                         const client::EvoClient::Callback<Message>&,
+                         const client::CallOptions&),
+                     Request request) {
+    return [c, rpc, request](const std::function<void()>& opened) {
+      return (c->*rpc)(
+          request,
+          [&](const Message&) {
+            opened();
+            return true;
+          },
+          Bounded());
+    };
+  }
+
+  static Stream WatchEvolution(client::EvoClient* c,
+                               const std::string& population) {
+    v1::WatchEvolutionRequest request;
+    request.set_population(population);
+    return Open(c, &client::EvoClient::WatchEvolution, request);
+  }
+
+  static void ExpectEnded(const Ended& ended, absl::StatusCode code,
+                          const std::string& message) {
+    EXPECT_EQ(ended.status.code(), code) << ended.status;
+    EXPECT_EQ(ended.status.message(), message);
+    EXPECT_LT(ended.after_loss, kStopBound);
+    std::printf("stream ended %s after the loss of access\n",
+                absl::FormatDuration(ended.after_loss).c_str());
+  }
+
+  // Revoking `user`'s token ends `stream` with the status of a new call.
+  void ExpectEndsOnRevocation(const std::string& user, const Stream& stream) {
+    ExpectEnded(EndAfterLoss(stream, [&] { Revoke(user); }),
+                absl::StatusCode::kUnauthenticated,
+                "the API token is unknown or revoked");
+  }
+
+  // Bob's WatchEvolution of `p`, evolving, ends as for a stranger after
+  // `lose`.
+  void ExpectWatchEndsAsNotFound(const v1::Population& p,
+                                 const std::function<void()>& lose) {
+    EvolveDetached(p.name());
+    ExpectEnded(EndAfterLoss(WatchEvolution(bob_.get(), p.name()), lose),
+                absl::StatusCode::kNotFound, NotFound(p));
+  }
+
+  std::unique_ptr<client::EvoClient> alice_, bob_;
+};
+
+TEST_F(EvodStreamAccessTest, EvolveEndsWhenTheTokenIsRevoked) {
+  const v1::Population p = CreatePopulation(alice_.get(), "walker2d", 4, 1);
+  v1::EvolveRequest request;
+  request.set_population(p.name());
+  request.set_generations(10000);
+  ExpectEndsOnRevocation(
+      "alice", Open(alice_.get(), &client::EvoClient::Evolve, request));
+}
+
+TEST_F(EvodStreamAccessTest, WatchEvolutionEndsWhenThePopulationIsMadePrivate) {
+  v1::CreatePopulationRequest create;
+  create.set_species("walker2d");
+  create.set_size(4);
+  create.set_visibility(v1::PUBLIC);
+  ASSERT_OK_AND_ASSIGN(p, alice_->CreatePopulation(create));
+  ExpectWatchEndsAsNotFound(p, [&] { SetVisibility(p.name(), v1::PRIVATE); });
+}
+
+TEST_F(EvodStreamAccessTest, WatchEvolutionEndsWhenTheMemberIsRemoved) {
+  const v1::Population p = CreatePopulation(alice_.get(), "walker2d", 4, 2);
+  const v1::Session s = NewSession(alice_.get(), p.name(), 1);
+  v1::InviteToSessionRequest invite;
+  invite.set_session(s.name());
+  invite.set_user("bob");
+  invite.set_role(v1::BREEDER);
+  ASSERT_TRUE(alice_->InviteToSession(invite).ok());
+  ExpectWatchEndsAsNotFound(p, [&] {
+    v1::LeaveSessionRequest remove;
+    remove.set_session(s.name());
+    remove.set_user("bob");
+    ASSERT_TRUE(alice_->LeaveSession(remove).ok());
+  });
+}
+
+TEST_F(EvodStreamAccessTest, WatchSessionEndsWhenTheTokenIsRevoked) {
+  const v1::Population p = CreatePopulation(alice_.get(), "walker2d", 4, 3);
+  const v1::Session s = NewSession(alice_.get(), p.name(), 1);
+  v1::JoinSessionRequest join;
+  join.set_join_code(s.join_code());
+  ASSERT_TRUE(bob_->JoinSession(join).ok());
+  v1::WatchSessionRequest request;
+  request.set_session(s.name());
+  ExpectEndsOnRevocation(
+      "bob", Open(bob_.get(), &client::EvoClient::WatchSession, request));
+}
+
+TEST_F(EvodStreamAccessTest, GetTraceEndsWhenTheTokenIsRevoked) {
+  // Two minutes at 120 frames a second, one frame a chunk, read slowly: far
+  // longer than the test, so the stream is open when the token is revoked.
+  v1::CreatePopulationRequest create;
+  create.set_species("walker2d");
+  create.set_size(2);
+  create.mutable_settings()->set_duration_s(120);
+  create.mutable_settings()->set_frame_rate(120);
+  ASSERT_OK_AND_ASSIGN(p, alice_->CreatePopulation(create));
+  WaitIdle(alice_.get(), p.name());
+  const std::string genome = AllGenomes(alice_.get(), p.name())[0].name();
+  // A raw channel with a small receive window, so that what the server has
+  // sent ahead of the slow reader takes a moment to read, not seconds.
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4096);
+  std::unique_ptr<v1::Evo::Stub> stub =
+      v1::Evo::NewStub(grpc::CreateCustomChannel(
+          server_->address(), grpc::InsecureChannelCredentials(), args));
+  // Reads a chunk every 2 ms: the 14,400 chunks would take half a minute.
+  ExpectEndsOnRevocation("alice", [&](const std::function<void()>& opened) {
+    grpc::ClientContext context;
+    context.AddMetadata("authorization",
+                        absl::StrCat("Bearer ", tokens_["alice"]));
+    context.set_deadline(absl::ToChronoTime(absl::Now() + kStreamDeadline));
+    v1::GetTraceRequest request;
+    request.set_genome(genome);
+    request.set_frames_per_chunk(1);
+    auto reader = stub->GetTrace(&context, request);
+    v1::TraceChunk chunk;
+    while (reader->Read(&chunk)) {
+      opened();
+      absl::SleepFor(absl::Milliseconds(2));
+    }
+    const grpc::Status status = reader->Finish();
+    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
+                        status.error_message());
+  });
+}
+
+}  // namespace
+}  // namespace evo::testing
