@@ -88,6 +88,25 @@ class EvodStreamAccessTest : public EvodSessionsTest {
     ASSERT_TRUE(alice_->UpdatePopulation(request).ok());
   }
 
+  // A session of a new population of alice's, with bob joined by its code.
+  v1::Session SessionWithBob(uint64_t seed) {
+    const v1::Population p =
+        CreatePopulation(alice_.get(), "walker2d", 4, seed);
+    const v1::Session s = NewSession(alice_.get(), p.name(), 1);
+    v1::JoinSessionRequest join;
+    join.set_join_code(s.join_code());
+    EXPECT_TRUE(bob_->JoinSession(join).ok());
+    return s;
+  }
+
+  // Alice, the owner, removes bob from `s`.
+  void RemoveBob(const v1::Session& s) {
+    v1::LeaveSessionRequest remove;
+    remove.set_session(s.name());
+    remove.set_user("bob");
+    ASSERT_TRUE(alice_->LeaveSession(remove).ok());
+  }
+
   // A run far longer than any test: the streams stay open and busy.
   void EvolveDetached(const std::string& population) {
     v1::EvolveRequest request;
@@ -184,24 +203,40 @@ TEST_F(EvodStreamAccessTest, WatchEvolutionEndsWhenTheMemberIsRemoved) {
   invite.set_user("bob");
   invite.set_role(v1::BREEDER);
   ASSERT_TRUE(alice_->InviteToSession(invite).ok());
-  ExpectWatchEndsAsNotFound(p, [&] {
-    v1::LeaveSessionRequest remove;
-    remove.set_session(s.name());
-    remove.set_user("bob");
-    ASSERT_TRUE(alice_->LeaveSession(remove).ok());
-  });
+  ExpectWatchEndsAsNotFound(p, [&] { RemoveBob(s); });
 }
 
 TEST_F(EvodStreamAccessTest, WatchSessionEndsWhenTheTokenIsRevoked) {
-  const v1::Population p = CreatePopulation(alice_.get(), "walker2d", 4, 3);
-  const v1::Session s = NewSession(alice_.get(), p.name(), 1);
-  v1::JoinSessionRequest join;
-  join.set_join_code(s.join_code());
-  ASSERT_TRUE(bob_->JoinSession(join).ok());
+  const v1::Session s = SessionWithBob(3);
   v1::WatchSessionRequest request;
   request.set_session(s.name());
   ExpectEndsOnRevocation(
       "bob", Open(bob_.get(), &client::EvoClient::WatchSession, request));
+}
+
+// A removed member's WatchSession still ends as after leaving: the LEFT
+// event, then OK (the re-check runs before the events are read).
+TEST_F(EvodStreamAccessTest, WatchSessionOfARemovedMemberEndsAfterItsLeft) {
+  const v1::Session s = SessionWithBob(4);
+  v1::WatchSessionRequest request;
+  request.set_session(s.name());
+  v1::SessionEvent last;
+  const Ended ended = EndAfterLoss(
+      [&](const std::function<void()>& opened) {
+        return bob_->WatchSession(
+            request,
+            [&](const v1::SessionEvent& e) {
+              if (e.kind() != v1::PROGRESS) last = e;
+              opened();
+              return true;
+            },
+            Bounded());
+      },
+      [&] { RemoveBob(s); });
+  EXPECT_TRUE(ended.status.ok()) << ended.status;
+  EXPECT_EQ(last.kind(), v1::LEFT);
+  EXPECT_EQ(last.subject(), "bob");
+  EXPECT_LT(ended.after_loss, kStopBound);
 }
 
 TEST_F(EvodStreamAccessTest, GetTraceEndsWhenTheTokenIsRevoked) {
