@@ -244,11 +244,7 @@ class EvodTlsTest : public EvodAuthTest {
     EvodAuthTest::SetUp();
     cert_ = dir_ + "/cert.pem";
     key_ = dir_ + "/key.pem";
-    CommandResult made =
-        RunCommand({"/usr/bin/openssl", "req", "-x509", "-newkey", "rsa:2048",
-                    "-nodes", "-subj", "/CN=localhost", "-addext",
-                    "subjectAltName=DNS:localhost,IP:127.0.0.1", "-days", "1",
-                    "-keyout", key_, "-out", cert_});
+    CommandResult made = MakeSelfSignedCertificate(cert_, key_);
     ASSERT_EQ(made.exit_code, 0) << made.err;
   }
 

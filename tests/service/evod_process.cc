@@ -210,4 +210,12 @@ CommandResult RunCommand(const std::vector<std::string>& command,
   return result;
 }
 
+CommandResult MakeSelfSignedCertificate(const std::string& cert,
+                                        const std::string& key) {
+  return RunCommand({"/usr/bin/openssl", "req", "-x509", "-newkey", "rsa:2048",
+                     "-nodes", "-subj", "/CN=localhost", "-addext",
+                     "subjectAltName=DNS:localhost,IP:127.0.0.1", "-days", "1",
+                     "-keyout", key, "-out", cert});
+}
+
 }  // namespace evo::testing

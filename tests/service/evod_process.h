@@ -69,6 +69,11 @@ struct CommandResult {
 CommandResult RunCommand(const std::vector<std::string>& argv,
                          const std::string& stdin_text = "");
 
+// Makes a self-signed certificate for localhost and 127.0.0.1 (valid one day)
+// with openssl, as `cert` and `key` (PEM files); the command's result.
+CommandResult MakeSelfSignedCertificate(const std::string& cert,
+                                        const std::string& key);
+
 }  // namespace evo::testing
 
 #endif  // EVO_TESTS_SERVICE_EVOD_PROCESS_H_

@@ -728,11 +728,7 @@ TEST_F(EvodHttpTest, AWatchSessionStreamLastsAndShutdownEndsIt) {
 // HTTPS with the --tls-cert/--tls-key of gRPC.
 TEST_F(EvodHttpTest, TlsServesHttps) {
   const std::string cert = dir_ + "/cert.pem", key = dir_ + "/key.pem";
-  CommandResult made =
-      RunCommand({"/usr/bin/openssl", "req", "-x509", "-newkey", "rsa:2048",
-                  "-nodes", "-subj", "/CN=localhost", "-addext",
-                  "subjectAltName=DNS:localhost,IP:127.0.0.1", "-days", "1",
-                  "-keyout", key, "-out", cert});
+  CommandResult made = MakeSelfSignedCertificate(cert, key);
   ASSERT_EQ(made.exit_code, 0) << made.err;
   absl::StatusOr<EvodProcess> server = EvodProcess::Start(
       db_, 1, {"--http", "127.0.0.1:0", "--tls-cert", cert, "--tls-key", key});

@@ -51,8 +51,9 @@ async function errorOf(response) {
   return new ApiError(2, 'UNKNOWN', `HTTP ${response.status}`, response.status);
 }
 
-// One unary call: resolves to the response message (protobuf JSON mapping).
-export async function call(method, request = {}, {signal} = {}) {
+// POSTs a request to an evo.v1 method: the response if it is 2xx, else
+// throws the ApiError it carries.
+async function post(method, request, signal) {
   const response = await fetch(url(method), {
     method: 'POST',
     headers: headers(),
@@ -62,22 +63,19 @@ export async function call(method, request = {}, {signal} = {}) {
     cache: 'no-store',
   });
   if (!response.ok) throw await errorOf(response);
-  return response.json();
+  return response;
+}
+
+// One unary call: resolves to the response message (protobuf JSON mapping).
+export async function call(method, request = {}, {signal} = {}) {
+  return (await post(method, request, signal)).json();
 }
 
 // A server stream: calls onMessage(message) for each one, resolves when the
 // stream ends cleanly, rejects with an ApiError (or the fetch's own error, or
 // an AbortError when `signal` aborts).
 export async function stream(method, request, onMessage, {signal} = {}) {
-  const response = await fetch(url(method), {
-    method: 'POST',
-    headers: headers(),
-    body: JSON.stringify(request),
-    signal,
-    credentials: 'omit',
-    cache: 'no-store',
-  });
-  if (!response.ok) throw await errorOf(response);
+  const response = await post(method, request, signal);
   const reader = response.body.getReader();
   const decoder = new TextDecoder();
   let buffered = '';
