@@ -1,16 +1,11 @@
 #include "server/storage/sqlite_store.h"
 
-#include <fcntl.h>
 #include <sqlite3.h>
-#include <sys/file.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
-#include <cstring>
 #include <limits>
 #include <mutex>
 #include <optional>
@@ -20,6 +15,7 @@
 
 #include "absl/functional/function_ref.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "server/storage/batch_writer.h"
 #include "server/storage/migrations.h"
 #include "server/storage/sqlite_db.h"
@@ -605,6 +601,41 @@ absl::Status CheckOptions(const std::string& path,
   return absl::OkStatus();
 }
 
+// PRAGMA quick_check: every page, b-tree and record format (not UNIQUE
+// constraints, which would need every index rebuilt), O(size of the file).
+// A corrupt page would otherwise be served until some write touched it. Runs
+// first, before any PRAGMA that would trip over a damaged schema page.
+absl::Status CheckIntegrity(Connection& db, const std::string& path) {
+  const auto refuse = [&path](absl::string_view problem) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the database ", path, " ", problem,
+                     "; restore it from a backup"));
+  };
+  sqlite3_stmt* check = nullptr;
+  int rc = sqlite3_prepare_v2(db.db(), "PRAGMA quick_check(3)", -1, &check,
+                              nullptr);
+  std::vector<std::string> problems;
+  while (rc == SQLITE_OK || rc == SQLITE_ROW) {
+    rc = sqlite3_step(check);
+    if (rc == SQLITE_ROW) {
+      const unsigned char* text = sqlite3_column_text(check, 0);
+      problems.emplace_back(text != nullptr ? reinterpret_cast<const char*>(text)
+                                            : "");
+    }
+  }
+  sqlite3_finalize(check);
+  if ((rc & 0xff) == SQLITE_NOTADB) {
+    return refuse("is not an SQLite database (or is encrypted)");
+  }
+  if (rc != SQLITE_DONE) {
+    return refuse(absl::StrCat("is damaged and cannot be checked (",
+                               sqlite3_errstr(rc), ")"));
+  }
+  if (problems.size() == 1 && problems[0] == "ok") return absl::OkStatus();
+  return refuse(absl::StrCat("is corrupt (PRAGMA quick_check: ",
+                             absl::StrJoin(problems, "; "), ")"));
+}
+
 // The writer connection: WAL, synchronous, foreign keys, the schema up to date.
 absl::StatusOr<std::unique_ptr<Connection>> OpenWriter(
     const std::string& path, const SqliteStoreOptions& options) {
@@ -612,6 +643,7 @@ absl::StatusOr<std::unique_ptr<Connection>> OpenWriter(
       std::unique_ptr<Connection> db,
       Connection::Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
                        options.busy_timeout_ms));
+  EVO_STORAGE_RETURN_IF_ERROR(CheckIntegrity(*db, path));
   EVO_STORAGE_ASSIGN_OR_RETURN(const std::string mode,
                                db->QueryText("PRAGMA journal_mode = WAL"));
   if (mode != "wal") {

@@ -1,9 +1,11 @@
 // The SQLite implementation of Store (store.h).
 //
 // The server alone owns the database file: OpenSqliteStore takes an exclusive
-// flock on "<path>-lock" for the store's lifetime, so a second store on the
-// same file (another process, or the same one) is refused instead of fighting
-// over the write lock. Read-only tools (the sqlite3 shell) may still look at
+// flock on the file itself for the store's lifetime, so a second store on the
+// same file (another process or the same one, by any name: a symlink, a bind
+// mount) is refused instead of fighting over the write lock; a file with more
+// than one hard link is refused outright (file_lock.h says why). A new file is
+// created mode 0600, and SQLite gives its -wal and -shm files the same mode. Read-only tools (the sqlite3 shell) may still look at
 // it, and AdminAddUser / AdminRevokeUser (below) write users beside it.
 //
 // Connections:
@@ -60,7 +62,8 @@ struct SqliteStoreOptions {
 // Opens (creating when missing) the database at `path`, a file name (not
 // ":memory:"), and brings its schema up to date (migrations/*.sql, embedded in
 // the binary). Errors: FAILED_PRECONDITION when the database's schema is newer
-// than this binary knows, or another store holds the file; INVALID_ARGUMENT for
+// than this binary knows, another store holds the file, the file has more than
+// one hard link, or PRAGMA quick_check finds it corrupt; INVALID_ARGUMENT for
 // bad options; INTERNAL for SQLite and file-system failures.
 //
 // The destructor finishes every queued write, stops the writer thread, and

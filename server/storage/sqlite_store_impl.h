@@ -5,16 +5,11 @@
 #ifndef EVO_SERVER_STORAGE_SQLITE_STORE_IMPL_H_
 #define EVO_SERVER_STORAGE_SQLITE_STORE_IMPL_H_
 
-#include <fcntl.h>
 #include <sqlite3.h>
-#include <sys/file.h>
-#include <unistd.h>
 
-#include <cerrno>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
-#include <cstring>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -29,6 +24,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
 #include "server/storage/batch_writer.h"
+#include "server/storage/file_lock.h"
 #include "server/storage/sqlite_db.h"
 #include "server/storage/sqlite_store.h"
 #include "server/storage/status_macros.h"
@@ -52,47 +48,6 @@ absl::Status CheckLimit(int limit);
 // SQLite's own sleeps 1, 2, 5, 10 ms... and so would hold a commit up to
 // twice as long as the lock it waits for (a RESTART checkpoint's few ms).
 void PollWhenBusy(sqlite3* db, int timeout_ms);
-
-// An exclusive flock on "<database>-lock", held while the store is open.
-class FileLock {
- public:
-  // nullptr (and OK) when another store holds the lock.
-  static absl::StatusOr<std::unique_ptr<FileLock>> TryAcquire(
-      const std::string& database) {
-    const std::string path = database + "-lock";
-    const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0) {
-      return absl::InternalError(
-          absl::StrCat("cannot open ", path, ": ", std::strerror(errno)));
-    }
-    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
-      const int error = errno;
-      close(fd);
-      if (error == EWOULDBLOCK) return nullptr;
-      return absl::InternalError(
-          absl::StrCat("cannot lock ", path, ": ", std::strerror(error)));
-    }
-    return std::unique_ptr<FileLock>(new FileLock(fd));
-  }
-  static absl::StatusOr<std::unique_ptr<FileLock>> Acquire(
-      const std::string& database) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
-                                 TryAcquire(database));
-    if (lock == nullptr) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "the database ", database, " is in use by another store (", database,
-          "-lock is locked)"));
-    }
-    return lock;
-  }
-  FileLock(const FileLock&) = delete;
-  FileLock& operator=(const FileLock&) = delete;
-  ~FileLock() { close(fd_); }  // releases the lock
-
- private:
-  explicit FileLock(int fd) : fd_(fd) {}
-  int fd_;
-};
 
 // The read-only connections; each is lent to one thread at a time.
 class ReadPool {

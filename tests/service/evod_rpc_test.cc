@@ -2,6 +2,8 @@
 // file), through the C++ client library: the normal path and the errors that
 // name fields.
 #include <grpcpp/grpcpp.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
@@ -429,6 +431,44 @@ TEST_F(EvodRpcTest, ASecondEvodOnTheSamePortIsRefused) {
   EXPECT_THAT(second.out, ::testing::Not(HasSubstr("listening")));
   // The first one still serves.
   EXPECT_TRUE(client_->GetServerStatus(v1::GetServerStatusRequest()).ok());
+}
+
+// The lock is on the file, not its name: a symlink reaches the same lock, and
+// a hard link (which would give SQLite a second write-ahead log) is refused.
+TEST_F(EvodRpcTest, ASecondEvodOnTheSameDatabaseByAnyNameIsRefused) {
+  const std::string symlinked = dir_ + "/symlinked.db";
+  const std::string hard_linked = dir_ + "/hard-linked.db";
+  const std::string relative = dir_ + "/./evo.db";
+  ASSERT_EQ(symlink(db_.c_str(), symlinked.c_str()), 0);
+  for (const std::string& name : {db_, relative, symlinked}) {
+    const CommandResult second = RunCommand(
+        {"/usr/bin/timeout", "20", EvodPath(), "--db", name, "--listen",
+         "127.0.0.1:0", "--insecure-no-auth"});
+    EXPECT_EQ(second.exit_code, 1) << second.out;
+    EXPECT_THAT(second.err, HasSubstr("is in use by another evod")) << name;
+    EXPECT_THAT(second.out, ::testing::Not(HasSubstr("listening")));
+  }
+  ASSERT_EQ(link(db_.c_str(), hard_linked.c_str()), 0);
+  const CommandResult second = RunCommand(
+      {"/usr/bin/timeout", "20", EvodPath(), "--db", hard_linked, "--listen",
+       "127.0.0.1:0", "--insecure-no-auth"});
+  EXPECT_EQ(second.exit_code, 1) << second.out;
+  EXPECT_THAT(second.err, HasSubstr("has 2 hard links")) << second.err;
+  ASSERT_EQ(unlink(hard_linked.c_str()), 0);
+  // The first one still serves, and writes.
+  CreatePopulation(client_.get(), "walker2d", 4, 1);
+  EXPECT_TRUE(client_->GetServerStatus(v1::GetServerStatusRequest()).ok());
+}
+
+// Private populations and token hashes: the database and SQLite's files
+// beside it are readable by their owner only.
+TEST_F(EvodRpcTest, TheDatabaseFilesAreCreatedOwnerOnly) {
+  CreatePopulation(client_.get(), "walker2d", 4, 1);
+  for (const char* suffix : {"", "-wal", "-shm"}) {
+    struct stat info;
+    ASSERT_EQ(stat((db_ + suffix).c_str(), &info), 0) << suffix;
+    EXPECT_EQ(info.st_mode & 0777, 0600u) << db_ << suffix;
+  }
 }
 
 }  // namespace

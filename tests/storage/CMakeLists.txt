@@ -1,6 +1,7 @@
 # Real SQLite files in the test temp directory; no mocks.
 evo_test(storage_sqlite_store_test
   SOURCES
+    file_lock_test.cc
     migrations_test.cc
     sqlite_store_concurrency_test.cc
     sqlite_store_lineage_test.cc

@@ -150,7 +150,7 @@ TEST(OpenTest, SecondStoreOnTheSameFileIsRefused) {
     std::unique_ptr<Store> store = OpenSqliteStore(path).value();
     const absl::Status status = OpenSqliteStore(path).status();
     EXPECT_EQ(status.code(), absl::StatusCode::kFailedPrecondition);
-    EXPECT_THAT(status.message(), HasSubstr("in use by another store"));
+    EXPECT_THAT(status.message(), HasSubstr("in use by another evod or store"));
   }
   EXPECT_TRUE(OpenSqliteStore(path).ok());
 }

@@ -206,7 +206,7 @@ TEST(UsersAdminTest, AdminRefusesAnOldSchemaHeldByAServer) {
     RawDb raw(path);
     raw.Exec("DELETE FROM schema_migrations WHERE version >= 2");
   }
-  const int fd = open((path + "-lock").c_str(), O_RDWR | O_CREAT, 0644);
+  const int fd = open(path.c_str(), O_RDWR);
   ASSERT_GE(fd, 0);
   ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);  // as a running server would
   const absl::Status added = AdminAddUser(path, "alice", Hash('a')).status();
