@@ -173,9 +173,11 @@ std::string ReadAll(const std::string& path) {
   return text.str();
 }
 
-// Runs evo with `args`; with interrupt_after, sends SIGINT after that long.
+// Runs evo with `args`; with interrupt_once_out_has, sends SIGINT as soon as
+// its standard output holds that text (so never before evo has started
+// watching, however loaded the machine).
 Result RunEvo(const std::vector<std::string>& args,
-              std::chrono::milliseconds interrupt_after = {}) {
+              const std::string& interrupt_once_out_has = "") {
   const std::string dir = ::testing::TempDir();
   // Unique per process and call: ctest may run the tests in parallel.
   static int calls = 0;
@@ -195,8 +197,12 @@ Result RunEvo(const std::vector<std::string>& args,
     execv(EVO_BINARY, argv.data());
     _exit(127);
   }
-  if (interrupt_after.count() > 0) {
-    std::this_thread::sleep_for(interrupt_after);
+  if (!interrupt_once_out_has.empty()) {
+    // Bounded: 60 s of 10 ms polls.
+    for (int i = 0; i < 6000; ++i) {
+      if (ReadAll(out).find(interrupt_once_out_has) != std::string::npos) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     kill(pid, SIGINT);
   }
   int status = 0;
@@ -239,9 +245,9 @@ class EvoAgainstFakeTest : public ::testing::Test {
  protected:
   void SetUp() override { ASSERT_TRUE(server_.ok()); }
   Result Evo(std::vector<std::string> args,
-             std::chrono::milliseconds interrupt_after = {}) {
+             const std::string& interrupt_once_out_has = "") {
     args.insert(args.begin(), {"--server", server_.address()});
-    return RunEvo(args, interrupt_after);
+    return RunEvo(args, interrupt_once_out_has);
   }
   client::FakeServer server_;
 };
@@ -301,7 +307,7 @@ TEST_F(EvoAgainstFakeTest, EvolvePrintsALinePerProgressWithoutATerminal) {
 
 TEST_F(EvoAgainstFakeTest, CtrlCDetachesWithExitCode130) {
   Result result =
-      Evo({"watch", "populations/1"}, std::chrono::milliseconds(700));
+      Evo({"watch", "populations/1"}, "populations/1 generation 0/0");
   EXPECT_EQ(result.exit_code, 130);
   EXPECT_EQ(result.err,
             "detached; the run goes on (evo watch populations/1)\n");

@@ -7,6 +7,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include <atomic>
+#include <chrono>
 #include <string>
 #include <thread>
 #include <vector>
@@ -166,24 +167,43 @@ TEST_F(EvodAuthTest, AUserAddedWhileServingCanCallUntilRevoked) {
 }
 
 // Users added while the server is busy writing (an evolution run): the second
-// writer waits its turn, and both sides finish.
+// writer waits its turn, and both sides finish. The run is far longer than the
+// test and ends only when cancelled after the last user is added, so every add
+// overlaps it however slow the machine is.
 TEST_F(EvodAuthTest, UsersAreAddedWhileARunWrites) {
   StartSecure();
   std::unique_ptr<client::EvoClient> alice = ConnectWithToken(AddUser("alice"));
   const v1::Population p = CreatePopulation(alice.get(), "walker2d", 100, 2);
-  v1::EvolutionProgress last;
+  std::atomic<int64_t> generation{0};
   std::atomic<bool> done{false};
+  v1::EvolutionProgress last;
+  absl::Status run_status;
   std::thread run([&] {
-    last = Evolve(alice.get(), p.name(), 8);
+    v1::EvolveRequest request;
+    request.set_population(p.name());
+    request.set_generations(10000);
+    run_status = alice->Evolve(request, [&](const v1::EvolutionProgress& m) {
+      last = m;
+      generation = m.generation();
+      return true;
+    });
     done = true;
   });
-  std::vector<std::string> tokens;
-  while (!done || tokens.size() < 3) {
-    tokens.push_back(AddUser(absl::StrCat("u", tokens.size())));
+  // Bounded: the run writes its first generation within a minute.
+  for (int i = 0; i < 600 && generation < 1 && !done; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
+  ASSERT_GE(generation.load(), 1) << run_status;
+  std::vector<std::string> tokens;
+  for (int i = 0; i < 4; ++i) tokens.push_back(AddUser(absl::StrCat("u", i)));
+  EXPECT_FALSE(done) << "the run ended before it was cancelled";
+  v1::CancelEvolutionRequest cancel;
+  cancel.set_population(p.name());
+  EXPECT_TRUE(alice->CancelEvolution(cancel).ok());
   run.join();
-  EXPECT_EQ(last.generation(), 8);
-  EXPECT_GT(tokens.size(), 3u);  // some were added during the run
+  EXPECT_TRUE(run_status.ok()) << run_status;
+  EXPECT_GE(last.generation(), generation.load());
+  EXPECT_LT(last.generation(), 10000);
   for (const std::string& token : tokens) {
     EXPECT_TRUE(ConnectWithToken(token)->ListPopulations({}).ok());
   }
