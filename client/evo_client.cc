@@ -391,6 +391,11 @@ absl::StatusOr<v1::Session> EvoClient::JoinSession(
   return Unary(&v1::Evo::Stub::JoinSession, request, options);
 }
 
+absl::StatusOr<v1::Session> EvoClient::RotateJoinCode(
+    const v1::RotateJoinCodeRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::RotateJoinCode, request, options);
+}
+
 absl::StatusOr<v1::Session> EvoClient::GetSession(
     const v1::GetSessionRequest& request, const CallOptions& options) {
   return Unary(&v1::Evo::Stub::GetSession, request, options);

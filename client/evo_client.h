@@ -253,6 +253,9 @@ class EvoClient {
       const CallOptions& options = {});
   absl::StatusOr<v1::Session> JoinSession(const v1::JoinSessionRequest& request,
                                           const CallOptions& options = {});
+  absl::StatusOr<v1::Session> RotateJoinCode(
+      const v1::RotateJoinCodeRequest& request,
+      const CallOptions& options = {});
   absl::StatusOr<v1::Session> GetSession(const v1::GetSessionRequest& request,
                                          const CallOptions& options = {});
   absl::StatusOr<v1::ListBroodResponse> ListBrood(

@@ -85,6 +85,14 @@ int RunJoin(Context& ctx, Args& args) {
   return Finish(ctx, ctx.client->JoinSession(request, ctx.Call()));
 }
 
+int RunRotateCode(Context& ctx, Args& args) {
+  v1::RotateJoinCodeRequest request;
+  request.set_session(SessionName(args.Positional(0, "SESSION")));
+  args.AtMostPositionals(1);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  return Finish(ctx, ctx.client->RotateJoinCode(request, ctx.Call()));
+}
+
 int RunShow(Context& ctx, Args& args) {
   const std::string name = SessionName(args.Positional(0, "SESSION"));
   args.AtMostPositionals(1);
@@ -317,7 +325,16 @@ std::vector<Command> SessionCommands() {
        "add a user to your session, or change its role",
        {{"role"}},
        RunInvite},
-      {"session join", "CODE", "join a session as a breeder", {}, RunJoin},
+      {"session join",
+       "CODE",
+       "join a session (as a breeder, or with the role you had when you left)",
+       {},
+       RunJoin},
+      {"session rotate-code",
+       "SESSION",
+       "give your session a new join code; the old one stops working",
+       {},
+       RunRotateCode},
       {"session show",
        "SESSION",
        "show a session and its brood with the votes",

@@ -213,6 +213,11 @@ class Client:
         return self.stub.JoinSession(
             pb.JoinSessionRequest(join_code=join_code), timeout=timeout)
 
+    def rotate_join_code(self, session, timeout=None):
+        """A new join code for the session (owner only); the old one stops working."""
+        return self.stub.RotateJoinCode(
+            pb.RotateJoinCodeRequest(session=session), timeout=timeout)
+
     def brood(self, session, timeout=None):
         """Every member of the current generation, with its vote tallies."""
         request = pb.ListBroodRequest(session=session, page_size=1000)

@@ -128,6 +128,9 @@ class EvoService final : public v1::Evo::Service {
   grpc::Status JoinSession(grpc::ServerContext* context,
                            const v1::JoinSessionRequest* request,
                            v1::Session* response) override;
+  grpc::Status RotateJoinCode(grpc::ServerContext* context,
+                              const v1::RotateJoinCodeRequest* request,
+                              v1::Session* response) override;
   grpc::Status GetSession(grpc::ServerContext* context,
                           const v1::GetSessionRequest* request,
                           v1::Session* response) override;

@@ -31,6 +31,26 @@ absl::Status CheckTitle(const std::string& title, absl::string_view field) {
   return absl::OkStatus();
 }
 
+// Publishing makes a genome readable by everyone, so beyond reading it the
+// caller must be free to share it: the population is public already, or the
+// caller owns it, or breeds it in a session. A WATCHER only reads.
+absl::Status MayPublish(storage::Store* store, const Caller& caller,
+                        const storage::PopulationRecord& population,
+                        int64_t genome_id) {
+  if (population.visibility == storage::Visibility::kPublic ||
+      Writable(caller, population)) {
+    return absl::OkStatus();
+  }
+  absl::StatusOr<bool> breeder =
+      store->IsSessionBreeder(population.id, caller.user);
+  if (!breeder.ok()) return breeder.status();
+  if (*breeder) return absl::OkStatus();
+  return absl::PermissionDeniedError(absl::StrCat(
+      "only the owner of ", PopulationName(population.id),
+      " or a breeder in one of its sessions can publish ",
+      GenomeName(genome_id)));
+}
+
 // Generation 0 of a branch: the source genome unchanged (index 0, ELITE), then
 // size - 1 mutants of it, child i from RandomStream(StreamSeed(seed, 0, i)),
 // all with the source as their parent.
@@ -96,6 +116,8 @@ grpc::Status EvoService::Publish(grpc::ServerContext* context,
   if (!title.ok()) return ToGrpc(title);
   auto found = ReadableGenome(store_, caller, *id);
   if (!found.ok()) return ToGrpc(found.status());
+  absl::Status may = MayPublish(store_, caller, found->second, *id);
+  if (!may.ok()) return ToGrpc(may);
   absl::StatusOr<storage::GalleryEntry> entry =
       store_->Publish(*id, request->title(), caller.user);
   if (!entry.ok()) return ToGrpc(entry.status());

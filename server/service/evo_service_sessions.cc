@@ -1,5 +1,6 @@
 // EvoService: breeding sessions (CreateSession, InviteToSession, JoinSession,
-// GetSession, ListBrood, Vote, Pick, Advance). The rules are in evo.proto.
+// RotateJoinCode, GetSession, ListBrood, Vote, Pick, Advance). The rules are
+// in evo.proto.
 #include <algorithm>
 #include <map>
 #include <optional>
@@ -181,16 +182,13 @@ grpc::Status EvoService::JoinSession(grpc::ServerContext* context,
   if (request->join_code().empty()) {
     return ToGrpc(absl::InvalidArgumentError("join_code is required"));
   }
+  // The anonymous caller of single-user mode is in every session already.
   absl::StatusOr<storage::SessionRecord> session =
-      store_->FindSessionByJoinCode(request->join_code());
+      caller.user.empty()
+          ? store_->FindSessionByJoinCode(request->join_code())
+          : store_->JoinSessionByCode(request->join_code(), caller.user);
   if (!session.ok()) return ToGrpc(session.status());
-  if (!caller.user.empty() && !FindRole(*session, caller.user).has_value()) {
-    session = store_->SetSessionMember(
-        session->id, {caller.user, storage::SessionRole::kBreeder},
-        caller.user);
-    if (!session.ok()) return ToGrpc(session.status());
-    engine_->Touch(session->population_id);
-  }
+  engine_->Touch(session->population_id);
   return ToGrpc(FillSession(store_, caller, *session, response));
 }
 
@@ -217,6 +215,11 @@ grpc::Status EvoService::Vote(grpc::ServerContext* context,
     return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
         "value is ", request->value(), "; it must be +1, -1 or 0")));
   }
+  // A genome the caller cannot read is NOT_FOUND, as a missing one: the
+  // store's "not in the current generation" would reveal that it exists.
+  if (auto readable = ReadableGenome(store_, caller, *genome); !readable.ok()) {
+    return ToGrpc(readable.status());
+  }
   absl::Status voted =
       store_->SetVote(session->id, *genome, caller.user, request->value());
   if (voted.ok()) engine_->Touch(session->population_id);
@@ -232,6 +235,9 @@ grpc::Status EvoService::Pick(grpc::ServerContext* context,
   if (!session.ok()) return ToGrpc(session.status());
   absl::StatusOr<int64_t> genome = ParseGenomeName(request->genome(), "genome");
   if (!genome.ok()) return ToGrpc(genome.status());
+  if (auto readable = ReadableGenome(store_, caller, *genome); !readable.ok()) {
+    return ToGrpc(readable.status());
+  }
   absl::Status picked =
       store_->SetPick(session->id, *genome, caller.user, request->picked());
   if (picked.ok()) engine_->Touch(session->population_id);
@@ -384,6 +390,19 @@ grpc::Status EvoService::ListSessions(grpc::ServerContext* context,
         EncodePageToken(kQuery, {.last_id = page->back().id}));
   }
   return grpc::Status::OK;
+}
+
+grpc::Status EvoService::RotateJoinCode(
+    grpc::ServerContext* context, const v1::RotateJoinCodeRequest* request,
+    v1::Session* response) {
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<storage::SessionRecord> session = OwnedSession(
+      store_, caller, request->session(), "rotate the join code of");
+  if (!session.ok()) return ToGrpc(session.status());
+  absl::StatusOr<storage::SessionRecord> rotated =
+      store_->SetSessionJoinCode(session->id, NewJoinCode());
+  if (!rotated.ok()) return ToGrpc(rotated.status());
+  return ToGrpc(FillSession(store_, caller, *rotated, response));
 }
 
 grpc::Status EvoService::LeaveSession(grpc::ServerContext* context,

@@ -293,6 +293,62 @@ absl::Status DeleteMemberRow(Connection& db, int64_t session_id,
   return absl::OkStatus();
 }
 
+absl::Status RecordDeparture(Connection& db, int64_t session_id,
+                             const std::string& user, const Departure& d,
+                             int64_t now_ms) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("INSERT OR REPLACE INTO session_departures (session_id, "
+                 "user, role, removed, left_ms) VALUES (?1, ?2, ?3, ?4, ?5)"));
+  s.BindInt(1, session_id);
+  s.BindText(2, user);
+  s.BindInt(3, static_cast<int>(d.role));
+  s.BindInt(4, d.removed ? 1 : 0);
+  s.BindInt(5, now_ms);
+  return s.Run();
+}
+
+absl::StatusOr<std::optional<Departure>> FindDeparture(
+    Connection& db, int64_t session_id, const std::string& user) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("SELECT role, removed FROM session_departures "
+                              "WHERE session_id = ?1 AND user = ?2"));
+  s.BindInt(1, session_id);
+  s.BindText(2, user);
+  EVO_STORAGE_ASSIGN_OR_RETURN(const bool found, s.Step());
+  if (!found) return std::optional<Departure>();
+  Departure d;
+  d.role = static_cast<SessionRole>(s.Int(0));
+  d.removed = s.Int(1) != 0;
+  return std::optional<Departure>(d);
+}
+
+absl::Status DeleteDeparture(Connection& db, int64_t session_id,
+                             const std::string& user) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("DELETE FROM session_departures "
+                              "WHERE session_id = ?1 AND user = ?2"));
+  s.BindInt(1, session_id);
+  s.BindText(2, user);
+  return s.Run();
+}
+
+absl::Status SetJoinCode(Connection& db, int64_t session_id,
+                         const std::string& join_code) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<int64_t> taken,
+                               FindSessionIdByCode(db, join_code));
+  if (taken.has_value() && *taken != session_id) {
+    return absl::AlreadyExistsError("the session join_code is in use");
+  }
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare("UPDATE sessions SET join_code = ?2 WHERE id = ?1"));
+  s.BindInt(1, session_id);
+  s.BindText(2, join_code);
+  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  if (db.Changes() == 0) return SessionNotFound(session_id);
+  return absl::OkStatus();
+}
+
 absl::Status DeleteSessionRow(Connection& db, int64_t session_id) {
   EVO_STORAGE_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("DELETE FROM sessions WHERE id = ?1"));
@@ -324,14 +380,17 @@ absl::StatusOr<std::vector<int64_t>> ListSessionIds(Connection& db,
 }
 
 absl::StatusOr<bool> IsMemberOfPopulation(Connection& db, int64_t population_id,
-                                          const std::string& user) {
+                                          const std::string& user,
+                                          bool breeders_only) {
   EVO_STORAGE_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT 1 FROM sessions t JOIN session_members m "
                  "ON m.session_id = t.id "
-                 "WHERE t.population_id = ?1 AND m.user = ?2 LIMIT 1"));
+                 "WHERE t.population_id = ?1 AND m.user = ?2 "
+                 "AND (?3 = 0 OR m.role = 1) LIMIT 1"));
   s.BindInt(1, population_id);
   s.BindText(2, user);
+  s.BindInt(3, breeders_only ? 1 : 0);
   return s.Step();
 }
 

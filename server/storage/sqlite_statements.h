@@ -130,6 +130,23 @@ absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
                                                      int64_t session_id,
                                                      int64_t after_id,
                                                      int limit);
+// Departures (migrations/0006_session_departures.sql): the role a user had
+// when it left, and whether the owner removed it. RecordDeparture replaces an
+// earlier row; DeleteDeparture deletes none quietly.
+struct Departure {
+  SessionRole role = SessionRole::kBreeder;
+  bool removed = false;
+};
+absl::Status RecordDeparture(Connection& db, int64_t session_id,
+                             const std::string& user, const Departure& d,
+                             int64_t now_ms);
+absl::StatusOr<std::optional<Departure>> FindDeparture(
+    Connection& db, int64_t session_id, const std::string& user);
+absl::Status DeleteDeparture(Connection& db, int64_t session_id,
+                             const std::string& user);
+// ALREADY_EXISTS when another session has the code.
+absl::Status SetJoinCode(Connection& db, int64_t session_id,
+                         const std::string& join_code);
 // NOT_FOUND "bob is not a member of session 3".
 absl::Status DeleteMemberRow(Connection& db, int64_t session_id,
                              const std::string& user);
@@ -138,8 +155,10 @@ absl::StatusOr<std::vector<int64_t>> ListSessionIds(Connection& db,
                                                     const std::string& member,
                                                     int64_t after_id,
                                                     int limit);
+// breeders_only: members with the breeder role only.
 absl::StatusOr<bool> IsMemberOfPopulation(Connection& db, int64_t population_id,
-                                          const std::string& user);
+                                          const std::string& user,
+                                          bool breeders_only = false);
 absl::StatusOr<int64_t> CountSessionsOf(Connection& db, int64_t population_id);
 absl::Status SetVisibilityRow(Connection& db, int64_t population_id,
                               Visibility visibility);

@@ -253,12 +253,18 @@ class SqliteStoreImpl final : public Store {
   absl::StatusOr<SessionRecord> SetSessionMember(
       int64_t session_id, const SessionMember& member,
       const std::string& actor) override;
+  absl::StatusOr<SessionRecord> JoinSessionByCode(
+      const std::string& join_code, const std::string& user) override;
+  absl::StatusOr<SessionRecord> SetSessionJoinCode(
+      int64_t session_id, const std::string& join_code) override;
   absl::StatusOr<SessionRecord> RemoveSessionMember(
       int64_t session_id, const std::string& user,
       const std::string& actor) override;
   absl::Status DeleteSession(int64_t session_id) override;
   absl::StatusOr<std::vector<SessionRecord>> ListSessions(
       const std::string& member, int64_t after_id, int limit) override;
+  absl::StatusOr<bool> IsSessionBreeder(int64_t population_id,
+                                        const std::string& user) override;
   absl::StatusOr<bool> IsSessionMember(int64_t population_id,
                                        const std::string& user) override;
   absl::StatusOr<std::vector<SessionEvent>> ListSessionEvents(

@@ -1,5 +1,5 @@
 // The SQLite store: breeding sessions, their members, votes and picks, session
-// events, visibility and the gallery (migrations 0004 and 0005). Every change
+// events, visibility and the gallery (migrations 0004, 0005 and 0006). Every change
 // to a session records its event in the same transaction, so WatchSession's
 // event ids never skip a committed change nor report an uncommitted one.
 #include <cstdint>
@@ -137,6 +137,7 @@ absl::StatusOr<SessionRecord> SqliteStoreImpl::SetSessionMember(
       return absl::FailedPreconditionError(
           "the session's owner is always a breeder");
     }
+    EVO_STORAGE_RETURN_IF_ERROR(DeleteDeparture(db, session_id, member.user));
     const std::optional<SessionRole> before = RoleOf(session, member.user);
     if (before == member.role) return session;
     EVO_STORAGE_RETURN_IF_ERROR(UpsertMember(db, session_id, member, NowMs()));
@@ -151,6 +152,50 @@ absl::StatusOr<SessionRecord> SqliteStoreImpl::SetSessionMember(
   });
 }
 
+absl::StatusOr<SessionRecord> SqliteStoreImpl::JoinSessionByCode(
+    const std::string& join_code, const std::string& user) {
+  return Write<SessionRecord>([&](Connection& db)
+                                  -> absl::StatusOr<SessionRecord> {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<int64_t> id,
+                                 FindSessionIdByCode(db, join_code));
+    if (!id.has_value()) return absl::NotFoundError("join code does not exist");
+    EVO_STORAGE_ASSIGN_OR_RETURN(const SessionRecord session,
+                                 LoadSession(db, *id));
+    if (RoleOf(session, user).has_value()) return session;
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool exists, UserExists(db, user));
+    if (!exists) {
+      return absl::NotFoundError(absl::StrCat("user ", user, " does not exist"));
+    }
+    EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<Departure> departure,
+                                 FindDeparture(db, *id, user));
+    if (departure.has_value() && departure->removed) {
+      return absl::PermissionDeniedError(absl::StrCat(
+          "the owner removed ", user, " from session ", *id,
+          "; only an invitation brings ", user, " back"));
+    }
+    const SessionMember member{
+        user, departure.has_value() ? departure->role : SessionRole::kBreeder};
+    EVO_STORAGE_RETURN_IF_ERROR(DeleteDeparture(db, *id, user));
+    EVO_STORAGE_RETURN_IF_ERROR(UpsertMember(db, *id, member, NowMs()));
+    SessionEvent event;
+    event.kind = SessionEventKind::kJoined;
+    event.actor = user;
+    event.subject = user;
+    event.role = member.role;
+    EVO_STORAGE_RETURN_IF_ERROR(RecordEvent(db, session, event));
+    return LoadSession(db, *id);
+  });
+}
+
+absl::StatusOr<SessionRecord> SqliteStoreImpl::SetSessionJoinCode(
+    int64_t session_id, const std::string& join_code) {
+  return Write<SessionRecord>(
+      [&](Connection& db) -> absl::StatusOr<SessionRecord> {
+        EVO_STORAGE_RETURN_IF_ERROR(SetJoinCode(db, session_id, join_code));
+        return LoadSession(db, session_id);
+      });
+}
+
 absl::StatusOr<SessionRecord> SqliteStoreImpl::RemoveSessionMember(
     int64_t session_id, const std::string& user, const std::string& actor) {
   return Write<SessionRecord>(
@@ -162,7 +207,12 @@ absl::StatusOr<SessionRecord> SqliteStoreImpl::RemoveSessionMember(
               absl::StrCat(user, " owns session ", session_id,
                            " and cannot leave it; delete the session instead"));
         }
+        const std::optional<SessionRole> role = RoleOf(session, user);
         EVO_STORAGE_RETURN_IF_ERROR(DeleteMemberRow(db, session_id, user));
+        const Departure departure{role.value_or(SessionRole::kBreeder),
+                                  /*removed=*/actor != user};
+        EVO_STORAGE_RETURN_IF_ERROR(
+            RecordDeparture(db, session_id, user, departure, NowMs()));
         SessionEvent event;
         event.kind = SessionEventKind::kLeft;
         event.actor = actor;
@@ -190,6 +240,14 @@ absl::StatusOr<std::vector<SessionRecord>> SqliteStoreImpl::ListSessions(
       sessions.push_back(std::move(s));
     }
     return sessions;
+  });
+}
+
+absl::StatusOr<bool> SqliteStoreImpl::IsSessionBreeder(
+    int64_t population_id, const std::string& user) {
+  return Read<bool>([&](Connection& db) {
+    return IsMemberOfPopulation(db, population_id, user,
+                                /*breeders_only=*/true);
   });
 }
 

@@ -352,7 +352,8 @@ class Store {
   // Get/FindSessionByJoinCode: NOT_FOUND
   // ("session 3 does not exist", "join code ... does not exist").
   // SetSessionMember adds the user or changes its role (NOT_FOUND for a missing
-  // session or user; the owner's role stays breeder: FAILED_PRECONDITION).
+  // session or user; the owner's role stays breeder: FAILED_PRECONDITION); an
+  // owner's invitation also clears a removal (see RemoveSessionMember).
   virtual absl::StatusOr<SessionRecord> CreateSession(
       const SessionRecord& session) = 0;
   virtual absl::StatusOr<SessionRecord> GetSession(int64_t id) = 0;
@@ -367,7 +368,21 @@ class Store {
                                                  const SessionMember& member) {
     return SetSessionMember(session_id, member, member.user);
   }
-  // Removes a member (a kLeft event by `actor`). NOT_FOUND for a missing
+  // Joins `user` to the session with `join_code`, in one transaction. A member
+  // keeps its role (nothing is recorded); a user who left rejoins with the
+  // role it had; a user the owner removed gets PERMISSION_DENIED ("the owner
+  // removed bob from session 3; only an invitation brings bob back");
+  // anyone else joins as a breeder. A kJoined event by `user`. NOT_FOUND for
+  // an unknown code ("join code does not exist") or user.
+  virtual absl::StatusOr<SessionRecord> JoinSessionByCode(
+      const std::string& join_code, const std::string& user) = 0;
+  // Replaces the session's join code; the old one stops working at once.
+  // NOT_FOUND for a missing session, ALREADY_EXISTS for a code in use.
+  virtual absl::StatusOr<SessionRecord> SetSessionJoinCode(
+      int64_t session_id, const std::string& join_code) = 0;
+  // Removes a member (a kLeft event by `actor`), remembering its role and,
+  // when `actor` is not the member itself, that it was removed (see
+  // JoinSessionByCode; SetSessionMember forgets both). NOT_FOUND for a missing
   // session or a user who is not a member ("bob is not a member of session
   // 3"); FAILED_PRECONDITION for the owner (who deletes the session instead).
   // The member's votes and picks stay, attributed to it.
@@ -382,6 +397,9 @@ class Store {
   virtual absl::StatusOr<std::vector<SessionRecord>> ListSessions(
       const std::string& member, int64_t after_id, int limit) = 0;
   // Whether `user` is a member of any session on the population.
+  // ... as a breeder.
+  virtual absl::StatusOr<bool> IsSessionBreeder(int64_t population_id,
+                                                const std::string& user) = 0;
   virtual absl::StatusOr<bool> IsSessionMember(int64_t population_id,
                                                const std::string& user) = 0;
   // The session's events with id > after_id, by id, at most `limit` ([1,

@@ -248,6 +248,9 @@ std::vector<NameTarget> EvodBadInputTest::NewerTargets() {
       session("DeleteSession",
               StubWithName(&S::DeleteSession,
                            &v1::DeleteSessionRequest::mutable_session)),
+      session("RotateJoinCode",
+              StubWithName(&S::RotateJoinCode,
+                           &v1::RotateJoinCodeRequest::mutable_session)),
   };
 }
 

@@ -236,5 +236,84 @@ TEST_F(EvodSessionsTest, TheCliBreedsInASession) {
   EXPECT_THAT(again.err, HasSubstr("the current generation is 1"));
 }
 
+// The join code cannot undo the owner's decisions: a watcher who leaves and
+// rejoins is still a watcher, a removed member cannot rejoin by code (only an
+// invitation brings it back), and a rotated code stops working at once.
+TEST_F(EvodSessionsTest, TheJoinCodeCannotUndoTheOwnersDecisions) {
+  StartSecure();
+  auto alice = AddUser("alice");
+  auto bob = AddUser("bob");
+  auto walt = AddUser("walt");
+  auto eve = AddUser("eve");
+  const v1::Population p = CreatePopulation(alice.get(), "walker2d", 4, 3);
+  const v1::Session s = NewSession(alice.get(), p.name(), 1);
+  v1::JoinSessionRequest join;
+  join.set_join_code(s.join_code());
+  ASSERT_TRUE(bob->JoinSession(join).ok());
+  v1::InviteToSessionRequest invite;
+  invite.set_session(s.name());
+  invite.set_user("walt");
+  invite.set_role(v1::WATCHER);
+  ASSERT_TRUE(alice->InviteToSession(invite).ok());
+  WaitIdle(alice.get(), p.name());
+  const std::string genome = Brood(alice.get(), s).brood(0).genome().name();
+
+  // walt leaves and rejoins: still a watcher.
+  v1::LeaveSessionRequest leave;
+  leave.set_session(s.name());
+  ASSERT_TRUE(walt->LeaveSession(leave).ok());
+  ASSERT_OK_AND_ASSIGN(rejoined, walt->JoinSession(join));
+  for (const v1::SessionMember& m : rejoined.members()) {
+    if (m.user() == "walt") {
+      EXPECT_EQ(m.role(), v1::WATCHER);
+    }
+  }
+  EXPECT_EQ(Vote(walt.get(), s, genome, 1).code(),
+            absl::StatusCode::kPermissionDenied);
+
+  // alice removes bob: the code no longer lets him in; an invitation does.
+  v1::LeaveSessionRequest remove;
+  remove.set_session(s.name());
+  remove.set_user("bob");
+  ASSERT_TRUE(alice->LeaveSession(remove).ok());
+  const absl::Status refused = bob->JoinSession(join).status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kPermissionDenied) << refused;
+  EXPECT_EQ(refused.message(),
+            "the owner removed bob from session 1; only an invitation brings "
+            "bob back");
+  v1::GetSessionRequest get;
+  get.set_session(s.name());
+  EXPECT_EQ(bob->GetSession(get).status().code(), absl::StatusCode::kNotFound);
+  invite.set_user("bob");
+  invite.set_role(v1::BREEDER);
+  ASSERT_TRUE(alice->InviteToSession(invite).ok());
+  EXPECT_TRUE(Vote(bob.get(), s, genome, 1).ok());
+  // Leaving on his own, bob may come back by code as the breeder he was.
+  ASSERT_TRUE(bob->LeaveSession(leave).ok());
+  ASSERT_TRUE(bob->JoinSession(join).ok());
+  EXPECT_TRUE(Vote(bob.get(), s, genome, -1).ok());
+
+  // Only the owner rotates the code; the old one then admits nobody.
+  v1::RotateJoinCodeRequest rotate;
+  rotate.set_session(s.name());
+  EXPECT_EQ(bob->RotateJoinCode(rotate).status().code(),
+            absl::StatusCode::kPermissionDenied);
+  ASSERT_OK_AND_ASSIGN(rotated, alice->RotateJoinCode(rotate));
+  ASSERT_EQ(rotated.join_code().size(), 32u);
+  EXPECT_NE(rotated.join_code(), s.join_code());
+  EXPECT_EQ(eve->JoinSession(join).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(rotated.members_size(), 3);  // alice, walt, bob stay
+  CommandResult cli = Evo("alice", {"session", "rotate-code", "1"});
+  ASSERT_EQ(cli.exit_code, 0) << cli.err;
+  const size_t at = cli.out.find("join code ");
+  ASSERT_NE(at, std::string::npos) << cli.out;
+  const std::string newest = cli.out.substr(at + 10, 32);
+  EXPECT_NE(newest, rotated.join_code());
+  join.set_join_code(rotated.join_code());
+  EXPECT_EQ(eve->JoinSession(join).status().code(), absl::StatusCode::kNotFound);
+  join.set_join_code(newest);
+  EXPECT_TRUE(eve->JoinSession(join).ok());
+}
+
 }  // namespace
 }  // namespace evo::testing

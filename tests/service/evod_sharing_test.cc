@@ -321,6 +321,67 @@ TEST_F(EvodSharingTest, MembersSeeAMembersPopulationAndStrangersDoNot) {
   EXPECT_TRUE(GetGenome(eve.get(), genome).ok());
 }
 
+// A WATCHER reads a MEMBERS population but cannot make its genomes public;
+// the owner and a BREEDER can.
+TEST_F(EvodSharingTest, OnlyOwnersAndBreedersPublishAMembersGenome) {
+  StartSecure();
+  auto alice = AddUser("alice");
+  auto bob = AddUser("bob");
+  auto walt = AddUser("walt");
+  const v1::Population p = CreatePopulation(alice.get(), "walker2d", 4, 6);
+  const v1::Session s = NewSession(alice.get(), p.name(), 1);
+  Invite(alice.get(), s, "bob", v1::BREEDER);
+  Invite(alice.get(), s, "walt", v1::WATCHER);
+  WaitIdle(alice.get(), p.name());
+  const std::vector<v1::Genome> genomes = AllGenomes(alice.get(), p.name());
+  ASSERT_EQ(genomes.size(), 4u);
+  ASSERT_TRUE(GetGenome(walt.get(), genomes[0].name()).ok());  // walt reads
+  v1::PublishRequest publish;
+  publish.set_genome(genomes[0].name());
+  publish.set_title("by the watcher");
+  const absl::Status watcher = walt->Publish(publish).status();
+  EXPECT_EQ(watcher.code(), absl::StatusCode::kPermissionDenied) << watcher;
+  EXPECT_EQ(watcher.message(),
+            absl::StrCat("only the owner of ", p.name(),
+                         " or a breeder in one of its sessions can publish ",
+                         genomes[0].name()));
+  v1::ListGalleryRequest gallery;
+  EXPECT_EQ(alice->ListGallery(gallery)->entries_size(), 0);
+  Publish(bob.get(), genomes[0].name(), "by the breeder");
+  Publish(alice.get(), genomes[1].name(), "by the owner");
+  EXPECT_EQ(alice->ListGallery(gallery)->entries_size(), 2);
+}
+
+// Voting on (or picking) a genome the caller cannot read answers exactly as
+// for a genome that does not exist: no existence oracle.
+TEST_F(EvodSharingTest, VotesOnUnreadableGenomesAreNotFound) {
+  StartSecure();
+  auto alice = AddUser("alice");
+  auto eve = AddUser("eve");
+  const v1::Population secret = CreatePopulation(alice.get(), "walker2d", 4, 7);
+  const std::string hidden = AllGenomes(alice.get(), secret.name())[0].name();
+  const v1::Population own = CreatePopulation(eve.get(), "walker2d", 4, 8);
+  const v1::Session s = NewSession(eve.get(), own.name(), 1);
+  const std::string missing = "genomes/999999";
+  for (const std::string& genome : {hidden, missing}) {
+    v1::VoteRequest vote;
+    vote.set_session(s.name());
+    vote.set_genome(genome);
+    vote.set_value(1);
+    const absl::Status voted = eve->Vote(vote).status();
+    EXPECT_EQ(voted.code(), absl::StatusCode::kNotFound) << voted;
+    EXPECT_EQ(voted.message(),
+              absl::StrCat("genome ", genome.substr(8), " does not exist"));
+    v1::PickRequest pick;
+    pick.set_session(s.name());
+    pick.set_genome(genome);
+    pick.set_picked(true);
+    const absl::Status picked = eve->Pick(pick).status();
+    EXPECT_EQ(picked.code(), absl::StatusCode::kNotFound) << picked;
+    EXPECT_EQ(picked.message(), voted.message());
+  }
+}
+
 TEST_F(EvodSharingTest, PublishAndBranchKeepLineageAcrossUsers) {
   StartSecure();
   auto alice = AddUser("alice");

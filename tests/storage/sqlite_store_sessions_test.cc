@@ -77,6 +77,59 @@ TEST_F(SessionsTest, MembersNeedAnExistingUserAndTheOwnerStaysABreeder) {
             absl::StatusCode::kFailedPrecondition);
 }
 
+// The join code admits newcomers as breeders, returns a leaver's own role,
+// and never readmits a member the owner removed; an invitation does.
+TEST_F(SessionsTest, JoiningByCodeRemembersRolesAndRemovals) {
+  const SessionRecord s = NewSession();
+  ASSERT_TRUE(
+      store_->SetSessionMember(s.id, {"carol", SessionRole::kWatcher}).ok());
+  ASSERT_TRUE(store_->RemoveSessionMember(s.id, "carol", "carol").ok());
+  const SessionRecord back = store_->JoinSessionByCode("code1", "carol").value();
+  EXPECT_EQ(back.members.size(), 3u);
+  for (const SessionMember& m : back.members) {
+    if (m.user == "carol") {
+      EXPECT_EQ(m.role, SessionRole::kWatcher);
+    }
+  }
+  // A member joining again changes nothing.
+  EXPECT_EQ(store_->JoinSessionByCode("code1", "carol")->members.size(), 3u);
+
+  ASSERT_TRUE(store_->RemoveSessionMember(s.id, "bob", "alice").ok());
+  const absl::Status refused =
+      store_->JoinSessionByCode("code1", "bob").status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kPermissionDenied);
+  EXPECT_EQ(refused.message(),
+            absl::StrCat("the owner removed bob from session ", s.id,
+                         "; only an invitation brings bob back"));
+  ASSERT_TRUE(
+      store_->SetSessionMember(s.id, {"bob", SessionRole::kBreeder}).ok());
+  ASSERT_TRUE(store_->RemoveSessionMember(s.id, "bob", "bob").ok());
+  EXPECT_TRUE(store_->JoinSessionByCode("code1", "bob").ok());
+
+  EXPECT_EQ(store_->JoinSessionByCode("nope", "bob").status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(store_->JoinSessionByCode("code1", "zed").status().code(),
+            absl::StatusCode::kNotFound);
+  // Deleting the session takes its departures with it.
+  ASSERT_TRUE(store_->DeleteSession(s.id).ok());
+}
+
+TEST_F(SessionsTest, ARotatedJoinCodeReplacesTheOldOne) {
+  const SessionRecord s = NewSession("code1");
+  const SessionRecord other = NewSession("code2");
+  EXPECT_EQ(store_->SetSessionJoinCode(s.id, "code2").status().code(),
+            absl::StatusCode::kAlreadyExists);
+  const SessionRecord rotated = store_->SetSessionJoinCode(s.id, "code3").value();
+  EXPECT_EQ(rotated.join_code, "code3");
+  EXPECT_EQ(rotated.members.size(), 3u);
+  EXPECT_EQ(store_->FindSessionByJoinCode("code1").status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(store_->FindSessionByJoinCode("code3")->id, s.id);
+  EXPECT_EQ(store_->FindSessionByJoinCode("code2")->id, other.id);
+  EXPECT_EQ(store_->SetSessionJoinCode(999, "code9").status().code(),
+            absl::StatusCode::kNotFound);
+}
+
 TEST_F(SessionsTest, VotesReplaceWithdrawAndSurviveARestart) {
   const SessionRecord s = NewSession();
   ASSERT_TRUE(store_->SetVote(s.id, genomes_[0], "bob", 1).ok());

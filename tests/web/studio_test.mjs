@@ -147,6 +147,16 @@ test('two users breed one session: votes, CLI votes and Advance reach both pages
   }
   assert.equal(await a.textContent('#join-code'), joinCode, 'the owner sees the join code');
   assert.equal(await b.$('#join-code'), null, 'a member does not');
+  // The owner's "New code": the page shows the new code, the old one admits
+  // nobody, and the new one does.
+  await a.click('#rotate-code');
+  await a.waitForFunction(old => document.querySelector('#join-code').textContent !== old, joinCode);
+  const rotated = await a.textContent('#join-code');
+  assert.match(rotated, /^[0-9a-f]{32}$/);
+  await assert.rejects(evod.call('JoinSession', {joinCode}, evod.tokens.carol),
+                       e => e.httpStatus === 404);
+  const joined = await evod.call('JoinSession', {joinCode: rotated}, evod.tokens.carol);
+  assert.equal(joined.name, session.name);
   await a.waitForFunction(() => document.querySelector('#members').textContent.includes('bob'));
 
   const genome = await a.$eval('#brood .tile', t => t.dataset.genome);

@@ -71,9 +71,21 @@ class SessionPage {
           s.picksOnly ? 'breeds from picks only' : `vote weight ${s.voteWeight}`),
         s.joinCode ? h('p', {class: 'join-code'}, 'Join code: ',
             h('code', {id: 'join-code'}, s.joinCode), ' (others join with ',
-            h('code', {}, `evo session join ${s.joinCode}`), ' or on their home page)') : null);
+            h('code', {}, `evo session join ${s.joinCode}`), ' or on their home page) ',
+            this.rotateButton()) : null);
     this.members.replaceChildren(...(s.members || []).map(m =>
         h('li', {}, `${m.user || 'anonymous'} · ${String(m.role).toLowerCase()}`)));
+  }
+
+  // The owner's "new code": the old code stops admitting anyone at once.
+  rotateButton() {
+    const rotate = h('button', {type: 'button', id: 'rotate-code'}, 'New code');
+    rotate.addEventListener('click', () => act(rotate, async () => {
+      this.session = await call('RotateJoinCode', {session: this.name});
+      notice('the old join code no longer works');
+      this.renderHeader();
+    }));
+    return rotate;
   }
 
   tallyText(b) {
