@@ -8,6 +8,7 @@
 //        [--http HOST:PORT [--http-max-streams N]]
 //        [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]
 //        [--max-queued-per-user N] [--max-population-size N]
+//        [--max-populations-per-user N]
 //   evod user add|revoke NAME [--db PATH]
 //
 // Every call needs an API token (`evod user add`) unless --insecure-no-auth,
@@ -57,6 +58,7 @@ struct Flags {
   std::string tls_key;
   int max_queued_per_user = 100000;
   int max_population_size = 100000;
+  int max_populations_per_user = 1000;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
@@ -66,6 +68,7 @@ constexpr char kUsage[] =
     "            [--http HOST:PORT [--http-max-streams N]]\n"
     "            [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]\n"
     "            [--max-queued-per-user N] [--max-population-size N]\n"
+    "            [--max-populations-per-user N]\n"
     "       evod user add|revoke NAME [--db PATH]  (evod user --help)\n"
     "  --db PATH          SQLite database file (default ./evo.db; created if "
     "missing)\n"
@@ -92,7 +95,9 @@ constexpr char kUsage[] =
     "                     running) in its populations (default 100000)\n"
     "  --max-population-size N  largest population size, in [2, 100000] "
     "(default\n"
-    "                     100000)\n";
+    "                     100000)\n"
+    "  --max-populations-per-user N  populations a user may own (default "
+    "1000)\n";
 
 // The HOST of HOST:PORT ("[::1]:80" gives "::1").
 std::string ListenHost(const std::string& listen) {
@@ -210,6 +215,11 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
                     error)) {
         return false;
       }
+    } else if (arg == "--max-populations-per-user") {
+      if (!ParseInt(arg, value, 1, 1000000000,
+                    &flags->max_populations_per_user, error)) {
+        return false;
+      }
     } else if (arg == "--max-population-size") {
       if (!ParseInt(arg, value, 2, 100000, &flags->max_population_size,
                     error)) {
@@ -320,6 +330,7 @@ int Run(const Flags& flags) {
       store->get(), &engine,
       {.max_population_size = flags.max_population_size,
        .max_queued_per_user = flags.max_queued_per_user,
+       .max_populations_per_user = flags.max_populations_per_user,
        .require_auth = !flags.insecure_no_auth});
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();

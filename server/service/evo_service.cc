@@ -138,6 +138,13 @@ grpc::Status EvoService::BatchEvaluate(
   return context->IsCancelled() ? grpc::Status::CANCELLED : grpc::Status::OK;
 }
 
+storage::Quota EvoService::WriteQuota() const {
+  return {.max_unfinished = options_.max_queued_per_user,
+          .unfinished_setting = "evod --max-queued-per-user",
+          .max_populations = options_.max_populations_per_user,
+          .populations_setting = "evod --max-populations-per-user"};
+}
+
 absl::Status EvoService::CheckQueue(const std::string& owner, int64_t adding) {
   absl::StatusOr<int64_t> queued = store_->CountUnfinishedByOwner(owner);
   if (!queued.ok()) return queued.status();
@@ -222,8 +229,6 @@ grpc::Status EvoService::CreatePopulation(
   if (!visibility.ok()) return ToGrpc(visibility.status());
   record.visibility = *visibility;
   record.owner = caller.user;
-  absl::Status queue = CheckQueue(record.owner, record.size);
-  if (!queue.ok()) return ToGrpc(queue);
   const std::vector<storage::NewGenome> generation0 =
       RandomMembers((*species)->gene_count, record.size, record.seed);
   return ToGrpc(StartPopulation(record, generation0, response));
@@ -234,7 +239,7 @@ absl::Status EvoService::StartPopulation(
     const std::vector<storage::NewGenome>& generation0,
     v1::Population* response) {
   absl::StatusOr<storage::PopulationRecord> created =
-      store_->CreatePopulation(record, generation0);
+      store_->CreatePopulation(record, generation0, WriteQuota());
   if (!created.ok()) return created.status();
   absl::StatusOr<std::vector<storage::GenomeRecord>> members =
       ListGeneration(store_, created->id, 0);

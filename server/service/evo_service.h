@@ -14,10 +14,14 @@
 // new call would get.
 //
 // Quotas (RESOURCE_EXHAUSTED): a population's size may not exceed
-// ServiceOptions::max_population_size, and a request may not take a user's
-// queued evaluations (unfinished genomes of the populations it owns; owner ""
-// counts as one user) past max_queued_per_user. The queue is counted in the
-// store at each request, before anything is written.
+// ServiceOptions::max_population_size; a request may not take a user's queued
+// evaluations (unfinished genomes of the populations it owns; owner "" counts
+// as one user) past max_queued_per_user, nor its populations past
+// max_populations_per_user. The store checks the last two inside the write
+// transaction itself (storage::Quota), so concurrent requests cannot all pass
+// one check: exactly the requests that fit succeed. Evolve only checks that
+// its next generation fits (its generations are bred later, by the engine,
+// which is not held to the quota: a run under way always finishes).
 //
 // Thread-safe; the store and engine are borrowed and must outlive the service.
 #ifndef EVO_SERVER_SERVICE_EVO_SERVICE_H_
@@ -40,6 +44,7 @@ struct ServiceOptions {
   std::string version = "evod 0.1";
   int max_population_size = 100000;  // evod --max-population-size
   int max_queued_per_user = 100000;  // evod --max-queued-per-user
+  int max_populations_per_user = 1000;  // evod --max-populations-per-user
   // false: no token checks, every caller is anonymous (local single-user use).
   bool require_auth = true;
 };
@@ -192,6 +197,8 @@ class EvoService final : public v1::Evo::Service {
   // OK, or RESOURCE_EXHAUSTED when `adding` more evaluations would take the
   // owner's queue past the quota.
   absl::Status CheckQueue(const std::string& owner, int64_t adding);
+  // The quotas every write on a user's behalf carries into the store.
+  storage::Quota WriteQuota() const;
   absl::Status FillPopulation(const storage::PopulationRecord& record,
                               v1::Population* proto);
   absl::StatusOr<v1::EvolutionProgress> Progress(int64_t population_id);

@@ -242,8 +242,6 @@ grpc::Status EvoService::Branch(grpc::ServerContext* context,
   record.breeding.vote_weight = evolution::BreedingSettings{}.vote_weight;
   record.breeding.picks_only = false;
   record.breeding.elitism = std::min(record.breeding.elitism, record.size);
-  absl::Status queue = CheckQueue(record.owner, record.size);
-  if (!queue.ok()) return ToGrpc(queue);
   return ToGrpc(
       StartPopulation(record,
                       BranchMembers(genome, record.breeding, record.size,

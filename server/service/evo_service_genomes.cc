@@ -98,10 +98,8 @@ grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
                        0,
                        caller.user});
   }
-  absl::Status queue = CheckQueue(population->owner, request->genomes_size());
-  if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<std::vector<storage::GenomeRecord>> stored =
-      store_->AddGenomes(*id, genomes);
+      store_->AddGenomes(*id, genomes, WriteQuota());
   if (!stored.ok()) return ToGrpc(stored.status());
   engine_->Enqueue(*population, *stored);
   for (const storage::GenomeRecord& g : *stored) {
@@ -255,7 +253,7 @@ absl::Status EvoService::StoreChildren(
       store_->GetPopulation(first_parent.population_id);
   if (!population.ok()) return population.status();
   absl::StatusOr<std::vector<storage::GenomeRecord>> stored =
-      store_->AddGenomes(population->id, children);
+      store_->AddGenomes(population->id, children, WriteQuota());
   if (!stored.ok()) return stored.status();
   engine_->Enqueue(*population, *stored);
   for (const storage::GenomeRecord& g : *stored) {
@@ -278,8 +276,6 @@ grpc::Status EvoService::Mutate(grpc::ServerContext* context,
   const auto& [parent, population] = *found;
   absl::Status writable = CanWrite(caller, population, "add children to", true);
   if (!writable.ok()) return ToGrpc(writable);
-  absl::Status queue = CheckQueue(population.owner, *count);
-  if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<evolution::BreedingSettings> breeding =
       ChildBreeding(request->breeding(), population);
   if (!breeding.ok()) return ToGrpc(breeding.status());
@@ -335,8 +331,6 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
   absl::Status writable =
       CanWrite(caller, populations[0], "add children to", true);
   if (!writable.ok()) return ToGrpc(writable);
-  absl::Status queue = CheckQueue(populations[0].owner, *count);
-  if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<evolution::BreedingSettings> breeding =
       ChildBreeding(request->breeding(), populations[0]);
   if (!breeding.ok()) return ToGrpc(breeding.status());

@@ -251,16 +251,12 @@ grpc::Status EvoService::Advance(grpc::ServerContext* context,
   absl::StatusOr<storage::SessionRecord> session =
       BreederSession(store_, caller, request->session(), "advance");
   if (!session.ok()) return ToGrpc(session.status());
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(session->population_id);
-  if (!population.ok()) return ToGrpc(population.status());
-  absl::Status queue = CheckQueue(population->owner, population->size);
-  if (!queue.ok()) return ToGrpc(queue);
   absl::StatusOr<std::vector<storage::GenomeRecord>> children =
       store_->AdvanceNow(session->population_id, request->expected_generation(),
-                         BreedNext, caller.user);
+                         BreedNext, caller.user, WriteQuota());
   if (!children.ok()) return ToGrpc(children.status());
-  population = store_->GetPopulation(session->population_id);
+  absl::StatusOr<storage::PopulationRecord> population =
+      store_->GetPopulation(session->population_id);
   if (!population.ok()) return ToGrpc(population.status());
   engine_->Enqueue(*population, *children);
   engine_->Kick(session->population_id).IgnoreError();

@@ -447,6 +447,38 @@ absl::StatusOr<int64_t> CountUnfinishedOfOwner(Connection& db,
   return s.Int(0);
 }
 
+absl::Status CheckQuota(Connection& db, const std::string& owner,
+                        const Quota& quota, int64_t adding_unfinished,
+                        int64_t adding_populations) {
+  const std::string user =
+      owner.empty() ? "\"\" (no authentication)" : owner;
+  if (quota.max_unfinished > 0 && adding_unfinished > 0) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t queued,
+                                 CountUnfinishedOfOwner(db, owner));
+    if (queued + adding_unfinished > quota.max_unfinished) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "user ", user, " has ", queued,
+          " evaluations queued and this request adds ", adding_unfinished,
+          "; the limit is ", quota.max_unfinished, " (",
+          quota.unfinished_setting, ")"));
+    }
+  }
+  if (quota.max_populations > 0 && adding_populations > 0) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(
+        Statement s,
+        db.Prepare("SELECT COUNT(*) FROM populations WHERE owner = ?1"));
+    s.BindText(1, owner);
+    EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
+    const int64_t owned = s.Int(0);
+    if (owned + adding_populations > quota.max_populations) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "user ", user, " has ", owned, " populations; the limit is ",
+          quota.max_populations, " (", quota.populations_setting, ")"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
                                           int64_t generation) {
   EVO_STORAGE_ASSIGN_OR_RETURN(

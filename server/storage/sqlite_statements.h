@@ -64,6 +64,13 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db);
 absl::StatusOr<int64_t> CountAllUnfinished(Connection& db);
 // Unfinished genomes of the populations with this owner.
+// RESOURCE_EXHAUSTED when `owner`'s unfinished genomes plus
+// adding_unfinished, or its populations plus adding_populations, would exceed
+// the quota: "user alice has 900 evaluations queued and this request adds
+// 900; the limit is 1000 (evod --max-queued-per-user)".
+absl::Status CheckQuota(Connection& db, const std::string& owner,
+                        const Quota& quota, int64_t adding_unfinished,
+                        int64_t adding_populations);
 absl::StatusOr<int64_t> CountUnfinishedOfOwner(Connection& db,
                                                const std::string& owner);
 absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,

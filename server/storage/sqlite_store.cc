@@ -248,11 +248,14 @@ void Checkpointer::Checkpoint() {
 
 absl::StatusOr<PopulationRecord> SqliteStoreImpl::CreatePopulation(
     const PopulationRecord& population,
-    const std::vector<NewGenome>& generation0) {
+    const std::vector<NewGenome>& generation0, const Quota& quota) {
   EVO_STORAGE_RETURN_IF_ERROR(CheckPopulation(population));
   EVO_STORAGE_RETURN_IF_ERROR(CheckIndexes(generation0));
   return Write<PopulationRecord>(
       [&](Connection& db) -> absl::StatusOr<PopulationRecord> {
+        EVO_STORAGE_RETURN_IF_ERROR(internal::CheckQuota(
+            db, population.owner, quota, generation0.size(),
+            /*adding_populations=*/1));
         PopulationRecord record = population;
         record.create_time_ms = NowMs();
         EVO_STORAGE_ASSIGN_OR_RETURN(record.id,
@@ -319,12 +322,15 @@ absl::StatusOr<PopulationRecord> SqliteStoreImpl::CancelEvolution(int64_t id) {
 }
 
 absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AddGenomes(
-    int64_t population_id, const std::vector<NewGenome>& genomes) {
+    int64_t population_id, const std::vector<NewGenome>& genomes,
+    const Quota& quota) {
   return Write<std::vector<GenomeRecord>>(
       [&](Connection& db) -> absl::StatusOr<std::vector<GenomeRecord>> {
         EVO_STORAGE_ASSIGN_OR_RETURN(
             const PopulationRecord p,
             internal::LoadPopulation(db, population_id));
+        EVO_STORAGE_RETURN_IF_ERROR(internal::CheckQuota(
+            db, p.owner, quota, genomes.size(), /*adding_populations=*/0));
         EVO_STORAGE_ASSIGN_OR_RETURN(
             const int64_t next,
             internal::NextIndex(db, population_id, p.generation));
@@ -468,7 +474,7 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceGeneration(
 
 absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceNow(
     int64_t population_id, int64_t expected_generation, const Breeder& breed,
-    const std::string& actor) {
+    const std::string& actor, const Quota& quota) {
   using Genomes = std::vector<GenomeRecord>;
   return Write<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
     EVO_STORAGE_ASSIGN_OR_RETURN(const PopulationRecord p,
@@ -484,6 +490,8 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceNow(
       return absl::FailedPreconditionError(absl::StrCat(
           "generation ", p.generation, " is still being evaluated"));
     }
+    EVO_STORAGE_RETURN_IF_ERROR(internal::CheckQuota(
+        db, p.owner, quota, p.size, /*adding_populations=*/0));
     return BreedAndInsert(
         db, p, std::max(p.target_generation, p.generation + 1), breed, actor);
   });

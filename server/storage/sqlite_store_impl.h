@@ -206,9 +206,11 @@ class SqliteStoreImpl final : public Store {
     return stats;
   }
 
+  using Store::AddGenomes;
+  using Store::CreatePopulation;
   absl::StatusOr<PopulationRecord> CreatePopulation(
       const PopulationRecord& population,
-      const std::vector<NewGenome>& generation0) override;
+      const std::vector<NewGenome>& generation0, const Quota& quota) override;
   absl::StatusOr<PopulationRecord> GetPopulation(int64_t id) override;
   using Store::ListPopulations;
   absl::StatusOr<std::vector<PopulationRecord>> ListPopulations(
@@ -218,7 +220,8 @@ class SqliteStoreImpl final : public Store {
       int64_t id, int64_t generations) override;
   absl::StatusOr<PopulationRecord> CancelEvolution(int64_t id) override;
   absl::StatusOr<std::vector<GenomeRecord>> AddGenomes(
-      int64_t population_id, const std::vector<NewGenome>& genomes) override;
+      int64_t population_id, const std::vector<NewGenome>& genomes,
+      const Quota& quota) override;
   absl::StatusOr<GenomeRecord> GetGenome(int64_t id) override;
   absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
       const GenomeQuery& query) override;
@@ -236,7 +239,7 @@ class SqliteStoreImpl final : public Store {
   using Store::AdvanceNow;
   absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
       int64_t population_id, int64_t expected_generation, const Breeder& breed,
-      const std::string& actor) override;
+      const std::string& actor, const Quota& quota) override;
   absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(int64_t genome_id,
                                                           int depth) override;
   absl::StatusOr<UserRecord> AddUser(const std::string& name,

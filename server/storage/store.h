@@ -215,6 +215,21 @@ struct GenomeQuery {
   int limit = 100;  // [1, 10000] (room for a page of 1000 plus one)
 };
 
+// Limits that a write checks inside its own transaction, against the owner of
+// the population it writes: concurrent requests are serialised by the writer,
+// so exactly those that fit succeed (a check made before writing would let
+// all of them pass). 0 means no limit. `setting` names the limit in the
+// RESOURCE_EXHAUSTED message, e.g. "evod --max-queued-per-user".
+struct Quota {
+  // Unfinished (pending or running) genomes of the owner's populations, the
+  // write's own included.
+  int64_t max_unfinished = 0;
+  std::string unfinished_setting;
+  // Populations the owner has, a new one included (CreatePopulation).
+  int64_t max_populations = 0;
+  std::string populations_setting;
+};
+
 class Store {
  public:
   virtual ~Store() = default;
@@ -223,10 +238,16 @@ class Store {
   // in one transaction. generation / target_generation are stored as given
   // (normally 0). generation0's members are stored as generation 0 (their
   // `generation` is ignored) with their own `index`; INVALID_ARGUMENT when an
-  // index is negative or repeated, or a double of the record is NaN.
+  // index is negative or repeated, or a double of the record is NaN;
+  // RESOURCE_EXHAUSTED past a quota.
   virtual absl::StatusOr<PopulationRecord> CreatePopulation(
       const PopulationRecord& population,
-      const std::vector<NewGenome>& generation0) = 0;
+      const std::vector<NewGenome>& generation0, const Quota& quota) = 0;
+  absl::StatusOr<PopulationRecord> CreatePopulation(
+      const PopulationRecord& population,
+      const std::vector<NewGenome>& generation0) {
+    return CreatePopulation(population, generation0, Quota());
+  }
   virtual absl::StatusOr<PopulationRecord> GetPopulation(int64_t id) = 0;
   // Populations with id > after_id, by id, at most `limit` ([1, 10000]), that
   // `viewer` may see: with viewer "" all of them, otherwise those it owns, the
@@ -251,9 +272,15 @@ class Store {
 
   // Inserts genomes into the population's current (newest) generation; each
   // NewGenome's `generation` is ignored and its `index` is assigned after the
-  // generation's existing members. Returns them, in order.
+  // generation's existing members. Returns them, in order. RESOURCE_EXHAUSTED
+  // past the quota's max_unfinished.
   virtual absl::StatusOr<std::vector<GenomeRecord>> AddGenomes(
-      int64_t population_id, const std::vector<NewGenome>& genomes) = 0;
+      int64_t population_id, const std::vector<NewGenome>& genomes,
+      const Quota& quota) = 0;
+  absl::StatusOr<std::vector<GenomeRecord>> AddGenomes(
+      int64_t population_id, const std::vector<NewGenome>& genomes) {
+    return AddGenomes(population_id, genomes, Quota());
+  }
   virtual absl::StatusOr<GenomeRecord> GetGenome(int64_t id) = 0;
   // NOT_FOUND for a missing population; INVALID_ARGUMENT for a limit out of
   // range or a NaN after_fitness. kByFitnessDesc with a state other than kDone
@@ -313,13 +340,16 @@ class Store {
   // the same expected generation exactly one succeeds.
   // Both record a kAdvanced event in every session of the population (actor
   // `actor` for AdvanceNow, "" for AdvanceGeneration).
+  // RESOURCE_EXHAUSTED when the bred generation exceeds the quota's
+  // max_unfinished.
   virtual absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
       int64_t population_id, int64_t expected_generation, const Breeder& breed,
-      const std::string& actor) = 0;
+      const std::string& actor, const Quota& quota) = 0;
   absl::StatusOr<std::vector<GenomeRecord>> AdvanceNow(
-      int64_t population_id, int64_t expected_generation,
-      const Breeder& breed) {
-    return AdvanceNow(population_id, expected_generation, breed, "");
+      int64_t population_id, int64_t expected_generation, const Breeder& breed,
+      const std::string& actor = "") {
+    return AdvanceNow(population_id, expected_generation, breed, actor,
+                      Quota());
   }
 
   // Ancestors of a genome, breadth first, up to `depth` generations back (the

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -596,13 +597,14 @@ TEST_F(EvodAccessTest, TheCliCreatesAndShowsVisibility) {
 
 // --- Quotas ------------------------------------------------------------------
 
-// evod --max-queued-per-user 50 --max-population-size 100, users alice and bob.
+// evod --max-queued-per-user 50 --max-population-size 100
+// --max-populations-per-user 8, users alice and bob.
 class EvodQuotaTest : public EvodAuthTest {
  protected:
   void SetUp() override {
     EvodAuthTest::SetUp();
-    StartSecure(
-        {"--max-queued-per-user", "50", "--max-population-size", "100"});
+    StartSecure({"--max-queued-per-user", "50", "--max-population-size", "100",
+                 "--max-populations-per-user", "8"});
     alice_ = ConnectWithToken(AddUser("alice"));
     bob_ = ConnectWithToken(AddUser("bob"));
   }
@@ -650,6 +652,56 @@ TEST_F(EvodQuotaTest, CreatingPastTheQueueCapIsRefusedForThatUserOnly) {
   WaitIdle(alice_.get(), first.name());
   ASSERT_OK_AND_ASSIGN(second, Create(alice_.get(), 40));
   EXPECT_EQ(PopulationCount(alice_.get()), 2);
+}
+
+// Runs `call` on `threads` threads released together; returns how many
+// succeeded, and checks that every failure is RESOURCE_EXHAUSTED.
+int SucceededConcurrently(int threads, const std::function<absl::Status()>& call) {
+  std::atomic<int> ready{0}, succeeded{0};
+  std::atomic<bool> go{false};
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&] {
+      ++ready;
+      while (!go) std::this_thread::yield();
+      const absl::Status status = call();
+      if (status.ok()) {
+        ++succeeded;
+      } else {
+        EXPECT_EQ(status.code(), absl::StatusCode::kResourceExhausted)
+            << status;
+      }
+    });
+  }
+  while (ready < threads) std::this_thread::yield();
+  go = true;
+  for (std::thread& t : pool) t.join();
+  return succeeded;
+}
+
+// The quota is checked inside the write transaction: of 20 concurrent
+// CreatePopulation calls of 20 slow genomes under a cap of 50, exactly two
+// fit, however the calls interleave.
+TEST_F(EvodQuotaTest, ConcurrentCreatesPastTheQueueCapAdmitExactlyWhatFits) {
+  const int succeeded = SucceededConcurrently(20, [&] {
+    return Create(alice_.get(), 20, /*slow=*/true).status();
+  });
+  EXPECT_EQ(succeeded, 2);
+  EXPECT_EQ(PopulationCount(alice_.get()), 2);
+}
+
+TEST_F(EvodQuotaTest, ConcurrentCreatesPastThePopulationCapAdmitExactlyWhatFits) {
+  const int succeeded = SucceededConcurrently(
+      16, [&] { return Create(bob_.get(), 2).status(); });
+  EXPECT_EQ(succeeded, 8);
+  EXPECT_EQ(PopulationCount(bob_.get()), 8);
+  const absl::Status ninth = Create(bob_.get(), 2).status();
+  EXPECT_EQ(ninth.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_EQ(ninth.message(),
+            "user bob has 8 populations; the limit is 8 "
+            "(evod --max-populations-per-user)");
+  // alice's count is her own.
+  EXPECT_TRUE(Create(alice_.get(), 2).ok());
 }
 
 TEST_F(EvodQuotaTest, EvolvingPastTheQueueCapIsRefused) {
