@@ -8,7 +8,7 @@
 //        [--http HOST:PORT [--http-max-streams N]]
 //        [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]
 //        [--max-queued-per-user N] [--max-population-size N]
-//        [--max-populations-per-user N]
+//        [--max-populations-per-user N] [--log-requests]
 //   evod user add|revoke NAME [--db PATH]
 //
 // Every call needs an API token (`evod user add`) unless --insecure-no-auth,
@@ -23,6 +23,10 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <openssl/bio.h>
+#include <openssl/evp.h>
+#include <openssl/pem.h>
+#include <openssl/x509.h>
 #include <pthread.h>
 #include <signal.h>
 
@@ -59,6 +63,7 @@ struct Flags {
   int max_queued_per_user = 100000;
   int max_population_size = 100000;
   int max_populations_per_user = 1000;
+  bool log_requests = false;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
@@ -68,7 +73,7 @@ constexpr char kUsage[] =
     "            [--http HOST:PORT [--http-max-streams N]]\n"
     "            [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]\n"
     "            [--max-queued-per-user N] [--max-population-size N]\n"
-    "            [--max-populations-per-user N]\n"
+    "            [--max-populations-per-user N] [--log-requests]\n"
     "       evod user add|revoke NAME [--db PATH]  (evod user --help)\n"
     "  --db PATH          SQLite database file (default ./evo.db; created if "
     "missing)\n"
@@ -97,7 +102,12 @@ constexpr char kUsage[] =
     "(default\n"
     "                     100000)\n"
     "  --max-populations-per-user N  populations a user may own (default "
-    "1000)\n";
+    "1000)\n"
+    "  --log-requests     one line per call on standard error: request id, "
+    "method,\n"
+    "                     user, status and milliseconds (internal errors are "
+    "always\n"
+    "                     logged, with their detail)\n";
 
 // The HOST of HOST:PORT ("[::1]:80" gives "::1").
 std::string ListenHost(const std::string& listen) {
@@ -184,6 +194,10 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
       flags->insecure_no_auth = true;
       continue;
     }
+    if (arg == "--log-requests") {
+      flags->log_requests = true;
+      continue;
+    }
     const size_t eq = arg.find('=');
     if (eq != std::string::npos) {
       value = arg.substr(eq + 1);
@@ -242,6 +256,37 @@ absl::StatusOr<std::string> ReadFile(const std::string& path) {
 }
 
 // Plaintext, or TLS with --tls-cert / --tls-key.
+// gRPC only says "cannot listen" for a bad pair: say which file is wrong.
+absl::Status CheckKeyPair(const Flags& flags, const std::string& cert_pem,
+                          const std::string& key_pem) {
+  using Bio = std::unique_ptr<BIO, decltype(&BIO_free)>;
+  Bio cert_bio(BIO_new_mem_buf(cert_pem.data(), static_cast<int>(cert_pem.size())),
+               &BIO_free);
+  std::unique_ptr<X509, decltype(&X509_free)> cert(
+      PEM_read_bio_X509(cert_bio.get(), nullptr, nullptr, nullptr), &X509_free);
+  if (cert == nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--tls-cert ", flags.tls_cert, " holds no PEM certificate"));
+  }
+  Bio key_bio(BIO_new_mem_buf(key_pem.data(), static_cast<int>(key_pem.size())),
+              &BIO_free);
+  std::unique_ptr<EVP_PKEY, decltype(&EVP_PKEY_free)> key(
+      PEM_read_bio_PrivateKey(key_bio.get(), nullptr, nullptr, nullptr),
+      &EVP_PKEY_free);
+  if (key == nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--tls-key ", flags.tls_key,
+        " holds no PEM private key (or it is encrypted)"));
+  }
+  if (X509_check_private_key(cert.get(), key.get()) != 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--tls-key ", flags.tls_key,
+                     " does not match the certificate in --tls-cert ",
+                     flags.tls_cert));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(
     const Flags& flags) {
   if (flags.tls_cert.empty()) return grpc::InsecureServerCredentials();
@@ -249,6 +294,8 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(
   if (!cert.ok()) return cert.status();
   absl::StatusOr<std::string> key = ReadFile(flags.tls_key);
   if (!key.ok()) return key.status();
+  absl::Status pair = CheckKeyPair(flags, *cert, *key);
+  if (!pair.ok()) return pair;
   grpc::SslServerCredentialsOptions options;
   options.pem_key_cert_pairs.push_back({*key, *cert});
   return grpc::SslServerCredentials(options);
@@ -326,12 +373,18 @@ int Run(const Flags& flags) {
     std::fprintf(stderr, "evod: %s\n", started.ToString().c_str());
     return 1;
   }
+  evo::service::CallLog call_log(
+      flags.log_requests, [](absl::string_view line) {
+        std::fprintf(stderr, "%.*s\n", static_cast<int>(line.size()),
+                     line.data());
+      });
   evo::service::EvoService service(
       store->get(), &engine,
       {.max_population_size = flags.max_population_size,
        .max_queued_per_user = flags.max_queued_per_user,
        .max_populations_per_user = flags.max_populations_per_user,
-       .require_auth = !flags.insecure_no_auth});
+       .require_auth = !flags.insecure_no_auth,
+       .call_log = &call_log});
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
@@ -346,6 +399,8 @@ int Run(const Flags& flags) {
       interceptors;
   interceptors.push_back(
       std::make_unique<evo::service::MalformedRequestInterceptorFactory>());
+  // After MalformedRequest: it logs the status the client finally gets.
+  interceptors.push_back(call_log.NewInterceptorFactory());
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (server == nullptr || port == 0) {

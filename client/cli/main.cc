@@ -15,9 +15,11 @@
 #include <fstream>
 #include <iterator>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -35,8 +37,10 @@ constexpr absl::Duration kDefaultCallTimeout = absl::Seconds(60);
 constexpr absl::string_view kGlobalHelp = R"(
 Global flags (before the command; accepted after it too):
   --server HOST:PORT  the evod server (default $EVO_SERVER, else 127.0.0.1:50051)
-  --token TOKEN       API token from `evod user add` (default $EVO_TOKEN), sent
-                      as "authorization: Bearer TOKEN"
+  --token-file FILE   read the API token (from `evod user add`) from FILE
+  --token TOKEN       the API token itself; other local users can read it in
+                      the process list, so prefer $EVO_TOKEN or --token-file.
+                      Sent as "authorization: Bearer TOKEN"
   --tls-ca FILE       connect with TLS, trusting the PEM certificate(s) in FILE
   --json              print each response as protobuf JSON, one object a line
   --timeout SECONDS   deadline of each call, 0 for none (default: 60 s for
@@ -48,9 +52,9 @@ Exit codes: 0 ok, 1 the server returned an error (printed as
 130 interrupted by Ctrl-C (evolve/watch detach: the run goes on).
 )";
 
-const std::vector<FlagSpec> kGlobalFlags = {{"server"},  {"token"},
-                                            {"tls-ca"},  {"json", false},
-                                            {"timeout"}, {"help", false}};
+const std::vector<FlagSpec> kGlobalFlags = {
+    {"server"}, {"token"},   {"token-file"},  {"tls-ca"},
+    {"json", false}, {"timeout"}, {"help", false}};
 
 client::CallOptions Context::Call() const {
   client::CallOptions options;
@@ -126,6 +130,20 @@ absl::Status SetGlobal(absl::string_view name, const std::string& value,
   } else if (name == "token") {
     if (value.empty()) return absl::InvalidArgumentError("--token: empty");
     ctx->token = value;
+  } else if (name == "token-file") {
+    std::ifstream in(value, std::ios::binary);
+    std::stringstream text;
+    text << in.rdbuf();
+    if (!in) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--token-file: cannot read ", value));
+    }
+    const std::string token(absl::StripAsciiWhitespace(text.str()));
+    if (token.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--token-file: ", value, " is empty"));
+    }
+    ctx->token = token;
   } else if (name == "tls-ca") {
     if (value.empty()) return absl::InvalidArgumentError("--tls-ca: empty");
     ctx->tls_ca = value;
@@ -155,8 +173,8 @@ absl::StatusOr<int> ParseGlobals(const std::vector<std::string>& words,
       has_value = true;
     }
     if (name == "help" || name == "h") return -1;
-    if (name != "server" && name != "token" && name != "tls-ca" &&
-        name != "json" && name != "timeout") {
+    if (name != "server" && name != "token" && name != "token-file" &&
+        name != "tls-ca" && name != "json" && name != "timeout") {
       return absl::InvalidArgumentError(
           absl::StrCat("unknown flag ", words[i]));
     }

@@ -2,6 +2,7 @@
 add_library(evo_service STATIC
   access.cc
   auth.cc
+  call_log.cc
   convert.cc
   engine.cc
   evaluator.cc
@@ -19,5 +20,6 @@ add_library(evo_service STATIC
 evo_target_options(evo_service)
 target_link_libraries(evo_service PUBLIC
   evo_proto evo_storage evo_evolution evo_sim
-  absl::status absl::statusor absl::strings absl::synchronization absl::time
+  absl::status absl::statusor absl::strings absl::str_format
+  absl::synchronization absl::time
   OpenSSL::Crypto)

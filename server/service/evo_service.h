@@ -34,6 +34,7 @@
 #include "absl/time/time.h"
 #include "evo/v1/evo.grpc.pb.h"
 #include "server/service/auth.h"
+#include "server/service/call_log.h"
 #include "server/service/engine.h"
 #include "server/service/stream_recheck.h"
 #include "server/storage/store.h"
@@ -47,6 +48,8 @@ struct ServiceOptions {
   int max_populations_per_user = 1000;  // evod --max-populations-per-user
   // false: no token checks, every caller is anonymous (local single-user use).
   bool require_auth = true;
+  // Told each authenticated caller, for its request log; may be null.
+  CallLog* call_log = nullptr;
 };
 
 // The first line of every RPC handler: authenticates the call (its
@@ -185,7 +188,12 @@ class EvoService final : public v1::Evo::Service {
 
  private:
   absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context) {
-    return service::Authenticate(context, store_, options_.require_auth);
+    absl::StatusOr<Caller> caller =
+        service::Authenticate(context, store_, options_.require_auth);
+    if (caller.ok() && options_.call_log != nullptr && !caller->user.empty()) {
+      options_.call_log->NoteUser(&context, caller->user);
+    }
+    return caller;
   }
   // The re-check of an open stream's caller: its token again, then `access`
   // (the RPC's own check).

@@ -23,6 +23,7 @@ evo_test(service_names_test SOURCES names_test.cc LIBS evo_service)
 evo_test(service_page_token_test SOURCES page_token_test.cc LIBS evo_service)
 evo_test(service_convert_test SOURCES convert_test.cc LIBS evo_service)
 evo_test(service_auth_test SOURCES auth_test.cc LIBS evo_service)
+evo_test(service_call_log_test SOURCES call_log_test.cc LIBS evo_service)
 evo_test(service_access_test SOURCES access_test.cc LIBS evo_service)
 evo_test(service_rounding_test SOURCES rounding_test.cc LIBS evo_service)
 

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <fstream>
 #include <functional>
 #include <string>
 #include <thread>
@@ -24,6 +25,7 @@ namespace evo::testing {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 using ::testing::StartsWith;
 
 v1::EvaluateRequest WalkerRequest() {
@@ -88,6 +90,26 @@ class EvodAuthTest : public EvodTest {
 
 void ExpectUnauthenticated(const absl::Status& status) {
   EXPECT_EQ(status.code(), absl::StatusCode::kUnauthenticated) << status;
+}
+
+// --token-file keeps the token out of the process list.
+TEST_F(EvodAuthTest, TheCliReadsItsTokenFromAFile) {
+  StartSecure();
+  const std::string token = AddUser("alice");
+  const std::string file = dir_ + "/token";
+  {
+    std::ofstream out(file);
+    out << token << "\n";  // as `evod user add NAME > file` writes it
+  }
+  const CommandResult listed = Evo({"--token-file", file, "population", "list"});
+  EXPECT_EQ(listed.exit_code, 0) << listed.err;
+  const CommandResult missing =
+      Evo({"--token-file", dir_ + "/none", "population", "list"});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.err,
+              HasSubstr("--token-file: cannot read " + dir_ + "/none"));
+  const CommandResult help = Evo({"--help"});
+  EXPECT_THAT(help.out, HasSubstr("prefer $EVO_TOKEN or --token-file"));
 }
 
 TEST_F(EvodAuthTest, ACallWithoutATokenIsUnauthenticated) {
@@ -276,6 +298,32 @@ class EvodTlsTest : public EvodAuthTest {
 
   std::string cert_, key_;
 };
+
+// A key that is not the certificate's, a file that is no key and one that is
+// no certificate: each refused at start, naming the file at fault.
+TEST_F(EvodTlsTest, AMismatchedOrUnreadableKeyPairSaysWhichFile) {
+  const std::string other_cert = dir_ + "/other-cert.pem";
+  const std::string other_key = dir_ + "/other-key.pem";
+  ASSERT_EQ(MakeSelfSignedCertificate(other_cert, other_key).exit_code, 0);
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--tls-cert", cert_, "--tls-key", other_key},
+       "--tls-key " + other_key + " does not match the certificate in "
+       "--tls-cert " + cert_},
+      {{"--tls-cert", cert_, "--tls-key", cert_},
+       "--tls-key " + cert_ + " holds no PEM private key"},
+      {{"--tls-cert", key_, "--tls-key", key_},
+       "--tls-cert " + key_ + " holds no PEM certificate"},
+  };
+  for (const auto& [flags, message] : cases) {
+    std::vector<std::string> argv = {"/usr/bin/timeout", "20", EvodPath(),
+                                     "--db", db_, "--listen", "127.0.0.1:0"};
+    argv.insert(argv.end(), flags.begin(), flags.end());
+    const CommandResult run = RunCommand(argv);
+    EXPECT_EQ(run.exit_code, 1) << run.out;
+    EXPECT_THAT(run.err, HasSubstr(message));
+    EXPECT_THAT(run.err, Not(HasSubstr("cannot listen")));
+  }
+}
 
 TEST_F(EvodTlsTest, ATlsRoundTripWorksAndPlaintextFails) {
   StartSecure({"--tls-cert", cert_, "--tls-key", key_});
