@@ -6,7 +6,10 @@ function(evo_test name)
   add_executable(${name} ${ARG_SOURCES})
   evo_target_options(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # A GTEST_SKIP shows in ctest as "Skipped" (with its reason in the output),
+  # never as "Passed".
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+    SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endfunction()
 
 add_subdirectory(sim)

@@ -26,6 +26,32 @@ void LogError(const std::string& what, const absl::Status& status) {
 
 }  // namespace
 
+absl::Status Engine::RetryWhileDiskFull(
+    const std::string& what, const std::function<absl::Status()>& write) {
+  absl::Duration backoff = absl::Milliseconds(50);
+  bool waited = false;
+  for (;;) {
+    const absl::Status status = write();
+    if (!absl::IsResourceExhausted(status) || stopping_.load()) {
+      if (waited && status.ok()) {
+        std::fprintf(stderr, "evod: %s: done, the disk has space again\n",
+                     what.c_str());
+      }
+      return status;
+    }
+    if (!waited) {
+      LogError(absl::StrCat(what, " (retrying until there is space)"), status);
+      waited = true;
+    }
+    // Stop-aware: Stop() interrupts the wait within 50 ms.
+    const absl::Time until = absl::Now() + backoff;
+    while (!stopping_.load() && absl::Now() < until) {
+      absl::SleepFor(std::min(absl::Milliseconds(50), until - absl::Now()));
+    }
+    backoff = std::min(backoff * 2, absl::Seconds(2));
+  }
+}
+
 evolution::Candidate CandidateFrom(const storage::GenomeRecord& genome) {
   evolution::Candidate c;
   c.id = genome.id;
@@ -280,7 +306,12 @@ void Engine::RunBatch(std::vector<Job> batch) {
     running_ -= static_cast<int64_t>(batch.size());
   }
   CountEvaluations(static_cast<int64_t>(batch.size()));
-  absl::Status recorded = store_->RecordOutcomes(outcomes);
+  // Outcomes that cannot be stored for lack of space are kept and retried:
+  // an evaluation is never thrown away for a full disk.
+  absl::Status recorded = RetryWhileDiskFull(
+      absl::StrCat("recording ", outcomes.size(), " outcomes of population ",
+                   population_id),
+      [&] { return store_->RecordOutcomes(outcomes); });
   if (!recorded.ok()) LogError("recording outcomes", recorded);
   bool generation_may_be_complete = false;
   {
@@ -294,10 +325,10 @@ void Engine::RunBatch(std::vector<Job> batch) {
   }
   busy_.fetch_sub(1);
   if (generation_may_be_complete) {
-    absl::Status advanced = AdvanceIfDue(population_id);
-    if (!advanced.ok()) {
-      LogError(absl::StrCat("breeding population ", population_id), advanced);
-    }
+    const std::string what = absl::StrCat("breeding population ", population_id);
+    absl::Status advanced = RetryWhileDiskFull(
+        what, [&] { return AdvanceIfDue(population_id); });
+    if (!advanced.ok()) LogError(what, advanced);
   }
   Bump(population_id);
 }

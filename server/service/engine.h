@@ -15,6 +15,10 @@
 //   on the worker count or on restarts.
 // - Progress: every change to a population bumps its version; streams wait on
 // it.
+// - A full disk stalls the engine, it does not lose work: outcomes and bred
+//   generations that cannot be written are retried until there is space (or
+//   the engine stops; the genomes are then still pending in the store and run
+//   again at the next start), so a run resumes by itself.
 //
 // Thread-safe. The store and evaluator are borrowed and must outlive the
 // engine.
@@ -24,6 +28,7 @@
 #include <atomic>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <string>
 #include <thread>
@@ -100,6 +105,11 @@ class Engine {
   std::vector<Job> TakeBatch();
   void RunBatch(std::vector<Job> batch);
   absl::Status AdvanceIfDue(int64_t population_id);
+  // Runs `write` until it returns anything but RESOURCE_EXHAUSTED (disk full)
+  // or the engine stops, waiting 50 ms, 100 ms, ... up to 2 s between tries;
+  // logs the first failure and the recovery.
+  absl::Status RetryWhileDiskFull(const std::string& what,
+                                  const std::function<absl::Status()>& write);
   void Bump(int64_t population_id);
   void CountEvaluations(int64_t n);
 

@@ -95,8 +95,9 @@ void BatchWriter::RunBatch(const std::vector<Request*>& batch) {
     // run in a new transaction.
     for (size_t i = begin; i < lost_at; ++i) {
       if (batch[i]->status.ok()) {
-        batch[i]->status = absl::InternalError(
-            absl::StrCat("sqlite: the transaction was rolled back: ",
+        batch[i]->status = absl::Status(
+            batch[lost_at]->status.code(),
+            absl::StrCat("the transaction was rolled back: ",
                          batch[lost_at]->status.message()));
       }
     }

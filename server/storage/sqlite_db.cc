@@ -7,6 +7,14 @@
 namespace evo::storage::internal {
 
 absl::Status SqliteError(sqlite3* db, int rc, absl::string_view context) {
+  if ((rc & 0xff) == SQLITE_FULL) {
+    // The operator's problem, not a bug: no SQL in the message, which the
+    // client sees.
+    const char* file = db != nullptr ? sqlite3_db_filename(db, "main") : "";
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "disk full: the database ", file != nullptr ? file : "",
+        " cannot grow until space is freed on its disk"));
+  }
   const char* message = db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
   return absl::InternalError(
       absl::StrCat("sqlite: ", context, ": ", message, " (code ", rc, ")"));

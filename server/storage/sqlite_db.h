@@ -21,7 +21,8 @@
 
 namespace evo::storage::internal {
 
-// INTERNAL: "sqlite: <context>: <SQLite's message> (code N)".
+// INTERNAL: "sqlite: <context>: <SQLite's message> (code N)"; for SQLITE_FULL
+// RESOURCE_EXHAUSTED "disk full: the database PATH cannot grow; ..." (no SQL).
 absl::Status SqliteError(sqlite3* db, int rc, absl::string_view context);
 
 class Statement {

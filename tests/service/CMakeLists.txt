@@ -35,6 +35,8 @@ if(EVO_BUILD_CLIENT)
     LIBS evo_test_evod evo_client_lib)
   evo_test(evod_stats_test SOURCES evod_stats_test.cc
     LIBS evo_test_evod evo_client_lib)
+  evo_test(evod_disk_full_test SOURCES evod_disk_full_test.cc
+    LIBS evo_test_evod evo_client_lib)
   evo_test(evod_clients_test SOURCES evod_clients_test.cc
     LIBS evo_test_evod evo_client_lib)
   target_compile_definitions(evod_clients_test PRIVATE
