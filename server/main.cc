@@ -8,7 +8,8 @@
 //        [--http HOST:PORT [--http-max-streams N]]
 //        [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]
 //        [--max-queued-per-user N] [--max-population-size N]
-//        [--max-populations-per-user N] [--log-requests]
+//        [--max-populations-per-user N] [--max-evaluations-per-user N]
+//        [--max-trace-mb-per-user N] [--log-requests]
 //   evod user add|revoke NAME [--db PATH]
 //
 // Every call needs an API token (`evod user add`) unless --insecure-no-auth,
@@ -64,6 +65,8 @@ struct Flags {
   int max_population_size = 100000;
   int max_populations_per_user = 1000;
   bool log_requests = false;
+  int max_evaluations_per_user = 8;
+  int64_t max_trace_mb_per_user = 256;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
@@ -73,7 +76,9 @@ constexpr char kUsage[] =
     "            [--http HOST:PORT [--http-max-streams N]]\n"
     "            [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]\n"
     "            [--max-queued-per-user N] [--max-population-size N]\n"
-    "            [--max-populations-per-user N] [--log-requests]\n"
+    "            [--max-populations-per-user N] [--max-evaluations-per-user "
+    "N]\n"
+    "            [--max-trace-mb-per-user N] [--log-requests]\n"
     "       evod user add|revoke NAME [--db PATH]  (evod user --help)\n"
     "  --db PATH          SQLite database file (default ./evo.db; created if "
     "missing)\n"
@@ -103,6 +108,14 @@ constexpr char kUsage[] =
     "                     100000)\n"
     "  --max-populations-per-user N  populations a user may own (default "
     "1000)\n"
+    "  --max-evaluations-per-user N  Evaluate and BatchEvaluate calls a "
+    "user may\n"
+    "                     run at once (default 8; beyond the first, they run "
+    "at a\n"
+    "                     lower priority, as population work does)\n"
+    "  --max-trace-mb-per-user N  MiB of motion traces a user's evaluations "
+    "may\n"
+    "                     be making at once (default 256)\n"
     "  --log-requests     one line per call on standard error: request id, "
     "method,\n"
     "                     user, status and milliseconds (internal errors are "
@@ -234,6 +247,15 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
                     &flags->max_populations_per_user, error)) {
         return false;
       }
+    } else if (arg == "--max-evaluations-per-user") {
+      if (!ParseInt(arg, value, 1, 100000, &flags->max_evaluations_per_user,
+                    error)) {
+        return false;
+      }
+    } else if (arg == "--max-trace-mb-per-user") {
+      int mb = 0;
+      if (!ParseInt(arg, value, 1, 1000000, &mb, error)) return false;
+      flags->max_trace_mb_per_user = mb;
     } else if (arg == "--max-population-size") {
       if (!ParseInt(arg, value, 2, 100000, &flags->max_population_size,
                     error)) {
@@ -383,6 +405,9 @@ int Run(const Flags& flags) {
       {.max_population_size = flags.max_population_size,
        .max_queued_per_user = flags.max_queued_per_user,
        .max_populations_per_user = flags.max_populations_per_user,
+       .evaluations = {.max_per_user = flags.max_evaluations_per_user,
+                       .max_trace_bytes_per_user =
+                           flags.max_trace_mb_per_user << 20},
        .require_auth = !flags.insecure_no_auth,
        .call_log = &call_log});
   grpc::EnableDefaultHealthCheckService(true);

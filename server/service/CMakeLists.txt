@@ -5,6 +5,7 @@ add_library(evo_service STATIC
   call_log.cc
   convert.cc
   engine.cc
+  evaluation_gate.cc
   evaluator.cc
   malformed_request.cc
   evo_service.cc

@@ -47,6 +47,26 @@ absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
   return response;
 }
 
+// The trace bytes an Evaluate will make (0 without include_trace), or the
+// request's own validation error.
+absl::StatusOr<int64_t> EstimatedTraceBytes(const v1::EvaluateRequest& request) {
+  if (!request.include_trace()) return 0;
+  absl::Status species = CheckSpecies(request.species(), "species");
+  if (!species.ok()) return species;
+  absl::StatusOr<sim::Settings> settings =
+      SettingsFromProto(request.settings());
+  if (!settings.ok()) return settings.status();
+  absl::StatusOr<sim::Phenotype> phenotype =
+      sim::Express(request.species(), GenesFromProto(request.genes()));
+  if (!phenotype.ok()) return int64_t{0};  // EvaluateOne reports it
+  const double rate =
+      std::min(settings->frame_rate,
+               static_cast<double>(settings->steps_per_second));
+  const auto frames = static_cast<int64_t>(settings->duration_s * rate) + 2;
+  return TraceBytes(frames, phenotype->body.node_count(),
+                    phenotype->body.dims);
+}
+
 // Generation 0: `size` random genomes.
 std::vector<storage::NewGenome> RandomMembers(int gene_count, int size,
                                               uint64_t seed) {
@@ -103,13 +123,33 @@ EvoService::EvoService(storage::Store* store, Engine* engine,
     : store_(store),
       engine_(engine),
       options_(options),
+      gate_(options.evaluations),
       start_time_(absl::Now()) {}
+
+absl::StatusOr<v1::EvaluateResponse> EvoService::GatedEvaluate(
+    const Caller& caller, const v1::EvaluateRequest& request) {
+  absl::StatusOr<int64_t> bytes = EstimatedTraceBytes(request);
+  if (!bytes.ok()) return bytes.status();
+  absl::StatusOr<EvaluationGate::Ticket> ticket =
+      gate_.Admit(caller.user, *bytes);
+  if (!ticket.ok()) return ticket.status();
+  absl::StatusOr<v1::EvaluateResponse> result =
+      absl::InternalError("not evaluated");
+  // Up to 10 s of motion at 120 steps/s, the defaults: a few milliseconds.
+  constexpr int64_t kQuickSteps = 1200;
+  absl::StatusOr<sim::Settings> settings =
+      SettingsFromProto(request.settings());
+  const bool quick = settings.ok() && settings->step_count() <= kQuickSteps;
+  gate_.Run(*ticket, quick, [&] { result = EvaluateOne(request); });
+  return result;
+}
 
 grpc::Status EvoService::Evaluate(grpc::ServerContext* context,
                                   const v1::EvaluateRequest* request,
                                   v1::EvaluateResponse* response) {
-  EVO_REQUIRE_AUTH(context);
-  absl::StatusOr<v1::EvaluateResponse> result = EvaluateOne(*request);
+  EVO_AUTHENTICATE(caller, context);
+  absl::StatusOr<v1::EvaluateResponse> result =
+      GatedEvaluate(caller, *request);
   if (!result.ok()) return ToGrpc(result.status());
   *response = *std::move(result);
   return grpc::Status::OK;
@@ -121,10 +161,11 @@ grpc::Status EvoService::BatchEvaluate(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>*
         stream) {
-  EVO_REQUIRE_AUTH(context);
+  EVO_AUTHENTICATE(caller, context);
   v1::EvaluateRequest request;
   while (!context->IsCancelled() && stream->Read(&request)) {
-    absl::StatusOr<v1::EvaluateResponse> result = EvaluateOne(request);
+    absl::StatusOr<v1::EvaluateResponse> result =
+        GatedEvaluate(caller, request);
     v1::EvaluateResponse response;
     if (result.ok()) {
       response = *std::move(result);

@@ -36,6 +36,7 @@
 #include "server/service/auth.h"
 #include "server/service/call_log.h"
 #include "server/service/engine.h"
+#include "server/service/evaluation_gate.h"
 #include "server/service/stream_recheck.h"
 #include "server/storage/store.h"
 
@@ -46,6 +47,8 @@ struct ServiceOptions {
   int max_population_size = 100000;  // evod --max-population-size
   int max_queued_per_user = 100000;  // evod --max-queued-per-user
   int max_populations_per_user = 1000;  // evod --max-populations-per-user
+  // Direct evaluations (Evaluate, BatchEvaluate): evaluation_gate.h.
+  EvaluationGateOptions evaluations;
   // false: no token checks, every caller is anonymous (local single-user use).
   bool require_auth = true;
   // Told each authenticated caller, for its request log; may be null.
@@ -205,6 +208,9 @@ class EvoService final : public v1::Evo::Service {
   // OK, or RESOURCE_EXHAUSTED when `adding` more evaluations would take the
   // owner's queue past the quota.
   absl::Status CheckQueue(const std::string& owner, int64_t adding);
+  // EvaluateOne, admitted and run by gate_ for `caller`.
+  absl::StatusOr<v1::EvaluateResponse> GatedEvaluate(
+      const Caller& caller, const v1::EvaluateRequest& request);
   // The quotas every write on a user's behalf carries into the store.
   storage::Quota WriteQuota() const;
   absl::Status FillPopulation(const storage::PopulationRecord& record,
@@ -257,6 +263,7 @@ class EvoService final : public v1::Evo::Service {
   storage::Store* const store_;
   Engine* const engine_;
   const ServiceOptions options_;
+  EvaluationGate gate_;
   const absl::Time start_time_;
   std::atomic<uint64_t> seed_counter_{0};
 };

@@ -67,6 +67,15 @@ if(EVO_BUILD_CLIENT)
   add_test(NAME load_bench_users_smoke
     COMMAND load_bench --clients 9 --seconds 3 --workers 2 --users 3)
   set_tests_properties(load_bench_users_smoke PROPERTIES TIMEOUT 60)
+  # fairness_bench: one user's flood against another user's small requests
+  # (scripts/bench runs it in full); the smoke run checks that it completes.
+  add_executable(fairness_bench fairness_bench.cc)
+  evo_target_options(fairness_bench)
+  target_link_libraries(fairness_bench PRIVATE evo_test_evod evo_client_lib)
+  add_test(NAME fairness_bench_smoke
+    COMMAND fairness_bench --flooders 4 --samples 20 --seconds 5 --workers 2)
+  set_tests_properties(fairness_bench_smoke PROPERTIES TIMEOUT 120
+    PASS_REGULAR_EXPRESSION "fairness_bench: done")
 endif()
 
 # optuna_bench.py: Optuna's ask-and-tell on SQLite against evod's

@@ -302,8 +302,13 @@ testing::EvodProcess StartEvod(const std::string& dir, int workers, bool auth,
   const int saved = dup(STDERR_FILENO);
   if (file < 0 || saved < 0) Die("stderr file", absl::InternalError(""));
   dup2(file, STDERR_FILENO);
+  // Without tokens every client is the one anonymous user, whose concurrent
+  // Evaluates would pass evod's per-user bound (8): lift it, this measures
+  // throughput, not the bound.
+  std::vector<std::string> extra;
+  if (!auth) extra = {"--max-evaluations-per-user", "100000"};
   absl::StatusOr<testing::EvodProcess> server = testing::EvodProcess::Start(
-      dir + "/load.db", workers, {},
+      dir + "/load.db", workers, extra,
       auth ? testing::Auth::kRequired : testing::Auth::kInsecureNoAuth);
   dup2(saved, STDERR_FILENO);
   close(saved);

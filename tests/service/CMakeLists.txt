@@ -24,6 +24,8 @@ evo_test(service_page_token_test SOURCES page_token_test.cc LIBS evo_service)
 evo_test(service_convert_test SOURCES convert_test.cc LIBS evo_service)
 evo_test(service_auth_test SOURCES auth_test.cc LIBS evo_service)
 evo_test(service_call_log_test SOURCES call_log_test.cc LIBS evo_service)
+evo_test(service_evaluation_gate_test SOURCES evaluation_gate_test.cc
+  LIBS evo_service)
 evo_test(service_access_test SOURCES access_test.cc LIBS evo_service)
 evo_test(service_rounding_test SOURCES rounding_test.cc LIBS evo_service)
 

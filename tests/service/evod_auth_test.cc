@@ -646,13 +646,14 @@ TEST_F(EvodAccessTest, TheCliCreatesAndShowsVisibility) {
 // --- Quotas ------------------------------------------------------------------
 
 // evod --max-queued-per-user 50 --max-population-size 100
-// --max-populations-per-user 8, users alice and bob.
+// --max-populations-per-user 8 --max-trace-mb-per-user 2, users alice and bob.
 class EvodQuotaTest : public EvodAuthTest {
  protected:
   void SetUp() override {
     EvodAuthTest::SetUp();
     StartSecure({"--max-queued-per-user", "50", "--max-population-size", "100",
-                 "--max-populations-per-user", "8"});
+                 "--max-populations-per-user", "8", "--max-trace-mb-per-user",
+                 "2"});
     alice_ = ConnectWithToken(AddUser("alice"));
     bob_ = ConnectWithToken(AddUser("bob"));
   }
@@ -771,6 +772,26 @@ TEST_F(EvodQuotaTest, EvolvingPastTheQueueCapIsRefused) {
 
 // Submit and Mutate past the cap are refused and add nothing; within it the
 // new genomes name their creator.
+// A trace larger than the user's trace budget is refused before any work,
+// naming the flag; a display-sized one is not.
+TEST_F(EvodQuotaTest, AnEvaluationsTraceIsBoundedByTheFlag) {
+  v1::EvaluateRequest huge = WalkerRequest();
+  huge.set_include_trace(true);
+  huge.mutable_settings()->set_duration_s(120);
+  huge.mutable_settings()->set_steps_per_second(1000);
+  huge.mutable_settings()->set_frame_rate(1000);
+  const absl::Status refused = alice_->Evaluate(huge).status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kResourceExhausted) << refused;
+  EXPECT_THAT(refused.message(), HasSubstr("(evod --max-trace-mb-per-user;"));
+  EXPECT_THAT(refused.message(), HasSubstr("the limit is 2.0 MiB"));
+  v1::EvaluateRequest small = WalkerRequest();
+  small.set_include_trace(true);
+  ASSERT_OK_AND_ASSIGN(evaluated, alice_->Evaluate(small));
+  EXPECT_GT(evaluated.trace().times_size(), 100);
+  huge.set_include_trace(false);  // the same motion without a trace is fine
+  EXPECT_TRUE(alice_->Evaluate(huge).ok());
+}
+
 TEST_F(EvodQuotaTest, SubmitAndMutateCountAgainstTheCapAndRecordTheCreator) {
   ASSERT_OK_AND_ASSIGN(p, Create(alice_.get(), 10));
   WaitIdle(alice_.get(), p.name());

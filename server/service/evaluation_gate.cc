@@ -1,0 +1,121 @@
+#include "server/service/evaluation_gate.h"
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <thread>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace evo::service {
+namespace {
+
+std::string UserName(const std::string& user) {
+  return user.empty() ? "\"\" (no authentication)" : user;
+}
+
+}  // namespace
+
+EvaluationGate::Ticket::Ticket(Ticket&& other) noexcept
+    : gate_(std::exchange(other.gate_, nullptr)),
+      user_(std::move(other.user_)),
+      bytes_(other.bytes_),
+      first_(other.first_) {}
+
+EvaluationGate::Ticket::~Ticket() {
+  if (gate_ != nullptr) gate_->Release(user_, bytes_);
+}
+
+absl::StatusOr<EvaluationGate::Ticket> EvaluationGate::Admit(
+    const std::string& user, int64_t trace_bytes) {
+  absl::Status refused;
+  {
+    absl::MutexLock lock(&mu_);
+    Load& load = loads_[user];
+    const absl::Time now = absl::Now();
+    if (load.running >= options_.max_per_user) {
+      refused = absl::ResourceExhaustedError(absl::StrCat(
+          "user ", UserName(user), " has ", load.running,
+          " evaluations running; the limit is ", options_.max_per_user,
+          " (evod --max-evaluations-per-user)"));
+    } else if (load.trace_bytes + trace_bytes >
+               options_.max_trace_bytes_per_user) {
+      const auto mib = [](int64_t bytes) {
+        return absl::StrFormat("%.1f MiB",
+                               static_cast<double>(bytes) / (1 << 20));
+      };
+      refused = absl::ResourceExhaustedError(absl::StrCat(
+          "user ", UserName(user), " has ", mib(load.trace_bytes),
+          " of traces in the making and this request makes ", mib(trace_bytes),
+          "; the limit is ", mib(options_.max_trace_bytes_per_user),
+          " (evod --max-trace-mb-per-user; a lower frame_rate or a shorter "
+          "duration makes less)"));
+    }
+    if (refused.ok()) {
+      const bool first =
+          load.running == 0 && now - load.refused_at >= options_.flood_memory;
+      ++load.running;
+      load.trace_bytes += trace_bytes;
+      return Ticket(this, user, trace_bytes, first);
+    }
+    load.refused_at = now;
+    for (const int tid : load.threads) {
+      setpriority(PRIO_PROCESS, static_cast<id_t>(tid), options_.bulk_nice);
+    }
+  }
+  absl::SleepFor(options_.refusal_delay);  // outside the lock
+  return refused;
+}
+
+void EvaluationGate::Release(const std::string& user, int64_t bytes) {
+  absl::MutexLock lock(&mu_);
+  auto it = loads_.find(user);
+  if (it == loads_.end()) return;
+  --it->second.running;
+  it->second.trace_bytes -= bytes;
+  // An idle user is forgotten, unless a refusal is still remembered.
+  if (it->second.running <= 0 &&
+      absl::Now() - it->second.refused_at >= options_.flood_memory) {
+    loads_.erase(it);
+  }
+}
+
+void EvaluationGate::Run(const Ticket& ticket, bool quick,
+                         absl::FunctionRef<void()> work) {
+  if (quick && ticket.first()) {
+    work();
+    return;
+  }
+  const std::string& user = ticket.user_;
+  std::thread evaluation([&] {
+    const int tid = static_cast<int>(syscall(SYS_gettid));
+    {
+      absl::MutexLock lock(&mu_);
+      Load& load = loads_[user];
+      load.threads.insert(tid);
+      // Under the lock: a refusal either sees this thread or is seen here.
+      if (!ticket.first() ||
+          absl::Now() - load.refused_at < options_.flood_memory) {
+        setpriority(PRIO_PROCESS, static_cast<id_t>(tid), options_.bulk_nice);
+      }
+    }
+    work();
+    absl::MutexLock lock(&mu_);
+    auto it = loads_.find(user);
+    if (it != loads_.end()) it->second.threads.erase(tid);
+  });
+  evaluation.join();
+}
+
+int64_t TraceBytes(int64_t frames, int nodes, int dims) {
+  // Per frame: a time and (nodes + 1) points (the centre of mass too), once in
+  // the simulation's trace and once in the response message.
+  const int64_t per_frame = 8 * (1 + static_cast<int64_t>(nodes + 1) * dims);
+  return 2 * frames * per_frame;
+}
+
+}  // namespace evo::service

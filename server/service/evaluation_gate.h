@@ -1,0 +1,106 @@
+// Admission and CPU share for the direct evaluations of the remote API
+// (Evaluate, BatchEvaluate), which run on the calling thread rather than in
+// the engine's worker pool:
+//   * each user may have at most max_per_user evaluations running at once,
+//     and at most max_trace_bytes_per_user bytes of motion traces being made
+//     and sent; past either, RESOURCE_EXHAUSTED naming the evod flag;
+//   * a user's first running evaluation keeps the calling thread's priority;
+//     every further one it runs at the same time runs on a thread of its own
+//     at nice `bulk_nice` (19: below even the engine's workers at 10, so that
+//     a flood slows no one's population work either), and so do all of a
+//     user's evaluations for `flood_memory` after one of its calls was
+//     refused. So one user's flood shares the CPU below anyone's single call,
+//     and another user's small request is served at once instead of queueing
+//     behind it;
+//   * a refusal is answered only after `refusal_delay` (the caller sleeps it,
+//     using no CPU), so a client that resends at once cannot turn refusals
+//     into a load of their own.
+//
+// Thread-safe. A Ticket must not outlive its gate.
+#ifndef EVO_SERVER_SERVICE_EVALUATION_GATE_H_
+#define EVO_SERVER_SERVICE_EVALUATION_GATE_H_
+
+#include <cstdint>
+#include <map>
+#include <set>
+#include <string>
+#include <utility>
+
+#include "absl/functional/function_ref.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+
+namespace evo::service {
+
+struct EvaluationGateOptions {
+  int max_per_user = 8;                          // evod --max-evaluations-per-user
+  int64_t max_trace_bytes_per_user = 256 << 20;  // evod --max-trace-mb-per-user
+  int bulk_nice = 19;
+  absl::Duration flood_memory = absl::Seconds(1);
+  absl::Duration refusal_delay = absl::Milliseconds(100);
+};
+
+class EvaluationGate {
+ public:
+  explicit EvaluationGate(EvaluationGateOptions options) : options_(options) {}
+  EvaluationGate(const EvaluationGate&) = delete;
+  EvaluationGate& operator=(const EvaluationGate&) = delete;
+
+  // One admitted evaluation; counts against its user until destroyed.
+  class Ticket {
+   public:
+    Ticket(Ticket&& other) noexcept;
+    Ticket& operator=(Ticket&&) = delete;
+    ~Ticket();
+    // Whether it is its user's only running evaluation (so runs unniced).
+    bool first() const { return first_; }
+
+   private:
+    friend class EvaluationGate;
+    Ticket(EvaluationGate* gate, std::string user, int64_t bytes, bool first)
+        : gate_(gate), user_(std::move(user)), bytes_(bytes), first_(first) {}
+    EvaluationGate* gate_;
+    std::string user_;
+    int64_t bytes_;
+    bool first_;
+  };
+
+  // Admits an evaluation of `user` ("" : the anonymous user of single-user
+  // mode) that makes `trace_bytes` bytes of trace (0 without one), or
+  // RESOURCE_EXHAUSTED: "user alice has 8 evaluations running; the limit is 8
+  // (evod --max-evaluations-per-user)" or "... of traces ...", after
+  // sleeping refusal_delay.
+  absl::StatusOr<Ticket> Admit(const std::string& user, int64_t trace_bytes);
+
+  // Runs `work` (which must not throw): a `quick` one (a few milliseconds)
+  // of a first ticket inline; any other on a new thread, joined before
+  // returning, at the caller's priority for a first ticket and at nice
+  // bulk_nice otherwise. A refusal renices the user's running threads too,
+  // so a flood's first long call keeps no head start. A fresh thread each
+  // time: lowering a thread's priority needs no privilege, raising it back
+  // would, so a pooled gRPC thread is never niced.
+  void Run(const Ticket& ticket, bool quick, absl::FunctionRef<void()> work);
+
+ private:
+  struct Load {
+    int running = 0;
+    int64_t trace_bytes = 0;
+    absl::Time refused_at = absl::InfinitePast();
+    std::set<int> threads;  // Linux thread ids of its running evaluations
+  };
+  void Release(const std::string& user, int64_t bytes);
+
+  const EvaluationGateOptions options_;
+  absl::Mutex mu_;
+  std::map<std::string, Load> loads_ ABSL_GUARDED_BY(mu_);
+};
+
+// Bytes an evaluation's trace takes while it is made and sent: the
+// simulation's frames and their protobuf copy, for a figure of `nodes` nodes
+// in `dims` dimensions, `frames` frames.
+int64_t TraceBytes(int64_t frames, int nodes, int dims);
+
+}  // namespace evo::service
+
+#endif  // EVO_SERVER_SERVICE_EVALUATION_GATE_H_

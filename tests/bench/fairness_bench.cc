@@ -1,0 +1,210 @@
+// Fair share under a flood, measured side by side in one run against a real
+// evod on loopback (auth on, users "flood" and "calm"):
+//   1. idle: calm's small Evaluates (walker2d, 10 s of motion) one after
+//      another, and calm's one-generation Evolve of a 100-walker population;
+//   2. flood: the same while --flooders threads of user flood loop
+//      maximum-cost Evaluates (120 s of motion at 1000 steps/s) with no pause,
+//      resending at once when refused (RESOURCE_EXHAUSTED).
+// Prints p50 / p99 of each and the flood/idle ratios (the target: calm's small
+// requests keep their p99 within 2x of idle), and how many flood calls ran and
+// were refused. Bounded: --samples calls per phase, each phase at most
+// --seconds. Timings are printed, never checked; the ctest smoke run checks
+// only that every calm call succeeded.
+//
+//   build/tests/bench/fairness_bench [--flooders 64] [--samples 300]
+//                                    [--seconds 30] [--workers 2]
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "client/evo_client.h"
+#include "tests/service/evod_process.h"
+
+namespace evo {
+namespace {
+
+namespace v1 = ::evo::v1;
+using Clock = std::chrono::steady_clock;
+
+[[noreturn]] void Die(const std::string& what, const absl::Status& status) {
+  std::fprintf(stderr, "fairness_bench: %s: %s\n", what.c_str(),
+               status.ToString().c_str());
+  std::exit(1);
+}
+
+struct Flags {
+  int flooders = 64;
+  int samples = 300;
+  int seconds = 30;
+  int workers = 2;
+};
+
+Flags ParseFlags(int argc, char** argv) {
+  Flags flags;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string name = argv[i];
+    int value = 0;
+    if (!absl::SimpleAtoi(argv[i + 1], &value) || value < 1) {
+      Die(name, absl::InvalidArgumentError(argv[i + 1]));
+    }
+    if (name == "--flooders") flags.flooders = value;
+    else if (name == "--samples") flags.samples = value;
+    else if (name == "--seconds") flags.seconds = value;
+    else if (name == "--workers") flags.workers = value;
+    else Die("unknown flag", absl::InvalidArgumentError(name));
+  }
+  return flags;
+}
+
+std::unique_ptr<client::EvoClient> Connect(const std::string& address,
+                                           const std::string& token) {
+  client::ChannelOptions options;
+  options.bearer_token = token;
+  options.default_timeout = absl::Seconds(120);
+  absl::StatusOr<std::unique_ptr<client::EvoClient>> c =
+      client::EvoClient::Connect(address, options);
+  if (!c.ok()) Die("connect", c.status());
+  return *std::move(c);
+}
+
+std::string AddUser(const std::string& db, const std::string& name) {
+  testing::CommandResult added = testing::RunCommand(
+      {testing::EvodPath(), "user", "add", name, "--db", db});
+  if (added.exit_code != 0) Die("evod user add", absl::InternalError(added.err));
+  return std::string(absl::StripTrailingAsciiWhitespace(added.out));
+}
+
+v1::EvaluateRequest Walker(uint64_t tag, bool max_cost) {
+  v1::EvaluateRequest r;
+  r.set_species("walker2d");
+  for (int g = 0; g < 17; ++g) r.add_genes(0.1 + 0.05 * ((g + tag) % 16));
+  r.set_tag(tag);
+  if (max_cost) {
+    r.mutable_settings()->set_duration_s(120);
+    r.mutable_settings()->set_steps_per_second(1000);
+  }
+  return r;
+}
+
+struct Latencies {
+  double p50 = 0, p99 = 0;
+};
+
+Latencies Summarize(std::vector<double> ms) {
+  if (ms.empty()) return {};
+  std::sort(ms.begin(), ms.end());
+  return {ms[ms.size() / 2], ms[std::min(ms.size() - 1, ms.size() * 99 / 100)]};
+}
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start)
+      .count();
+}
+
+// calm's small Evaluates, one after another: their latencies.
+std::vector<double> CalmEvaluates(client::EvoClient* calm, const Flags& flags) {
+  std::vector<double> ms;
+  const auto deadline = Clock::now() + std::chrono::seconds(flags.seconds);
+  for (int i = 0; i < flags.samples && Clock::now() < deadline; ++i) {
+    const auto start = Clock::now();
+    absl::StatusOr<v1::EvaluateResponse> r = calm->Evaluate(Walker(i, false));
+    if (!r.ok()) Die("calm Evaluate", r.status());
+    ms.push_back(MsSince(start));
+  }
+  return ms;
+}
+
+// One generation of calm's population: milliseconds to its end.
+double CalmGeneration(client::EvoClient* calm, const std::string& population) {
+  v1::EvolveRequest request;
+  request.set_population(population);
+  request.set_generations(1);
+  const auto start = Clock::now();
+  absl::Status s =
+      calm->Evolve(request, [](const v1::EvolutionProgress&) { return true; });
+  if (!s.ok()) Die("calm Evolve", s);
+  return MsSince(start);
+}
+
+void Print(const char* what, const Latencies& idle, const Latencies& flood) {
+  std::printf("%-34s %9.2f %9.2f %9.2f %9.2f %7.2fx\n", what, idle.p50, idle.p99,
+              flood.p50, flood.p99, idle.p99 > 0 ? flood.p99 / idle.p99 : 0);
+}
+
+int Main(int argc, char** argv) {
+  const Flags flags = ParseFlags(argc, argv);
+  const std::string dir = testing::MakeTempDir();
+  const std::string db = dir + "/fair.db";
+  const std::string flood_token = AddUser(db, "flood");
+  const std::string calm_token = AddUser(db, "calm");
+  absl::StatusOr<testing::EvodProcess> server = testing::EvodProcess::Start(
+      db, flags.workers, {}, testing::Auth::kRequired);
+  if (!server.ok()) Die("starting evod", server.status());
+  auto calm = Connect(server->address(), calm_token);
+  v1::CreatePopulationRequest create;
+  create.set_species("walker2d");
+  create.set_size(100);
+  create.set_seed(5);
+  absl::StatusOr<v1::Population> p = calm->CreatePopulation(create);
+  if (!p.ok()) Die("CreatePopulation", p.status());
+  CalmGeneration(calm.get(), p->name());  // generation 0 evaluated, warm
+
+  const Latencies idle = Summarize(CalmEvaluates(calm.get(), flags));
+  std::vector<double> idle_generation;
+  for (int i = 0; i < 3; ++i) {
+    idle_generation.push_back(CalmGeneration(calm.get(), p->name()));
+  }
+
+  std::atomic<bool> stop{false};
+  std::atomic<int64_t> ran{0}, refused{0};
+  std::vector<std::thread> flooders;
+  for (int t = 0; t < flags.flooders; ++t) {
+    flooders.emplace_back([&, t] {
+      auto flood = Connect(server->address(), flood_token);
+      for (uint64_t i = 0; !stop; ++i) {
+        absl::Status s = flood->Evaluate(Walker(t * 1000000 + i, true)).status();
+        if (s.ok()) {
+          ++ran;
+        } else if (absl::IsResourceExhausted(s)) {
+          ++refused;
+        } else if (!stop) {
+          Die("flood Evaluate", s);
+        }
+      }
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(1));  // the flood is on
+  const Latencies flooded = Summarize(CalmEvaluates(calm.get(), flags));
+  std::vector<double> flood_generation;
+  for (int i = 0; i < 3; ++i) {
+    flood_generation.push_back(CalmGeneration(calm.get(), p->name()));
+  }
+  stop = true;
+  for (std::thread& t : flooders) t.join();
+
+  std::printf("fairness_bench: %d flooder threads of one user, %d workers\n",
+              flags.flooders, flags.workers);
+  std::printf("%-34s %9s %9s %9s %9s %8s\n", "calm user's request (ms)",
+              "idle p50", "idle p99", "flood p50", "flood p99", "p99 x");
+  Print("Evaluate walker2d (10 s)", idle, flooded);
+  Print("Evolve 1 generation of 100", Summarize(idle_generation),
+        Summarize(flood_generation));
+  std::printf("flood Evaluates: %lld ran, %lld refused (RESOURCE_EXHAUSTED)\n",
+              static_cast<long long>(ran.load()),
+              static_cast<long long>(refused.load()));
+  std::printf("fairness_bench: done\n");
+  return 0;
+}
+
+}  // namespace
+}  // namespace evo
+
+int main(int argc, char** argv) { return evo::Main(argc, argv); }
