@@ -27,9 +27,16 @@ endif()
 
 enable_testing()
 
-# Warnings as errors on every target of ours.
+# -Wall -Wextra on every target of ours; warnings are errors only with EVO_WERROR,
+# which scripts/build (and so scripts/test and CI) turns on. A user's build with
+# another compiler version must not stop on a warning that version adds.
+option(EVO_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
+
 function(evo_target_options target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Werror)
+  target_compile_options(${target} PRIVATE -Wall -Wextra)
+  if(EVO_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
   target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
 endfunction()
 

@@ -3,6 +3,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/storage/sqlite_store.h"
@@ -12,6 +13,11 @@ namespace evo::storage::testing {
 namespace {
 
 using ::testing::HasSubstr;
+
+// The i-th voter of ConcurrentVotesAreEachCountedOnce. StrCat rather than
+// "u" + std::to_string(i): GCC 12 at -O3 inlines that operator+ into a
+// basic_string::insert and reports a bogus -Wrestrict on its memcpy.
+std::string Voter(int i) { return absl::StrCat("u", i); }
 
 class SessionsTest : public SessionStoreTest {
  protected:
@@ -188,7 +194,7 @@ TEST_F(SessionsTest, ConcurrentVotesAreEachCountedOnce) {
   const SessionRecord s = NewSession();
   constexpr int kUsers = 40;
   for (int i = 0; i < kUsers; ++i) {
-    const std::string user = "u" + std::to_string(i);
+    const std::string user = Voter(i);
     std::string hash(64, 'e');
     hash.replace(0, std::to_string(i).size(), std::to_string(i));
     ASSERT_TRUE(store_->AddUser(user, hash).ok());
@@ -198,7 +204,7 @@ TEST_F(SessionsTest, ConcurrentVotesAreEachCountedOnce) {
   std::vector<std::thread> threads;
   for (int i = 0; i < kUsers; ++i) {
     threads.emplace_back([&, i] {
-      const std::string user = "u" + std::to_string(i);
+      const std::string user = Voter(i);
       for (int64_t id : genomes_) {
         ASSERT_TRUE(store_->SetVote(s.id, id, user, -1).ok());
         ASSERT_TRUE(store_->SetVote(s.id, id, user, i % 2 ? 1 : -1).ok());
