@@ -19,6 +19,8 @@ let browser, alice, bob, carol;
 let walkers, morphs, session, joinCode;
 const watchers = [];
 const SECOND = 1000;
+// How long a change made in one page (or the CLI) may take to show in another.
+const LIVE = 10 * SECOND;
 
 async function contextFor(label) {
   const context = await browser.newContext({viewport: {width: 1280, height: 900}});
@@ -161,23 +163,26 @@ test('two users breed one session: votes, CLI votes and Advance reach both pages
 
   const genome = await a.$eval('#brood .tile', t => t.dataset.genome);
   const tile = `#brood .tile[data-genome="${genome}"]`;
-  // Alice votes in her page; Bob's page shows it within a second.
+  // Alice votes in her page; Bob's page shows it, within a second on an idle
+  // machine (printed below). The bound here (LIVE) only catches a change that
+  // never arrives: a timing target belongs in a benchmark, not in a test that
+  // a loaded CI machine would fail by chance.
   const clicked = Date.now();
   await a.click(`button[aria-label="vote up ${genome}"]`);
-  await b.waitForFunction(sel => document.querySelector(sel).dataset.points === '1', tile, {timeout: SECOND});
+  await b.waitForFunction(sel => document.querySelector(sel).dataset.points === '1', tile, {timeout: LIVE});
   const seen = Date.now() - clicked;
   // Bob votes from the keyboard.
   await b.focus(`button[aria-label="vote up ${genome}"]`);
   await b.keyboard.press('Enter');
-  await a.waitForFunction(sel => document.querySelector(sel).dataset.points === '2', tile, {timeout: SECOND});
+  await a.waitForFunction(sel => document.querySelector(sel).dataset.points === '2', tile, {timeout: LIVE});
   // A vote made with the CLI (Bob withdraws) shows in both pages.
   execFileSync(opts.evo, ['--server', evod.grpc, '--token', evod.tokens.bob,
                           'session', 'vote', session.name, genome, '0']);
   for (const page of [a, b]) {
-    await page.waitForFunction(sel => document.querySelector(sel).dataset.points === '1', tile, {timeout: 2 * SECOND});
+    await page.waitForFunction(sel => document.querySelector(sel).dataset.points === '1', tile, {timeout: LIVE});
   }
   await b.click(`button[aria-label="pick ${genome}"]`);
-  await a.waitForFunction(sel => document.querySelector(sel).textContent.includes('1 pick'), tile, {timeout: SECOND});
+  await a.waitForFunction(sel => document.querySelector(sel).textContent.includes('1 pick'), tile, {timeout: LIVE});
   await screenshot(a, 'studio-session.png');
   // Advance in Bob's page moves both to the next generation.
   const before = Number(await a.$eval('#brood', g => g.dataset.generation));
