@@ -17,3 +17,10 @@ target_link_libraries(evod PRIVATE evo_service evo_web gRPC::grpc++_reflection)
 add_executable(evo-sim tools/evo_sim.cc)
 evo_target_options(evo-sim)
 target_link_libraries(evo-sim PRIVATE evo_sim absl::strings absl::status absl::statusor)
+
+# evo-gaits: breeds each species under each physics version with a plain GA and
+# prints the winners' gait statistics (scripts/gaits; docs/model.md 7.5).
+add_executable(evo-gaits tools/evo_gaits.cc)
+evo_target_options(evo-gaits)
+target_link_libraries(evo-gaits PRIVATE evo_evolution evo_sim Threads::Threads
+  absl::strings absl::status absl::statusor)

@@ -20,7 +20,15 @@ google::protobuf::Timestamp TimestampFromMs(int64_t ms) {
 
 absl::StatusOr<sim::Settings> SettingsFromProto(
     const v1::SimulationSettings& p) {
-  sim::Settings s;
+  // Unset means the latest physics; each version brings its own defaults.
+  const int version =
+      p.has_physics_version() ? p.physics_version() : sim::kLatestPhysicsVersion;
+  if (version != 1 && version != 2) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("settings.physics_version is ", version,
+                     "; it must be 1 or 2 (or unset, meaning 2)"));
+  }
+  sim::Settings s = sim::DefaultSettings(version);
   Take(p.has_duration_s(), p.duration_s(), &s.duration_s);
   Take(p.has_frame_rate(), p.frame_rate(), &s.frame_rate);
   Take(p.has_steps_per_second(), p.steps_per_second(), &s.steps_per_second);
@@ -34,6 +42,8 @@ absl::StatusOr<sim::Settings> SettingsFromProto(
   Take(p.has_impulse_iterations(), p.impulse_iterations(),
        &s.impulse_iterations);
   Take(p.has_muscle_strength(), p.muscle_strength(), &s.muscle_strength);
+  Take(p.has_muscle_power(), p.muscle_power(), &s.muscle_power);
+  Take(p.has_upright_fraction(), p.upright_fraction(), &s.upright_fraction);
   absl::Status valid = sim::ValidateSettings(s);
   if (!valid.ok()) return valid;
   return s;
@@ -51,6 +61,9 @@ void SettingsToProto(const sim::Settings& s, v1::SimulationSettings* p) {
   p->set_angular_damping(s.angular_damping);
   p->set_impulse_iterations(s.impulse_iterations);
   p->set_muscle_strength(s.muscle_strength);
+  p->set_physics_version(s.physics_version);
+  p->set_muscle_power(s.muscle_power);
+  p->set_upright_fraction(s.upright_fraction);
 }
 
 absl::StatusOr<evolution::BreedingSettings> BreedingFromProto(
@@ -135,6 +148,8 @@ absl::StatusOr<storage::FitnessMetric> FitnessFromProto(
       return storage::FitnessMetric::kDistance;
     case v1::HEAD_HEIGHT:
       return storage::FitnessMetric::kHeadHeight;
+    case v1::UPRIGHT_DISPLACEMENT:
+      return storage::FitnessMetric::kUprightDisplacement;
     default:
       return absl::InvalidArgumentError(absl::StrCat(
           "fitness ", static_cast<int>(metric), " is not a known metric"));
@@ -147,6 +162,8 @@ v1::FitnessMetric FitnessToProto(storage::FitnessMetric metric) {
       return v1::DISTANCE;
     case storage::FitnessMetric::kHeadHeight:
       return v1::HEAD_HEIGHT;
+    case storage::FitnessMetric::kUprightDisplacement:
+      return v1::UPRIGHT_DISPLACEMENT;
     default:
       return v1::DISPLACEMENT;
   }
@@ -214,6 +231,8 @@ double FitnessOf(const sim::Evaluation& e, storage::FitnessMetric metric) {
       return e.distance;
     case storage::FitnessMetric::kHeadHeight:
       return e.head_height;
+    case storage::FitnessMetric::kUprightDisplacement:
+      return e.upright_displacement;
     default:
       return e.displacement;
   }
@@ -273,6 +292,8 @@ void MetricsToProto(const sim::Evaluation& e, v1::Metrics* p) {
   p->set_head_height(e.head_height);
   p->set_trace_hash(e.trace_hash);
   p->set_steps(e.steps);
+  p->set_upright_displacement(e.upright_displacement);
+  p->set_motor_clock(e.motor_clock);
 }
 
 void TraceToProto(const sim::MotionTrace& t, v1::MotionTrace* p) {
@@ -349,6 +370,8 @@ void GenomeToProto(const storage::GenomeRecord& g,
     m->set_head_height(g.head_height);
     m->set_trace_hash(g.trace_hash);
     m->set_steps(population.settings.step_count());
+    m->set_upright_displacement(g.upright_displacement);
+    m->set_motor_clock(g.motor_clock);
   }
   if (g.state == storage::GenomeState::kFailed) p->set_error(g.error);
   *p->mutable_create_time() = TimestampFromMs(g.create_time_ms);

@@ -293,6 +293,8 @@ void Engine::RunBatch(std::vector<Job> batch) {
     o.displacement = results[i]->displacement;
     o.distance = results[i]->distance;
     o.head_height = results[i]->head_height;
+    o.upright_displacement = results[i]->upright_displacement;
+    o.motor_clock = results[i]->motor_clock;
     o.trace_hash = results[i]->trace_hash;
   }
   // The statistics drop before the outcomes are stored, so that once a

@@ -1,8 +1,10 @@
 #include "server/sim/evaluate.h"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 #include "server/sim/physics2d.h"
@@ -73,16 +75,45 @@ void RecordFrame(const Model& model, const State3& s, MotionTrace* trace) {
   trace->positions.insert(trace->positions.end(), {s.c.x, s.c.y, s.c.z});
 }
 
+// Version 2's motor time tau = ticks * tick, in seconds (0 in version 1).
+template <typename State>
+double MotorTime(const Model& m, const State& s) {
+  return static_cast<double>(s.motor_ticks) * m.motor_tick;
+}
+
+// The trace hash covers the state's physical doubles, and in version 2 the
+// motor time after them (docs/model.md 5 and 7.4).
+size_t HashedCount(const Model& m, size_t physical) {
+  return m.settings.physics_version == 2 ? physical + 1 : physical;
+}
+
+// The UPRIGHT_DISPLACEMENT bar: upright_fraction times the standing height
+// (the highest node's height at t = 0); a fraction of 0 counts every step,
+// even one whose head ends a hair below the ground.
+template <typename Dim>
+double UprightBar(const Model& m, const typename Dim::State& start) {
+  if (m.settings.upright_fraction == 0.0) {
+    return -std::numeric_limits<double>::infinity();
+  }
+  double highest = 0.0;
+  for (int i = 0; i < m.node_count; ++i)
+    highest = std::max(highest, Dim::Height(start, i));
+  return m.settings.upright_fraction * highest;
+}
+
 // Per-dimension pieces of the evaluation loop.
 struct Planar {
   using State = State2;
   static State Start(const Model& m) { return InitialState2(m); }
-  static void Advance(const Model& m, State* s) { Step2(m, s); }
-  static uint64_t Hash(uint64_t h, const State& s) {
-    const double v[] = {s.c.x, s.c.y, s.v.x, s.v.y, s.a, s.L};
-    return HashDoubles(h, v);
+  static void Advance(const Model& m, State* s, StepReport* r) {
+    Step2(m, s, r);
+  }
+  static uint64_t Hash(const Model& m, uint64_t h, const State& s) {
+    const double v[] = {s.c.x, s.c.y, s.v.x, s.v.y, s.a, s.L, MotorTime(m, s)};
+    return HashDoubles(h, absl::MakeConstSpan(v, HashedCount(m, 6)));
   }
   static double HeadHeight(const State& s) { return NodePosition(s, 0).y; }
+  static double Height(const State& s, int i) { return NodePosition(s, i).y; }
   static double Forward(const State& s) { return s.c.x; }
   static double Distance(const State& start, const State& end) {
     return std::fabs(end.c.x - start.c.x);
@@ -92,19 +123,31 @@ struct Planar {
 struct Spatial {
   using State = State3;
   static State Start(const Model& m) { return InitialState3(m); }
-  static void Advance(const Model& m, State* s) { Step3(m, s); }
-  static uint64_t Hash(uint64_t h, const State& s) {
-    const double v[] = {s.c.x, s.c.y, s.c.z, s.v.x, s.v.y, s.v.z, s.q.w,
-                        s.q.x, s.q.y, s.q.z, s.L.x, s.L.y, s.L.z};
-    return HashDoubles(h, v);
+  static void Advance(const Model& m, State* s, StepReport* r) {
+    Step3(m, s, r);
+  }
+  static uint64_t Hash(const Model& m, uint64_t h, const State& s) {
+    const double v[] = {s.c.x, s.c.y, s.c.z, s.v.x, s.v.y,
+                        s.v.z, s.q.w, s.q.x, s.q.y, s.q.z,
+                        s.L.x, s.L.y, s.L.z, MotorTime(m, s)};
+    return HashDoubles(h, absl::MakeConstSpan(v, HashedCount(m, 13)));
   }
   static double HeadHeight(const State& s) { return NodePosition(s, 0).z; }
+  static double Height(const State& s, int i) { return NodePosition(s, i).z; }
   static double Forward(const State& s) { return s.c.x; }
   static double Distance(const State& start, const State& end) {
     const double dx = end.c.x - start.c.x, dy = end.c.y - start.c.y;
     return Sqrt(dx * dx + dy * dy);
   }
 };
+
+// The motor clock's mean rate over the run: tau / t (1 in version 1).
+template <typename State>
+double ClockRate(const Model& m, const State& s) {
+  if (m.settings.physics_version == 1 || s.step == 0) return 1.0;
+  return static_cast<double>(s.motor_ticks) /
+         (static_cast<double>(s.step) * kMotorTicksPerStep);
+}
 
 template <typename Dim>
 absl::StatusOr<Evaluation> Run(const Model& model,
@@ -121,12 +164,18 @@ absl::StatusOr<Evaluation> Run(const Model& model,
   }
   int64_t next_frame = clock.NextFrameStep();
   uint64_t hash = kFnvOffsetBasis;
-  double head_sum = 0.0;
+  double head_sum = 0.0, upright = 0.0;
+  const double bar = UprightBar<Dim>(model, start);
   for (int64_t k = 0; k < model.step_count; ++k) {
-    Dim::Advance(model, &s);
+    const double before = Dim::Forward(s);
+    Dim::Advance(model, &s, nullptr);
     if (!IsFinite(s)) return NonFiniteError(model, s.step);
-    hash = Dim::Hash(hash, s);
-    head_sum += Dim::HeadHeight(s);
+    hash = Dim::Hash(model, hash, s);
+    const double head = Dim::HeadHeight(s);
+    head_sum += head;
+    // Forward motion counts while the head is up: sum of dx over steps
+    // with head >= bar.
+    if (head >= bar) upright += Dim::Forward(s) - before;
     if (trace.has_value() && s.step == next_frame) {
       RecordFrame(model, s, &*trace);
       clock.Advance();
@@ -136,6 +185,8 @@ absl::StatusOr<Evaluation> Run(const Model& model,
   result.displacement = Dim::Forward(s) - Dim::Forward(start);
   result.distance = Dim::Distance(start, s);
   result.head_height = head_sum / static_cast<double>(model.step_count);
+  result.upright_displacement = upright;
+  result.motor_clock = ClockRate(model, s);
   result.trace_hash = hash;
   result.steps = model.step_count;
   result.trace = std::move(trace);
@@ -145,12 +196,13 @@ absl::StatusOr<Evaluation> Run(const Model& model,
 // FNV-1a over the six doubles of W planar states at once, lane-interleaved so
 // that the W serial multiply chains overlap. Per lane, the same bytes in the
 // same order as HashDoubles.
-template <int W>
-void HashStates(const State2* const* states, uint64_t* hashes) {
+template <int W, int N>
+void HashStates(const Model* const* models, const State2* const* states,
+                uint64_t* hashes) {
   static_assert(std::endian::native == std::endian::little,
                 "the trace hash reads doubles' bytes in memory order");
   uint64_t h[W];
-  double values[W][6];
+  double values[W][N];
   for (int l = 0; l < W; ++l) {
     const State2& s = *states[l];
     values[l][0] = s.c.x;
@@ -159,6 +211,7 @@ void HashStates(const State2* const* states, uint64_t* hashes) {
     values[l][3] = s.v.y;
     values[l][4] = s.a;
     values[l][5] = s.L;
+    if constexpr (N == 7) values[l][6] = MotorTime(*models[l], s);
     h[l] = hashes[l];
   }
   for (size_t byte = 0; byte < sizeof values[0]; ++byte) {
@@ -178,7 +231,8 @@ inline bool AllFinite(const State2& s) {
   return zero == 0.0;
 }
 
-// Runs W planar models with the same step count in lockstep. A lane that goes
+// Runs W planar models with the same step count and physics version in
+// lockstep. A lane that goes
 // non-finite gets its error; it is then restarted and its results ignored, so
 // the other lanes carry on untouched.
 template <int W>
@@ -187,17 +241,21 @@ void RunLanes(const Model* const* models,
   State2 states[W];
   State2* lanes[W];
   uint64_t hashes[W];
-  double head_sum[W];
+  double head_sum[W], upright[W], bar[W];
   bool failed[W];
   for (int l = 0; l < W; ++l) {
     states[l] = InitialState2(*models[l]);
     lanes[l] = &states[l];
     hashes[l] = kFnvOffsetBasis;
-    head_sum[l] = 0.0;
+    head_sum[l] = upright[l] = 0.0;
+    bar[l] = UprightBar<Planar>(*models[l], states[l]);
     failed[l] = false;
   }
+  const bool v2 = models[0]->settings.physics_version == 2;
   const int64_t steps = models[0]->step_count;
   for (int64_t k = 0; k < steps; ++k) {
+    double before[W];
+    for (int l = 0; l < W; ++l) before[l] = states[l].c.x;
     StepLanes2(models, lanes, W);
     for (int l = 0; l < W; ++l) {
       if (AllFinite(states[l])) continue;
@@ -205,8 +263,16 @@ void RunLanes(const Model* const* models,
       failed[l] = true;
       states[l] = InitialState2(*models[l]);
     }
-    HashStates<W>(lanes, hashes);
-    for (int l = 0; l < W; ++l) head_sum[l] += NodePosition(states[l], 0).y;
+    if (v2) {
+      HashStates<W, 7>(models, lanes, hashes);
+    } else {
+      HashStates<W, 6>(models, lanes, hashes);
+    }
+    for (int l = 0; l < W; ++l) {
+      const double head = NodePosition(states[l], 0).y;
+      head_sum[l] += head;
+      if (head >= bar[l]) upright[l] += states[l].c.x - before[l];
+    }
   }
   for (int l = 0; l < W; ++l) {
     if (failed[l]) continue;
@@ -214,6 +280,8 @@ void RunLanes(const Model* const* models,
     e.displacement = states[l].c.x;  // c.x starts at 0
     e.distance = std::fabs(states[l].c.x);
     e.head_height = head_sum[l] / static_cast<double>(steps);
+    e.upright_displacement = upright[l];
+    e.motor_clock = ClockRate(*models[l], states[l]);
     e.trace_hash = hashes[l];
     e.steps = steps;
     results[l] = std::move(e);
@@ -242,7 +310,80 @@ void RunLaneGroup(const Model* const* models, int count,
   }
 }
 
+// AnalyzeGait's loop: Run's motion (the same steps, so the same hash), with
+// every step's report folded into the statistics.
+template <typename Dim>
+absl::StatusOr<GaitReport> Analyze(const Model& model) {
+  typename Dim::State s = Dim::Start(model);
+  const typename Dim::State start = s;
+  GaitReport g;
+  const double bar = UprightBar<Dim>(model, start);
+  double highest = 0.0;
+  for (int i = 0; i < model.node_count; ++i)
+    highest = std::max(highest, Dim::Height(start, i));
+  g.standing_height = highest;
+  const int64_t window = std::max<int64_t>(1, model.settings.steps_per_second / 2);
+  std::vector<double> forward;
+  forward.reserve(static_cast<size_t>(model.step_count) + 1);
+  forward.push_back(Dim::Forward(s));
+  uint64_t hash = kFnvOffsetBasis;
+  double head_sum = 0.0, upright = 0.0;
+  int64_t airborne = 0, slow = 0;
+  // One step may gain this much more than the muscles' work (rounding).
+  const double tolerance =
+      1e-9 * model.total_mass * model.settings.gravity * 1.0;
+  for (int64_t k = 0; k < model.step_count; ++k) {
+    StepReport r;
+    Dim::Advance(model, &s, &r);
+    if (!IsFinite(s)) return NonFiniteError(model, s.step);
+    hash = Dim::Hash(model, hash, s);
+    const double head = Dim::HeadHeight(s);
+    head_sum += head;
+    forward.push_back(Dim::Forward(s));
+    if (head >= bar) upright += forward[forward.size() - 1] - forward[forward.size() - 2];
+    if (r.contacts == 0) ++airborne;
+    if (r.motor_ticks < kMotorTicksPerStep) ++slow;
+    g.ground_energy_gain += std::max(0.0, r.ground_energy);
+    g.muscle_work += std::max(0.0, r.muscle_work);
+    const double excess = r.ground_energy - std::max(0.0, r.muscle_work);
+    if (excess > tolerance) {
+      ++g.excess_steps;
+      g.largest_excess = std::max(g.largest_excess, excess);
+    }
+    g.deepest = std::max(g.deepest, r.deepest);
+  }
+  const double steps = static_cast<double>(model.step_count);
+  Evaluation& e = g.evaluation;
+  e.displacement = Dim::Forward(s) - Dim::Forward(start);
+  e.distance = Dim::Distance(start, s);
+  e.head_height = head_sum / steps;
+  e.upright_displacement = upright;
+  e.motor_clock = ClockRate(model, s);
+  e.trace_hash = hash;
+  e.steps = model.step_count;
+  g.airborne_fraction = static_cast<double>(airborne) / steps;
+  g.yielded_fraction = static_cast<double>(slow) / steps;
+  const double duration = steps * model.dt;
+  g.mean_speed = std::fabs(e.displacement) / duration;
+  for (size_t k = static_cast<size_t>(window); k < forward.size(); ++k) {
+    const double dx = forward[k] - forward[k - static_cast<size_t>(window)];
+    g.peak_speed = std::max(
+        g.peak_speed, std::fabs(dx) / (static_cast<double>(window) * model.dt));
+  }
+  if (g.peak_speed == 0.0) g.peak_speed = g.mean_speed;
+  g.froude = g.standing_height > 0.0
+                 ? g.mean_speed * g.mean_speed /
+                       (model.settings.gravity * g.standing_height)
+                 : 0.0;
+  return g;
+}
+
 }  // namespace
+
+absl::StatusOr<GaitReport> AnalyzeGait(const Model& model) {
+  if (model.dims == 3) return Analyze<Spatial>(model);
+  return Analyze<Planar>(model);
+}
 
 std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
     absl::Span<const Model* const> models, const EvaluationOptions& options) {
@@ -260,7 +401,9 @@ std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
     size_t end = i + 1;
     while (end < models.size() && end - i < static_cast<size_t>(kMaxLanes) &&
            models[end]->dims == 2 &&
-           models[end]->step_count == first.step_count) {
+           models[end]->step_count == first.step_count &&
+           models[end]->settings.physics_version ==
+               first.settings.physics_version) {
       ++end;
     }
     RunLaneGroup(&models[i], static_cast<int>(end - i),

@@ -1,4 +1,4 @@
-// One evaluation (MODEL.md section 5): simulate a figure for the settings'
+// One evaluation (docs/model.md section 5): simulate a figure for the settings'
 // duration and report its fitness metrics, its trace hash and, optionally, its
 // motion trace.
 //
@@ -44,7 +44,13 @@ struct Evaluation {
   double displacement = 0;  // c.x(end) - c.x(start), m: the default fitness
   double distance = 0;      // horizontal distance of c from its start, m
   double head_height = 0;  // mean height of node 0 over the post-step states, m
-  uint64_t trace_hash = 0;  // FNV-1a 64 over every post-step state (MODEL.md 5)
+  // The sum of c.x's steps taken while node 0 was at least upright_fraction
+  // of the standing height above the ground, m (docs/model.md 5).
+  double upright_displacement = 0;
+  // Version 2: the motor clock's mean rate, motor time / time, in (0, 1];
+  // 1 in version 1 (docs/model.md 7).
+  double motor_clock = 1;
+  uint64_t trace_hash = 0;  // FNV-1a 64 over every post-step state (docs/model.md 5)
   int64_t steps = 0;        // steps simulated
   std::optional<MotionTrace> trace;  // when EvaluationOptions::record_trace
 };
@@ -66,6 +72,29 @@ absl::StatusOr<Evaluation> Evaluate(const Model& model,
 std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
     absl::Span<const Model* const> models,
     const EvaluationOptions& options = {});
+
+// A run's gait statistics and energy audit, for judging what a physics
+// version lets evolution breed (docs/model.md 7.5; scripts/gaits prints them).
+struct GaitReport {
+  Evaluation evaluation;           // exactly Evaluate's (without a trace)
+  double standing_height = 0;      // h: the highest node at t = 0, m
+  double airborne_fraction = 0;    // steps in which no node met the ground
+  double mean_speed = 0;           // |displacement| / duration, m/s
+  double peak_speed = 0;           // fastest |dx| / 0.5 s over any 0.5 s, m/s
+  double froude = 0;               // mean_speed^2 / (g h)
+  double ground_energy_gain = 0;   // J: sum of max(0, StepReport::ground_energy)
+  double muscle_work = 0;          // J: sum of max(0, StepReport::muscle_work)
+  // Steps in which the ground gave more than the muscles' work (beyond 1e-9
+  // M g J of rounding), and the largest such excess, J.
+  int64_t excess_steps = 0;
+  double largest_excess = 0;
+  double deepest = 0;           // m: deepest a node ended a step below ground
+  double yielded_fraction = 0;  // steps in which the motor clock ran slow
+};
+
+// Evaluates with a report from every step (slower than Evaluate). INTERNAL on
+// a non-finite state.
+absl::StatusOr<GaitReport> AnalyzeGait(const Model& model);
 
 // Validates everything (species, genes, settings), expresses, compiles and
 // evaluates. INVALID_ARGUMENT naming the bad field for bad input.

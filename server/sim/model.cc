@@ -1,5 +1,7 @@
 #include "server/sim/model.h"
 
+#include <limits>
+
 namespace evo::sim {
 namespace {
 
@@ -54,8 +56,18 @@ absl::StatusOr<Model> Compile(const Phenotype& phenotype,
   m.step_count = settings.step_count();
   m.linear_keep = 1.0 - settings.linear_damping * m.dt;
   m.angular_keep = 1.0 - settings.angular_damping * m.dt;
+  // Evaluated as (S M) g dt, left to right: version 1's hashes depend on it.
   m.max_normal_impulse =
       settings.muscle_strength * m.total_mass * settings.gravity * m.dt;
+  m.motor_tick = m.dt / kMotorTicksPerStep;
+  if (settings.physics_version == 2) {
+    m.max_normal_impulse = std::numeric_limits<double>::infinity();
+    m.max_push_impulse =
+        settings.muscle_strength * m.total_mass * settings.gravity * m.dt;
+    // P M g (1 m/s) dt.
+    m.max_muscle_work =
+        settings.muscle_power * m.total_mass * settings.gravity * m.dt;
+  }
   return m;
 }
 

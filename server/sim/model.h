@@ -61,8 +61,32 @@ struct Model {
   int64_t step_count = 0;   // steps per evaluation
   double linear_keep = 1;   // 1 - linear_damping dt
   double angular_keep = 1;  // 1 - angular_damping dt
-  double max_normal_impulse =
-      0;  // muscle_strength M g dt, N s per contact per step
+  // Version 1: muscle_strength M g dt, N s per contact per step. Version 2:
+  // +infinity (the ground itself is rigid; the muscles are limited below).
+  double max_normal_impulse = 0;
+  // Version 2 (docs/model.md 7): the motor clock advances in whole ticks of
+  // dt / kMotorTicksPerStep; a step's muscles may push the ground with at most
+  // max_push_impulse = muscle_strength M g dt (N s) and do at most
+  // max_muscle_work = muscle_power M g (1 m/s) dt (J) of work through it.
+  double motor_tick = 0;  // s
+  double max_push_impulse = 0;
+  double max_muscle_work = 0;
+};
+
+// Version 2's motor clock resolution: a step advances it by 0..32 ticks.
+inline constexpr int kMotorTicksPerStep = 32;
+
+// What one step did at the ground, for the energy audit (docs/model.md 7.5).
+// E below is the rigid motion's mechanical energy,
+//   E = M |v|^2 / 2 + (L - L_int) . w / 2 + M g (height of c),
+// w the body's angular velocity (in 2D, (L - L_int)^2 / (2 I)).
+struct StepReport {
+  int contacts = 0;         // nodes the contact solve treated
+  int motor_ticks = 0;      // ticks the motor clock advanced (32: full speed)
+  double push_impulse = 0;  // N s: normal impulse under pushing contacts
+  double muscle_work = 0;   // J: -sum_i j_i . u_i, the shape's work on them
+  double ground_energy = 0;  // J: E after the ground acted - E before it
+  double deepest = 0;        // m: deepest node below y = 0 after the step
 };
 
 // Compiles a validated phenotype under validated settings. INVALID_ARGUMENT if

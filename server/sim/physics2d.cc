@@ -215,6 +215,9 @@ struct ContactPair2 {
     // -0.0 for padding, +0.0 (all zeros) where active: what an impulse change
     // becomes in a padding slot.
     double padding_delta[2];
+    // The accumulated normal and friction impulses after the solve (written
+    // only when the solve is asked to export them: version 2 and reports).
+    double jn[2], jt[2];
   };
   std::array<Slot, kMaxNodes> slot;
 };
@@ -246,6 +249,12 @@ struct StepWork2 {
   double deepest;                // deepest penetration before any impulse, m
   double w;                      // body angular velocity (L - L_int) / I, rad/s
   double inv_inertia;            // 1 / I at t_{k+1}
+  double l_int;                  // L_int of the step's shape change
+  // Version 2: the pose at t_k (docs/model.md 7).
+  Vec2 start_c;
+  double start_a;
+  double kinetic_before;  // K before the impulses (reports only)
+  double kinetic_after;   // K after them (reports only)
 };
 
 // Step 5, one contact of one iteration (sequential impulses), for both lanes
@@ -334,6 +343,16 @@ inline void Integrate(const Model& model, double l_int_sum, State2* s,
   s->a += w * model.dt;
   work->w = w;
   work->inv_inertia = inv_inertia;
+  work->l_int = l_int;
+}
+
+// The rigid motion's kinetic energy (StepReport):
+//   K = M |v|^2 / 2 + (L - L_int)^2 / (2 I).
+inline double RigidKinetic(const Model& model, const State2& s, double l_int,
+                           double inv_inertia) {
+  const double spin = s.L - l_int;
+  return 0.5 * model.total_mass * Dot(s.v, s.v) +
+         0.5 * spin * spin * inv_inertia;
 }
 
 // The contact detection of step 5 for one lane, with rot = (sin a, cos a) of
@@ -390,7 +409,22 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
     c.w_per_tangent[lane] = per[1];
     // Approach speed before any impulse: v_n0 = (v + w x r + u).y.
     const double vn0 = s->v.y + w * r.x + u[1];
-    c.target_vn[lane] = -vn0 > threshold ? -bounce * vn0 : 0.0;
+    if (model.settings.physics_version == 1) {
+      c.target_vn[lane] = -vn0 > threshold ? -bounce * vn0 : 0.0;
+    } else {
+      // Version 2 (docs/model.md 7.2): no lift, so the impulse aims to end
+      // the step at the surface, or no deeper than the node already was:
+      //   goal = min(0, h_k),  target = v_n0 + (goal - h') / dt,
+      // h' = height (the predicted end height, < 0) and h_k the height at t_k;
+      // a fast approach bounces: target = max(target, -e v_n0). The target
+      // never exceeds the approach speed, min(target, max(0, -v_n0)), so no
+      // contact leaves faster than it came and the ground adds no energy.
+      const double goal = 0.0;
+      double target = vn0 + (goal - height) * model.inv_dt;
+      if (-vn0 > threshold) target = std::max(target, -bounce * vn0);
+      target = std::min(target, std::max(0.0, -vn0));
+      c.target_vn[lane] = target;
+    }
     c.active[lane] = ~uint64_t{0};
     c.padding_delta[lane] = 0.0;
     deepest = std::max(deepest, -height);
@@ -402,7 +436,7 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
 // The impulse solve of a lone figure (Step2, traces): the same operations as
 // ApplyContactImpulses, in scalars, with nothing to pad.
 inline void SolveLone(const Model& model, State2* state,
-                      const StepWork2& work) {
+                      const StepWork2& work, bool export_impulses) {
   double vx = state->v.x, vy = state->v.y, L = state->L, w = work.w;
   const double inv_mass = model.inv_mass;
   const double max_normal_impulse = model.max_normal_impulse;
@@ -436,6 +470,12 @@ inline void SolveLone(const Model& model, State2* state,
   }
   state->v = {vx, vy};
   state->L = L;
+  if (export_impulses) {
+    for (int ci = 0; ci < work.count; ++ci) {
+      work.contacts[ci].jn[0] = jn_acc[ci];
+      work.contacts[ci].jt[0] = jt_acc[ci];
+    }
+  }
 }
 
 // The solve's start for W lanes in pairs: pads each pair up to pair_most[p]
@@ -478,8 +518,10 @@ void StartPairs(const Model* const* models, State2* const* states,
 // other lanes go on with leave it untouched.
 template <int W>
 void SolveLanes(const Model* const* models, State2* const* states,
-                StepWork2* work) {
-  if constexpr (W == 1) return SolveLone(*models[0], states[0], work[0]);
+                StepWork2* work, bool export_impulses) {
+  if constexpr (W == 1) {
+    return SolveLone(*models[0], states[0], work[0], export_impulses);
+  }
   constexpr int kPairs = (W + 1) / 2;
   int most = 0, total = 0, pair_most[kPairs];
   for (int p = 0; p < kPairs; ++p) {
@@ -516,6 +558,14 @@ void SolveLanes(const Model* const* models, State2* const* states,
       _mm_storeu_pd(L, pair[l / 2].L);
       states[l]->v = {vx[l % 2], vy[l % 2]};
       states[l]->L = L[l % 2];
+      if (!export_impulses) continue;
+      for (int ci = 0; ci < work[l].count; ++ci) {
+        double jn_pair[2], jt_pair[2];
+        _mm_storeu_pd(jn_pair, jn[l / 2][ci]);
+        _mm_storeu_pd(jt_pair, jt[l / 2][ci]);
+        work[l].contacts[ci].jn[l % 2] = jn_pair[l % 2];
+        work[l].contacts[ci].jt[l % 2] = jt_pair[l % 2];
+      }
     }
   }
 }
@@ -527,8 +577,78 @@ inline void FinishStep(const StepWork2& work, State2* s) {
   s->step += 1;
 }
 
+// The muscles' work on the contacts and their push, from the exported
+// impulses (docs/model.md 7.3). A contact node moves by the muscles both
+// directly (u_i) and through the turn the shape change gives the whole body
+// (w_int = -L_int / I, the part of w that L_int makes), so
+//   m_i = u_i + w_int x r_i,
+//   work = -sum_i (jn_i m_i.y + jt_i m_i.x),  push = sum_{i: m_i.y < 0} jn_i.
+inline void MuscleEffort(const StepWork2& work, double* push, double* effort) {
+  double p = 0.0, e = 0.0;
+  const double w_int = -work.l_int * work.inv_inertia;
+  for (int ci = 0; ci < work.count; ++ci) {
+    const ContactPair2::Slot& c = work.contacts[ci];
+    const int l = work.lane;
+    const double mx = c.ux[l] - w_int * c.ry[l];
+    const double my = c.uy[l] + w_int * c.rx[l];
+    if (my < 0.0) p += c.jn[l];
+    e -= c.jn[l] * my + c.jt[l] * mx;
+  }
+  *push = p;
+  *effort = e;
+}
+
+// The audit's work of the limbs on the contacts (StepReport::muscle_work):
+//   -sum_i (jn_i u_i.y + jt_i u_i.x).
+// The impulses change the rigid motion's K by sum_i j_i . (v_i- + v_i+) / 2
+// at rigid point velocities v_i = v + w x r_i; a contact leaves v_i+ + u_i no
+// faster into the ground and no faster sliding than v_i- + u_i, so that change
+// is at most this work: the ground gives back no more than the limbs put in.
+inline double LimbWork(const StepWork2& work) {
+  double e = 0.0;
+  for (int ci = 0; ci < work.count; ++ci) {
+    const ContactPair2::Slot& c = work.contacts[ci];
+    const int l = work.lane;
+    e -= c.jn[l] * c.uy[l] + c.jt[l] * c.ux[l];
+  }
+  return e;
+}
+
+inline double Deepest(const Model& model, const State2& s) {
+  double deepest = 0.0;
+  for (int i = 0; i < model.node_count; ++i) {
+    deepest = std::max(deepest, -(s.c.y + s.offset[static_cast<size_t>(i)].y));
+  }
+  return deepest;
+}
+
+// Steps 2-4, then step 5's contact detection, for W lanes: each phase across
+// all lanes before the next, so the lanes' chains (w -> a -> sin a -> node
+// heights) overlap. Keeps K before the impulses when `report`.
 template <int W>
-void StepLanes(const Model* const* models, State2* const* states) {
+void IntegrateAndDetect(const Model* const* models, const double* l_int,
+                        bool report, ContactPair2* pairs,
+                        State2* const* states, StepWork2* work) {
+  for (int l = 0; l < W; ++l) {
+    work[l].contacts = pairs[l / 2].slot.data();
+    work[l].lane = l % 2;
+    Integrate(*models[l], l_int[l], states[l], &work[l]);
+    if (report) {
+      work[l].kinetic_before = RigidKinetic(*models[l], *states[l],
+                                            work[l].l_int, work[l].inv_inertia);
+    }
+  }
+  double angle[W], rot_sin[W], rot_cos[W];
+  for (int l = 0; l < W; ++l) angle[l] = states[l]->a;
+  SinCosLanes<W>(angle, rot_sin, rot_cos);
+  for (int l = 0; l < W; ++l)
+    DetectContacts(*models[l], {rot_sin[l], rot_cos[l]}, states[l], &work[l]);
+}
+
+// Version 1's step for W lanes (docs/model.md 4), with optional reports.
+template <int W>
+void StepLanesV1(const Model* const* models, State2* const* states,
+                 StepReport* const* reports) {
   // 1. Shapes at t_{k+1}.
   double t[W], l_int[W];
   const Shape2* prev[W];
@@ -539,50 +659,235 @@ void StepLanes(const Model* const* models, State2* const* states) {
     next[l] = NextShape(states[l]);
   }
   ComputeShapeLanes<W>(models, t, prev, next, l_int);
-  // 2-4, then 5: each phase across all lanes before the next, so the lanes'
-  // chains (w -> a -> sin a -> node heights) overlap.
+  // 2-4, then 5.
+  ContactPair2 pairs[(W + 1) / 2];
+  StepWork2 work[W];
+  IntegrateAndDetect<W>(models, l_int, reports != nullptr, pairs, states, work);
+  SolveLanes<W>(models, states, work, reports != nullptr);
+  if (reports != nullptr) {
+    for (int l = 0; l < W; ++l) {
+      work[l].kinetic_after = RigidKinetic(*models[l], *states[l],
+                                           work[l].l_int, work[l].inv_inertia);
+    }
+  }
+  for (int l = 0; l < W; ++l) FinishStep(work[l], states[l]);
+  if (reports == nullptr) return;
+  for (int l = 0; l < W; ++l) {
+    StepReport& r = *reports[l];
+    r.contacts = work[l].count;
+    r.motor_ticks = kMotorTicksPerStep;
+    double effort;
+    MuscleEffort(work[l], &r.push_impulse, &effort);
+    r.muscle_work = LimbWork(work[l]);
+    // The ground's energy: the impulses' change of K, and the lift's M g d.
+    const double lift = work[l].count > 0 ? work[l].deepest : 0.0;
+    r.ground_energy =
+        work[l].kinetic_after - work[l].kinetic_before +
+        models[l]->total_mass * models[l]->settings.gravity * lift;
+    r.deepest = Deepest(*models[l], *states[l]);
+  }
+}
+
+// Sequential impulses converge only approximately: friction's turn can leave
+// a contact separating a little faster than it approached, and the ground
+// would then give energy. Version 2 scales the solve's change back so that it
+// never does (docs/model.md 7.2): with dv, dL the change and
+//   dK(lambda) = lambda A + lambda^2 B,
+//   A = M v.dv + (L - L_int) dL / I,  B = M |dv|^2 / 2 + dL^2 / (2 I),
+// and the limbs' work lambda W (impulses scale with lambda), the largest
+// lambda in [0, 1] with dK <= lambda max(0, W) is (max(0, W) - A) / B.
+inline void KeepTheGroundPassive(const Model& model, Vec2 pre_v, double pre_L,
+                                 StepWork2* work, State2* s) {
+  const Vec2 dv = s->v - pre_v;
+  const double dL = s->L - pre_L;
+  const double spin = pre_L - work->l_int;
+  const double a = model.total_mass * Dot(pre_v, dv) +
+                   spin * dL * work->inv_inertia;
+  const double b = 0.5 * model.total_mass * Dot(dv, dv) +
+                   0.5 * dL * dL * work->inv_inertia;
+  const double limb = std::max(0.0, LimbWork(*work));
+  if (!(a + b > limb) || !(b > 0.0)) return;  // passive already (or NaN)
+  const double lambda = std::clamp((limb - a) / b, 0.0, 1.0);
+  s->v = pre_v + lambda * dv;
+  s->L = pre_L + lambda * dL;
+  for (int ci = 0; ci < work->count; ++ci) {
+    work->contacts[ci].jn[work->lane] *= lambda;
+    work->contacts[ci].jt[work->lane] *= lambda;
+  }
+}
+
+// The pose and velocities a version 2 attempt starts from (docs/model.md 7).
+struct StartPose2 {
+  Vec2 c, v;
+  double a, L;
+};
+
+// One version 2 attempt (docs/model.md 7.1-7.3) for W lanes: the motor clock
+// of lane l advances by advance[l] ticks. Steps 1-4 as in version 1 but for
+// the motor time tau' = (ticks + advance) * tick, then the contacts of the
+// predicted pose, the impulses, and the pose integrated again with the
+// velocities the ground left:
+//   c_{k+1} = c_k + v' dt,  a_{k+1} = a_k + w' dt,  w' = (L' - L_int) / I.
+// Leaves each lane's impulses in its slots (MuscleEffort reads them).
+template <int W>
+void AttemptV2(const Model* const* models, State2* const* states,
+               const int* advance, ContactPair2* pairs, StepWork2* work,
+               bool report) {
+  double t[W], l_int[W];
+  const Shape2* prev[W];
+  Shape2* next[W];
+  for (int l = 0; l < W; ++l) {
+    // tau' = (ticks + advance) * (dt / 32): a whole number of ticks, so the
+    // clock is never a sum of rounded increments.
+    t[l] = static_cast<double>(states[l]->motor_ticks + advance[l]) *
+           models[l]->motor_tick;
+    prev[l] = &CurrentShape(*states[l]);
+    next[l] = NextShape(states[l]);
+  }
+  ComputeShapeLanes<W>(models, t, prev, next, l_int);
+  IntegrateAndDetect<W>(models, l_int, report, pairs, states, work);
+  double angle[W], rot_sin[W], rot_cos[W];
+  Vec2 pre_v[W];
+  double pre_L[W];
+  for (int l = 0; l < W; ++l) {
+    pre_v[l] = states[l]->v;
+    pre_L[l] = states[l]->L;
+  }
+  SolveLanes<W>(models, states, work, true);
+  for (int l = 0; l < W; ++l) {
+    State2& s = *states[l];
+    KeepTheGroundPassive(*models[l], pre_v[l], pre_L[l], &work[l], &s);
+    if (report) {
+      work[l].kinetic_after = RigidKinetic(*models[l], s, work[l].l_int,
+                                           work[l].inv_inertia);
+    }
+    const double w = (s.L - work[l].l_int) * work[l].inv_inertia;
+    s.c = work[l].start_c + models[l]->dt * s.v;
+    angle[l] = s.a = work[l].start_a + w * models[l]->dt;
+  }
+  SinCosLanes<W>(angle, rot_sin, rot_cos);
+  for (int l = 0; l < W; ++l) {
+    const Shape2& shape = *next[l];
+    for (int i = 0; i < models[l]->node_count; ++i) {
+      const size_t j = static_cast<size_t>(i);
+      states[l]->offset[j] = Rotate(shape.node[j], rot_cos[l], rot_sin[l]);
+    }
+  }
+}
+
+// Whether the muscles could do what an attempt asked (docs/model.md 7.3):
+//   push <= S M g dt  and  work <= P M g (1 m/s) dt;
+// else the advance to try next, from push ~ advance and work ~ advance^2:
+//   n' = min(n - 1, floor(n min(S M g dt / push, sqrt(P M g dt / work)))).
+inline bool MusclesSuffice(const Model& model, const StepWork2& work,
+                           int advance, int* next_advance) {
+  double push, effort;
+  MuscleEffort(work, &push, &effort);
+  const bool strong = !(push > model.max_push_impulse);
+  const bool powerful = !(effort > model.max_muscle_work);
+  if (advance == 0 || (strong && powerful)) return true;
+  double fraction = 1.0;
+  if (!strong) fraction = std::min(fraction, model.max_push_impulse / push);
+  if (!powerful) {
+    fraction = std::min(fraction, std::sqrt(model.max_muscle_work / effort));
+  }
+  const double scaled = std::floor(static_cast<double>(advance) * fraction);
+  // NaN (a non-finite state) stops at 0; the caller detects the state.
+  *next_advance = scaled >= 0.0 ? std::min(advance - 1, static_cast<int>(scaled))
+                                : 0;
+  return false;
+}
+
+// Version 2's step for W lanes: every lane first tries the full advance; a
+// lane whose muscles fall short is put back and tried alone with smaller
+// advances until they suffice (an advance of 0 always stands), so each lane
+// does exactly what a lone figure would.
+template <int W>
+void StepLanesV2(const Model* const* models, State2* const* states,
+                 StepReport* const* reports) {
+  StartPose2 start[W];
+  int advance[W];
+  for (int l = 0; l < W; ++l) {
+    const State2& s = *states[l];
+    start[l] = {s.c, s.v, s.a, s.L};
+    advance[l] = kMotorTicksPerStep;
+  }
   ContactPair2 pairs[(W + 1) / 2];
   StepWork2 work[W];
   for (int l = 0; l < W; ++l) {
-    work[l].contacts = pairs[l / 2].slot.data();
-    work[l].lane = l % 2;
-    Integrate(*models[l], l_int[l], states[l], &work[l]);
+    work[l].start_c = start[l].c;
+    work[l].start_a = start[l].a;
   }
-  double angle[W], rot_sin[W], rot_cos[W];
-  for (int l = 0; l < W; ++l) angle[l] = states[l]->a;
-  SinCosLanes<W>(angle, rot_sin, rot_cos);
-  for (int l = 0; l < W; ++l)
-    DetectContacts(*models[l], {rot_sin[l], rot_cos[l]}, states[l], &work[l]);
-  SolveLanes<W>(models, states, work);
-  for (int l = 0; l < W; ++l) FinishStep(work[l], states[l]);
+  const bool report = reports != nullptr;
+  AttemptV2<W>(models, states, advance, pairs, work, report);
+  for (int l = 0; l < W; ++l) {
+    State2* lane = states[l];
+    StepWork2* lane_work = &work[l];
+    ContactPair2 alone[1];
+    StepWork2 alone_work[1];
+    int next_advance = 0;
+    while (!MusclesSuffice(*models[l], *lane_work, advance[l], &next_advance)) {
+      lane->c = start[l].c;
+      lane->v = start[l].v;
+      lane->a = start[l].a;
+      lane->L = start[l].L;
+      advance[l] = next_advance;
+      alone_work[0] = work[l];
+      AttemptV2<1>(&models[l], &lane, &advance[l], alone, alone_work, report);
+      lane_work = &alone_work[0];
+    }
+    lane->motor_ticks += advance[l];
+    lane->step += 1;
+    if (!report) continue;
+    StepReport& r = *reports[l];
+    r.contacts = lane_work->count;
+    r.motor_ticks = advance[l];
+    double effort;
+    MuscleEffort(*lane_work, &r.push_impulse, &effort);
+    r.muscle_work = LimbWork(*lane_work);
+    r.ground_energy = lane_work->kinetic_after - lane_work->kinetic_before;
+    r.deepest = Deepest(*models[l], *lane);
+  }
+}
+
+// The lanes of one call share a physics version (StepLanes2's precondition).
+template <int W>
+void StepLanes(const Model* const* models, State2* const* states,
+               StepReport* const* reports) {
+  if (models[0]->settings.physics_version == 2) {
+    StepLanesV2<W>(models, states, reports);
+  } else {
+    StepLanesV1<W>(models, states, reports);
+  }
 }
 
 }  // namespace
 
-void Step2(const Model& model, State2* s) {
+void Step2(const Model& model, State2* s, StepReport* report) {
   const Model* models[1] = {&model};
   State2* states[1] = {s};
-  StepLanes<1>(models, states);
+  StepReport* reports[1] = {report};
+  StepLanes<1>(models, states, report == nullptr ? nullptr : reports);
 }
 
 void StepLanes2(const Model* const* models, State2* const* states, int count) {
   switch (count) {
     case 1:
-      return StepLanes<1>(models, states);
+      return StepLanes<1>(models, states, nullptr);
     case 2:
-      return StepLanes<2>(models, states);
+      return StepLanes<2>(models, states, nullptr);
     case 3:
-      return StepLanes<3>(models, states);
+      return StepLanes<3>(models, states, nullptr);
     case 4:
-      return StepLanes<4>(models, states);
+      return StepLanes<4>(models, states, nullptr);
     case 5:
-      return StepLanes<5>(models, states);
+      return StepLanes<5>(models, states, nullptr);
     case 6:
-      return StepLanes<6>(models, states);
+      return StepLanes<6>(models, states, nullptr);
     case 7:
-      return StepLanes<7>(models, states);
+      return StepLanes<7>(models, states, nullptr);
     default:
-      return StepLanes<8>(models, states);
+      return StepLanes<8>(models, states, nullptr);
   }
 }
 

@@ -1,6 +1,8 @@
-// Planar physics of MODEL.md section 4: the figure is one rigid body whose
-// shape is a prescribed function of time; gravity, damping and the ground (y =
-// 0, sequential impulses with friction and restitution) act on it as a whole.
+// Planar physics of docs/model.md sections 4 (version 1) and 7 (version 2):
+// the figure is one rigid body whose shape is a prescribed function of its
+// motor clock; gravity, damping and the ground (y = 0, sequential impulses
+// with friction and restitution) act on it as a whole. The model's
+// settings.physics_version selects the step.
 //
 // Usage:
 //   State2 s = InitialState2(model);       // standing on the ground at t = 0
@@ -43,6 +45,10 @@ struct State2 {
   double a;  // body-frame angle, rad (counter-clockwise)
   double L;  // total angular momentum about c, kg m^2/s (counter-clockwise)
 
+  // Version 2's motor clock in ticks of model.motor_tick (version 1's clock
+  // is the step's time, and this stays 0). Hashed after the four above.
+  int64_t motor_ticks;
+
   // Derived, kept so that a step need not recompute them.
   int64_t step;  // k: the state is at time t_k = k dt
   // Body-frame shapes at t_k (shapes[k & 1]) and t_{k-1}; a step writes the
@@ -52,14 +58,15 @@ struct State2 {
       offset;  // world node offsets R(a) (b_i - b_c) at t_k
 };
 
-// The start of MODEL.md 4: t = 0, a = initial_angle, c.x = 0, c.y such that the
+// The start of docs/model.md 4: t = 0, a = initial_angle, c.x = 0, c.y such that the
 // lowest node touches y = 0, v = 0, L = 0. Precondition: model.dims == 2.
 State2 InitialState2(const Model& model, double initial_angle = 0.0);
 
 // Advances `state` by one fixed step, t_k -> t_{k+1}. Precondition: model.dims
 // == 2. A non-finite result is left in the state for the caller to detect
-// (IsFinite).
-void Step2(const Model& model, State2* state);
+// (IsFinite). Fills `report` when it is not null (slower: it computes
+// energies).
+void Step2(const Model& model, State2* state, StepReport* report = nullptr);
 
 // The body-frame shape at the state's time t_k.
 inline const Shape2& CurrentShape(const State2& s) {
@@ -70,7 +77,8 @@ inline const Shape2& CurrentShape(const State2& s) {
 inline constexpr int kMaxLanes = 8;
 
 // Advances `count` (1..kMaxLanes) independent states by one step each, exactly
-// as Step2 would, bit for bit; faster per state, because the lanes' long serial
+// as Step2 would, bit for bit (precondition: the models share one physics
+// version); faster per state, because the lanes' long serial
 // chains (the sequential impulses) overlap in the CPU. models[l] drives
 // states[l]; lanes may share a model but not a state.
 void StepLanes2(const Model* const* models, State2* const* states, int count);

@@ -219,52 +219,97 @@ Vec3 BodyAngularVelocity(const Mat3& rot, const Mat3& inv_inertia_body, Vec3 L,
 
 }  // namespace
 
-void Step3(const Model& model, State3* s) {
-  const int64_t next_step = s->step + 1;
-  const double t = static_cast<double>(next_step) * model.dt;
-  const Shape3& prev = s->shapes[static_cast<size_t>(s->step & 1)];
-  Shape3& next = s->shapes[static_cast<size_t>(next_step & 1)];
-  // 1. Shape at t_{k+1}.
-  ComputeShape3(model, t, &next);
+namespace {
 
-  // 2. Internal angular momentum in body axes:
-  //   L_int,body = sum m_k d_k x d_k' + (m_k L_k^2/12) rot(e_k(t_k) ->
-  //   e_k(t_{k+1})) / dt
-  const int n = model.limb_count;
+// Steps 1-2: the shape at motor time t into the state's spare buffer, and the
+// internal angular momentum of the change, in body axes:
+//   L_int,body = sum m_k d_k x d_k' + (m_k L_k^2/12) rot(e_k(t_k) ->
+//   e_k(t_{k+1})) / dt
+Vec3 AdvanceShape(const Model& model, double t, State3* s) {
+  const Shape3& prev = s->shapes[static_cast<size_t>(s->step & 1)];
+  Shape3& next = s->shapes[static_cast<size_t>((s->step + 1) & 1)];
+  ComputeShape3(model, t, &next);
   Vec3 l_int_body{0.0, 0.0, 0.0};
-  for (int k = 0; k < n; ++k) {
+  for (int k = 0; k < model.limb_count; ++k) {
     const size_t i = static_cast<size_t>(k);
     l_int_body =
         l_int_body + model.mass[i] * Cross(prev.rod[i], next.rod[i]) +
         model.rod_inertia[i] * RotationBetween(prev.axis[i], next.axis[i]);
   }
-  l_int_body = model.inv_dt * l_int_body;
+  return model.inv_dt * l_int_body;
+}
 
-  // 3. Gravity and damping, then w with R(q_k).
-  s->v.z -= model.settings.gravity * model.dt;
-  s->v = model.linear_keep * s->v;
-  s->L = model.angular_keep * s->L;
-  const Mat3 rot_k = ToMatrix(s->q);
-  const Vec3 w = BodyAngularVelocity(rot_k, next.inv_inertia, s->L, l_int_body);
-
-  // 4. Integrate: c += v dt, and the midpoint rotation
-  //   q_h = normalise(Q(w dt/2) q_k);  w_h = I_world(q_h)^-1 (L - R(q_h)
-  //   L_int,body); q_{k+1} = normalise(Q(w_h dt) q_k).
-  s->c = s->c + model.dt * s->v;
-  const Quat q_half =
-      Normalize(FromRotationVector((0.5 * model.dt) * w) * s->q);
+// The midpoint rotation of step 4, from q_k with the state's L:
+//   q_h = normalise(Q(w dt/2) q_k), w = R(q_k) I^-1 (R(q_k)^T L - L_int,body);
+//   w_h = I_world(q_h)^-1 (L - R(q_h) L_int,body);
+//   q_{k+1} = normalise(Q(w_h dt) q_k).
+Quat MidpointRotation(const Model& model, const Shape3& next, Quat q_k, Vec3 L,
+                      Vec3 l_int_body) {
+  const Vec3 w = BodyAngularVelocity(ToMatrix(q_k), next.inv_inertia, L,
+                                     l_int_body);
+  const Quat q_half = Normalize(FromRotationVector((0.5 * model.dt) * w) * q_k);
   const Vec3 w_half =
-      BodyAngularVelocity(ToMatrix(q_half), next.inv_inertia, s->L, l_int_body);
-  s->q = Normalize(FromRotationVector(model.dt * w_half) * s->q);
+      BodyAngularVelocity(ToMatrix(q_half), next.inv_inertia, L, l_int_body);
+  return Normalize(FromRotationVector(model.dt * w_half) * q_k);
+}
 
-  // 5. Ground contact with R = R(q_{k+1}): I_world^-1 = R I_body^-1 R^T,
-  //    L_int = R L_int,body, r_i = R (b_i - b_c), u_i = R [delta (b_i - b_c)] /
-  //    dt.
+// StepReport's kinetic energy at the state's pose: M |v|^2 / 2 +
+// (L - L_int) . w / 2 with w = I_world^-1 (L - L_int), L_int = R L_int,body.
+double RigidKinetic(const Model& model, const Shape3& next, const State3& s,
+                    Vec3 l_int_body) {
+  const Mat3 rot = ToMatrix(s.q);
+  const Vec3 spin = s.L - rot * l_int_body;
+  const Vec3 w = rot * (next.inv_inertia * TransposeTimes(rot, spin));
+  return 0.5 * model.total_mass * Dot(s.v, s.v) + 0.5 * Dot(spin, w);
+}
+
+// The muscles' work on the contacts and their push (docs/model.md 7.3), as
+// in 2D: m_i = u_i + w_int x r_i with w_int = -I_world^-1 L_int,
+//   work = -sum_i j_i . m_i,  push = sum_{i: m_i.z < 0} jn_i.
+void MuscleEffort3(const Contact3* contacts, int count, Vec3 w_int,
+                   double* push, double* effort) {
+  double p = 0.0, e = 0.0;
+  for (int ci = 0; ci < count; ++ci) {
+    const Contact3& c = contacts[ci];
+    const Vec3 m = c.u + Cross(w_int, c.r);
+    if (m.z < 0.0) p += c.jn;
+    e -= c.jn * m.z + c.jx * m.x + c.jy * m.y;
+  }
+  *push = p;
+  *effort = e;
+}
+
+// The audit's work of the limbs on the contacts, -sum_i j_i . u_i (see
+// physics2d.cc's LimbWork).
+double LimbWork3(const Contact3* contacts, int count) {
+  double e = 0.0;
+  for (int ci = 0; ci < count; ++ci) {
+    const Contact3& c = contacts[ci];
+    e -= c.jn * c.u.z + c.jx * c.u.x + c.jy * c.u.y;
+  }
+  return e;
+}
+
+double Deepest3(const Model& model, const State3& s) {
+  double deepest = 0.0;
+  for (int i = 0; i < model.node_count; ++i) {
+    deepest = std::max(deepest, -(s.c.z + s.offset[static_cast<size_t>(i)].z));
+  }
+  return deepest;
+}
+
+// Step 5's contacts at the state's (predicted) pose. Version 1 aims each at
+// -e v_n0 or 0 (then lifts); version 2 at the surface, as in 2D
+// (physics2d.cc): target = max(v_n0 + (min(0, h_k) - h') / dt, -e v_n0 if
+// fast), h_k from `start_height`.
+int DetectContacts3(const Model& model, const Shape3& prev, const Shape3& next,
+                    Vec3 l_int_body, State3* s,
+                    Contact3* contacts, Mat3* inv_inertia_world_out,
+                    Vec3* l_int_out, double* deepest_out) {
   const Mat3 rot = ToMatrix(s->q);
   const Mat3 inv_inertia_world = rot * next.inv_inertia * Transpose(rot);
   const Vec3 l_int = rot * l_int_body;
   const Vec3 w_new = AngularVelocity(inv_inertia_world, s->L, l_int);
-  std::array<Contact3, kMaxNodes> contacts;
   int count = 0;
   double deepest = 0.0;
   for (int i = 0; i < model.node_count; ++i) {
@@ -277,16 +322,196 @@ void Step3(const Model& model, State3* s) {
     Contact3& c = contacts[static_cast<size_t>(count++)];
     c = MakeContact(model, inv_inertia_world, r, u);
     const double vn0 = (s->v + Cross(w_new, r) + u).z;
-    c.target_vn = -vn0 > model.settings.restitution_threshold
-                      ? -model.settings.restitution * vn0
-                      : 0.0;
+    const bool fast = -vn0 > model.settings.restitution_threshold;
+    if (model.settings.physics_version == 1) {
+      c.target_vn = fast ? -model.settings.restitution * vn0 : 0.0;
+    } else {
+      const double goal = 0.0;
+      double target = vn0 + (goal - height) * model.inv_dt;
+      if (fast) target = std::max(target, -model.settings.restitution * vn0);
+      c.target_vn = std::min(target, std::max(0.0, -vn0));
+    }
     deepest = std::max(deepest, -height);
   }
+  *inv_inertia_world_out = inv_inertia_world;
+  *l_int_out = l_int;
+  *deepest_out = deepest;
+  return count;
+}
+
+void StepV1(const Model& model, State3* s, StepReport* report) {
+  const int64_t next_step = s->step + 1;
+  const double t = static_cast<double>(next_step) * model.dt;
+  const Shape3& prev = s->shapes[static_cast<size_t>(s->step & 1)];
+  const Shape3& next = s->shapes[static_cast<size_t>(next_step & 1)];
+  // 1-2. Shape at t_{k+1}, L_int,body.
+  const Vec3 l_int_body = AdvanceShape(model, t, s);
+  // 3. Gravity and damping.
+  s->v.z -= model.settings.gravity * model.dt;
+  s->v = model.linear_keep * s->v;
+  s->L = model.angular_keep * s->L;
+  // 4. Integrate: c += v dt, and the midpoint rotation.
+  s->c = s->c + model.dt * s->v;
+  s->q = MidpointRotation(model, next, s->q, s->L, l_int_body);
+  const double before =
+      report != nullptr ? RigidKinetic(model, next, *s, l_int_body) : 0.0;
+  double after = before;
+  // 5. Ground contact with R = R(q_{k+1}): I_world^-1 = R I_body^-1 R^T,
+  //    L_int = R L_int,body, r_i = R (b_i - b_c), u_i = R [delta (b_i - b_c)] /
+  //    dt.
+  std::array<Contact3, kMaxNodes> contacts;
+  Mat3 inv_inertia_world;
+  Vec3 l_int;
+  double deepest;
+  const int count =
+      DetectContacts3(model, prev, next, l_int_body, s,
+                      contacts.data(), &inv_inertia_world, &l_int, &deepest);
   if (count > 0) {
     SolveContacts(model, inv_inertia_world, l_int, count, contacts.data(), s);
+    if (report != nullptr) after = RigidKinetic(model, next, *s, l_int_body);
     s->c.z += deepest;  // Lift: positions only.
   }
   s->step = next_step;
+  if (report == nullptr) return;
+  report->contacts = count;
+  report->motor_ticks = kMotorTicksPerStep;
+  const Vec3 w_int =
+      count > 0 ? -1.0 * (inv_inertia_world * l_int) : Vec3{0.0, 0.0, 0.0};
+  double effort;
+  MuscleEffort3(contacts.data(), count, w_int, &report->push_impulse, &effort);
+  report->muscle_work = LimbWork3(contacts.data(), count);
+  // The impulses' change of K, and the lift's M g d.
+  const double lift = count > 0 ? deepest : 0.0;
+  report->ground_energy =
+      after - before + model.total_mass * model.settings.gravity * lift;
+  report->deepest = Deepest3(model, *s);
+}
+
+struct Attempt3 {
+  std::array<Contact3, kMaxNodes> contacts;
+  int count = 0;
+  double kinetic_before = 0, kinetic_after = 0;
+  Vec3 l_int_body;
+  Vec3 w_int{0.0, 0.0, 0.0};  // -I_world^-1 L_int at the contacts' pose
+};
+
+// One version 2 attempt (docs/model.md 7): steps 1-4 at motor time tau', the
+// contacts of the predicted pose, the impulses, then the pose again from t_k
+// with the velocities the ground left (c += v' dt; the midpoint rotation with
+// L').
+void AttemptV2(const Model& model, const State3& start, int advance,
+               bool report, State3* s, Attempt3* attempt) {
+  const Shape3& prev = s->shapes[static_cast<size_t>(s->step & 1)];
+  const Shape3& next = s->shapes[static_cast<size_t>((s->step + 1) & 1)];
+  const double t =
+      static_cast<double>(s->motor_ticks + advance) * model.motor_tick;
+  const Vec3 l_int_body = AdvanceShape(model, t, s);
+  attempt->l_int_body = l_int_body;
+  s->v.z -= model.settings.gravity * model.dt;
+  s->v = model.linear_keep * s->v;
+  s->L = model.angular_keep * s->L;
+  s->c = s->c + model.dt * s->v;
+  s->q = MidpointRotation(model, next, s->q, s->L, l_int_body);
+  if (report) {
+    attempt->kinetic_before = attempt->kinetic_after =
+        RigidKinetic(model, next, *s, l_int_body);
+  }
+  Mat3 inv_inertia_world;
+  Vec3 l_int;
+  double deepest;
+  attempt->count = DetectContacts3(model, prev, next, l_int_body, s,
+                                   attempt->contacts.data(), &inv_inertia_world,
+                                   &l_int, &deepest);
+  if (attempt->count == 0) return;  // the predicted pose stands
+  attempt->w_int = -1.0 * (inv_inertia_world * l_int);
+  const Vec3 pre_v = s->v, pre_L = s->L;
+  SolveContacts(model, inv_inertia_world, l_int, attempt->count,
+                attempt->contacts.data(), s);
+  // As in 2D (physics2d.cc, KeepTheGroundPassive): scale the solve's change
+  // by the largest lambda in [0, 1] with dK(lambda) <= lambda max(0, W),
+  //   A = M v.dv + dL . I_world^-1 (L - L_int),
+  //   B = M |dv|^2 / 2 + dL . I_world^-1 dL / 2.
+  const Vec3 dv = s->v - pre_v, dL = s->L - pre_L;
+  const double a = model.total_mass * Dot(pre_v, dv) +
+                   Dot(dL, inv_inertia_world * (pre_L - l_int));
+  const double b = 0.5 * model.total_mass * Dot(dv, dv) +
+                   0.5 * Dot(dL, inv_inertia_world * dL);
+  const double limb =
+      std::max(0.0, LimbWork3(attempt->contacts.data(), attempt->count));
+  if (a + b > limb && b > 0.0) {
+    const double lambda = std::clamp((limb - a) / b, 0.0, 1.0);
+    s->v = pre_v + lambda * dv;
+    s->L = pre_L + lambda * dL;
+    for (int ci = 0; ci < attempt->count; ++ci) {
+      Contact3& c = attempt->contacts[static_cast<size_t>(ci)];
+      c.jn *= lambda;
+      c.jx *= lambda;
+      c.jy *= lambda;
+    }
+  }
+  if (report) {
+    attempt->kinetic_after = RigidKinetic(model, next, *s, l_int_body);
+  }
+  s->c = start.c + model.dt * s->v;
+  s->q = MidpointRotation(model, next, start.q, s->L, l_int_body);
+  const Mat3 rot = ToMatrix(s->q);
+  for (int i = 0; i < model.node_count; ++i) {
+    const size_t j = static_cast<size_t>(i);
+    s->offset[j] = rot * next.node[j];
+  }
+}
+
+void StepV2(const Model& model, State3* s, StepReport* report) {
+  const State3 start_pose = [&] {
+    State3 p;
+    p.c = s->c;
+    p.v = s->v;
+    p.q = s->q;
+    p.L = s->L;
+    return p;
+  }();
+  int advance = kMotorTicksPerStep;
+  Attempt3 attempt;
+  for (;;) {
+    AttemptV2(model, start_pose, advance, report != nullptr, s, &attempt);
+    double push, effort;
+    MuscleEffort3(attempt.contacts.data(), attempt.count, attempt.w_int, &push,
+                  &effort);
+    const bool strong = !(push > model.max_push_impulse);
+    const bool powerful = !(effort > model.max_muscle_work);
+    if (advance == 0 || (strong && powerful)) break;
+    // As in 2D: n' = min(n - 1, floor(n min(S M g dt / push,
+    //                                       sqrt(P M g dt / work)))).
+    double fraction = 1.0;
+    if (!strong) fraction = std::min(fraction, model.max_push_impulse / push);
+    if (!powerful) {
+      fraction = std::min(fraction, std::sqrt(model.max_muscle_work / effort));
+    }
+    const double scaled = std::floor(static_cast<double>(advance) * fraction);
+    advance = scaled >= 0.0 ? std::min(advance - 1, static_cast<int>(scaled)) : 0;
+    s->c = start_pose.c;
+    s->v = start_pose.v;
+    s->q = start_pose.q;
+    s->L = start_pose.L;
+  }
+  s->motor_ticks += advance;
+  s->step += 1;
+  if (report == nullptr) return;
+  report->contacts = attempt.count;
+  report->motor_ticks = advance;
+  double effort;
+  MuscleEffort3(attempt.contacts.data(), attempt.count, attempt.w_int,
+                &report->push_impulse, &effort);
+  report->muscle_work = LimbWork3(attempt.contacts.data(), attempt.count);
+  report->ground_energy = attempt.kinetic_after - attempt.kinetic_before;
+  report->deepest = Deepest3(model, *s);
+}
+
+}  // namespace
+
+void Step3(const Model& model, State3* s, StepReport* report) {
+  if (model.settings.physics_version == 2) return StepV2(model, s, report);
+  StepV1(model, s, report);
 }
 
 bool IsFinite(const State3& s) {

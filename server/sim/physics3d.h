@@ -1,4 +1,4 @@
-// Spatial physics of MODEL.md section 4 (with its 3D additions): as
+// Spatial physics of docs/model.md sections 4 and 7 (with their 3D parts): as
 // physics2d.h, with a quaternion orientation, full inertia tensors (rods get a
 // small radius so a straight figure's tensor is not singular), a midpoint
 // rotation update and 2D friction in the ground plane z = 0.
@@ -40,6 +40,9 @@ struct State3 {
   Quat q;  // body-to-world rotation, unit, Hamilton (w, x, y, z)
   Vec3 L;  // total angular momentum about c, world axes, kg m^2/s
 
+  // Version 2's motor clock in ticks of model.motor_tick (0 in version 1).
+  int64_t motor_ticks;
+
   // Derived, kept so that a step need not recompute them.
   int64_t step;                  // the state is at t_k = k dt
   std::array<Shape3, 2> shapes;  // shapes[k & 1] at t_k, the other at t_{k-1}
@@ -52,8 +55,9 @@ struct State3 {
 // quaternion.
 State3 InitialState3(const Model& model, Quat initial_orientation = Quat{});
 
-// Advances by one fixed step. Precondition: model.dims == 3.
-void Step3(const Model& model, State3* state);
+// Advances by one fixed step (docs/model.md 4 or 7, by the model's physics
+// version). Precondition: model.dims == 3. Fills `report` when not null.
+void Step3(const Model& model, State3* state, StepReport* report = nullptr);
 
 inline const Shape3& CurrentShape(const State3& s) {
   return s.shapes[s.step & 1];

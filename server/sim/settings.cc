@@ -29,7 +29,22 @@ int64_t Settings::step_count() const {
   return std::llround(duration_s * steps_per_second);
 }
 
+Settings DefaultSettings(int physics_version) {
+  Settings s;
+  s.physics_version = physics_version;
+  if (physics_version == 2) {
+    s.muscle_strength = 2.0;
+    s.muscle_power = 1.0;
+  }
+  return s;
+}
+
 absl::Status ValidateSettings(const Settings& s) {
+  if (s.physics_version < 1 || s.physics_version > kLatestPhysicsVersion) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "settings.physics_version is ", s.physics_version,
+        "; it must be 1 or 2"));
+  }
   if (s.steps_per_second < kMinStepsPerSecond ||
       s.steps_per_second > kMaxStepsPerSecond) {
     return absl::InvalidArgumentError(
@@ -54,6 +69,8 @@ absl::Status ValidateSettings(const Settings& s) {
       {"linear_damping", s.linear_damping, 0.0, rate, false, true},
       {"angular_damping", s.angular_damping, 0.0, rate, false, true},
       {"muscle_strength", s.muscle_strength, 0.0, 1000.0, true, false},
+      {"muscle_power", s.muscle_power, 0.0, 1000.0, true, false},
+      {"upright_fraction", s.upright_fraction, 0.0, 1.0, false, false},
   };
   for (const Check& c : checks) {
     absl::Status status =

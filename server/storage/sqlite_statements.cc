@@ -17,12 +17,12 @@ constexpr char kPopulationFields[] =
     "display_name, species, size, seed, "
     "duration_s, frame_rate, steps_per_second, gravity, restitution, "
     "restitution_threshold, friction, linear_damping, angular_damping, "
-    "impulse_iterations, muscle_strength, "
-    "mutation_rate, mutation_sigma, crossover, reproduction, selection, "
+    "impulse_iterations, muscle_strength, physics_version, muscle_power, "
+    "upright_fraction, mutation_rate, mutation_sigma, crossover, reproduction, selection, "
     "tournament_size, elitism, vote_weight, picks_only, "
     "fitness_metric, generation, target_generation, create_time_ms, owner, "
     "visibility, members_read";
-constexpr int kPopulationFieldCount = 31;
+constexpr int kPopulationFieldCount = 34;
 
 std::string SelectPopulations(absl::string_view where) {
   return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
@@ -49,6 +49,9 @@ PopulationRecord ReadPopulation(const Statement& s) {
   t.angular_damping = s.Double(c++);
   t.impulse_iterations = static_cast<int>(s.Int(c++));
   t.muscle_strength = s.Double(c++);
+  t.physics_version = static_cast<int>(s.Int(c++));
+  t.muscle_power = s.Double(c++);
+  t.upright_fraction = s.Double(c++);
   evolution::BreedingSettings& b = p.breeding;
   b.mutation_rate = s.Double(c++);
   b.mutation_sigma = s.Double(c++);
@@ -90,6 +93,9 @@ void BindPopulation(const PopulationRecord& p, Statement* s) {
   s->BindDouble(c++, t.angular_damping);
   s->BindInt(c++, t.impulse_iterations);
   s->BindDouble(c++, t.muscle_strength);
+  s->BindInt(c++, t.physics_version);
+  s->BindDouble(c++, t.muscle_power);
+  s->BindDouble(c++, t.upright_fraction);
   const evolution::BreedingSettings& b = p.breeding;
   s->BindDouble(c++, b.mutation_rate);
   s->BindDouble(c++, b.mutation_sigma);
@@ -124,8 +130,8 @@ std::string InsertPopulationSql() {
 
 constexpr char kGenomeColumns[] =
     "id, population_id, generation, idx, genes, origin, seed, creator, state, "
-    "fitness, displacement, distance, head_height, trace_hash, error, "
-    "create_time_ms";
+    "fitness, displacement, distance, head_height, upright_displacement, "
+    "motor_clock, trace_hash, error, create_time_ms";
 
 // A genome row (kGenomeColumns), without its parents.
 absl::StatusOr<GenomeRecord> ReadGenome(const Statement& s) {
@@ -145,6 +151,8 @@ absl::StatusOr<GenomeRecord> ReadGenome(const Statement& s) {
   g.displacement = s.Double(c++);
   g.distance = s.Double(c++);
   g.head_height = s.Double(c++);
+  g.upright_displacement = s.Double(c++);
+  g.motor_clock = s.Double(c++);
   g.trace_hash = static_cast<uint64_t>(s.Int(c++));
   g.error = s.Text(c++);
   g.create_time_ms = s.Int(c++);
@@ -515,7 +523,8 @@ absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
       Statement s,
       db.Prepare("UPDATE genomes SET state = ?2, fitness = ?3, "
                  "displacement = ?4, distance = ?5, head_height = ?6, "
-                 "trace_hash = ?7, error = ?8 WHERE id = ?1"));
+                 "trace_hash = ?7, error = ?8, upright_displacement = ?9, "
+                 "motor_clock = ?10 WHERE id = ?1"));
   s.BindInt(1, outcome.genome_id);
   if (outcome.ok) {
     s.BindInt(2, kDone);
@@ -525,10 +534,14 @@ absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
     s.BindDouble(6, outcome.head_height);
     s.BindInt(7, static_cast<int64_t>(outcome.trace_hash));
     s.BindText(8, "");
+    s.BindDouble(9, outcome.upright_displacement);
+    s.BindDouble(10, outcome.motor_clock);
   } else {
     s.BindInt(2, kFailed);
     for (int param = 3; param <= 7; ++param) s.BindNull(param);
     s.BindText(8, outcome.error);
+    s.BindNull(9);
+    s.BindNull(10);
   }
   return s.Run();
 }

@@ -46,6 +46,8 @@ absl::Status CheckPopulation(const PopulationRecord& p) {
       {s.linear_damping, "settings.linear_damping"},
       {s.angular_damping, "settings.angular_damping"},
       {s.muscle_strength, "settings.muscle_strength"},
+      {s.muscle_power, "settings.muscle_power"},
+      {s.upright_fraction, "settings.upright_fraction"},
       {b.mutation_rate, "breeding.mutation_rate"},
       {b.mutation_sigma, "breeding.mutation_sigma"},
       {b.vote_weight, "breeding.vote_weight"},
@@ -89,6 +91,8 @@ EvaluationOutcome Storable(const EvaluationOutcome& o) {
       {o.displacement, "displacement"},
       {o.distance, "distance"},
       {o.head_height, "head_height"},
+      {o.upright_displacement, "upright_displacement"},
+      {o.motor_clock, "motor_clock"},
   };
   for (const auto& [value, name] : measures) {
     if (!std::isnan(value)) continue;

@@ -28,7 +28,12 @@
 namespace evo::storage {
 
 // Which evaluation metric is a population's fitness.
-enum class FitnessMetric { kDisplacement = 0, kDistance = 1, kHeadHeight = 2 };
+enum class FitnessMetric {
+  kDisplacement = 0,
+  kDistance = 1,
+  kHeadHeight = 2,
+  kUprightDisplacement = 3,
+};
 
 // Who may see a population (server/service/access.h has the rules): the owner
 // only; everyone; or the owner and the members of the population's sessions.
@@ -88,6 +93,9 @@ struct GenomeRecord {
   double displacement = 0;
   double distance = 0;
   double head_height = 0;
+  // 0 and 1 for genomes evaluated before migrations/0007 stored them.
+  double upright_displacement = 0;
+  double motor_clock = 1;
   uint64_t trace_hash = 0;
   // Set when state == kFailed.
   std::string error;
@@ -171,6 +179,8 @@ struct EvaluationOutcome {
   double displacement = 0;
   double distance = 0;
   double head_height = 0;
+  double upright_displacement = 0;
+  double motor_clock = 1;
   uint64_t trace_hash = 0;
   std::string error;
 };

@@ -5,6 +5,7 @@
 //   evo-sim                                   # the built-in demo walker
 //   evo-sim --species morph3d --genes 0.5,... --duration 20 --json
 //   evo-sim --trace walker.json --frame-rate 60
+//   evo-sim --physics 1 --gait               # version 1, with gait statistics
 //   evo-sim --list-species
 //
 // Exit codes: 0 success, 2 bad command line or invalid input (genes, settings,
@@ -63,6 +64,13 @@ Evaluates one genome in-process (no server) and prints its fitness figures.
                     built-in demo walker; required for every other species)
   --duration S      simulated seconds, (0, 120] (default 10)
   --frame-rate F    motion-trace frames per second (default 30)
+  --physics 1|2     physics version (default 2; docs/model.md 4 and 7)
+  --strength S      muscle strength in body weights (version 1: 3 per
+                    contact; version 2: 2 in all)
+  --power P         version 2's muscle power, body weights x m/s (default 1)
+  --upright F       UPRIGHT_DISPLACEMENT's fraction of standing height
+                    (default 0.5)
+  --gait            also report gait statistics and the energy audit
   --json            print one JSON object instead of aligned lines
   --trace FILE      write the motion trace to FILE as JSON
   --list-species    list the species and exit
@@ -74,7 +82,11 @@ Exit codes: 0 ok, 2 bad command line or invalid input, 1 evaluation failed.
 struct Options {
   std::string species{kDefaultSpecies};
   std::optional<std::vector<double>> genes;
+  // DefaultSettings(physics) with the flags applied (FinishSettings).
   Settings settings;
+  int physics = kLatestPhysicsVersion;
+  std::optional<double> duration, frame_rate, strength, power, upright;
+  bool gait = false;
   bool json = false;
   std::optional<std::string> trace_path;
   bool list_species = false;
@@ -112,6 +124,27 @@ absl::StatusOr<std::vector<double>> ParseGenes(absl::string_view text) {
   return genes;
 }
 
+// Where a numeric settings flag goes, or null for another flag.
+std::optional<double>* NumberFlag(absl::string_view name, Options* options) {
+  if (name == "--duration") return &options->duration;
+  if (name == "--frame-rate") return &options->frame_rate;
+  if (name == "--strength") return &options->strength;
+  if (name == "--power") return &options->power;
+  if (name == "--upright") return &options->upright;
+  return nullptr;
+}
+
+// The settings: the physics version's defaults, then the flags.
+void FinishSettings(Options* o) {
+  Settings& s = o->settings;
+  s = DefaultSettings(o->physics);
+  if (o->duration) s.duration_s = *o->duration;
+  if (o->frame_rate) s.frame_rate = *o->frame_rate;
+  if (o->strength) s.muscle_strength = *o->strength;
+  if (o->power) s.muscle_power = *o->power;
+  if (o->upright) s.upright_fraction = *o->upright;
+}
+
 // Applies one flag that takes a value.
 absl::Status ApplyValueFlag(absl::string_view name, absl::string_view value,
                             Options* options) {
@@ -121,14 +154,16 @@ absl::Status ApplyValueFlag(absl::string_view name, absl::string_view value,
     absl::StatusOr<std::vector<double>> genes = ParseGenes(value);
     if (!genes.ok()) return genes.status();
     options->genes = *std::move(genes);
-  } else if (name == "--duration") {
+  } else if (name == "--physics") {
+    if (value != "1" && value != "2") {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--physics: \"", value, "\" is not 1 or 2"));
+    }
+    options->physics = value == "1" ? 1 : 2;
+  } else if (std::optional<double>* slot = NumberFlag(name, options)) {
     absl::StatusOr<double> d = ParseDouble(name, value);
     if (!d.ok()) return d.status();
-    options->settings.duration_s = *d;
-  } else if (name == "--frame-rate") {
-    absl::StatusOr<double> f = ParseDouble(name, value);
-    if (!f.ok()) return f.status();
-    options->settings.frame_rate = *f;
+    *slot = *d;
   } else if (name == "--trace") {
     if (value.empty()) {
       return absl::InvalidArgumentError("--trace: empty file name");
@@ -142,19 +177,21 @@ absl::Status ApplyValueFlag(absl::string_view name, absl::string_view value,
 
 bool IsSwitch(absl::string_view name) {
   return name == "--json" || name == "--list-species" || name == "--help" ||
-         name == "-h";
+         name == "-h" || name == "--gait";
 }
 
 // Applies one flag that takes no value. Precondition: IsSwitch(name).
 void ApplySwitch(absl::string_view name, Options* options) {
   if (name == "--json") options->json = true;
+  if (name == "--gait") options->gait = true;
   if (name == "--list-species") options->list_species = true;
   if (name == "--help" || name == "-h") options->help = true;
 }
 
 bool TakesValue(absl::string_view name) {
   return name == "--species" || name == "--genes" || name == "--duration" ||
-         name == "--frame-rate" || name == "--trace";
+         name == "--frame-rate" || name == "--trace" || name == "--physics" ||
+         name == "--strength" || name == "--power" || name == "--upright";
 }
 
 // Accepts "--flag value" and "--flag=value".
@@ -188,6 +225,7 @@ absl::StatusOr<Options> ParseArgs(int argc, char** argv) {
     absl::Status status = ApplyValueFlag(arg, *value, &options);
     if (!status.ok()) return status;
   }
+  FinishSettings(&options);
   return options;
 }
 
@@ -206,16 +244,46 @@ std::string HashHex(uint64_t hash) {
 
 // `species` has been accepted by Evaluate, so it is a registered name that
 // needs no JSON escaping.
-std::string EvaluationJson(absl::string_view species, const Evaluation& e) {
-  std::string out =
-      absl::StrCat("{\"species\":\"", species, "\",\"displacement\":");
-  AppendDouble(e.displacement, &out);
-  out += ",\"distance\":";
-  AppendDouble(e.distance, &out);
-  out += ",\"head_height\":";
-  AppendDouble(e.head_height, &out);
+std::string EvaluationJson(absl::string_view species, int physics,
+                           const Evaluation& e, const GaitReport* gait) {
+  std::string out = absl::StrCat("{\"species\":\"", species,
+                                 "\",\"physics_version\":", physics);
+  const std::pair<const char*, double> fields[] = {
+      {"displacement", e.displacement},
+      {"distance", e.distance},
+      {"head_height", e.head_height},
+      {"upright_displacement", e.upright_displacement},
+      {"motor_clock", e.motor_clock},
+  };
+  for (const auto& [name, value] : fields) {
+    absl::StrAppend(&out, ",\"", name, "\":");
+    AppendDouble(value, &out);
+  }
   absl::StrAppend(&out, ",\"trace_hash\":\"", HashHex(e.trace_hash),
-                  "\",\"steps\":", e.steps, "}\n");
+                  "\",\"steps\":", e.steps);
+  if (gait != nullptr) {
+    const std::pair<const char*, double> stats[] = {
+        {"standing_height", gait->standing_height},
+        {"airborne_fraction", gait->airborne_fraction},
+        {"mean_speed", gait->mean_speed},
+        {"peak_speed", gait->peak_speed},
+        {"froude", gait->froude},
+        {"ground_energy_gain", gait->ground_energy_gain},
+        {"muscle_work", gait->muscle_work},
+        {"largest_excess", gait->largest_excess},
+        {"deepest", gait->deepest},
+        {"yielded_fraction", gait->yielded_fraction},
+    };
+    out += ",\"gait\":{";
+    bool first = true;
+    for (const auto& [name, value] : stats) {
+      absl::StrAppend(&out, first ? "" : ",", "\"", name, "\":");
+      AppendDouble(value, &out);
+      first = false;
+    }
+    absl::StrAppend(&out, ",\"excess_steps\":", gait->excess_steps, "}");
+  }
+  out += "}\n";
   return out;
 }
 
@@ -262,13 +330,34 @@ absl::Status WriteFile(const std::string& path, absl::string_view contents) {
   return absl::OkStatus();
 }
 
+void PrintGait(const GaitReport& g) {
+  std::printf("standing      %.3f m (highest node at t = 0)\n",
+              g.standing_height);
+  std::printf("airborne      %.1f %% of steps\n", 100 * g.airborne_fraction);
+  std::printf("speed         %.3f m/s mean, %.3f m/s peak (0.5 s)\n",
+              g.mean_speed, g.peak_speed);
+  std::printf("froude        %.3f\n", g.froude);
+  std::printf("ground energy %.3f J gained, muscles' work %.3f J; %lld steps "
+              "gained more (largest excess %.3g J)\n",
+              g.ground_energy_gain, g.muscle_work,
+              static_cast<long long>(g.excess_steps), g.largest_excess);
+  std::printf("deepest       %.4f m below ground\n", g.deepest);
+  std::printf("yielded       %.1f %% of steps (motor clock slowed)\n",
+              100 * g.yielded_fraction);
+}
+
 void PrintHuman(absl::string_view species, const Evaluation& e,
                 const Options& options) {
   std::printf("species       %.*s\n", static_cast<int>(species.size()),
               species.data());
+  std::printf("physics       version %d\n", options.physics);
   std::printf("displacement  %.3f m\n", e.displacement);
+  std::printf("upright       %.3f m (displacement while node 0 is above %g of "
+              "standing height)\n",
+              e.upright_displacement, options.settings.upright_fraction);
   std::printf("distance      %.3f m\n", e.distance);
   std::printf("head height   %.3f m\n", e.head_height);
+  std::printf("motor clock   %.3f of real time\n", e.motor_clock);
   std::printf("trace hash    %s\n", HashHex(e.trace_hash).c_str());
   std::printf("steps         %lld (%.3f s simulated)\n",
               static_cast<long long>(e.steps),
@@ -319,10 +408,25 @@ std::optional<Failure> EvaluateAndReport(const Options& options) {
     absl::Status written = WriteFile(*options.trace_path, TraceJson(*e->trace));
     if (!written.ok()) return Failure{written, kExitEvaluationError};
   }
+  std::optional<GaitReport> gait;
+  if (options.gait) {
+    absl::StatusOr<Phenotype> phenotype = Express(options.species, *genes);
+    absl::StatusOr<Model> model =
+        phenotype.ok() ? Compile(*phenotype, options.settings)
+                       : absl::StatusOr<Model>(phenotype.status());
+    absl::StatusOr<GaitReport> report =
+        model.ok() ? AnalyzeGait(*model) : model.status();
+    if (!report.ok()) return Failure{report.status(), kExitEvaluationError};
+    gait = *report;
+  }
   if (options.json) {
-    std::fputs(EvaluationJson(options.species, *e).c_str(), stdout);
+    std::fputs(EvaluationJson(options.species, options.physics, *e,
+                              gait ? &*gait : nullptr)
+                   .c_str(),
+               stdout);
   } else {
     PrintHuman(options.species, *e, options);
+    if (gait) PrintGait(*gait);
   }
   return std::nullopt;
 }

@@ -47,13 +47,27 @@ TEST_F(EvodRpcTest, EvaluateMatchesTheInProcessSimulation) {
   request.mutable_settings()->set_duration_s(3);
   request.set_include_trace(true);
   ASSERT_OK_AND_ASSIGN(response, client_->Evaluate(request));
-  sim::Settings settings;
+  // Unset, the physics version is the latest, 2.
+  sim::Settings settings = sim::DefaultSettings(2);
   settings.duration_s = 3;
   const sim::Evaluation local =
       *sim::Evaluate("walker2d", Genes(17, 0.3), settings);
   EXPECT_EQ(response.metrics().trace_hash(), local.trace_hash);
   EXPECT_EQ(response.metrics().displacement(), local.displacement);
+  EXPECT_EQ(response.metrics().upright_displacement(),
+            local.upright_displacement);
+  EXPECT_EQ(response.metrics().motor_clock(), local.motor_clock);
   EXPECT_EQ(response.metrics().steps(), 360);
+  // Version 1, asked for, is version 1 bit for bit.
+  request.mutable_settings()->set_physics_version(1);
+  ASSERT_OK_AND_ASSIGN(v1_response, client_->Evaluate(request));
+  sim::Settings v1_settings;
+  v1_settings.duration_s = 3;
+  const sim::Evaluation v1_local =
+      *sim::Evaluate("walker2d", Genes(17, 0.3), v1_settings);
+  EXPECT_EQ(v1_response.metrics().trace_hash(), v1_local.trace_hash);
+  EXPECT_EQ(v1_response.metrics().motor_clock(), 1.0);
+  EXPECT_NE(v1_local.trace_hash, local.trace_hash);
   EXPECT_EQ(response.trace().dims(), 2);
   EXPECT_EQ(response.trace().times_size(), 91);
   EXPECT_EQ(response.trace().positions_size(), 91 * 7 * 2);

@@ -8,6 +8,8 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
+#include "absl/types/span.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/sim/physics2d.h"
@@ -129,20 +131,27 @@ constexpr Golden kGolden[] = {
 #include "tests/sim/golden_hashes.inc"
 };
 
-TEST(EvaluateTest, GoldenTraceHashes) {
-  std::string table;
+// Evaluates every golden genome under `settings`; true when each hash and
+// displacement is as recorded, else false and the table that would be.
+bool MatchesGolden(absl::Span<const Golden> goldens, const Settings& settings,
+                   std::string* table) {
   bool all_equal = true;
-  for (const Golden& g : kGolden) {
-    const Evaluation e = *Evaluate(g.species, GoldenGenes(g), Settings{});
+  for (const Golden& g : goldens) {
+    const Evaluation e = *Evaluate(g.species, GoldenGenes(g), settings);
     all_equal =
         all_equal && e.trace_hash == g.hash && e.displacement == g.displacement;
     char line[160];
     std::snprintf(line, sizeof line,
                   "    {\"%s\", %" PRIu64 ", 0x%016" PRIx64 "ULL, %a},\n",
                   g.species, g.seed, e.trace_hash, e.displacement);
-    table += line;
+    *table += line;
   }
-  EXPECT_TRUE(all_equal)
+  return all_equal;
+}
+
+TEST(EvaluateTest, GoldenTraceHashes) {
+  std::string table;
+  EXPECT_TRUE(MatchesGolden(kGolden, Settings{}, &table))
       << "the motion changed; if on purpose, the new table is:\n"
       << table;
 }
@@ -218,21 +227,28 @@ TEST(EvaluateTest, TraceHasEveryFrameWithNodesAndCentreOfMass) {
 // EvaluateBatch runs planar models in lockstep lanes; every lane must come out
 // exactly as a lone evaluation through the plain (traced) loop, whatever its
 // neighbours do.
-TEST(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
+// Physics version 1, version 2, or the two alternating (a batch groups lanes
+// by version).
+class EvaluateBatchTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   std::vector<Model> models;
   SplitMix64 rng(31);
   for (int i = 0; i < 22; ++i) {
     const Species& species =
         *AllSpecies()[static_cast<size_t>(i % 7 == 3 ? 2 : i % 2)];
-    Settings settings;
+    const int version = GetParam() == 0 ? 1 + i % 2 : GetParam();
+    Settings settings = DefaultSettings(version);
     if (i == 9) settings.duration_s = 4;           // a different step count
     if (i == 14) settings.impulse_iterations = 7;  // a different solver length
+    if (i == 17) settings.muscle_strength = 1.2;   // weak: the clock yields
     models.push_back(
         CompileOrDie(species, RandomGenes(species, &rng), settings));
   }
   Phenotype exploding = *Express("walker2d", std::vector<double>(17, 0.5));
   for (double& l : exploding.body.length) l = 1e200;
-  models.insert(models.begin() + 5, CompileOrDie(exploding));
+  models.insert(models.begin() + 5,
+                CompileOrDie(exploding, DefaultSettings(GetParam() == 2 ? 2 : 1)));
   std::vector<const Model*> pointers;
   for (const Model& m : models) pointers.push_back(&m);
 
@@ -250,10 +266,71 @@ TEST(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
     EXPECT_EQ(batch[i]->displacement, lone->displacement) << i;
     EXPECT_EQ(batch[i]->distance, lone->distance) << i;
     EXPECT_EQ(batch[i]->head_height, lone->head_height) << i;
+    EXPECT_EQ(batch[i]->upright_displacement, lone->upright_displacement) << i;
+    EXPECT_EQ(batch[i]->motor_clock, lone->motor_clock) << i;
     EXPECT_EQ(batch[i]->steps, lone->steps) << i;
     EXPECT_FALSE(batch[i]->trace.has_value());
+    // AnalyzeGait reports on exactly the same motion.
+    const absl::StatusOr<GaitReport> gait = AnalyzeGait(models[i]);
+    ASSERT_TRUE(gait.ok()) << gait.status();
+    EXPECT_EQ(gait->evaluation.trace_hash, lone->trace_hash) << i;
+    EXPECT_EQ(gait->evaluation.upright_displacement,
+              lone->upright_displacement)
+        << i;
   }
   EXPECT_FALSE(batch[5].ok());
+}
+
+INSTANTIATE_TEST_SUITE_P(PhysicsVersions, EvaluateBatchTest,
+                         ::testing::Values(1, 2, 0),
+                         [](const ::testing::TestParamInfo<int>& info) {
+                           return info.param == 0
+                                      ? std::string("Mixed")
+                                      : absl::StrCat("V", info.param);
+                         });
+
+// Version 2's golden hashes (docs/model.md 7), as GoldenTraceHashes does for
+// version 1.
+constexpr Golden kGoldenV2[] = {
+#include "tests/sim/golden_hashes_v2.inc"
+};
+
+TEST(EvaluateTest, GoldenTraceHashesOfPhysicsVersion2) {
+  std::string table;
+  EXPECT_TRUE(MatchesGolden(kGoldenV2, DefaultSettings(2), &table))
+      << "version 2's motion changed; if on purpose, the new table is:\n"
+      << table;
+}
+
+// The two versions are different physics: no genome moves the same in both.
+TEST(EvaluateTest, PhysicsVersionsGiveDifferentMotion) {
+  for (const Species* species : AllSpecies()) {
+    const std::vector<double> genes = SeededGenes(*species, 5);
+    const Evaluation v1 = *Evaluate(species->name, genes, DefaultSettings(1));
+    const Evaluation v2 = *Evaluate(species->name, genes, DefaultSettings(2));
+    EXPECT_NE(v1.trace_hash, v2.trace_hash) << species->name;
+    EXPECT_EQ(v1.motor_clock, 1.0);
+    EXPECT_GT(v2.motor_clock, 0.0);
+    EXPECT_LE(v2.motor_clock, 1.0);
+  }
+}
+
+// UPRIGHT_DISPLACEMENT counts every step with a bar of 0 and no step with a
+// bar above the figure; it changes no motion.
+TEST(EvaluateTest, UprightDisplacementCountsStepsWithTheHeadUp) {
+  const std::vector<double> genes = SeededGenes(Walker2dSpecies(), 8);
+  for (int version : {1, 2}) {
+    Settings all = DefaultSettings(version), none = all, half = all;
+    all.upright_fraction = 0.0;
+    none.upright_fraction = 1.0;
+    const Evaluation a = *Evaluate("walker2d", genes, all);
+    const Evaluation n = *Evaluate("walker2d", genes, none);
+    const Evaluation h = *Evaluate("walker2d", genes, half);
+    EXPECT_NEAR(a.upright_displacement, a.displacement, 1e-12);
+    EXPECT_EQ(a.trace_hash, n.trace_hash);
+    EXPECT_EQ(a.trace_hash, h.trace_hash);
+    EXPECT_NE(n.upright_displacement, a.upright_displacement);
+  }
 }
 
 // Locomotion is possible: some random walker moves its centre of mass over 1 m
@@ -277,12 +354,12 @@ TEST(EvaluateTest, SomeRandomWalkerTravelsOverOneMetre) {
 
 // The muscle-strength cap keeps kicking figures from launching themselves.
 template <typename State, State (*Start)(const Model&),
-          void (*Advance)(const Model&, State*)>
+          void (*Advance)(const Model&, State*, StepReport*)>
 double HighestNode(const Model& m, double (*height)(const State&, int)) {
   State s = Start(m);
   double highest = 0;
   for (int64_t k = 0; k < m.step_count; ++k) {
-    Advance(m, &s);
+    Advance(m, &s, nullptr);
     for (int i = 0; i < m.node_count; ++i)
       highest = std::max(highest, height(s, i));
   }

@@ -211,9 +211,12 @@ TEST(Physics3dTest, NoNodeEndsAStepBelowTheGround) {
 }
 
 TEST(Physics3dTest, AFigureWithEveryJointOffComesToRest) {
+  for (int version : {1, 2}) {
+  SCOPED_TRACE(version);
   SplitMix64 rng(26);
   for (int n = 0; n < 30; ++n) {
-    const Model m = CompileOrDie(JointsOff(RandomMorph3d(&rng)));
+    const Model m = CompileOrDie(JointsOff(RandomMorph3d(&rng)),
+                                 DefaultSettings(version));
     State3 s = InitialState3(m);
     std::vector<Vec3> at_nine_seconds(static_cast<size_t>(m.node_count));
     double moved = 0;
@@ -227,6 +230,54 @@ TEST(Physics3dTest, AFigureWithEveryJointOffComesToRest) {
       }
     }
     EXPECT_LE(moved, 0.01) << "figure " << n;
+  }
+  }
+}
+
+// Version 2 (docs/model.md 7), as Physics2dTest's test of the same name: the
+// ground gives back no more than the limbs' work, the push stays within the
+// muscles' strength whenever the clock moves, and nodes sink under 2 cm.
+TEST(Physics3dTest, Version2GroundGivesBackOnlyWhatTheLimbsPutIn) {
+  SplitMix64 rng(28);
+  int64_t gains = 0, weak = 0, yielded = 0, steps = 0;
+  double deepest = 0;
+  for (int n = 0; n < 20; ++n) {
+    const Model m = CompileOrDie(RandomMorph3d(&rng), DefaultSettings(2));
+    const double tolerance = 1e-9 * m.total_mass * m.settings.gravity;
+    State3 s = InitialState3(m);
+    for (int64_t k = 0; k < m.step_count; ++k, ++steps) {
+      StepReport r;
+      Step3(m, &s, &r);
+      ASSERT_TRUE(IsFinite(s));
+      if (r.ground_energy > std::max(0.0, r.muscle_work) + tolerance) ++gains;
+      if (r.motor_ticks > 0 && r.push_impulse > m.max_push_impulse) ++weak;
+      if (r.motor_ticks < kMotorTicksPerStep) ++yielded;
+      deepest = std::max(deepest, r.deepest);
+    }
+  }
+  EXPECT_EQ(gains, 0);
+  EXPECT_EQ(weak, 0);
+  EXPECT_LT(deepest, 0.02);
+  EXPECT_GT(yielded, steps / 100);
+  RecordProperty("deepest_m", std::to_string(deepest));
+}
+
+// In flight version 2 is version 1: the same ballistic path.
+TEST(Physics3dTest, Version2InFlightMatchesVersion1) {
+  SplitMix64 rng(29);
+  for (int n = 0; n < 10; ++n) {
+    const Phenotype p = RandomMorph3d(&rng);
+    const Model a = CompileOrDie(p, DefaultSettings(1));
+    const Model b = CompileOrDie(p, DefaultSettings(2));
+    State3 sa = InitialState3(a), sb = InitialState3(b);
+    sa.c.z += 30.0;
+    sb.c.z += 30.0;
+    for (int k = 0; k < 120; ++k) {
+      Step3(a, &sa);
+      Step3(b, &sb);
+      ASSERT_EQ(sa.c.z, sb.c.z);
+      ASSERT_EQ(sa.v.z, sb.v.z);
+    }
   }
 }
 

@@ -111,6 +111,23 @@ TEST(MigrationsTest, EachRunsInItsOwnTransaction) {
   EXPECT_EQ(db->QueryInt("SELECT COUNT(*) FROM two").value(), 1);
 }
 
+// Inserts population 1, owned by alice, with only the columns of 0001-0002.
+bool InsertOldPopulation(Connection& db) {
+  return db
+      .Exec(
+          "INSERT INTO populations (display_name, species, size, seed, "
+          "duration_s, frame_rate, steps_per_second, gravity, "
+          "restitution, restitution_threshold, friction, linear_damping, "
+          "angular_damping, impulse_iterations, muscle_strength, "
+          "mutation_rate, mutation_sigma, crossover, reproduction, "
+          "selection, tournament_size, elitism, vote_weight, picks_only, "
+          "fitness_metric, generation, target_generation, create_time_ms, "
+          "owner) VALUES ('old', 'walker2d', 4, 1, 10.0, 30.0, 120, 9.81, "
+          "0.2, 0.5, 0.9, 0.1, 0.5, 4, 3.0, 0.1, 0.1, 0, 0, 0, 3, 2, 0.0, "
+          "0, 0, 0, 0, 1, 'alice')")
+      .ok();
+}
+
 // A population stored before 0003 (with an owner, from 0002) becomes private;
 // a visibility outside (1, 2) is refused by the schema.
 TEST(MigrationsTest, VisibilityOfOlderPopulationsIsPrivate) {
@@ -120,19 +137,7 @@ TEST(MigrationsTest, VisibilityOfOlderPopulationsIsPrivate) {
     ASSERT_TRUE(internal::ApplyMigrations(
                     *db, internal::EmbeddedMigrations().subspan(0, 2))
                     .ok());
-    ASSERT_TRUE(
-        db->Exec(
-              "INSERT INTO populations (display_name, species, size, seed, "
-              "duration_s, frame_rate, steps_per_second, gravity, "
-              "restitution, restitution_threshold, friction, linear_damping, "
-              "angular_damping, impulse_iterations, muscle_strength, "
-              "mutation_rate, mutation_sigma, crossover, reproduction, "
-              "selection, tournament_size, elitism, vote_weight, picks_only, "
-              "fitness_metric, generation, target_generation, create_time_ms, "
-              "owner) VALUES ('old', 'walker2d', 4, 1, 10.0, 30.0, 120, 9.81, "
-              "0.2, 0.5, 0.9, 0.1, 0.5, 4, 3.0, 0.1, 0.1, 0, 0, 0, 3, 2, 0.0, "
-              "0, 0, 0, 0, 1, 'alice')")
-            .ok());
+    ASSERT_TRUE(InsertOldPopulation(*db));
   }
   std::unique_ptr<Store> store = OpenSqliteStore(path).value();
   const PopulationRecord old = store->GetPopulation(1).value();
@@ -142,6 +147,39 @@ TEST(MigrationsTest, VisibilityOfOlderPopulationsIsPrivate) {
   store.reset();
   std::unique_ptr<Connection> db = OpenRaw(path);
   EXPECT_FALSE(db->Exec("UPDATE populations SET visibility = 3").ok());
+}
+
+// Everything stored before 0007 was evaluated with physics version 1, and
+// reads back so, with its genomes' motor clock at exactly 1; the schema
+// refuses a version other than 1 or 2.
+TEST(MigrationsTest, PopulationsStoredBeforePhysicsVersionsAreVersion1) {
+  const std::string path = FreshDatabasePath();
+  {
+    std::unique_ptr<Connection> db = OpenRaw(path);
+    ASSERT_TRUE(internal::ApplyMigrations(
+                    *db, internal::EmbeddedMigrations().subspan(0, 6))
+                    .ok());
+    ASSERT_TRUE(InsertOldPopulation(*db));
+    ASSERT_TRUE(db->Exec("INSERT INTO genomes (population_id, generation, "
+                         "idx, genes, origin, seed, creator, state, fitness, "
+                         "displacement, distance, head_height, trace_hash, "
+                         "create_time_ms) VALUES (1, 0, 0, zeroblob(136), 0, "
+                         "7, '', 2, 1.5, 1.5, 1.5, 0.2, 42, 1)")
+                    .ok());
+  }
+  std::unique_ptr<Store> store = OpenSqliteStore(path).value();
+  const PopulationRecord old = store->GetPopulation(1).value();
+  EXPECT_EQ(old.settings.physics_version, 1);
+  EXPECT_EQ(old.settings.muscle_strength, 3.0);
+  EXPECT_EQ(old.settings.muscle_power, 1.0);
+  EXPECT_EQ(old.settings.upright_fraction, 0.5);
+  const GenomeRecord genome = store->GetGenome(1).value();
+  EXPECT_EQ(genome.motor_clock, 1.0);
+  EXPECT_EQ(genome.upright_displacement, 0.0);
+  store.reset();
+  std::unique_ptr<Connection> db = OpenRaw(path);
+  EXPECT_FALSE(db->Exec("UPDATE populations SET physics_version = 3").ok());
+  EXPECT_TRUE(db->Exec("UPDATE populations SET physics_version = 2").ok());
 }
 
 TEST(OpenTest, SecondStoreOnTheSameFileIsRefused) {

@@ -51,6 +51,9 @@ PopulationRecord UnusualPopulation() {
   s.angular_damping = 4503599627370497.0;  // 2^52 + 1
   s.impulse_iterations = 64;
   s.muscle_strength = std::numeric_limits<double>::infinity();
+  s.physics_version = 2;
+  s.muscle_power = 0.1 + 0.2;
+  s.upright_fraction = -0.0;
   evolution::BreedingSettings& b = p.breeding;
   b.mutation_rate = 0.30000000000000004;
   b.mutation_sigma = -0.0;
@@ -61,7 +64,7 @@ PopulationRecord UnusualPopulation() {
   b.elitism = 5;
   b.vote_weight = 2.5;
   b.picks_only = true;
-  p.fitness = FitnessMetric::kHeadHeight;
+  p.fitness = FitnessMetric::kUprightDisplacement;
   p.generation = 0;
   p.target_generation = 12;
   return p;
@@ -87,6 +90,9 @@ void ExpectSamePopulation(const PopulationRecord& a,
   EXPECT_TRUE(SameBits(s.angular_damping, t.angular_damping));
   EXPECT_EQ(s.impulse_iterations, t.impulse_iterations);
   EXPECT_TRUE(SameBits(s.muscle_strength, t.muscle_strength));
+  EXPECT_EQ(s.physics_version, t.physics_version);
+  EXPECT_TRUE(SameBits(s.muscle_power, t.muscle_power));
+  EXPECT_TRUE(SameBits(s.upright_fraction, t.upright_fraction));
   const evolution::BreedingSettings& x = a.breeding;
   const evolution::BreedingSettings& y = b.breeding;
   EXPECT_TRUE(SameBits(x.mutation_rate, y.mutation_rate));
