@@ -6,8 +6,8 @@
 Each row shows the figure every --every seconds in its own panel; the camera
 follows the centre of mass, the ground carries metre ticks, and each panel
 states its time and how far the centre of mass has gone. 3D figures are drawn
-in an oblique view (x right, z up, y receding up and to the right) so that
-limbs across the direction of travel stay visible. Standard library only.
+in an oblique view (x right, z up, y receding to the right) so that limbs
+across the direction of travel stay visible and the ground stays a line. Standard library only.
 """
 import argparse
 import json
@@ -23,7 +23,7 @@ def project(point, dims):
     if dims == 2:
         return point[0], point[1]
     x, y, z = point
-    return x + 0.45 * y, z + 0.3 * y
+    return x + 0.45 * y, z
 
 
 def frame_points(trace, f):

@@ -50,6 +50,11 @@ std::vector<Command> SessionCommands();     // commands_session.cc
 std::vector<Command> GalleryCommands();     // commands_gallery.cc
 std::vector<Command> OtherCommands();  // commands_other.cc: eval, trace, status
 
+// The physics flags shared by eval and population create: --physics 1|2,
+// --strength S, --power P and --upright F into `settings` (errors in
+// args.status()).
+void ReadPhysicsFlags(Args& args, v1::SimulationSettings* settings);
+
 // Every command, in the order `evo --help` lists them.
 const std::vector<Command>& AllCommands();
 

@@ -28,6 +28,19 @@ int WriteSvg(const Context& ctx, const v1::MotionTrace& motion,
   return kExitOk;
 }
 
+}  // namespace
+
+void ReadPhysicsFlags(Args& args, v1::SimulationSettings* settings) {
+  if (auto v = args.Int("physics", 1, 2)) {
+    settings->set_physics_version(static_cast<int32_t>(*v));
+  }
+  if (auto v = args.Double("strength")) settings->set_muscle_strength(*v);
+  if (auto v = args.Double("power")) settings->set_muscle_power(*v);
+  if (auto v = args.Double("upright")) settings->set_upright_fraction(*v);
+}
+
+namespace {
+
 // The EvaluateRequest of `eval`'s flags (errors in args.status()).
 v1::EvaluateRequest EvalRequest(Args& args) {
   args.AtMostPositionals(0);
@@ -49,6 +62,7 @@ v1::EvaluateRequest EvalRequest(Args& args) {
   if (auto v = args.Double("frame-rate")) {
     request.mutable_settings()->set_frame_rate(*v);
   }
+  ReadPhysicsFlags(args, request.mutable_settings());
   request.set_include_trace(args.Has("trace-svg"));
   return request;
 }
@@ -125,10 +139,20 @@ std::vector<Command> OtherCommands() {
   return {
       {"eval",
        "--species S --genes a,b,... [--duration S] [--frame-rate F] "
-       "[--trace-svg FILE]",
+       "[--trace-svg FILE] [--physics 1|2] [--strength S] [--power P] "
+       "[--upright F]",
        "evaluate one genome server-side, storing nothing; --trace-svg: its "
-       "motion as an animated SVG",
-       {{"species"}, {"genes"}, {"duration"}, {"frame-rate"}, {"trace-svg"}},
+       "motion as an animated SVG. --physics: the physics version (default "
+       "2: finite muscles; 1: the original model)",
+       {{"species"},
+        {"genes"},
+        {"duration"},
+        {"frame-rate"},
+        {"trace-svg"},
+        {"physics"},
+        {"strength"},
+        {"power"},
+        {"upright"}},
        RunEval},
       {"trace",
        "GENOME [--svg FILE] [--frame-rate F]",

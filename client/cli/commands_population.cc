@@ -22,7 +22,8 @@ constexpr int64_t kInt32Max = std::numeric_limits<int32_t>::max();
 constexpr std::pair<absl::string_view, int> kFitness[] = {
     {"displacement", v1::DISPLACEMENT},
     {"distance", v1::DISTANCE},
-    {"head_height", v1::HEAD_HEIGHT}};
+    {"head_height", v1::HEAD_HEIGHT},
+    {"upright", v1::UPRIGHT_DISPLACEMENT}};
 constexpr std::pair<absl::string_view, int> kVisibility[] = {
     {"private", v1::PRIVATE}, {"public", v1::PUBLIC}, {"members", v1::MEMBERS}};
 constexpr std::pair<absl::string_view, int> kCrossover[] = {
@@ -73,6 +74,7 @@ int RunCreate(Context& ctx, Args& args) {
   if (auto v = args.Double("duration")) {
     request.mutable_settings()->set_duration_s(*v);
   }
+  ReadPhysicsFlags(args, request.mutable_settings());
   if (auto v = args.Choice("visibility", kVisibility)) {
     request.set_visibility(static_cast<v1::Visibility>(*v));
   }
@@ -247,11 +249,13 @@ std::vector<Command> PopulationCommands() {
   return {
       {"population create",
        "--species S --size N --seed K [--name TEXT] "
-       "[--fitness displacement|distance|head_height] [--mutation-rate R] "
-       "[--mutation-sigma S] [--crossover uniform|one_point] "
-       "[--reproduction sexual|asexual] [--selection tournament|proportional] "
-       "[--tournament-size N] [--elitism N] [--vote-weight W] [--duration S] "
-       "[--visibility private|members|public]",
+       "[--fitness displacement|distance|head_height|upright] "
+       "[--mutation-rate R] [--mutation-sigma S] "
+       "[--crossover uniform|one_point] [--reproduction sexual|asexual] "
+       "[--selection tournament|proportional] [--tournament-size N] "
+       "[--elitism N] [--vote-weight W] [--duration S] "
+       "[--visibility private|members|public] [--physics 1|2] "
+       "[--strength S] [--power P] [--upright F]",
        "create a population and its random generation 0 (private: only you "
        "see it; public: everyone reads it, only you change it)",
        {{"species"},
@@ -268,7 +272,11 @@ std::vector<Command> PopulationCommands() {
         {"elitism"},
         {"vote-weight"},
         {"duration"},
-        {"visibility"}},
+        {"visibility"},
+        {"physics"},
+        {"strength"},
+        {"power"},
+        {"upright"}},
        RunCreate},
       {"population list", "", "list the populations you can see", {}, RunList},
       {"population show",

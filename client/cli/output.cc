@@ -139,11 +139,13 @@ std::string SettingsLine(const v1::SimulationSettings& s) {
   return absl::StrFormat(
       "duration %g s, %g frames/s, %d steps/s, gravity %g, restitution %g "
       "(above %g m/s), friction %g, damping %g/%g, %d impulse iterations, "
-      "muscle strength %g",
+      "physics version %d, muscle strength %g, muscle power %g, upright "
+      "fraction %g",
       s.duration_s(), s.frame_rate(), s.steps_per_second(), s.gravity(),
       s.restitution(), s.restitution_threshold(), s.friction(),
       s.linear_damping(), s.angular_damping(), s.impulse_iterations(),
-      s.muscle_strength());
+      s.physics_version(), s.muscle_strength(), s.muscle_power(),
+      s.upright_fraction());
 }
 
 std::string BreedingLine(const v1::BreedingSettings& b) {
@@ -291,6 +293,8 @@ void PrintMetrics(const v1::Metrics& m, KeyValues* out) {
   out->Add("displacement", FormatMetres(m.displacement()))
       .Add("distance", FormatMetres(m.distance()))
       .Add("head_height", FormatMetres(m.head_height()))
+      .Add("upright", FormatMetres(m.upright_displacement()))
+      .Add("motor_clock", absl::StrFormat("%.3f", m.motor_clock()))
       .Add("trace_hash", absl::StrFormat("%016x", m.trace_hash()))
       .Add("steps", absl::StrCat(m.steps()));
 }

@@ -1,4 +1,4 @@
-// Selection scores and BreedGeneration (BREEDING_CHOICES.md, "Selection" and
+// Selection scores and BreedGeneration (docs/model.md section 6, "Selection" and
 // "A generation").
 #include "server/evolution/breeding.h"
 

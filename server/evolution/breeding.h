@@ -1,9 +1,9 @@
-// Genetic operators and breeding (MODEL.md section 6). Pure and deterministic:
+// Genetic operators and breeding (docs/model.md section 6). Pure and deterministic:
 // every random choice comes from a counter-based stream keyed by (population
 // seed, generation, child index), so the same seed and settings give the same
 // lineage on any thread count, resumed after a crash or not. The choices
-// MODEL.md leaves open are in BREEDING_CHOICES.md; changing one changes every
-// lineage.
+// made where the shared spec is open are marked Choice in docs/model.md
+// section 6; changing one changes every lineage.
 //
 // Genes are dimensionless doubles in [0, 1]. Nothing here keeps a pointer to
 // its arguments; results are returned by value.
@@ -31,7 +31,7 @@ uint64_t Mix64(uint64_t x);
 // The stream seed for child `index` of generation `generation` of a population
 // whose seed is `population_seed`:
 //   Mix64(Mix64(Mix64(population_seed) ^ generation) ^ index)
-// (documented in BREEDING_CHOICES.md; stored with every genome as its seed).
+// (documented in docs/model.md section 6; stored with every genome as its seed).
 uint64_t StreamSeed(uint64_t population_seed, uint64_t generation,
                     uint64_t index);
 

@@ -1,5 +1,5 @@
 // Genetic operators: random genes, mutation, crossover, generation 0, origin
-// names (BREEDING_CHOICES.md, "Operators").
+// names (docs/model.md section 6, "Operators").
 #include <cstddef>
 #include <string>
 #include <utility>

@@ -1,5 +1,5 @@
 // The counter-based random streams of breeding and the project's own logarithm
-// (BREEDING_CHOICES.md, "Randomness").
+// (docs/model.md section 6, "Randomness").
 #include <cmath>
 #include <cstdint>
 #include <limits>

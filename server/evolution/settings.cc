@@ -1,4 +1,4 @@
-// ValidateBreedingSettings (BREEDING_CHOICES.md, "Settings").
+// ValidateBreedingSettings (docs/model.md section 6, "Settings").
 #include <cmath>
 
 #include "absl/status/status.h"

@@ -17,8 +17,9 @@ namespace evo::service {
 
 namespace v1 = ::evo::v1;
 
-// Unset fields take the MODEL.md defaults; the result is validated
-// (INVALID_ARGUMENT naming "settings.<field>").
+// Unset fields take the physics version's defaults (docs/model.md 4, 7; an
+// unset version is the latest, 2); the result is validated (INVALID_ARGUMENT
+// naming "settings.<field>").
 absl::StatusOr<sim::Settings> SettingsFromProto(
     const v1::SimulationSettings& proto);
 void SettingsToProto(const sim::Settings& settings,

@@ -1,5 +1,5 @@
 // The expressed form of a genome: a body (nodes joined by rigid limbs) and the
-// motor program that swings its joints (MODEL.md sections 2 and 3).
+// motor program that swings its joints (docs/model.md sections 2 and 3).
 #ifndef EVO_SERVER_SIM_BODY_H_
 #define EVO_SERVER_SIM_BODY_H_
 

@@ -75,6 +75,27 @@ struct Model {
 
 // Version 2's motor clock resolution: a step advances it by 0..32 ticks.
 inline constexpr int kMotorTicksPerStep = 32;
+// Version 2: after a step that yielded, the clock speeds up again by at most
+// this many ticks a step (a quarter of full speed), so a figure at its
+// muscles' limit does not retry full speed at every step.
+inline constexpr int kMotorRecoveryTicks = 8;
+
+// Version 2 (docs/model.md 7.3): the advance a step tries first, from the
+// last step's advance d and its headroom h = min(Jmuscle / push,
+// sqrt(Wmuscle / effort)) (>= 1 once it stood; +infinity without push):
+//   d == 0 ? R : min(32, d + R, floor(d h)),  R = kMotorRecoveryTicks,
+// since push grows about as d and effort as d^2.
+inline int NextFirstAdvance(int advance, double headroom) {
+  if (advance == 0) return kMotorRecoveryTicks;
+  const int ceiling =
+      advance + kMotorRecoveryTicks < kMotorTicksPerStep
+          ? advance + kMotorRecoveryTicks
+          : kMotorTicksPerStep;
+  const double predicted = static_cast<double>(advance) * headroom;
+  return predicted < static_cast<double>(ceiling)
+             ? static_cast<int>(predicted)
+             : ceiling;
+}
 
 // What one step did at the ground, for the energy audit (docs/model.md 7.5).
 // E below is the rigid motion's mechanical energy,

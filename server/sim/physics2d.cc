@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "server/sim/sincos_lanes.h"
 
@@ -48,7 +49,7 @@ inline double LimbAngle(const Model& model, int k, double clock_sin,
   return motor.on ? JointAngle(motor, {clock_sin, clock_cos}) : motor.rest;
 }
 
-// Forward kinematics of limb k >= 1 in the body frame (MODEL.md 3, 4.1), given
+// Forward kinematics of limb k >= 1 in the body frame (docs/model.md 3, 4.1), given
 // theta_k and its cosine and sine:
 //   dir_k = Rot(theta_k) ref_k,  ref_k = dir_{ref_limb(k)}, negated when
 //   reversed;  b_{k+1} = b_{p_k} + L_k dir_k
@@ -183,6 +184,7 @@ void ComputeShape2(const Model& model, double t, Shape2* shape) {
 State2 InitialState2(const Model& model, double initial_angle) {
   State2 s{};
   s.step = 0;
+  s.motor_advance = kMotorTicksPerStep;
   s.a = initial_angle;
   ComputeShape2(model, 0.0, &s.shapes[0]);
   const SinCosResult rot = SinCos(initial_angle);
@@ -779,18 +781,21 @@ void AttemptV2(const Model* const* models, State2* const* states,
 //   push <= S M g dt  and  work <= P M g (1 m/s) dt;
 // else the advance to try next, from push ~ advance and work ~ advance^2:
 //   n' = min(n - 1, floor(n min(S M g dt / push, sqrt(P M g dt / work)))).
+// `headroom` gets min(S M g dt / push, sqrt(P M g dt / work)) (+infinity
+// when neither is positive), for NextFirstAdvance.
 inline bool MusclesSuffice(const Model& model, const StepWork2& work,
-                           int advance, int* next_advance) {
+                           int advance, int* next_advance, double* headroom) {
   double push, effort;
   MuscleEffort(work, &push, &effort);
   const bool strong = !(push > model.max_push_impulse);
   const bool powerful = !(effort > model.max_muscle_work);
-  if (advance == 0 || (strong && powerful)) return true;
-  double fraction = 1.0;
-  if (!strong) fraction = std::min(fraction, model.max_push_impulse / push);
-  if (!powerful) {
+  double fraction = std::numeric_limits<double>::infinity();
+  if (push > 0.0) fraction = std::min(fraction, model.max_push_impulse / push);
+  if (effort > 0.0) {
     fraction = std::min(fraction, std::sqrt(model.max_muscle_work / effort));
   }
+  *headroom = fraction;
+  if (advance == 0 || (strong && powerful)) return true;
   const double scaled = std::floor(static_cast<double>(advance) * fraction);
   // NaN (a non-finite state) stops at 0; the caller detects the state.
   *next_advance = scaled >= 0.0 ? std::min(advance - 1, static_cast<int>(scaled))
@@ -810,7 +815,7 @@ void StepLanesV2(const Model* const* models, State2* const* states,
   for (int l = 0; l < W; ++l) {
     const State2& s = *states[l];
     start[l] = {s.c, s.v, s.a, s.L};
-    advance[l] = kMotorTicksPerStep;
+    advance[l] = s.motor_advance;
   }
   ContactPair2 pairs[(W + 1) / 2];
   StepWork2 work[W];
@@ -826,7 +831,9 @@ void StepLanesV2(const Model* const* models, State2* const* states,
     ContactPair2 alone[1];
     StepWork2 alone_work[1];
     int next_advance = 0;
-    while (!MusclesSuffice(*models[l], *lane_work, advance[l], &next_advance)) {
+    double headroom = 0.0;
+    while (!MusclesSuffice(*models[l], *lane_work, advance[l], &next_advance,
+                           &headroom)) {
       lane->c = start[l].c;
       lane->v = start[l].v;
       lane->a = start[l].a;
@@ -837,6 +844,7 @@ void StepLanesV2(const Model* const* models, State2* const* states,
       lane_work = &alone_work[0];
     }
     lane->motor_ticks += advance[l];
+    lane->motor_advance = NextFirstAdvance(advance[l], headroom);
     lane->step += 1;
     if (!report) continue;
     StepReport& r = *reports[l];

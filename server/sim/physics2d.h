@@ -48,6 +48,9 @@ struct State2 {
   // Version 2's motor clock in ticks of model.motor_tick (version 1's clock
   // is the step's time, and this stays 0). Hashed after the four above.
   int64_t motor_ticks;
+  // Version 2: the advance the next step tries first (32 at the start;
+  // NextFirstAdvance, docs/model.md 7.3).
+  int motor_advance;
 
   // Derived, kept so that a step need not recompute them.
   int64_t step;  // k: the state is at time t_k = k dt

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace evo::sim {
 namespace {
@@ -53,7 +54,7 @@ void AddDiagonal(double s, Mat3* m) {
 
 }  // namespace
 
-// Forward kinematics (MODEL.md 3.3):
+// Forward kinematics (docs/model.md 3.3):
 //   R_0 = I;  R_k = R_ref Rz(yaw_k) Rp(pitch_k), R_ref = R_{ref_limb(k)}, times
 //   diag(-1, 1, -1) when reversed (start node 0);  e_k = R_k (1, 0, 0);
 //   b_{k+1} = b_{p_k} + L_k e_k.
@@ -115,6 +116,7 @@ void ComputeShape3(const Model& model, double t, Shape3* shape) {
 State3 InitialState3(const Model& model, Quat initial_orientation) {
   State3 s{};
   s.step = 0;
+  s.motor_advance = kMotorTicksPerStep;
   s.q = initial_orientation;
   ComputeShape3(model, 0.0, &s.shapes[0]);
   const Mat3 rot = ToMatrix(s.q);
@@ -470,7 +472,8 @@ void StepV2(const Model& model, State3* s, StepReport* report) {
     p.L = s->L;
     return p;
   }();
-  int advance = kMotorTicksPerStep;
+  int advance = s->motor_advance;
+  double headroom = 0.0;
   Attempt3 attempt;
   for (;;) {
     AttemptV2(model, start_pose, advance, report != nullptr, s, &attempt);
@@ -479,14 +482,16 @@ void StepV2(const Model& model, State3* s, StepReport* report) {
                   &effort);
     const bool strong = !(push > model.max_push_impulse);
     const bool powerful = !(effort > model.max_muscle_work);
-    if (advance == 0 || (strong && powerful)) break;
-    // As in 2D: n' = min(n - 1, floor(n min(S M g dt / push,
-    //                                       sqrt(P M g dt / work)))).
-    double fraction = 1.0;
-    if (!strong) fraction = std::min(fraction, model.max_push_impulse / push);
-    if (!powerful) {
+    // As in 2D: the headroom, and n' = min(n - 1, floor(n headroom)).
+    double fraction = std::numeric_limits<double>::infinity();
+    if (push > 0.0) {
+      fraction = std::min(fraction, model.max_push_impulse / push);
+    }
+    if (effort > 0.0) {
       fraction = std::min(fraction, std::sqrt(model.max_muscle_work / effort));
     }
+    headroom = fraction;
+    if (advance == 0 || (strong && powerful)) break;
     const double scaled = std::floor(static_cast<double>(advance) * fraction);
     advance = scaled >= 0.0 ? std::min(advance - 1, static_cast<int>(scaled)) : 0;
     s->c = start_pose.c;
@@ -495,6 +500,7 @@ void StepV2(const Model& model, State3* s, StepReport* report) {
     s->L = start_pose.L;
   }
   s->motor_ticks += advance;
+  s->motor_advance = NextFirstAdvance(advance, headroom);
   s->step += 1;
   if (report == nullptr) return;
   report->contacts = attempt.count;

@@ -42,6 +42,7 @@ struct State3 {
 
   // Version 2's motor clock in ticks of model.motor_tick (0 in version 1).
   int64_t motor_ticks;
+  int motor_advance;  // version 2: as State2::motor_advance
 
   // Derived, kept so that a step need not recompute them.
   int64_t step;                  // the state is at t_k = k dt

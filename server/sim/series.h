@@ -1,4 +1,4 @@
-// The periodic series generator of MODEL.md section 1: five genes plus a count
+// The periodic series generator of docs/model.md section 1: five genes plus a count
 // n give n values, so one fixed-length genome drives a body with any number of
 // joints.
 #ifndef EVO_SERVER_SIM_SERIES_H_

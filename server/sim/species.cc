@@ -37,7 +37,7 @@ void AddLimb(int parent, double length, Body* body) {
   body->mass.push_back(length * kLinearDensity);
 }
 
-// MODEL.md 3.1: a chain of five 0.2 m limbs; joint j (at node j + 1) drives
+// docs/model.md 3.1: a chain of five 0.2 m limbs; joint j (at node j + 1) drives
 // limb j + 1 from genes 4j .. 4j+3 (amplitude, phase, switch, rest); gene 16 is
 // the rate.
 Phenotype ExpressWalker2d(absl::Span<const double> g) {
@@ -58,7 +58,7 @@ Phenotype ExpressWalker2d(absl::Span<const double> g) {
 }
 
 // The limb count, parents and lengths shared by morph2d and morph3d
-// (MODEL.md 3.2): gene 0 the limb count, genes 1-5 the parent series, 6-10 the
+// (docs/model.md 3.2): gene 0 the limb count, genes 1-5 the parent series, 6-10 the
 // length series (limb 0 takes the length series' value for j = n).
 int ExpressMorphBody(absl::Span<const double> g, Body* body) {
   const int n = 2 + DecodeInt(g[0], 11);
@@ -93,7 +93,7 @@ void ExpressMotorAxis(absl::Span<const double> g, int n, Range rest_deg,
   }
 }
 
-// MODEL.md 3.2: rest 11-15 in [-150, 150] deg, amplitude 16-20, phase 21-25,
+// docs/model.md 3.2: rest 11-15 in [-150, 150] deg, amplitude 16-20, phase 21-25,
 // switch 26-30, rate 31.
 Phenotype ExpressMorph2d(absl::Span<const double> g) {
   Phenotype p;
@@ -104,7 +104,7 @@ Phenotype ExpressMorph2d(absl::Span<const double> g) {
   return p;
 }
 
-// MODEL.md 3.3: rest pitch 11-15 [-90, 90] deg, rest yaw 16-20 [-180, 180] deg,
+// docs/model.md 3.3: rest pitch 11-15 [-90, 90] deg, rest yaw 16-20 [-180, 180] deg,
 // pitch amplitude 21-25, yaw amplitude 26-30, pitch phase 31-35, yaw phase
 // 36-40, pitch switch 41-45, yaw switch 46-50, rate 51.
 Phenotype ExpressMorph3d(absl::Span<const double> g) {

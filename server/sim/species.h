@@ -1,5 +1,5 @@
 // The species registry: each species names a gene layout and how a genome of it
-// is expressed into a Phenotype (MODEL.md sections 1-3). Adding a body plan
+// is expressed into a Phenotype (docs/model.md sections 1-3). Adding a body plan
 // means adding one Species entry; nothing else in the simulation knows species
 // by name.
 #ifndef EVO_SERVER_SIM_SPECIES_H_
@@ -39,7 +39,7 @@ absl::Status ValidateGenes(const Species& species,
 absl::StatusOr<Phenotype> Express(absl::string_view species,
                                   absl::Span<const double> genes);
 
-// The three species of MODEL.md, for callers that need them directly.
+// The three species of docs/model.md, for callers that need them directly.
 const Species& Walker2dSpecies();
 const Species& Morph2dSpecies();
 const Species& Morph3dSpecies();

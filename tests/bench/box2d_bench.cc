@@ -21,7 +21,7 @@
 // What differs (the point is the cost of simulating the same figure and
 // controls, not identical motion):
 //   - evo's figure is one rigid body whose shape is prescribed exactly by the
-//     joint angles (MODEL.md 4); the ground is the only agent, with 4 impulse
+//     joint angles (docs/model.md 4); the ground is the only agent, with 4 impulse
 //     iterations and contact impulses capped at 3 body weights.
 //   - Box2D's figure is articulated: five dynamic boxes (0.2 m x 2 cm, density
 //     so that each weighs 0.2 kg) joined by revolute joints whose motors track
@@ -106,7 +106,7 @@ sim::Phenotype ExpressOrDie(const std::vector<double>& genes) {
   return *std::move(p);
 }
 
-// MODEL.md 2: the target angle of a motor at time t.
+// docs/model.md 2: the target angle of a motor at time t.
 double TargetAngle(const sim::MotorProgram& program, const sim::Motor& m,
                    double t) {
   if (!m.on) return m.rest;
@@ -373,7 +373,7 @@ int Main(int argc, char** argv) {
   const double min_seconds = flags.min_seconds;
   const std::vector<std::vector<double>> genomes =
       RandomWalkerGenomes(genome_count);
-  const sim::Settings settings;  // MODEL.md defaults: 1/120 s, 10 s
+  const sim::Settings settings;  // docs/model.md defaults: 1/120 s, 10 s
   std::printf(
       "walker2d, %d random genomes, %lld steps of 1/%d s per evaluation, one "
       "thread; Box2D (b2_version %d.%d.%d), %d velocity / %d position "

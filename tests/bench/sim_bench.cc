@@ -1,6 +1,9 @@
 // Evaluation throughput of the simulation core: one iteration is one evaluation
-// of 10 simulated seconds (default Settings, 1200 steps), single-threaded, so
-// items_per_second is evaluations per second.
+// of 10 simulated seconds (the physics version's default settings, 1200 steps),
+// single-threaded, so items_per_second is evaluations per second. Each
+// benchmark runs under physics version 1 and 2 (suffix /v1, /v2); scripts/bench
+// prints v2's rate as a fraction of v1's, measured in the same run (the target:
+// at least 0.8, docs/model.md 7).
 //
 // Each benchmark cycles through kGenomeCount fixed genomes drawn from a
 // SplitMix64 stream with a fixed seed, so the timings are repeatable but the
@@ -54,10 +57,12 @@ std::vector<std::vector<double>> MakeGenomes(const Species& species,
 
 // Express + Compile; false (with the benchmark marked as failed) on error.
 bool CompileGenome(benchmark::State& state, absl::string_view species,
-                   const std::vector<double>& genes, Model* model) {
+                   const std::vector<double>& genes, int physics,
+                   Model* model) {
   absl::StatusOr<Phenotype> phenotype = Express(species, genes);
   absl::StatusOr<Model> compiled =
-      phenotype.ok() ? Compile(*phenotype, Settings{}) : phenotype.status();
+      phenotype.ok() ? Compile(*phenotype, DefaultSettings(physics))
+                     : phenotype.status();
   if (!compiled.ok()) {
     state.SkipWithError(std::string(compiled.status().message()).c_str());
     return false;
@@ -75,14 +80,16 @@ bool CheckEvaluation(benchmark::State& state,
 
 // Evaluates pre-compiled models: the cost of the simulation loop alone.
 void BM_Evaluate(benchmark::State& state, absl::string_view species_name,
-                 std::optional<double> gene0) {
+                 std::optional<double> gene0, int physics) {
   absl::StatusOr<const Species*> species = FindSpecies(species_name);
   if (!species.ok()) return state.SkipWithError("unknown species");
   std::vector<Model> models(kGenomeCount);
   const std::vector<std::vector<double>> genomes =
       MakeGenomes(**species, gene0);
   for (int i = 0; i < kGenomeCount; ++i) {
-    if (!CompileGenome(state, species_name, genomes[i], &models[i])) return;
+    if (!CompileGenome(state, species_name, genomes[i], physics, &models[i])) {
+      return;
+    }
   }
   size_t next = 0;
   for (auto _ : state) {
@@ -97,12 +104,12 @@ void BM_Evaluate(benchmark::State& state, absl::string_view species_name,
 // The same, including Express and Compile in every iteration.
 void BM_ExpressCompileEvaluate(benchmark::State& state,
                                absl::string_view species_name,
-                               std::optional<double> gene0) {
+                               std::optional<double> gene0, int physics) {
   absl::StatusOr<const Species*> species = FindSpecies(species_name);
   if (!species.ok()) return state.SkipWithError("unknown species");
   const std::vector<std::vector<double>> genomes =
       MakeGenomes(**species, gene0);
-  const Settings settings;
+  const Settings settings = DefaultSettings(physics);
   size_t next = 0;
   for (auto _ : state) {
     absl::StatusOr<Evaluation> e =
@@ -117,7 +124,7 @@ void BM_ExpressCompileEvaluate(benchmark::State& state,
 // EvaluateBatch over all kGenomeCount models per iteration (the path evaluation
 // workers take); items are evaluations.
 void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
-                      std::optional<double> gene0) {
+                      std::optional<double> gene0, int physics) {
   absl::StatusOr<const Species*> species = FindSpecies(species_name);
   if (!species.ok()) return state.SkipWithError("unknown species");
   std::vector<Model> models(kGenomeCount);
@@ -125,7 +132,9 @@ void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
       MakeGenomes(**species, gene0);
   std::vector<const Model*> pointers;
   for (int i = 0; i < kGenomeCount; ++i) {
-    if (!CompileGenome(state, species_name, genomes[i], &models[i])) return;
+    if (!CompileGenome(state, species_name, genomes[i], physics, &models[i])) {
+      return;
+    }
     pointers.push_back(&models[i]);
   }
   for (auto _ : state) {
@@ -136,17 +145,29 @@ void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
   state.SetItemsProcessed(state.iterations() * kGenomeCount);
 }
 
-BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d, "walker2d", std::nullopt)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/v1, "walker2d", std::nullopt, 1)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs, "morph2d", 1.0)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/v2, "walker2d", std::nullopt, 2)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_Evaluate, walker2d, "walker2d", std::nullopt)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/v1, "morph2d", 1.0, 1)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_Evaluate, morph2d_12limbs, "morph2d", 1.0)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/v2, "morph2d", 1.0, 2)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_Evaluate, morph3d_12limbs, "morph3d", 1.0)
+BENCHMARK_CAPTURE(BM_Evaluate, walker2d/v1, "walker2d", std::nullopt, 1)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_ExpressCompileEvaluate, walker2d, "walker2d", std::nullopt)
+BENCHMARK_CAPTURE(BM_Evaluate, walker2d/v2, "walker2d", std::nullopt, 2)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Evaluate, morph2d_12limbs/v1, "morph2d", 1.0, 1)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Evaluate, morph2d_12limbs/v2, "morph2d", 1.0, 2)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Evaluate, morph3d_12limbs/v1, "morph3d", 1.0, 1)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Evaluate, morph3d_12limbs/v2, "morph3d", 1.0, 2)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ExpressCompileEvaluate, walker2d/v1, "walker2d", std::nullopt, 1)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_ExpressCompileEvaluate, walker2d/v2, "walker2d", std::nullopt, 2)
     ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -1,6 +1,6 @@
 // Mix64, StreamSeed, RandomStream and Log: reference values, ranges, statistics
 // and bit-reproducibility. The golden values pin every lineage: a change here
-// is a deliberate, lineage-breaking change (BREEDING_CHOICES.md).
+// is a deliberate, lineage-breaking change (docs/model.md section 6).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>

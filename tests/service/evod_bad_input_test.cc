@@ -116,6 +116,14 @@ std::vector<BadCase> EvodBadInputTest::SettingsCases() {
        "settings.impulse_iterations is 1000000"},
       {"muscle strength 0", [](S* s) { s->set_muscle_strength(0); },
        "settings.muscle_strength is 0"},
+      {"physics version 3", [](S* s) { s->set_physics_version(3); },
+       "settings.physics_version is 3"},
+      {"physics version 0", [](S* s) { s->set_physics_version(0); },
+       "settings.physics_version is 0"},
+      {"muscle power nan", [](S* s) { s->set_muscle_power(kNaN); },
+       "settings.muscle_power is nan"},
+      {"upright fraction 1.5", [](S* s) { s->set_upright_fraction(1.5); },
+       "settings.upright_fraction is 1.5"},
   };
   std::vector<BadCase> cases;
   for (const BadSettings& b : bad) {

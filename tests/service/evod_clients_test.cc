@@ -114,6 +114,52 @@ TEST_F(EvodClientsTest, CliErrorsAreOneLineAndNonZero) {
   EXPECT_EQ(usage.exit_code, 2);
 }
 
+// --physics chooses the physics version (unset: 2); populations keep theirs,
+// and report it with the fitness they breed for.
+TEST_F(EvodClientsTest, TheCliChoosesThePhysicsVersion) {
+  const std::string genes =
+      "0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3";
+  CommandResult v2 = Evo({"--json", "eval", "--species", "walker2d", "--genes",
+                          genes, "--duration", "2"});
+  CommandResult v1 = Evo({"--json", "eval", "--species", "walker2d", "--genes",
+                          genes, "--duration", "2", "--physics", "1"});
+  ASSERT_EQ(v2.exit_code, 0) << v2.err;
+  ASSERT_EQ(v1.exit_code, 0) << v1.err;
+  EXPECT_NE(JsonField(v1.out, "trace_hash"), JsonField(v2.out, "trace_hash"));
+  EXPECT_THAT(v1.out, HasSubstr("\"motor_clock\":1"));
+  CommandResult human = Evo({"eval", "--species", "walker2d", "--genes", genes,
+                             "--duration", "2", "--physics", "2"});
+  EXPECT_THAT(human.out, HasSubstr("motor_clock"));
+  EXPECT_THAT(human.out, HasSubstr("upright "));
+
+  CommandResult created = Evo(
+      {"--json", "population", "create", "--species", "walker2d", "--size",
+       "4", "--seed", "3", "--physics", "1", "--fitness", "upright",
+       "--upright", "0.25", "--strength", "2.5"});
+  ASSERT_EQ(created.exit_code, 0) << created.err;
+  EXPECT_THAT(created.out, HasSubstr("\"physics_version\":1"));
+  EXPECT_THAT(created.out, HasSubstr("\"upright_fraction\":0.25"));
+  EXPECT_THAT(created.out, HasSubstr("\"muscle_strength\":2.5"));
+  EXPECT_THAT(created.out, HasSubstr("UPRIGHT_DISPLACEMENT"));
+  CommandResult latest = Evo({"--json", "population", "create", "--species",
+                              "walker2d", "--size", "4", "--seed", "3"});
+  ASSERT_EQ(latest.exit_code, 0) << latest.err;
+  EXPECT_THAT(latest.out, HasSubstr("\"physics_version\":2"));
+  EXPECT_THAT(latest.out, HasSubstr("\"muscle_power\":1"));
+  CommandResult shown =
+      Evo({"population", "show", JsonField(created.out, "name")});
+  EXPECT_THAT(shown.out, HasSubstr("physics version 1"));
+
+  CommandResult bad = Evo({"eval", "--species", "walker2d", "--genes", genes,
+                           "--physics", "3"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("--physics"));
+  CommandResult weak = Evo({"eval", "--species", "walker2d", "--genes", genes,
+                            "--power", "0"});
+  EXPECT_NE(weak.exit_code, 0);
+  EXPECT_THAT(weak.err, HasSubstr("settings.muscle_power"));
+}
+
 TEST_F(EvodClientsTest, ThePythonExampleBreedsAndPrintsTheBest) {
   CommandResult run = RunCommand(
       {"/usr/bin/python3", EVO_SOURCE_DIR "/client/python/example.py",

@@ -76,7 +76,7 @@ TEST(Physics3dTest, ForwardKinematicsFollowsTheFrameConventions) {
   EXPECT_NEAR(down.z, -0.2 * std::sin(kPi / 6), 1e-15);
 }
 
-// MODEL.md 3.3: with rest yaw exactly 0 and yaw off, a morph3d lies in the x-z
+// docs/model.md 3.3: with rest yaw exactly 0 and yaw off, a morph3d lies in the x-z
 // plane and moves as the 2D figure with the same angles: 2D (x, y) = 3D (x, z),
 // 2D L = -L_y.
 TEST(Physics3dTest, APlanarMorph3dMovesExactlyAsIts2dTwin) {

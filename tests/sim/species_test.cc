@@ -124,7 +124,7 @@ double ValueGivingTwentyCentimetres() {
   return 1.0 / 3.0;
 }
 
-// MODEL.md 3.2: walker2d's shape is the morph2d body with n = 5, chain parents
+// docs/model.md 3.2: walker2d's shape is the morph2d body with n = 5, chain parents
 // and 0.2 m limbs. A morph2d genome built to match gives the same phenotype,
 // bit for bit, and therefore the same trace hash.
 TEST(Walker2dTest, EqualsTheMatchingMorph2d) {

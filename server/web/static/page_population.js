@@ -57,7 +57,8 @@ class PopulationPage {
         h('h1', {}, p.displayName || p.name),
         h('p', {class: 'muted', id: 'population-facts'},
           `${p.name} · ${p.species} · ${p.size} per generation · seed ${p.seed} · `,
-          `fitness ${String(p.fitness).toLowerCase()} · owner ${p.owner || 'anonymous'} · `,
+          `fitness ${String(p.fitness).toLowerCase().replace('_', ' ')} · `,
+          `physics v${(p.settings && p.settings.physicsVersion) || 1} · owner ${p.owner || 'anonymous'} · `,
           `${String(p.visibility).toLowerCase()}`));
   }
 
