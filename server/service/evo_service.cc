@@ -162,8 +162,14 @@ grpc::Status EvoService::BatchEvaluate(
     grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>*
         stream) {
   EVO_AUTHENTICATE(caller, context);
+  // A revoked token ends the stream at its next request (or within a second
+  // while a response waits for a client that does not read).
+  StreamRecheck recheck = Recheck(
+      context, [](const Caller& /*again*/) { return absl::OkStatus(); });
   v1::EvaluateRequest request;
   while (!context->IsCancelled() && stream->Read(&request)) {
+    const absl::Status allowed = recheck.Due();
+    if (!allowed.ok()) return ToGrpc(allowed);
     absl::StatusOr<v1::EvaluateResponse> result =
         GatedEvaluate(caller, request);
     v1::EvaluateResponse response;
@@ -174,7 +180,7 @@ grpc::Status EvoService::BatchEvaluate(
       response.set_error_code(static_cast<int>(result.status().code()));
       response.set_error_message(std::string(result.status().message()));
     }
-    if (!stream->Write(response)) break;
+    if (!recheck.Write(stream, response)) break;
   }
   return context->IsCancelled() ? grpc::Status::CANCELLED : grpc::Status::OK;
 }

@@ -199,11 +199,13 @@ class EvoService final : public v1::Evo::Service {
     return caller;
   }
   // The re-check of an open stream's caller: its token again, then `access`
-  // (the RPC's own check).
-  StreamRecheck Recheck(const grpc::ServerContext* context,
+  // (the RPC's own check); while the stream blocks, watchdog_ runs it and
+  // cancels the call when it fails.
+  StreamRecheck Recheck(grpc::ServerContext* context,
                         StreamRecheck::AccessCheck access) {
     return StreamRecheck([this, context] { return Authenticate(*context); },
-                         std::move(access));
+                         std::move(access), &watchdog_,
+                         [context] { context->TryCancel(); });
   }
   // OK, or RESOURCE_EXHAUSTED when `adding` more evaluations would take the
   // owner's queue past the quota.
@@ -227,12 +229,13 @@ class EvoService final : public v1::Evo::Service {
     int64_t cursor = 0;         // the last event id sent
     std::string last_progress;  // serialized, to send only changes
     absl::Time last_progress_time = absl::InfinitePast();
+    StreamRecheck* recheck = nullptr;  // its re-checks; writes go through it
   };
   // Sends the SNAPSHOT event; returns the id of the last stored event.
   // CANCELLED when the client went away.
   absl::StatusOr<int64_t> SendSessionSnapshot(
       const Caller& caller, const storage::SessionRecord& session,
-      grpc::ServerWriter<v1::SessionEvent>* writer);
+      StreamRecheck* recheck, grpc::ServerWriter<v1::SessionEvent>* writer);
   // Sends the stored events after the cursor. false: the caller left (the
   // stream ends); ABORTED when the session was deleted; CANCELLED when the
   // client went away.
@@ -264,6 +267,7 @@ class EvoService final : public v1::Evo::Service {
   Engine* const engine_;
   const ServiceOptions options_;
   EvaluationGate gate_;
+  StreamWatchdog watchdog_;  // the blocked streams' re-checks
   const absl::Time start_time_;
   std::atomic<uint64_t> seed_counter_{0};
 };

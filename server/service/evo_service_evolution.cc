@@ -84,7 +84,7 @@ grpc::Status EvoService::StreamProgress(
     if (!allowed.ok()) return ToGrpc(allowed);
     const std::string serialized = progress->SerializeAsString();
     if (serialized != last_sent) {
-      if (!writer->Write(*progress)) return grpc::Status::CANCELLED;
+      if (!recheck->Write(writer, *progress)) return grpc::Status::CANCELLED;
       last_sent = serialized;
       last_time = absl::Now();
     }

@@ -392,7 +392,9 @@ grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
   header->set_frame_rate(t.frame_rate);
   header->set_frame_count(t.frame_count());
   MetricsToProto(e, header->mutable_metrics());
-  if (!writer->Write(head)) return grpc::Status::CANCELLED;
+  const absl::Status still = recheck->Due();  // the replay may have been long
+  if (!still.ok()) return ToGrpc(still);
+  if (!recheck->Write(writer, head)) return grpc::Status::CANCELLED;
   const size_t per_frame = static_cast<size_t>((t.node_count + 1) * t.dims);
   for (int first = 0; first < t.frame_count(); first += per_chunk) {
     if (context->IsCancelled()) return grpc::Status::CANCELLED;
@@ -408,7 +410,7 @@ grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
     AddValues(t.positions, static_cast<size_t>(first) * per_frame,
               static_cast<size_t>(last) * per_frame, rounding,
               frames->mutable_positions());
-    if (!writer->Write(chunk)) return grpc::Status::CANCELLED;
+    if (!recheck->Write(writer, chunk)) return grpc::Status::CANCELLED;
   }
   return grpc::Status::OK;
 }
@@ -448,8 +450,12 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
   if (request->has_frame_rate()) settings.frame_rate = request->frame_rate();
   absl::Status valid = sim::ValidateSettings(settings);
   if (!valid.ok()) return ToGrpc(Prefixed("frame_rate: ", valid));
-  absl::StatusOr<sim::Evaluation> e = sim::Evaluate(
-      population.species, genome.genes, settings, {.record_trace = true});
+  absl::StatusOr<sim::Evaluation> e = [&] {
+    // The replay takes up to a second or so: the watchdog checks meanwhile.
+    StreamRecheck::BlockingSpan span(&recheck);
+    return sim::Evaluate(population.species, genome.genes, settings,
+                         {.record_trace = true});
+  }();
   if (!e.ok()) return ToGrpc(e.status());
   if (genome.state == storage::GenomeState::kDone &&
       e->trace_hash != genome.trace_hash) {

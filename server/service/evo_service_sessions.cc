@@ -451,18 +451,20 @@ grpc::Status EvoService::WatchSession(
   }
   const int64_t population_id = session->population_id;
   uint64_t version = engine_->Version(population_id);
-  absl::StatusOr<int64_t> last = SendSessionSnapshot(caller, *session, writer);
-  if (!last.ok()) return ToGrpc(last.status());
-  SessionWatch watch;
-  watch.session_id = session->id;
-  watch.population_id = population_id;
-  watch.cursor = request->after_event() > 0
-                     ? std::min(request->after_event(), *last)
-                     : *last;
   StreamRecheck recheck =
       Recheck(context, [this, name = request->session()](const Caller& again) {
         return MemberSession(store_, again, name).status();
       });
+  absl::StatusOr<int64_t> last =
+      SendSessionSnapshot(caller, *session, &recheck, writer);
+  if (!last.ok()) return ToGrpc(last.status());
+  SessionWatch watch;
+  watch.session_id = session->id;
+  watch.population_id = population_id;
+  watch.recheck = &recheck;
+  watch.cursor = request->after_event() > 0
+                     ? std::min(request->after_event(), *last)
+                     : *last;
   for (;;) {
     // Checked before the events are read, so that a member who was removed
     // still gets the LEFT event (and OK, as after leaving) and a deleted
@@ -488,7 +490,7 @@ grpc::Status EvoService::WatchSession(
 
 absl::StatusOr<int64_t> EvoService::SendSessionSnapshot(
     const Caller& caller, const storage::SessionRecord& session,
-    grpc::ServerWriter<v1::SessionEvent>* writer) {
+    StreamRecheck* recheck, grpc::ServerWriter<v1::SessionEvent>* writer) {
   absl::StatusOr<int64_t> last = store_->LastSessionEventId(session.id);
   if (!last.ok()) return last.status();
   v1::SessionEvent snapshot;
@@ -499,7 +501,9 @@ absl::StatusOr<int64_t> EvoService::SendSessionSnapshot(
       FillSession(store_, caller, session, snapshot.mutable_session());
   if (!filled.ok()) return filled;
   snapshot.set_generation(snapshot.session().generation());
-  if (!writer->Write(snapshot)) return absl::CancelledError("cancelled");
+  if (!recheck->Write(writer, snapshot)) {
+    return absl::CancelledError("cancelled");
+  }
   return last;
 }
 
@@ -518,7 +522,9 @@ absl::StatusOr<bool> EvoService::SendSessionEvents(
     for (const storage::SessionEvent& event : *events) {
       v1::SessionEvent proto;
       SessionEventToProto(event, &proto);
-      if (!writer->Write(proto)) return absl::CancelledError("cancelled");
+      if (!watch->recheck->Write(writer, proto)) {
+        return absl::CancelledError("cancelled");
+      }
       watch->cursor = event.id;
       if (event.kind == storage::SessionEventKind::kLeft &&
           !caller.user.empty() && event.subject == caller.user) {
@@ -544,7 +550,7 @@ absl::Duration EvoService::SendSessionProgress(
   *event.mutable_time() = google::protobuf::util::TimeUtil::GetCurrentTime();
   event.set_generation(progress->generation());
   *event.mutable_progress() = *std::move(progress);
-  if (!writer->Write(event)) return -absl::Seconds(1);
+  if (!watch->recheck->Write(writer, event)) return -absl::Seconds(1);
   watch->last_progress = std::move(serialized);
   watch->last_progress_time = now;
   return kWatchPoll;

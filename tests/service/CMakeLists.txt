@@ -28,6 +28,8 @@ evo_test(service_evaluation_gate_test SOURCES evaluation_gate_test.cc
   LIBS evo_service)
 evo_test(service_access_test SOURCES access_test.cc LIBS evo_service)
 evo_test(service_rounding_test SOURCES rounding_test.cc LIBS evo_service)
+evo_test(service_stream_recheck_test SOURCES stream_recheck_test.cc
+  LIBS evo_service)
 
 # Integration tests against a real evod.
 if(EVO_BUILD_CLIENT)

@@ -239,44 +239,114 @@ TEST_F(EvodStreamAccessTest, WatchSessionOfARemovedMemberEndsAfterItsLeft) {
   EXPECT_LT(ended.after_loss, kStopBound);
 }
 
-TEST_F(EvodStreamAccessTest, GetTraceEndsWhenTheTokenIsRevoked) {
-  // Two minutes at 120 frames a second, one frame a chunk, read slowly: far
-  // longer than the test, so the stream is open when the token is revoked.
-  v1::CreatePopulationRequest create;
-  create.set_species("walker2d");
-  create.set_size(2);
-  create.mutable_settings()->set_duration_s(120);
-  create.mutable_settings()->set_frame_rate(120);
-  ASSERT_OK_AND_ASSIGN(p, alice_->CreatePopulation(create));
-  WaitIdle(alice_.get(), p.name());
-  const std::string genome = AllGenomes(alice_.get(), p.name())[0].name();
-  // A raw channel with a small receive window, so that what the server has
-  // sent ahead of the slow reader takes a moment to read, not seconds.
-  grpc::ChannelArguments args;
-  args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
-  args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4096);
-  std::unique_ptr<v1::Evo::Stub> stub =
-      v1::Evo::NewStub(grpc::CreateCustomChannel(
-          server_->address(), grpc::InsecureChannelCredentials(), args));
+// GetTrace streams: a genome of a two-minute walker2d population traced at
+// 120 frames a second, sent one frame a chunk (14,400 chunks), over a raw
+// channel with a small receive window, so that what the server has sent ahead
+// of a slow reader takes a moment to read, not seconds.
+class EvodTraceAccessTest : public EvodStreamAccessTest {
+ protected:
+  void SetUp() override {
+    EvodStreamAccessTest::SetUp();
+    v1::CreatePopulationRequest create;
+    create.set_species("walker2d");
+    create.set_size(2);
+    create.mutable_settings()->set_duration_s(120);
+    create.mutable_settings()->set_frame_rate(120);
+    ASSERT_OK_AND_ASSIGN(p, alice_->CreatePopulation(create));
+    WaitIdle(alice_.get(), p.name());
+    genome_ = AllGenomes(alice_.get(), p.name())[0].name();
+    grpc::ChannelArguments args;
+    args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+    args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4096);
+    stub_ = v1::Evo::NewStub(grpc::CreateCustomChannel(
+        server_->address(), grpc::InsecureChannelCredentials(), args));
+  }
+
+  // Alice's GetTrace of the genome, one frame a chunk.
+  std::unique_ptr<grpc::ClientReader<v1::TraceChunk>> OpenTrace(
+      grpc::ClientContext* context) {
+    context->AddMetadata("authorization",
+                         absl::StrCat("Bearer ", tokens_["alice"]));
+    context->set_deadline(absl::ToChronoTime(absl::Now() + kStreamDeadline));
+    v1::GetTraceRequest request;
+    request.set_genome(genome_);
+    request.set_frames_per_chunk(1);
+    return stub_->GetTrace(context, request);
+  }
+
+  static absl::Status Finish(grpc::ClientReader<v1::TraceChunk>* reader) {
+    const grpc::Status status = reader->Finish();
+    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
+                        status.error_message());
+  }
+
+  std::string genome_;
+  std::unique_ptr<v1::Evo::Stub> stub_;
+};
+
+TEST_F(EvodTraceAccessTest, GetTraceEndsWhenTheTokenIsRevoked) {
   // Reads a chunk every 2 ms: the 14,400 chunks would take half a minute.
   ExpectEndsOnRevocation("alice", [&](const std::function<void()>& opened) {
     grpc::ClientContext context;
-    context.AddMetadata("authorization",
-                        absl::StrCat("Bearer ", tokens_["alice"]));
-    context.set_deadline(absl::ToChronoTime(absl::Now() + kStreamDeadline));
-    v1::GetTraceRequest request;
-    request.set_genome(genome);
-    request.set_frames_per_chunk(1);
-    auto reader = stub->GetTrace(&context, request);
+    auto reader = OpenTrace(&context);
     v1::TraceChunk chunk;
     while (reader->Read(&chunk)) {
       opened();
       absl::SleepFor(absl::Milliseconds(2));
     }
-    const grpc::Status status = reader->Finish();
-    return absl::Status(static_cast<absl::StatusCode>(status.error_code()),
-                        status.error_message());
+    return Finish(reader.get());
   });
+}
+
+// A client that stops reading holds the server's write until it reads again,
+// so the stream cannot re-check from its loop: the server's watchdog does, and
+// cancels the call while the write is blocked. Before the watchdog, the
+// stream went on once the client read again, and only then ended with
+// UNAUTHENTICATED.
+TEST_F(EvodTraceAccessTest, GetTraceOfAReaderThatStoppedEndsWhileItWaits) {
+  grpc::ClientContext context;
+  auto reader = OpenTrace(&context);
+  v1::TraceChunk chunk;
+  ASSERT_TRUE(reader->Read(&chunk));
+  // The server fills the window and blocks; then the token goes.
+  absl::SleepFor(absl::Milliseconds(500));
+  Revoke("alice");
+  absl::SleepFor(kStopBound);
+  int after = 0;
+  while (reader->Read(&chunk)) ++after;
+  const absl::Status status = Finish(reader.get());
+  EXPECT_EQ(status.code(), absl::StatusCode::kCancelled) << status;
+  EXPECT_LT(after, 1000) << "chunks read after the loss, of 14,400";
+  std::printf("%d chunks read after the loss\n", after);
+}
+
+// BatchEvaluate answers each request with the caller it started with: a
+// revoked token must end it too, at the next request after a check fell due.
+TEST_F(EvodStreamAccessTest, BatchEvaluateEndsWhenTheTokenIsRevoked) {
+  std::unique_ptr<v1::Evo::Stub> stub = v1::Evo::NewStub(grpc::CreateChannel(
+      server_->address(), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext context;
+  context.AddMetadata("authorization",
+                      absl::StrCat("Bearer ", tokens_["alice"]));
+  context.set_deadline(absl::ToChronoTime(absl::Now() + kStreamDeadline));
+  auto stream = stub->BatchEvaluate(&context);
+  v1::EvaluateRequest request;
+  request.set_species("walker2d");
+  for (int i = 0; i < 17; ++i) request.add_genes(0.5);
+  v1::EvaluateResponse response;
+  ASSERT_TRUE(stream->Write(request));
+  ASSERT_TRUE(stream->Read(&response));
+  EXPECT_EQ(response.error_code(), 0) << response.error_message();
+  Revoke("alice");
+  absl::SleepFor(absl::Seconds(1));  // past the next check's due time
+  request.set_tag(2);
+  stream->Write(request);
+  EXPECT_FALSE(stream->Read(&response)) << "answered after the revocation";
+  stream->WritesDone();
+  const grpc::Status status = stream->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNAUTHENTICATED)
+      << status.error_message();
+  EXPECT_EQ(status.error_message(), "the API token is unknown or revoked");
 }
 
 }  // namespace
