@@ -40,10 +40,25 @@ function(evo_target_options target)
   target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
 endfunction()
 
+# evo_version.h (EVO_VERSION, EVO_GIT_COMMIT) for --version, regenerated at
+# every build so that the commit is never stale; evo_use_version(target) lets a
+# target include it.
+set(EVO_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+add_custom_target(evo_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DVERSION=${PROJECT_VERSION} -DOUT=${EVO_GENERATED_DIR}/evo_version.h
+          -P ${PROJECT_SOURCE_DIR}/scripts/version.cmake
+  BYPRODUCTS ${EVO_GENERATED_DIR}/evo_version.h
+  VERBATIM)
+function(evo_use_version target)
+  add_dependencies(${target} evo_version)
+  target_include_directories(${target} PRIVATE ${EVO_GENERATED_DIR})
+endfunction()
+
 # The simulation's floating point must not depend on the compiler's mood: no fused
 # multiply-add contraction, no fast-math, no -march (x86-64 then uses SSE2 doubles,
 # never x87). -fno-math-errno only lets sqrt inline; it changes no result.
-# MODEL.md section 5.
+# docs/model.md 5.6.
 set(EVO_DETERMINISTIC_FP_FLAGS -ffp-contract=off -fno-fast-math -fno-math-errno)
 
 if(EVO_FUZZ)

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <thread>
+#include <optional>
 #include <utility>
 
+#include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "client/status_conversion.h"
 #include "grpcpp/create_channel.h"
@@ -113,6 +115,11 @@ std::string GenomeName(int64_t id) { return absl::StrCat("genomes/", id); }
 // ---------------------------------------------------------------------------
 // Construction
 
+namespace {
+// The payload that marks an unreachable server; its value is the address.
+constexpr absl::string_view kUnreachablePayload = "type.evo.dev/unreachable";
+}  // namespace
+
 absl::StatusOr<std::unique_ptr<EvoClient>> EvoClient::Connect(
     absl::string_view address, const ChannelOptions& options) {
   if (address.empty()) {
@@ -138,12 +145,39 @@ absl::StatusOr<std::unique_ptr<EvoClient>> EvoClient::Connect(
     const auto deadline = std::chrono::system_clock::now() +
                           absl::ToChronoMilliseconds(options.connect_timeout);
     if (!channel->WaitForConnected(deadline)) {
-      return absl::UnavailableError(
-          absl::StrCat("cannot connect to ", address, " within ",
-                       absl::FormatDuration(options.connect_timeout)));
+      absl::Status unreachable = absl::UnavailableError(
+          absl::StrCat("cannot reach evod at ", address, " (no connection within ",
+                       absl::FormatDuration(options.connect_timeout), ")"));
+      unreachable.SetPayload(kUnreachablePayload,
+                             absl::Cord(std::string(address)));
+      return unreachable;
     }
   }
-  return std::make_unique<EvoClient>(std::move(channel), options);
+  auto client = std::make_unique<EvoClient>(std::move(channel), options);
+  client->address_ = std::string(address);
+  return client;
+}
+
+bool IsUnreachable(const absl::Status& status) {
+  return absl::IsUnavailable(status) &&
+         status.GetPayload(kUnreachablePayload).has_value();
+}
+
+std::string UnreachableAddress(const absl::Status& status) {
+  const auto address = status.GetPayload(kUnreachablePayload);
+  return address.has_value() ? std::string(*address) : std::string();
+}
+
+absl::Status EvoClient::Classify(absl::Status status) const {
+  // A server's own UNAVAILABLE ("shutting down") comes over a ready channel.
+  if (!absl::IsUnavailable(status) || address_.empty() ||
+      channel_->GetState(false) == GRPC_CHANNEL_READY) {
+    return status;
+  }
+  absl::Status unreachable = absl::UnavailableError(absl::StrCat(
+      "cannot reach evod at ", address_, " (", status.message(), ")"));
+  unreachable.SetPayload(kUnreachablePayload, absl::Cord(address_));
+  return unreachable;
 }
 
 EvoClient::EvoClient(std::shared_ptr<grpc::Channel> channel,
@@ -180,8 +214,8 @@ absl::StatusOr<Response> EvoClient::Unary(
   ScopedCall call(options.canceller, &context);
   if (!call.attached()) return ScopedCall::CancelledByClient();
   Response response;
-  absl::Status status =
-      call.Finish((stub_.get()->*method)(&context, request, &response));
+  absl::Status status = Classify(
+      call.Finish((stub_.get()->*method)(&context, request, &response)));
   if (!status.ok()) return status;
   return response;
 }
@@ -201,7 +235,7 @@ absl::Status EvoClient::ServerStream(
   const bool stopped = ReadAll(&context, reader.get(), on_message);
   const grpc::Status status = reader->Finish();
   if (stopped) return absl::OkStatus();
-  return call.Finish(status);
+  return Classify(call.Finish(status));
 }
 
 // ---------------------------------------------------------------------------
@@ -233,7 +267,7 @@ absl::Status EvoClient::BatchEvaluate(
   writer.join();
   const grpc::Status status = stream->Finish();
   if (stopped) return absl::OkStatus();
-  return call.Finish(status);
+  return Classify(call.Finish(status));
 }
 
 absl::StatusOr<std::vector<v1::EvaluateResponse>> EvoClient::BatchEvaluateAll(

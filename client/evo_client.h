@@ -136,6 +136,14 @@ class TraceAssembler {
   Trace trace_;
 };
 
+// Whether a call failed because the server could not be reached at all (no
+// connection: nothing listening, an unknown host, a refused TLS handshake),
+// as opposed to an answer of the server. Such a status is UNAVAILABLE with
+// the message "cannot reach evod at ADDRESS (gRPC's detail)"; its address is
+// UnreachableAddress(status).
+bool IsUnreachable(const absl::Status& status);
+std::string UnreachableAddress(const absl::Status& status);
+
 // "populations/{id}" and "genomes/{id}".
 std::string PopulationName(int64_t id);
 std::string GenomeName(int64_t id);
@@ -314,7 +322,11 @@ class EvoClient {
                             const CallOptions& options);
   // Sets the deadline, metadata and wait-for-ready of a new call.
   void Prepare(grpc::ClientContext* context, const CallOptions& options) const;
+  // `status`, or the IsUnreachable form of it when it is UNAVAILABLE and the
+  // channel has no connection.
+  absl::Status Classify(absl::Status status) const;
 
+  std::string address_;  // the target given to Connect ("" for a channel)
   ChannelOptions options_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::Evo::Stub> stub_;

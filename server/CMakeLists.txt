@@ -12,11 +12,13 @@ add_subdirectory(web)
 add_executable(evod main.cc evod_user.cc)
 evo_target_options(evod)
 target_link_libraries(evod PRIVATE evo_service evo_web gRPC::grpc++_reflection)
+evo_use_version(evod)
 
 # evo-sim: evaluates one genome in-process, without a server (diagnostics, demos).
 add_executable(evo-sim tools/evo_sim.cc)
 evo_target_options(evo-sim)
 target_link_libraries(evo-sim PRIVATE evo_sim absl::strings absl::status absl::statusor)
+evo_use_version(evo-sim)
 
 # evo-gaits: breeds each species under each physics version with a plain GA and
 # prints the winners' gait statistics (scripts/gaits; docs/model.md 7.5).

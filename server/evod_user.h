@@ -1,4 +1,4 @@
-// `evod user add|revoke`: account administration against the database file,
+// `evod user add|revoke|list`: account administration against the database file,
 // whether or not an evod is serving it (storage::AdminAddUser).
 #ifndef EVO_SERVER_EVOD_USER_H_
 #define EVO_SERVER_EVOD_USER_H_

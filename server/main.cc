@@ -39,6 +39,7 @@
 #include <thread>
 #include <vector>
 
+#include "evo_version.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -120,7 +121,8 @@ constexpr char kUsage[] =
     "method,\n"
     "                     user, status and milliseconds (internal errors are "
     "always\n"
-    "                     logged, with their detail)\n";
+    "                     logged, with their detail)\n"
+    "  --version          print the version and git commit and exit\n";
 
 // The HOST of HOST:PORT ("[::1]:80" gives "::1").
 std::string ListenHost(const std::string& listen) {
@@ -201,6 +203,10 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
     std::string arg = argv[i], value;
     if (arg == "--help" || arg == "-h") {
       std::fputs(kUsage, stdout);
+      std::exit(0);
+    }
+    if (arg == "--version") {
+      std::printf("evod %s (commit %s)\n", EVO_VERSION, EVO_GIT_COMMIT);
       std::exit(0);
     }
     if (arg == "--insecure-no-auth") {

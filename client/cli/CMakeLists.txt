@@ -20,5 +20,6 @@ target_link_libraries(evo_cli_lib PUBLIC
 add_executable(evo main.cc)
 evo_target_options(evo)
 target_link_libraries(evo PRIVATE evo_cli_lib)
+evo_use_version(evo)
 set_target_properties(evo PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/client)

@@ -124,6 +124,17 @@ int RunShow(Context& ctx, Args& args) {
   return kExitOk;
 }
 
+// VALUE: -1, 0 or +1 (also "+0", "-0").
+absl::StatusOr<int32_t> ParseVoteValue(absl::string_view text) {
+  for (const auto& [spelling, value] :
+       std::vector<std::pair<absl::string_view, int32_t>>{
+           {"-1", -1}, {"0", 0}, {"+0", 0}, {"-0", 0}, {"1", 1}, {"+1", 1}}) {
+    if (text == spelling) return value;
+  }
+  return absl::InvalidArgumentError(absl::StrCat(
+      "VALUE is \"", text, "\"; it must be +1, -1, or 0 to withdraw a vote"));
+}
+
 int RunVote(Context& ctx, Args& args) {
   v1::VoteRequest request;
   request.set_session(SessionName(args.Positional(0, "SESSION")));
@@ -131,12 +142,22 @@ int RunVote(Context& ctx, Args& args) {
   const std::string value = args.Positional(2, "VALUE");
   args.AtMostPositionals(3);
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
-  const absl::StatusOr<int64_t> parsed = ParseInt("VALUE", value, -1, 1);
+  const absl::StatusOr<int32_t> parsed = ParseVoteValue(value);
   if (!parsed.ok()) return UsageFailure(ctx, parsed.status());
-  request.set_value(static_cast<int32_t>(*parsed));
+  request.set_value(*parsed);
   absl::StatusOr<v1::VoteResponse> voted =
       ctx.client->Vote(request, ctx.Call());
   if (!voted.ok()) return RpcFailure(voted.status());
+  // The confirmation: the vote as it now stands (JSON: the request).
+  if (ctx.json) {
+    PrintJson(request);
+  } else if (*parsed == 0) {
+    std::printf("withdrew your vote on %s in %s\n", request.genome().c_str(),
+                request.session().c_str());
+  } else {
+    std::printf("voted %s on %s in %s\n", *parsed > 0 ? "+1" : "-1",
+                request.genome().c_str(), request.session().c_str());
+  }
   return kExitOk;
 }
 
@@ -150,19 +171,41 @@ int RunPick(Context& ctx, Args& args) {
   absl::StatusOr<v1::PickResponse> picked =
       ctx.client->Pick(request, ctx.Call());
   if (!picked.ok()) return RpcFailure(picked.status());
+  if (ctx.json) {
+    PrintJson(request);
+  } else {
+    std::printf("%s %s in %s\n", request.picked() ? "picked" : "unpicked",
+                request.genome().c_str(), request.session().c_str());
+  }
   return kExitOk;
 }
 
+// Without --generation, the session's current generation (read first): the
+// usual case of "breed the next one now". With it, only if N is current.
 int RunAdvance(Context& ctx, Args& args) {
   v1::AdvanceRequest request;
   request.set_session(SessionName(args.Positional(0, "SESSION")));
   args.AtMostPositionals(1);
-  args.Require("generation");
   if (auto v = args.Int("generation", 0, std::numeric_limits<int64_t>::max())) {
     request.set_expected_generation(*v);
   }
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
-  return Finish(ctx, ctx.client->Advance(request, ctx.Call()));
+  if (!args.Has("generation")) {
+    v1::GetSessionRequest get;
+    get.set_session(request.session());
+    absl::StatusOr<v1::Session> current = ctx.client->GetSession(get, ctx.Call());
+    if (!current.ok()) return RpcFailure(current.status());
+    request.set_expected_generation(current->generation());
+  }
+  absl::StatusOr<v1::Session> advanced =
+      ctx.client->Advance(request, ctx.Call());
+  if (advanced.ok() && !ctx.json) {
+    std::printf("advanced %s from generation %lld to %lld\n",
+                advanced->name().c_str(),
+                static_cast<long long>(request.expected_generation()),
+                static_cast<long long>(advanced->generation()));
+  }
+  return Finish(ctx, advanced);
 }
 
 int RunList(Context& ctx, Args& args) {
@@ -351,8 +394,9 @@ std::vector<Command> SessionCommands() {
        {{"unpick", false}},
        RunPick},
       {"session advance",
-       "SESSION --generation N",
-       "breed the next generation now, if generation N is the current one",
+       "SESSION [--generation N]",
+       "breed the next generation now (with --generation: only if N is the "
+       "current one)",
        {{"generation"}},
        RunAdvance},
       {"session watch",

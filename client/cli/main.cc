@@ -6,10 +6,12 @@
 // `evo --help` lists the commands; `evo COMMAND --help` shows one. Exit codes:
 // 0 ok; 1 the server returned an error ("evo: CODE_NAME: message" on stderr)
 // or a local failure (writing a file); 2 a bad command line ("evo: ..." and
-// the usage); 130 interrupted by Ctrl-C (evolve and watch detach: the run goes
-// on server-side).
+// the usage); 3 evod could not be reached ("evo: cannot reach evod at
+// HOST:PORT ..."); 130 interrupted by Ctrl-C (evolve and watch detach: the run
+// goes on server-side).
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -19,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "evo_version.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -45,10 +48,12 @@ Global flags (before the command; accepted after it too):
   --json              print each response as protobuf JSON, one object a line
   --timeout SECONDS   deadline of each call, 0 for none (default: 60 s for
                       calls and trace downloads, none for evolve/watch streams)
+  --version           print evo's version and git commit and exit
 
 POP and GENOME are resource names ("populations/7", "genomes/12") or bare ids.
 Exit codes: 0 ok, 1 the server returned an error (printed as
 "evo: CODE_NAME: message") or a local failure, 2 bad command line,
+3 evod could not be reached (nothing answered at --server),
 130 interrupted by Ctrl-C (evolve/watch detach: the run goes on).
 )";
 
@@ -159,7 +164,7 @@ absl::Status SetGlobal(absl::string_view name, const std::string& value,
 }
 
 // The global flags before the command; returns the index of the command's
-// first word. -1 after printing help.
+// first word, -1 for --help, -2 for --version.
 absl::StatusOr<int> ParseGlobals(const std::vector<std::string>& words,
                                  Context* ctx) {
   size_t i = 0;
@@ -173,6 +178,7 @@ absl::StatusOr<int> ParseGlobals(const std::vector<std::string>& words,
       has_value = true;
     }
     if (name == "help" || name == "h") return -1;
+    if (name == "version") return -2;
     if (name != "server" && name != "token" && name != "token-file" &&
         name != "tls-ca" && name != "json" && name != "timeout") {
       return absl::InvalidArgumentError(
@@ -208,23 +214,65 @@ const Command* FindCommand(const std::vector<std::string>& words, size_t first,
   return nullptr;
 }
 
-// "evo: unknown command ..." naming the subcommands of a known group.
+// The Levenshtein distance between a and b (short words: O(|a| |b|)).
+size_t EditDistance(absl::string_view a, absl::string_view b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1,
+                         diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+// " (did you mean \"X\"?)" for the closest of `candidates` to `given`, when
+// it is close: at most 2 edits, and fewer than half the word; else "".
+std::string Suggestion(absl::string_view given,
+                       const std::vector<std::string>& candidates) {
+  const std::string* best = nullptr;
+  size_t best_distance = 3;
+  for (const std::string& candidate : candidates) {
+    const size_t d = EditDistance(given, candidate);
+    if (d < best_distance && 2 * d < std::max(given.size(), candidate.size())) {
+      best = &candidate;
+      best_distance = d;
+    }
+  }
+  return best == nullptr ? "" : absl::StrCat("; did you mean \"", *best, "\"?");
+}
+
+// "evo: unknown command ..." naming the subcommands of a known group, with a
+// suggestion for a near miss.
 int UnknownCommand(const Context& ctx, const std::vector<std::string>& words,
                    size_t first) {
-  std::vector<std::string> subcommands;
+  std::vector<std::string> subcommands, groups;
   for (const Command& command : AllCommands()) {
+    const std::string group(command.path.substr(0, command.path.find(' ')));
+    if (groups.empty() || groups.back() != group) groups.push_back(group);
     if (absl::StartsWith(command.path, absl::StrCat(words[first], " "))) {
       subcommands.emplace_back(command.path.substr(words[first].size() + 1));
     }
   }
   if (subcommands.empty()) {
     return UsageFailure(ctx, absl::InvalidArgumentError(absl::StrCat(
-                                 "unknown command \"", words[first], "\"")));
+                                 "unknown command \"", words[first], "\"",
+                                 Suggestion(words[first], groups))));
   }
-  const std::string given =
-      first + 1 < words.size()
-          ? absl::StrCat("unknown subcommand \"", words[first + 1], "\"")
-          : "missing subcommand";
+  std::string given = "missing subcommand";
+  if (first + 1 < words.size()) {
+    std::string near = Suggestion(words[first + 1], subcommands);
+    if (!near.empty()) {
+      near = absl::StrCat("; did you mean \"", words[first], " ",
+                          near.substr(near.find('"') + 1));
+    }
+    given = absl::StrCat("unknown subcommand \"", words[first + 1], "\"", near);
+  }
   return UsageFailure(ctx, absl::InvalidArgumentError(absl::StrCat(
                                words[first], ": ", given, " (one of ",
                                absl::StrJoin(subcommands, ", "), ")")));
@@ -277,6 +325,10 @@ int Run(const std::vector<std::string>& words) {
   ctx.token = Env("EVO_TOKEN", "");
   absl::StatusOr<int> first = ParseGlobals(words, &ctx);
   if (!first.ok()) return UsageFailure(ctx, first.status());
+  if (*first == -2) {
+    std::printf("evo %s (commit %s)\n", EVO_VERSION, EVO_GIT_COMMIT);
+    return kExitOk;
+  }
   if (*first < 0 ||
       (static_cast<size_t>(*first) < words.size() && words[*first] == "help")) {
     std::printf("%s", GeneralUsage().c_str());

@@ -7,6 +7,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "absl/strings/strip.h"
+#include "client/evo_client.h"
 #include "google/protobuf/util/json_util.h"
 #include "google/protobuf/util/time_util.h"
 
@@ -16,6 +18,19 @@ namespace evo::cli {
 // Errors
 
 int RpcFailure(const absl::Status& status) {
+  if (client::IsUnreachable(status)) {
+    const std::string address = client::UnreachableAddress(status);
+    // The library's message is "cannot reach evod at ADDRESS (DETAIL)".
+    const absl::string_view detail = absl::StripSuffix(
+        absl::StripPrefix(status.message(),
+                          absl::StrCat("cannot reach evod at ", address, " (")),
+        ")");
+    std::fprintf(stderr,
+                 "evo: cannot reach evod at %s (is it running? --server, "
+                 "$EVO_SERVER)\n  detail: %s\n",
+                 address.c_str(), std::string(detail).c_str());
+    return kExitUnreachable;
+  }
   std::fprintf(stderr, "evo: %s: %s\n",
                absl::StatusCodeToString(status.code()).c_str(),
                std::string(status.message()).c_str());

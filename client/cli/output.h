@@ -20,11 +20,15 @@ namespace evo::cli {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitError = 1;  // the server said no, or a local failure
 inline constexpr int kExitUsage = 2;  // a bad command line
+// evod could not be reached at all (nothing answered at --server).
+inline constexpr int kExitUnreachable = 3;
 inline constexpr int kExitInterrupted = 130;  // Ctrl-C (128 + SIGINT)
 
 // --- Errors (to stderr)
 
-// "evo: CODE_NAME: message"; returns kExitError.
+// "evo: CODE_NAME: message"; returns kExitError. An unreachable server
+// (client::IsUnreachable) is "evo: cannot reach evod at HOST:PORT (is it
+// running? --server, $EVO_SERVER)" with gRPC's detail below; kExitUnreachable.
 int RpcFailure(const absl::Status& status);
 // "evo: message"; returns kExitError.
 int LocalFailure(absl::string_view message);

@@ -634,6 +634,18 @@ absl::StatusOr<UserRecord> UpsertUser(Connection& db, const std::string& name,
   return UserRecord{name, token_sha256, now_ms, std::nullopt};
 }
 
+absl::StatusOr<std::vector<UserRecord>> ListUserRows(Connection& db) {
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      Statement s, db.Prepare(absl::StrCat("SELECT ", kUserColumns,
+                                           " FROM users ORDER BY name")));
+  std::vector<UserRecord> users;
+  for (;;) {
+    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    if (!row) return users;
+    users.push_back(ReadUser(s));
+  }
+}
+
 absl::Status RevokeUserRow(Connection& db, const std::string& name,
                            int64_t now_ms) {
   EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> existing,

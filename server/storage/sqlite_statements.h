@@ -100,6 +100,8 @@ absl::Status RevokeUserRow(Connection& db, const std::string& name,
                            int64_t now_ms);
 absl::StatusOr<UserRecord> FindUserByHash(Connection& db,
                                           const std::string& token_sha256);
+// Every user, revoked ones too, by name.
+absl::StatusOr<std::vector<UserRecord>> ListUserRows(Connection& db);
 
 // Sessions, votes and picks (sqlite_session_statements.cc).
 absl::Status SessionNotFound(int64_t id);  // "session 3 does not exist"

@@ -1,6 +1,7 @@
 #include "server/storage/sqlite_store.h"
 
 #include <sqlite3.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <chrono>
@@ -790,6 +791,21 @@ absl::Status AdminRevokeUser(const std::string& path, const std::string& name) {
       [&](Connection& db) {
         return internal::RevokeUserRow(db, name, NowMs());
       });
+}
+
+absl::StatusOr<std::vector<UserRecord>> AdminListUsers(
+    const std::string& path) {
+  struct stat info;
+  if (::stat(path.c_str(), &info) != 0) {
+    return absl::NotFoundError(absl::StrCat("no database at ", path));
+  }
+  EVO_STORAGE_ASSIGN_OR_RETURN(
+      std::unique_ptr<Connection> db,
+      Connection::Open(path, SQLITE_OPEN_READONLY, /*busy_timeout_ms=*/5000));
+  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t version,
+                               internal::SchemaVersion(*db));
+  if (version < kUsersSchemaVersion) return std::vector<UserRecord>();
+  return internal::ListUserRows(*db);
 }
 
 SqliteStoreStats GetSqliteStoreStats(const Store& store) {

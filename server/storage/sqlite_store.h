@@ -86,6 +86,11 @@ absl::StatusOr<UserRecord> AdminAddUser(const std::string& path,
                                         const std::string& name,
                                         const std::string& token_sha256);
 absl::Status AdminRevokeUser(const std::string& path, const std::string& name);
+// Every user of the database at `path` (`evod user list`), by name, through
+// one read-only connection, whether or not a server is running on it. Never
+// creates or migrates the file: NOT_FOUND when there is no file; no users
+// before schema version 2.
+absl::StatusOr<std::vector<UserRecord>> AdminListUsers(const std::string& path);
 
 struct SqliteStoreStats {
   int64_t write_requests = 0;   // write requests run so far

@@ -21,6 +21,7 @@
 #include <system_error>
 #include <vector>
 
+#include "evo_version.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/ascii.h"
@@ -75,11 +76,13 @@ Evaluates one genome in-process (no server) and prints its fitness figures.
   --trace FILE      write the motion trace to FILE as JSON
   --list-species    list the species and exit
   --help            show this help and exit
+  --version         print the version and git commit and exit
 
 Exit codes: 0 ok, 2 bad command line or invalid input, 1 evaluation failed.
 )";
 
 struct Options {
+  bool version = false;  // --version: print it and exit
   std::string species{kDefaultSpecies};
   std::optional<std::vector<double>> genes;
   // DefaultSettings(physics) with the flags applied (FinishSettings).
@@ -177,7 +180,7 @@ absl::Status ApplyValueFlag(absl::string_view name, absl::string_view value,
 
 bool IsSwitch(absl::string_view name) {
   return name == "--json" || name == "--list-species" || name == "--help" ||
-         name == "-h" || name == "--gait";
+         name == "-h" || name == "--gait" || name == "--version";
 }
 
 // Applies one flag that takes no value. Precondition: IsSwitch(name).
@@ -186,6 +189,7 @@ void ApplySwitch(absl::string_view name, Options* options) {
   if (name == "--gait") options->gait = true;
   if (name == "--list-species") options->list_species = true;
   if (name == "--help" || name == "-h") options->help = true;
+  if (name == "--version") options->version = true;
 }
 
 bool TakesValue(absl::string_view name) {
@@ -438,6 +442,9 @@ int Main(int argc, char** argv) {
     failure = Failure{options.status(), kExitUsage};
   } else if (options->help) {
     std::fputs(std::string(kUsage).c_str(), stdout);
+    return 0;
+  } else if (options->version) {
+    std::printf("evo-sim %s (commit %s)\n", EVO_VERSION, EVO_GIT_COMMIT);
     return 0;
   } else if (options->list_species) {
     PrintSpecies();

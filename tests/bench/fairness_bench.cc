@@ -77,7 +77,7 @@ std::unique_ptr<client::EvoClient> Connect(const std::string& address,
 
 std::string AddUser(const std::string& db, const std::string& name) {
   testing::CommandResult added = testing::RunCommand(
-      {testing::EvodPath(), "user", "add", name, "--db", db});
+      {testing::EvodPath(), "user", "add", name, "--db", db, "--create"});
   if (added.exit_code != 0) Die("evod user add", absl::InternalError(added.err));
   return std::string(absl::StripTrailingAsciiWhitespace(added.out));
 }

@@ -322,7 +322,8 @@ std::vector<std::string> AddUsers(const std::string& db, int n) {
   std::vector<std::string> tokens;
   for (int k = 0; k < n; ++k) {
     testing::CommandResult added = testing::RunCommand(
-        {testing::EvodPath(), "user", "add", absl::StrCat("u", k), "--db", db});
+        {testing::EvodPath(), "user", "add", absl::StrCat("u", k), "--db", db,
+         "--create"});
     if (added.exit_code != 0) {
       Die("evod user add", absl::InternalError(added.err));
     }

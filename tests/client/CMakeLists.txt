@@ -11,6 +11,9 @@ evo_test(client_cli_test SOURCES cli_test.cc fake_evo.h
   LIBS evo_cli_lib absl::strings)
 target_compile_definitions(client_cli_test PRIVATE EVO_BINARY="$<TARGET_FILE:evo>")
 add_dependencies(client_cli_test evo)
+add_test(NAME evo_bash_completion_test
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/completion_test.sh $<TARGET_FILE:evo>
+          ${PROJECT_SOURCE_DIR}/client/cli/evo-completion.bash)
 
 # client/python (evo_client.py, example.py) against a grpcio fake, on Debian's
 # python3 with the stubs of evo_proto_python.

@@ -28,6 +28,7 @@ namespace evo::cli {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 using ::testing::StartsWith;
 
 const std::vector<FlagSpec> kFlags = {
@@ -234,11 +235,37 @@ TEST(EvoBinaryTest, HelpAndUsageErrors) {
   EXPECT_THAT(command_help.out, HasSubstr("--generations N"));
 }
 
+// Nothing listening, or no such host: exit 3 (not 1, a server's answer) and
+// one line that says what to check, then gRPC's detail.
 TEST(EvoBinaryTest, UnreachableServer) {
-  Result result = RunEvo({"--server", "127.0.0.1:1", "status"});
-  EXPECT_EQ(result.exit_code, 1);
-  EXPECT_THAT(result.err, StartsWith("evo: UNAVAILABLE: "));
-  EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1);
+  for (const std::string server : {"127.0.0.1:1", "nosuchhost.invalid:50051"}) {
+    Result result = RunEvo({"--server", server, "status"});
+    EXPECT_EQ(result.exit_code, 3) << result.err;
+    EXPECT_THAT(result.err,
+                StartsWith(absl::StrCat("evo: cannot reach evod at ", server,
+                                        " (is it running? --server, "
+                                        "$EVO_SERVER)\n  detail: ")));
+    EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 2);
+  }
+}
+
+TEST(EvoBinaryTest, VersionNamesTheCommit) {
+  Result result = RunEvo({"--version"});
+  EXPECT_EQ(result.exit_code, 0);
+  EXPECT_THAT(result.out, ::testing::MatchesRegex(
+                              "evo [0-9]+\\.[0-9]+\\.[0-9]+ \\(commit "
+                              "([0-9a-f]{12}(-dirty)?|unknown)\\)\n"));
+}
+
+TEST(EvoBinaryTest, AMistypedCommandGetsASuggestion) {
+  Result typo = RunEvo({"populaton", "list"});
+  EXPECT_EQ(typo.exit_code, 2);
+  EXPECT_THAT(typo.err, HasSubstr("did you mean \"population\"?"));
+  Result sub = RunEvo({"population", "lst"});
+  EXPECT_EQ(sub.exit_code, 2);
+  EXPECT_THAT(sub.err, HasSubstr("did you mean \"population list\"?"));
+  Result far = RunEvo({"frobnicate"});
+  EXPECT_THAT(far.err, Not(HasSubstr("did you mean")));
 }
 
 class EvoAgainstFakeTest : public ::testing::Test {

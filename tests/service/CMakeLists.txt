@@ -45,9 +45,10 @@ if(EVO_BUILD_CLIENT)
     LIBS evo_test_evod evo_client_lib)
   target_compile_definitions(evod_clients_test PRIVATE
     EVO_CLI_PATH="$<TARGET_FILE:evo>"
+    EVO_SIM_PATH="$<TARGET_FILE:evo-sim>"
     EVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     EVO_PY_STUBS="${PROJECT_BINARY_DIR}/proto/python")
-  add_dependencies(evod_clients_test evo evo_proto_python)
+  add_dependencies(evod_clients_test evo evo-sim evo_proto_python)
   evo_test(evod_auth_test SOURCES evod_auth_test.cc
     LIBS evo_test_evod evo_client_lib evo_test_protos)
   target_compile_definitions(evod_auth_test PRIVATE

@@ -5,6 +5,7 @@
 // (private ones do not exist for others, public ones are read-only for them);
 // quotas (queued evaluations per user, population size) and genome creators.
 #include <grpcpp/grpcpp.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -17,6 +18,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "gmock/gmock.h"
 #include "protos/health.grpc.pb.h"
 #include "tests/service/test_fixture.h"
@@ -45,10 +47,12 @@ class EvodAuthTest : public EvodTest {
     server_ = std::make_unique<EvodProcess>(*std::move(server));
   }
 
-  // `evod user add NAME --db db_`: the token it prints.
-  std::string AddUser(const std::string& name) {
-    CommandResult added =
-        RunCommand({EvodPath(), "user", "add", name, "--db", db_});
+  // `evod user add NAME --db db_ [--create]`: the token it prints.
+  std::string AddUser(const std::string& name, bool create = false) {
+    std::vector<std::string> command = {EvodPath(), "user", "add", name,
+                                        "--db", db_};
+    if (create) command.push_back("--create");
+    CommandResult added = RunCommand(command);
     EXPECT_EQ(added.exit_code, 0) << added.err;
     EXPECT_THAT(added.err, HasSubstr("shown only this once"));
     std::string token = added.out;
@@ -232,9 +236,22 @@ TEST_F(EvodAuthTest, UsersAreAddedWhileARunWrites) {
   }
 }
 
-// Without a server the admin command opens (and creates) the database itself.
+// Without a server the admin command opens the database itself, and creates
+// it only when told to (--create): a mistyped --db is an error, not a new
+// empty database.
 TEST_F(EvodAuthTest, AUserAddedBeforeTheServerStartsCanCall) {
-  const std::string token = AddUser("bob");
+  CommandResult uncreated =
+      RunCommand({EvodPath(), "user", "add", "bob", "--db", db_});
+  EXPECT_EQ(uncreated.exit_code, 1);
+  EXPECT_THAT(uncreated.err,
+              HasSubstr(absl::StrCat("no database at ", db_,
+                                     " (give --db PATH of evod's database, "
+                                     "or --create to make a new one)")));
+  EXPECT_TRUE(uncreated.out.empty());
+  EXPECT_NE(access(db_.c_str(), F_OK), 0) << "created anyway";
+  EXPECT_EQ(RevokeUser("bob").exit_code, 1);
+  EXPECT_EQ(RunCommand({EvodPath(), "user", "list", "--db", db_}).exit_code, 1);
+  const std::string token = AddUser("bob", /*create=*/true);
   CommandResult twice =
       RunCommand({EvodPath(), "user", "add", "bob", "--db", db_});
   EXPECT_EQ(twice.exit_code, 1);
@@ -245,6 +262,29 @@ TEST_F(EvodAuthTest, AUserAddedBeforeTheServerStartsCanCall) {
   EXPECT_THAT(missing.err, HasSubstr("NOT_FOUND"));
   StartSecure();
   EXPECT_TRUE(ConnectWithToken(token)->Evaluate(WalkerRequest()).ok());
+}
+
+// `evod user list` beside a running server: names, creation times and
+// revocations, never a token.
+TEST_F(EvodAuthTest, UserListShowsEveryUserAndWhetherItIsRevoked) {
+  StartSecure();
+  const std::string alice = AddUser("alice");
+  AddUser("bob");
+  ASSERT_EQ(RevokeUser("bob").exit_code, 0);
+  CommandResult listed = RunCommand({EvodPath(), "user", "list", "--db", db_});
+  ASSERT_EQ(listed.exit_code, 0) << listed.err;
+  const std::vector<std::string> lines =
+      absl::StrSplit(absl::StripSuffix(listed.out, "\n"), '\n');
+  ASSERT_EQ(lines.size(), 3u) << listed.out;
+  EXPECT_THAT(lines[0], StartsWith("NAME "));
+  EXPECT_THAT(lines[1], StartsWith("alice "));
+  EXPECT_THAT(lines[1], ::testing::EndsWith(" active"));
+  EXPECT_THAT(lines[2], StartsWith("bob "));
+  EXPECT_THAT(lines[2], HasSubstr(" revoked 20"));
+  EXPECT_THAT(listed.out, Not(HasSubstr(alice)));
+  EXPECT_THAT(listed.err, HasSubstr("2 users in"));
+  // The server still serves alice.
+  EXPECT_TRUE(ConnectWithToken(alice)->ListPopulations({}).ok());
 }
 
 TEST_F(EvodAuthTest, ThePythonExampleSendsItsToken) {
@@ -349,9 +389,12 @@ TEST_F(EvodTlsTest, ATlsRoundTripWorksAndPlaintextFails) {
   CommandResult cli =
       Evo({"--tls-ca", cert_, "--token", token, "population", "list"});
   EXPECT_EQ(cli.exit_code, 0) << cli.err;
+  // No connection is made at all: the CLI's own "cannot reach" exit.
   CommandResult cli_plain = Evo({"--token", token, "population", "list"});
-  EXPECT_EQ(cli_plain.exit_code, 1);
-  EXPECT_THAT(cli_plain.err, StartsWith("evo: UNAVAILABLE: "));
+  EXPECT_EQ(cli_plain.exit_code, 3);
+  EXPECT_THAT(cli_plain.err,
+              StartsWith(absl::StrCat("evo: cannot reach evod at ",
+                                      server_->address(), " (is it running?")));
 }
 
 TEST_F(EvodTlsTest, TlsWithInsecureNoAuthIsStillLoopbackOnly) {

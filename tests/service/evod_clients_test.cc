@@ -3,6 +3,9 @@
 // /usr/bin/python3.
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_split.h"
@@ -158,6 +161,24 @@ TEST_F(EvodClientsTest, TheCliChoosesThePhysicsVersion) {
                             "--power", "0"});
   EXPECT_NE(weak.exit_code, 0);
   EXPECT_THAT(weak.err, HasSubstr("settings.muscle_power"));
+}
+
+// evod, evo and evo-sim say which version and commit they were built from,
+// all the same one.
+TEST_F(EvodClientsTest, EveryProgramNamesItsVersionAndCommit) {
+  std::string commit;
+  for (const auto& [name, path] :
+       std::vector<std::pair<std::string, std::string>>{
+           {"evod", EvodPath()}, {"evo", EVO_CLI_PATH}, {"evo-sim", EVO_SIM_PATH}}) {
+    CommandResult run = RunCommand({path, "--version"});
+    EXPECT_EQ(run.exit_code, 0) << name << ": " << run.err;
+    EXPECT_THAT(run.out, ::testing::MatchesRegex(
+                             name + " [0-9]+\\.[0-9]+\\.[0-9]+ \\(commit "
+                                    "([0-9a-f]{12}(-dirty)?|unknown)\\)\n"));
+    const std::string this_commit = run.out.substr(run.out.find("commit "));
+    if (commit.empty()) commit = this_commit;
+    EXPECT_EQ(this_commit, commit) << name;
+  }
 }
 
 TEST_F(EvodClientsTest, ThePythonExampleBreedsAndPrintsTheBest) {

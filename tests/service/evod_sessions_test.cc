@@ -15,6 +15,7 @@ namespace {
 
 using ::testing::HasSubstr;
 using ::testing::Not;
+using ::testing::StartsWith;
 
 TEST_F(EvodSessionsTest, ThreeUsersBreedFiveGenerationsWithVotes) {
   StartSecure();
@@ -214,9 +215,15 @@ TEST_F(EvodSessionsTest, TheCliBreedsInASession) {
   const std::string genome = Brood(alice.get(), s).brood(1).genome().name();
   CommandResult voted = Evo("bob", {"session", "vote", "1", genome, "+1"});
   EXPECT_EQ(voted.exit_code, 0) << voted.err;
+  EXPECT_EQ(voted.out, absl::StrCat("voted +1 on ", genome, " in sessions/1\n"));
   CommandResult down = Evo("alice", {"session", "vote", "1", genome, "-1"});
   EXPECT_EQ(down.exit_code, 0) << down.err;
-  EXPECT_EQ(Evo("bob", {"session", "pick", "1", genome}).exit_code, 0);
+  CommandResult twice = Evo("alice", {"session", "vote", "1", genome, "+2"});
+  EXPECT_EQ(twice.exit_code, 2);
+  EXPECT_THAT(twice.err, StartsWith("evo: VALUE is \"+2\"; it must be +1, -1"));
+  CommandResult picked = Evo("bob", {"session", "pick", "1", genome});
+  EXPECT_EQ(picked.exit_code, 0) << picked.err;
+  EXPECT_EQ(picked.out, absl::StrCat("picked ", genome, " in sessions/1\n"));
   CommandResult watcher = Evo("walt", {"session", "vote", "1", genome, "+1"});
   EXPECT_EQ(watcher.exit_code, 1);
   EXPECT_THAT(watcher.err, HasSubstr("PERMISSION_DENIED"));
@@ -226,10 +233,11 @@ TEST_F(EvodSessionsTest, TheCliBreedsInASession) {
   EXPECT_EQ(Brood(alice.get(), s).brood(1).up_votes(), 1);
   EXPECT_EQ(Brood(alice.get(), s).brood(1).down_votes(), 1);
   EXPECT_EQ(Brood(alice.get(), s).brood(1).picks(), 1);
-  CommandResult advanced =
-      Evo("bob", {"session", "advance", "1", "--generation", "0"});
+  // Without --generation, the current one.
+  CommandResult advanced = Evo("bob", {"session", "advance", "1"});
   EXPECT_EQ(advanced.exit_code, 0) << advanced.err;
-  EXPECT_THAT(advanced.out, HasSubstr("generation 1"));
+  EXPECT_THAT(advanced.out,
+              StartsWith("advanced sessions/1 from generation 0 to 1\n"));
   CommandResult again =
       Evo("bob", {"session", "advance", "1", "--generation", "0"});
   EXPECT_EQ(again.exit_code, 1);
