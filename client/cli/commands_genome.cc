@@ -100,7 +100,9 @@ int RunList(Context& ctx, Args& args) {
     absl::StatusOr<v1::ListGenomesResponse> page =
         ctx.client->ListGenomes(request, ctx.Call());
     if (!page.ok()) return RpcFailure(page.status());
-    if (ctx.json) PrintJson(*page);
+    if (ctx.json) {
+      for (const v1::Genome& genome : page->genomes()) PrintJson(genome);
+    }
     genomes.insert(genomes.end(), page->genomes().begin(),
                    page->genomes().end());
     more = page->next_page_token();

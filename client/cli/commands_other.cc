@@ -101,7 +101,6 @@ int RunTrace(Context& ctx, Args& args) {
   absl::Status status = ctx.client->GetTrace(
       request,
       [&](const v1::TraceChunk& chunk) {
-        if (ctx.json) PrintJson(chunk);
         malformed = assembler.Add(chunk);
         return malformed.ok();
       },
@@ -110,7 +109,13 @@ int RunTrace(Context& ctx, Args& args) {
   if (!malformed.ok()) return RpcFailure(malformed);
   absl::StatusOr<client::Trace> trace = std::move(assembler).Finish();
   if (!trace.ok()) return RpcFailure(trace.status());
-  if (!ctx.json) PrintTraceHeader(trace->header, trace->motion.times_size());
+  if (ctx.json) {
+    // One object: {"header": TraceHeader, "motion": MotionTrace}.
+    std::printf("{\"header\":%s,\"motion\":%s}\n",
+                ToJson(trace->header).c_str(), ToJson(trace->motion).c_str());
+  } else {
+    PrintTraceHeader(trace->header, trace->motion.times_size());
+  }
   if (!svg.has_value()) return kExitOk;
   const std::string& genome = trace->header.genome().empty()
                                   ? request.genome()

@@ -101,7 +101,11 @@ int RunList(Context& ctx, Args& args) {
     absl::StatusOr<v1::ListPopulationsResponse> page =
         ctx.client->ListPopulations(request, ctx.Call());
     if (!page.ok()) return RpcFailure(page.status());
-    if (ctx.json) PrintJson(*page);
+    if (ctx.json) {
+      for (const v1::Population& population : page->populations()) {
+        PrintJson(population);
+      }
+    }
     populations.insert(populations.end(), page->populations().begin(),
                        page->populations().end());
     request.set_page_token(page->next_page_token());
@@ -211,7 +215,11 @@ int RunStats(Context& ctx, Args& args) {
     absl::StatusOr<v1::ListGenerationStatsResponse> page =
         ctx.client->ListGenerationStats(request, ctx.Call());
     if (!page.ok()) return RpcFailure(page.status());
-    if (ctx.json) PrintJson(*page);
+    if (ctx.json) {
+      for (const v1::GenerationStats& stats : page->generations()) {
+        PrintJson(stats);
+      }
+    }
     generations.insert(generations.end(), page->generations().begin(),
                        page->generations().end());
     if (page->next_start_generation() == 0) break;

@@ -9,6 +9,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "client/cli/commands.h"
 #include "client/cli/interrupt.h"
 #include "client/cli/output.h"
@@ -108,8 +109,11 @@ int RunShow(Context& ctx, Args& args) {
       ctx.client->ListBrood(request, ctx.Call());
   if (!brood.ok()) return RpcFailure(brood.status());
   if (ctx.json) {
-    PrintJson(*session);
-    PrintJson(*brood);
+    // One object: {"session": Session, "brood": [BroodMember, ...]}.
+    std::vector<std::string> members;
+    for (const v1::BroodMember& m : brood->brood()) members.push_back(ToJson(m));
+    std::printf("{\"session\":%s,\"brood\":[%s]}\n", ToJson(*session).c_str(),
+                absl::StrJoin(members, ",").c_str());
     return kExitOk;
   }
   PrintSession(*session);

@@ -45,7 +45,8 @@ Global flags (before the command; accepted after it too):
                       the process list, so prefer $EVO_TOKEN or --token-file.
                       Sent as "authorization: Bearer TOKEN"
   --tls-ca FILE       connect with TLS, trusting the PEM certificate(s) in FILE
-  --json              print each response as protobuf JSON, one object a line
+  --json              protobuf JSON, one object a line: one per item for
+                      listings, one per message for streams (client/README.md)
   --timeout SECONDS   deadline of each call, 0 for none (default: 60 s for
                       calls and trace downloads, none for evolve/watch streams)
   --version           print evo's version and git commit and exit

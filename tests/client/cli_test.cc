@@ -316,8 +316,10 @@ TEST_F(EvoAgainstFakeTest, GenomeListPages) {
   const std::vector<std::string> lines =
       absl::StrSplit(all.out, '\n', absl::SkipEmpty());
   EXPECT_EQ(lines.size(), 11u);  // the header and 10 genomes
+  // --json: one object per genome, over every page.
   Result json = Evo({"--json", "genome", "list", "1", "--all"});
-  EXPECT_EQ(std::count(json.out.begin(), json.out.end(), '\n'), 4);  // pages
+  EXPECT_EQ(std::count(json.out.begin(), json.out.end(), '\n'), 10);
+  EXPECT_THAT(json.out, StartsWith("{\"name\":\"genomes/"));
 }
 
 TEST_F(EvoAgainstFakeTest, EvolvePrintsALinePerProgressWithoutATerminal) {

@@ -68,6 +68,17 @@ TEST_F(EvodClientsTest, TheCliDrivesAWholeRun) {
   ASSERT_EQ(top.exit_code, 0) << top.err;
   const std::string best = JsonField(top.out, "name");
   ASSERT_THAT(best, StartsWith("genomes/"));
+  // --json is one object per line: per item for listings, one for the rest.
+  EXPECT_EQ(std::count(top.out.begin(), top.out.end(), '\n'), 2);
+  CommandResult listed = Evo({"--json", "population", "list"});
+  ASSERT_EQ(listed.exit_code, 0) << listed.err;
+  EXPECT_EQ(std::count(listed.out.begin(), listed.out.end(), '\n'), 1);
+  EXPECT_THAT(listed.out, StartsWith("{\"name\":\"populations/"));
+  CommandResult traced = Evo({"--json", "trace", best});
+  ASSERT_EQ(traced.exit_code, 0) << traced.err;
+  EXPECT_EQ(std::count(traced.out.begin(), traced.out.end(), '\n'), 1);
+  EXPECT_THAT(traced.out, StartsWith("{\"header\":{"));
+  EXPECT_THAT(traced.out, HasSubstr("},\"motion\":{"));
 
   const std::string svg = dir_ + "/best.svg";
   CommandResult trace = Evo({"trace", best, "--svg", svg});

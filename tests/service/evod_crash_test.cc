@@ -55,6 +55,8 @@ constexpr uint64_t kQSeed = 909;
 constexpr int kWalkerGenes = 17;
 constexpr auto kPace = std::chrono::milliseconds(3);  // between writes
 constexpr absl::Duration kCallTimeout = absl::Seconds(10);
+// The least a wait for the run may take; run_timeout_ grows it to three times
+// the reference run, which a loaded machine (ctest -j4) stretches too.
 constexpr absl::Duration kRunTimeout = absl::Seconds(30);
 
 using Clock = std::chrono::steady_clock;
@@ -489,7 +491,7 @@ class EvodCrashTest : public EvodTest {
     v1::WatchEvolutionRequest request;
     request.set_population(population);
     client::CallOptions options;
-    options.timeout = kRunTimeout;
+    options.timeout = run_timeout_;
     v1::EvolutionProgress last;
     const absl::Status status = client_->WatchEvolution(
         request,
@@ -499,7 +501,7 @@ class EvodCrashTest : public EvodTest {
         },
         options);
     EXPECT_TRUE(status.ok())
-        << "the run did not end within " << absl::FormatDuration(kRunTimeout)
+        << "the run did not end within " << absl::FormatDuration(run_timeout_)
         << " after the last restart (engine stuck?): " << status;
     return last;
   }
@@ -517,7 +519,7 @@ class EvodCrashTest : public EvodTest {
     v1::WatchEvolutionRequest request;
     request.set_population(population);
     client::CallOptions options;
-    options.timeout = kRunTimeout;
+    options.timeout = run_timeout_;
     int64_t first = -1;
     bool reached = false;
     const absl::Status status = client_->WatchEvolution(
@@ -694,6 +696,7 @@ class EvodCrashTest : public EvodTest {
 
   std::mt19937_64 rng_;
   std::map<Position, v1::Genome> reference_;  // the reference run's P
+  absl::Duration run_timeout_ = kRunTimeout;
   int64_t q_id_ = -1;
   std::vector<double> restart_ms_;
 };
@@ -726,6 +729,7 @@ TEST_F(EvodCrashTest, KillsAtRandomMomentsLoseNothingAndKeepTheLineage) {
   RecordProperty("schedule_seed", std::to_string(schedule_seed));
   double reference_ms = 0;
   const std::map<Position, Member> expected = RunReference(&reference_ms);
+  run_timeout_ = std::max(kRunTimeout, absl::Milliseconds(3 * reference_ms));
   ASSERT_EQ(expected.size(),
             static_cast<size_t>(kPopulationSize * (kGenerations + 1)));
   const int generation_ms = static_cast<int>(reference_ms / (kGenerations + 1));

@@ -230,6 +230,11 @@ TEST_F(EvodSessionsTest, TheCliBreedsInASession) {
   CommandResult shown = Evo("bob", {"session", "show", "1"});
   ASSERT_EQ(shown.exit_code, 0) << shown.err;
   EXPECT_THAT(shown.out, HasSubstr(genome));
+  CommandResult shown_json = Evo("bob", {"--json", "session", "show", "1"});
+  ASSERT_EQ(shown_json.exit_code, 0) << shown_json.err;
+  EXPECT_EQ(std::count(shown_json.out.begin(), shown_json.out.end(), '\n'), 1);
+  EXPECT_THAT(shown_json.out, StartsWith("{\"session\":{\"name\":\"sessions/1\""));
+  EXPECT_THAT(shown_json.out, HasSubstr("},\"brood\":[{\"genome\":{"));
   EXPECT_EQ(Brood(alice.get(), s).brood(1).up_votes(), 1);
   EXPECT_EQ(Brood(alice.get(), s).brood(1).down_votes(), 1);
   EXPECT_EQ(Brood(alice.get(), s).brood(1).picks(), 1);
