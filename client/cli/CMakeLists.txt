@@ -8,6 +8,7 @@ add_library(evo_cli_lib STATIC
   commands_population.cc
   commands_gallery.cc
   commands_session.cc
+  distinct.cc
   interrupt.cc
   output.cc
   progress.cc

@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "client/cli/commands.h"
+#include "client/cli/distinct.h"
 #include "client/cli/output.h"
 #include "client/svg.h"
 
@@ -119,24 +120,36 @@ int RunList(Context& ctx, Args& args) {
   return kExitOk;
 }
 
-// The best (up to kGridMaxFigures) evaluated genomes of the newest generation;
-// when it has none evaluated yet (it was just bred), those of the one before.
+// Genomes of a generation read to choose a grid's figures from.
+constexpr int kGridCandidates = 200;
+
+// The best (up to kGridMaxFigures) evaluated genomes of the newest generation
+// that are not near-duplicates of a better one (distinct.h); when it has none
+// evaluated yet (it was just bred), those of the one before. *skipped: the
+// near-duplicates passed over.
 absl::StatusOr<std::vector<v1::Genome>> BestOfNewest(
-    const Context& ctx, const v1::Population& population, int64_t* generation) {
+    const Context& ctx, const v1::Population& population, int64_t* generation,
+    int* skipped) {
   const int64_t oldest = std::max<int64_t>(0, population.generation() - 1);
   for (int64_t g = population.generation(); g >= oldest; --g) {
     v1::ListGenomesRequest request;
     request.set_population(population.name());
     request.set_generation(g);
     request.set_order(v1::BY_FITNESS);
-    request.set_page_size(client::kGridMaxFigures);
+    request.set_page_size(kGridCandidates);
     absl::StatusOr<v1::ListGenomesResponse> page =
         ctx.client->ListGenomes(request, ctx.Call());
     if (!page.ok()) return page.status();
     if (page->genomes_size() > 0) {
       *generation = g;
-      return std::vector<v1::Genome>(page->genomes().begin(),
-                                     page->genomes().end());
+      const std::vector<v1::Genome> candidates(page->genomes().begin(),
+                                               page->genomes().end());
+      std::vector<v1::Genome> best;
+      for (int i : PickDistinct(candidates, client::kGridMaxFigures,
+                                kNearDuplicateGenes, skipped)) {
+        best.push_back(candidates[static_cast<size_t>(i)]);
+      }
+      return best;
     }
   }
   return absl::FailedPreconditionError(absl::StrCat(
@@ -148,8 +161,9 @@ absl::StatusOr<std::vector<v1::Genome>> BestOfNewest(
 int WriteBestSvg(const Context& ctx, const v1::Population& population,
                  const std::string& path, std::optional<double> frame_rate) {
   int64_t generation = 0;
+  int skipped = 0;
   absl::StatusOr<std::vector<v1::Genome>> best =
-      BestOfNewest(ctx, population, &generation);
+      BestOfNewest(ctx, population, &generation, &skipped);
   if (!best.ok()) return RpcFailure(best.status());
   std::vector<client::GridFigure> figures;
   for (const v1::Genome& genome : *best) {
@@ -168,15 +182,20 @@ int WriteBestSvg(const Context& ctx, const v1::Population& population,
   }
   absl::StrAppend(&title, ", generation ", generation, ": the best ",
                   figures.size(), " by ",
-                  v1::FitnessMetric_Name(population.fitness()));
+                  v1::FitnessMetric_Name(population.fitness()),
+                  skipped > 0 ? absl::StrCat(" (", skipped,
+                                             " near-duplicates skipped)")
+                              : "");
   absl::StatusOr<std::string> svg = client::RenderGrid(figures, title);
   if (!svg.ok()) return LocalFailure(svg.status().message());
   if (absl::Status written = WriteFile(path, *svg); !written.ok()) {
     return LocalFailure(written.message());
   }
   if (!ctx.json) {
-    std::printf("wrote %s: %zu figures of generation %lld\n", path.c_str(),
-                figures.size(), static_cast<long long>(generation));
+    std::printf("wrote %s: %zu figures of generation %lld (%d near-duplicates "
+                "skipped)\n",
+                path.c_str(), figures.size(), static_cast<long long>(generation),
+                skipped);
   }
   return kExitOk;
 }
@@ -289,7 +308,8 @@ std::vector<Command> PopulationCommands() {
       {"population list", "", "list the populations you can see", {}, RunList},
       {"population show",
        "POP [--svg FILE [--frame-rate F]]",
-       "show a population; --svg: the best 12 of its newest generation, "
+       "show a population; --svg: the best 12 distinct genomes of its newest "
+       "generation, "
        "animated side by side (--frame-rate: of the traces; lower for "
        "smaller files)",
        {{"svg"}, {"frame-rate"}},

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -18,6 +19,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/cli/args.h"
+#include "client/cli/distinct.h"
 #include "client/cli/output.h"
 #include "client/cli/progress.h"
 #include "gmock/gmock.h"
@@ -215,6 +217,38 @@ Result RunEvo(const std::vector<std::string>& args,
   std::remove(out.c_str());
   std::remove(err.c_str());
   return result;
+}
+
+v1::Genome WithGenes(std::vector<double> genes) {
+  v1::Genome g;
+  for (double x : genes) g.add_genes(x);
+  return g;
+}
+
+TEST(DistinctTest, GeneDistanceIsTheRootMeanSquare) {
+  EXPECT_DOUBLE_EQ(GeneDistance({0.0, 0.0, 0.0, 0.0}, {0.2, 0.0, 0.0, 0.0}), 0.1);
+  EXPECT_EQ(GeneDistance({0.5}, {0.5}), 0.0);
+  EXPECT_EQ(GeneDistance({0.5}, {0.5, 0.5}),
+            std::numeric_limits<double>::infinity());
+}
+
+TEST(DistinctTest, NearDuplicatesOfABetterGenomeAreSkipped) {
+  // Best first: an elite, its mutant (one gene of 17 moved by 0.1: RMS
+  // 0.024), a genuinely different genome, a copy of that one, and another.
+  std::vector<double> elite(17, 0.5), mutant = elite, other(17, 0.9),
+      third(17, 0.1);
+  mutant[3] += 0.1;
+  const std::vector<v1::Genome> best = {WithGenes(elite), WithGenes(mutant),
+                                        WithGenes(other), WithGenes(other),
+                                        WithGenes(third)};
+  int skipped = 0;
+  EXPECT_EQ(PickDistinct(best, 12, kNearDuplicateGenes, &skipped),
+            (std::vector<int>{0, 2, 4}));
+  EXPECT_EQ(skipped, 2);
+  EXPECT_EQ(PickDistinct(best, 2, kNearDuplicateGenes, &skipped),
+            (std::vector<int>{0, 2}));
+  EXPECT_EQ(PickDistinct(best, 12, 0.0, &skipped).size(), 5u);
+  EXPECT_EQ(skipped, 0);
 }
 
 TEST(EvoBinaryTest, HelpAndUsageErrors) {
