@@ -22,12 +22,23 @@ constexpr double kTickPixels = 5;
 constexpr char kLimbColour[] = "#1f4e79";
 constexpr char kHeadColour[] = "#c0392b";
 constexpr char kGroundColour[] = "#888888";
-// Single figure: pixels per metre, reduced to fit the maximum size.
-constexpr double kPixelsPerMetre = 150;
+// Single figure: the scene is kSceneHeightPixels tall, so that the figure
+// (its height over the run plus the margins) is drawn large; the view is
+// kViewWidthPixels wide, or up to kMaxWidthPixels for a wide figure, and it
+// follows the figure when the walk goes beyond it.
+constexpr double kSceneHeightPixels = 320;
+constexpr double kViewWidthPixels = 800;
 constexpr double kMinWidthPixels = 320;  // room for the caption
 constexpr double kMaxWidthPixels = 1200;
-constexpr double kMaxHeightPixels = 800;
 constexpr double kCaptionPixels = 28;  // the band under the scene
+constexpr double kLabelPixels = 11;    // the metre labels' font size
+// 3D: the oblique view. A point (x, y, z) is drawn at x + kObliqueX y
+// across and z + kObliqueY y up, so depth recedes up and to the right, and
+// the ground (z = 0) is a band with its metre lines.
+constexpr double kObliqueX = 0.4;
+constexpr double kObliqueY = 0.25;
+constexpr double kGroundDepthMargin = 0.3;  // m beyond the nodes' depths
+constexpr char kGroundFill[] = "#f2f2ee";
 // Grid, in pixels.
 constexpr int kCellWidth = 280;
 constexpr int kCellHeight = 180;
@@ -46,7 +57,10 @@ struct Projected {
   int frames = 0;
   int nodes = 0;
   std::vector<double> x, y;
-  std::vector<double> com_x;  // the centre of mass's x, per frame
+  std::vector<double> com_x;  // the centre of mass's x, per frame (drawn)
+  // The ground's depth range (world y, 3D only; 0 and 0 in 2D): the band
+  // between them is drawn.
+  double depth0 = 0, depth1 = 0;
   double X(int frame, int node) const { return x[frame * nodes + node]; }
   double Y(int frame, int node) const { return y[frame * nodes + node]; }
 };
@@ -71,30 +85,55 @@ struct Scene {
   }
 };
 
+// Where the ground point at (x, depth) is drawn: (x + kObliqueX depth,
+// -kObliqueY depth) in SVG coordinates.
+double GroundX(double x, double depth) { return x + kObliqueX * depth; }
+double GroundY(double depth) { return -kObliqueY * depth; }
+
 Projected Project(const v1::MotionTrace& motion) {
   Projected p;
   p.frames = motion.times_size();
   p.nodes = motion.node_count();
   const int dims = motion.dims();
   const int points = motion.node_count() + 1;  // the nodes, then the COM
-  const int up = dims == 2 ? 1 : 2;            // 3D: z is up (side view)
   p.x.reserve(static_cast<size_t>(p.frames) * p.nodes);
   p.y.reserve(p.x.capacity());
+  bool first = true;
+  // 2D: (x, y) as (x, -y). 3D: the oblique view of (x, y, z).
+  const auto place = [&](int64_t base, std::vector<double>* xs,
+                         std::vector<double>* ys) {
+    const double x = motion.positions(static_cast<int>(base));
+    const double second = motion.positions(static_cast<int>(base + 1));
+    if (dims == 2) {
+      xs->push_back(x);
+      if (ys != nullptr) ys->push_back(-second);
+      return;
+    }
+    const double z = motion.positions(static_cast<int>(base + 2));
+    xs->push_back(GroundX(x, second));
+    if (ys != nullptr) ys->push_back(GroundY(second) - z);
+    if (first || second < p.depth0) p.depth0 = second;
+    if (first || second > p.depth1) p.depth1 = second;
+    first = false;
+  };
   for (int f = 0; f < p.frames; ++f) {
     for (int n = 0; n < p.nodes; ++n) {
-      const int64_t base = (static_cast<int64_t>(f) * points + n) * dims;
-      p.x.push_back(motion.positions(static_cast<int>(base)));
-      p.y.push_back(-motion.positions(static_cast<int>(base + up)));
+      place((static_cast<int64_t>(f) * points + n) * dims, &p.x, &p.y);
     }
-    const int64_t com = (static_cast<int64_t>(f) * points + p.nodes) * dims;
-    p.com_x.push_back(motion.positions(static_cast<int>(com)));
+    place((static_cast<int64_t>(f) * points + p.nodes) * dims, &p.com_x,
+          nullptr);
+  }
+  if (dims == 3) {
+    p.depth0 -= kGroundDepthMargin;
+    p.depth1 += kGroundDepthMargin;
   }
   return p;
 }
 
-// The nodes over all frames, and the ground (y = 0), plus the margin.
+// The nodes over all frames, and the ground (y = 0; in 3D its band), plus
+// the margin and room for the metre labels.
 Box Bounds(const Projected& p) {
-  Box box{p.x[0], 0, p.x[0], 0};
+  Box box{p.x[0], GroundY(p.depth1), p.x[0], GroundY(p.depth0)};
   for (size_t i = 0; i < p.x.size(); ++i) {
     box.x0 = std::min(box.x0, p.x[i]);
     box.x1 = std::max(box.x1, p.x[i]);
@@ -161,6 +200,82 @@ Scene MakeScene(const v1::MotionTrace& motion, double width, double height,
   return scene;
 }
 
+// The single figure's scene: scaled so that the scene is kSceneHeightPixels
+// tall, its view kViewWidthPixels wide (wider for a wide figure, up to
+// kMaxWidthPixels, the scale shrinking beyond that), following the figure
+// when the motion goes beyond the view.
+Scene MakeSingleScene(const v1::MotionTrace& motion) {
+  Scene scene;
+  scene.points = Project(motion);
+  scene.box = Bounds(scene.points);
+  scene.dur = absl::StrCat(FormatNumber(DurationSeconds(motion)), "s");
+  const Projected& p = scene.points;
+  double reach = 0;  // the figure's widest reach from its centre of mass
+  for (int f = 0; f < p.frames; ++f) {
+    for (int n = 0; n < p.nodes; ++n) {
+      reach = std::max(reach, std::abs(p.X(f, n) - p.com_x[f]));
+    }
+  }
+  const double figure_width = 2 * (reach + kMarginMetres);
+  double ppm = kSceneHeightPixels / scene.box.height();
+  if (figure_width * ppm > kMaxWidthPixels) ppm = kMaxWidthPixels / figure_width;
+  scene.pixels_per_metre = ppm;
+  const double view_width = std::max(figure_width, kViewWidthPixels / ppm);
+  if (p.frames < 2 || scene.box.width() <= view_width) return scene;
+  Camera camera;
+  camera.width = view_width;
+  camera.height = scene.box.height();
+  camera.y0 = scene.box.y0;
+  for (int f = 0; f < p.frames; ++f) {
+    camera.x0.push_back(p.com_x[f] - camera.width / 2);
+  }
+  scene.camera = std::move(camera);
+  return scene;
+}
+
+// The clock under a single figure: "t = 1.2 s", one text per `step` seconds,
+// each shown (display) only during its step of the animation, right-aligned
+// at (x, y) in pixels.
+void AppendClock(const v1::MotionTrace& motion, const Scene& scene, double x,
+                 double y, std::string* out) {
+  const double start = motion.times(0);
+  const double duration = DurationSeconds(motion);
+  absl::StrAppend(out, "<g class=\"clock\" font-family=\"sans-serif\" "
+                       "font-size=\"14\" text-anchor=\"end\">\n");
+  const std::string text = absl::StrCat("<text x=\"", FormatNumber(x),
+                                        "\" y=\"", FormatNumber(y), "\"");
+  if (scene.points.frames < 2) {
+    absl::StrAppend(out, text, ">t = ", FormatNumber(start, 1),
+                    " s</text>\n</g>\n");
+    return;
+  }
+  const double step = duration <= 20 ? 0.1 : duration <= 60 ? 0.5 : 1.0;
+  const int count = static_cast<int>(std::floor(duration / step + 1e-9)) + 1;
+  for (int i = 0; i < count; ++i) {
+    const double from = i * step / duration;
+    const double to = std::min(1.0, (i + 1) * step / duration);
+    std::string values, times;
+    if (i == 0) {
+      values = "inline;none";
+      times = absl::StrCat("0;", FormatNumber(to, 6));
+    } else if (to >= 1.0) {
+      values = "none;inline";
+      times = absl::StrCat("0;", FormatNumber(from, 6));
+    } else {
+      values = "none;inline;none";
+      times = absl::StrCat("0;", FormatNumber(from, 6), ";", FormatNumber(to, 6));
+    }
+    absl::StrAppend(out, text, " display=\"",
+                    i == 0 ? "inline" : "none", "\">t = ",
+                    FormatNumber(start + i * step, step < 1 ? 1 : 0),
+                    " s<animate attributeName=\"display\" dur=\"", scene.dur,
+                    "\" calcMode=\"discrete\" repeatCount=\"indefinite\" "
+                    "values=\"", values, "\" keyTimes=\"", times,
+                    "\"/></text>\n");
+  }
+  out->append("</g>\n");
+}
+
 std::string CameraBox(const Camera& camera, int frame) {
   return absl::StrCat(FormatNumber(camera.x0[frame]), " ",
                       FormatNumber(camera.y0), " ", FormatNumber(camera.width),
@@ -206,6 +321,9 @@ void AppendBackground(const Box& b, std::string* out) {
                   FormatNumber(b.height()), "\" fill=\"#ffffff\"/>\n");
 }
 
+// The ground: in 2D the line y = 0 with a tick and a label every metre; in 3D
+// the band of ground under the motion's depths, with a line across it and a
+// label at its front edge every metre.
 void AppendGround(const Scene& scene, std::string* out) {
   Box b = scene.box;  // wide enough for every camera window too
   if (scene.camera) {
@@ -214,20 +332,53 @@ void AppendGround(const Scene& scene, std::string* out) {
     b.x1 =
         std::max(b.x1, *std::max_element(c.x0.begin(), c.x0.end()) + c.width);
   }
+  const double d0 = scene.points.depth0, d1 = scene.points.depth1;
+  const bool band = d1 > d0;
   const std::string width = scene.Pixels(kGroundPixels);
-  absl::StrAppend(out, "<line class=\"ground\" x1=\"", FormatNumber(b.x0),
-                  "\" y1=\"0\" x2=\"", FormatNumber(b.x1),
-                  "\" y2=\"0\" stroke=\"", kGroundColour, "\" stroke-width=\"",
-                  width, "\"/>\n");
-  std::string ticks;
+  if (band) {
+    // x0 and x1 are drawn positions; the band's corners are at world x such
+    // that the front edge spans them.
+    const double x0 = b.x0 - kObliqueX * d0, x1 = b.x1 - kObliqueX * d0;
+    absl::StrAppend(
+        out, "<path class=\"ground\" d=\"M", FormatNumber(GroundX(x0, d0)), " ",
+        FormatNumber(GroundY(d0)), "L", FormatNumber(GroundX(x1, d0)), " ",
+        FormatNumber(GroundY(d0)), "L", FormatNumber(GroundX(x1, d1)), " ",
+        FormatNumber(GroundY(d1)), "L", FormatNumber(GroundX(x0, d1)), " ",
+        FormatNumber(GroundY(d1)), "Z\" fill=\"", kGroundFill, "\" stroke=\"",
+        kGroundColour, "\" stroke-width=\"", width, "\"/>\n");
+    b.x0 = x0;
+    b.x1 = x1;
+  } else {
+    absl::StrAppend(out, "<line class=\"ground\" x1=\"", FormatNumber(b.x0),
+                    "\" y1=\"0\" x2=\"", FormatNumber(b.x1),
+                    "\" y2=\"0\" stroke=\"", kGroundColour,
+                    "\" stroke-width=\"", width, "\"/>\n");
+  }
+  std::string ticks, labels;
   const std::string tick = scene.Pixels(kTickPixels);
+  const double below = (kTickPixels + kLabelPixels + 2) / scene.pixels_per_metre;
   for (double m = std::ceil(b.x0); m <= b.x1; m += 1) {
-    absl::StrAppend(&ticks, "M", FormatNumber(m), " 0v", tick);
+    if (band) {
+      absl::StrAppend(&ticks, "M", FormatNumber(GroundX(m, d0)), " ",
+                      FormatNumber(GroundY(d0)), "L",
+                      FormatNumber(GroundX(m, d1)), " ",
+                      FormatNumber(GroundY(d1)));
+    } else {
+      absl::StrAppend(&ticks, "M", FormatNumber(m), " 0v", tick);
+    }
+    absl::StrAppend(&labels, "<text x=\"", FormatNumber(GroundX(m, d0)),
+                    "\" y=\"", FormatNumber(GroundY(d0) + below), "\">",
+                    FormatNumber(m), " m</text>");
   }
-  if (!ticks.empty()) {
-    absl::StrAppend(out, "<path class=\"ticks\" d=\"", ticks, "\" stroke=\"",
-                    kGroundColour, "\" stroke-width=\"", width, "\"/>\n");
-  }
+  if (ticks.empty()) return;
+  absl::StrAppend(out, "<path class=\"ticks\" d=\"", ticks, "\" stroke=\"",
+                  kGroundColour, "\" stroke-width=\"", width, "\"/>\n");
+  absl::StrAppend(out,
+                  "<g class=\"metres\" font-family=\"sans-serif\" "
+                  "font-size=\"",
+                  scene.Pixels(kLabelPixels), "\" fill=\"#666666\" "
+                  "text-anchor=\"middle\">",
+                  labels, "</g>\n");
 }
 
 void AppendFigure(const v1::MotionTrace& motion, const Scene& scene,
@@ -384,10 +535,10 @@ absl::StatusOr<std::string> RenderTraceSvg(const v1::MotionTrace& motion,
                                            absl::string_view genome,
                                            double displacement) {
   if (absl::Status valid = ValidateMotion(motion); !valid.ok()) return valid;
-  const Scene scene =
-      MakeScene(motion, kMaxWidthPixels, kMaxHeightPixels, kPixelsPerMetre,
-                /*follow=*/false);
-  const double scene_width = scene.box.width() * scene.pixels_per_metre;
+  const Scene scene = MakeSingleScene(motion);
+  const double view_width =
+      scene.camera ? scene.camera->width : scene.box.width();
+  const double scene_width = view_width * scene.pixels_per_metre;
   const double scene_height = scene.box.height() * scene.pixels_per_metre;
   const double width = std::max(kMinWidthPixels, scene_width);
   const double height = scene_height + kCaptionPixels;
@@ -402,7 +553,9 @@ absl::StatusOr<std::string> RenderTraceSvg(const v1::MotionTrace& motion,
   absl::StrAppend(&out, "<text class=\"caption\" x=\"8\" y=\"",
                   FormatNumber(scene_height + 19),
                   "\" font-family=\"sans-serif\" font-size=\"14\">", label,
-                  "</text>\n</svg>\n");
+                  "</text>\n");
+  AppendClock(motion, scene, width - 8, scene_height + 19, &out);
+  out.append("</svg>\n");
   return out;
 }
 
@@ -439,6 +592,197 @@ absl::StatusOr<std::string> RenderGrid(absl::Span<const GridFigure> figures,
                &out);
   }
   out.append("</svg>\n");
+  return out;
+}
+
+namespace {
+
+// The chart's layout, in pixels.
+constexpr double kChartWidth = 720, kChartHeight = 400;
+constexpr double kPlotLeft = 64, kPlotRight = 700, kPlotTop = 48,
+                 kPlotBottom = 352;
+
+// A "nice" step (1, 2 or 5 times a power of ten) giving about `count` ticks
+// over `span`.
+double NiceStep(double span, int count) {
+  if (!(span > 0)) return 1;
+  const double raw = span / count;
+  const double power = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0}) {
+    if (m * power >= raw) return m * power;
+  }
+  return 10 * power;
+}
+
+// Plot coordinates of generation g and fitness f.
+struct ChartAxes {
+  double g0, g1, f0, f1;
+  double X(double g) const {
+    return kPlotLeft + (g - g0) / (g1 - g0) * (kPlotRight - kPlotLeft);
+  }
+  double Y(double f) const {
+    return kPlotBottom - (f - f0) / (f1 - f0) * (kPlotBottom - kPlotTop);
+  }
+};
+
+// The path through `value` of every generation with evaluated members, a
+// new subpath after a gap.
+std::string SeriesPath(absl::Span<const v1::GenerationStats> generations,
+                       const ChartAxes& axes,
+                       double (v1::GenerationStats::*value)() const) {
+  std::string d;
+  bool pen_down = false;
+  for (const v1::GenerationStats& g : generations) {
+    if (g.evaluated() - g.failed() <= 0) {
+      pen_down = false;
+      continue;
+    }
+    absl::StrAppend(&d, pen_down ? "L" : "M",
+                    FormatNumber(axes.X(static_cast<double>(g.generation())), 2),
+                    " ", FormatNumber(axes.Y((g.*value)()), 2));
+    pen_down = true;
+  }
+  return d;
+}
+
+void AppendChartAxes(const ChartAxes& axes, std::string* out) {
+  absl::StrAppend(out, "<g class=\"axes\" stroke=\"#888888\" fill=\"none\">"
+                       "<path d=\"M", kPlotLeft, " ", kPlotTop, "V", kPlotBottom,
+                  "H", kPlotRight, "\"/></g>\n");
+  std::string ticks, labels;
+  const double gstep = std::max(1.0, NiceStep(axes.g1 - axes.g0, 8));
+  for (double g = std::ceil(axes.g0 / gstep) * gstep; g <= axes.g1 + 1e-9;
+       g += gstep) {
+    absl::StrAppend(&ticks, "M", FormatNumber(axes.X(g), 2), " ", kPlotBottom,
+                    "v5");
+    absl::StrAppend(&labels, "<text x=\"", FormatNumber(axes.X(g), 2),
+                    "\" y=\"", kPlotBottom + 18, "\" text-anchor=\"middle\">",
+                    FormatNumber(g), "</text>");
+  }
+  const double fstep = NiceStep(axes.f1 - axes.f0, 6);
+  for (double f = std::ceil(axes.f0 / fstep) * fstep; f <= axes.f1 + 1e-9;
+       f += fstep) {
+    absl::StrAppend(&ticks, "M", kPlotLeft - 5, " ", FormatNumber(axes.Y(f), 2),
+                    "h5");
+    absl::StrAppend(&labels, "<text x=\"", kPlotLeft - 8, "\" y=\"",
+                    FormatNumber(axes.Y(f) + 4, 2), "\" text-anchor=\"end\">",
+                    FormatNumber(f, 3), "</text>");
+  }
+  absl::StrAppend(out, "<path class=\"ticks\" d=\"", ticks,
+                  "\" stroke=\"#888888\"/>\n<g class=\"tick-labels\" "
+                  "font-family=\"sans-serif\" font-size=\"11\" "
+                  "fill=\"#444444\">",
+                  labels, "</g>\n");
+  absl::StrAppend(out,
+                  "<text x=\"", (kPlotLeft + kPlotRight) / 2, "\" y=\"",
+                  kChartHeight - 12,
+                  "\" text-anchor=\"middle\" font-family=\"sans-serif\" "
+                  "font-size=\"12\">generation</text>\n<text x=\"14\" y=\"",
+                  (kPlotTop + kPlotBottom) / 2,
+                  "\" text-anchor=\"middle\" font-family=\"sans-serif\" "
+                  "font-size=\"12\" transform=\"rotate(-90 14 ",
+                  (kPlotTop + kPlotBottom) / 2, ")\">fitness</text>\n");
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> RenderFitnessChart(
+    absl::Span<const v1::GenerationStats> generations,
+    absl::string_view title) {
+  if (generations.empty()) {
+    return absl::InvalidArgumentError("no generations to chart");
+  }
+  ChartAxes axes{static_cast<double>(generations.front().generation()),
+                 static_cast<double>(generations.back().generation()), 0, 0};
+  bool any = false;
+  for (const v1::GenerationStats& g : generations) {
+    if (g.evaluated() - g.failed() <= 0) continue;
+    for (double f : {g.best_fitness(), g.worst_fitness(), g.mean_fitness(),
+                     g.q1_fitness(), g.median_fitness(), g.q3_fitness()}) {
+      if (!std::isfinite(f)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "generation ", g.generation(), " has a non-finite fitness"));
+      }
+    }
+    axes.f0 = any ? std::min(axes.f0, g.q1_fitness()) : g.q1_fitness();
+    axes.f1 = any ? std::max(axes.f1, g.best_fitness()) : g.best_fitness();
+    any = true;
+  }
+  if (axes.g1 <= axes.g0) axes.g1 = axes.g0 + 1;
+  axes.f0 = std::min(axes.f0, 0.0);
+  if (axes.f1 <= axes.f0) axes.f1 = axes.f0 + 1;
+  axes.f1 += 0.05 * (axes.f1 - axes.f0);
+  std::string out = SvgOpen(kChartWidth, kChartHeight,
+                            absl::StrCat("0 0 ", kChartWidth, " ", kChartHeight));
+  absl::StrAppend(&out, "<title>", XmlEscape(title), "</title>\n");
+  AppendBackground(Box{0, 0, kChartWidth, kChartHeight}, &out);
+  absl::StrAppend(&out,
+                  "<text class=\"title\" x=\"8\" y=\"22\" "
+                  "font-family=\"sans-serif\" font-size=\"15\">",
+                  XmlEscape(title), "</text>\n");
+  AppendChartAxes(axes, &out);
+  // The band: q3 forward, then q1 backward, per run of evaluated generations.
+  std::string band;
+  for (size_t i = 0; i < generations.size();) {
+    size_t end = i;
+    while (end < generations.size() &&
+           generations[end].evaluated() - generations[end].failed() > 0) {
+      ++end;
+    }
+    for (size_t j = i; j < end; ++j) {
+      absl::StrAppend(
+          &band, j == i ? "M" : "L",
+          FormatNumber(axes.X(static_cast<double>(generations[j].generation())), 2),
+          " ", FormatNumber(axes.Y(generations[j].q3_fitness()), 2));
+    }
+    for (size_t j = end; j-- > i;) {
+      absl::StrAppend(
+          &band, "L",
+          FormatNumber(axes.X(static_cast<double>(generations[j].generation())), 2),
+          " ", FormatNumber(axes.Y(generations[j].q1_fitness()), 2));
+    }
+    if (end > i) band.append("Z");
+    i = end + 1;
+  }
+  if (!band.empty()) {
+    absl::StrAppend(&out, "<path class=\"quartiles\" d=\"", band,
+                    "\" fill=\"#cfe0f1\" stroke=\"none\"/>\n");
+  }
+  const struct {
+    const char* name;
+    double (v1::GenerationStats::*value)() const;
+    const char* colour;
+    const char* dash;
+  } kSeries[] = {
+      {"best", &v1::GenerationStats::best_fitness, "#c0392b", ""},
+      {"median", &v1::GenerationStats::median_fitness, "#1f4e79", ""},
+      {"mean", &v1::GenerationStats::mean_fitness, "#1f4e79", "5 4"},
+  };
+  double legend_x = kPlotLeft + 8;
+  for (const auto& series : kSeries) {
+    absl::StrAppend(&out, "<path class=\"", series.name, "\" d=\"",
+                    SeriesPath(generations, axes, series.value),
+                    "\" fill=\"none\" stroke=\"", series.colour,
+                    "\" stroke-width=\"2\"",
+                    *series.dash ? absl::StrCat(" stroke-dasharray=\"",
+                                                series.dash, "\"")
+                                 : "",
+                    "/>\n");
+    absl::StrAppend(&out, "<path d=\"M", legend_x, " ", kPlotTop - 12, "h22\" "
+                    "stroke=\"", series.colour, "\" stroke-width=\"2\"",
+                    *series.dash ? absl::StrCat(" stroke-dasharray=\"",
+                                                series.dash, "\"")
+                                 : "",
+                    "/><text x=\"", legend_x + 28, "\" y=\"", kPlotTop - 8,
+                    "\" font-family=\"sans-serif\" font-size=\"12\">",
+                    series.name, "</text>\n");
+    legend_x += 90;
+  }
+  absl::StrAppend(&out, "<rect x=\"", legend_x, "\" y=\"", kPlotTop - 18,
+                  "\" width=\"22\" height=\"10\" fill=\"#cfe0f1\"/><text x=\"",
+                  legend_x + 28, "\" y=\"", kPlotTop - 8,
+                  "\" font-family=\"sans-serif\" font-size=\"12\">"
+                  "middle half (q1 to q3)</text>\n</svg>\n");
   return out;
 }
 

@@ -200,11 +200,39 @@ int WriteBestSvg(const Context& ctx, const v1::Population& population,
   return kExitOk;
 }
 
+// `population show --chart`: fitness per generation, every generation.
+int WriteChart(const Context& ctx, const v1::Population& population,
+               const std::string& path) {
+  v1::ListGenerationStatsRequest request;
+  request.set_population(population.name());
+  absl::StatusOr<std::vector<v1::GenerationStats>> generations =
+      ctx.client->ListAllGenerationStats(request, ctx.Call());
+  if (!generations.ok()) return RpcFailure(generations.status());
+  std::string title = population.name();
+  if (!population.display_name().empty()) {
+    absl::StrAppend(&title, " (", population.display_name(), ")");
+  }
+  absl::StrAppend(&title, ": ", v1::FitnessMetric_Name(population.fitness()),
+                  " per generation");
+  absl::StatusOr<std::string> svg =
+      client::RenderFitnessChart(*generations, title);
+  if (!svg.ok()) return LocalFailure(svg.status().message());
+  if (absl::Status written = WriteFile(path, *svg); !written.ok()) {
+    return LocalFailure(written.message());
+  }
+  if (!ctx.json) {
+    std::printf("wrote %s: %zu generations\n", path.c_str(),
+                generations->size());
+  }
+  return kExitOk;
+}
+
 int RunShow(Context& ctx, Args& args) {
   v1::GetPopulationRequest request;
   request.set_name(args.Positional(0, "POP"));
   args.AtMostPositionals(1);
   const std::optional<std::string> svg = args.String("svg");
+  const std::optional<std::string> chart = args.String("chart");
   const std::optional<double> frame_rate = args.Double("frame-rate");
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
   absl::StatusOr<v1::Population> population =
@@ -214,6 +242,11 @@ int RunShow(Context& ctx, Args& args) {
     PrintJson(*population);
   } else {
     PrintPopulation(*population);
+  }
+  if (chart.has_value()) {
+    if (int code = WriteChart(ctx, *population, *chart); code != kExitOk) {
+      return code;
+    }
   }
   if (svg.has_value()) {
     return WriteBestSvg(ctx, *population, *svg, frame_rate);
@@ -307,12 +340,12 @@ std::vector<Command> PopulationCommands() {
        RunCreate},
       {"population list", "", "list the populations you can see", {}, RunList},
       {"population show",
-       "POP [--svg FILE [--frame-rate F]]",
+       "POP [--svg FILE [--frame-rate F]] [--chart FILE]",
        "show a population; --svg: the best 12 distinct genomes of its newest "
        "generation, "
        "animated side by side (--frame-rate: of the traces; lower for "
-       "smaller files)",
-       {{"svg"}, {"frame-rate"}},
+       "smaller files); --chart: fitness per generation as an SVG chart",
+       {{"svg"}, {"frame-rate"}, {"chart"}},
        RunShow},
       {"population stats",
        "POP [--from N]",

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/string_view.h"
 #include "gmock/gmock.h"
@@ -138,55 +139,115 @@ TEST(RenderTraceSvgTest, WellFormedWithOneLinePerLimb) {
 TEST(RenderTraceSvgTest, OneAnimateValuePerFrame) {
   const v1::MotionTrace motion = Walker(2, 4, 31);
   const std::string svg = *RenderTraceSvg(motion, "genomes/1", 0);
-  // x1, y1, x2, y2 of each limb, cx and cy of the head.
-  EXPECT_EQ(Count(svg, "<animate "), 4 * motion.limbs_size() + 2);
+  // x1, y1, x2, y2 of each limb, cx and cy of the head, and the camera (the
+  // 3 m walk is wider than the view); the clock's are discrete.
+  EXPECT_EQ(Count(svg, "<animate "), 4 * motion.limbs_size() + 2 + 1 + 11);
+  int linear = 0;
   for (size_t at = svg.find("<animate "); at != std::string::npos;
        at = svg.find("<animate ", at + 1)) {
-    EXPECT_EQ(Numbers(Attribute(svg, "values", at), ';').size(), 31u);
     EXPECT_EQ(Attribute(svg, "dur", at), "1s");  // frames 0 .. 30 at 30/s
-    EXPECT_EQ(Attribute(svg, "calcMode", at), "linear");
     EXPECT_EQ(Attribute(svg, "repeatCount", at), "indefinite");
+    if (Attribute(svg, "calcMode", at) != "linear") continue;
+    ++linear;
+    const std::vector<std::string> values =
+        absl::StrSplit(Attribute(svg, "values", at), ';');
+    EXPECT_EQ(values.size(), 31u);
   }
+  EXPECT_EQ(linear, 4 * motion.limbs_size() + 3);
 }
 
-// Checks that the viewBox holds every node of every frame and the ground.
-void ExpectViewBoxCovers(const std::string& svg,
-                         const v1::MotionTrace& motion) {
-  // The scene's viewBox (metres), not the picture's (pixels).
-  const std::vector<double> box =
-      Numbers(Attribute(svg, "viewBox", svg.find("<svg class=\"scene\"")), ' ');
-  ASSERT_EQ(box.size(), 4u);
-  const int dims = motion.dims(), up = dims == 2 ? 1 : 2;
+// The scene's windows, one per frame: the camera's, or the fixed viewBox.
+std::vector<std::vector<double>> Windows(const std::string& svg, int frames) {
+  const size_t scene = svg.find("<svg class=\"scene\"");
+  const size_t camera = svg.find("<animate attributeName=\"viewBox\"", scene);
+  std::vector<std::vector<double>> windows;
+  if (camera == std::string::npos) {
+    windows.assign(frames, Numbers(Attribute(svg, "viewBox", scene), ' '));
+    return windows;
+  }
+  for (absl::string_view w : absl::StrSplit(Attribute(svg, "values", camera), ';'))
+    windows.push_back(Numbers(w, ' '));
+  return windows;
+}
+
+// Every node of every frame is inside that frame's window, and so is the
+// ground (y = 0).
+void ExpectEveryFrameInView(const std::string& svg,
+                            const v1::MotionTrace& motion) {
+  const std::vector<std::vector<double>> windows =
+      Windows(svg, motion.times_size());
+  ASSERT_EQ(windows.size(), static_cast<size_t>(motion.times_size()));
   for (int f = 0; f < motion.times_size(); ++f) {
+    const std::vector<double>& box = windows[static_cast<size_t>(f)];
+    ASSERT_EQ(box.size(), 4u);
     for (int n = 0; n < motion.node_count(); ++n) {
-      const int base = (f * (motion.node_count() + 1) + n) * dims;
-      const double x = motion.positions(base), y = -motion.positions(base + up);
-      EXPECT_GE(x, box[0]);
-      EXPECT_LE(x, box[0] + box[2]);
+      const int base = (f * (motion.node_count() + 1) + n) * 2;
+      const double x = motion.positions(base), y = -motion.positions(base + 1);
+      EXPECT_GE(x, box[0]) << "frame " << f;
+      EXPECT_LE(x, box[0] + box[2]) << "frame " << f;
       EXPECT_GE(y, box[1]);
       EXPECT_LE(y, box[1] + box[3]);
     }
+    EXPECT_LE(box[1], 0);
+    EXPECT_GE(box[1] + box[3], 0);
   }
-  EXPECT_LE(box[1], 0);  // the ground, y = 0
-  EXPECT_GE(box[1] + box[3], 0);
 }
 
-TEST(RenderTraceSvgTest, ViewBoxCoversTheWholeMotion2d) {
+TEST(RenderTraceSvgTest, TheViewFollowsALongWalk) {
   const v1::MotionTrace motion = Walker(2, 6, 90);  // 9 m of walking
   const std::string svg = *RenderTraceSvg(motion, "genomes/3", 9.0);
-  ExpectViewBoxCovers(svg, motion);
+  EXPECT_EQ(Count(svg, "<animate attributeName=\"viewBox\""), 1);
+  ExpectEveryFrameInView(svg, motion);
+  EXPECT_LT(Windows(svg, 90)[0][2], 4.0);  // a window, not the whole 9 m
 }
 
-TEST(RenderTraceSvgTest, ThreeDimensionsUseTheSideView) {
+TEST(RenderTraceSvgTest, AShortWalkIsShownWhole) {
+  const v1::MotionTrace motion = Walker(2, 3, 4);  // 0.3 m
+  const std::string svg = *RenderTraceSvg(motion, "genomes/3", 0.3);
+  EXPECT_EQ(Count(svg, "<animate attributeName=\"viewBox\""), 0);
+  ExpectEveryFrameInView(svg, motion);
+}
+
+// The scene is 320 px tall and spans the figure's height over the run plus
+// the margins, so a figure 0.6 m tall (a walker standing) is over 200 px.
+TEST(RenderTraceSvgTest, TheFigureIsDrawnLarge) {
+  v1::MotionTrace motion = Walker(2, 2, 10);
+  for (int f = 0; f < 10; ++f) {  // node 1 at 0.6 m
+    motion.set_positions(f * 6 + 3, 0.6);
+    motion.set_positions(f * 6 + 1, 0.0);
+  }
+  const std::string svg = *RenderTraceSvg(motion, "genomes/3", 0);
+  const size_t scene = svg.find("<svg class=\"scene\"");
+  const double height_px = Numbers(Attribute(svg, "height", scene), ' ')[0];
+  const double height_m = Windows(svg, 10)[0][3];
+  EXPECT_GE(0.6 * height_px / height_m, 200.0);
+}
+
+TEST(RenderTraceSvgTest, MetreLabelsAndAClock) {
+  const v1::MotionTrace motion = Walker(2, 4, 31);  // 1 s, x from 0 to 3.6
+  const std::string svg = *RenderTraceSvg(motion, "genomes/1", 0);
+  EXPECT_THAT(svg, HasSubstr(">1 m</text>"));
+  EXPECT_THAT(svg, HasSubstr(">3 m</text>"));
+  // One text per 0.1 s, shown only in its own tenth of the animation.
+  EXPECT_EQ(Count(svg, ">t = "), 11);
+  EXPECT_THAT(svg, HasSubstr(">t = 0 s<animate attributeName=\"display\""));
+  EXPECT_THAT(svg, HasSubstr(">t = 0.5 s<"));
+  EXPECT_THAT(svg, HasSubstr("values=\"none;inline;none\" keyTimes=\"0;0.5;0.6\""));
+  EXPECT_THAT(svg, HasSubstr(">t = 1 s<"));
+}
+
+// 3D: the oblique view (x + 0.4 y across, z + 0.25 y up) over a band of
+// ground with its metre lines.
+TEST(RenderTraceSvgTest, ThreeDimensionsUseAnObliqueViewOverTheGround) {
   const v1::MotionTrace motion = Walker(3, 5, 20);
   const std::string svg = *RenderTraceSvg(motion, "genomes/4", 1.0);
   EXPECT_TRUE(Balanced(svg));
-  ExpectViewBoxCovers(svg, motion);
-  // Heights are z (at most 0.4 m): the depth y = 5 is not drawn.
-  const std::vector<double> box =
-      Numbers(Attribute(svg, "viewBox", svg.find("<svg class=\"scene\"")), ' ');
-  EXPECT_LT(box[3], 2.0);
-  EXPECT_THAT(svg, Not(HasSubstr(";-5;")));
+  EXPECT_THAT(svg, HasSubstr("<path class=\"ground\" d=\"M"));
+  EXPECT_THAT(svg, HasSubstr("fill=\"#f2f2ee\""));
+  // Node 0 at frame 0: (0, 5, 0.3) is drawn at (2, -1.55).
+  const size_t head = svg.find("<circle class=\"head\"");
+  EXPECT_EQ(Attribute(svg, "cx", head), "2");
+  EXPECT_EQ(Attribute(svg, "cy", head), "-1.55");
 }
 
 TEST(RenderTraceSvgTest, TitleAndCaptionNameTheGenomeAndDisplacement) {
@@ -206,6 +267,7 @@ TEST(RenderTraceSvgTest, OneFrameIsStatic) {
   const std::string svg = *RenderTraceSvg(Walker(2, 3, 1), "genomes/5", 0);
   EXPECT_TRUE(Balanced(svg));
   EXPECT_EQ(Count(svg, "<animate"), 0);
+  EXPECT_THAT(svg, HasSubstr(">t = 0 s</text>"));
   EXPECT_EQ(Count(svg, "<line class=\"limb\""), 2);
 }
 
@@ -308,6 +370,60 @@ TEST(RenderGridTest, RejectsNoneTooManyAndBadFigures) {
   absl::StatusOr<std::string> svg = RenderGrid(figures, "t");
   EXPECT_EQ(svg.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(svg.status().message()), HasSubstr("genomes/101"));
+}
+
+std::vector<v1::GenerationStats> Stats(int count) {
+  std::vector<v1::GenerationStats> stats;
+  for (int g = 0; g < count; ++g) {
+    v1::GenerationStats s;
+    s.set_generation(g);
+    s.set_members(10);
+    s.set_evaluated(10);
+    s.set_best_fitness(1.0 + g);
+    s.set_q3_fitness(0.8 + g);
+    s.set_median_fitness(0.5 + g);
+    s.set_mean_fitness(0.4 + g);
+    s.set_q1_fitness(0.2 + g);
+    s.set_worst_fitness(0.1 * g);
+    stats.push_back(s);
+  }
+  return stats;
+}
+
+TEST(RenderFitnessChartTest, BestMedianMeanAndTheQuartileBand) {
+  const std::string svg = *RenderFitnessChart(Stats(11), "populations/7");
+  EXPECT_TRUE(Balanced(svg));
+  EXPECT_THAT(svg, HasSubstr("<title>populations/7</title>"));
+  for (const char* series : {"best", "median", "mean"}) {
+    const size_t at = svg.find(absl::StrCat("<path class=\"", series, "\""));
+    ASSERT_NE(at, std::string::npos) << series;
+    const std::string d = Attribute(svg, "d", at);
+    EXPECT_EQ(Count(d, "M"), 1) << series;
+    EXPECT_EQ(Count(d, "L"), 10) << series;
+  }
+  EXPECT_THAT(svg, HasSubstr("<path class=\"quartiles\""));
+  EXPECT_THAT(svg, HasSubstr(">generation</text>"));
+  EXPECT_THAT(svg, HasSubstr(">fitness</text>"));
+  EXPECT_THAT(svg, HasSubstr(">10</text>"));  // the last generation's tick
+  EXPECT_EQ(*RenderFitnessChart(Stats(11), "t"), *RenderFitnessChart(Stats(11), "t"));
+}
+
+TEST(RenderFitnessChartTest, AGenerationWithoutResultsLeavesAGap) {
+  std::vector<v1::GenerationStats> stats = Stats(6);
+  stats[3].set_evaluated(0);
+  const std::string svg = *RenderFitnessChart(stats, "t");
+  const std::string best =
+      Attribute(svg, "d", svg.find("<path class=\"best\""));
+  EXPECT_EQ(Count(best, "M"), 2);  // generations 0-2, then 4-5
+  EXPECT_EQ(Count(best, "L"), 3);
+}
+
+TEST(RenderFitnessChartTest, RejectsNothingAndNonFiniteFigures) {
+  EXPECT_FALSE(RenderFitnessChart({}, "t").ok());
+  std::vector<v1::GenerationStats> stats = Stats(3);
+  stats[1].set_mean_fitness(std::nan(""));
+  EXPECT_EQ(RenderFitnessChart(stats, "t").status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -88,10 +88,13 @@ TEST_F(EvodClientsTest, TheCliDrivesAWholeRun) {
   EXPECT_THAT(drawing, HasSubstr("<animate"));
   EXPECT_EQ(std::count(drawing.begin(), drawing.end(), '\n') > 5, true);
 
-  const std::string grid = dir_ + "/grid.svg";
-  CommandResult show = Evo({"population", "show", population, "--svg", grid});
+  const std::string grid = dir_ + "/grid.svg", chart = dir_ + "/chart.svg";
+  CommandResult show = Evo(
+      {"population", "show", population, "--svg", grid, "--chart", chart});
   ASSERT_EQ(show.exit_code, 0) << show.err;
   EXPECT_THAT(ReadFile(grid), HasSubstr("<svg"));
+  EXPECT_THAT(show.out, HasSubstr("wrote " + chart + ": 4 generations"));
+  EXPECT_THAT(ReadFile(chart), HasSubstr("<path class=\"best\""));
 
   // One row per generation (a header, then 0..3), or from --from on.
   CommandResult stats = Evo({"population", "stats", population});
