@@ -421,6 +421,22 @@ std::string SvgOpen(double width_px, double height_px,
       "\" viewBox=\"", view_box, "\">\n");
 }
 
+// A picture of `width` by `height` pixels with a white background and
+// `title` as its <title> and its heading (font `title_size` pixels).
+std::string TitledPicture(double width, double height, absl::string_view title,
+                          int title_size) {
+  std::string out = SvgOpen(
+      width, height,
+      absl::StrCat("0 0 ", FormatNumber(width), " ", FormatNumber(height)));
+  absl::StrAppend(&out, "<title>", XmlEscape(title), "</title>\n");
+  AppendBackground(Box{0, 0, width, height}, &out);
+  absl::StrAppend(&out,
+                  "<text class=\"title\" x=\"8\" y=\"22\" "
+                  "font-family=\"sans-serif\" font-size=\"",
+                  title_size, "\">", XmlEscape(title), "</text>\n");
+  return out;
+}
+
 // The scene in a nested <svg> at (x, y), `width` by `height` pixels, its
 // viewBox in metres.
 void AppendScene(const v1::MotionTrace& motion, const Scene& scene, double x,
@@ -577,15 +593,7 @@ absl::StatusOr<std::string> RenderGrid(absl::Span<const GridFigure> figures,
   const int rows = (n + kGridColumns - 1) / kGridColumns;
   const double width = columns * kCellWidth;
   const double height = kTitleHeight + rows * (kCellHeight + kLabelHeight);
-  std::string out = SvgOpen(
-      width, height,
-      absl::StrCat("0 0 ", FormatNumber(width), " ", FormatNumber(height)));
-  absl::StrAppend(&out, "<title>", XmlEscape(title), "</title>\n");
-  AppendBackground(Box{0, 0, width, height}, &out);
-  absl::StrAppend(&out,
-                  "<text class=\"title\" x=\"8\" y=\"22\" "
-                  "font-family=\"sans-serif\" font-size=\"16\">",
-                  XmlEscape(title), "</text>\n");
+  std::string out = TitledPicture(width, height, title, 16);
   for (int i = 0; i < n; ++i) {
     AppendCell(figures[i], (i % kGridColumns) * kCellWidth,
                kTitleHeight + (i / kGridColumns) * (kCellHeight + kLabelHeight),
@@ -686,12 +694,12 @@ void AppendChartAxes(const ChartAxes& axes, std::string* out) {
 
 }  // namespace
 
-absl::StatusOr<std::string> RenderFitnessChart(
-    absl::Span<const v1::GenerationStats> generations,
-    absl::string_view title) {
-  if (generations.empty()) {
-    return absl::InvalidArgumentError("no generations to chart");
-  }
+namespace {
+
+// The axes' ranges: the generations, and fitness from min(0, lowest q1) to
+// the highest best plus 5 %. INVALID_ARGUMENT for a non-finite figure.
+absl::StatusOr<ChartAxes> FitChartAxes(
+    absl::Span<const v1::GenerationStats> generations) {
   ChartAxes axes{static_cast<double>(generations.front().generation()),
                  static_cast<double>(generations.back().generation()), 0, 0};
   bool any = false;
@@ -712,16 +720,18 @@ absl::StatusOr<std::string> RenderFitnessChart(
   axes.f0 = std::min(axes.f0, 0.0);
   if (axes.f1 <= axes.f0) axes.f1 = axes.f0 + 1;
   axes.f1 += 0.05 * (axes.f1 - axes.f0);
-  std::string out = SvgOpen(kChartWidth, kChartHeight,
-                            absl::StrCat("0 0 ", kChartWidth, " ", kChartHeight));
-  absl::StrAppend(&out, "<title>", XmlEscape(title), "</title>\n");
-  AppendBackground(Box{0, 0, kChartWidth, kChartHeight}, &out);
-  absl::StrAppend(&out,
-                  "<text class=\"title\" x=\"8\" y=\"22\" "
-                  "font-family=\"sans-serif\" font-size=\"15\">",
-                  XmlEscape(title), "</text>\n");
-  AppendChartAxes(axes, &out);
-  // The band: q3 forward, then q1 backward, per run of evaluated generations.
+  return axes;
+}
+
+// The q1-q3 band: for each run of generations with evaluated members, q3
+// forward and q1 back.
+std::string QuartileBand(absl::Span<const v1::GenerationStats> generations,
+                         const ChartAxes& axes) {
+  const auto point = [&](size_t j, double f) {
+    return absl::StrCat(
+        FormatNumber(axes.X(static_cast<double>(generations[j].generation())), 2),
+        " ", FormatNumber(axes.Y(f), 2));
+  };
   std::string band;
   for (size_t i = 0; i < generations.size();) {
     size_t end = i;
@@ -730,24 +740,21 @@ absl::StatusOr<std::string> RenderFitnessChart(
       ++end;
     }
     for (size_t j = i; j < end; ++j) {
-      absl::StrAppend(
-          &band, j == i ? "M" : "L",
-          FormatNumber(axes.X(static_cast<double>(generations[j].generation())), 2),
-          " ", FormatNumber(axes.Y(generations[j].q3_fitness()), 2));
+      absl::StrAppend(&band, j == i ? "M" : "L",
+                      point(j, generations[j].q3_fitness()));
     }
     for (size_t j = end; j-- > i;) {
-      absl::StrAppend(
-          &band, "L",
-          FormatNumber(axes.X(static_cast<double>(generations[j].generation())), 2),
-          " ", FormatNumber(axes.Y(generations[j].q1_fitness()), 2));
+      absl::StrAppend(&band, "L", point(j, generations[j].q1_fitness()));
     }
     if (end > i) band.append("Z");
     i = end + 1;
   }
-  if (!band.empty()) {
-    absl::StrAppend(&out, "<path class=\"quartiles\" d=\"", band,
-                    "\" fill=\"#cfe0f1\" stroke=\"none\"/>\n");
-  }
+  return band;
+}
+
+// The best, median and mean lines and the legend.
+void AppendChartSeries(absl::Span<const v1::GenerationStats> generations,
+                       const ChartAxes& axes, std::string* out) {
   const struct {
     const char* name;
     double (v1::GenerationStats::*value)() const;
@@ -760,29 +767,46 @@ absl::StatusOr<std::string> RenderFitnessChart(
   };
   double legend_x = kPlotLeft + 8;
   for (const auto& series : kSeries) {
-    absl::StrAppend(&out, "<path class=\"", series.name, "\" d=\"",
+    const std::string stroke = absl::StrCat(
+        "stroke=\"", series.colour, "\" stroke-width=\"2\"",
+        *series.dash ? absl::StrCat(" stroke-dasharray=\"", series.dash, "\"")
+                     : "");
+    absl::StrAppend(out, "<path class=\"", series.name, "\" d=\"",
                     SeriesPath(generations, axes, series.value),
-                    "\" fill=\"none\" stroke=\"", series.colour,
-                    "\" stroke-width=\"2\"",
-                    *series.dash ? absl::StrCat(" stroke-dasharray=\"",
-                                                series.dash, "\"")
-                                 : "",
-                    "/>\n");
-    absl::StrAppend(&out, "<path d=\"M", legend_x, " ", kPlotTop - 12, "h22\" "
-                    "stroke=\"", series.colour, "\" stroke-width=\"2\"",
-                    *series.dash ? absl::StrCat(" stroke-dasharray=\"",
-                                                series.dash, "\"")
-                                 : "",
-                    "/><text x=\"", legend_x + 28, "\" y=\"", kPlotTop - 8,
+                    "\" fill=\"none\" ", stroke, "/>\n");
+    absl::StrAppend(out, "<path d=\"M", legend_x, " ", kPlotTop - 12,
+                    "h22\" ", stroke, "/><text x=\"", legend_x + 28, "\" y=\"",
+                    kPlotTop - 8,
                     "\" font-family=\"sans-serif\" font-size=\"12\">",
                     series.name, "</text>\n");
     legend_x += 90;
   }
-  absl::StrAppend(&out, "<rect x=\"", legend_x, "\" y=\"", kPlotTop - 18,
+  absl::StrAppend(out, "<rect x=\"", legend_x, "\" y=\"", kPlotTop - 18,
                   "\" width=\"22\" height=\"10\" fill=\"#cfe0f1\"/><text x=\"",
                   legend_x + 28, "\" y=\"", kPlotTop - 8,
                   "\" font-family=\"sans-serif\" font-size=\"12\">"
-                  "middle half (q1 to q3)</text>\n</svg>\n");
+                  "middle half (q1 to q3)</text>\n");
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> RenderFitnessChart(
+    absl::Span<const v1::GenerationStats> generations,
+    absl::string_view title) {
+  if (generations.empty()) {
+    return absl::InvalidArgumentError("no generations to chart");
+  }
+  absl::StatusOr<ChartAxes> axes = FitChartAxes(generations);
+  if (!axes.ok()) return axes.status();
+  std::string out = TitledPicture(kChartWidth, kChartHeight, title, 15);
+  AppendChartAxes(*axes, &out);
+  const std::string band = QuartileBand(generations, *axes);
+  if (!band.empty()) {
+    absl::StrAppend(&out, "<path class=\"quartiles\" d=\"", band,
+                    "\" fill=\"#cfe0f1\" stroke=\"none\"/>\n");
+  }
+  AppendChartSeries(generations, *axes, &out);
+  out.append("</svg>\n");
   return out;
 }
 
