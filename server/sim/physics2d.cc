@@ -1,6 +1,6 @@
 #include "server/sim/physics2d.h"
 
-#include <emmintrin.h>
+#include "server/sim/simd2.h"
 
 #include <algorithm>
 #include <cmath>
@@ -23,12 +23,12 @@ struct Kinematics2 {
 // its scalar operation. Rotate's c x - s y is computed as c x + (-s) y (in
 // IEEE-754 a - b is a + (-b), and (-s) y is -(s y)), and s x + c y as
 // c y + s x.
-inline __m128d LoadVec2(const Vec2& v) { return _mm_loadu_pd(&v.x); }
-inline void StoreVec2(__m128d v, Vec2* out) { _mm_storeu_pd(&out->x, v); }
+inline simd::F64x2 LoadVec2(const Vec2& v) { return simd::LoadU(&v.x); }
+inline void StoreVec2(simd::F64x2 v, Vec2* out) { simd::StoreU(&out->x, v); }
 // Rotate(v, c, s), given sin_pair = (-s, s).
-inline __m128d RotateVec2(__m128d v, double c, __m128d sin_pair) {
-  return _mm_add_pd(_mm_mul_pd(_mm_set1_pd(c), v),
-                    _mm_mul_pd(sin_pair, _mm_shuffle_pd(v, v, 1)));
+inline simd::F64x2 RotateVec2(simd::F64x2 v, double c, simd::F64x2 sin_pair) {
+  return simd::Add(simd::Mul(simd::Set1(c), v),
+                    simd::Mul(sin_pair, simd::Swap(v)));
 }
 
 inline void StartKinematics(const Model& model, Kinematics2* kin,
@@ -57,14 +57,14 @@ inline void PlaceLimb(const Model& model, int k, double theta, double c,
                       double s, Kinematics2* kin, Shape2* shape) {
   const size_t i = static_cast<size_t>(k);
   const size_t ref = static_cast<size_t>(model.ref_limb[i]);
-  __m128d ref_dir = LoadVec2(kin->dir[ref]);
-  if (model.reversed[i]) ref_dir = _mm_xor_pd(ref_dir, _mm_set1_pd(-0.0));
-  const __m128d dir = RotateVec2(ref_dir, c, _mm_set_pd(s, -s));
+  simd::F64x2 ref_dir = LoadVec2(kin->dir[ref]);
+  if (model.reversed[i]) ref_dir = simd::Xor(ref_dir, simd::Set1(-0.0));
+  const simd::F64x2 dir = RotateVec2(ref_dir, c, simd::Set(s, -s));
   StoreVec2(dir, &kin->dir[i]);
   shape->angle[i] = shape->angle[ref] + theta;
   StoreVec2(
-      _mm_add_pd(LoadVec2(kin->node[static_cast<size_t>(model.start_node[i])]),
-                 _mm_mul_pd(_mm_set1_pd(model.length[i]), dir)),
+      simd::Add(LoadVec2(kin->node[static_cast<size_t>(model.start_node[i])]),
+                 simd::Mul(simd::Set1(model.length[i]), dir)),
       &kin->node[i + 1]);
 }
 
@@ -79,35 +79,35 @@ inline double FinishShape(const Model& model, const Kinematics2& kin,
                           const Shape2* prev, Shape2* shape) {
   const int n = model.limb_count;
   std::array<Vec2, kMaxLimbs> mid;
-  __m128d weighted = _mm_setzero_pd();
+  simd::F64x2 weighted = simd::Zero();
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
-    const __m128d m = _mm_mul_pd(
-        _mm_set1_pd(0.5),
-        _mm_add_pd(LoadVec2(kin.node[static_cast<size_t>(model.start_node[i])]),
+    const simd::F64x2 m = simd::Mul(
+        simd::Set1(0.5),
+        simd::Add(LoadVec2(kin.node[static_cast<size_t>(model.start_node[i])]),
                    LoadVec2(kin.node[i + 1])));
     StoreVec2(m, &mid[i]);
-    weighted = _mm_add_pd(weighted, _mm_mul_pd(_mm_set1_pd(model.mass[i]), m));
+    weighted = simd::Add(weighted, simd::Mul(simd::Set1(model.mass[i]), m));
   }
-  const __m128d com = _mm_mul_pd(_mm_set1_pd(model.inv_mass), weighted);
+  const simd::F64x2 com = simd::Mul(simd::Set1(model.inv_mass), weighted);
   double inertia = 0.0, l_int = 0.0;
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
-    const __m128d d = _mm_sub_pd(LoadVec2(mid[i]), com);
+    const simd::F64x2 d = simd::Sub(LoadVec2(mid[i]), com);
     StoreVec2(d, &shape->rod[i]);
     if (prev != nullptr) {
-      const Vec2 rod{_mm_cvtsd_f64(d), _mm_cvtsd_f64(_mm_unpackhi_pd(d, d))};
+      const Vec2 rod{simd::Low(d), simd::Low(simd::High(d, d))};
       l_int += model.mass[i] * Cross(prev->rod[i], rod) +
                model.rod_inertia[i] * (shape->angle[i] - prev->angle[i]);
     }
-    const __m128d dd = _mm_mul_pd(d, d);  // Dot(d, d) = d.x d.x + d.y d.y
+    const simd::F64x2 dd = simd::Mul(d, d);  // Dot(d, d) = d.x d.x + d.y d.y
     const double dot =
-        _mm_cvtsd_f64(dd) + _mm_cvtsd_f64(_mm_unpackhi_pd(dd, dd));
+        simd::Low(dd) + simd::Low(simd::High(dd, dd));
     inertia += model.rod_inertia[i] + model.mass[i] * dot;
   }
   for (int i = 0; i <= n; ++i) {
     const size_t j = static_cast<size_t>(i);
-    StoreVec2(_mm_sub_pd(LoadVec2(kin.node[j]), com), &shape->node[j]);
+    StoreVec2(simd::Sub(LoadVec2(kin.node[j]), com), &shape->node[j]);
   }
   StoreVec2(com, &shape->com);
   shape->inertia = inertia;
@@ -273,42 +273,42 @@ struct StepWork2 {
 // equals std::clamp's v < lo ? lo : hi < v ? hi : v whenever lo <= hi, for
 // NaN, infinities and signed zeros alike.
 struct SolvePair2 {
-  __m128d vx, vy, L, w;
-  __m128d inv_mass, max_normal_impulse, friction;
+  simd::F64x2 vx, vy, L, w;
+  simd::F64x2 inv_mass, max_normal_impulse, friction;
 };
 
-inline void ApplyContactImpulses(const ContactPair2::Slot& c, __m128d* jn_acc,
-                                 __m128d* jt_acc, SolvePair2* s) {
-  const __m128d rx = _mm_load_pd(c.rx), ry = _mm_load_pd(c.ry);
-  const __m128d active = _mm_load_pd(reinterpret_cast<const double*>(c.active));
-  const __m128d padding = _mm_load_pd(c.padding_delta);
-  const __m128d vpy =
-      _mm_add_pd(_mm_add_pd(s->vy, _mm_load_pd(c.uy)), _mm_mul_pd(s->w, rx));
-  const __m128d jn_raw = _mm_add_pd(
-      *jn_acc, _mm_mul_pd(_mm_load_pd(c.normal_mass),
-                          _mm_sub_pd(_mm_load_pd(c.target_vn), vpy)));
-  const __m128d jn =
-      _mm_max_pd(_mm_setzero_pd(), _mm_min_pd(s->max_normal_impulse, jn_raw));
-  const __m128d dn =
-      _mm_or_pd(_mm_and_pd(active, _mm_sub_pd(jn, *jn_acc)), padding);
+inline void ApplyContactImpulses(const ContactPair2::Slot& c, simd::F64x2* jn_acc,
+                                 simd::F64x2* jt_acc, SolvePair2* s) {
+  const simd::F64x2 rx = simd::Load(c.rx), ry = simd::Load(c.ry);
+  const simd::F64x2 active = simd::Load(reinterpret_cast<const double*>(c.active));
+  const simd::F64x2 padding = simd::Load(c.padding_delta);
+  const simd::F64x2 vpy =
+      simd::Add(simd::Add(s->vy, simd::Load(c.uy)), simd::Mul(s->w, rx));
+  const simd::F64x2 jn_raw = simd::Add(
+      *jn_acc, simd::Mul(simd::Load(c.normal_mass),
+                          simd::Sub(simd::Load(c.target_vn), vpy)));
+  const simd::F64x2 jn =
+      simd::Max(simd::Zero(), simd::Min(s->max_normal_impulse, jn_raw));
+  const simd::F64x2 dn =
+      simd::Or(simd::And(active, simd::Sub(jn, *jn_acc)), padding);
   *jn_acc = jn;
-  s->vy = _mm_add_pd(s->vy, _mm_mul_pd(dn, s->inv_mass));
-  s->L = _mm_add_pd(s->L, _mm_mul_pd(rx, dn));
-  s->w = _mm_add_pd(s->w, _mm_mul_pd(_mm_load_pd(c.w_per_normal), dn));
+  s->vy = simd::Add(s->vy, simd::Mul(dn, s->inv_mass));
+  s->L = simd::Add(s->L, simd::Mul(rx, dn));
+  s->w = simd::Add(s->w, simd::Mul(simd::Load(c.w_per_normal), dn));
 
-  const __m128d vpx =
-      _mm_sub_pd(_mm_add_pd(s->vx, _mm_load_pd(c.ux)), _mm_mul_pd(s->w, ry));
-  const __m128d limit = _mm_mul_pd(s->friction, jn);
-  const __m128d neg_limit = _mm_xor_pd(limit, _mm_set1_pd(-0.0));
-  const __m128d jt_raw =
-      _mm_sub_pd(*jt_acc, _mm_mul_pd(_mm_load_pd(c.tangent_mass), vpx));
-  const __m128d jt = _mm_max_pd(neg_limit, _mm_min_pd(limit, jt_raw));
-  const __m128d dt =
-      _mm_or_pd(_mm_and_pd(active, _mm_sub_pd(jt, *jt_acc)), padding);
+  const simd::F64x2 vpx =
+      simd::Sub(simd::Add(s->vx, simd::Load(c.ux)), simd::Mul(s->w, ry));
+  const simd::F64x2 limit = simd::Mul(s->friction, jn);
+  const simd::F64x2 neg_limit = simd::Xor(limit, simd::Set1(-0.0));
+  const simd::F64x2 jt_raw =
+      simd::Sub(*jt_acc, simd::Mul(simd::Load(c.tangent_mass), vpx));
+  const simd::F64x2 jt = simd::Max(neg_limit, simd::Min(limit, jt_raw));
+  const simd::F64x2 dt =
+      simd::Or(simd::And(active, simd::Sub(jt, *jt_acc)), padding);
   *jt_acc = jt;
-  s->vx = _mm_add_pd(s->vx, _mm_mul_pd(dt, s->inv_mass));
-  s->L = _mm_sub_pd(s->L, _mm_mul_pd(ry, dt));
-  s->w = _mm_sub_pd(s->w, _mm_mul_pd(_mm_load_pd(c.w_per_tangent), dt));
+  s->vx = simd::Add(s->vx, simd::Mul(dt, s->inv_mass));
+  s->L = simd::Sub(s->L, simd::Mul(ry, dt));
+  s->w = simd::Sub(s->w, simd::Mul(simd::Load(c.w_per_tangent), dt));
 }
 
 // The shape a step computes: at t_{k+1}, into the state's spare shape buffer.
@@ -373,16 +373,16 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
   double deepest = 0.0;
   const double bounce = model.settings.restitution;
   const double threshold = model.settings.restitution_threshold;
-  const __m128d sin_pair = _mm_set_pd(rot.sin, -rot.sin);
-  const auto rotate = [&](__m128d v) {
+  const simd::F64x2 sin_pair = simd::Set(rot.sin, -rot.sin);
+  const auto rotate = [&](simd::F64x2 v) {
     return RotateVec2(v, rot.cos, sin_pair);
   };
-  const __m128d inv_mass = _mm_set1_pd(model.inv_mass);
-  const __m128d inv_inertia2 = _mm_set1_pd(inv_inertia);
+  const simd::F64x2 inv_mass = simd::Set1(model.inv_mass);
+  const simd::F64x2 inv_inertia2 = simd::Set1(inv_inertia);
   for (int i = 0; i < model.node_count; ++i) {
     const size_t j = static_cast<size_t>(i);
-    const __m128d r2 = rotate(_mm_loadu_pd(&next.node[j].x));
-    _mm_storeu_pd(&s->offset[j].x, r2);
+    const simd::F64x2 r2 = rotate(simd::LoadU(&next.node[j].x));
+    simd::StoreU(&s->offset[j].x, r2);
     const Vec2 r = s->offset[j];
     const double height = s->c.y + r.y;
     if (!(height < 0.0)) continue;
@@ -391,18 +391,18 @@ inline void DetectContacts(const Model& model, SinCosResult rot, State2* s,
     c.ry[lane] = r.y;
     // u = inv_dt * Rotate(next - prev), then 1 / (1/M + r.x^2 / I) and
     // 1 / (1/M + r.y^2 / I) side by side, and r / I.
-    const __m128d u2 =
-        _mm_mul_pd(_mm_set1_pd(model.inv_dt),
-                   rotate(_mm_sub_pd(_mm_loadu_pd(&next.node[j].x),
-                                     _mm_loadu_pd(&prev.node[j].x))));
-    const __m128d masses = _mm_div_pd(
-        _mm_set1_pd(1.0),
-        _mm_add_pd(inv_mass, _mm_mul_pd(_mm_mul_pd(r2, r2), inv_inertia2)));
-    const __m128d w_per = _mm_mul_pd(r2, inv_inertia2);
+    const simd::F64x2 u2 =
+        simd::Mul(simd::Set1(model.inv_dt),
+                   rotate(simd::Sub(simd::LoadU(&next.node[j].x),
+                                     simd::LoadU(&prev.node[j].x))));
+    const simd::F64x2 masses = simd::Div(
+        simd::Set1(1.0),
+        simd::Add(inv_mass, simd::Mul(simd::Mul(r2, r2), inv_inertia2)));
+    const simd::F64x2 w_per = simd::Mul(r2, inv_inertia2);
     double u[2], mass[2], per[2];
-    _mm_storeu_pd(u, u2);
-    _mm_storeu_pd(mass, masses);
-    _mm_storeu_pd(per, w_per);
+    simd::StoreU(u, u2);
+    simd::StoreU(mass, masses);
+    simd::StoreU(per, w_per);
     c.ux[lane] = u[0];
     c.uy[lane] = u[1];
     c.normal_mass[lane] = mass[0];
@@ -504,12 +504,12 @@ void StartPairs(const Model* const* models, State2* const* states,
     for (int f = 0; f < 7; ++f) lane_value[f][l] = v[f];
   }
   for (int p = 0; p < kPairs; ++p) {
-    __m128d* fields[7] = {&pair[p].vx,       &pair[p].vy,
+    simd::F64x2* fields[7] = {&pair[p].vx,       &pair[p].vy,
                           &pair[p].L,        &pair[p].w,
                           &pair[p].inv_mass, &pair[p].max_normal_impulse,
                           &pair[p].friction};
     for (int f = 0; f < 7; ++f)
-      *fields[f] = _mm_loadu_pd(&lane_value[f][2 * p]);
+      *fields[f] = simd::LoadU(&lane_value[f][2 * p]);
   }
 }
 
@@ -537,7 +537,7 @@ void SolveLanes(const Model* const* models, State2* const* states,
   StartPairs<W>(models, states, work, pair_most, pair);
   // Accumulated impulses, from +0 (set in the first iteration: a loop of its
   // own would become a memset call).
-  __m128d jn[kPairs][kMaxNodes], jt[kPairs][kMaxNodes];
+  simd::F64x2 jn[kPairs][kMaxNodes], jt[kPairs][kMaxNodes];
   bool uniform = true;  // every lane iterates `total` times
   for (int l = 0; l < W; ++l)
     uniform = uniform && models[l]->settings.impulse_iterations == total;
@@ -545,7 +545,7 @@ void SolveLanes(const Model* const* models, State2* const* states,
     for (int ci = 0; ci < most; ++ci) {
       for (int p = 0; p < kPairs; ++p) {
         if (ci < pair_most[p]) {
-          if (iter == 0) jn[p][ci] = jt[p][ci] = _mm_setzero_pd();
+          if (iter == 0) jn[p][ci] = jt[p][ci] = simd::Zero();
           ApplyContactImpulses(work[2 * p].contacts[ci], &jn[p][ci], &jt[p][ci],
                                &pair[p]);
         }
@@ -555,16 +555,16 @@ void SolveLanes(const Model* const* models, State2* const* states,
     for (int l = 0; l < W; ++l) {
       if (iter + 1 != models[l]->settings.impulse_iterations) continue;
       double vx[2], vy[2], L[2];
-      _mm_storeu_pd(vx, pair[l / 2].vx);
-      _mm_storeu_pd(vy, pair[l / 2].vy);
-      _mm_storeu_pd(L, pair[l / 2].L);
+      simd::StoreU(vx, pair[l / 2].vx);
+      simd::StoreU(vy, pair[l / 2].vy);
+      simd::StoreU(L, pair[l / 2].L);
       states[l]->v = {vx[l % 2], vy[l % 2]};
       states[l]->L = L[l % 2];
       if (!export_impulses) continue;
       for (int ci = 0; ci < work[l].count; ++ci) {
         double jn_pair[2], jt_pair[2];
-        _mm_storeu_pd(jn_pair, jn[l / 2][ci]);
-        _mm_storeu_pd(jt_pair, jt[l / 2][ci]);
+        simd::StoreU(jn_pair, jn[l / 2][ci]);
+        simd::StoreU(jt_pair, jt[l / 2][ci]);
         work[l].contacts[ci].jn[l % 2] = jn_pair[l % 2];
         work[l].contacts[ci].jt[l % 2] = jt_pair[l % 2];
       }

@@ -10,65 +10,65 @@
 #ifndef EVO_SERVER_SIM_SINCOS_LANES_H_
 #define EVO_SERVER_SIM_SINCOS_LANES_H_
 
-#include <emmintrin.h>
+#include "server/sim/simd2.h"
 
 #include "server/sim/math.h"
 
 namespace evo::sim {
 namespace sincos_lanes_internal {
 
-inline __m128d Set(double v) { return _mm_set1_pd(v); }
+inline simd::F64x2 Set(double v) { return simd::Set1(v); }
 
 // math_internal::Estrin8, two arguments at once.
-inline __m128d Estrin8x2(__m128d z, double a0, double a1, double a2, double a3,
+inline simd::F64x2 Estrin8x2(simd::F64x2 z, double a0, double a1, double a2, double a3,
                          double a4, double a5, double a6, double a7) {
-  const __m128d z2 = _mm_mul_pd(z, z);
-  const __m128d z4 = _mm_mul_pd(z2, z2);
-  const __m128d p01 = _mm_add_pd(Set(a0), _mm_mul_pd(Set(a1), z));
-  const __m128d p23 = _mm_add_pd(Set(a2), _mm_mul_pd(Set(a3), z));
-  const __m128d p45 = _mm_add_pd(Set(a4), _mm_mul_pd(Set(a5), z));
-  const __m128d p67 = _mm_add_pd(Set(a6), _mm_mul_pd(Set(a7), z));
-  const __m128d p03 = _mm_add_pd(p01, _mm_mul_pd(z2, p23));
-  const __m128d p47 = _mm_add_pd(p45, _mm_mul_pd(z2, p67));
-  return _mm_add_pd(p03, _mm_mul_pd(z4, p47));
+  const simd::F64x2 z2 = simd::Mul(z, z);
+  const simd::F64x2 z4 = simd::Mul(z2, z2);
+  const simd::F64x2 p01 = simd::Add(Set(a0), simd::Mul(Set(a1), z));
+  const simd::F64x2 p23 = simd::Add(Set(a2), simd::Mul(Set(a3), z));
+  const simd::F64x2 p45 = simd::Add(Set(a4), simd::Mul(Set(a5), z));
+  const simd::F64x2 p67 = simd::Add(Set(a6), simd::Mul(Set(a7), z));
+  const simd::F64x2 p03 = simd::Add(p01, simd::Mul(z2, p23));
+  const simd::F64x2 p47 = simd::Add(p45, simd::Mul(z2, p67));
+  return simd::Add(p03, simd::Mul(z4, p47));
 }
 
 // SinCos (math.h) of both elements of x.
-inline void SinCosx2(__m128d x, __m128d* sin_out, __m128d* cos_out) {
+inline void SinCosx2(simd::F64x2 x, simd::F64x2* sin_out, simd::F64x2* cos_out) {
   using namespace math_internal;
-  const __m128d magic = Set(0x1.8p52);
+  const simd::F64x2 magic = Set(0x1.8p52);
   // shifted = x * 2/pi + 1.5 * 2^52 holds q in its low mantissa bits (the
   // 2^51 bit above them is even), so its bits & 3 are q mod 4, as in SinCos.
-  const __m128d shifted = _mm_add_pd(_mm_mul_pd(x, Set(kTwoOverPi)), magic);
-  const __m128d q = _mm_sub_pd(shifted, magic);
-  const __m128d r =
-      _mm_sub_pd(_mm_sub_pd(_mm_sub_pd(x, _mm_mul_pd(q, Set(kPio2Hi))),
-                            _mm_mul_pd(q, Set(kPio2Mid))),
-                 _mm_mul_pd(q, Set(kPio2Lo)));
-  const __m128d z = _mm_mul_pd(r, r);
-  const __m128d s = _mm_add_pd(
-      r, _mm_mul_pd(_mm_mul_pd(r, z),
+  const simd::F64x2 shifted = simd::Add(simd::Mul(x, Set(kTwoOverPi)), magic);
+  const simd::F64x2 q = simd::Sub(shifted, magic);
+  const simd::F64x2 r =
+      simd::Sub(simd::Sub(simd::Sub(x, simd::Mul(q, Set(kPio2Hi))),
+                            simd::Mul(q, Set(kPio2Mid))),
+                 simd::Mul(q, Set(kPio2Lo)));
+  const simd::F64x2 z = simd::Mul(r, r);
+  const simd::F64x2 s = simd::Add(
+      r, simd::Mul(simd::Mul(r, z),
                     Estrin8x2(z, kS3, kS5, kS7, kS9, kS11, kS13, kS15, kS17)));
-  const __m128d c = _mm_add_pd(
+  const simd::F64x2 c = simd::Add(
       Set(1.0),
-      _mm_mul_pd(z, Estrin8x2(z, kC2, kC4, kC6, kC8, kC10, kC12, kC14, kC16)));
+      simd::Mul(z, Estrin8x2(z, kC2, kC4, kC6, kC8, kC10, kC12, kC14, kC16)));
   // Quadrant q mod 4: 0 (s, c), 1 (c, -s), 2 (-s, -c), 3 (-c, s). Negation
   // flips the sign bit, exactly as unary minus does.
-  const __m128i quadrant = _mm_castpd_si128(shifted);
-  const __m128i one = _mm_set1_epi64x(1);
-  const __m128i two = _mm_set1_epi64x(2);
-  const __m128d swap = _mm_castsi128_pd(
-      _mm_sub_epi64(_mm_setzero_si128(), _mm_and_si128(quadrant, one)));
-  const __m128d sin_sign =
-      _mm_castsi128_pd(_mm_slli_epi64(_mm_and_si128(quadrant, two), 62));
-  const __m128d cos_sign = _mm_castsi128_pd(
-      _mm_slli_epi64(_mm_and_si128(_mm_add_epi64(quadrant, one), two), 62));
-  const __m128d sin_abs =
-      _mm_or_pd(_mm_and_pd(swap, c), _mm_andnot_pd(swap, s));
-  const __m128d cos_abs =
-      _mm_or_pd(_mm_and_pd(swap, s), _mm_andnot_pd(swap, c));
-  *sin_out = _mm_xor_pd(sin_abs, sin_sign);
-  *cos_out = _mm_xor_pd(cos_abs, cos_sign);
+  const simd::I64x2 quadrant = simd::AsInt(shifted);
+  const simd::I64x2 one = simd::Set1Int(1);
+  const simd::I64x2 two = simd::Set1Int(2);
+  const simd::F64x2 swap = simd::AsDouble(
+      simd::SubInt(simd::ZeroInt(), simd::AndInt(quadrant, one)));
+  const simd::F64x2 sin_sign =
+      simd::AsDouble(simd::ShiftLeft<62>(simd::AndInt(quadrant, two)));
+  const simd::F64x2 cos_sign = simd::AsDouble(
+      simd::ShiftLeft<62>(simd::AndInt(simd::AddInt(quadrant, one), two)));
+  const simd::F64x2 sin_abs =
+      simd::Or(simd::And(swap, c), simd::AndNot(swap, s));
+  const simd::F64x2 cos_abs =
+      simd::Or(simd::And(swap, s), simd::AndNot(swap, c));
+  *sin_out = simd::Xor(sin_abs, sin_sign);
+  *cos_out = simd::Xor(cos_abs, cos_sign);
 }
 
 }  // namespace sincos_lanes_internal
@@ -85,16 +85,16 @@ inline void SinCosLanes(const double* x, double* sin_out, double* cos_out) {
     return;
   }
   for (int l = 0; l + 1 < W; l += 2) {
-    __m128d s, c;
-    SinCosx2(_mm_loadu_pd(x + l), &s, &c);
-    _mm_storeu_pd(sin_out + l, s);
-    _mm_storeu_pd(cos_out + l, c);
+    simd::F64x2 s, c;
+    SinCosx2(simd::LoadU(x + l), &s, &c);
+    simd::StoreU(sin_out + l, s);
+    simd::StoreU(cos_out + l, c);
   }
   if constexpr (W % 2 == 1) {
-    __m128d s, c;
-    SinCosx2(_mm_set1_pd(x[W - 1]), &s, &c);
-    sin_out[W - 1] = _mm_cvtsd_f64(s);
-    cos_out[W - 1] = _mm_cvtsd_f64(c);
+    simd::F64x2 s, c;
+    SinCosx2(simd::Set1(x[W - 1]), &s, &c);
+    sin_out[W - 1] = simd::Low(s);
+    cos_out[W - 1] = simd::Low(c);
   }
 }
 
