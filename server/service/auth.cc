@@ -1,9 +1,9 @@
 #include "server/service/auth.h"
 
+#include <openssl/rand.h>
 #include <openssl/sha.h>
 
-#include <cstdio>
-#include <memory>
+#include <string>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/escaping.h"
@@ -68,16 +68,28 @@ std::string TokenSha256(absl::string_view token) {
       absl::string_view(reinterpret_cast<const char*>(digest), sizeof(digest)));
 }
 
-absl::StatusOr<std::string> NewToken() {
-  std::unique_ptr<FILE, int (*)(FILE*)> random(std::fopen("/dev/urandom", "rb"),
-                                               &std::fclose);
-  char bytes[kTokenBytes];
-  if (random == nullptr ||
-      std::fread(bytes, 1, sizeof(bytes), random.get()) != sizeof(bytes)) {
-    return absl::InternalError("cannot read 32 bytes from /dev/urandom");
+absl::StatusOr<std::string> RandomBytes(size_t count) {
+  std::string bytes(count, '\0');
+  if (count > 0 &&
+      RAND_bytes(reinterpret_cast<unsigned char*>(bytes.data()),
+                 static_cast<int>(count)) != 1) {
+    return absl::InternalError(
+        absl::StrCat("OpenSSL's RAND_bytes could not make ", count,
+                     " random bytes (its generator is not seeded)"));
   }
-  return absl::StrCat(kTokenPrefix, absl::WebSafeBase64Escape(absl::string_view(
-                                        bytes, sizeof(bytes))));
+  return bytes;
+}
+
+absl::StatusOr<std::string> NewToken() {
+  absl::StatusOr<std::string> bytes = RandomBytes(kTokenBytes);
+  if (!bytes.ok()) return bytes.status();
+  return absl::StrCat(kTokenPrefix, absl::WebSafeBase64Escape(*bytes));
+}
+
+absl::StatusOr<std::string> NewJoinCode() {
+  absl::StatusOr<std::string> bytes = RandomBytes(16);
+  if (!bytes.ok()) return bytes.status();
+  return absl::BytesToHexString(*bytes);
 }
 
 }  // namespace evo::service

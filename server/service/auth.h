@@ -32,9 +32,16 @@ absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
 // SHA-256 of `token` as 64 lowercase hex digits (OpenSSL's libcrypto).
 std::string TokenSha256(absl::string_view token);
 
-// A new API token: "evo_" and the unpadded base64url of 32 bytes from
-// /dev/urandom. INTERNAL when /dev/urandom cannot be read.
+// `count` bytes from OpenSSL's RAND_bytes, the cryptographically secure
+// generator (seeded from the kernel's). INTERNAL if it fails.
+absl::StatusOr<std::string> RandomBytes(size_t count);
+
+// A new API token: "evo_" and the unpadded base64url of 32 RandomBytes.
 absl::StatusOr<std::string> NewToken();
+
+// A new session join code: 16 RandomBytes (128 bits) as 32 lowercase hex
+// digits.
+absl::StatusOr<std::string> NewJoinCode();
 
 }  // namespace evo::service
 

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <map>
 #include <optional>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -23,16 +22,6 @@ namespace {
 
 constexpr int kDefaultBroodSize = 12;
 constexpr int kMaxBroodSize = 1000;
-
-// 128 random bits as 32 hex digits.
-std::string NewJoinCode() {
-  std::random_device device;
-  std::string code;
-  for (int i = 0; i < 4; ++i) {
-    absl::StrAppend(&code, absl::Hex(device(), absl::kZeroPad8));
-  }
-  return code;
-}
 
 std::optional<storage::SessionRole> FindRole(
     const storage::SessionRecord& session, const std::string& user) {
@@ -104,7 +93,9 @@ absl::StatusOr<storage::SessionRecord> NewSessionRecord(
   storage::SessionRecord s;
   s.population_id = population.id;
   s.owner = caller.user;
-  s.join_code = NewJoinCode();
+  absl::StatusOr<std::string> code = NewJoinCode();
+  if (!code.ok()) return code.status();
+  s.join_code = *std::move(code);
   s.vote_weight = request.has_vote_weight() ? request.vote_weight() : 1.0;
   s.picks_only = request.picks_only();
   s.brood_size =
@@ -395,8 +386,10 @@ grpc::Status EvoService::RotateJoinCode(
   absl::StatusOr<storage::SessionRecord> session = OwnedSession(
       store_, caller, request->session(), "rotate the join code of");
   if (!session.ok()) return ToGrpc(session.status());
+  absl::StatusOr<std::string> code = NewJoinCode();
+  if (!code.ok()) return ToGrpc(code.status());
   absl::StatusOr<storage::SessionRecord> rotated =
-      store_->SetSessionJoinCode(session->id, NewJoinCode());
+      store_->SetSessionJoinCode(session->id, *code);
   if (!rotated.ok()) return ToGrpc(rotated.status());
   return ToGrpc(FillSession(store_, caller, *rotated, response));
 }

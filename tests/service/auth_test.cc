@@ -30,5 +30,31 @@ TEST(NewTokenTest, IsPrefixedBase64UrlOf32RandomBytes) {
   }
 }
 
+TEST(NewJoinCodeTest, Is128RandomBitsAs32HexDigits) {
+  absl::StatusOr<std::string> a = NewJoinCode();
+  absl::StatusOr<std::string> b = NewJoinCode();
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_NE(*a, *b);
+  ASSERT_EQ(a->size(), 32u);
+  for (const char c : *a) {
+    EXPECT_TRUE((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f')) << c;
+  }
+}
+
+// RandomBytes covers every byte value over a few kilobytes (a stuck or
+// truncated generator would not).
+TEST(RandomBytesTest, GivesEveryByteValue) {
+  absl::StatusOr<std::string> bytes = RandomBytes(8192);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  ASSERT_EQ(bytes->size(), 8192u);
+  bool seen[256] = {};
+  for (const char c : *bytes) seen[static_cast<unsigned char>(c)] = true;
+  int values = 0;
+  for (bool s : seen) values += s;
+  EXPECT_EQ(values, 256);  // missing one has probability 256 * e^-32
+  EXPECT_TRUE(RandomBytes(0)->empty());
+}
+
 }  // namespace
 }  // namespace evo::service
