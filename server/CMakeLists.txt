@@ -1,7 +1,9 @@
 # Layers, each depending only on those before it:
 #   sim <- evolution <- storage <- service <- main (evod)
-# and web (the HTTP gateway), a client of the API beside them: it depends on
+# with base (status macros, header-only) beneath them all, and web (the HTTP
+# gateway), a client of the API beside them: it depends on
 # the generated protos only, never on storage or service.
+add_subdirectory(base)
 add_subdirectory(sim)
 add_subdirectory(evolution)
 add_subdirectory(storage)

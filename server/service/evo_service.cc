@@ -49,7 +49,8 @@ absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
 
 // The trace bytes an Evaluate will make (0 without include_trace), or the
 // request's own validation error.
-absl::StatusOr<int64_t> EstimatedTraceBytes(const v1::EvaluateRequest& request) {
+absl::StatusOr<int64_t> EstimatedTraceBytes(
+    const v1::EvaluateRequest& request) {
   if (!request.include_trace()) return 0;
   absl::Status species = CheckSpecies(request.species(), "species");
   if (!species.ok()) return species;
@@ -59,12 +60,10 @@ absl::StatusOr<int64_t> EstimatedTraceBytes(const v1::EvaluateRequest& request) 
   absl::StatusOr<sim::Phenotype> phenotype =
       sim::Express(request.species(), GenesFromProto(request.genes()));
   if (!phenotype.ok()) return int64_t{0};  // EvaluateOne reports it
-  const double rate =
-      std::min(settings->frame_rate,
-               static_cast<double>(settings->steps_per_second));
+  const double rate = std::min(settings->frame_rate,
+                               static_cast<double>(settings->steps_per_second));
   const auto frames = static_cast<int64_t>(settings->duration_s * rate) + 2;
-  return TraceBytes(frames, phenotype->body.node_count(),
-                    phenotype->body.dims);
+  return TraceBytes(frames, phenotype->body.node_count(), phenotype->body.dims);
 }
 
 // Generation 0: `size` random genomes.
@@ -148,10 +147,9 @@ grpc::Status EvoService::Evaluate(grpc::ServerContext* context,
                                   const v1::EvaluateRequest* request,
                                   v1::EvaluateResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<v1::EvaluateResponse> result =
-      GatedEvaluate(caller, *request);
-  if (!result.ok()) return ToGrpc(result.status());
-  *response = *std::move(result);
+  EVO_GRPC_ASSIGN_OR_RETURN(v1::EvaluateResponse result,
+                            GatedEvaluate(caller, *request));
+  *response = std::move(result);
   return grpc::Status::OK;
 }
 
@@ -168,8 +166,7 @@ grpc::Status EvoService::BatchEvaluate(
       context, [](const Caller& /*again*/) { return absl::OkStatus(); });
   v1::EvaluateRequest request;
   while (!context->IsCancelled() && stream->Read(&request)) {
-    const absl::Status allowed = recheck.Due();
-    if (!allowed.ok()) return ToGrpc(allowed);
+    EVO_GRPC_RETURN_IF_ERROR(recheck.Due());
     absl::StatusOr<v1::EvaluateResponse> result =
         GatedEvaluate(caller, request);
     v1::EvaluateResponse response;
@@ -256,25 +253,21 @@ grpc::Status EvoService::CreatePopulation(
   record.species = request->species();
   record.size = request->size();
   record.seed = request->seed();
-  absl::StatusOr<sim::Settings> settings =
-      SettingsFromProto(request->settings());
-  if (!settings.ok()) return ToGrpc(settings.status());
-  record.settings = *settings;
-  absl::StatusOr<evolution::BreedingSettings> breeding =
-      BreedingFromProto(request->breeding(), evolution::BreedingSettings{});
-  if (!breeding.ok()) return ToGrpc(breeding.status());
-  absl::Status valid =
-      evolution::ValidateBreedingSettings(*breeding, record.size);
-  if (!valid.ok()) return ToGrpc(valid);
-  record.breeding = *breeding;
-  absl::StatusOr<storage::FitnessMetric> fitness =
-      FitnessFromProto(request->fitness());
-  if (!fitness.ok()) return ToGrpc(fitness.status());
-  record.fitness = *fitness;
-  absl::StatusOr<storage::Visibility> visibility =
-      VisibilityFromProto(request->visibility());
-  if (!visibility.ok()) return ToGrpc(visibility.status());
-  record.visibility = *visibility;
+  EVO_GRPC_ASSIGN_OR_RETURN(sim::Settings settings,
+                            SettingsFromProto(request->settings()));
+  record.settings = settings;
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      evolution::BreedingSettings breeding,
+      BreedingFromProto(request->breeding(), evolution::BreedingSettings{}));
+  EVO_GRPC_RETURN_IF_ERROR(
+      evolution::ValidateBreedingSettings(breeding, record.size));
+  record.breeding = breeding;
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::FitnessMetric fitness,
+                            FitnessFromProto(request->fitness()));
+  record.fitness = fitness;
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::Visibility visibility,
+                            VisibilityFromProto(request->visibility()));
+  record.visibility = visibility;
   record.owner = caller.user;
   const std::vector<storage::NewGenome> generation0 =
       RandomMembers((*species)->gene_count, record.size, record.seed);
@@ -299,35 +292,32 @@ grpc::Status EvoService::GetPopulation(grpc::ServerContext* context,
                                        const v1::GetPopulationRequest* request,
                                        v1::Population* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id = ParsePopulationName(request->name(), "name");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::PopulationRecord> record =
-      ReadablePopulation(store_, caller, *id);
-  if (!record.ok()) return ToGrpc(record.status());
-  return ToGrpc(FillPopulation(*record, response));
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t id,
+                            ParsePopulationName(request->name(), "name"));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord record,
+                            ReadablePopulation(store_, caller, id));
+  return ToGrpc(FillPopulation(record, response));
 }
 
 grpc::Status EvoService::ListPopulations(
     grpc::ServerContext* context, const v1::ListPopulationsRequest* request,
     v1::ListPopulationsResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int> page_size = PageSize(request->page_size());
-  if (!page_size.ok()) return ToGrpc(page_size.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int page_size, PageSize(request->page_size()));
   constexpr absl::string_view kQuery = "populations";
-  absl::StatusOr<int64_t> after = PageStartId(request->page_token(), kQuery);
-  if (!after.ok()) return ToGrpc(after.status());
-  absl::StatusOr<std::vector<storage::PopulationRecord>> page =
-      store_->ListPopulations(*after, *page_size + 1, caller.user);
-  if (!page.ok()) return ToGrpc(page.status());
-  const bool more = page->size() > static_cast<size_t>(*page_size);
-  if (more) page->pop_back();
-  for (const storage::PopulationRecord& record : *page) {
-    absl::Status filled = FillPopulation(record, response->add_populations());
-    if (!filled.ok()) return ToGrpc(filled);
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t after,
+                            PageStartId(request->page_token(), kQuery));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      std::vector<storage::PopulationRecord> page,
+      store_->ListPopulations(after, page_size + 1, caller.user));
+  const bool more = page.size() > static_cast<size_t>(page_size);
+  if (more) page.pop_back();
+  for (const storage::PopulationRecord& record : page) {
+    EVO_GRPC_RETURN_IF_ERROR(
+        FillPopulation(record, response->add_populations()));
   }
   if (more) {
-    response->set_next_page_token(
-        EncodePageToken(kQuery, {page->back().id, 0}));
+    response->set_next_page_token(EncodePageToken(kQuery, {page.back().id, 0}));
   }
   return grpc::Status::OK;
 }
@@ -336,34 +326,32 @@ grpc::Status EvoService::ListGenerationStats(
     grpc::ServerContext* context, const v1::ListGenerationStatsRequest* request,
     v1::ListGenerationStatsResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id =
-      ParsePopulationName(request->population(), "population");
-  if (!id.ok()) return ToGrpc(id.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t id, ParsePopulationName(request->population(), "population"));
   const int64_t start = request->start_generation();
   if (start < 0) {
-    return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
-        "start_generation is ", start, "; it must be >= 0")));
+    return ToGrpc(absl::InvalidArgumentError(
+        absl::StrCat("start_generation is ", start, "; it must be >= 0")));
   }
-  absl::StatusOr<int> page_size = PageSize(request->page_size(), kMaxPageSize);
-  if (!page_size.ok()) return ToGrpc(page_size.status());
-  absl::StatusOr<storage::PopulationRecord> record =
-      ReadablePopulation(store_, caller, *id);
-  if (!record.ok()) return ToGrpc(record.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int page_size,
+                            PageSize(request->page_size(), kMaxPageSize));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord record,
+                            ReadablePopulation(store_, caller, id));
   // A page reads every genome of its generations: at most about
   // kMaxStatsGenomes of them (a few tenths of a second), so large
   // populations get fewer generations.
-  const int64_t per_page = kMaxStatsGenomes / std::max(1, record->size);
-  const int generations = static_cast<int>(
-      std::clamp<int64_t>(per_page, 1, *page_size));
+  const int64_t per_page = kMaxStatsGenomes / std::max(1, record.size);
+  const int generations =
+      static_cast<int>(std::clamp<int64_t>(per_page, 1, page_size));
   // One more than the page, to see whether another page follows.
-  absl::StatusOr<std::vector<storage::GenerationSummary>> page =
-      store_->SummarizeGenerations(*id, start, generations + 1);
-  if (!page.ok()) return ToGrpc(page.status());
-  if (page->size() > static_cast<size_t>(generations)) {
-    page->pop_back();
-    response->set_next_start_generation(page->back().generation + 1);
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      std::vector<storage::GenerationSummary> page,
+      store_->SummarizeGenerations(id, start, generations + 1));
+  if (page.size() > static_cast<size_t>(generations)) {
+    page.pop_back();
+    response->set_next_start_generation(page.back().generation + 1);
   }
-  for (const storage::GenerationSummary& summary : *page) {
+  for (const storage::GenerationSummary& summary : page) {
     SummaryToProto(summary, response->add_generations());
   }
   return grpc::Status::OK;
@@ -373,14 +361,12 @@ grpc::Status EvoService::DeletePopulation(
     grpc::ServerContext* context, const v1::DeletePopulationRequest* request,
     v1::DeletePopulationResponse*) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id = ParsePopulationName(request->name(), "name");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::Status writable =
-      WritablePopulation(store_, caller, *id, "delete").status();
-  if (!writable.ok()) return ToGrpc(writable);
-  absl::Status deleted = store_->DeletePopulation(*id);
-  if (!deleted.ok()) return ToGrpc(deleted);
-  engine_->Forget(*id);
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t id,
+                            ParsePopulationName(request->name(), "name"));
+  EVO_GRPC_RETURN_IF_ERROR(
+      WritablePopulation(store_, caller, id, "delete").status());
+  EVO_GRPC_RETURN_IF_ERROR(store_->DeletePopulation(id));
+  engine_->Forget(id);
   return grpc::Status::OK;
 }
 
@@ -394,19 +380,17 @@ grpc::Status EvoService::GetServerStatus(grpc::ServerContext* context,
   response->set_queue_depth(stats.queued);
   response->set_evaluations_per_second(stats.evaluations_per_second);
   response->set_evaluations_total(stats.evaluations_total);
-  absl::StatusOr<int64_t> bytes = store_->DatabaseSizeBytes();
-  if (!bytes.ok()) return ToGrpc(bytes.status());
-  response->set_database_bytes(*bytes);
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t bytes, store_->DatabaseSizeBytes());
+  response->set_database_bytes(bytes);
   int evolving = 0;
   for (int64_t after = 0;;) {
-    absl::StatusOr<std::vector<storage::PopulationRecord>> page =
-        store_->ListPopulations(after, kMaxPageSize);
-    if (!page.ok()) return ToGrpc(page.status());
-    for (const storage::PopulationRecord& p : *page) {
+    EVO_GRPC_ASSIGN_OR_RETURN(std::vector<storage::PopulationRecord> page,
+                              store_->ListPopulations(after, kMaxPageSize));
+    for (const storage::PopulationRecord& p : page) {
       if (p.target_generation > p.generation) ++evolving;
     }
-    if (page->size() < static_cast<size_t>(kMaxPageSize)) break;
-    after = page->back().id;
+    if (page.size() < static_cast<size_t>(kMaxPageSize)) break;
+    after = page.back().id;
   }
   response->set_evolving_populations(evolving);
   response->set_uptime_s(absl::ToDoubleSeconds(absl::Now() - start_time_));

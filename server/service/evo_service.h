@@ -33,6 +33,7 @@
 
 #include "absl/time/time.h"
 #include "evo/v1/evo.grpc.pb.h"
+#include "server/base/status_macros.h"
 #include "server/service/auth.h"
 #include "server/service/call_log.h"
 #include "server/service/engine.h"
@@ -44,8 +45,8 @@ namespace evo::service {
 
 struct ServiceOptions {
   std::string version = "evod 0.1";
-  int max_population_size = 100000;  // evod --max-population-size
-  int max_queued_per_user = 100000;  // evod --max-queued-per-user
+  int max_population_size = 100000;     // evod --max-population-size
+  int max_queued_per_user = 100000;     // evod --max-queued-per-user
   int max_populations_per_user = 1000;  // evod --max-populations-per-user
   // Direct evaluations (Evaluate, BatchEvaluate): evaluation_gate.h.
   EvaluationGateOptions evaluations;
@@ -274,6 +275,25 @@ class EvoService final : public v1::Evo::Service {
 
 // absl::Status -> grpc::Status, keeping the code and message.
 grpc::Status ToGrpc(const absl::Status& status);
+
+// The handlers' early returns (server/base/status_macros.h's, returning the
+// error as a grpc::Status through ToGrpc).
+#define EVO_GRPC_RETURN_IF_ERROR(expr)                \
+  do {                                                \
+    const absl::Status evo_grpc_status = (expr);      \
+    if (!evo_grpc_status.ok()) {                      \
+      return ::evo::service::ToGrpc(evo_grpc_status); \
+    }                                                 \
+  } while (false)
+#define EVO_GRPC_ASSIGN_OR_RETURN(lhs, expr) \
+  EVO_GRPC_ASSIGN_OR_RETURN_IMPL(            \
+      EVO_STATUS_CONCAT(evo_grpc_statusor_, __LINE__), lhs, expr)
+#define EVO_GRPC_ASSIGN_OR_RETURN_IMPL(statusor, lhs, expr) \
+  auto statusor = (expr);                                   \
+  if (!statusor.ok()) {                                     \
+    return ::evo::service::ToGrpc(statusor.status());       \
+  }                                                         \
+  lhs = *std::move(statusor)
 
 // Every genome of one generation, by id.
 absl::StatusOr<std::vector<storage::GenomeRecord>> ListGeneration(

@@ -108,71 +108,61 @@ grpc::Status EvoService::Evolve(
     grpc::ServerContext* context, const v1::EvolveRequest* request,
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id =
-      ParsePopulationName(request->population(), "population");
-  if (!id.ok()) return ToGrpc(id.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t id, ParsePopulationName(request->population(), "population"));
   if (request->generations() < 1 || request->generations() > kMaxGenerations) {
     return ToGrpc(absl::InvalidArgumentError(
         absl::StrCat("generations is ", request->generations(),
                      "; it must be in [1, ", kMaxGenerations, "]")));
   }
-  absl::StatusOr<storage::PopulationRecord> population =
-      WritablePopulation(store_, caller, *id, "evolve");
-  if (!population.ok()) return ToGrpc(population.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord population,
+                            WritablePopulation(store_, caller, id, "evolve"));
   // The next generation's members join the owner's queue.
-  absl::Status queue = CheckQueue(population->owner, population->size);
-  if (!queue.ok()) return ToGrpc(queue);
-  absl::StatusOr<storage::PopulationRecord> record =
-      store_->AddTargetGenerations(*id, request->generations());
-  if (!record.ok()) return ToGrpc(record.status());
-  absl::Status kicked = engine_->Kick(*id);
-  if (!kicked.ok()) return ToGrpc(kicked);
+  EVO_GRPC_RETURN_IF_ERROR(CheckQueue(population.owner, population.size));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::PopulationRecord record,
+      store_->AddTargetGenerations(id, request->generations()));
+  EVO_GRPC_RETURN_IF_ERROR(engine_->Kick(id));
   if (request->detach()) {
-    absl::StatusOr<v1::EvolutionProgress> progress = Progress(*id);
-    if (!progress.ok()) return ToGrpc(progress.status());
-    writer->Write(*progress);
+    EVO_GRPC_ASSIGN_OR_RETURN(v1::EvolutionProgress progress, Progress(id));
+    writer->Write(progress);
     return grpc::Status::OK;
   }
   StreamRecheck recheck =
-      Recheck(context, [this, id = *id](const Caller& again) {
+      Recheck(context, [this, id = id](const Caller& again) {
         return WritablePopulation(store_, again, id, "evolve").status();
       });
-  return StreamProgress(context, *id, &recheck, writer);
+  return StreamProgress(context, id, &recheck, writer);
 }
 
 grpc::Status EvoService::WatchEvolution(
     grpc::ServerContext* context, const v1::WatchEvolutionRequest* request,
     grpc::ServerWriter<v1::EvolutionProgress>* writer) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id =
-      ParsePopulationName(request->population(), "population");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::PopulationRecord> record =
-      ReadablePopulation(store_, caller, *id);
-  if (!record.ok()) return ToGrpc(record.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t id, ParsePopulationName(request->population(), "population"));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord record,
+                            ReadablePopulation(store_, caller, id));
   StreamRecheck recheck =
-      Recheck(context, [this, id = *id](const Caller& again) {
+      Recheck(context, [this, id = id](const Caller& again) {
         return ReadablePopulation(store_, again, id).status();
       });
-  return StreamProgress(context, *id, &recheck, writer);
+  return StreamProgress(context, id, &recheck, writer);
 }
 
 grpc::Status EvoService::CancelEvolution(
     grpc::ServerContext* context, const v1::CancelEvolutionRequest* request,
     v1::Population* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id =
-      ParsePopulationName(request->population(), "population");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::Status writable =
-      WritablePopulation(store_, caller, *id, "cancel the evolution of")
-          .status();
-  if (!writable.ok()) return ToGrpc(writable);
-  absl::StatusOr<storage::PopulationRecord> record =
-      store_->CancelEvolution(*id);
-  if (!record.ok()) return ToGrpc(record.status());
-  engine_->Kick(*id).IgnoreError();
-  return ToGrpc(FillPopulation(*record, response));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t id, ParsePopulationName(request->population(), "population"));
+  EVO_GRPC_RETURN_IF_ERROR(
+      WritablePopulation(store_, caller, id, "cancel the evolution of")
+          .status());
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord record,
+                            store_->CancelEvolution(id));
+  engine_->Kick(id).IgnoreError();
+  return ToGrpc(FillPopulation(record, response));
 }
 
 }  // namespace evo::service

@@ -45,10 +45,10 @@ absl::Status MayPublish(storage::Store* store, const Caller& caller,
       store->IsSessionBreeder(population.id, caller.user);
   if (!breeder.ok()) return breeder.status();
   if (*breeder) return absl::OkStatus();
-  return absl::PermissionDeniedError(absl::StrCat(
-      "only the owner of ", PopulationName(population.id),
-      " or a breeder in one of its sessions can publish ",
-      GenomeName(genome_id)));
+  return absl::PermissionDeniedError(
+      absl::StrCat("only the owner of ", PopulationName(population.id),
+                   " or a breeder in one of its sessions can publish ",
+                   GenomeName(genome_id)));
 }
 
 // Generation 0 of a branch: the source genome unchanged (index 0, ELITE), then
@@ -90,38 +90,31 @@ grpc::Status EvoService::UpdatePopulation(
     grpc::ServerContext* context, const v1::UpdatePopulationRequest* request,
     v1::Population* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id =
-      ParsePopulationName(request->population(), "population");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::PopulationRecord> record =
-      WritablePopulation(store_, caller, *id, "change");
-  if (!record.ok()) return ToGrpc(record.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t id, ParsePopulationName(request->population(), "population"));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord record,
+                            WritablePopulation(store_, caller, id, "change"));
   if (request->has_visibility()) {
-    absl::StatusOr<storage::Visibility> visibility =
-        VisibilityFromProto(request->visibility());
-    if (!visibility.ok()) return ToGrpc(visibility.status());
-    record = store_->SetVisibility(*id, *visibility);
-    if (!record.ok()) return ToGrpc(record.status());
+    EVO_GRPC_ASSIGN_OR_RETURN(storage::Visibility visibility,
+                              VisibilityFromProto(request->visibility()));
+    EVO_GRPC_ASSIGN_OR_RETURN(record, store_->SetVisibility(id, visibility));
   }
-  return ToGrpc(FillPopulation(*record, response));
+  return ToGrpc(FillPopulation(record, response));
 }
 
 grpc::Status EvoService::Publish(grpc::ServerContext* context,
                                  const v1::PublishRequest* request,
                                  v1::GalleryEntry* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
-  if (!id.ok()) return ToGrpc(id.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t id,
+                            ParseGenomeName(request->genome(), "genome"));
   absl::Status title = CheckTitle(request->title(), "title");
   if (!title.ok()) return ToGrpc(title);
-  auto found = ReadableGenome(store_, caller, *id);
-  if (!found.ok()) return ToGrpc(found.status());
-  absl::Status may = MayPublish(store_, caller, found->second, *id);
-  if (!may.ok()) return ToGrpc(may);
-  absl::StatusOr<storage::GalleryEntry> entry =
-      store_->Publish(*id, request->title(), caller.user);
-  if (!entry.ok()) return ToGrpc(entry.status());
-  GalleryEntryToProto(*entry, found->second, response);
+  EVO_GRPC_ASSIGN_OR_RETURN(auto found, ReadableGenome(store_, caller, id));
+  EVO_GRPC_RETURN_IF_ERROR(MayPublish(store_, caller, found.second, id));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::GalleryEntry entry,
+                            store_->Publish(id, request->title(), caller.user));
+  GalleryEntryToProto(entry, found.second, response);
   return grpc::Status::OK;
 }
 
@@ -129,8 +122,7 @@ grpc::Status EvoService::ListGallery(grpc::ServerContext* context,
                                      const v1::ListGalleryRequest* request,
                                      v1::ListGalleryResponse* response) {
   EVO_REQUIRE_AUTH(context);
-  absl::StatusOr<int> page_size = PageSize(request->page_size());
-  if (!page_size.ok()) return ToGrpc(page_size.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int page_size, PageSize(request->page_size()));
   if (!request->species().empty()) {
     absl::StatusOr<const sim::Species*> species =
         sim::FindSpecies(request->species());
@@ -140,22 +132,22 @@ grpc::Status EvoService::ListGallery(grpc::ServerContext* context,
     }
   }
   const std::string query = absl::StrCat("gallery/", request->species());
-  absl::StatusOr<int64_t> before = PageStartId(request->page_token(), query);
-  if (!before.ok()) return ToGrpc(before.status());
-  absl::StatusOr<std::vector<storage::GalleryEntry>> page =
-      store_->ListGallery(*before, *page_size + 1, request->species());
-  if (!page.ok()) return ToGrpc(page.status());
-  const bool more = page->size() > static_cast<size_t>(*page_size);
-  if (more) page->pop_back();
-  for (const storage::GalleryEntry& entry : *page) {
-    absl::StatusOr<storage::PopulationRecord> population =
-        store_->GetPopulation(entry.genome.population_id);
-    if (!population.ok()) return ToGrpc(population.status());
-    GalleryEntryToProto(entry, *population, response->add_entries());
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t before,
+                            PageStartId(request->page_token(), query));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      std::vector<storage::GalleryEntry> page,
+      store_->ListGallery(before, page_size + 1, request->species()));
+  const bool more = page.size() > static_cast<size_t>(page_size);
+  if (more) page.pop_back();
+  for (const storage::GalleryEntry& entry : page) {
+    EVO_GRPC_ASSIGN_OR_RETURN(
+        storage::PopulationRecord population,
+        store_->GetPopulation(entry.genome.population_id));
+    GalleryEntryToProto(entry, population, response->add_entries());
   }
   if (more) {
     response->set_next_page_token(
-        EncodePageToken(query, {.last_id = page->back().id}));
+        EncodePageToken(query, {.last_id = page.back().id}));
   }
   return grpc::Status::OK;
 }
@@ -177,9 +169,8 @@ grpc::Status EvoService::GetGalleryEntry(
     grpc::ServerContext* context, const v1::GetGalleryEntryRequest* request,
     v1::GalleryEntry* response) {
   EVO_REQUIRE_AUTH(context);
-  auto found = FindEntry(request->entry(), "entry");
-  if (!found.ok()) return ToGrpc(found.status());
-  GalleryEntryToProto(found->first, found->second, response);
+  EVO_GRPC_ASSIGN_OR_RETURN(auto found, FindEntry(request->entry(), "entry"));
+  GalleryEntryToProto(found.first, found.second, response);
   return grpc::Status::OK;
 }
 
@@ -187,9 +178,8 @@ grpc::Status EvoService::Unpublish(grpc::ServerContext* context,
                                    const v1::UnpublishRequest* request,
                                    v1::UnpublishResponse* /*response*/) {
   EVO_AUTHENTICATE(caller, context);
-  auto found = FindEntry(request->entry(), "entry");
-  if (!found.ok()) return ToGrpc(found.status());
-  const auto& [entry, population] = *found;
+  EVO_GRPC_ASSIGN_OR_RETURN(auto found, FindEntry(request->entry(), "entry"));
+  const auto& [entry, population] = found;
   if (!caller.user.empty() && caller.user != entry.publisher &&
       !Writable(caller, population)) {
     return ToGrpc(absl::PermissionDeniedError(
@@ -216,9 +206,9 @@ grpc::Status EvoService::Branch(grpc::ServerContext* context,
                                 const v1::BranchRequest* request,
                                 v1::Population* response) {
   EVO_AUTHENTICATE(caller, context);
-  auto found = BranchSource(caller, request->source());
-  if (!found.ok()) return ToGrpc(found.status());
-  const auto& [genome, source] = *found;
+  EVO_GRPC_ASSIGN_OR_RETURN(auto found,
+                            BranchSource(caller, request->source()));
+  const auto& [genome, source] = found;
   storage::PopulationRecord record = source;
   record.size = request->size() == 0 ? source.size : request->size();
   absl::Status size = CheckSize(record.size, options_.max_population_size);
@@ -226,12 +216,10 @@ grpc::Status EvoService::Branch(grpc::ServerContext* context,
   record.display_name = request->display_name().empty()
                             ? absl::StrCat("branch of ", GenomeName(genome.id))
                             : request->display_name();
-  absl::Status name = CheckTitle(record.display_name, "display_name");
-  if (!name.ok()) return ToGrpc(name);
-  absl::StatusOr<storage::Visibility> visibility =
-      VisibilityFromProto(request->visibility());
-  if (!visibility.ok()) return ToGrpc(visibility.status());
-  record.visibility = *visibility;
+  EVO_GRPC_RETURN_IF_ERROR(CheckTitle(record.display_name, "display_name"));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::Visibility visibility,
+                            VisibilityFromProto(request->visibility()));
+  record.visibility = visibility;
   record.owner = caller.user;
   record.seed =
       request->seed() != 0 ? request->seed() : FreshSeed(&seed_counter_);

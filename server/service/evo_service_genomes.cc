@@ -72,18 +72,17 @@ grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
                                        const v1::SubmitGenomesRequest* request,
                                        v1::SubmitGenomesResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id =
-      ParsePopulationName(request->population(), "population");
-  if (!id.ok()) return ToGrpc(id.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t id, ParsePopulationName(request->population(), "population"));
   if (request->genomes_size() < 1 || request->genomes_size() > kMaxSubmitted) {
     return ToGrpc(absl::InvalidArgumentError(
         absl::StrCat("genomes has ", request->genomes_size(),
                      " entries; send 1 to ", kMaxSubmitted)));
   }
-  absl::StatusOr<storage::PopulationRecord> population =
-      WritablePopulation(store_, caller, *id, "submit genomes to");
-  if (!population.ok()) return ToGrpc(population.status());
-  const sim::Species& species = **sim::FindSpecies(population->species);
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::PopulationRecord population,
+      WritablePopulation(store_, caller, id, "submit genomes to"));
+  const sim::Species& species = **sim::FindSpecies(population.species);
   std::vector<storage::NewGenome> genomes;
   for (int i = 0; i < request->genomes_size(); ++i) {
     std::vector<double> genes = GenesFromProto(request->genomes(i).genes());
@@ -98,12 +97,11 @@ grpc::Status EvoService::SubmitGenomes(grpc::ServerContext* context,
                        0,
                        caller.user});
   }
-  absl::StatusOr<std::vector<storage::GenomeRecord>> stored =
-      store_->AddGenomes(*id, genomes, WriteQuota());
-  if (!stored.ok()) return ToGrpc(stored.status());
-  engine_->Enqueue(*population, *stored);
-  for (const storage::GenomeRecord& g : *stored) {
-    GenomeToProto(g, *population, response->add_genomes());
+  EVO_GRPC_ASSIGN_OR_RETURN(std::vector<storage::GenomeRecord> stored,
+                            store_->AddGenomes(id, genomes, WriteQuota()));
+  engine_->Enqueue(population, stored);
+  for (const storage::GenomeRecord& g : stored) {
+    GenomeToProto(g, population, response->add_genomes());
   }
   return grpc::Status::OK;
 }
@@ -112,11 +110,10 @@ grpc::Status EvoService::GetGenome(grpc::ServerContext* context,
                                    const v1::GetGenomeRequest* request,
                                    v1::Genome* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id = ParseGenomeName(request->name(), "name");
-  if (!id.ok()) return ToGrpc(id.status());
-  auto genome = ReadableGenome(store_, caller, *id);
-  if (!genome.ok()) return ToGrpc(genome.status());
-  GenomeToProto(genome->first, genome->second, response);
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t id,
+                            ParseGenomeName(request->name(), "name"));
+  EVO_GRPC_ASSIGN_OR_RETURN(auto genome, ReadableGenome(store_, caller, id));
+  GenomeToProto(genome.first, genome.second, response);
   return grpc::Status::OK;
 }
 
@@ -163,38 +160,33 @@ grpc::Status EvoService::ListGenomes(grpc::ServerContext* context,
                                      const v1::ListGenomesRequest* request,
                                      v1::ListGenomesResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id =
-      ParsePopulationName(request->population(), "population");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<int> page_size = PageSize(request->page_size());
-  if (!page_size.ok()) return ToGrpc(page_size.status());
-  absl::StatusOr<storage::GenomeQuery> query = GenomeQueryFrom(*request, *id);
-  if (!query.ok()) return ToGrpc(query.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t id, ParsePopulationName(request->population(), "population"));
+  EVO_GRPC_ASSIGN_OR_RETURN(int page_size, PageSize(request->page_size()));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::GenomeQuery query,
+                            GenomeQueryFrom(*request, id));
   const std::string key = GenomeQueryKey(*request);
   if (!request->page_token().empty()) {
-    absl::StatusOr<PagePosition> position =
-        DecodePageToken(request->page_token(), key);
-    if (!position.ok()) return ToGrpc(position.status());
-    query->after_id = position->last_id;
-    if (query->order == storage::GenomeOrder::kByFitnessDesc) {
-      query->after_fitness = position->last_fitness;
+    EVO_GRPC_ASSIGN_OR_RETURN(PagePosition position,
+                              DecodePageToken(request->page_token(), key));
+    query.after_id = position.last_id;
+    if (query.order == storage::GenomeOrder::kByFitnessDesc) {
+      query.after_fitness = position.last_fitness;
     }
   }
-  absl::StatusOr<storage::PopulationRecord> population =
-      ReadablePopulation(store_, caller, *id);
-  if (!population.ok()) return ToGrpc(population.status());
-  query->limit = *page_size + 1;
-  absl::StatusOr<std::vector<storage::GenomeRecord>> page =
-      store_->ListGenomes(*query);
-  if (!page.ok()) return ToGrpc(page.status());
-  const bool more = page->size() > static_cast<size_t>(*page_size);
-  if (more) page->pop_back();
-  for (const storage::GenomeRecord& g : *page) {
-    GenomeToProto(g, *population, response->add_genomes());
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord population,
+                            ReadablePopulation(store_, caller, id));
+  query.limit = page_size + 1;
+  EVO_GRPC_ASSIGN_OR_RETURN(std::vector<storage::GenomeRecord> page,
+                            store_->ListGenomes(query));
+  const bool more = page.size() > static_cast<size_t>(page_size);
+  if (more) page.pop_back();
+  for (const storage::GenomeRecord& g : page) {
+    GenomeToProto(g, population, response->add_genomes());
   }
   if (more) {
     response->set_next_page_token(
-        EncodePageToken(key, {page->back().id, page->back().fitness}));
+        EncodePageToken(key, {page.back().id, page.back().fitness}));
   }
   return grpc::Status::OK;
 }
@@ -203,8 +195,8 @@ grpc::Status EvoService::GetLineage(grpc::ServerContext* context,
                                     const v1::GetLineageRequest* request,
                                     v1::GetLineageResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
-  if (!id.ok()) return ToGrpc(id.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t id,
+                            ParseGenomeName(request->genome(), "genome"));
   const int depth =
       request->depth() == 0 ? kDefaultLineageDepth : request->depth();
   if (depth < 1 || depth > kMaxLineageDepth) {
@@ -212,11 +204,9 @@ grpc::Status EvoService::GetLineage(grpc::ServerContext* context,
         absl::StrCat("depth is ", request->depth(), "; it must be in [1, ",
                      kMaxLineageDepth, "]")));
   }
-  auto genome = ReadableGenome(store_, caller, *id);
-  if (!genome.ok()) return ToGrpc(genome.status());
-  absl::StatusOr<std::vector<storage::GenomeRecord>> ancestors =
-      store_->ListAncestors(*id, depth);
-  if (!ancestors.ok()) return ToGrpc(ancestors.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(auto genome, ReadableGenome(store_, caller, id));
+  EVO_GRPC_ASSIGN_OR_RETURN(std::vector<storage::GenomeRecord> ancestors,
+                            store_->ListAncestors(id, depth));
   // Ancestors may belong to other populations (and users: Branch); a deleted
   // one leaves its genomes' population fields empty. Those the caller cannot
   // read (neither their population nor the genome itself, if published) are
@@ -232,8 +222,8 @@ grpc::Status EvoService::GetLineage(grpc::ServerContext* context,
     absl::StatusOr<bool> readable = ReadableBy(store_, caller, *p);
     return populations[population_id] = {*p, readable.ok() && *readable};
   };
-  GenomeToProto(genome->first, genome->second, response->mutable_genome());
-  for (const storage::GenomeRecord& a : *ancestors) {
+  GenomeToProto(genome.first, genome.second, response->mutable_genome());
+  for (const storage::GenomeRecord& a : ancestors) {
     const auto& [p, readable] = population_of(a.population_id);
     if (!readable) {
       absl::StatusOr<std::optional<int64_t>> entry =
@@ -267,26 +257,23 @@ grpc::Status EvoService::Mutate(grpc::ServerContext* context,
                                 const v1::MutateRequest* request,
                                 v1::MutateResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id = ParseGenomeName(request->parent(), "parent");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<int> count = ChildCount(request->count());
-  if (!count.ok()) return ToGrpc(count.status());
-  auto found = ReadableGenome(store_, caller, *id);
-  if (!found.ok()) return ToGrpc(found.status());
-  const auto& [parent, population] = *found;
-  absl::Status writable = CanWrite(caller, population, "add children to", true);
-  if (!writable.ok()) return ToGrpc(writable);
-  absl::StatusOr<evolution::BreedingSettings> breeding =
-      ChildBreeding(request->breeding(), population);
-  if (!breeding.ok()) return ToGrpc(breeding.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t id,
+                            ParseGenomeName(request->parent(), "parent"));
+  EVO_GRPC_ASSIGN_OR_RETURN(int count, ChildCount(request->count()));
+  EVO_GRPC_ASSIGN_OR_RETURN(auto found, ReadableGenome(store_, caller, id));
+  const auto& [parent, population] = found;
+  EVO_GRPC_RETURN_IF_ERROR(
+      CanWrite(caller, population, "add children to", true));
+  EVO_GRPC_ASSIGN_OR_RETURN(evolution::BreedingSettings breeding,
+                            ChildBreeding(request->breeding(), population));
   const uint64_t seed =
       request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
   std::vector<storage::NewGenome> children;
-  for (int i = 0; i < *count; ++i) {
+  for (int i = 0; i < count; ++i) {
     evolution::RandomStream stream(seed + static_cast<uint64_t>(i));
     std::vector<double> genes = parent.genes;
-    evolution::Mutate(breeding->mutation_rate, breeding->mutation_sigma,
-                      &stream, &genes);
+    evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
+                      &genes);
     children.push_back({0,
                         0,
                         std::move(genes),
@@ -310,39 +297,35 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
         absl::StrCat("parents has ", request->parents_size(),
                      " entries; it needs exactly 2")));
   }
-  absl::StatusOr<int> count = ChildCount(request->count());
-  if (!count.ok()) return ToGrpc(count.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int count, ChildCount(request->count()));
   std::vector<storage::GenomeRecord> parents;
   std::vector<storage::PopulationRecord> populations;
   for (int p = 0; p < 2; ++p) {
     const std::string field = absl::StrCat("parents[", p, "]");
-    absl::StatusOr<int64_t> id = ParseGenomeName(request->parents(p), field);
-    if (!id.ok()) return ToGrpc(id.status());
-    auto found = ReadableGenome(store_, caller, *id);
-    if (!found.ok()) return ToGrpc(found.status());
-    parents.push_back(std::move(found->first));
-    populations.push_back(std::move(found->second));
+    EVO_GRPC_ASSIGN_OR_RETURN(int64_t id,
+                              ParseGenomeName(request->parents(p), field));
+    EVO_GRPC_ASSIGN_OR_RETURN(auto found, ReadableGenome(store_, caller, id));
+    parents.push_back(std::move(found.first));
+    populations.push_back(std::move(found.second));
   }
   if (populations[0].species != populations[1].species) {
     return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
         "parents are of different species (", populations[0].species, ", ",
         populations[1].species, ")")));
   }
-  absl::Status writable =
-      CanWrite(caller, populations[0], "add children to", true);
-  if (!writable.ok()) return ToGrpc(writable);
-  absl::StatusOr<evolution::BreedingSettings> breeding =
-      ChildBreeding(request->breeding(), populations[0]);
-  if (!breeding.ok()) return ToGrpc(breeding.status());
+  EVO_GRPC_RETURN_IF_ERROR(
+      CanWrite(caller, populations[0], "add children to", true));
+  EVO_GRPC_ASSIGN_OR_RETURN(evolution::BreedingSettings breeding,
+                            ChildBreeding(request->breeding(), populations[0]));
   const uint64_t seed =
       request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
   std::vector<storage::NewGenome> children;
-  for (int i = 0; i < *count; ++i) {
+  for (int i = 0; i < count; ++i) {
     evolution::RandomStream stream(seed + static_cast<uint64_t>(i));
     std::vector<double> genes = evolution::Crossover(
-        parents[0].genes, parents[1].genes, breeding->crossover, &stream);
-    evolution::Mutate(breeding->mutation_rate, breeding->mutation_sigma,
-                      &stream, &genes);
+        parents[0].genes, parents[1].genes, breeding.crossover, &stream);
+    evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
+                      &genes);
     children.push_back({0,
                         0,
                         std::move(genes),
@@ -399,8 +382,7 @@ grpc::Status StreamTrace(const std::string& genome, const sim::Evaluation& e,
   for (int first = 0; first < t.frame_count(); first += per_chunk) {
     if (context->IsCancelled()) return grpc::Status::CANCELLED;
     // A clock read per chunk; the store only about once a second.
-    const absl::Status allowed = recheck->Due();
-    if (!allowed.ok()) return ToGrpc(allowed);
+    EVO_GRPC_RETURN_IF_ERROR(recheck->Due());
     const int last = std::min(t.frame_count(), first + per_chunk);
     v1::TraceChunk chunk;
     v1::TraceFrames* frames = chunk.mutable_frames();
@@ -422,8 +404,8 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
                                   const v1::GetTraceRequest* request,
                                   grpc::ServerWriter<v1::TraceChunk>* writer) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id = ParseGenomeName(request->genome(), "genome");
-  if (!id.ok()) return ToGrpc(id.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t id,
+                            ParseGenomeName(request->genome(), "genome"));
   const int per_chunk = request->frames_per_chunk() == 0
                             ? kDefaultFramesPerChunk
                             : request->frames_per_chunk();
@@ -434,18 +416,17 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
   }
   std::optional<Rounding> rounding;
   if (request->has_position_resolution()) {
-    absl::StatusOr<Rounding> made =
-        Rounding::Make(request->position_resolution(), "position_resolution");
-    if (!made.ok()) return ToGrpc(made.status());
-    rounding = *made;
+    EVO_GRPC_ASSIGN_OR_RETURN(
+        Rounding made,
+        Rounding::Make(request->position_resolution(), "position_resolution"));
+    rounding = made;
   }
-  auto found = ReadableGenome(store_, caller, *id);
-  if (!found.ok()) return ToGrpc(found.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(auto found, ReadableGenome(store_, caller, id));
   StreamRecheck recheck =
-      Recheck(context, [this, id = *id](const Caller& again) {
+      Recheck(context, [this, id = id](const Caller& again) {
         return ReadableGenome(store_, again, id).status();
       });
-  const auto& [genome, population] = *found;
+  const auto& [genome, population] = found;
   sim::Settings settings = population.settings;
   if (request->has_frame_rate()) settings.frame_rate = request->frame_rate();
   absl::Status valid = sim::ValidateSettings(settings);
@@ -460,12 +441,12 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
   if (genome.state == storage::GenomeState::kDone &&
       e->trace_hash != genome.trace_hash) {
     return ToGrpc(absl::InternalError(absl::StrCat(
-        "replay of ", GenomeName(*id),
+        "replay of ", GenomeName(id),
         " differs from its stored evaluation (hash ", e->trace_hash, " vs ",
         genome.trace_hash, "): this build simulates differently")));
   }
-  return StreamTrace(GenomeName(*id), *e, per_chunk, rounding, context,
-                     &recheck, writer);
+  return StreamTrace(GenomeName(id), *e, per_chunk, rounding, context, &recheck,
+                     writer);
 }
 
 }  // namespace evo::service

@@ -120,32 +120,28 @@ grpc::Status EvoService::CreateSession(grpc::ServerContext* context,
                                        const v1::CreateSessionRequest* request,
                                        v1::Session* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int64_t> id =
-      ParsePopulationName(request->population(), "population");
-  if (!id.ok()) return ToGrpc(id.status());
-  absl::StatusOr<storage::PopulationRecord> population =
-      WritablePopulation(store_, caller, *id, "create a session on");
-  if (!population.ok()) return ToGrpc(population.status());
-  absl::StatusOr<storage::SessionRecord> record =
-      NewSessionRecord(caller, *request, *population);
-  if (!record.ok()) return ToGrpc(record.status());
-  absl::StatusOr<storage::SessionRecord> session =
-      store_->CreateSession(*record);
-  if (!session.ok()) return ToGrpc(session.status());
-  return ToGrpc(FillSession(store_, caller, *session, response));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t id, ParsePopulationName(request->population(), "population"));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::PopulationRecord population,
+      WritablePopulation(store_, caller, id, "create a session on"));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::SessionRecord record,
+                            NewSessionRecord(caller, *request, population));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::SessionRecord session,
+                            store_->CreateSession(record));
+  return ToGrpc(FillSession(store_, caller, session, response));
 }
 
 grpc::Status EvoService::InviteToSession(
     grpc::ServerContext* context, const v1::InviteToSessionRequest* request,
     v1::Session* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session =
-      MemberSession(store_, caller, request->session());
-  if (!session.ok()) return ToGrpc(session.status());
-  if (!caller.user.empty() && caller.user != session->owner) {
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::SessionRecord session,
+                            MemberSession(store_, caller, request->session()));
+  if (!caller.user.empty() && caller.user != session.owner) {
     return ToGrpc(absl::PermissionDeniedError(
-        absl::StrCat("only its owner (", session->owner, ") can invite to ",
-                     SessionName(session->id))));
+        absl::StrCat("only its owner (", session.owner, ") can invite to ",
+                     SessionName(session.id))));
   }
   if (request->user().empty()) {
     return ToGrpc(absl::InvalidArgumentError("user is required"));
@@ -159,11 +155,12 @@ grpc::Status EvoService::InviteToSession(
   const storage::SessionRole role = request->role() == v1::WATCHER
                                         ? storage::SessionRole::kWatcher
                                         : storage::SessionRole::kBreeder;
-  absl::StatusOr<storage::SessionRecord> updated = store_->SetSessionMember(
-      session->id, {request->user(), role}, caller.user);
-  if (!updated.ok()) return ToGrpc(updated.status());
-  engine_->Touch(session->population_id);
-  return ToGrpc(FillSession(store_, caller, *updated, response));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::SessionRecord updated,
+      store_->SetSessionMember(session.id, {request->user(), role},
+                               caller.user));
+  engine_->Touch(session.population_id);
+  return ToGrpc(FillSession(store_, caller, updated, response));
 }
 
 grpc::Status EvoService::JoinSession(grpc::ServerContext* context,
@@ -174,46 +171,45 @@ grpc::Status EvoService::JoinSession(grpc::ServerContext* context,
     return ToGrpc(absl::InvalidArgumentError("join_code is required"));
   }
   // The anonymous caller of single-user mode is in every session already.
-  absl::StatusOr<storage::SessionRecord> session =
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::SessionRecord session,
       caller.user.empty()
           ? store_->FindSessionByJoinCode(request->join_code())
-          : store_->JoinSessionByCode(request->join_code(), caller.user);
-  if (!session.ok()) return ToGrpc(session.status());
-  engine_->Touch(session->population_id);
-  return ToGrpc(FillSession(store_, caller, *session, response));
+          : store_->JoinSessionByCode(request->join_code(), caller.user));
+  engine_->Touch(session.population_id);
+  return ToGrpc(FillSession(store_, caller, session, response));
 }
 
 grpc::Status EvoService::GetSession(grpc::ServerContext* context,
                                     const v1::GetSessionRequest* request,
                                     v1::Session* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session =
-      MemberSession(store_, caller, request->session());
-  if (!session.ok()) return ToGrpc(session.status());
-  return ToGrpc(FillSession(store_, caller, *session, response));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::SessionRecord session,
+                            MemberSession(store_, caller, request->session()));
+  return ToGrpc(FillSession(store_, caller, session, response));
 }
 
 grpc::Status EvoService::Vote(grpc::ServerContext* context,
                               const v1::VoteRequest* request,
                               v1::VoteResponse* /*response*/) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session =
-      BreederSession(store_, caller, request->session(), "vote");
-  if (!session.ok()) return ToGrpc(session.status());
-  absl::StatusOr<int64_t> genome = ParseGenomeName(request->genome(), "genome");
-  if (!genome.ok()) return ToGrpc(genome.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::SessionRecord session,
+      BreederSession(store_, caller, request->session(), "vote"));
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t genome,
+                            ParseGenomeName(request->genome(), "genome"));
   if (request->value() < -1 || request->value() > 1) {
     return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
         "value is ", request->value(), "; it must be +1, -1 or 0")));
   }
   // A genome the caller cannot read is NOT_FOUND, as a missing one: the
   // store's "not in the current generation" would reveal that it exists.
-  if (auto readable = ReadableGenome(store_, caller, *genome); !readable.ok()) {
+  if (auto readable = ReadableGenome(store_, caller, genome); !readable.ok()) {
     return ToGrpc(readable.status());
   }
   absl::Status voted =
-      store_->SetVote(session->id, *genome, caller.user, request->value());
-  if (voted.ok()) engine_->Touch(session->population_id);
+      store_->SetVote(session.id, genome, caller.user, request->value());
+  if (voted.ok()) engine_->Touch(session.population_id);
   return ToGrpc(voted);
 }
 
@@ -221,17 +217,17 @@ grpc::Status EvoService::Pick(grpc::ServerContext* context,
                               const v1::PickRequest* request,
                               v1::PickResponse* /*response*/) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session =
-      BreederSession(store_, caller, request->session(), "pick");
-  if (!session.ok()) return ToGrpc(session.status());
-  absl::StatusOr<int64_t> genome = ParseGenomeName(request->genome(), "genome");
-  if (!genome.ok()) return ToGrpc(genome.status());
-  if (auto readable = ReadableGenome(store_, caller, *genome); !readable.ok()) {
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::SessionRecord session,
+      BreederSession(store_, caller, request->session(), "pick"));
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t genome,
+                            ParseGenomeName(request->genome(), "genome"));
+  if (auto readable = ReadableGenome(store_, caller, genome); !readable.ok()) {
     return ToGrpc(readable.status());
   }
   absl::Status picked =
-      store_->SetPick(session->id, *genome, caller.user, request->picked());
-  if (picked.ok()) engine_->Touch(session->population_id);
+      store_->SetPick(session.id, genome, caller.user, request->picked());
+  if (picked.ok()) engine_->Touch(session.population_id);
   return ToGrpc(picked);
 }
 
@@ -239,19 +235,18 @@ grpc::Status EvoService::Advance(grpc::ServerContext* context,
                                  const v1::AdvanceRequest* request,
                                  v1::Session* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session =
-      BreederSession(store_, caller, request->session(), "advance");
-  if (!session.ok()) return ToGrpc(session.status());
-  absl::StatusOr<std::vector<storage::GenomeRecord>> children =
-      store_->AdvanceNow(session->population_id, request->expected_generation(),
-                         BreedNext, caller.user, WriteQuota());
-  if (!children.ok()) return ToGrpc(children.status());
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(session->population_id);
-  if (!population.ok()) return ToGrpc(population.status());
-  engine_->Enqueue(*population, *children);
-  engine_->Kick(session->population_id).IgnoreError();
-  return ToGrpc(FillSession(store_, caller, *session, response));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::SessionRecord session,
+      BreederSession(store_, caller, request->session(), "advance"));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      std::vector<storage::GenomeRecord> children,
+      store_->AdvanceNow(session.population_id, request->expected_generation(),
+                         BreedNext, caller.user, WriteQuota()));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord population,
+                            store_->GetPopulation(session.population_id));
+  engine_->Enqueue(population, children);
+  engine_->Kick(session.population_id).IgnoreError();
+  return ToGrpc(FillSession(store_, caller, session, response));
 }
 
 namespace {
@@ -288,37 +283,33 @@ grpc::Status EvoService::ListBrood(grpc::ServerContext* context,
                                    const v1::ListBroodRequest* request,
                                    v1::ListBroodResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session =
-      MemberSession(store_, caller, request->session());
-  if (!session.ok()) return ToGrpc(session.status());
-  absl::StatusOr<int> size = PageSize(request->page_size());
-  if (!size.ok()) return ToGrpc(size.status());
-  if (request->page_size() == 0) *size = session->brood_size;
-  absl::StatusOr<storage::PopulationRecord> population =
-      store_->GetPopulation(session->population_id);
-  if (!population.ok()) return ToGrpc(population.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::SessionRecord session,
+                            MemberSession(store_, caller, request->session()));
+  EVO_GRPC_ASSIGN_OR_RETURN(int size, PageSize(request->page_size()));
+  if (request->page_size() == 0) size = session.brood_size;
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord population,
+                            store_->GetPopulation(session.population_id));
   const std::string query =
-      absl::StrCat("brood/", session->id, "/", population->generation);
+      absl::StrCat("brood/", session.id, "/", population.generation);
   storage::GenomeQuery genomes_query;
-  genomes_query.population_id = population->id;
-  genomes_query.generation = population->generation;
-  genomes_query.limit = *size + 1;
-  absl::StatusOr<int64_t> after = PageStartId(request->page_token(), query);
-  if (!after.ok()) return ToGrpc(after.status());
-  genomes_query.after_id = *after;
-  absl::StatusOr<std::vector<storage::GenomeRecord>> genomes =
-      store_->ListGenomes(genomes_query);
-  if (!genomes.ok()) return ToGrpc(genomes.status());
-  const bool more = genomes->size() > static_cast<size_t>(*size);
-  if (more) genomes->resize(*size);
-  absl::StatusOr<std::vector<storage::Ballot>> ballots =
-      store_->ListBallots(population->id, population->generation);
-  if (!ballots.ok()) return ToGrpc(ballots.status());
-  FillBrood(*genomes, *population, *ballots, caller.user, response);
-  response->set_generation(population->generation);
+  genomes_query.population_id = population.id;
+  genomes_query.generation = population.generation;
+  genomes_query.limit = size + 1;
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t after,
+                            PageStartId(request->page_token(), query));
+  genomes_query.after_id = after;
+  EVO_GRPC_ASSIGN_OR_RETURN(std::vector<storage::GenomeRecord> genomes,
+                            store_->ListGenomes(genomes_query));
+  const bool more = genomes.size() > static_cast<size_t>(size);
+  if (more) genomes.resize(size);
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      std::vector<storage::Ballot> ballots,
+      store_->ListBallots(population.id, population.generation));
+  FillBrood(genomes, population, ballots, caller.user, response);
+  response->set_generation(population.generation);
   if (more) {
     response->set_next_page_token(
-        EncodePageToken(query, {.last_id = genomes->back().id}));
+        EncodePageToken(query, {.last_id = genomes.back().id}));
   }
   return grpc::Status::OK;
 }
@@ -357,24 +348,22 @@ grpc::Status EvoService::ListSessions(grpc::ServerContext* context,
                                       const v1::ListSessionsRequest* request,
                                       v1::ListSessionsResponse* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<int> page_size = PageSize(request->page_size());
-  if (!page_size.ok()) return ToGrpc(page_size.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(int page_size, PageSize(request->page_size()));
   constexpr absl::string_view kQuery = "sessions";
-  absl::StatusOr<int64_t> after = PageStartId(request->page_token(), kQuery);
-  if (!after.ok()) return ToGrpc(after.status());
-  absl::StatusOr<std::vector<storage::SessionRecord>> page =
-      store_->ListSessions(caller.user, *after, *page_size + 1);
-  if (!page.ok()) return ToGrpc(page.status());
-  const bool more = page->size() > static_cast<size_t>(*page_size);
-  if (more) page->pop_back();
-  for (const storage::SessionRecord& session : *page) {
-    absl::Status filled =
-        FillSession(store_, caller, session, response->add_sessions());
-    if (!filled.ok()) return ToGrpc(filled);
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t after,
+                            PageStartId(request->page_token(), kQuery));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      std::vector<storage::SessionRecord> page,
+      store_->ListSessions(caller.user, after, page_size + 1));
+  const bool more = page.size() > static_cast<size_t>(page_size);
+  if (more) page.pop_back();
+  for (const storage::SessionRecord& session : page) {
+    EVO_GRPC_RETURN_IF_ERROR(
+        FillSession(store_, caller, session, response->add_sessions()));
   }
   if (more) {
     response->set_next_page_token(
-        EncodePageToken(kQuery, {.last_id = page->back().id}));
+        EncodePageToken(kQuery, {.last_id = page.back().id}));
   }
   return grpc::Status::OK;
 }
@@ -383,15 +372,13 @@ grpc::Status EvoService::RotateJoinCode(
     grpc::ServerContext* context, const v1::RotateJoinCodeRequest* request,
     v1::Session* response) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session = OwnedSession(
-      store_, caller, request->session(), "rotate the join code of");
-  if (!session.ok()) return ToGrpc(session.status());
-  absl::StatusOr<std::string> code = NewJoinCode();
-  if (!code.ok()) return ToGrpc(code.status());
-  absl::StatusOr<storage::SessionRecord> rotated =
-      store_->SetSessionJoinCode(session->id, *code);
-  if (!rotated.ok()) return ToGrpc(rotated.status());
-  return ToGrpc(FillSession(store_, caller, *rotated, response));
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::SessionRecord session,
+                            OwnedSession(store_, caller, request->session(),
+                                         "rotate the join code of"));
+  EVO_GRPC_ASSIGN_OR_RETURN(std::string code, NewJoinCode());
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::SessionRecord rotated,
+                            store_->SetSessionJoinCode(session.id, code));
+  return ToGrpc(FillSession(store_, caller, rotated, response));
 }
 
 grpc::Status EvoService::LeaveSession(grpc::ServerContext* context,
@@ -404,30 +391,29 @@ grpc::Status EvoService::LeaveSession(grpc::ServerContext* context,
         "user is required without authentication (the anonymous user is in "
         "every session and cannot leave)"));
   }
-  absl::StatusOr<storage::SessionRecord> session =
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::SessionRecord session,
       self ? MemberSession(store_, caller, request->session())
            : OwnedSession(store_, caller, request->session(),
                           "remove "
-                          "members from");
-  if (!session.ok()) return ToGrpc(session.status());
+                          "members from"));
   const std::string user = self ? caller.user : request->user();
-  absl::StatusOr<storage::SessionRecord> updated =
-      store_->RemoveSessionMember(session->id, user, caller.user);
-  if (!updated.ok()) return ToGrpc(updated.status());
-  engine_->Touch(session->population_id);
-  return ToGrpc(FillSession(store_, caller, *updated, response));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::SessionRecord updated,
+      store_->RemoveSessionMember(session.id, user, caller.user));
+  engine_->Touch(session.population_id);
+  return ToGrpc(FillSession(store_, caller, updated, response));
 }
 
 grpc::Status EvoService::DeleteSession(
     grpc::ServerContext* context, const v1::DeleteSessionRequest* request,
     v1::DeleteSessionResponse* /*response*/) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session =
-      OwnedSession(store_, caller, request->session(), "delete");
-  if (!session.ok()) return ToGrpc(session.status());
-  absl::Status deleted = store_->DeleteSession(session->id);
-  if (!deleted.ok()) return ToGrpc(deleted);
-  engine_->Touch(session->population_id);
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      storage::SessionRecord session,
+      OwnedSession(store_, caller, request->session(), "delete"));
+  EVO_GRPC_RETURN_IF_ERROR(store_->DeleteSession(session.id));
+  engine_->Touch(session.population_id);
   return grpc::Status::OK;
 }
 
@@ -435,37 +421,35 @@ grpc::Status EvoService::WatchSession(
     grpc::ServerContext* context, const v1::WatchSessionRequest* request,
     grpc::ServerWriter<v1::SessionEvent>* writer) {
   EVO_AUTHENTICATE(caller, context);
-  absl::StatusOr<storage::SessionRecord> session =
-      MemberSession(store_, caller, request->session());
-  if (!session.ok()) return ToGrpc(session.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(storage::SessionRecord session,
+                            MemberSession(store_, caller, request->session()));
   if (request->after_event() < 0) {
     return ToGrpc(absl::InvalidArgumentError(absl::StrCat(
         "after_event is ", request->after_event(), "; it must be >= 0")));
   }
-  const int64_t population_id = session->population_id;
+  const int64_t population_id = session.population_id;
   uint64_t version = engine_->Version(population_id);
   StreamRecheck recheck =
       Recheck(context, [this, name = request->session()](const Caller& again) {
         return MemberSession(store_, again, name).status();
       });
-  absl::StatusOr<int64_t> last =
-      SendSessionSnapshot(caller, *session, &recheck, writer);
-  if (!last.ok()) return ToGrpc(last.status());
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      int64_t last, SendSessionSnapshot(caller, session, &recheck, writer));
   SessionWatch watch;
-  watch.session_id = session->id;
+  watch.session_id = session.id;
   watch.population_id = population_id;
   watch.recheck = &recheck;
   watch.cursor = request->after_event() > 0
-                     ? std::min(request->after_event(), *last)
-                     : *last;
+                     ? std::min(request->after_event(), last)
+                     : last;
   for (;;) {
     // Checked before the events are read, so that a member who was removed
     // still gets the LEFT event (and OK, as after leaving) and a deleted
     // session is reported as such.
     const absl::Status allowed = recheck.Due();
-    absl::StatusOr<bool> open = SendSessionEvents(caller, &watch, writer);
-    if (!open.ok()) return ToGrpc(open.status());
-    if (!*open) return grpc::Status::OK;
+    EVO_GRPC_ASSIGN_OR_RETURN(bool open,
+                              SendSessionEvents(caller, &watch, writer));
+    if (!open) return grpc::Status::OK;
     if (!allowed.ok()) return ToGrpc(allowed);
     const absl::Duration wait = SendSessionProgress(&watch, writer);
     if (wait < absl::ZeroDuration()) return grpc::Status::CANCELLED;

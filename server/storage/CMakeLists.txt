@@ -33,6 +33,7 @@ evo_target_options(evo_storage)
 # Only the types of server/evolution/breeding.h are used (header only), so the
 # storage layer does not link evo_evolution.
 target_link_libraries(evo_storage PUBLIC
+  evo_base
   evo_sim
   SQLite::SQLite3
   absl::status

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "server/storage/sqlite_statements.h"
-#include "server/storage/status_macros.h"
+#include "server/base/status_macros.h"
 
 namespace evo::storage::internal {
 namespace {
@@ -77,7 +77,7 @@ double Quantile(const std::vector<double>& sorted, double p) {
 
 absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(
     Connection& db, int64_t population_id, int64_t first, int64_t last) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s, db.Prepare(kGenerationRows));
+  EVO_ASSIGN_OR_RETURN(Statement s, db.Prepare(kGenerationRows));
   s.BindInt(1, population_id);
   s.BindInt(2, first);
   s.BindInt(3, last);
@@ -92,7 +92,7 @@ absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(
     current = Accumulator(generation + 1);
   };
   while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) break;
     const int64_t generation = s.Int(0);
     while (current.generation() < generation) next();

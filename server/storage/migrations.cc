@@ -4,7 +4,7 @@
 #include <cstdio>
 
 #include "absl/strings/str_cat.h"
-#include "server/storage/status_macros.h"
+#include "server/base/status_macros.h"
 
 namespace evo::storage::internal {
 namespace {
@@ -29,7 +29,7 @@ std::string Describe(const Migration& migration) {
 // One migration, in its own transaction. The version is checked again inside it
 // (under the write lock), so a migration is never applied twice.
 absl::Status Apply(Connection& connection, const Migration& migration) {
-  EVO_STORAGE_RETURN_IF_ERROR(connection.Exec("BEGIN IMMEDIATE"));
+  EVO_RETURN_IF_ERROR(connection.Exec("BEGIN IMMEDIATE"));
   absl::StatusOr<int64_t> applied = SchemaVersion(connection);
   absl::Status status = applied.status();
   if (status.ok() && *applied >= migration.version) {
@@ -60,7 +60,7 @@ absl::Status Apply(Connection& connection, const Migration& migration) {
 }  // namespace
 
 absl::StatusOr<int64_t> SchemaVersion(Connection& connection) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       const int64_t tables,
       connection.QueryInt(
           "SELECT COUNT(*) FROM sqlite_schema "
@@ -72,8 +72,8 @@ absl::StatusOr<int64_t> SchemaVersion(Connection& connection) {
 
 absl::Status ApplyMigrations(Connection& connection,
                              absl::Span<const Migration> migrations) {
-  EVO_STORAGE_RETURN_IF_ERROR(connection.Exec(kCreateSchemaMigrations));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t applied,
+  EVO_RETURN_IF_ERROR(connection.Exec(kCreateSchemaMigrations));
+  EVO_ASSIGN_OR_RETURN(const int64_t applied,
                                SchemaVersion(connection));
   const int64_t known = migrations.empty() ? 0 : migrations.back().version;
   if (applied > known) {
@@ -84,7 +84,7 @@ absl::Status ApplyMigrations(Connection& connection,
   }
   for (const Migration& migration : migrations) {
     if (migration.version <= applied) continue;
-    EVO_STORAGE_RETURN_IF_ERROR(Apply(connection, migration));
+    EVO_RETURN_IF_ERROR(Apply(connection, migration));
   }
   return absl::OkStatus();
 }

@@ -10,19 +10,19 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "server/storage/sqlite_statements.h"
-#include "server/storage/status_macros.h"
+#include "server/base/status_macros.h"
 
 namespace evo::storage::internal {
 namespace {
 
 absl::Status LoadMembers(Connection& db, SessionRecord* session) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("SELECT user, role FROM session_members "
                               "WHERE session_id = ?1 ORDER BY user"));
   s.BindInt(1, session->id);
   session->members.clear();
   while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return absl::OkStatus();
     session->members.push_back({s.Text(0), static_cast<SessionRole>(s.Int(1))});
   }
@@ -34,7 +34,7 @@ absl::StatusOr<Statement> PrepareGenerationRows(Connection& db,
                                                 int64_t generation,
                                                 const char* columns,
                                                 const char* table) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare(absl::StrCat(
                        "SELECT ", columns, " FROM ", table,
                        " t JOIN genomes g ON g.id = t.genome_id "
@@ -53,7 +53,7 @@ absl::Status SessionNotFound(int64_t id) {
 
 absl::StatusOr<int64_t> InsertSession(Connection& db,
                                       const SessionRecord& session) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("INSERT INTO sessions (population_id, owner, join_code, "
                  "vote_weight, picks_only, brood_size, create_time_ms) "
@@ -65,28 +65,28 @@ absl::StatusOr<int64_t> InsertSession(Connection& db,
   s.BindInt(5, session.picks_only ? 1 : 0);
   s.BindInt(6, session.brood_size);
   s.BindInt(7, session.create_time_ms);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   return db.LastInsertRowId();
 }
 
 absl::StatusOr<std::optional<int64_t>> FindSessionIdByCode(
     Connection& db, const std::string& join_code) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("SELECT id FROM sessions WHERE join_code = ?1"));
   s.BindText(1, join_code);
-  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
   if (!row) return std::optional<int64_t>();
   return std::optional<int64_t>(s.Int(0));
 }
 
 absl::StatusOr<SessionRecord> LoadSession(Connection& db, int64_t id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT id, population_id, owner, join_code, vote_weight, "
                  "picks_only, brood_size, create_time_ms "
                  "FROM sessions WHERE id = ?1"));
   s.BindInt(1, id);
-  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
   if (!row) return SessionNotFound(id);
   SessionRecord session;
   session.id = s.Int(0);
@@ -97,13 +97,13 @@ absl::StatusOr<SessionRecord> LoadSession(Connection& db, int64_t id) {
   session.picks_only = s.Int(5) != 0;
   session.brood_size = static_cast<int>(s.Int(6));
   session.create_time_ms = s.Int(7);
-  EVO_STORAGE_RETURN_IF_ERROR(LoadMembers(db, &session));
+  EVO_RETURN_IF_ERROR(LoadMembers(db, &session));
   return session;
 }
 
 absl::Status UpsertMember(Connection& db, int64_t session_id,
                           const SessionMember& member, int64_t now_ms) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("INSERT INTO session_members (session_id, user, role, "
                  "joined_ms) VALUES (?1, ?2, ?3, ?4) "
@@ -116,7 +116,7 @@ absl::Status UpsertMember(Connection& db, int64_t session_id,
 }
 
 absl::StatusOr<bool> UserExists(Connection& db, const std::string& name) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s,
+  EVO_ASSIGN_OR_RETURN(Statement s,
                                db.Prepare("SELECT 1 FROM users WHERE name = ?1 "
                                           "AND revoked_ms IS NULL"));
   s.BindText(1, name);
@@ -125,13 +125,13 @@ absl::StatusOr<bool> UserExists(Connection& db, const std::string& name) {
 
 absl::Status SetBreedingMode(Connection& db, int64_t population_id,
                              double vote_weight, bool picks_only) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("UPDATE populations SET vote_weight = ?2, "
                               "picks_only = ?3 WHERE id = ?1"));
   s.BindInt(1, population_id);
   s.BindDouble(2, vote_weight);
   s.BindInt(3, picks_only ? 1 : 0);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) return PopulationNotFound(population_id);
   return absl::OkStatus();
 }
@@ -140,7 +140,7 @@ absl::Status WriteBallot(Connection& db, const char* table, int64_t session_id,
                          int64_t genome_id, const std::string& user,
                          std::optional<int> value, int64_t now_ms) {
   const bool is_vote = std::string(table) == "votes";
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare(!value.has_value()
                      ? absl::StrCat("DELETE FROM ", table,
@@ -168,14 +168,14 @@ absl::StatusOr<std::vector<Ballot>> LoadBallots(Connection& db,
                                                 int64_t generation) {
   std::map<std::pair<int64_t, std::string>, Ballot> ballots;
   for (const bool picks : {false, true}) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(
+    EVO_ASSIGN_OR_RETURN(
         Statement s,
         PrepareGenerationRows(
             db, population_id, generation,
             picks ? "t.genome_id, t.user, 0" : "t.genome_id, t.user, t.value",
             picks ? "picks" : "votes"));
     while (true) {
-      EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+      EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
       if (!row) break;
       Ballot& b = ballots[{s.Int(0), s.Text(1)}];
       b.genome_id = s.Int(0);
@@ -192,7 +192,7 @@ absl::StatusOr<std::vector<Ballot>> LoadBallots(Connection& db,
 absl::Status FillInteractive(Connection& db, int64_t population_id,
                              int64_t generation,
                              std::vector<GenomeRecord>* genomes) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(const std::vector<Ballot> ballots,
+  EVO_ASSIGN_OR_RETURN(const std::vector<Ballot> ballots,
                                LoadBallots(db, population_id, generation));
   std::map<int64_t, GenomeRecord*> by_id;
   for (GenomeRecord& g : *genomes) by_id[g.id] = &g;
@@ -212,7 +212,7 @@ namespace evo::storage::internal {
 // --- Session events (migrations/0005_sharing.sql) --------------------------
 
 absl::Status InsertEvent(Connection& db, const SessionEvent& e) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("INSERT INTO session_events (session_id, kind, actor, "
                  "subject, role, genome_id, value, generation, time_ms) "
@@ -232,7 +232,7 @@ absl::Status InsertEvent(Connection& db, const SessionEvent& e) {
 absl::Status InsertAdvancedEvents(Connection& db, int64_t population_id,
                                   int64_t generation, const std::string& actor,
                                   int64_t now_ms) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare(absl::StrCat(
           "INSERT INTO session_events (session_id, kind, actor, subject, "
@@ -252,7 +252,7 @@ absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
                                                      int64_t session_id,
                                                      int64_t after_id,
                                                      int limit) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT id, kind, actor, subject, role, genome_id, value, "
                  "generation, time_ms FROM session_events "
@@ -262,7 +262,7 @@ absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
   s.BindInt(3, limit);
   std::vector<SessionEvent> events;
   while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return events;
     SessionEvent& e = events.emplace_back();
     e.id = s.Int(0);
@@ -280,12 +280,12 @@ absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
 
 absl::Status DeleteMemberRow(Connection& db, int64_t session_id,
                              const std::string& user) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("DELETE FROM session_members "
                               "WHERE session_id = ?1 AND user = ?2"));
   s.BindInt(1, session_id);
   s.BindText(2, user);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) {
     return absl::NotFoundError(
         absl::StrCat(user, " is not a member of session ", session_id));
@@ -296,7 +296,7 @@ absl::Status DeleteMemberRow(Connection& db, int64_t session_id,
 absl::Status RecordDeparture(Connection& db, int64_t session_id,
                              const std::string& user, const Departure& d,
                              int64_t now_ms) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("INSERT OR REPLACE INTO session_departures (session_id, "
                  "user, role, removed, left_ms) VALUES (?1, ?2, ?3, ?4, ?5)"));
@@ -310,12 +310,12 @@ absl::Status RecordDeparture(Connection& db, int64_t session_id,
 
 absl::StatusOr<std::optional<Departure>> FindDeparture(
     Connection& db, int64_t session_id, const std::string& user) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("SELECT role, removed FROM session_departures "
                               "WHERE session_id = ?1 AND user = ?2"));
   s.BindInt(1, session_id);
   s.BindText(2, user);
-  EVO_STORAGE_ASSIGN_OR_RETURN(const bool found, s.Step());
+  EVO_ASSIGN_OR_RETURN(const bool found, s.Step());
   if (!found) return std::optional<Departure>();
   Departure d;
   d.role = static_cast<SessionRole>(s.Int(0));
@@ -325,7 +325,7 @@ absl::StatusOr<std::optional<Departure>> FindDeparture(
 
 absl::Status DeleteDeparture(Connection& db, int64_t session_id,
                              const std::string& user) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("DELETE FROM session_departures "
                               "WHERE session_id = ?1 AND user = ?2"));
   s.BindInt(1, session_id);
@@ -335,25 +335,25 @@ absl::Status DeleteDeparture(Connection& db, int64_t session_id,
 
 absl::Status SetJoinCode(Connection& db, int64_t session_id,
                          const std::string& join_code) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<int64_t> taken,
+  EVO_ASSIGN_OR_RETURN(const std::optional<int64_t> taken,
                                FindSessionIdByCode(db, join_code));
   if (taken.has_value() && *taken != session_id) {
     return absl::AlreadyExistsError("the session join_code is in use");
   }
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("UPDATE sessions SET join_code = ?2 WHERE id = ?1"));
   s.BindInt(1, session_id);
   s.BindText(2, join_code);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) return SessionNotFound(session_id);
   return absl::OkStatus();
 }
 
 absl::Status DeleteSessionRow(Connection& db, int64_t session_id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("DELETE FROM sessions WHERE id = ?1"));
   s.BindInt(1, session_id);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) return SessionNotFound(session_id);
   return absl::OkStatus();
 }
@@ -362,7 +362,7 @@ absl::StatusOr<std::vector<int64_t>> ListSessionIds(Connection& db,
                                                     const std::string& member,
                                                     int64_t after_id,
                                                     int limit) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT id FROM sessions WHERE id > ?1 AND (?2 = '' OR "
                  "EXISTS (SELECT 1 FROM session_members m "
@@ -373,7 +373,7 @@ absl::StatusOr<std::vector<int64_t>> ListSessionIds(Connection& db,
   s.BindInt(3, limit);
   std::vector<int64_t> ids;
   while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return ids;
     ids.push_back(s.Int(0));
   }
@@ -382,7 +382,7 @@ absl::StatusOr<std::vector<int64_t>> ListSessionIds(Connection& db,
 absl::StatusOr<bool> IsMemberOfPopulation(Connection& db, int64_t population_id,
                                           const std::string& user,
                                           bool breeders_only) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT 1 FROM sessions t JOIN session_members m "
                  "ON m.session_id = t.id "
@@ -395,24 +395,24 @@ absl::StatusOr<bool> IsMemberOfPopulation(Connection& db, int64_t population_id,
 }
 
 absl::StatusOr<int64_t> CountSessionsOf(Connection& db, int64_t population_id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT COUNT(*) FROM sessions WHERE population_id = ?1"));
   s.BindInt(1, population_id);
-  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
   return row ? s.Int(0) : 0;
 }
 
 absl::Status SetVisibilityRow(Connection& db, int64_t population_id,
                               Visibility visibility) {
   const bool members = visibility == Visibility::kMembers;
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("UPDATE populations SET visibility = ?2, "
                               "members_read = ?3 WHERE id = ?1"));
   s.BindInt(1, population_id);
   s.BindInt(2, static_cast<int>(members ? Visibility::kPrivate : visibility));
   s.BindInt(3, members ? 1 : 0);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) return PopulationNotFound(population_id);
   return absl::OkStatus();
 }
@@ -428,7 +428,7 @@ absl::StatusOr<int64_t> InsertGalleryEntry(Connection& db, int64_t genome_id,
                                            const std::string& title,
                                            const std::string& publisher,
                                            int64_t now_ms) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("INSERT INTO gallery (genome_id, title, publisher, "
                  "publish_time_ms) VALUES (?1, ?2, ?3, ?4)"));
@@ -436,16 +436,16 @@ absl::StatusOr<int64_t> InsertGalleryEntry(Connection& db, int64_t genome_id,
   s.BindText(2, title);
   s.BindText(3, publisher);
   s.BindInt(4, now_ms);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   return db.LastInsertRowId();
 }
 
 absl::StatusOr<std::optional<int64_t>> FindGalleryIdByGenome(
     Connection& db, int64_t genome_id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("SELECT id FROM gallery WHERE genome_id = ?1"));
   s.BindInt(1, genome_id);
-  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
   if (!row) return std::optional<int64_t>();
   return std::optional<int64_t>(s.Int(0));
 }
@@ -453,7 +453,7 @@ absl::StatusOr<std::optional<int64_t>> FindGalleryIdByGenome(
 absl::StatusOr<std::vector<GalleryEntry>> LoadGallery(
     Connection& db, std::optional<int64_t> id, int64_t before_id, int limit,
     const std::string& species) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT e.id, e.genome_id, e.title, e.publisher, "
                  "e.publish_time_ms, p.species FROM gallery e "
@@ -468,7 +468,7 @@ absl::StatusOr<std::vector<GalleryEntry>> LoadGallery(
   s.BindInt(4, limit);
   std::vector<GalleryEntry> entries;
   while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) break;
     GalleryEntry& e = entries.emplace_back();
     e.id = s.Int(0);
@@ -479,16 +479,16 @@ absl::StatusOr<std::vector<GalleryEntry>> LoadGallery(
     e.species = s.Text(5);
   }
   for (GalleryEntry& e : entries) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(e.genome, LoadGenome(db, e.genome.id));
+    EVO_ASSIGN_OR_RETURN(e.genome, LoadGenome(db, e.genome.id));
   }
   return entries;
 }
 
 absl::Status DeleteGalleryRow(Connection& db, int64_t id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s,
+  EVO_ASSIGN_OR_RETURN(Statement s,
                                db.Prepare("DELETE FROM gallery WHERE id = ?1"));
   s.BindInt(1, id);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) return GalleryEntryNotFound(id);
   return absl::OkStatus();
 }

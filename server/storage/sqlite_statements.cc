@@ -5,7 +5,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
-#include "server/storage/status_macros.h"
+#include "server/base/status_macros.h"
 
 namespace evo::storage::internal {
 namespace {
@@ -141,7 +141,7 @@ absl::StatusOr<GenomeRecord> ReadGenome(const Statement& s) {
   g.population_id = s.Int(c++);
   g.generation = s.Int(c++);
   g.index = static_cast<int>(s.Int(c++));
-  EVO_STORAGE_ASSIGN_OR_RETURN(g.genes, DecodeGenes(s.Blob(c++), g.id));
+  EVO_ASSIGN_OR_RETURN(g.genes, DecodeGenes(s.Blob(c++), g.id));
   g.origin = static_cast<evolution::Origin>(s.Int(c++));
   g.seed = static_cast<uint64_t>(s.Int(c++));
   g.creator = s.Text(c++);
@@ -160,13 +160,13 @@ absl::StatusOr<GenomeRecord> ReadGenome(const Statement& s) {
 }
 
 absl::Status LoadParents(Connection& db, GenomeRecord* genome) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("SELECT parent_id FROM genome_parents "
                               "WHERE genome_id = ?1 ORDER BY position"));
   s.BindInt(1, genome->id);
   genome->parents.clear();
   while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return absl::OkStatus();
     genome->parents.push_back(s.Int(0));
   }
@@ -177,13 +177,13 @@ absl::StatusOr<std::vector<GenomeRecord>> ReadGenomes(Connection& db,
                                                       Statement& s) {
   std::vector<GenomeRecord> genomes;
   while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) break;
-    EVO_STORAGE_ASSIGN_OR_RETURN(GenomeRecord genome, ReadGenome(s));
+    EVO_ASSIGN_OR_RETURN(GenomeRecord genome, ReadGenome(s));
     genomes.push_back(std::move(genome));
   }
   for (GenomeRecord& genome : genomes) {
-    EVO_STORAGE_RETURN_IF_ERROR(LoadParents(db, &genome));
+    EVO_RETURN_IF_ERROR(LoadParents(db, &genome));
   }
   return genomes;
 }
@@ -252,17 +252,17 @@ absl::Status PopulationNotFound(int64_t id) {
 }
 
 absl::StatusOr<PopulationRecord> LoadPopulation(Connection& db, int64_t id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s,
+  EVO_ASSIGN_OR_RETURN(Statement s,
                                db.Prepare(SelectPopulations("WHERE id = ?1")));
   s.BindInt(1, id);
-  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
   if (!row) return PopulationNotFound(id);
   return ReadPopulation(s);
 }
 
 absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
     Connection& db, int64_t after_id, int limit, const std::string& viewer) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare(SelectPopulations(absl::StrCat(
           "WHERE id > ?1 AND (?3 = '' OR owner = ?3 OR owner = '' OR "
@@ -277,7 +277,7 @@ absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
   s.BindText(3, viewer);
   std::vector<PopulationRecord> populations;
   while (true) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return populations;
     populations.push_back(ReadPopulation(s));
   }
@@ -285,31 +285,31 @@ absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
 
 absl::StatusOr<int64_t> InsertPopulation(Connection& db,
                                          const PopulationRecord& record) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s, db.Prepare(InsertPopulationSql()));
+  EVO_ASSIGN_OR_RETURN(Statement s, db.Prepare(InsertPopulationSql()));
   BindPopulation(record, &s);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   return db.LastInsertRowId();
 }
 
 absl::Status UpdateProgress(Connection& db, int64_t id, int64_t generation,
                             int64_t target_generation) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("UPDATE populations SET generation = ?2, "
                               "target_generation = ?3 WHERE id = ?1"));
   s.BindInt(1, id);
   s.BindInt(2, generation);
   s.BindInt(3, target_generation);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) return PopulationNotFound(id);
   return absl::OkStatus();
 }
 
 absl::Status DeletePopulationRow(Connection& db, int64_t id) {
   // ON DELETE CASCADE removes its genomes and their genome_parents rows.
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("DELETE FROM populations WHERE id = ?1"));
   s.BindInt(1, id);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) return PopulationNotFound(id);
   return absl::OkStatus();
 }
@@ -334,7 +334,7 @@ absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
   g.state = GenomeState::kPending;
   g.create_time_ms = create_time_ms;
   {
-    EVO_STORAGE_ASSIGN_OR_RETURN(
+    EVO_ASSIGN_OR_RETURN(
         Statement s,
         db.Prepare(
             "INSERT INTO genomes (population_id, generation, idx, genes, "
@@ -348,10 +348,10 @@ absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
     s.BindInt(6, static_cast<int64_t>(g.seed));
     s.BindText(7, g.creator);
     s.BindInt(8, create_time_ms);
-    EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+    EVO_RETURN_IF_ERROR(s.Run());
     g.id = db.LastInsertRowId();
   }
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("INSERT INTO genome_parents (genome_id, position, "
                  "parent_id) VALUES (?1, ?2, ?3)"));
@@ -360,7 +360,7 @@ absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
     s.BindInt(1, g.id);
     s.BindInt(2, static_cast<int64_t>(i));
     s.BindInt(3, g.parents[i]);
-    EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+    EVO_RETURN_IF_ERROR(s.Run());
   }
   return g;
 }
@@ -369,20 +369,20 @@ absl::StatusOr<std::optional<GenomeRecord>> FindGenome(Connection& db,
                                                        int64_t id) {
   GenomeRecord genome;
   {
-    EVO_STORAGE_ASSIGN_OR_RETURN(
+    EVO_ASSIGN_OR_RETURN(
         Statement s, db.Prepare(absl::StrCat("SELECT ", kGenomeColumns,
                                              " FROM genomes WHERE id = ?1")));
     s.BindInt(1, id);
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return std::nullopt;
-    EVO_STORAGE_ASSIGN_OR_RETURN(genome, ReadGenome(s));
+    EVO_ASSIGN_OR_RETURN(genome, ReadGenome(s));
   }
-  EVO_STORAGE_RETURN_IF_ERROR(LoadParents(db, &genome));
+  EVO_RETURN_IF_ERROR(LoadParents(db, &genome));
   return genome;
 }
 
 absl::StatusOr<GenomeRecord> LoadGenome(Connection& db, int64_t id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(std::optional<GenomeRecord> genome,
+  EVO_ASSIGN_OR_RETURN(std::optional<GenomeRecord> genome,
                                FindGenome(db, id));
   if (!genome.has_value()) return GenomeNotFound(id);
   return *std::move(genome);
@@ -390,7 +390,7 @@ absl::StatusOr<GenomeRecord> LoadGenome(Connection& db, int64_t id) {
 
 absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
     Connection& db, const GenomeQuery& query) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(Statement s, db.Prepare(QueryGenomesSql(query)));
+  EVO_ASSIGN_OR_RETURN(Statement s, db.Prepare(QueryGenomesSql(query)));
   s.BindInt(1, query.population_id);
   if (query.generation.has_value()) s.BindInt(2, *query.generation);
   if (query.order == GenomeOrder::kById) {
@@ -407,7 +407,7 @@ absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
 absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
                                                           int64_t population_id,
                                                           int64_t generation) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare(absl::StrCat(
           "SELECT ", kGenomeColumns,
@@ -417,15 +417,15 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
   s.BindInt(1, population_id);
   s.BindInt(2, generation);
   s.BindInt(3, kDone);
-  EVO_STORAGE_ASSIGN_OR_RETURN(std::vector<GenomeRecord> genomes,
+  EVO_ASSIGN_OR_RETURN(std::vector<GenomeRecord> genomes,
                                ReadGenomes(db, s));
-  EVO_STORAGE_RETURN_IF_ERROR(
+  EVO_RETURN_IF_ERROR(
       FillInteractive(db, population_id, generation, &genomes));
   return genomes;
 }
 
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare(absl::StrCat("SELECT ", kGenomeColumns,
                               " FROM genomes INDEXED BY genomes_unfinished "
@@ -444,14 +444,14 @@ absl::StatusOr<int64_t> CountAllUnfinished(Connection& db) {
 // with that user's queue, not with the genomes stored.
 absl::StatusOr<int64_t> CountUnfinishedOfOwner(Connection& db,
                                                const std::string& owner) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT COUNT(*) FROM genomes INDEXED BY genomes_by_state "
                  "WHERE population_id IN "
                  "(SELECT id FROM populations WHERE owner = ?1) "
                  "AND state < 2"));
   s.BindText(1, owner);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
+  EVO_RETURN_IF_ERROR(s.Step().status());
   return s.Int(0);
 }
 
@@ -461,7 +461,7 @@ absl::Status CheckQuota(Connection& db, const std::string& owner,
   const std::string user =
       owner.empty() ? "\"\" (no authentication)" : owner;
   if (quota.max_unfinished > 0 && adding_unfinished > 0) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t queued,
+    EVO_ASSIGN_OR_RETURN(const int64_t queued,
                                  CountUnfinishedOfOwner(db, owner));
     if (queued + adding_unfinished > quota.max_unfinished) {
       return absl::ResourceExhaustedError(absl::StrCat(
@@ -472,11 +472,11 @@ absl::Status CheckQuota(Connection& db, const std::string& owner,
     }
   }
   if (quota.max_populations > 0 && adding_populations > 0) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(
+    EVO_ASSIGN_OR_RETURN(
         Statement s,
         db.Prepare("SELECT COUNT(*) FROM populations WHERE owner = ?1"));
     s.BindText(1, owner);
-    EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
+    EVO_RETURN_IF_ERROR(s.Step().status());
     const int64_t owned = s.Int(0);
     if (owned + adding_populations > quota.max_populations) {
       return absl::ResourceExhaustedError(absl::StrCat(
@@ -489,29 +489,29 @@ absl::Status CheckQuota(Connection& db, const std::string& owner,
 
 absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
                                           int64_t generation) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("SELECT COUNT(*) FROM genomes WHERE population_id = ?1 "
                  "AND generation = ?2 AND state < 2"));
   s.BindInt(1, population_id);
   s.BindInt(2, generation);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
+  EVO_RETURN_IF_ERROR(s.Step().status());
   return s.Int(0);
 }
 
 absl::StatusOr<int64_t> NextIndex(Connection& db, int64_t population_id,
                                   int64_t generation) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare("SELECT COALESCE(MAX(idx) + 1, 0) FROM genomes "
                               "WHERE population_id = ?1 AND generation = ?2"));
   s.BindInt(1, population_id);
   s.BindInt(2, generation);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Step().status());
+  EVO_RETURN_IF_ERROR(s.Step().status());
   return s.Int(0);
 }
 
 absl::Status SetRunning(Connection& db, int64_t genome_id) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("UPDATE genomes SET state = 1 WHERE id = ?1 AND state = 0"));
   s.BindInt(1, genome_id);
@@ -519,7 +519,7 @@ absl::Status SetRunning(Connection& db, int64_t genome_id) {
 }
 
 absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("UPDATE genomes SET state = ?2, fitness = ?3, "
                  "displacement = ?4, distance = ?5, head_height = ?6, "
@@ -592,12 +592,12 @@ UserRecord ReadUser(const Statement& s) {
 // The user row where `column` = `value`, or nullopt.
 absl::StatusOr<std::optional<UserRecord>> FindUserWhere(
     Connection& db, absl::string_view column, const std::string& value) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare(absl::StrCat("SELECT ", kUserColumns, " FROM users WHERE ",
                               column, " = ?1")));
   s.BindText(1, value);
-  EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+  EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
   if (!row) return std::optional<UserRecord>();
   return std::optional<UserRecord>(ReadUser(s));
 }
@@ -607,20 +607,20 @@ absl::StatusOr<std::optional<UserRecord>> FindUserWhere(
 absl::StatusOr<UserRecord> UpsertUser(Connection& db, const std::string& name,
                                       const std::string& token_sha256,
                                       int64_t now_ms) {
-  EVO_STORAGE_RETURN_IF_ERROR(CheckUserName(name));
-  EVO_STORAGE_RETURN_IF_ERROR(CheckTokenHash(token_sha256));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> existing,
+  EVO_RETURN_IF_ERROR(CheckUserName(name));
+  EVO_RETURN_IF_ERROR(CheckTokenHash(token_sha256));
+  EVO_ASSIGN_OR_RETURN(const std::optional<UserRecord> existing,
                                FindUserWhere(db, "name", name));
   if (existing.has_value() && !existing->revoked_ms.has_value()) {
     return absl::AlreadyExistsError(
         absl::StrCat("user ", name, " already exists"));
   }
-  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> same_hash,
+  EVO_ASSIGN_OR_RETURN(const std::optional<UserRecord> same_hash,
                                FindUserWhere(db, "token_sha256", token_sha256));
   if (same_hash.has_value()) {
     return absl::InvalidArgumentError("that token hash is already in use");
   }
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("INSERT INTO users (name, token_sha256, created_ms, "
                  "revoked_ms) VALUES (?1, ?2, ?3, NULL) "
@@ -630,17 +630,17 @@ absl::StatusOr<UserRecord> UpsertUser(Connection& db, const std::string& name,
   s.BindText(1, name);
   s.BindText(2, token_sha256);
   s.BindInt(3, now_ms);
-  EVO_STORAGE_RETURN_IF_ERROR(s.Run());
+  EVO_RETURN_IF_ERROR(s.Run());
   return UserRecord{name, token_sha256, now_ms, std::nullopt};
 }
 
 absl::StatusOr<std::vector<UserRecord>> ListUserRows(Connection& db) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s, db.Prepare(absl::StrCat("SELECT ", kUserColumns,
                                            " FROM users ORDER BY name")));
   std::vector<UserRecord> users;
   for (;;) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const bool row, s.Step());
+    EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return users;
     users.push_back(ReadUser(s));
   }
@@ -648,13 +648,13 @@ absl::StatusOr<std::vector<UserRecord>> ListUserRows(Connection& db) {
 
 absl::Status RevokeUserRow(Connection& db, const std::string& name,
                            int64_t now_ms) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> existing,
+  EVO_ASSIGN_OR_RETURN(const std::optional<UserRecord> existing,
                                FindUserWhere(db, "name", name));
   if (!existing.has_value()) {
     return absl::NotFoundError(absl::StrCat("user ", name, " does not exist"));
   }
   if (existing->revoked_ms.has_value()) return absl::OkStatus();
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare("UPDATE users SET revoked_ms = ?2 WHERE name = ?1"));
   s.BindText(1, name);
@@ -664,7 +664,7 @@ absl::Status RevokeUserRow(Connection& db, const std::string& name,
 
 absl::StatusOr<UserRecord> FindUserByHash(Connection& db,
                                           const std::string& token_sha256) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(const std::optional<UserRecord> user,
+  EVO_ASSIGN_OR_RETURN(const std::optional<UserRecord> user,
                                FindUserWhere(db, "token_sha256", token_sha256));
   if (!user.has_value() || user->revoked_ms.has_value()) {
     return absl::NotFoundError("no valid user has that token");

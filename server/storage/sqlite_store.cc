@@ -22,7 +22,7 @@
 #include "server/storage/sqlite_db.h"
 #include "server/storage/sqlite_statements.h"
 #include "server/storage/sqlite_store_impl.h"
-#include "server/storage/status_macros.h"
+#include "server/base/status_macros.h"
 
 namespace evo::storage {
 namespace {
@@ -54,7 +54,7 @@ absl::Status CheckPopulation(const PopulationRecord& p) {
       {b.vote_weight, "breeding.vote_weight"},
   };
   for (const auto& [value, name] : doubles) {
-    EVO_STORAGE_RETURN_IF_ERROR(NotNaN(value, name));
+    EVO_RETURN_IF_ERROR(NotNaN(value, name));
   }
   if (p.visibility != Visibility::kPrivate &&
       p.visibility != Visibility::kPublic &&
@@ -117,7 +117,7 @@ absl::StatusOr<std::vector<GenomeRecord>> InsertGeneration(
     const int index =
         next_index < 0 ? genomes[i].index
                        : static_cast<int>(next_index + static_cast<int64_t>(i));
-    EVO_STORAGE_ASSIGN_OR_RETURN(
+    EVO_ASSIGN_OR_RETURN(
         GenomeRecord record,
         internal::InsertGenome(db, population_id, generation, index, genomes[i],
                                now));
@@ -254,18 +254,18 @@ void Checkpointer::Checkpoint() {
 absl::StatusOr<PopulationRecord> SqliteStoreImpl::CreatePopulation(
     const PopulationRecord& population,
     const std::vector<NewGenome>& generation0, const Quota& quota) {
-  EVO_STORAGE_RETURN_IF_ERROR(CheckPopulation(population));
-  EVO_STORAGE_RETURN_IF_ERROR(CheckIndexes(generation0));
+  EVO_RETURN_IF_ERROR(CheckPopulation(population));
+  EVO_RETURN_IF_ERROR(CheckIndexes(generation0));
   return Write<PopulationRecord>(
       [&](Connection& db) -> absl::StatusOr<PopulationRecord> {
-        EVO_STORAGE_RETURN_IF_ERROR(internal::CheckQuota(
+        EVO_RETURN_IF_ERROR(internal::CheckQuota(
             db, population.owner, quota, generation0.size(),
             /*adding_populations=*/1));
         PopulationRecord record = population;
         record.create_time_ms = NowMs();
-        EVO_STORAGE_ASSIGN_OR_RETURN(record.id,
+        EVO_ASSIGN_OR_RETURN(record.id,
                                      internal::InsertPopulation(db, record));
-        EVO_STORAGE_RETURN_IF_ERROR(InsertGeneration(db, record.id, 0,
+        EVO_RETURN_IF_ERROR(InsertGeneration(db, record.id, 0,
                                                      generation0, -1,
                                                      record.create_time_ms)
                                         .status());
@@ -280,7 +280,7 @@ absl::StatusOr<PopulationRecord> SqliteStoreImpl::GetPopulation(int64_t id) {
 
 absl::StatusOr<std::vector<PopulationRecord>> SqliteStoreImpl::ListPopulations(
     int64_t after_id, int limit, const std::string& viewer) {
-  EVO_STORAGE_RETURN_IF_ERROR(CheckLimit(limit));
+  EVO_RETURN_IF_ERROR(CheckLimit(limit));
   return Read<std::vector<PopulationRecord>>([&](Connection& db) {
     return internal::LoadPopulations(db, after_id, limit, viewer);
   });
@@ -299,7 +299,7 @@ absl::StatusOr<PopulationRecord> SqliteStoreImpl::AddTargetGenerations(
   }
   return Write<PopulationRecord>(
       [&](Connection& db) -> absl::StatusOr<PopulationRecord> {
-        EVO_STORAGE_ASSIGN_OR_RETURN(PopulationRecord p,
+        EVO_ASSIGN_OR_RETURN(PopulationRecord p,
                                      internal::LoadPopulation(db, id));
         const int64_t base = std::max(p.target_generation, p.generation);
         if (generations > std::numeric_limits<int64_t>::max() - base) {
@@ -308,7 +308,7 @@ absl::StatusOr<PopulationRecord> SqliteStoreImpl::AddTargetGenerations(
                            " generations overflows"));
         }
         p.target_generation = base + generations;
-        EVO_STORAGE_RETURN_IF_ERROR(internal::UpdateProgress(
+        EVO_RETURN_IF_ERROR(internal::UpdateProgress(
             db, id, p.generation, p.target_generation));
         return p;
       });
@@ -317,10 +317,10 @@ absl::StatusOr<PopulationRecord> SqliteStoreImpl::AddTargetGenerations(
 absl::StatusOr<PopulationRecord> SqliteStoreImpl::CancelEvolution(int64_t id) {
   return Write<PopulationRecord>(
       [&](Connection& db) -> absl::StatusOr<PopulationRecord> {
-        EVO_STORAGE_ASSIGN_OR_RETURN(PopulationRecord p,
+        EVO_ASSIGN_OR_RETURN(PopulationRecord p,
                                      internal::LoadPopulation(db, id));
         p.target_generation = p.generation;
-        EVO_STORAGE_RETURN_IF_ERROR(internal::UpdateProgress(
+        EVO_RETURN_IF_ERROR(internal::UpdateProgress(
             db, id, p.generation, p.target_generation));
         return p;
       });
@@ -331,12 +331,12 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AddGenomes(
     const Quota& quota) {
   return Write<std::vector<GenomeRecord>>(
       [&](Connection& db) -> absl::StatusOr<std::vector<GenomeRecord>> {
-        EVO_STORAGE_ASSIGN_OR_RETURN(
+        EVO_ASSIGN_OR_RETURN(
             const PopulationRecord p,
             internal::LoadPopulation(db, population_id));
-        EVO_STORAGE_RETURN_IF_ERROR(internal::CheckQuota(
+        EVO_RETURN_IF_ERROR(internal::CheckQuota(
             db, p.owner, quota, genomes.size(), /*adding_populations=*/0));
-        EVO_STORAGE_ASSIGN_OR_RETURN(
+        EVO_ASSIGN_OR_RETURN(
             const int64_t next,
             internal::NextIndex(db, population_id, p.generation));
         return InsertGeneration(db, population_id, p.generation, genomes, next,
@@ -351,13 +351,13 @@ absl::StatusOr<GenomeRecord> SqliteStoreImpl::GetGenome(int64_t id) {
 
 absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListGenomes(
     const GenomeQuery& query) {
-  EVO_STORAGE_RETURN_IF_ERROR(CheckLimit(query.limit));
+  EVO_RETURN_IF_ERROR(CheckLimit(query.limit));
   if (query.after_fitness.has_value()) {
-    EVO_STORAGE_RETURN_IF_ERROR(NotNaN(*query.after_fitness, "after_fitness"));
+    EVO_RETURN_IF_ERROR(NotNaN(*query.after_fitness, "after_fitness"));
   }
   return Read<std::vector<GenomeRecord>>(
       [&](Connection& db) -> absl::StatusOr<std::vector<GenomeRecord>> {
-        EVO_STORAGE_RETURN_IF_ERROR(
+        EVO_RETURN_IF_ERROR(
             internal::LoadPopulation(db, query.population_id).status());
         if (query.order == GenomeOrder::kByFitnessDesc &&
             query.state.has_value() && *query.state != GenomeState::kDone) {
@@ -371,7 +371,7 @@ absl::StatusOr<GenerationSummary> SqliteStoreImpl::SummarizeGeneration(
     int64_t population_id, int64_t generation) {
   return Read<GenerationSummary>(
       [&](Connection& db) -> absl::StatusOr<GenerationSummary> {
-        EVO_STORAGE_ASSIGN_OR_RETURN(
+        EVO_ASSIGN_OR_RETURN(
             const PopulationRecord p,
             internal::LoadPopulation(db, population_id));
         if (generation < 0 || generation > p.generation) {
@@ -379,7 +379,7 @@ absl::StatusOr<GenerationSummary> SqliteStoreImpl::SummarizeGeneration(
               absl::StrCat("generation ", generation, " of population ",
                            population_id, " does not exist"));
         }
-        EVO_STORAGE_ASSIGN_OR_RETURN(
+        EVO_ASSIGN_OR_RETURN(
             std::vector<GenerationSummary> summaries,
             internal::SummarizeGenerations(db, population_id, generation,
                                            generation));
@@ -390,14 +390,14 @@ absl::StatusOr<GenerationSummary> SqliteStoreImpl::SummarizeGeneration(
 absl::StatusOr<std::vector<GenerationSummary>>
 SqliteStoreImpl::SummarizeGenerations(int64_t population_id,
                                       int64_t first_generation, int limit) {
-  EVO_STORAGE_RETURN_IF_ERROR(CheckLimit(limit));
+  EVO_RETURN_IF_ERROR(CheckLimit(limit));
   if (first_generation < 0) {
     return absl::InvalidArgumentError(absl::StrCat(
         "first_generation is ", first_generation, "; it must be >= 0"));
   }
   return Read<std::vector<GenerationSummary>>(
       [&](Connection& db) -> absl::StatusOr<std::vector<GenerationSummary>> {
-        EVO_STORAGE_ASSIGN_OR_RETURN(
+        EVO_ASSIGN_OR_RETURN(
             const PopulationRecord p,
             internal::LoadPopulation(db, population_id));
         if (first_generation > p.generation) {
@@ -420,7 +420,7 @@ absl::Status SqliteStoreImpl::MarkRunning(
   if (genome_ids.empty()) return absl::OkStatus();
   return WriteStatus([&](Connection& db) -> absl::Status {
     for (const int64_t id : genome_ids) {
-      EVO_STORAGE_RETURN_IF_ERROR(internal::SetRunning(db, id));
+      EVO_RETURN_IF_ERROR(internal::SetRunning(db, id));
     }
     return absl::OkStatus();
   });
@@ -431,7 +431,7 @@ absl::Status SqliteStoreImpl::RecordOutcomes(
   if (outcomes.empty()) return absl::OkStatus();
   return WriteStatus([&](Connection& db) -> absl::Status {
     for (const EvaluationOutcome& outcome : outcomes) {
-      EVO_STORAGE_RETURN_IF_ERROR(internal::SetOutcome(db, Storable(outcome)));
+      EVO_RETURN_IF_ERROR(internal::SetOutcome(db, Storable(outcome)));
     }
     return absl::OkStatus();
   });
@@ -444,17 +444,17 @@ absl::StatusOr<std::vector<GenomeRecord>> BreedAndInsert(
     Connection& db, const PopulationRecord& p, int64_t target,
     const Store::Breeder& breed, const std::string& actor) {
   using Genomes = std::vector<GenomeRecord>;
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       const Genomes done, internal::LoadDoneGenomes(db, p.id, p.generation));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const std::vector<NewGenome> children,
+  EVO_ASSIGN_OR_RETURN(const std::vector<NewGenome> children,
                                breed(p, done));
-  EVO_STORAGE_RETURN_IF_ERROR(CheckIndexes(children));
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_RETURN_IF_ERROR(CheckIndexes(children));
+  EVO_ASSIGN_OR_RETURN(
       Genomes inserted,
       InsertGeneration(db, p.id, p.generation + 1, children, -1, NowMs()));
-  EVO_STORAGE_RETURN_IF_ERROR(
+  EVO_RETURN_IF_ERROR(
       internal::UpdateProgress(db, p.id, p.generation + 1, target));
-  EVO_STORAGE_RETURN_IF_ERROR(internal::InsertAdvancedEvents(
+  EVO_RETURN_IF_ERROR(internal::InsertAdvancedEvents(
       db, p.id, p.generation + 1, actor, NowMs()));
   return inserted;
 }
@@ -463,13 +463,13 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceGeneration(
     int64_t population_id, int64_t from_generation, const Breeder& breed) {
   using Genomes = std::vector<GenomeRecord>;
   return Write<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const PopulationRecord p,
+    EVO_ASSIGN_OR_RETURN(const PopulationRecord p,
                                  internal::LoadPopulation(db, population_id));
     if (p.generation != from_generation ||
         p.target_generation <= from_generation) {
       return Genomes();
     }
-    EVO_STORAGE_ASSIGN_OR_RETURN(
+    EVO_ASSIGN_OR_RETURN(
         const int64_t unfinished,
         internal::CountUnfinishedIn(db, population_id, from_generation));
     if (unfinished > 0) return Genomes();
@@ -482,20 +482,20 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceNow(
     const std::string& actor, const Quota& quota) {
   using Genomes = std::vector<GenomeRecord>;
   return Write<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const PopulationRecord p,
+    EVO_ASSIGN_OR_RETURN(const PopulationRecord p,
                                  internal::LoadPopulation(db, population_id));
     if (p.generation != expected_generation) {
       return absl::FailedPreconditionError(
           absl::StrCat("the current generation is ", p.generation));
     }
-    EVO_STORAGE_ASSIGN_OR_RETURN(
+    EVO_ASSIGN_OR_RETURN(
         const int64_t unfinished,
         internal::CountUnfinishedIn(db, population_id, p.generation));
     if (unfinished > 0) {
       return absl::FailedPreconditionError(absl::StrCat(
           "generation ", p.generation, " is still being evaluated"));
     }
-    EVO_STORAGE_RETURN_IF_ERROR(internal::CheckQuota(
+    EVO_RETURN_IF_ERROR(internal::CheckQuota(
         db, p.owner, quota, p.size, /*adding_populations=*/0));
     return BreedAndInsert(
         db, p, std::max(p.target_generation, p.generation + 1), breed, actor);
@@ -510,7 +510,7 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListAncestors(
   }
   using Genomes = std::vector<GenomeRecord>;
   return Read<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
-    EVO_STORAGE_ASSIGN_OR_RETURN(const GenomeRecord genome,
+    EVO_ASSIGN_OR_RETURN(const GenomeRecord genome,
                                  internal::LoadGenome(db, genome_id));
     Genomes ancestors;
     std::unordered_set<int64_t> seen = {genome_id};
@@ -518,20 +518,20 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListAncestors(
     auto visit = [&](const std::vector<int64_t>& parents) -> absl::Status {
       for (const int64_t id : parents) {
         if (!seen.insert(id).second) continue;
-        EVO_STORAGE_ASSIGN_OR_RETURN(std::optional<GenomeRecord> parent,
+        EVO_ASSIGN_OR_RETURN(std::optional<GenomeRecord> parent,
                                      internal::FindGenome(db, id));
         if (parent.has_value()) ancestors.push_back(*std::move(parent));
       }
       return absl::OkStatus();
     };
-    if (depth >= 1) EVO_STORAGE_RETURN_IF_ERROR(visit(genome.parents));
+    if (depth >= 1) EVO_RETURN_IF_ERROR(visit(genome.parents));
     size_t level_begin = 0;  // ancestors[level_begin, end): the last level
     for (int level = 2; level <= depth; ++level) {
       const size_t level_end = ancestors.size();
       if (level_begin == level_end) break;
       for (size_t i = level_begin; i < level_end; ++i) {
         const std::vector<int64_t> parents = ancestors[i].parents;  // (grows)
-        EVO_STORAGE_RETURN_IF_ERROR(visit(parents));
+        EVO_RETURN_IF_ERROR(visit(parents));
       }
       level_begin = level_end;
     }
@@ -652,35 +652,35 @@ absl::Status CheckIntegrity(Connection& db, const std::string& path) {
 // The writer connection: WAL, synchronous, foreign keys, the schema up to date.
 absl::StatusOr<std::unique_ptr<Connection>> OpenWriter(
     const std::string& path, const SqliteStoreOptions& options) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       std::unique_ptr<Connection> db,
       Connection::Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
                        options.busy_timeout_ms));
-  EVO_STORAGE_RETURN_IF_ERROR(CheckIntegrity(*db, path));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const std::string mode,
+  EVO_RETURN_IF_ERROR(CheckIntegrity(*db, path));
+  EVO_ASSIGN_OR_RETURN(const std::string mode,
                                db->QueryText("PRAGMA journal_mode = WAL"));
   if (mode != "wal") {
     return absl::InternalError(absl::StrCat(
         "sqlite: ", path, " cannot use WAL (journal_mode is ", mode, ")"));
   }
-  EVO_STORAGE_RETURN_IF_ERROR(db->Exec(options.synchronous_full
+  EVO_RETURN_IF_ERROR(db->Exec(options.synchronous_full
                                            ? "PRAGMA synchronous = FULL"
                                            : "PRAGMA synchronous = NORMAL"));
   // After a big transaction (a large CreatePopulation or DeletePopulation) the
   // WAL file is cut back to the Checkpointer's limit when it starts over,
   // instead of keeping its peak size.
-  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t page_size,
+  EVO_ASSIGN_OR_RETURN(const int64_t page_size,
                                db->QueryInt("PRAGMA page_size"));
   const std::string size_limit =
       absl::StrCat("PRAGMA journal_size_limit = ",
                    internal::Checkpointer::kLimitFrames * (page_size + 24));
-  EVO_STORAGE_RETURN_IF_ERROR(db->Exec(size_limit.c_str()));
+  EVO_RETURN_IF_ERROR(db->Exec(size_limit.c_str()));
   // Checkpoints run on the Checkpointer's thread, not inside commits.
-  EVO_STORAGE_RETURN_IF_ERROR(db->Exec("PRAGMA wal_autocheckpoint = 0"));
+  EVO_RETURN_IF_ERROR(db->Exec("PRAGMA wal_autocheckpoint = 0"));
   // The writer may wait for a RESTART checkpoint's write lock: poll for it.
   internal::PollWhenBusy(db->db(), options.busy_timeout_ms);
-  EVO_STORAGE_RETURN_IF_ERROR(db->Exec("PRAGMA foreign_keys = ON"));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t foreign_keys,
+  EVO_RETURN_IF_ERROR(db->Exec("PRAGMA foreign_keys = ON"));
+  EVO_ASSIGN_OR_RETURN(const int64_t foreign_keys,
                                db->QueryInt("PRAGMA foreign_keys"));
   if (foreign_keys != 1) {
     return absl::InternalError("sqlite: foreign keys cannot be enabled");
@@ -698,18 +698,18 @@ absl::StatusOr<std::unique_ptr<Connection>> OpenWriter(
 absl::StatusOr<std::unique_ptr<Store>> OpenLocked(
     std::unique_ptr<FileLock> lock, const std::string& path,
     const SqliteStoreOptions& options) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<Connection> writer,
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<Connection> writer,
                                OpenWriter(path, options));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t version,
+  EVO_ASSIGN_OR_RETURN(const int64_t version,
                                internal::SchemaVersion(*writer));
   std::vector<std::unique_ptr<Connection>> readers;
   for (int i = 0; i < options.read_connections; ++i) {
-    EVO_STORAGE_ASSIGN_OR_RETURN(
+    EVO_ASSIGN_OR_RETURN(
         std::unique_ptr<Connection> reader,
         Connection::Open(path, SQLITE_OPEN_READONLY, options.busy_timeout_ms));
     readers.push_back(std::move(reader));
   }
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       std::unique_ptr<Connection> checkpointer,
       Connection::Open(path, SQLITE_OPEN_READWRITE, options.busy_timeout_ms));
   return std::unique_ptr<Store>(new SqliteStoreImpl(
@@ -725,10 +725,10 @@ constexpr int64_t kUsersSchemaVersion = 2;  // migrations/0002_users.sql
 // side waits up to busy_timeout for the other's write lock.
 absl::Status AdminWrite(const std::string& path,
                         absl::FunctionRef<absl::Status(Connection&)> work) {
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       std::unique_ptr<Connection> db,
       Connection::Open(path, SQLITE_OPEN_READWRITE, /*busy_timeout_ms=*/5000));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t version,
+  EVO_ASSIGN_OR_RETURN(const int64_t version,
                                internal::SchemaVersion(*db));
   if (version < kUsersSchemaVersion) {
     return absl::FailedPreconditionError(absl::StrCat(
@@ -736,7 +736,7 @@ absl::Status AdminWrite(const std::string& path,
         " and in use by a server that has not migrated it to version ",
         kUsersSchemaVersion, " (users); restart evod with this version"));
   }
-  EVO_STORAGE_RETURN_IF_ERROR(db->Exec("BEGIN IMMEDIATE"));
+  EVO_RETURN_IF_ERROR(db->Exec("BEGIN IMMEDIATE"));
   absl::Status status = work(*db);
   if (status.ok()) status = db->Exec("COMMIT");
   if (!status.ok() && db->InTransaction()) db->Exec("ROLLBACK").IgnoreError();
@@ -749,11 +749,11 @@ absl::Status Administer(const std::string& path,
                         absl::FunctionRef<absl::Status(Store&)> with_store,
                         absl::FunctionRef<absl::Status(Connection&)> without) {
   const SqliteStoreOptions options{.read_connections = 1};
-  EVO_STORAGE_RETURN_IF_ERROR(CheckOptions(path, options));
-  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
+  EVO_RETURN_IF_ERROR(CheckOptions(path, options));
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
                                FileLock::TryAcquire(path));
   if (lock == nullptr) return AdminWrite(path, without);
-  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<Store> store,
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<Store> store,
                                OpenLocked(std::move(lock), path, options));
   return with_store(*store);
 }
@@ -762,8 +762,8 @@ absl::Status Administer(const std::string& path,
 
 absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(
     const std::string& path, const SqliteStoreOptions& options) {
-  EVO_STORAGE_RETURN_IF_ERROR(CheckOptions(path, options));
-  EVO_STORAGE_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
+  EVO_RETURN_IF_ERROR(CheckOptions(path, options));
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<FileLock> lock,
                                FileLock::Acquire(path));
   return OpenLocked(std::move(lock), path, options);
 }
@@ -772,7 +772,7 @@ absl::StatusOr<UserRecord> AdminAddUser(const std::string& path,
                                         const std::string& name,
                                         const std::string& token_sha256) {
   absl::StatusOr<UserRecord> user;
-  EVO_STORAGE_RETURN_IF_ERROR(Administer(
+  EVO_RETURN_IF_ERROR(Administer(
       path,
       [&](Store& store) {
         user = store.AddUser(name, token_sha256);
@@ -799,10 +799,10 @@ absl::StatusOr<std::vector<UserRecord>> AdminListUsers(
   if (::stat(path.c_str(), &info) != 0) {
     return absl::NotFoundError(absl::StrCat("no database at ", path));
   }
-  EVO_STORAGE_ASSIGN_OR_RETURN(
+  EVO_ASSIGN_OR_RETURN(
       std::unique_ptr<Connection> db,
       Connection::Open(path, SQLITE_OPEN_READONLY, /*busy_timeout_ms=*/5000));
-  EVO_STORAGE_ASSIGN_OR_RETURN(const int64_t version,
+  EVO_ASSIGN_OR_RETURN(const int64_t version,
                                internal::SchemaVersion(*db));
   if (version < kUsersSchemaVersion) return std::vector<UserRecord>();
   return internal::ListUserRows(*db);

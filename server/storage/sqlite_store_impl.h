@@ -27,7 +27,7 @@
 #include "server/storage/file_lock.h"
 #include "server/storage/sqlite_db.h"
 #include "server/storage/sqlite_store.h"
-#include "server/storage/status_macros.h"
+#include "server/base/status_macros.h"
 #include "server/storage/store.h"
 
 namespace evo::storage::internal {
@@ -301,9 +301,9 @@ class SqliteStoreImpl final : public Store {
   absl::StatusOr<T> Write(
       absl::FunctionRef<absl::StatusOr<T>(Connection&)> work) {
     std::optional<T> result;
-    EVO_STORAGE_RETURN_IF_ERROR(
+    EVO_RETURN_IF_ERROR(
         writer_->Submit([&](Connection& db) -> absl::Status {
-          EVO_STORAGE_ASSIGN_OR_RETURN(result, work(db));
+          EVO_ASSIGN_OR_RETURN(result, work(db));
           return absl::OkStatus();
         }));
     return *std::move(result);
@@ -319,7 +319,7 @@ class SqliteStoreImpl final : public Store {
       absl::FunctionRef<absl::StatusOr<T>(Connection&)> work) {
     ReadPool::Lease lease(readers_.get(), readers_->Take());
     Connection& db = lease.connection();
-    EVO_STORAGE_RETURN_IF_ERROR(db.Run("BEGIN"));
+    EVO_RETURN_IF_ERROR(db.Run("BEGIN"));
     absl::StatusOr<T> result = work(db);
     const absl::Status ended = db.Run(result.ok() ? "COMMIT" : "ROLLBACK");
     if (result.ok() && !ended.ok()) return ended;

@@ -12,7 +12,7 @@
 #include "server/storage/batch_writer.h"
 #include "server/storage/sqlite_db.h"
 #include "server/storage/sqlite_store.h"
-#include "server/storage/status_macros.h"
+#include "server/base/status_macros.h"
 #include "tests/storage/test_util.h"
 
 namespace evo::storage::testing {
@@ -208,7 +208,7 @@ class BatchWriterTest : public ::testing::Test {
   }
   absl::Status Insert(int64_t x) {
     return writer_->Submit([x](Connection& db) -> absl::Status {
-      EVO_STORAGE_ASSIGN_OR_RETURN(internal::Statement s,
+      EVO_ASSIGN_OR_RETURN(internal::Statement s,
                                    db.Prepare("INSERT INTO t (x) VALUES (?1)"));
       s.BindInt(1, x);
       return s.Run();
@@ -244,7 +244,7 @@ TEST_F(BatchWriterTest, AFailingRequestRollsBackOnlyItself) {
   while (writer_->Queued() < 1) std::this_thread::yield();
   std::thread b([&] {
     failing = writer_->Submit([](Connection& db) -> absl::Status {
-      EVO_STORAGE_RETURN_IF_ERROR(db.Exec("INSERT INTO t (x) VALUES (2)"));
+      EVO_RETURN_IF_ERROR(db.Exec("INSERT INTO t (x) VALUES (2)"));
       return db.Exec("INSERT INTO t (x) VALUES (1), (3)");  // 1 is taken
     });
   });
