@@ -14,6 +14,7 @@ add_library(evo_service STATIC
   evo_service_sessions.cc
   evo_service_genomes.cc
   names.cc
+  offspring.cc
   page_token.cc
   rounding.cc
   stream_recheck.cc

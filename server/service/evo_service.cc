@@ -9,6 +9,7 @@
 #include "server/service/access.h"
 #include "server/service/convert.h"
 #include "server/service/names.h"
+#include "server/service/offspring.h"
 #include "server/service/page_token.h"
 #include "server/sim/species.h"
 
@@ -64,23 +65,6 @@ absl::StatusOr<int64_t> EstimatedTraceBytes(
                                static_cast<double>(settings->steps_per_second));
   const auto frames = static_cast<int64_t>(settings->duration_s * rate) + 2;
   return TraceBytes(frames, phenotype->body.node_count(), phenotype->body.dims);
-}
-
-// Generation 0: `size` random genomes.
-std::vector<storage::NewGenome> RandomMembers(int gene_count, int size,
-                                              uint64_t seed) {
-  std::vector<storage::NewGenome> members;
-  for (evolution::Offspring& o :
-       evolution::RandomGeneration(gene_count, size, seed)) {
-    members.push_back({0,
-                       static_cast<int>(members.size()),
-                       std::move(o.genes),
-                       o.origin,
-                       {},
-                       o.seed,
-                       ""});
-  }
-  return members;
 }
 
 }  // namespace

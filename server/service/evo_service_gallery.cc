@@ -13,6 +13,7 @@
 #include "server/service/convert.h"
 #include "server/service/evo_service.h"
 #include "server/service/names.h"
+#include "server/service/offspring.h"
 #include "server/service/page_token.h"
 #include "server/sim/species.h"
 
@@ -49,39 +50,6 @@ absl::Status MayPublish(storage::Store* store, const Caller& caller,
       absl::StrCat("only the owner of ", PopulationName(population.id),
                    " or a breeder in one of its sessions can publish ",
                    GenomeName(genome_id)));
-}
-
-// Generation 0 of a branch: the source genome unchanged (index 0, ELITE), then
-// size - 1 mutants of it, child i from RandomStream(StreamSeed(seed, 0, i)),
-// all with the source as their parent.
-std::vector<storage::NewGenome> BranchMembers(
-    const storage::GenomeRecord& source,
-    const evolution::BreedingSettings& breeding, int size, uint64_t seed,
-    const std::string& creator) {
-  std::vector<storage::NewGenome> members;
-  members.push_back({0,
-                     0,
-                     source.genes,
-                     evolution::Origin::kElite,
-                     {source.id},
-                     evolution::StreamSeed(seed, 0, 0),
-                     creator});
-  for (int i = 1; i < size; ++i) {
-    const uint64_t child_seed =
-        evolution::StreamSeed(seed, 0, static_cast<uint64_t>(i));
-    evolution::RandomStream stream(child_seed);
-    std::vector<double> genes = source.genes;
-    evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
-                      &genes);
-    members.push_back({0,
-                       i,
-                       std::move(genes),
-                       evolution::Origin::kMutation,
-                       {source.id},
-                       child_seed,
-                       creator});
-  }
-  return members;
 }
 
 }  // namespace

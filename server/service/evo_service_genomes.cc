@@ -9,6 +9,7 @@
 #include "server/service/convert.h"
 #include "server/service/evo_service.h"
 #include "server/service/names.h"
+#include "server/service/offspring.h"
 #include "server/service/page_token.h"
 #include "server/service/rounding.h"
 #include "server/sim/species.h"
@@ -268,20 +269,8 @@ grpc::Status EvoService::Mutate(grpc::ServerContext* context,
                             ChildBreeding(request->breeding(), population));
   const uint64_t seed =
       request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
-  std::vector<storage::NewGenome> children;
-  for (int i = 0; i < count; ++i) {
-    evolution::RandomStream stream(seed + static_cast<uint64_t>(i));
-    std::vector<double> genes = parent.genes;
-    evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
-                      &genes);
-    children.push_back({0,
-                        0,
-                        std::move(genes),
-                        evolution::Origin::kMutation,
-                        {parent.id},
-                        seed + static_cast<uint64_t>(i),
-                        caller.user});
-  }
+  std::vector<storage::NewGenome> children =
+      MutantChildren(parent, breeding, count, seed, caller.user);
   return ToGrpc(
       StoreChildren(parent, std::move(children), response->mutable_children()));
 }
@@ -319,21 +308,8 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
                             ChildBreeding(request->breeding(), populations[0]));
   const uint64_t seed =
       request->has_seed() ? request->seed() : FreshSeed(&seed_counter_);
-  std::vector<storage::NewGenome> children;
-  for (int i = 0; i < count; ++i) {
-    evolution::RandomStream stream(seed + static_cast<uint64_t>(i));
-    std::vector<double> genes = evolution::Crossover(
-        parents[0].genes, parents[1].genes, breeding.crossover, &stream);
-    evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
-                      &genes);
-    children.push_back({0,
-                        0,
-                        std::move(genes),
-                        evolution::Origin::kCrossover,
-                        {parents[0].id, parents[1].id},
-                        seed + static_cast<uint64_t>(i),
-                        caller.user});
-  }
+  std::vector<storage::NewGenome> children = CrossoverChildren(
+      parents[0], parents[1], breeding, count, seed, caller.user);
   return ToGrpc(StoreChildren(parents[0], std::move(children),
                               response->mutable_children()));
 }

@@ -27,6 +27,7 @@ evo_test(service_call_log_test SOURCES call_log_test.cc LIBS evo_service)
 evo_test(service_evaluation_gate_test SOURCES evaluation_gate_test.cc
   LIBS evo_service)
 evo_test(service_access_test SOURCES access_test.cc LIBS evo_service)
+evo_test(service_offspring_test SOURCES offspring_test.cc LIBS evo_service)
 evo_test(service_rounding_test SOURCES rounding_test.cc LIBS evo_service)
 evo_test(service_stream_recheck_test SOURCES stream_recheck_test.cc
   LIBS evo_service)

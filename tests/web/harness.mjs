@@ -33,7 +33,9 @@ export class Evod {
   }
 
   addUser(name) {
-    return execFileSync(this.path, ['user', 'add', name, '--db', this.db], {encoding: 'utf8'}).trim();
+    // --create: the users are made before evod first opens the database.
+    return execFileSync(this.path, ['user', 'add', name, '--db', this.db, '--create'],
+                        {encoding: 'utf8'}).trim();
   }
 
   start() {
