@@ -1,27 +1,41 @@
-# The gRPC service layer: evo.v1 on top of storage, evolution and sim.
+# The service layer, in three parts, each depending only on those before it:
+#   evo_engine   queues, workers, breeding and progress (engine.cc) and the
+#                evaluator they call (evaluator.cc): no gRPC, no protobuf;
+#   evo_api      proto <-> domain conversion, resource names, page tokens
+#                (api_library.cmake): no gRPC, store or engine;
+#   evo_service  the gRPC handlers (evo_service*.cc) and what only they need
+#                (auth, access, quotas, streams, logs).
+
+add_library(evo_engine STATIC
+  engine.cc
+  evaluator.cc
+)
+evo_target_options(evo_engine)
+target_link_libraries(evo_engine PUBLIC
+  evo_storage evo_evolution evo_sim
+  absl::status absl::statusor absl::strings absl::synchronization absl::time)
+
+include(api_library.cmake)
+evo_api_library(evo_api evo_proto)
+
 add_library(evo_service STATIC
   access.cc
   auth.cc
   call_log.cc
-  convert.cc
-  engine.cc
   evaluation_gate.cc
-  evaluator.cc
   malformed_request.cc
   evo_service.cc
   evo_service_evolution.cc
   evo_service_gallery.cc
   evo_service_sessions.cc
   evo_service_genomes.cc
-  names.cc
   offspring.cc
-  page_token.cc
   rounding.cc
   stream_recheck.cc
 )
 evo_target_options(evo_service)
 target_link_libraries(evo_service PUBLIC
-  evo_proto evo_storage evo_evolution evo_sim
+  evo_engine evo_api evo_proto evo_storage evo_evolution evo_sim
   absl::status absl::statusor absl::strings absl::str_format
   absl::synchronization absl::time
   OpenSSL::Crypto)

@@ -225,19 +225,6 @@ void SessionEventToProto(const storage::SessionEvent& event,
   proto->set_generation(event.generation);
 }
 
-double FitnessOf(const sim::Evaluation& e, storage::FitnessMetric metric) {
-  switch (metric) {
-    case storage::FitnessMetric::kDistance:
-      return e.distance;
-    case storage::FitnessMetric::kHeadHeight:
-      return e.head_height;
-    case storage::FitnessMetric::kUprightDisplacement:
-      return e.upright_displacement;
-    default:
-      return e.displacement;
-  }
-}
-
 v1::Origin OriginToProto(evolution::Origin origin) {
   switch (origin) {
     case evolution::Origin::kRandom:

@@ -39,9 +39,6 @@ v1::FitnessMetric FitnessToProto(storage::FitnessMetric metric);
 absl::StatusOr<storage::Visibility> VisibilityFromProto(
     v1::Visibility visibility);
 v1::Visibility VisibilityToProto(storage::Visibility visibility);
-double FitnessOf(const sim::Evaluation& evaluation,
-                 storage::FitnessMetric metric);
-
 v1::Origin OriginToProto(evolution::Origin origin);
 v1::EvaluationState StateToProto(storage::GenomeState state);
 absl::StatusOr<storage::GenomeState> StateFromProto(v1::EvaluationState state);

@@ -10,7 +10,6 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
-#include "server/service/convert.h"
 #include "server/sim/species.h"
 
 namespace evo::service {
@@ -60,6 +59,19 @@ evolution::Candidate CandidateFrom(const storage::GenomeRecord& genome) {
   c.points = genome.points;  // votes (storage fills them for breeding)
   c.picked = genome.picked;
   return c;
+}
+
+double FitnessOf(const sim::Evaluation& e, storage::FitnessMetric metric) {
+  switch (metric) {
+    case storage::FitnessMetric::kDistance:
+      return e.distance;
+    case storage::FitnessMetric::kHeadHeight:
+      return e.head_height;
+    case storage::FitnessMetric::kUprightDisplacement:
+      return e.upright_displacement;
+    default:
+      return e.displacement;
+  }
 }
 
 absl::StatusOr<std::vector<storage::NewGenome>> BreedNext(

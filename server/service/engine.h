@@ -142,6 +142,10 @@ class Engine {
 // A genome to breed from, taken from the store, for the evolution module.
 evolution::Candidate CandidateFrom(const storage::GenomeRecord& genome);
 
+// The fitness of an evaluation under a population's metric.
+double FitnessOf(const sim::Evaluation& evaluation,
+                 storage::FitnessMetric metric);
+
 // The store-facing breeder: the next generation of `population` from its done
 // genomes (or, should every genome have failed, a fresh random generation).
 absl::StatusOr<std::vector<storage::NewGenome>> BreedNext(

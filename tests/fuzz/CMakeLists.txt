@@ -18,14 +18,10 @@ add_library(evo_fuzz_proto STATIC ${EVO_FUZZ_GEN}/evo/v1/evo.pb.cc)
 target_link_libraries(evo_fuzz_proto PUBLIC protobuf::libprotobuf)
 target_include_directories(evo_fuzz_proto PUBLIC ${EVO_FUZZ_GEN})
 
-# The service layer's decoding and validation: no store, engine or gRPC.
-add_library(evo_fuzz_service STATIC
-  ${PROJECT_SOURCE_DIR}/server/service/convert.cc
-  ${PROJECT_SOURCE_DIR}/server/service/names.cc
-  ${PROJECT_SOURCE_DIR}/server/service/page_token.cc)
-evo_target_options(evo_fuzz_service)
-target_link_libraries(evo_fuzz_service PUBLIC evo_fuzz_proto evo_evolution
-  evo_sim absl::status absl::statusor absl::strings)
+# The service layer's decoding and validation (the API conversion library,
+# defined once in server/service/api_library.cmake): no store, engine or gRPC.
+include(${PROJECT_SOURCE_DIR}/server/service/api_library.cmake)
+evo_api_library(evo_fuzz_service evo_fuzz_proto)
 
 add_executable(request_fuzzer request_fuzzer.cc)
 evo_target_options(request_fuzzer)

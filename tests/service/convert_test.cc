@@ -1,4 +1,5 @@
 #include "server/service/convert.h"
+#include "server/service/engine.h"
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
