@@ -95,10 +95,10 @@ void BatchWriter::RunBatch(const std::vector<Request*>& batch) {
     // run in a new transaction.
     for (size_t i = begin; i < lost_at; ++i) {
       if (batch[i]->status.ok()) {
-        batch[i]->status = absl::Status(
-            batch[lost_at]->status.code(),
-            absl::StrCat("the transaction was rolled back: ",
-                         batch[lost_at]->status.message()));
+        batch[i]->status =
+            absl::Status(batch[lost_at]->status.code(),
+                         absl::StrCat("the transaction was rolled back: ",
+                                      batch[lost_at]->status.message()));
       }
     }
     begin = lost_at + 1;
@@ -108,21 +108,23 @@ void BatchWriter::RunBatch(const std::vector<Request*>& batch) {
 size_t BatchWriter::RunTransaction(const std::vector<Request*>& batch,
                                    size_t begin) {
   ++transactions_;
-  const absl::Status begun = connection_->Run("BEGIN IMMEDIATE");
-  if (!begun.ok()) {
-    for (size_t i = begin; i < batch.size(); ++i) batch[i]->status = begun;
+  absl::StatusOr<Transaction> transaction =
+      Transaction::Begin(connection_.get());
+  if (!transaction.ok()) {
+    for (size_t i = begin; i < batch.size(); ++i) {
+      batch[i]->status = transaction.status();
+    }
     return batch.size();
   }
   for (size_t i = begin; i < batch.size(); ++i) {
     RunInSavepoint(batch[i]);
-    if (!connection_->InTransaction()) return i;
+    if (!connection_->InTransaction()) return i;  // SQLite rolled it back
   }
-  const absl::Status committed = connection_->Run("COMMIT");
+  const absl::Status committed = transaction->Commit();
   if (committed.ok()) {
     ++commits_;
     return batch.size();
   }
-  if (connection_->InTransaction()) connection_->Run("ROLLBACK").IgnoreError();
   for (size_t i = begin; i < batch.size(); ++i) {
     if (batch[i]->status.ok()) batch[i]->status = committed;
   }

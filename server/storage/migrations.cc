@@ -29,11 +29,12 @@ std::string Describe(const Migration& migration) {
 // One migration, in its own transaction. The version is checked again inside it
 // (under the write lock), so a migration is never applied twice.
 absl::Status Apply(Connection& connection, const Migration& migration) {
-  EVO_RETURN_IF_ERROR(connection.Exec("BEGIN IMMEDIATE"));
+  EVO_ASSIGN_OR_RETURN(Transaction transaction,
+                       Transaction::Begin(&connection));
   absl::StatusOr<int64_t> applied = SchemaVersion(connection);
   absl::Status status = applied.status();
   if (status.ok() && *applied >= migration.version) {
-    return connection.Exec("COMMIT");
+    return transaction.Commit();
   }
   if (status.ok()) status = connection.Exec(migration.sql);
   if (status.ok()) {
@@ -48,9 +49,8 @@ absl::Status Apply(Connection& connection, const Migration& migration) {
       status = insert->Run();
     }
   }
-  if (status.ok()) status = connection.Exec("COMMIT");
+  if (status.ok()) status = transaction.Commit();
   if (!status.ok()) {
-    if (connection.InTransaction()) connection.Exec("ROLLBACK").IgnoreError();
     return absl::InternalError(absl::StrCat("migration ", Describe(migration),
                                             " failed: ", status.message()));
   }
@@ -73,8 +73,7 @@ absl::StatusOr<int64_t> SchemaVersion(Connection& connection) {
 absl::Status ApplyMigrations(Connection& connection,
                              absl::Span<const Migration> migrations) {
   EVO_RETURN_IF_ERROR(connection.Exec(kCreateSchemaMigrations));
-  EVO_ASSIGN_OR_RETURN(const int64_t applied,
-                               SchemaVersion(connection));
+  EVO_ASSIGN_OR_RETURN(const int64_t applied, SchemaVersion(connection));
   const int64_t known = migrations.empty() ? 0 : migrations.back().version;
   if (applied > known) {
     return absl::FailedPreconditionError(absl::StrCat(

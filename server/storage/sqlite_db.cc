@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "server/base/status_macros.h"
 
 namespace evo::storage::internal {
 
@@ -196,6 +197,38 @@ int64_t Connection::Changes() const { return sqlite3_changes64(db_); }
 
 bool Connection::InTransaction() const {
   return sqlite3_get_autocommit(db_) == 0;
+}
+
+absl::StatusOr<Transaction> Transaction::Begin(Connection* connection) {
+  EVO_RETURN_IF_ERROR(connection->Run("BEGIN IMMEDIATE"));
+  return Transaction(connection);
+}
+
+Transaction::Transaction(Transaction&& other) noexcept
+    : connection_(other.connection_) {
+  other.connection_ = nullptr;
+}
+
+Transaction::~Transaction() { RollBack(); }
+
+absl::Status Transaction::Commit() {
+  if (connection_ == nullptr) {
+    return absl::FailedPreconditionError("the transaction has ended");
+  }
+  const absl::Status committed = connection_->Run("COMMIT");
+  if (!committed.ok()) {
+    RollBack();
+    return committed;
+  }
+  connection_ = nullptr;
+  return absl::OkStatus();
+}
+
+void Transaction::RollBack() {
+  if (connection_ != nullptr && connection_->InTransaction()) {
+    connection_->Run("ROLLBACK").IgnoreError();
+  }
+  connection_ = nullptr;
 }
 
 }  // namespace evo::storage::internal

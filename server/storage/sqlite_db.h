@@ -114,6 +114,30 @@ class Connection {
   std::unordered_map<std::string, CachedStatement> cache_;
 };
 
+// One BEGIN IMMEDIATE ... COMMIT on a connection (a write transaction that
+// takes SQLite's write lock at once, so a read-then-write cannot be raced).
+// A Transaction not committed when it is destroyed is rolled back, unless
+// SQLite has ended it already (as it does on some errors). Not thread-safe;
+// the connection must outlive it.
+class Transaction {
+ public:
+  // BEGIN IMMEDIATE; its error as it is.
+  static absl::StatusOr<Transaction> Begin(Connection* connection);
+  Transaction(Transaction&& other) noexcept;
+  Transaction& operator=(Transaction&&) = delete;
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  ~Transaction();
+
+  // COMMIT; on failure the transaction is rolled back (now, not later).
+  absl::Status Commit();
+
+ private:
+  explicit Transaction(Connection* connection) : connection_(connection) {}
+  void RollBack();
+  Connection* connection_;  // null once committed, rolled back or moved from
+};
+
 }  // namespace evo::storage::internal
 
 #endif  // EVO_SERVER_STORAGE_SQLITE_DB_H_

@@ -736,11 +736,10 @@ absl::Status AdminWrite(const std::string& path,
         " and in use by a server that has not migrated it to version ",
         kUsersSchemaVersion, " (users); restart evod with this version"));
   }
-  EVO_RETURN_IF_ERROR(db->Exec("BEGIN IMMEDIATE"));
-  absl::Status status = work(*db);
-  if (status.ok()) status = db->Exec("COMMIT");
-  if (!status.ok() && db->InTransaction()) db->Exec("ROLLBACK").IgnoreError();
-  return status;
+  EVO_ASSIGN_OR_RETURN(internal::Transaction transaction,
+                       internal::Transaction::Begin(db.get()));
+  EVO_RETURN_IF_ERROR(work(*db));  // rolled back by the destructor
+  return transaction.Commit();
 }
 
 // Runs `with_store` on the full store when no server holds the database, else
