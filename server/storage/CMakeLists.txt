@@ -19,6 +19,7 @@ add_custom_command(
 
 add_library(evo_storage STATIC
   batch_writer.cc
+  checkpointer.cc
   file_lock.cc
   generation_stats.cc
   migrations.cc

@@ -9,8 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "server/storage/sqlite_statements.h"
 #include "server/base/status_macros.h"
+#include "server/storage/sqlite_statements.h"
 
 namespace evo::storage::internal {
 namespace {

@@ -1,5 +1,8 @@
 #include "server/storage/sqlite_db.h"
 
+#include <chrono>
+#include <cstdint>
+#include <thread>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -197,6 +200,35 @@ int64_t Connection::Changes() const { return sqlite3_changes64(db_); }
 
 bool Connection::InTransaction() const {
   return sqlite3_get_autocommit(db_) == 0;
+}
+
+namespace {
+
+// A busy handler's nominal wait so far after `count` calls: 100 us polls for
+// the first 20 ms, then 1 ms ones.
+int64_t WaitedUs(int count) {
+  constexpr int kFinePolls = 200;
+  return count < kFinePolls
+             ? count * int64_t{100}
+             : kFinePolls * int64_t{100} + (count - kFinePolls) * int64_t{1000};
+}
+
+// `timeout_ms` is the handler's argument, carried in the pointer.
+int PollUntilTimeout(void* timeout_ms, int count) {
+  const int64_t timeout_us =
+      static_cast<int64_t>(reinterpret_cast<intptr_t>(timeout_ms)) * 1000;
+  if (WaitedUs(count) >= timeout_us) return 0;  // give up: SQLITE_BUSY
+  std::this_thread::sleep_for(
+      std::chrono::microseconds(WaitedUs(count + 1) - WaitedUs(count)));
+  return 1;
+}
+
+}  // namespace
+
+void PollWhenBusy(sqlite3* db, int timeout_ms) {
+  sqlite3_busy_handler(
+      db, &PollUntilTimeout,
+      reinterpret_cast<void*>(static_cast<intptr_t>(timeout_ms)));
 }
 
 absl::StatusOr<Transaction> Transaction::Begin(Connection* connection) {

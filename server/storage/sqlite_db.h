@@ -114,6 +114,12 @@ class Connection {
   std::unordered_map<std::string, CachedStatement> cache_;
 };
 
+// Replaces db's busy handler (busy_timeout) with one that polls the lock every
+// 100 us for the first 20 ms, then every ms, and gives up after timeout_ms.
+// SQLite's own sleeps 1, 2, 5, 10 ms... and so would hold a commit up to
+// twice as long as the lock it waits for (a RESTART checkpoint's few ms).
+void PollWhenBusy(sqlite3* db, int timeout_ms);
+
 // One BEGIN IMMEDIATE ... COMMIT on a connection (a write transaction that
 // takes SQLite's write lock at once, so a read-then-write cannot be raced).
 // A Transaction not committed when it is destroyed is rolled back, unless

@@ -9,8 +9,8 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
-#include "server/storage/sqlite_statements.h"
 #include "server/base/status_macros.h"
+#include "server/storage/sqlite_statements.h"
 
 namespace evo::storage::internal {
 namespace {

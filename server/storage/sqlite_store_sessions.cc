@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "server/base/status_macros.h"
 #include "server/storage/sqlite_statements.h"
 #include "server/storage/sqlite_store_impl.h"
-#include "server/base/status_macros.h"
 
 namespace evo::storage::internal {
 namespace {

@@ -9,10 +9,10 @@
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "server/base/status_macros.h"
 #include "server/storage/batch_writer.h"
 #include "server/storage/sqlite_db.h"
 #include "server/storage/sqlite_store.h"
-#include "server/base/status_macros.h"
 #include "tests/storage/test_util.h"
 
 namespace evo::storage::testing {
