@@ -35,7 +35,7 @@ absl::string_view BearerToken(absl::string_view value) {
 }  // namespace
 
 absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
-                                    storage::Store* store, bool required) {
+                                    storage::UserStore* store, bool required) {
   if (!required) return Caller{};
   const auto& metadata = context.client_metadata();
   const auto found = metadata.find("authorization");

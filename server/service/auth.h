@@ -27,7 +27,7 @@ struct Caller {
 // malformed, or the token is unknown or revoked; a store failure is returned
 // as it is.
 absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
-                                    storage::Store* store, bool required);
+                                    storage::UserStore* store, bool required);
 
 // SHA-256 of `token` as 64 lowercase hex digits (OpenSSL's libcrypto).
 std::string TokenSha256(absl::string_view token);

@@ -1,6 +1,7 @@
-// The durable store of populations and genomes. An interface, so that a
-// PostgreSQL store can sit beside the SQLite one (sqlite_store.h); the service
-// layer sees only this header.
+// The durable store of populations and genomes: interfaces, one per role
+// (PopulationStore, UserStore, SessionStore, GalleryStore) and Store, all of
+// them, so that a PostgreSQL store can sit beside the SQLite one
+// (sqlite_store.h); the service layer sees only this header and records.h.
 //
 // Every method is thread-safe. Writes are durable when they return OK: the data
 // is committed (SQLite: WAL, one writer thread batching concurrent writes into
@@ -22,227 +23,15 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "server/evolution/breeding.h"
-#include "server/sim/settings.h"
+#include "server/storage/records.h"
 
 namespace evo::storage {
 
-// Which evaluation metric is a population's fitness.
-enum class FitnessMetric {
-  kDisplacement = 0,
-  kDistance = 1,
-  kHeadHeight = 2,
-  kUprightDisplacement = 3,
-};
-
-// Who may see a population (server/service/access.h has the rules): the owner
-// only; everyone; or the owner and the members of the population's sessions.
-enum class Visibility { kPrivate = 1, kPublic = 2, kMembers = 3 };
-
-enum class GenomeState { kPending = 0, kRunning = 1, kDone = 2, kFailed = 3 };
-
-struct PopulationRecord {
-  int64_t id = 0;  // assigned by the store, >= 1, never reused
-  std::string display_name;
-  std::string species;
-  int size = 0;  // genomes bred per generation
-  uint64_t seed = 0;
-  sim::Settings settings;                // every field stored bit-exact
-  evolution::BreedingSettings breeding;  // every field stored bit-exact
-  FitnessMetric fitness = FitnessMetric::kDisplacement;
-  int64_t generation = 0;         // newest generation that exists
-  int64_t target_generation = 0;  // Evolve's goal; == generation when idle
-  int64_t create_time_ms = 0;     // Unix ms, assigned by the store
-  std::string owner;  // the user who created it; "" without authentication
-  Visibility visibility = Visibility::kPrivate;
-};
-
-// An account: a name and the SHA-256 of its API token (never the token).
-struct UserRecord {
-  std::string name;                   // 1-64 of [A-Za-z0-9_.-]
-  std::string token_sha256;           // 64 lowercase hex digits
-  int64_t created_ms = 0;             // Unix ms, assigned by the store
-  std::optional<int64_t> revoked_ms;  // set once revoked
-};
-
-// A genome to insert. The store assigns id and create time; state starts
-// kPending.
-struct NewGenome {
-  int64_t generation = 0;
-  int index = 0;  // position within its generation (the breeding child index)
-  std::vector<double> genes;
-  evolution::Origin origin = evolution::Origin::kRandom;
-  std::vector<int64_t> parents;  // genome ids, in order
-  uint64_t seed = 0;
-  std::string creator;  // user name, or "" for the server
-};
-
-struct GenomeRecord {
-  int64_t id = 0;
-  int64_t population_id = 0;
-  int64_t generation = 0;
-  int index = 0;
-  std::vector<double> genes;  // bit-exact
-  evolution::Origin origin = evolution::Origin::kRandom;
-  std::vector<int64_t> parents;
-  uint64_t seed = 0;
-  std::string creator;
-  GenomeState state = GenomeState::kPending;
-  // Set when state == kDone.
-  double fitness = 0;
-  double displacement = 0;
-  double distance = 0;
-  double head_height = 0;
-  // 0 and 1 for genomes evaluated before migrations/0007 stored them.
-  double upright_displacement = 0;
-  double motor_clock = 1;
-  uint64_t trace_hash = 0;
-  // Set when state == kFailed.
-  std::string error;
-  int64_t create_time_ms = 0;
-  // Interactive breeding, filled by AdvanceGeneration's `done` only (elsewhere
-  // 0 / false): the sum of every user's vote (+1 / -1) on the genome, and
-  // whether any user picked it.
-  double points = 0;
-  bool picked = false;
-};
-
-// Breeding sessions (migration 0004).
-enum class SessionRole { kBreeder = 1, kWatcher = 2 };
-
-struct SessionMember {
-  std::string user;
-  SessionRole role = SessionRole::kBreeder;
-};
-
-struct SessionRecord {
-  int64_t id = 0;  // assigned by the store, >= 1, never reused
-  int64_t population_id = 0;
-  std::string owner;      // the population's owner; a breeder member
-  std::string join_code;  // unique among sessions
-  double vote_weight = 1.0;
-  bool picks_only = false;
-  int brood_size = 12;                 // >= 1
-  int64_t create_time_ms = 0;          // Unix ms, assigned by the store
-  std::vector<SessionMember> members;  // by user name; the owner included
-};
-
-// One user's vote and pick on one genome; a vote's value is +1 or -1, 0 for
-// none.
-struct Ballot {
-  int64_t genome_id = 0;
-  std::string user;
-  int value = 0;
-  bool picked = false;
-};
-
-// What happened in a session (WatchSession's events), stored in order with the
-// change it reports, in the same transaction.
-enum class SessionEventKind {
-  kCreated = 1,      // the owner opened the session
-  kJoined = 2,       // `subject` became a member with `role`
-  kRoleChanged = 3,  // `subject`'s role became `role`
-  kLeft = 4,         // `subject` left (actor == subject) or was removed
-  kVote = 5,         // `actor` voted `value` (+1 / -1; 0 withdrew) on genome
-  kPick = 6,         // `actor` picked (value 1) or unpicked (0) genome
-  kAdvanced = 7,     // the population bred `generation` (actor "" : Evolve)
-};
-
-struct SessionEvent {
-  int64_t id = 0;  // increasing, unique across sessions; never reused
-  int64_t session_id = 0;
-  SessionEventKind kind = SessionEventKind::kCreated;
-  std::string actor;    // who did it; "" for the server
-  std::string subject;  // kJoined, kRoleChanged, kLeft: the member concerned
-  std::optional<SessionRole> role;  // kJoined, kRoleChanged
-  int64_t genome_id = 0;            // kVote, kPick
-  int value = 0;                    // kVote, kPick
-  int64_t generation = 0;  // the population's current generation after it
-  int64_t time_ms = 0;     // Unix ms
-};
-
-// A published genome (the gallery).
-struct GalleryEntry {
-  int64_t id = 0;  // assigned by the store, >= 1, never reused
-  std::string title;
-  std::string publisher;  // user name ("" without authentication)
-  int64_t publish_time_ms = 0;
-  GenomeRecord genome;  // as it is now
-  std::string species;  // the genome's population's
-};
-
-// The result of evaluating one genome, as the workers report it.
-struct EvaluationOutcome {
-  int64_t genome_id = 0;
-  bool ok = false;  // false: failed, with `error`
-  double fitness = 0;
-  double displacement = 0;
-  double distance = 0;
-  double head_height = 0;
-  double upright_displacement = 0;
-  double motor_clock = 1;
-  uint64_t trace_hash = 0;
-  std::string error;
-};
-
-struct GenerationSummary {
-  int64_t generation = 0;
-  int64_t members = 0;
-  int64_t done = 0;
-  int64_t failed = 0;
-  int64_t unfinished = 0;  // pending or running
-  // Over the done members' fitnesses, every field 0 when none is done. With
-  // them sorted ascending, x[0] <= ... <= x[n-1] (n = done):
-  double best_fitness = 0;     // x[n-1]
-  double mean_fitness = 0;     // (x[0] + x[1] + ... + x[n-1]) / n, added in order
-  int64_t best_genome_id = 0;  // lowest id among the best
-  double worst_fitness = 0;    // x[0]
-  // Quartiles, linearly interpolated between closest ranks (numpy's default
-  // "linear" method): for p = 0.25, 0.5, 0.75 and h = (n - 1) * p,
-  // x[floor(h)] + (h - floor(h)) * (x[floor(h) + 1] - x[floor(h)]).
-  double q1_fitness = 0;
-  double median_fitness = 0;
-  double q3_fitness = 0;
-};
-
-enum class GenomeOrder {
-  kById = 0,  // id ascending
-  kByFitnessDesc =
-      1,  // done genomes only: fitness descending, then id ascending
-};
-
-struct GenomeQuery {
-  int64_t population_id = 0;
-  std::optional<int64_t> generation;
-  std::optional<GenomeState> state;
-  GenomeOrder order = GenomeOrder::kById;
-  // Keyset paging. kById: only ids > after_id (also "since id" following).
-  int64_t after_id = 0;
-  // kByFitnessDesc: only rows strictly after (after_fitness, after_id) in the
-  // order. Without it, kByFitnessDesc starts at the best (after_id is then
-  // ignored).
-  std::optional<double> after_fitness;
-  int limit = 100;  // [1, 10000] (room for a page of 1000 plus one)
-};
-
-// Limits that a write checks inside its own transaction, against the owner of
-// the population it writes: concurrent requests are serialised by the writer,
-// so exactly those that fit succeed (a check made before writing would let
-// all of them pass). 0 means no limit. `setting` names the limit in the
-// RESOURCE_EXHAUSTED message, e.g. "evod --max-queued-per-user".
-struct Quota {
-  // Unfinished (pending or running) genomes of the owner's populations, the
-  // write's own included.
-  int64_t max_unfinished = 0;
-  std::string unfinished_setting;
-  // Populations the owner has, a new one included (CreatePopulation).
-  int64_t max_populations = 0;
-  std::string populations_setting;
-};
-
-class Store {
+// Populations, their genomes, their evaluation and breeding (the engine's and
+// most handlers' role).
+class PopulationStore {
  public:
-  virtual ~Store() = default;
+  virtual ~PopulationStore() = default;
 
   // Creates the population (id and create time assigned) and its generation 0
   // in one transaction. generation / target_generation are stored as given
@@ -369,6 +158,26 @@ class Store {
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListAncestors(
       int64_t genome_id, int depth) = 0;
 
+  // Changes a population's visibility. FAILED_PRECONDITION for kPrivate while
+  // the population has sessions (their members would lose sight of it).
+  virtual absl::StatusOr<PopulationRecord> SetVisibility(
+      int64_t population_id, Visibility visibility) = 0;
+
+  virtual absl::StatusOr<int64_t> CountUnfinished() = 0;
+  // Genomes still pending or running in the populations `owner` owns ("": those
+  // made without authentication): a user's queued evaluations, for the quota.
+  virtual absl::StatusOr<int64_t> CountUnfinishedByOwner(
+      const std::string& owner) = 0;
+  // The database's size (SQLite: page_count * page_size, committed WAL pages
+  // included).
+  virtual absl::StatusOr<int64_t> DatabaseSizeBytes() = 0;
+};
+
+// Accounts: the users and the SHA-256 of their tokens (auth.h, `evod user`).
+class UserStore {
+ public:
+  virtual ~UserStore() = default;
+
   // Users. AddUser: ALREADY_EXISTS when an unrevoked user of that name exists;
   // re-adding a revoked user gives it the new token hash and clears revoked.
   // INVALID_ARGUMENT for a bad name or a hash that is not 64 lowercase hex
@@ -381,6 +190,12 @@ class Store {
   virtual absl::Status RevokeUser(const std::string& name) = 0;
   virtual absl::StatusOr<UserRecord> FindUserByTokenHash(
       const std::string& token_sha256) = 0;
+};
+
+// Breeding sessions: members, votes, picks and their event log.
+class SessionStore {
+ public:
+  virtual ~SessionStore() = default;
 
   // Sessions. CreateSession: NOT_FOUND for a missing population, ALREADY_EXISTS
   // for a join code in use, INVALID_ARGUMENT for a brood_size < 1 or a NaN
@@ -448,10 +263,6 @@ class Store {
   virtual absl::StatusOr<std::vector<SessionEvent>> ListSessionEvents(
       int64_t session_id, int64_t after_id, int limit) = 0;
   virtual absl::StatusOr<int64_t> LastSessionEventId(int64_t session_id) = 0;
-  // Changes a population's visibility. FAILED_PRECONDITION for kPrivate while
-  // the population has sessions (their members would lose sight of it).
-  virtual absl::StatusOr<PopulationRecord> SetVisibility(
-      int64_t population_id, Visibility visibility) = 0;
   // Records `user`'s vote (value +1 / -1; 0 withdraws it) or pick on a genome,
   // replacing that user's earlier one, in one read-then-write transaction: the
   // genome must be in the session population's current generation, else
@@ -468,6 +279,12 @@ class Store {
   // id then user.
   virtual absl::StatusOr<std::vector<Ballot>> ListBallots(
       int64_t population_id, int64_t generation) = 0;
+};
+
+// The gallery of published genomes.
+class GalleryStore {
+ public:
+  virtual ~GalleryStore() = default;
 
   // The gallery. Publish: FAILED_PRECONDITION unless the genome is evaluated
   // (kDone), ALREADY_EXISTS when it is already published ("genome 12 is
@@ -485,15 +302,16 @@ class Store {
       int64_t genome_id) = 0;
   // NOT_FOUND for a missing entry.
   virtual absl::Status Unpublish(int64_t entry_id) = 0;
+};
 
-  virtual absl::StatusOr<int64_t> CountUnfinished() = 0;
-  // Genomes still pending or running in the populations `owner` owns ("": those
-  // made without authentication): a user's queued evaluations, for the quota.
-  virtual absl::StatusOr<int64_t> CountUnfinishedByOwner(
-      const std::string& owner) = 0;
-  // The database's size (SQLite: page_count * page_size, committed WAL pages
-  // included).
-  virtual absl::StatusOr<int64_t> DatabaseSizeBytes() = 0;
+// The whole store: every role, as one object (a backend implements them all;
+// a caller may take only the role it needs).
+class Store : public PopulationStore,
+              public UserStore,
+              public SessionStore,
+              public GalleryStore {
+ public:
+  ~Store() override = default;
 };
 
 }  // namespace evo::storage
