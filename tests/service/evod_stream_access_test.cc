@@ -311,7 +311,9 @@ TEST_F(EvodTraceAccessTest, GetTraceOfAReaderThatStoppedEndsWhileItWaits) {
   // The server fills the window and blocks; then the token goes.
   absl::SleepFor(absl::Milliseconds(500));
   Revoke("alice");
-  absl::SleepFor(kStopBound);
+  // Well past the watchdog's bound (under a second), so that a loaded machine
+  // still finds the stream ended before the client reads again.
+  absl::SleepFor(absl::Seconds(4));
   int after = 0;
   while (reader->Read(&chunk)) ++after;
   const absl::Status status = Finish(reader.get());

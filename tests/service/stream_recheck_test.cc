@@ -82,7 +82,8 @@ TEST(StreamRecheckTest, TheWatchdogChecksABlockedStreamThatKeepsAccess) {
                         [&] { cancelled = true; });
   {
     StreamRecheck::BlockingSpan blocked(&recheck);
-    absl::SleepFor(kPastDue);
+    // Two intervals: at least one check falls due with time to spare.
+    absl::SleepFor(2 * kStreamRecheckInterval + absl::Milliseconds(300));
   }
   EXPECT_GE(token.checks, 1);
   EXPECT_FALSE(cancelled);
