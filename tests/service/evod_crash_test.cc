@@ -436,9 +436,12 @@ class EvodCrashTest : public EvodTest {
     if (server_ == nullptr) return {};
     const v1::Population reference = CreateP(client_.get());
     const Clock::time_point start = Clock::now();
-    EXPECT_EQ(
-        Evolve(client_.get(), reference.name(), kGenerations).generation(),
-        kGenerations);
+    // As long as the machine needs (57 s seen under ctest -j4, over 120 s
+    // with -j4 --repeat): the test's own timeout bounds it.
+    EXPECT_EQ(Evolve(client_.get(), reference.name(), kGenerations,
+                     absl::Seconds(500))
+                  .generation(),
+              kGenerations);
     *ms = MsSince(start);
     const std::vector<v1::Genome> genomes =
         AllGenomes(client_.get(), reference.name());

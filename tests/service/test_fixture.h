@@ -5,6 +5,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -61,18 +62,24 @@ class EvodTest : public ::testing::Test {
     return p.ok() ? *p : v1::Population();
   }
 
-  // Streams Evolve until the run ends; returns the last progress message.
-  v1::EvolutionProgress Evolve(client::EvoClient* c,
-                               const std::string& population, int generations) {
+  // Streams Evolve until the run ends (or `timeout`; unset: the client's
+  // default); returns the last progress message.
+  v1::EvolutionProgress Evolve(
+      client::EvoClient* c, const std::string& population, int generations,
+      std::optional<absl::Duration> timeout = std::nullopt) {
     v1::EvolveRequest request;
     request.set_population(population);
     request.set_generations(generations);
     v1::EvolutionProgress last;
-    absl::Status status =
-        c->Evolve(request, [&](const v1::EvolutionProgress& p) {
+    client::CallOptions options;
+    options.timeout = timeout;
+    absl::Status status = c->Evolve(
+        request,
+        [&](const v1::EvolutionProgress& p) {
           last = p;
           return true;
-        });
+        },
+        options);
     EXPECT_TRUE(status.ok()) << status;
     return last;
   }
