@@ -156,20 +156,25 @@ double DurationSeconds(const v1::MotionTrace& motion) {
   return 1;
 }
 
+// The figure's widest horizontal reach from its centre of mass over the run.
+double Reach(const Projected& p) {
+  double reach = 0;
+  for (int f = 0; f < p.frames; ++f) {
+    for (int n = 0; n < p.nodes; ++n) {
+      reach = std::max(reach, std::abs(p.X(f, n) - p.com_x[f]));
+    }
+  }
+  return reach;
+}
+
 // The camera for a scene drawn `width` by `height` pixels, unless the whole
 // motion is less than twice as wide as the camera's window (then showing it
 // all is about as good).
 std::optional<Camera> FollowCamera(const Projected& p, const Box& box,
                                    double width, double height) {
   if (p.frames < 2) return std::nullopt;
-  double half = 0;  // the figure's widest reach from its centre of mass
-  for (int f = 0; f < p.frames; ++f) {
-    for (int n = 0; n < p.nodes; ++n) {
-      half = std::max(half, std::abs(p.X(f, n) - p.com_x[f]));
-    }
-  }
   Camera camera;
-  camera.width = 2 * (half + kMarginMetres);
+  camera.width = 2 * (Reach(p) + kMarginMetres);
   camera.height = box.height();
   camera.width = std::max(camera.width, camera.height * width / height);
   camera.height = std::max(camera.height, camera.width * height / width);
@@ -210,13 +215,7 @@ Scene MakeSingleScene(const v1::MotionTrace& motion) {
   scene.box = Bounds(scene.points);
   scene.dur = absl::StrCat(FormatNumber(DurationSeconds(motion)), "s");
   const Projected& p = scene.points;
-  double reach = 0;  // the figure's widest reach from its centre of mass
-  for (int f = 0; f < p.frames; ++f) {
-    for (int n = 0; n < p.nodes; ++n) {
-      reach = std::max(reach, std::abs(p.X(f, n) - p.com_x[f]));
-    }
-  }
-  const double figure_width = 2 * (reach + kMarginMetres);
+  const double figure_width = 2 * (Reach(p) + kMarginMetres);
   double ppm = kSceneHeightPixels / scene.box.height();
   if (figure_width * ppm > kMaxWidthPixels) ppm = kMaxWidthPixels / figure_width;
   scene.pixels_per_metre = ppm;

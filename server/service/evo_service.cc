@@ -237,21 +237,17 @@ grpc::Status EvoService::CreatePopulation(
   record.species = request->species();
   record.size = request->size();
   record.seed = request->seed();
-  EVO_GRPC_ASSIGN_OR_RETURN(sim::Settings settings,
+  EVO_GRPC_ASSIGN_OR_RETURN(record.settings,
                             SettingsFromProto(request->settings()));
-  record.settings = settings;
   EVO_GRPC_ASSIGN_OR_RETURN(
-      evolution::BreedingSettings breeding,
+      record.breeding,
       BreedingFromProto(request->breeding(), evolution::BreedingSettings{}));
   EVO_GRPC_RETURN_IF_ERROR(
-      evolution::ValidateBreedingSettings(breeding, record.size));
-  record.breeding = breeding;
-  EVO_GRPC_ASSIGN_OR_RETURN(storage::FitnessMetric fitness,
+      evolution::ValidateBreedingSettings(record.breeding, record.size));
+  EVO_GRPC_ASSIGN_OR_RETURN(record.fitness,
                             FitnessFromProto(request->fitness()));
-  record.fitness = fitness;
-  EVO_GRPC_ASSIGN_OR_RETURN(storage::Visibility visibility,
+  EVO_GRPC_ASSIGN_OR_RETURN(record.visibility,
                             VisibilityFromProto(request->visibility()));
-  record.visibility = visibility;
   record.owner = caller.user;
   const std::vector<storage::NewGenome> generation0 =
       RandomMembers((*species)->gene_count, record.size, record.seed);

@@ -185,9 +185,8 @@ grpc::Status EvoService::Branch(grpc::ServerContext* context,
                             ? absl::StrCat("branch of ", GenomeName(genome.id))
                             : request->display_name();
   EVO_GRPC_RETURN_IF_ERROR(CheckTitle(record.display_name, "display_name"));
-  EVO_GRPC_ASSIGN_OR_RETURN(storage::Visibility visibility,
+  EVO_GRPC_ASSIGN_OR_RETURN(record.visibility,
                             VisibilityFromProto(request->visibility()));
-  record.visibility = visibility;
   record.owner = caller.user;
   record.seed =
       request->seed() != 0 ? request->seed() : FreshSeed(&seed_counter_);

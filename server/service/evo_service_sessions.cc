@@ -295,9 +295,8 @@ grpc::Status EvoService::ListBrood(grpc::ServerContext* context,
   genomes_query.population_id = population.id;
   genomes_query.generation = population.generation;
   genomes_query.limit = size + 1;
-  EVO_GRPC_ASSIGN_OR_RETURN(int64_t after,
+  EVO_GRPC_ASSIGN_OR_RETURN(genomes_query.after_id,
                             PageStartId(request->page_token(), query));
-  genomes_query.after_id = after;
   EVO_GRPC_ASSIGN_OR_RETURN(std::vector<storage::GenomeRecord> genomes,
                             store_->ListGenomes(genomes_query));
   const bool more = genomes.size() > static_cast<size_t>(size);

@@ -3,6 +3,19 @@
 #include <utility>
 
 namespace evo::service {
+namespace {
+
+// `genes` mutated with RandomStream(seed): a mutant child's genes.
+std::vector<double> Mutated(std::vector<double> genes,
+                            const evolution::BreedingSettings& breeding,
+                            uint64_t seed) {
+  evolution::RandomStream stream(seed);
+  evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
+                    &genes);
+  return genes;
+}
+
+}  // namespace
 
 std::vector<storage::NewGenome> RandomMembers(int gene_count, int size,
                                               uint64_t seed) {
@@ -35,13 +48,9 @@ std::vector<storage::NewGenome> BranchMembers(
   for (int i = 1; i < size; ++i) {
     const uint64_t child_seed =
         evolution::StreamSeed(seed, 0, static_cast<uint64_t>(i));
-    evolution::RandomStream stream(child_seed);
-    std::vector<double> genes = source.genes;
-    evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
-                      &genes);
     members.push_back({0,
                        i,
-                       std::move(genes),
+                       Mutated(source.genes, breeding, child_seed),
                        evolution::Origin::kMutation,
                        {source.id},
                        child_seed,
@@ -56,16 +65,13 @@ std::vector<storage::NewGenome> MutantChildren(
     const std::string& creator) {
   std::vector<storage::NewGenome> children;
   for (int i = 0; i < count; ++i) {
-    evolution::RandomStream stream(seed + static_cast<uint64_t>(i));
-    std::vector<double> genes = parent.genes;
-    evolution::Mutate(breeding.mutation_rate, breeding.mutation_sigma, &stream,
-                      &genes);
+    const uint64_t child_seed = seed + static_cast<uint64_t>(i);
     children.push_back({0,
                         0,
-                        std::move(genes),
+                        Mutated(parent.genes, breeding, child_seed),
                         evolution::Origin::kMutation,
                         {parent.id},
-                        seed + static_cast<uint64_t>(i),
+                        child_seed,
                         creator});
   }
   return children;
