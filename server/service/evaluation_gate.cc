@@ -1,9 +1,11 @@
 #include "server/service/evaluation_gate.h"
 
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <thread>
 #include <utility>
 
@@ -33,6 +35,7 @@ EvaluationGate::Ticket::~Ticket() {
 absl::StatusOr<EvaluationGate::Ticket> EvaluationGate::Admit(
     const std::string& user, int64_t trace_bytes) {
   absl::Status refused;
+  absl::Duration delay;
   {
     absl::MutexLock lock(&mu_);
     Load& load = loads_[user];
@@ -62,12 +65,15 @@ absl::StatusOr<EvaluationGate::Ticket> EvaluationGate::Admit(
       load.trace_bytes += trace_bytes;
       return Ticket(this, user, trace_bytes, first);
     }
+    // A refusal soon after the last one is part of a flood: wait longer.
+    delay = now - load.refused_at < options_.flood_memory
+                ? std::min(load.refusal_delay * 2, options_.max_refusal_delay)
+                : options_.refusal_delay;
+    load.refusal_delay = delay;
     load.refused_at = now;
-    for (const int tid : load.threads) {
-      setpriority(PRIO_PROCESS, static_cast<id_t>(tid), options_.bulk_nice);
-    }
+    for (const int tid : load.threads) MakeBulk(tid);
   }
-  absl::SleepFor(options_.refusal_delay);  // outside the lock
+  absl::SleepFor(delay);  // outside the lock
   return refused;
 }
 
@@ -84,6 +90,16 @@ void EvaluationGate::Release(const std::string& user, int64_t bytes) {
   }
 }
 
+void EvaluationGate::MakeBulk(int tid) const {
+  if (options_.bulk_sched_idle) {
+    const sched_param idle{};
+    if (sched_setscheduler(static_cast<pid_t>(tid), SCHED_IDLE, &idle) == 0) {
+      return;
+    }
+  }
+  setpriority(PRIO_PROCESS, static_cast<id_t>(tid), options_.bulk_nice);
+}
+
 void EvaluationGate::Run(const Ticket& ticket, bool quick,
                          absl::FunctionRef<void()> work) {
   if (quick && ticket.first()) {
@@ -91,24 +107,28 @@ void EvaluationGate::Run(const Ticket& ticket, bool quick,
     return;
   }
   const std::string& user = ticket.user_;
+  int tid = 0;  // the evaluation thread's, once registered (under mu_)
   std::thread evaluation([&] {
-    const int tid = static_cast<int>(syscall(SYS_gettid));
+    bool bulk;
     {
+      // Still at the caller's priority: the lock is never held in bulk.
       absl::MutexLock lock(&mu_);
+      tid = static_cast<int>(syscall(SYS_gettid));
       Load& load = loads_[user];
       load.threads.insert(tid);
       // Under the lock: a refusal either sees this thread or is seen here.
-      if (!ticket.first() ||
-          absl::Now() - load.refused_at < options_.flood_memory) {
-        setpriority(PRIO_PROCESS, static_cast<id_t>(tid), options_.bulk_nice);
-      }
+      bulk = !ticket.first() ||
+             absl::Now() - load.refused_at < options_.flood_memory;
     }
+    if (bulk) MakeBulk(tid);
     work();
-    absl::MutexLock lock(&mu_);
-    auto it = loads_.find(user);
-    if (it != loads_.end()) it->second.threads.erase(tid);
   });
   evaluation.join();
+  // Forgotten by the caller, so that the bulk thread never waits for mu_. A
+  // refusal in between can only lower a thread that has already ended.
+  absl::MutexLock lock(&mu_);
+  auto it = loads_.find(user);
+  if (it != loads_.end()) it->second.threads.erase(tid);
 }
 
 int64_t TraceBytes(int64_t frames, int nodes, int dims) {

@@ -6,15 +6,20 @@
 //     and sent; past either, RESOURCE_EXHAUSTED naming the evod flag;
 //   * a user's first running evaluation keeps the calling thread's priority;
 //     every further one it runs at the same time runs on a thread of its own
-//     at nice `bulk_nice` (19: below even the engine's workers at 10, so that
-//     a flood slows no one's population work either), and so do all of a
-//     user's evaluations for `flood_memory` after one of its calls was
-//     refused. So one user's flood shares the CPU below anyone's single call,
-//     and another user's small request is served at once instead of queueing
-//     behind it;
-//   * a refusal is answered only after `refusal_delay` (the caller sleeps it,
-//     using no CPU), so a client that resends at once cannot turn refusals
-//     into a load of their own.
+//     in the bulk class, and so do all of a user's evaluations for
+//     `flood_memory` after one of its calls was refused. The bulk class is
+//     Linux's SCHED_IDLE (or nice `bulk_nice` where that is refused): it
+//     takes only CPU that no other thread wants, below even the engine's
+//     workers at nice 10, and any waking thread preempts it at once. So one
+//     user's flood shares the CPU below anyone's single call, slows no one's
+//     population work, and another user's small request is served at once
+//     instead of queueing behind it (fairness_bench measures both);
+//   * a refusal is answered only after a delay (the caller sleeps it, using
+//     no CPU): `refusal_delay`, doubled for each further refusal of the same
+//     user within `flood_memory` of its last one, up to `max_refusal_delay`.
+//     So a client that resends at once cannot turn refusals into a load of
+//     their own: 64 flooding threads cost about 64 refused calls a second,
+//     not 640.
 //
 // Thread-safe. A Ticket must not outlive its gate.
 #ifndef EVO_SERVER_SERVICE_EVALUATION_GATE_H_
@@ -36,9 +41,11 @@ namespace evo::service {
 struct EvaluationGateOptions {
   int max_per_user = 8;                          // evod --max-evaluations-per-user
   int64_t max_trace_bytes_per_user = 256 << 20;  // evod --max-trace-mb-per-user
+  bool bulk_sched_idle = true;  // false: the bulk class is nice bulk_nice
   int bulk_nice = 19;
   absl::Duration flood_memory = absl::Seconds(1);
   absl::Duration refusal_delay = absl::Milliseconds(100);
+  absl::Duration max_refusal_delay = absl::Seconds(1);
 };
 
 class EvaluationGate {
@@ -70,16 +77,18 @@ class EvaluationGate {
   // mode) that makes `trace_bytes` bytes of trace (0 without one), or
   // RESOURCE_EXHAUSTED: "user alice has 8 evaluations running; the limit is 8
   // (evod --max-evaluations-per-user)" or "... of traces ...", after
-  // sleeping refusal_delay.
+  // sleeping the refusal delay (see above).
   absl::StatusOr<Ticket> Admit(const std::string& user, int64_t trace_bytes);
 
   // Runs `work` (which must not throw): a `quick` one (a few milliseconds)
   // of a first ticket inline; any other on a new thread, joined before
-  // returning, at the caller's priority for a first ticket and at nice
-  // bulk_nice otherwise. A refusal renices the user's running threads too,
-  // so a flood's first long call keeps no head start. A fresh thread each
-  // time: lowering a thread's priority needs no privilege, raising it back
-  // would, so a pooled gRPC thread is never niced.
+  // returning, at the caller's priority for a first ticket and in the bulk
+  // class otherwise. A refusal moves the user's running threads to the bulk
+  // class too, so a flood's first long call keeps no head start. A fresh
+  // thread each time: lowering a thread's priority needs no privilege,
+  // raising it back would, so a pooled gRPC thread is never lowered. A bulk
+  // thread takes no lock of the gate's (the caller registers and forgets
+  // it), so it cannot hold one while it waits for CPU.
   void Run(const Ticket& ticket, bool quick, absl::FunctionRef<void()> work);
 
  private:
@@ -87,9 +96,12 @@ class EvaluationGate {
     int running = 0;
     int64_t trace_bytes = 0;
     absl::Time refused_at = absl::InfinitePast();
+    absl::Duration refusal_delay;  // the last refusal's delay
     std::set<int> threads;  // Linux thread ids of its running evaluations
   };
   void Release(const std::string& user, int64_t bytes);
+  // Moves Linux thread `tid` to the bulk class.
+  void MakeBulk(int tid) const;
 
   const EvaluationGateOptions options_;
   absl::Mutex mu_;

@@ -4,7 +4,9 @@
 //      another, and calm's one-generation Evolve of a 100-walker population;
 //   2. flood: the same while --flooders threads of user flood loop
 //      maximum-cost Evaluates (120 s of motion at 1000 steps/s) with no pause,
-//      resending at once when refused (RESOURCE_EXHAUSTED).
+//      resending at once when refused (RESOURCE_EXHAUSTED). The flood runs in
+//      a process of its own (this program again, with --flood-child), as an
+//      attacker's would: it shares evod with calm, not calm's client.
 // Prints p50 / p99 of each and the flood/idle ratios (the target: calm's small
 // requests keep their p99 within 2x of idle), and how many flood calls ran and
 // were refused. Bounded: --samples calls per phase, each phase at most
@@ -13,6 +15,9 @@
 //
 //   build/tests/bench/fairness_bench [--flooders 64] [--samples 300]
 //                                    [--seconds 30] [--workers 2]
+#include <stdio.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -139,7 +144,58 @@ void Print(const char* what, const Latencies& idle, const Latencies& flood) {
               flood.p50, flood.p99, idle.p99 > 0 ? flood.p99 / idle.p99 : 0);
 }
 
+std::string SelfPath() {
+  char path[4096];
+  const ssize_t n = readlink("/proc/self/exe", path, sizeof(path) - 1);
+  if (n <= 0) Die("readlink /proc/self/exe", absl::InternalError("failed"));
+  return std::string(path, static_cast<size_t>(n));
+}
+
+// The flood child: `flooders` threads of the user whose token is in
+// $EVO_FLOOD_TOKEN loop maximum-cost Evaluates against `address` until stdin
+// closes, then write "RAN REFUSED" to `counts_path`.
+int FloodChild(const std::string& address, int flooders,
+               const std::string& counts_path) {
+  const char* token = std::getenv("EVO_FLOOD_TOKEN");
+  if (token == nullptr) Die("flood child", absl::InvalidArgumentError("token"));
+  std::atomic<bool> stop{false};
+  std::atomic<int64_t> ran{0}, refused{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < flooders; ++t) {
+    threads.emplace_back([&, t] {
+      auto flood = Connect(address, token);
+      for (uint64_t i = 0; !stop; ++i) {
+        absl::Status s = flood->Evaluate(Walker(t * 1000000 + i, true)).status();
+        if (s.ok()) {
+          ++ran;
+        } else if (absl::IsResourceExhausted(s)) {
+          ++refused;
+        } else if (!stop) {
+          Die("flood Evaluate", s);
+        }
+      }
+    });
+  }
+  char buffer[64];
+  while (read(STDIN_FILENO, buffer, sizeof(buffer)) > 0) {
+  }
+  stop = true;
+  for (std::thread& t : threads) t.join();
+  FILE* counts = std::fopen(counts_path.c_str(), "w");
+  if (counts == nullptr) Die("writing counts", absl::InternalError(counts_path));
+  std::fprintf(counts, "%lld %lld\n", static_cast<long long>(ran.load()),
+               static_cast<long long>(refused.load()));
+  return std::fclose(counts) == 0 ? 0 : 1;
+}
+
 int Main(int argc, char** argv) {
+  if (argc == 5 && std::string(argv[1]) == "--flood-child") {
+    int flooders = 0;
+    if (!absl::SimpleAtoi(argv[3], &flooders)) {
+      Die("--flood-child", absl::InvalidArgumentError(argv[3]));
+    }
+    return FloodChild(argv[2], flooders, argv[4]);
+  }
   const Flags flags = ParseFlags(argc, argv);
   const std::string dir = testing::MakeTempDir();
   const std::string db = dir + "/fair.db";
@@ -163,32 +219,27 @@ int Main(int argc, char** argv) {
     idle_generation.push_back(CalmGeneration(calm.get(), p->name()));
   }
 
-  std::atomic<bool> stop{false};
-  std::atomic<int64_t> ran{0}, refused{0};
-  std::vector<std::thread> flooders;
-  for (int t = 0; t < flags.flooders; ++t) {
-    flooders.emplace_back([&, t] {
-      auto flood = Connect(server->address(), flood_token);
-      for (uint64_t i = 0; !stop; ++i) {
-        absl::Status s = flood->Evaluate(Walker(t * 1000000 + i, true)).status();
-        if (s.ok()) {
-          ++ran;
-        } else if (absl::IsResourceExhausted(s)) {
-          ++refused;
-        } else if (!stop) {
-          Die("flood Evaluate", s);
-        }
-      }
-    });
-  }
+  // The flood, from a child process that runs until its stdin closes.
+  const std::string counts_path = dir + "/flood_counts";
+  setenv("EVO_FLOOD_TOKEN", flood_token.c_str(), 1);
+  const std::string command =
+      absl::StrCat("'", SelfPath(), "' --flood-child ", server->address(), " ",
+                   flags.flooders, " '", counts_path, "'");
+  FILE* flood = popen(command.c_str(), "w");
+  if (flood == nullptr) Die("starting the flood", absl::InternalError(command));
   std::this_thread::sleep_for(std::chrono::seconds(1));  // the flood is on
   const Latencies flooded = Summarize(CalmEvaluates(calm.get(), flags));
   std::vector<double> flood_generation;
   for (int i = 0; i < 3; ++i) {
     flood_generation.push_back(CalmGeneration(calm.get(), p->name()));
   }
-  stop = true;
-  for (std::thread& t : flooders) t.join();
+  if (pclose(flood) != 0) Die("the flood", absl::InternalError(command));
+  long long ran = 0, refused = 0;
+  FILE* counts = std::fopen(counts_path.c_str(), "r");
+  if (counts == nullptr || std::fscanf(counts, "%lld %lld", &ran, &refused) != 2) {
+    Die("reading the flood's counts", absl::InternalError(counts_path));
+  }
+  std::fclose(counts);
 
   std::printf("fairness_bench: %d flooder threads of one user, %d workers\n",
               flags.flooders, flags.workers);
@@ -198,8 +249,7 @@ int Main(int argc, char** argv) {
   Print("Evolve 1 generation of 100", Summarize(idle_generation),
         Summarize(flood_generation));
   std::printf("flood Evaluates: %lld ran, %lld refused (RESOURCE_EXHAUSTED)\n",
-              static_cast<long long>(ran.load()),
-              static_cast<long long>(refused.load()));
+              ran, refused);
   std::printf("fairness_bench: done\n");
   return 0;
 }

@@ -1,6 +1,7 @@
 // The direct evaluations' admission and priority (evaluation_gate.h).
 #include "server/service/evaluation_gate.h"
 
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -83,9 +84,28 @@ TEST(EvaluationGateTest, ConcurrentAdmissionsNeverExceedTheLimit) {
 }
 
 // A user's first evaluation runs at the caller's priority; a second one at
-// the same time runs niced, on a thread of its own.
+// the same time runs in the bulk class (SCHED_IDLE), on a thread of its own.
+TEST(EvaluationGateTest, ConcurrentEvaluationsOfOneUserRunInTheIdleClass) {
+  EvaluationGate gate({.max_per_user = 4});
+  absl::StatusOr<EvaluationGate::Ticket> first = gate.Admit("alice", 0);
+  absl::StatusOr<EvaluationGate::Ticket> second = gate.Admit("alice", 0);
+  ASSERT_TRUE(first.ok() && second.ok());
+  int first_policy = -1, long_first_policy = -1, second_policy = -1;
+  gate.Run(*first, /*quick=*/true, [&] { first_policy = sched_getscheduler(0); });
+  gate.Run(*first, /*quick=*/false,
+           [&] { long_first_policy = sched_getscheduler(0); });
+  gate.Run(*second, /*quick=*/true,
+           [&] { second_policy = sched_getscheduler(0); });
+  EXPECT_EQ(first_policy, SCHED_OTHER);
+  EXPECT_EQ(long_first_policy, SCHED_OTHER);
+  EXPECT_EQ(second_policy, SCHED_IDLE);
+  EXPECT_EQ(sched_getscheduler(0), SCHED_OTHER);  // the caller is untouched
+}
+
+// Without SCHED_IDLE the bulk class is a nice value.
 TEST(EvaluationGateTest, ConcurrentEvaluationsOfOneUserRunNiced) {
-  EvaluationGate gate({.max_per_user = 4, .bulk_nice = 10});
+  EvaluationGate gate(
+      {.max_per_user = 4, .bulk_sched_idle = false, .bulk_nice = 10});
   const int base = ThreadNice();
   absl::StatusOr<EvaluationGate::Ticket> first = gate.Admit("alice", 0);
   absl::StatusOr<EvaluationGate::Ticket> second = gate.Admit("alice", 0);
@@ -127,6 +147,34 @@ TEST(EvaluationGateTest, AFloodingUserLosesItsFirstPlace) {
   lone = absl::CancelledError();
   absl::SleepFor(absl::Milliseconds(350));
   EXPECT_TRUE(gate.Admit("alice", 0)->first());
+}
+
+// Refusals in a row wait longer each time, up to the cap; after a pause
+// the delay starts again from the first.
+TEST(EvaluationGateTest, RefusalsInARowWaitLonger) {
+  EvaluationGate gate({.max_per_user = 1,
+                       .flood_memory = absl::Milliseconds(400),
+                       .refusal_delay = absl::Milliseconds(20),
+                       .max_refusal_delay = absl::Milliseconds(60)});
+  absl::StatusOr<EvaluationGate::Ticket> running = gate.Admit("alice", 0);
+  ASSERT_TRUE(running.ok());
+  const auto refusal_ms = [&] {
+    const absl::Time asked = absl::Now();
+    EXPECT_FALSE(gate.Admit("alice", 0).ok());
+    return absl::ToDoubleMilliseconds(absl::Now() - asked);
+  };
+  const double first = refusal_ms(), second = refusal_ms(),
+               third = refusal_ms(), fourth = refusal_ms();
+  EXPECT_GE(first, 20);
+  EXPECT_LT(first, 40);
+  EXPECT_GE(second, 40);
+  EXPECT_GE(third, 60);
+  EXPECT_GE(fourth, 60);
+  EXPECT_LT(fourth, 120);  // capped (a loose bound: the sleep may overrun)
+  absl::SleepFor(absl::Milliseconds(450));
+  const double after_pause = refusal_ms();
+  EXPECT_GE(after_pause, 20);
+  EXPECT_LT(after_pause, 40);
 }
 
 TEST(EvaluationGateTest, TraceBytesCountEveryPointTwice) {
