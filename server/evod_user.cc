@@ -7,30 +7,42 @@
 #include <string>
 #include <vector>
 
+#include "evo_version.h"
+#include "absl/flags/declare.h"
+#include "absl/flags/flag.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
+#include "server/base/command_line.h"
 #include "server/service/auth.h"
 #include "server/storage/sqlite_store.h"
+
+ABSL_DECLARE_FLAG(std::string, db);  // evod's (server/main.cc)
+ABSL_FLAG(bool, create, false,
+          "(add) make the database if there is none at --db; without it a "
+          "missing file is an error, not a new empty database");
 
 namespace evo {
 namespace {
 
-constexpr char kUserUsage[] =
-    "usage: evod user add NAME [--db PATH] [--create]  make a user; prints "
-    "its API\n"
-    "                                                  token once\n"
-    "       evod user revoke NAME [--db PATH]  the user's token stops working "
-    "at once\n"
-    "       evod user list [--db PATH]         the users, and whether each is "
-    "revoked\n"
-    "  --db PATH  the database (default ./evo.db); evod may be serving it\n"
-    "  --create   (add) make the database if there is none at PATH; without "
-    "it a\n"
-    "             missing file is an error, not a new empty database\n";
+const base::CommandLine& UserCommandLine() {
+  static const base::CommandLine* line = new base::CommandLine{
+      .synopsis = "evod user add NAME [--db PATH] [--create]\n"
+                  "       evod user revoke NAME [--db PATH]\n"
+                  "       evod user list [--db PATH]\n",
+      .flags = {base::Flag(FLAGS_db, "PATH"), base::Flag(FLAGS_create)},
+      .max_positional = 3,  // "user", the verb, NAME
+      .epilogue =
+          "add makes a user and prints its API token once (the database keeps "
+          "only its SHA-256);\nrevoke stops the token working at once; list "
+          "shows the users, and whether each is\nrevoked. evod may be serving "
+          "the database meanwhile.\n",
+  };
+  return *line;
+}
 
 int Usage(const std::string& error) {
-  std::fprintf(stderr, "evod: %s\n%s", error.c_str(), kUserUsage);
+  std::fprintf(stderr, "evod: %s (evod user --help)\n", error.c_str());
   return 2;
 }
 
@@ -105,28 +117,22 @@ int RevokeUser(const std::string& db, const std::string& name) {
 }  // namespace
 
 int RunUserCommand(int argc, char** argv) {
-  std::string db = "evo.db";
-  bool create = false;
-  std::vector<std::string> words;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      std::fputs(kUserUsage, stdout);
-      return 0;
-    }
-    if (absl::StartsWith(arg, "--db=")) {
-      db = arg.substr(5);
-    } else if (arg == "--db") {
-      if (++i >= argc) return Usage("--db needs a value");
-      db = argv[i];
-    } else if (arg == "--create") {
-      create = true;
-    } else if (absl::StartsWith(arg, "-")) {
-      return Usage("unknown flag " + arg);
-    } else {
-      words.push_back(arg);
-    }
+  // argv[0] is "user": a positional argument like the verb and the name.
+  absl::StatusOr<base::ParsedCommandLine> parsed =
+      base::Parse(UserCommandLine(), argc, argv, 0);
+  if (!parsed.ok()) return Usage(std::string(parsed.status().message()));
+  if (parsed->action == base::ParsedCommandLine::Action::kVersion) {
+    std::printf("evod %s (commit %s)\n", EVO_VERSION, EVO_GIT_COMMIT);
+    return 0;
   }
+  if (parsed->action == base::ParsedCommandLine::Action::kHelp) {
+    std::fputs(base::Usage(UserCommandLine()).c_str(), stdout);
+    return 0;
+  }
+  const std::string db = absl::GetFlag(FLAGS_db);
+  const bool create = absl::GetFlag(FLAGS_create);
+  const std::vector<std::string> words(parsed->positional.begin() + 1,
+                                       parsed->positional.end());
   if (db.empty()) return Usage("--db must not be empty");
   const std::string verb = words.empty() ? "" : words[0];
   if (verb == "list" && words.size() == 1 && !create) {

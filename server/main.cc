@@ -4,13 +4,10 @@
 // HTTP (server/web, proto/evo/v1/HTTP.md), through the server's in-process
 // channel.
 //
-//   evod [--db PATH] [--listen HOST:PORT] [--workers N]
-//        [--http HOST:PORT [--http-max-streams N]]
-//        [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]
-//        [--max-queued-per-user N] [--max-population-size N]
-//        [--max-populations-per-user N] [--max-evaluations-per-user N]
-//        [--max-trace-mb-per-user N] [--log-requests]
-//   evod user add|revoke NAME [--db PATH]
+//   evod [--db PATH] [--listen HOST:PORT] [--workers N] [flags]  (evod --help)
+//   evod user add|revoke NAME | list [--db PATH]
+//
+// Flags are absl flags (below), parsed by server/base/command_line.h.
 //
 // Every call needs an API token (`evod user add`) unless --insecure-no-auth,
 // which is refused unless --listen (and --http) are loopback addresses. TLS
@@ -40,9 +37,12 @@
 #include <vector>
 
 #include "evo_version.h"
+#include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "server/base/command_line.h"
+#include "server/base/status_macros.h"
 #include "server/evod_user.h"
 #include "server/service/engine.h"
 #include "server/service/evaluator.h"
@@ -51,78 +51,86 @@
 #include "server/storage/sqlite_store.h"
 #include "server/web/http_gateway.h"
 
+ABSL_FLAG(std::string, db, "evo.db",
+          "the SQLite database file (default ./evo.db); evod creates it if "
+          "missing, `evod user` only with --create");
+ABSL_FLAG(std::string, listen, "127.0.0.1:50051",
+          "address to serve on (default 127.0.0.1:50051; port 0 picks a free "
+          "port)");
+ABSL_FLAG(int, workers, 0, "evaluation threads (default: one per core)");
+ABSL_FLAG(std::string, http, "",
+          "also serve the web studio and the API as JSON over HTTP "
+          "(proto/evo/v1/HTTP.md; port 0 picks a free port; default: no HTTP)");
+ABSL_FLAG(int, http_max_streams, 64, "HTTP streams open at once (default 64)");
+ABSL_FLAG(std::string, tls_cert, "",
+          "serve TLS (gRPC and HTTPS) with this PEM certificate ...");
+ABSL_FLAG(std::string, tls_key, "", "... and its PEM private key");
+ABSL_FLAG(bool, insecure_no_auth, false,
+          "no API tokens: every caller may do anything (local single-user "
+          "use; refused unless --listen and --http are loopback)");
+ABSL_FLAG(int, max_queued_per_user, 100000,
+          "evaluations a user may have queued (pending or running) in its "
+          "populations (default 100000)");
+ABSL_FLAG(int, max_population_size, 100000,
+          "largest population size, in [2, 100000] (default 100000)");
+ABSL_FLAG(int, max_populations_per_user, 1000,
+          "populations a user may own (default 1000)");
+ABSL_FLAG(int, max_evaluations_per_user, 8,
+          "Evaluate and BatchEvaluate calls a user may run at once (default "
+          "8; beyond the first, they run in the idle class, below population "
+          "work)");
+ABSL_FLAG(int, max_trace_mb_per_user, 256,
+          "MiB of motion traces a user's evaluations may be making at once "
+          "(default 256)");
+ABSL_FLAG(bool, log_requests, false,
+          "one line per call on standard error: request id, method, user, "
+          "status and milliseconds (internal errors are always logged, with "
+          "their detail)");
+
 namespace {
 
 struct Flags {
-  std::string db = "evo.db";
-  std::string listen = "127.0.0.1:50051";
+  std::string db;
+  std::string listen;
   std::string http;  // empty: no HTTP
-  int http_max_streams = 64;
+  int http_max_streams = 0;
   int workers = 0;  // 0: one per core
   bool insecure_no_auth = false;
   std::string tls_cert;  // PEM files; both or neither
   std::string tls_key;
-  int max_queued_per_user = 100000;
-  int max_population_size = 100000;
-  int max_populations_per_user = 1000;
+  int max_queued_per_user = 0;
+  int max_population_size = 0;
+  int max_populations_per_user = 0;
   bool log_requests = false;
-  int max_evaluations_per_user = 8;
-  int64_t max_trace_mb_per_user = 256;
+  int max_evaluations_per_user = 0;
+  int64_t max_trace_mb_per_user = 0;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
 
-constexpr char kUsage[] =
-    "usage: evod [--db PATH] [--listen HOST:PORT] [--workers N]\n"
-    "            [--http HOST:PORT [--http-max-streams N]]\n"
-    "            [--tls-cert FILE --tls-key FILE] [--insecure-no-auth]\n"
-    "            [--max-queued-per-user N] [--max-population-size N]\n"
-    "            [--max-populations-per-user N] [--max-evaluations-per-user "
-    "N]\n"
-    "            [--max-trace-mb-per-user N] [--log-requests]\n"
-    "       evod user add|revoke NAME [--db PATH]  (evod user --help)\n"
-    "  --db PATH          SQLite database file (default ./evo.db; created if "
-    "missing)\n"
-    "  --listen HOST:PORT address to serve on (default 127.0.0.1:50051; port 0 "
-    "picks\n"
-    "                     a free port)\n"
-    "  --workers N        evaluation threads (default: one per core)\n"
-    "  --http HOST:PORT   also serve the web studio and the API as JSON over "
-    "HTTP\n"
-    "                     (proto/evo/v1/HTTP.md; port 0 picks a free port; "
-    "default:\n"
-    "                     no HTTP)\n"
-    "  --http-max-streams N  HTTP streams open at once (default 64)\n"
-    "  --tls-cert FILE    serve TLS (gRPC and HTTPS) with this PEM "
-    "certificate ...\n"
-    "  --tls-key FILE     ... and its PEM private key\n"
-    "  --insecure-no-auth no API tokens: every caller may do anything "
-    "(local\n"
-    "                     single-user use; refused unless --listen and "
-    "--http are\n"
-    "                     loopback)\n"
-    "  --max-queued-per-user N  evaluations a user may have queued (pending "
-    "or\n"
-    "                     running) in its populations (default 100000)\n"
-    "  --max-population-size N  largest population size, in [2, 100000] "
-    "(default\n"
-    "                     100000)\n"
-    "  --max-populations-per-user N  populations a user may own (default "
-    "1000)\n"
-    "  --max-evaluations-per-user N  Evaluate and BatchEvaluate calls a "
-    "user may\n"
-    "                     run at once (default 8; beyond the first, they run "
-    "at a\n"
-    "                     lower priority, as population work does)\n"
-    "  --max-trace-mb-per-user N  MiB of motion traces a user's evaluations "
-    "may\n"
-    "                     be making at once (default 256)\n"
-    "  --log-requests     one line per call on standard error: request id, "
-    "method,\n"
-    "                     user, status and milliseconds (internal errors are "
-    "always\n"
-    "                     logged, with their detail)\n"
-    "  --version          print the version and git commit and exit\n";
+const evo::base::CommandLine& ServeCommandLine() {
+  using evo::base::Flag;
+  static const evo::base::CommandLine* line = new evo::base::CommandLine{
+      .synopsis =
+          "evod [--db PATH] [--listen HOST:PORT] [--workers N] [flags]\n"
+          "       evod user add|revoke NAME | list [--db PATH]  (evod user "
+          "--help)\n",
+      .flags = {Flag(FLAGS_db, "PATH"), Flag(FLAGS_listen, "HOST:PORT"),
+                Flag(FLAGS_workers, "N"), Flag(FLAGS_http, "HOST:PORT"),
+                Flag(FLAGS_http_max_streams, "N"),
+                Flag(FLAGS_tls_cert, "FILE"), Flag(FLAGS_tls_key, "FILE"),
+                Flag(FLAGS_insecure_no_auth),
+                Flag(FLAGS_max_queued_per_user, "N"),
+                Flag(FLAGS_max_population_size, "N"),
+                Flag(FLAGS_max_populations_per_user, "N"),
+                Flag(FLAGS_max_evaluations_per_user, "N"),
+                Flag(FLAGS_max_trace_mb_per_user, "N"),
+                Flag(FLAGS_log_requests)},
+      .max_positional = 0,
+      .epilogue = "",
+  };
+  return *line;
+}
 
 // The HOST of HOST:PORT ("[::1]:80" gives "::1").
 std::string ListenHost(const std::string& listen) {
@@ -188,89 +196,75 @@ bool CheckFlags(const Flags& flags, std::string* error) {
   return true;
 }
 
-// `value` as an int in [low, high] into *out, or false with *error set.
-bool ParseInt(const std::string& flag, const std::string& value, int low,
-              int high, int* out, std::string* error) {
-  if (absl::SimpleAtoi(value, out) && *out >= low && *out <= high) return true;
-  *error = absl::StrCat(flag, " is \"", value, "\"; it must be in [", low, ", ",
-                        high, "]");
-  return false;
+// The flags' values, range-checked. Precondition: the command line is
+// parsed.
+absl::Status ReadFlags(const evo::base::ParsedCommandLine& parsed,
+                       Flags* flags) {
+  struct Ranged {
+    const char* name;
+    int value;
+    int low, high;
+  };
+  const Ranged ranged[] = {
+      {"http_max_streams", absl::GetFlag(FLAGS_http_max_streams), 1, 10000},
+      {"max_queued_per_user", absl::GetFlag(FLAGS_max_queued_per_user), 1,
+       1000000000},
+      {"max_populations_per_user",
+       absl::GetFlag(FLAGS_max_populations_per_user), 1, 1000000000},
+      {"max_evaluations_per_user",
+       absl::GetFlag(FLAGS_max_evaluations_per_user), 1, 100000},
+      {"max_trace_mb_per_user", absl::GetFlag(FLAGS_max_trace_mb_per_user), 1,
+       1000000},
+      {"max_population_size", absl::GetFlag(FLAGS_max_population_size), 2,
+       100000},
+  };
+  for (const Ranged& r : ranged) {
+    EVO_RETURN_IF_ERROR(evo::base::CheckRange(r.name, r.value, r.low, r.high));
+  }
+  flags->workers = absl::GetFlag(FLAGS_workers);
+  // 0 is the default (one per core), not a value to give.
+  if (parsed.Given("workers")) {
+    EVO_RETURN_IF_ERROR(
+        evo::base::CheckRange("workers", flags->workers, 1, 256));
+  }
+  flags->db = absl::GetFlag(FLAGS_db);
+  flags->listen = absl::GetFlag(FLAGS_listen);
+  flags->http = absl::GetFlag(FLAGS_http);
+  flags->http_max_streams = absl::GetFlag(FLAGS_http_max_streams);
+  flags->insecure_no_auth = absl::GetFlag(FLAGS_insecure_no_auth);
+  flags->tls_cert = absl::GetFlag(FLAGS_tls_cert);
+  flags->tls_key = absl::GetFlag(FLAGS_tls_key);
+  flags->max_queued_per_user = absl::GetFlag(FLAGS_max_queued_per_user);
+  flags->max_population_size = absl::GetFlag(FLAGS_max_population_size);
+  flags->max_populations_per_user =
+      absl::GetFlag(FLAGS_max_populations_per_user);
+  flags->max_evaluations_per_user =
+      absl::GetFlag(FLAGS_max_evaluations_per_user);
+  flags->max_trace_mb_per_user = absl::GetFlag(FLAGS_max_trace_mb_per_user);
+  flags->log_requests = absl::GetFlag(FLAGS_log_requests);
+  return absl::OkStatus();
 }
 
-// Accepts "--flag value" and "--flag=value".
+// Parses the command line; exits for --help and --version.
 bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
-  for (int i = 1; i < argc; ++i) {
-    std::string arg = argv[i], value;
-    if (arg == "--help" || arg == "-h") {
-      std::fputs(kUsage, stdout);
+  absl::StatusOr<evo::base::ParsedCommandLine> parsed =
+      evo::base::Parse(ServeCommandLine(), argc, argv);
+  absl::Status status = parsed.status();
+  if (parsed.ok()) {
+    using Action = evo::base::ParsedCommandLine::Action;
+    if (parsed->action == Action::kHelp) {
+      std::fputs(evo::base::Usage(ServeCommandLine()).c_str(), stdout);
       std::exit(0);
     }
-    if (arg == "--version") {
+    if (parsed->action == Action::kVersion) {
       std::printf("evod %s (commit %s)\n", EVO_VERSION, EVO_GIT_COMMIT);
       std::exit(0);
     }
-    if (arg == "--insecure-no-auth") {
-      flags->insecure_no_auth = true;
-      continue;
-    }
-    if (arg == "--log-requests") {
-      flags->log_requests = true;
-      continue;
-    }
-    const size_t eq = arg.find('=');
-    if (eq != std::string::npos) {
-      value = arg.substr(eq + 1);
-      arg = arg.substr(0, eq);
-    } else if (i + 1 < argc) {
-      value = argv[++i];
-    } else {
-      *error = absl::StrCat(arg, " needs a value");
-      return false;
-    }
-    if (arg == "--db") {
-      flags->db = value;
-    } else if (arg == "--listen") {
-      flags->listen = value;
-    } else if (arg == "--http") {
-      flags->http = value;
-    } else if (arg == "--http-max-streams") {
-      if (!ParseInt(arg, value, 1, 10000, &flags->http_max_streams, error)) {
-        return false;
-      }
-    } else if (arg == "--tls-cert") {
-      flags->tls_cert = value;
-    } else if (arg == "--tls-key") {
-      flags->tls_key = value;
-    } else if (arg == "--workers") {
-      if (!ParseInt(arg, value, 1, 256, &flags->workers, error)) return false;
-    } else if (arg == "--max-queued-per-user") {
-      if (!ParseInt(arg, value, 1, 1000000000, &flags->max_queued_per_user,
-                    error)) {
-        return false;
-      }
-    } else if (arg == "--max-populations-per-user") {
-      if (!ParseInt(arg, value, 1, 1000000000,
-                    &flags->max_populations_per_user, error)) {
-        return false;
-      }
-    } else if (arg == "--max-evaluations-per-user") {
-      if (!ParseInt(arg, value, 1, 100000, &flags->max_evaluations_per_user,
-                    error)) {
-        return false;
-      }
-    } else if (arg == "--max-trace-mb-per-user") {
-      int mb = 0;
-      if (!ParseInt(arg, value, 1, 1000000, &mb, error)) return false;
-      flags->max_trace_mb_per_user = mb;
-    } else if (arg == "--max-population-size") {
-      if (!ParseInt(arg, value, 2, 100000, &flags->max_population_size,
-                    error)) {
-        return false;
-      }
-    } else {
-      *error = absl::StrCat("unknown flag ", arg);
-      return false;
-    }
+    status = ReadFlags(*parsed, flags);
+  }
+  if (!status.ok()) {
+    *error = std::string(status.message());
+    return false;
   }
   return CheckFlags(*flags, error);
 }
@@ -473,7 +467,8 @@ int main(int argc, char** argv) {
   Flags flags;
   std::string error;
   if (!ParseFlags(argc, argv, &flags, &error)) {
-    std::fprintf(stderr, "evod: %s\n%s", error.c_str(), kUsage);
+    std::fprintf(stderr, "evod: %s (evod --help lists the flags)\n",
+                 error.c_str());
     return 2;
   }
   sigset_t signals;

@@ -17,6 +17,7 @@ function(evo_test name)
     SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TEST_PREFIX "${prefix}")
 endfunction()
 
+add_subdirectory(base)
 add_subdirectory(sim)
 add_subdirectory(evolution)
 add_subdirectory(storage)

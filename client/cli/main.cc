@@ -164,37 +164,45 @@ absl::Status SetGlobal(absl::string_view name, const std::string& value,
   return absl::OkStatus();
 }
 
-// The global flags before the command; returns the index of the command's
-// first word, -1 for --help, -2 for --version.
+// Sets the context from the global flags that `args` holds.
+absl::Status ApplyGlobals(const Args& args, Context* ctx) {
+  for (const FlagSpec& flag : kGlobalFlags) {
+    if (flag.name == "help" || !args.Has(flag.name)) continue;
+    absl::Status set = SetGlobal(flag.name, *args.String(flag.name), ctx);
+    if (!set.ok()) return set;
+  }
+  return absl::OkStatus();
+}
+
+// The global flags before the command, parsed by the same Args::Parse as the
+// command's own (with --version besides); returns the index of the command's
+// first word, -1 for --help (or -h), -2 for --version.
 absl::StatusOr<int> ParseGlobals(const std::vector<std::string>& words,
                                  Context* ctx) {
-  size_t i = 0;
-  for (; i < words.size() && absl::StartsWith(words[i], "-"); ++i) {
-    std::string name = words[i].substr(words[i].find_first_not_of('-'));
-    std::string value;
-    bool has_value = false;
-    if (const size_t eq = name.find('='); eq != std::string::npos) {
-      value = name.substr(eq + 1);
-      name.resize(eq);
-      has_value = true;
-    }
-    if (name == "help" || name == "h") return -1;
-    if (name == "version") return -2;
-    if (name != "server" && name != "token" && name != "token-file" &&
-        name != "tls-ca" && name != "json" && name != "timeout") {
-      return absl::InvalidArgumentError(
-          absl::StrCat("unknown flag ", words[i]));
-    }
-    if (name != "json" && !has_value) {
-      if (i + 1 >= words.size()) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("--", name, " needs a value"));
-      }
-      value = words[++i];
-    }
-    if (absl::Status s = SetGlobal(name, value, ctx); !s.ok()) return s;
+  std::vector<FlagSpec> flags = kGlobalFlags;
+  flags.push_back({"version", false});
+  // The flags run up to the first word that is neither a flag nor the value
+  // of the flag before it.
+  size_t end = 0;
+  while (end < words.size() && absl::StartsWith(words[end], "-")) {
+    if (words[end] == "-h") return -1;
+    const std::string& word = words[end];
+    const size_t eq = word.find('=');
+    const std::string name =
+        word.substr(0, eq).substr(std::min(word.find_first_not_of('-'), eq));
+    bool takes_value = false;
+    for (const FlagSpec& f : flags) takes_value |= f.name == name && f.takes_value;
+    end += takes_value && eq == std::string::npos ? 2 : 1;
   }
-  return static_cast<int>(i);
+  end = std::min(end, words.size());
+  absl::StatusOr<Args> args =
+      Args::Parse(absl::MakeConstSpan(words).subspan(0, end), flags);
+  if (!args.ok()) return args.status();
+  if (args->Has("help")) return -1;
+  if (args->Has("version")) return -2;
+  absl::Status globals = ApplyGlobals(*args, ctx);
+  if (!globals.ok()) return globals;
+  return static_cast<int>(end);
 }
 
 // The command whose path the words at `first` spell (two words, or one).
@@ -287,11 +295,8 @@ absl::StatusOr<Args> ParseCommandArgs(const Command& command,
   flags.insert(flags.end(), kGlobalFlags.begin(), kGlobalFlags.end());
   absl::StatusOr<Args> args = Args::Parse(words, flags);
   if (!args.ok()) return args.status();
-  for (const FlagSpec& flag : kGlobalFlags) {
-    if (flag.name == "help" || !args->Has(flag.name)) continue;
-    absl::Status s = SetGlobal(flag.name, *args->String(flag.name), ctx);
-    if (!s.ok()) return s;
-  }
+  absl::Status globals = ApplyGlobals(*args, ctx);
+  if (!globals.ok()) return globals;
   return args;
 }
 

@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/numbers.h"
@@ -31,33 +32,50 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/string_view.h"
+#include "server/base/command_line.h"
+#include "server/base/status_macros.h"
 #include "server/evolution/breeding.h"
 #include "server/sim/evaluate.h"
 #include "server/sim/settings.h"
 #include "server/sim/species.h"
 
+ABSL_FLAG(std::string, species, "walker2d,morph2d,morph3d",
+          "species (default walker2d,morph2d,morph3d)");
+ABSL_FLAG(std::string, physics, "1,2", "physics versions (default 1,2)");
+ABSL_FLAG(std::string, fitness, "displacement",
+          "displacement (default), upright, distance or head");
+ABSL_FLAG(int, population, 200, "genomes per generation (default 200)");
+ABSL_FLAG(int, generations, 40,
+          "bred generations after the random one (default 40)");
+ABSL_FLAG(uint64_t, seed, 1, "the GA's seed (default 1)");
+ABSL_FLAG(int, threads, 2, "evaluation threads (default 2)");
+ABSL_FLAG(double, strength, 0, "override the version's muscle_strength");
+ABSL_FLAG(double, power, 0, "override version 2's muscle_power");
+ABSL_FLAG(std::string, out, "",
+          "write DIR/SPECIES-vN.genes (one line, comma-separated)");
+ABSL_FLAG(bool, json, false, "one JSON object per run instead of a table");
+
 namespace evo::tools {
 namespace {
 
-constexpr absl::string_view kUsage =
-    R"(usage: evo-gaits [flags]
-
-Breeds each species under each physics version with a plain GA and prints the
-best genome's gait statistics, one row per run.
-
-  --species A,B     species (default walker2d,morph2d,morph3d)
-  --physics 1,2     physics versions (default 1,2)
-  --fitness NAME    displacement (default), upright, distance or head
-  --population N    genomes per generation (default 200)
-  --generations G   bred generations after the random one (default 40)
-  --seed S          the GA's seed (default 1)
-  --threads T       evaluation threads (default 2)
-  --strength S      override the version's muscle_strength
-  --power P         override version 2's muscle_power
-  --out DIR         write DIR/SPECIES-vN.genes (one line, comma-separated)
-  --json            one JSON object per run instead of a table
-  --help            this help
-)";
+const base::CommandLine& GaitsCommandLine() {
+  using base::Flag;
+  static const base::CommandLine* line = new base::CommandLine{
+      .synopsis = "evo-gaits [flags]\n\n"
+                  "Breeds each species under each physics version with a plain "
+                  "GA and prints the\nbest genome's gait statistics, one row "
+                  "per run.\n\n",
+      .flags = {Flag(FLAGS_species, "A,B"), Flag(FLAGS_physics, "1,2"),
+                Flag(FLAGS_fitness, "NAME"), Flag(FLAGS_population, "N"),
+                Flag(FLAGS_generations, "G"), Flag(FLAGS_seed, "S"),
+                Flag(FLAGS_threads, "T"), Flag(FLAGS_strength, "S"),
+                Flag(FLAGS_power, "P"), Flag(FLAGS_out, "DIR"),
+                Flag(FLAGS_json)},
+      .max_positional = 0,
+      .epilogue = "Exit codes: 0 ok, 2 bad command line, 1 a run failed.\n",
+  };
+  return *line;
+}
 
 struct Options {
   std::vector<std::string> species = {"walker2d", "morph2d", "morph3d"};
@@ -74,66 +92,42 @@ struct Options {
 };
 
 absl::StatusOr<Options> ParseArgs(int argc, char** argv) {
-  Options o;
-  for (int i = 1; i < argc; ++i) {
-    const absl::string_view arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      o.help = true;
-      continue;
-    }
-    if (arg == "--json") {
-      o.json = true;
-      continue;
-    }
-    if (i + 1 >= argc) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(arg, " needs a value (or is unknown; try --help)"));
-    }
-    const absl::string_view value = argv[++i];
-    const auto bad = [&] {
-      return absl::InvalidArgumentError(
-          absl::StrCat(arg, ": \"", value, "\" is not valid"));
-    };
-    int n = 0;
-    double d = 0;
-    if (arg == "--species") {
-      o.species = absl::StrSplit(value, ',');
-    } else if (arg == "--physics") {
-      o.physics.clear();
-      for (absl::string_view v : absl::StrSplit(value, ',')) {
-        if (v != "1" && v != "2") return bad();
-        o.physics.push_back(v == "1" ? 1 : 2);
-      }
-    } else if (arg == "--fitness") {
-      if (value != "displacement" && value != "upright" &&
-          value != "distance" && value != "head") {
-        return bad();
-      }
-      o.fitness = std::string(value);
-    } else if (arg == "--population") {
-      if (!absl::SimpleAtoi(value, &n) || n < 4 || n > 100000) return bad();
-      o.population = n;
-    } else if (arg == "--generations") {
-      if (!absl::SimpleAtoi(value, &n) || n < 0 || n > 10000) return bad();
-      o.generations = n;
-    } else if (arg == "--seed") {
-      if (!absl::SimpleAtoi(value, &o.seed)) return bad();
-    } else if (arg == "--threads") {
-      if (!absl::SimpleAtoi(value, &n) || n < 1 || n > 64) return bad();
-      o.threads = n;
-    } else if (arg == "--strength") {
-      if (!absl::SimpleAtod(value, &d)) return bad();
-      o.strength = d;
-    } else if (arg == "--power") {
-      if (!absl::SimpleAtod(value, &d)) return bad();
-      o.power = d;
-    } else if (arg == "--out") {
-      o.out = std::string(value);
-    } else {
-      return absl::InvalidArgumentError(
-          absl::StrCat("unknown flag ", arg, " (try --help)"));
-    }
+  absl::StatusOr<base::ParsedCommandLine> parsed =
+      base::Parse(GaitsCommandLine(), argc, argv);
+  if (!parsed.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(parsed.status().message(), " (evo-gaits --help)"));
   }
+  Options o;
+  o.help = parsed->action != base::ParsedCommandLine::Action::kRun;
+  o.species = absl::StrSplit(absl::GetFlag(FLAGS_species), ',');
+  o.physics.clear();
+  for (absl::string_view v : absl::StrSplit(absl::GetFlag(FLAGS_physics), ',')) {
+    if (v != "1" && v != "2") {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--physics is \"", absl::GetFlag(FLAGS_physics),
+          "\"; it must be a comma-separated list of 1 and 2"));
+    }
+    o.physics.push_back(v == "1" ? 1 : 2);
+  }
+  o.fitness = absl::GetFlag(FLAGS_fitness);
+  if (o.fitness != "displacement" && o.fitness != "upright" &&
+      o.fitness != "distance" && o.fitness != "head") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--fitness is \"", o.fitness,
+                     "\"; it must be displacement, upright, distance or head"));
+  }
+  o.population = absl::GetFlag(FLAGS_population);
+  o.generations = absl::GetFlag(FLAGS_generations);
+  o.threads = absl::GetFlag(FLAGS_threads);
+  EVO_RETURN_IF_ERROR(base::CheckRange("population", o.population, 4, 100000));
+  EVO_RETURN_IF_ERROR(base::CheckRange("generations", o.generations, 0, 10000));
+  EVO_RETURN_IF_ERROR(base::CheckRange("threads", o.threads, 1, 64));
+  o.seed = absl::GetFlag(FLAGS_seed);
+  if (parsed->Given("strength")) o.strength = absl::GetFlag(FLAGS_strength);
+  if (parsed->Given("power")) o.power = absl::GetFlag(FLAGS_power);
+  if (parsed->Given("out")) o.out = absl::GetFlag(FLAGS_out);
+  o.json = absl::GetFlag(FLAGS_json);
   return o;
 }
 
@@ -290,7 +284,7 @@ int Main(int argc, char** argv) {
     return 2;
   }
   if (o->help) {
-    std::fputs(std::string(kUsage).c_str(), stdout);
+    std::fputs(base::Usage(GaitsCommandLine()).c_str(), stdout);
     return 0;
   }
   if (!o->json) {

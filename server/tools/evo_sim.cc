@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "evo_version.h"
+#include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/ascii.h"
@@ -30,9 +31,34 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/string_view.h"
+#include "server/base/command_line.h"
+#include "server/base/status_macros.h"
 #include "server/sim/evaluate.h"
 #include "server/sim/settings.h"
 #include "server/sim/species.h"
+
+ABSL_FLAG(std::string, species, "walker2d",
+          "species to evaluate (default walker2d; see --list-species)");
+ABSL_FLAG(std::string, genes, "",
+          "comma-separated genes in [0, 1] (default for walker2d: a built-in "
+          "demo walker; required for every other species)");
+ABSL_FLAG(double, duration, 10, "simulated seconds, (0, 120] (default 10)");
+ABSL_FLAG(double, frame_rate, 30,
+          "motion-trace frames per second (default 30)");
+ABSL_FLAG(int, physics, evo::sim::kLatestPhysicsVersion,
+          "physics version (default 2; docs/model.md 4 and 7)");
+ABSL_FLAG(double, strength, 0,
+          "muscle strength in body weights (version 1: 3 per contact; version "
+          "2: 2 in all)");
+ABSL_FLAG(double, power, 0,
+          "version 2's muscle power, body weights x m/s (default 1)");
+ABSL_FLAG(double, upright, 0,
+          "UPRIGHT_DISPLACEMENT's fraction of standing height (default 0.5)");
+ABSL_FLAG(bool, gait, false,
+          "also report gait statistics and the energy audit");
+ABSL_FLAG(bool, json, false, "print one JSON object instead of aligned lines");
+ABSL_FLAG(std::string, trace, "", "write the motion trace to FILE as JSON");
+ABSL_FLAG(bool, list_species, false, "list the species and exit");
 
 namespace evo::sim {
 namespace {
@@ -55,32 +81,6 @@ constexpr double kDemoWalker[] = {
     0.66615706207331948, 0.25972601609571511,
 };
 
-constexpr absl::string_view kUsage =
-    R"(usage: evo-sim [flags]
-
-Evaluates one genome in-process (no server) and prints its fitness figures.
-
-  --species NAME    species to evaluate (default walker2d; see --list-species)
-  --genes a,b,...   comma-separated genes in [0, 1] (default for walker2d: a
-                    built-in demo walker; required for every other species)
-  --duration S      simulated seconds, (0, 120] (default 10)
-  --frame-rate F    motion-trace frames per second (default 30)
-  --physics 1|2     physics version (default 2; docs/model.md 4 and 7)
-  --strength S      muscle strength in body weights (version 1: 3 per
-                    contact; version 2: 2 in all)
-  --power P         version 2's muscle power, body weights x m/s (default 1)
-  --upright F       UPRIGHT_DISPLACEMENT's fraction of standing height
-                    (default 0.5)
-  --gait            also report gait statistics and the energy audit
-  --json            print one JSON object instead of aligned lines
-  --trace FILE      write the motion trace to FILE as JSON
-  --list-species    list the species and exit
-  --help            show this help and exit
-  --version         print the version and git commit and exit
-
-Exit codes: 0 ok, 2 bad command line or invalid input, 1 evaluation failed.
-)";
-
 struct Options {
   bool version = false;  // --version: print it and exit
   std::string species{kDefaultSpecies};
@@ -88,7 +88,6 @@ struct Options {
   // DefaultSettings(physics) with the flags applied (FinishSettings).
   Settings settings;
   int physics = kLatestPhysicsVersion;
-  std::optional<double> duration, frame_rate, strength, power, upright;
   bool gait = false;
   bool json = false;
   std::optional<std::string> trace_path;
@@ -101,16 +100,6 @@ struct Failure {
   absl::Status status;
   int exit_code;
 };
-
-absl::StatusOr<double> ParseDouble(absl::string_view flag,
-                                   absl::string_view text) {
-  double value = 0;
-  if (!absl::SimpleAtod(text, &value)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(flag, ": \"", text, "\" is not a number"));
-  }
-  return value;
-}
 
 absl::StatusOr<std::vector<double>> ParseGenes(absl::string_view text) {
   std::vector<double> genes;
@@ -127,110 +116,71 @@ absl::StatusOr<std::vector<double>> ParseGenes(absl::string_view text) {
   return genes;
 }
 
-// Where a numeric settings flag goes, or null for another flag.
-std::optional<double>* NumberFlag(absl::string_view name, Options* options) {
-  if (name == "--duration") return &options->duration;
-  if (name == "--frame-rate") return &options->frame_rate;
-  if (name == "--strength") return &options->strength;
-  if (name == "--power") return &options->power;
-  if (name == "--upright") return &options->upright;
-  return nullptr;
+const base::CommandLine& SimCommandLine() {
+  using base::Flag;
+  static const base::CommandLine* line = new base::CommandLine{
+      .synopsis = "evo-sim [flags]\n\n"
+                  "Evaluates one genome in-process (no server) and prints its "
+                  "fitness figures.\n\n",
+      .flags = {Flag(FLAGS_species, "NAME"), Flag(FLAGS_genes, "a,b,..."),
+                Flag(FLAGS_duration, "S"), Flag(FLAGS_frame_rate, "F"),
+                Flag(FLAGS_physics, "1|2"), Flag(FLAGS_strength, "S"),
+                Flag(FLAGS_power, "P"), Flag(FLAGS_upright, "F"),
+                Flag(FLAGS_gait), Flag(FLAGS_json), Flag(FLAGS_trace, "FILE"),
+                Flag(FLAGS_list_species)},
+      .max_positional = 0,
+      .epilogue = "Exit codes: 0 ok, 2 bad command line or invalid input, 1 "
+                  "evaluation failed.\n",
+  };
+  return *line;
 }
 
-// The settings: the physics version's defaults, then the flags.
-void FinishSettings(Options* o) {
-  Settings& s = o->settings;
-  s = DefaultSettings(o->physics);
-  if (o->duration) s.duration_s = *o->duration;
-  if (o->frame_rate) s.frame_rate = *o->frame_rate;
-  if (o->strength) s.muscle_strength = *o->strength;
-  if (o->power) s.muscle_power = *o->power;
-  if (o->upright) s.upright_fraction = *o->upright;
-}
-
-// Applies one flag that takes a value.
-absl::Status ApplyValueFlag(absl::string_view name, absl::string_view value,
-                            Options* options) {
-  if (name == "--species") {
-    options->species = std::string(value);
-  } else if (name == "--genes") {
-    absl::StatusOr<std::vector<double>> genes = ParseGenes(value);
+// The options from the parsed flags: DefaultSettings(physics), then every
+// settings flag the command line gave.
+absl::StatusOr<Options> ReadOptions(const base::ParsedCommandLine& parsed) {
+  Options o;
+  o.help = parsed.action == base::ParsedCommandLine::Action::kHelp;
+  o.version = parsed.action == base::ParsedCommandLine::Action::kVersion;
+  o.species = absl::GetFlag(FLAGS_species);
+  if (parsed.Given("genes")) {
+    absl::StatusOr<std::vector<double>> genes =
+        ParseGenes(absl::GetFlag(FLAGS_genes));
     if (!genes.ok()) return genes.status();
-    options->genes = *std::move(genes);
-  } else if (name == "--physics") {
-    if (value != "1" && value != "2") {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--physics: \"", value, "\" is not 1 or 2"));
-    }
-    options->physics = value == "1" ? 1 : 2;
-  } else if (std::optional<double>* slot = NumberFlag(name, options)) {
-    absl::StatusOr<double> d = ParseDouble(name, value);
-    if (!d.ok()) return d.status();
-    *slot = *d;
-  } else if (name == "--trace") {
-    if (value.empty()) {
+    o.genes = *std::move(genes);
+  }
+  o.physics = absl::GetFlag(FLAGS_physics);
+  EVO_RETURN_IF_ERROR(base::CheckRange("physics", o.physics, 1, 2));
+  if (parsed.Given("trace")) {
+    if (absl::GetFlag(FLAGS_trace).empty()) {
       return absl::InvalidArgumentError("--trace: empty file name");
     }
-    options->trace_path = std::string(value);
-  } else {
-    return absl::InvalidArgumentError(absl::StrCat("unknown flag ", name));
+    o.trace_path = absl::GetFlag(FLAGS_trace);
   }
-  return absl::OkStatus();
+  o.gait = absl::GetFlag(FLAGS_gait);
+  o.json = absl::GetFlag(FLAGS_json);
+  o.list_species = absl::GetFlag(FLAGS_list_species);
+  Settings& s = o.settings;
+  s = DefaultSettings(o.physics);
+  if (parsed.Given("duration")) s.duration_s = absl::GetFlag(FLAGS_duration);
+  if (parsed.Given("frame_rate")) s.frame_rate = absl::GetFlag(FLAGS_frame_rate);
+  if (parsed.Given("strength")) {
+    s.muscle_strength = absl::GetFlag(FLAGS_strength);
+  }
+  if (parsed.Given("power")) s.muscle_power = absl::GetFlag(FLAGS_power);
+  if (parsed.Given("upright")) {
+    s.upright_fraction = absl::GetFlag(FLAGS_upright);
+  }
+  return o;
 }
 
-bool IsSwitch(absl::string_view name) {
-  return name == "--json" || name == "--list-species" || name == "--help" ||
-         name == "-h" || name == "--gait" || name == "--version";
-}
-
-// Applies one flag that takes no value. Precondition: IsSwitch(name).
-void ApplySwitch(absl::string_view name, Options* options) {
-  if (name == "--json") options->json = true;
-  if (name == "--gait") options->gait = true;
-  if (name == "--list-species") options->list_species = true;
-  if (name == "--help" || name == "-h") options->help = true;
-  if (name == "--version") options->version = true;
-}
-
-bool TakesValue(absl::string_view name) {
-  return name == "--species" || name == "--genes" || name == "--duration" ||
-         name == "--frame-rate" || name == "--trace" || name == "--physics" ||
-         name == "--strength" || name == "--power" || name == "--upright";
-}
-
-// Accepts "--flag value" and "--flag=value".
 absl::StatusOr<Options> ParseArgs(int argc, char** argv) {
-  Options options;
-  for (int i = 1; i < argc; ++i) {
-    absl::string_view arg = argv[i];
-    std::optional<absl::string_view> value;
-    if (const size_t eq = arg.find('=');
-        absl::StartsWith(arg, "--") && eq != arg.npos) {
-      value = arg.substr(eq + 1);
-      arg = arg.substr(0, eq);
-    }
-    if (IsSwitch(arg)) {
-      if (value.has_value()) {
-        return absl::InvalidArgumentError(absl::StrCat(arg, " takes no value"));
-      }
-      ApplySwitch(arg, &options);
-      continue;
-    }
-    if (!TakesValue(arg)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("unknown argument \"", arg, "\" (try --help)"));
-    }
-    if (!value.has_value()) {
-      if (i + 1 >= argc) {
-        return absl::InvalidArgumentError(absl::StrCat(arg, " needs a value"));
-      }
-      value = argv[++i];
-    }
-    absl::Status status = ApplyValueFlag(arg, *value, &options);
-    if (!status.ok()) return status;
+  absl::StatusOr<base::ParsedCommandLine> parsed =
+      base::Parse(SimCommandLine(), argc, argv);
+  if (!parsed.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(parsed.status().message(), " (evo-sim --help)"));
   }
-  FinishSettings(&options);
-  return options;
+  return ReadOptions(*parsed);
 }
 
 // The shortest decimal form that reads back as exactly `value` (finite values
@@ -441,7 +391,7 @@ int Main(int argc, char** argv) {
   if (!options.ok()) {
     failure = Failure{options.status(), kExitUsage};
   } else if (options->help) {
-    std::fputs(std::string(kUsage).c_str(), stdout);
+    std::fputs(base::Usage(SimCommandLine()).c_str(), stdout);
     return 0;
   } else if (options->version) {
     std::printf("evo-sim %s (commit %s)\n", EVO_VERSION, EVO_GIT_COMMIT);

@@ -9,7 +9,7 @@ target_link_libraries(sim_bench PRIVATE evo_sim benchmark::benchmark)
 if(EVO_BUILD_CLIENT)
   add_executable(service_bench service_bench.cc)
   evo_target_options(service_bench)
-  target_link_libraries(service_bench PRIVATE evo_test_evod evo_client_lib evo_service)
+  target_link_libraries(service_bench PRIVATE evo_command_line evo_test_evod evo_client_lib evo_service)
 endif()
 
 # box2d_bench: evo's walker2d against Box2D 2.4 simulating the same five-limb chain
@@ -31,7 +31,7 @@ endif()
 if(TARGET box2d::box2d)
   add_executable(box2d_bench box2d_bench.cc)
   evo_target_options(box2d_bench)
-  target_link_libraries(box2d_bench PRIVATE evo_sim box2d::box2d)
+  target_link_libraries(box2d_bench PRIVATE evo_command_line evo_sim box2d::box2d)
   add_test(NAME box2d_bench_smoke COMMAND box2d_bench --quick)
   set_tests_properties(box2d_bench_smoke PROPERTIES TIMEOUT 60
     PASS_REGULAR_EXPRESSION "ratio evo EvaluateBatch / Box2D: [0-9.]+x"
@@ -46,7 +46,7 @@ endif()
 if(EVO_BUILD_CLIENT)
   add_executable(scale_bench scale_bench.cc)
   evo_target_options(scale_bench)
-  target_link_libraries(scale_bench PRIVATE evo_test_evod evo_client_lib)
+  target_link_libraries(scale_bench PRIVATE evo_command_line evo_test_evod evo_client_lib)
   add_test(NAME scale_bench_smoke COMMAND scale_bench --quick)
   set_tests_properties(scale_bench_smoke PROPERTIES TIMEOUT 60
     PASS_REGULAR_EXPRESSION "scale_bench: 2 sizes measured"
@@ -59,7 +59,7 @@ endif()
 if(EVO_BUILD_CLIENT)
   add_executable(load_bench load_bench.cc)
   evo_target_options(load_bench)
-  target_link_libraries(load_bench PRIVATE evo_test_evod evo_client_lib)
+  target_link_libraries(load_bench PRIVATE evo_command_line evo_test_evod evo_client_lib)
   add_test(NAME load_bench_smoke
     COMMAND load_bench --clients 10 --seconds 3 --workers 2)
   set_tests_properties(load_bench_smoke PROPERTIES TIMEOUT 60)
@@ -71,7 +71,7 @@ if(EVO_BUILD_CLIENT)
   # (scripts/bench runs it in full); the smoke run checks that it completes.
   add_executable(fairness_bench fairness_bench.cc)
   evo_target_options(fairness_bench)
-  target_link_libraries(fairness_bench PRIVATE evo_test_evod evo_client_lib)
+  target_link_libraries(fairness_bench PRIVATE evo_command_line evo_test_evod evo_client_lib)
   add_test(NAME fairness_bench_smoke
     COMMAND fairness_bench --flooders 4 --samples 20 --seconds 5 --workers 2)
   set_tests_properties(fairness_bench_smoke PROPERTIES TIMEOUT 120

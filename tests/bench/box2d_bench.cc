@@ -50,14 +50,21 @@
 #include <string>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/numbers.h"
 #include "absl/types/span.h"
+#include "tests/bench/bench_flags.h"
 #include "server/sim/body.h"
 #include "server/sim/evaluate.h"
 #include "server/sim/model.h"
 #include "server/sim/settings.h"
 #include "server/sim/species.h"
+
+ABSL_FLAG(bool, quick, false,
+          "4 genomes for 0.2 s of CPU each (the ctest smoke run)");
+ABSL_FLAG(int, genomes, 64, "genomes per figure");
+ABSL_FLAG(double, min_seconds, 2.0, "CPU seconds per figure, at least");
 
 namespace evo {
 namespace {
@@ -344,26 +351,24 @@ struct Flags {
 };
 
 Flags ParseFlags(int argc, char** argv) {
+  static const base::CommandLine line{
+      .synopsis = "box2d_bench [--quick] [--genomes N] [--min-seconds S]\n",
+      .flags = {base::Flag(FLAGS_quick), base::Flag(FLAGS_genomes, "N"),
+                base::Flag(FLAGS_min_seconds, "S")},
+      .max_positional = 0,
+      .epilogue = "",
+  };
+  const base::ParsedCommandLine parsed =
+      bench::ParseBenchFlags(line, argc, argv, "box2d_bench");
   Flags flags;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (flag == "--quick") {
-      flags.genome_count = 4;
-      flags.min_seconds = 0.2;
-    } else if (flag == "--genomes" && has_value) {
-      if (!absl::SimpleAtoi(argv[++i], &flags.genome_count) ||
-          flags.genome_count < 1) {
-        Fail("--genomes wants a positive integer");
-      }
-    } else if (flag == "--min-seconds" && has_value) {
-      if (!absl::SimpleAtod(argv[++i], &flags.min_seconds)) {
-        Fail("bad --min-seconds");
-      }
-    } else {
-      Fail("usage: box2d_bench [--quick] [--genomes N] [--min-seconds S]");
-    }
+  flags.genome_count = absl::GetFlag(FLAGS_genomes);
+  flags.min_seconds = absl::GetFlag(FLAGS_min_seconds);
+  if (absl::GetFlag(FLAGS_quick)) {
+    if (!parsed.Given("genomes")) flags.genome_count = 4;
+    if (!parsed.Given("min_seconds")) flags.min_seconds = 0.2;
   }
+  bench::RequireRange("box2d_bench", "genomes", flags.genome_count, 1, 100000);
+  if (!(flags.min_seconds > 0)) Fail("--min-seconds must be above 0");
   return flags;
 }
 

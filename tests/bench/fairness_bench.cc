@@ -27,11 +27,18 @@
 #include <thread>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
 #include "client/evo_client.h"
+#include "tests/bench/bench_flags.h"
 #include "tests/service/evod_process.h"
+
+ABSL_FLAG(int, flooders, 64, "flooding threads of user flood");
+ABSL_FLAG(int, samples, 300, "calm's calls per phase, at most");
+ABSL_FLAG(int, seconds, 30, "each phase lasts at most this long");
+ABSL_FLAG(int, workers, 2, "evod's evaluation threads");
 
 namespace evo {
 namespace {
@@ -53,19 +60,20 @@ struct Flags {
 };
 
 Flags ParseFlags(int argc, char** argv) {
-  Flags flags;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string name = argv[i];
-    int value = 0;
-    if (!absl::SimpleAtoi(argv[i + 1], &value) || value < 1) {
-      Die(name, absl::InvalidArgumentError(argv[i + 1]));
-    }
-    if (name == "--flooders") flags.flooders = value;
-    else if (name == "--samples") flags.samples = value;
-    else if (name == "--seconds") flags.seconds = value;
-    else if (name == "--workers") flags.workers = value;
-    else Die("unknown flag", absl::InvalidArgumentError(name));
-  }
+  static const base::CommandLine line{
+      .synopsis = "fairness_bench [flags]\n",
+      .flags = {base::Flag(FLAGS_flooders, "N"), base::Flag(FLAGS_samples, "N"),
+                base::Flag(FLAGS_seconds, "S"), base::Flag(FLAGS_workers, "N")},
+      .max_positional = 0,
+      .epilogue = "",
+  };
+  bench::ParseBenchFlags(line, argc, argv, "fairness_bench");
+  Flags flags{absl::GetFlag(FLAGS_flooders), absl::GetFlag(FLAGS_samples),
+              absl::GetFlag(FLAGS_seconds), absl::GetFlag(FLAGS_workers)};
+  bench::RequireRange("fairness_bench", "flooders", flags.flooders, 1, 1000);
+  bench::RequireRange("fairness_bench", "samples", flags.samples, 1, 1000000);
+  bench::RequireRange("fairness_bench", "seconds", flags.seconds, 1, 3600);
+  bench::RequireRange("fairness_bench", "workers", flags.workers, 1, 256);
   return flags;
 }
 

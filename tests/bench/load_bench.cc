@@ -35,15 +35,25 @@
 #include <thread>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "client/evo_client.h"
+#include "tests/bench/bench_flags.h"
 #include "grpc/grpc.h"
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "tests/service/evod_process.h"
+
+ABSL_FLAG(int, clients, 100, "concurrent clients");
+ABSL_FLAG(double, seconds, 60, "how long the load runs");
+ABSL_FLAG(int, workers, 2, "evod's evaluation threads");
+ABSL_FLAG(int, users, 0,
+          "users with tokens the clients share (0: --insecure-no-auth)");
+ABSL_FLAG(int64_t, max_requests, 200000,
+          "requests per client at most: a bound besides the deadline");
 
 namespace evo {
 namespace {
@@ -72,30 +82,29 @@ struct Flags {
 }
 
 Flags ParseFlags(int argc, char** argv) {
+  static const base::CommandLine line{
+      .synopsis = "load_bench [flags]\n",
+      .flags = {base::Flag(FLAGS_clients, "N"), base::Flag(FLAGS_seconds, "S"),
+                base::Flag(FLAGS_workers, "N"), base::Flag(FLAGS_users, "N"),
+                base::Flag(FLAGS_max_requests, "N")},
+      .max_positional = 0,
+      .epilogue = "",
+  };
+  bench::ParseBenchFlags(line, argc, argv, "load_bench");
   Flags flags;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i], value = argv[i + 1];
-    bool ok = true;
-    if (flag == "--clients") {
-      ok = absl::SimpleAtoi(value, &flags.clients) && flags.clients > 0;
-    } else if (flag == "--seconds") {
-      ok = absl::SimpleAtod(value, &flags.seconds) && flags.seconds > 0;
-    } else if (flag == "--workers") {
-      ok = absl::SimpleAtoi(value, &flags.workers) && flags.workers > 0;
-    } else if (flag == "--users") {
-      ok = absl::SimpleAtoi(value, &flags.users) && flags.users >= 0 &&
-           flags.users <= 1000;
-    } else if (flag == "--max-requests") {
-      ok = absl::SimpleAtoi(value, &flags.max_requests) &&
-           flags.max_requests > 0;
-    } else {
-      ok = false;
-    }
-    if (!ok)
-      Die("bad flag " + flag + " " + value,
-          absl::InvalidArgumentError("see the file comment"));
+  flags.clients = absl::GetFlag(FLAGS_clients);
+  flags.seconds = absl::GetFlag(FLAGS_seconds);
+  flags.workers = absl::GetFlag(FLAGS_workers);
+  flags.users = absl::GetFlag(FLAGS_users);
+  flags.max_requests = absl::GetFlag(FLAGS_max_requests);
+  bench::RequireRange("load_bench", "clients", flags.clients, 1, 10000);
+  bench::RequireRange("load_bench", "workers", flags.workers, 1, 256);
+  bench::RequireRange("load_bench", "users", flags.users, 0, 1000);
+  bench::RequireRange("load_bench", "max_requests", flags.max_requests, 1,
+                      int64_t{1} << 40);
+  if (!(flags.seconds > 0)) {
+    Die("--seconds", absl::InvalidArgumentError("must be above 0"));
   }
-  if (argc % 2 == 0) Die("flags", absl::InvalidArgumentError("odd argument"));
   return flags;
 }
 

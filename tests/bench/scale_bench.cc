@@ -52,13 +52,19 @@
 #include <thread>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/string_view.h"
 #include "absl/time/time.h"
+#include "tests/bench/bench_flags.h"
 #include "client/evo_client.h"
 #include "tests/service/evod_process.h"
+
+ABSL_FLAG(bool, quick, false, "sizes 20 and 200 only (the ctest smoke run)");
+ABSL_FLAG(std::string, sizes, "100,1000,10000,100000", "population sizes");
+ABSL_FLAG(int, workers, 0, "evod's evaluation threads (default: one per core)");
 
 namespace evo {
 namespace {
@@ -310,23 +316,22 @@ std::vector<int> ParseSizes(absl::string_view text) {
 }
 
 int Main(int argc, char** argv) {
-  std::vector<int> sizes = {100, 1000, 10000, 100000};
+  static const base::CommandLine line{
+      .synopsis = "scale_bench [--quick] [--sizes N,N,...] [--workers N]\n",
+      .flags = {base::Flag(FLAGS_quick), base::Flag(FLAGS_sizes, "N,N,..."),
+                base::Flag(FLAGS_workers, "N")},
+      .max_positional = 0,
+      .epilogue = "",
+  };
+  const base::ParsedCommandLine parsed =
+      bench::ParseBenchFlags(line, argc, argv, "scale_bench");
+  std::vector<int> sizes = ParseSizes(absl::GetFlag(FLAGS_sizes));
+  if (absl::GetFlag(FLAGS_quick) && !parsed.Given("sizes")) sizes = {20, 200};
   int workers = static_cast<int>(std::thread::hardware_concurrency());
   if (workers < 1) workers = 1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (flag == "--quick") {
-      sizes = {20, 200};
-    } else if (flag == "--sizes" && has_value) {
-      sizes = ParseSizes(argv[++i]);
-    } else if (flag == "--workers" && has_value) {
-      if (!absl::SimpleAtoi(argv[++i], &workers) || workers < 1) {
-        Fail("--workers wants a positive integer");
-      }
-    } else {
-      Fail("usage: scale_bench [--quick] [--sizes N,N,...] [--workers N]");
-    }
+  if (parsed.Given("workers")) {
+    workers = absl::GetFlag(FLAGS_workers);
+    bench::RequireRange("scale_bench", "workers", workers, 1, 256);
   }
   std::printf(
       "walker2d, 10 s evaluations, a fresh evod and database per size, %d "

@@ -15,11 +15,16 @@
 #include <thread>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
+#include "tests/bench/bench_flags.h"
 #include "client/evo_client.h"
 #include "server/evolution/breeding.h"
 #include "server/service/evaluator.h"
 #include "tests/service/evod_process.h"
+
+ABSL_FLAG(int, workers, 2, "evod's evaluation threads");
+ABSL_FLAG(int, genomes, 6000, "genomes per measured run");
 
 namespace evo {
 namespace {
@@ -152,12 +157,17 @@ double ListAll(client::EvoClient* c, const std::string& population,
 }
 
 int Main(int argc, char** argv) {
-  int workers = 2, genomes = 6000;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    if (flag == "--workers") (void)absl::SimpleAtoi(argv[i + 1], &workers);
-    if (flag == "--genomes") (void)absl::SimpleAtoi(argv[i + 1], &genomes);
-  }
+  static const base::CommandLine line{
+      .synopsis = "service_bench [--workers N] [--genomes N]\n",
+      .flags = {base::Flag(FLAGS_workers, "N"), base::Flag(FLAGS_genomes, "N")},
+      .max_positional = 0,
+      .epilogue = "",
+  };
+  bench::ParseBenchFlags(line, argc, argv, "service_bench");
+  const int workers = absl::GetFlag(FLAGS_workers);
+  const int genomes = absl::GetFlag(FLAGS_genomes);
+  bench::RequireRange("service_bench", "workers", workers, 1, 256);
+  bench::RequireRange("service_bench", "genomes", genomes, 1, 10000000);
   const std::string dir = testing::MakeTempDir();
   absl::StatusOr<testing::EvodProcess> server = testing::EvodProcess::Start(
       dir + "/bench.db", workers, {}, testing::Auth::kInsecureNoAuth);

@@ -195,6 +195,40 @@ TEST_F(EvodClientsTest, EveryProgramNamesItsVersionAndCommit) {
   }
 }
 
+// The programs share one flag parser (server/base/command_line.h; evo has
+// its own, client/cli/args.h): a mistyped flag is named, with the flag meant,
+// and exits 2 without doing anything; both spellings of a name work.
+TEST_F(EvodClientsTest, EveryProgramNamesAMistypedFlagAndTheOneMeant) {
+  struct Case {
+    std::vector<std::string> command;
+    std::string error;
+  };
+  const std::vector<Case> cases = {
+      {{EvodPath(), "--wokers", "2"},
+       "unknown flag --wokers (did you mean --workers?)"},
+      {{EvodPath(), "--max-queued-per-user", "0"},
+       "--max-queued-per-user is 0; it must be in [1, 1000000000]"},
+      {{EvodPath(), "--workers", "two"},
+       "--workers is \"two\"; it must be an integer"},
+      {{EvodPath(), "user", "add", "ann", "--creat"},
+       "unknown flag --creat (did you mean --create?)"},
+      {{EVO_SIM_PATH, "--duratoin", "3"},
+       "unknown flag --duratoin (did you mean --duration?)"},
+      {{EVO_SIM_PATH, "--physics", "3"}, "--physics is 3; it must be in [1, 2]"},
+      {{EVO_CLI_PATH, "--jsn", "population", "list"}, "unknown flag --jsn"},
+  };
+  for (const Case& c : cases) {
+    CommandResult run = RunCommand(c.command);
+    EXPECT_EQ(run.exit_code, 2) << c.command[1] << ": " << run.err;
+    EXPECT_THAT(run.err, HasSubstr(c.error)) << c.command[1];
+  }
+  // The underscore spelling is the same flag.
+  CommandResult sim = RunCommand({EVO_SIM_PATH, "--frame_rate=10", "--json"});
+  EXPECT_EQ(sim.exit_code, 0) << sim.err;
+  EXPECT_THAT(RunCommand({EvodPath(), "--help"}).out,
+              HasSubstr("--max-evaluations-per-user N"));
+}
+
 TEST_F(EvodClientsTest, ThePythonExampleBreedsAndPrintsTheBest) {
   CommandResult run = RunCommand(
       {"/usr/bin/python3", EVO_SOURCE_DIR "/client/python/example.py",

@@ -1,0 +1,1 @@
+evo_test(base_command_line_test SOURCES command_line_test.cc LIBS evo_command_line)
