@@ -10,10 +10,12 @@
 //     `flood_memory` after one of its calls was refused. The bulk class is
 //     Linux's SCHED_IDLE (or nice `bulk_nice` where that is refused): it
 //     takes only CPU that no other thread wants, below even the engine's
-//     workers at nice 10, and any waking thread preempts it at once. So one
-//     user's flood shares the CPU below anyone's single call, slows no one's
-//     population work, and another user's small request is served at once
-//     instead of queueing behind it (fairness_bench measures both);
+//     workers at nice 10. With the pause point every evaluation yields at
+//     (YieldingEvaluationOptions), a woken thread gets the core within a
+//     fraction of a millisecond. So one user's flood shares the CPU below
+//     anyone's single call, slows no one's population work, and another
+//     user's small request is served at once instead of queueing behind it
+//     (fairness_bench measures both);
 //   * a refusal is answered only after a delay (the caller sleeps it, using
 //     no CPU): `refusal_delay`, doubled for each further refusal of the same
 //     user within `flood_memory` of its last one, up to `max_refusal_delay`.

@@ -1,11 +1,26 @@
 #include "server/service/evaluator.h"
 
+#include <sched.h>
+
 #include <optional>
 
 #include "server/sim/model.h"
 #include "server/sim/species.h"
 
 namespace evo::service {
+namespace {
+
+void YieldCpu() { sched_yield(); }
+
+}  // namespace
+
+sim::EvaluationOptions YieldingEvaluationOptions(bool record_trace) {
+  sim::EvaluationOptions options;
+  options.record_trace = record_trace;
+  options.pause = &YieldCpu;
+  options.pause_every_steps = 256;
+  return options;
+}
 
 std::vector<absl::StatusOr<sim::Evaluation>> LocalEvaluator::EvaluateBatch(
     const std::vector<EvaluationRequest>& requests) {
@@ -30,7 +45,7 @@ std::vector<absl::StatusOr<sim::Evaluation>> LocalEvaluator::EvaluateBatch(
   std::vector<const sim::Model*> pointers;
   for (const sim::Model& m : models) pointers.push_back(&m);
   std::vector<absl::StatusOr<sim::Evaluation>> evaluated =
-      sim::EvaluateBatch(pointers);
+      sim::EvaluateBatch(pointers, YieldingEvaluationOptions());
   for (size_t j = 0; j < evaluated.size(); ++j)
     results[slots[j]] = std::move(evaluated[j]);
   return results;

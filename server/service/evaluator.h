@@ -28,8 +28,15 @@ class Evaluator {
       const std::vector<EvaluationRequest>& requests) = 0;
 };
 
+// The options every evaluation in evod runs with: a pause point that yields
+// the CPU (sched_yield) every 256 steps, a fraction of a millisecond. A
+// running thread is otherwise preempted for a woken one only at the kernel's
+// next tick (up to 4 ms here, whatever the two threads' priorities), and every
+// request waiting for a core would wait that long behind an evaluation.
+sim::EvaluationOptions YieldingEvaluationOptions(bool record_trace = false);
+
 // Evaluates on the calling thread with sim::EvaluateBatch (planar figures in
-// lockstep lanes).
+// lockstep lanes), yielding the CPU as YieldingEvaluationOptions does.
 class LocalEvaluator : public Evaluator {
  public:
   std::vector<absl::StatusOr<sim::Evaluation>> EvaluateBatch(

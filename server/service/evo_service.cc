@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/service/access.h"
 #include "server/service/convert.h"
+#include "server/service/evaluator.h"
 #include "server/service/names.h"
 #include "server/service/offspring.h"
 #include "server/service/page_token.h"
@@ -36,8 +37,8 @@ absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
   absl::StatusOr<sim::Settings> settings =
       SettingsFromProto(request.settings());
   if (!settings.ok()) return settings.status();
-  sim::EvaluationOptions options;
-  options.record_trace = request.include_trace();
+  const sim::EvaluationOptions options =
+      YieldingEvaluationOptions(request.include_trace());
   absl::StatusOr<sim::Evaluation> e = sim::Evaluate(
       request.species(), GenesFromProto(request.genes()), *settings, options);
   if (!e.ok()) return e.status();

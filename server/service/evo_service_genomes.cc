@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/service/access.h"
 #include "server/service/convert.h"
+#include "server/service/evaluator.h"
 #include "server/service/evo_service.h"
 #include "server/service/names.h"
 #include "server/service/offspring.h"
@@ -411,7 +412,7 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
     // The replay takes up to a second or so: the watchdog checks meanwhile.
     StreamRecheck::BlockingSpan span(&recheck);
     return sim::Evaluate(population.species, genome.genes, settings,
-                         {.record_trace = true});
+                         YieldingEvaluationOptions(/*record_trace=*/true));
   }();
   if (!e.ok()) return ToGrpc(e.status());
   if (genome.state == storage::GenomeState::kDone &&

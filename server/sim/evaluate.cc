@@ -149,6 +149,25 @@ double ClockRate(const Model& m, const State& s) {
          (static_cast<double>(s.step) * kMotorTicksPerStep);
 }
 
+// Calls options.pause once every pause_every_steps calls of Tick().
+class PauseCounter {
+ public:
+  explicit PauseCounter(const EvaluationOptions& options)
+      : pause_(options.pause),
+        every_(std::max(1, options.pause_every_steps)),
+        left_(every_) {}
+  void Tick() {
+    if (pause_ == nullptr || --left_ > 0) return;
+    left_ = every_;
+    pause_();
+  }
+
+ private:
+  void (*const pause_)();
+  const int every_;
+  int left_;
+};
+
 template <typename Dim>
 absl::StatusOr<Evaluation> Run(const Model& model,
                                const EvaluationOptions& options) {
@@ -166,7 +185,9 @@ absl::StatusOr<Evaluation> Run(const Model& model,
   uint64_t hash = kFnvOffsetBasis;
   double head_sum = 0.0, upright = 0.0;
   const double bar = UprightBar<Dim>(model, start);
+  PauseCounter pause(options);
   for (int64_t k = 0; k < model.step_count; ++k) {
+    pause.Tick();
     const double before = Dim::Forward(s);
     Dim::Advance(model, &s, nullptr);
     if (!IsFinite(s)) return NonFiniteError(model, s.step);
@@ -236,7 +257,7 @@ inline bool AllFinite(const State2& s) {
 // non-finite gets its error; it is then restarted and its results ignored, so
 // the other lanes carry on untouched.
 template <int W>
-void RunLanes(const Model* const* models,
+void RunLanes(const Model* const* models, const EvaluationOptions& options,
               std::vector<absl::StatusOr<Evaluation>>::iterator results) {
   State2 states[W];
   State2* lanes[W];
@@ -253,7 +274,9 @@ void RunLanes(const Model* const* models,
   }
   const bool v2 = models[0]->settings.physics_version == 2;
   const int64_t steps = models[0]->step_count;
+  PauseCounter pause(options);
   for (int64_t k = 0; k < steps; ++k) {
+    pause.Tick();
     double before[W];
     for (int l = 0; l < W; ++l) before[l] = states[l].c.x;
     StepLanes2(models, lanes, W);
@@ -289,24 +312,25 @@ void RunLanes(const Model* const* models,
 }
 
 void RunLaneGroup(const Model* const* models, int count,
+                  const EvaluationOptions& options,
                   std::vector<absl::StatusOr<Evaluation>>::iterator results) {
   switch (count) {
     case 1:
-      return RunLanes<1>(models, results);
+      return RunLanes<1>(models, options, results);
     case 2:
-      return RunLanes<2>(models, results);
+      return RunLanes<2>(models, options, results);
     case 3:
-      return RunLanes<3>(models, results);
+      return RunLanes<3>(models, options, results);
     case 4:
-      return RunLanes<4>(models, results);
+      return RunLanes<4>(models, options, results);
     case 5:
-      return RunLanes<5>(models, results);
+      return RunLanes<5>(models, options, results);
     case 6:
-      return RunLanes<6>(models, results);
+      return RunLanes<6>(models, options, results);
     case 7:
-      return RunLanes<7>(models, results);
+      return RunLanes<7>(models, options, results);
     default:
-      return RunLanes<8>(models, results);
+      return RunLanes<8>(models, options, results);
   }
 }
 
@@ -406,7 +430,7 @@ std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
                first.settings.physics_version) {
       ++end;
     }
-    RunLaneGroup(&models[i], static_cast<int>(end - i),
+    RunLaneGroup(&models[i], static_cast<int>(end - i), options,
                  results.begin() + static_cast<std::ptrdiff_t>(i));
     i = end;
   }
@@ -433,7 +457,7 @@ absl::StatusOr<Evaluation> Evaluate(const Model& model,
   std::vector<absl::StatusOr<Evaluation>> result(1,
                                                  absl::UnknownError("not run"));
   const Model* models[1] = {&model};
-  RunLanes<1>(models, result.begin());
+  RunLanes<1>(models, options, result.begin());
   return std::move(result[0]);
 }
 

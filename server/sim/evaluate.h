@@ -38,6 +38,14 @@ struct MotionTrace {
 
 struct EvaluationOptions {
   bool record_trace = false;
+  // A pause point for the caller's scheduling, or null: called between steps,
+  // once every `pause_every_steps` steps of a run (of a lane group's lockstep
+  // steps in EvaluateBatch). It must not touch the evaluation, which never
+  // depends on it: the same results with or without. evod yields the CPU
+  // there, so that a long evaluation lets a waiting request run within a
+  // fraction of a millisecond rather than at the kernel's next tick.
+  void (*pause)() = nullptr;
+  int pause_every_steps = 256;  // >= 1
 };
 
 struct Evaluation {

@@ -281,6 +281,48 @@ TEST_P(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   EXPECT_FALSE(batch[5].ok());
 }
 
+int pauses = 0;  // PausePoint's count (the pause point takes no context)
+void CountPause() { ++pauses; }
+
+// The pause point is called once every pause_every_steps steps (lockstep
+// steps for a lane group) and changes nothing in the results.
+TEST(EvaluateTest, PausePointIsCalledEveryNStepsAndChangesNothing) {
+  const EvaluationOptions paused{.pause = &CountPause, .pause_every_steps = 100};
+  for (const char* name : {"walker2d", "morph3d"}) {
+    for (int version : {1, 2}) {
+      const Species& species = *FindSpecies(name).value();
+      const Model model = CompileOrDie(species, SeededGenes(species, 7),
+                                       DefaultSettings(version));
+      pauses = 0;
+      const absl::StatusOr<Evaluation> with = Evaluate(model, paused);
+      EXPECT_EQ(pauses, model.step_count / 100) << name;
+      const absl::StatusOr<Evaluation> without = Evaluate(model);
+      ASSERT_TRUE(with.ok() && without.ok());
+      EXPECT_EQ(with->trace_hash, without->trace_hash) << name;
+      EXPECT_EQ(with->displacement, without->displacement) << name;
+      EXPECT_EQ(with->upright_displacement, without->upright_displacement);
+    }
+  }
+  // Three walkers in one lane group: one count for their lockstep steps.
+  const Species& walker = *FindSpecies("walker2d").value();
+  std::vector<Model> models;
+  for (uint64_t seed : {1, 2, 3}) {
+    models.push_back(CompileOrDie(walker, SeededGenes(walker, seed),
+                                  DefaultSettings(2)));
+  }
+  const std::vector<const Model*> pointers = {&models[0], &models[1],
+                                              &models[2]};
+  pauses = 0;
+  const std::vector<absl::StatusOr<Evaluation>> batch =
+      EvaluateBatch(pointers, paused);
+  EXPECT_EQ(pauses, models[0].step_count / 100);
+  const std::vector<absl::StatusOr<Evaluation>> plain = EvaluateBatch(pointers);
+  for (size_t i = 0; i < batch.size(); ++i) {
+    ASSERT_TRUE(batch[i].ok() && plain[i].ok());
+    EXPECT_EQ(batch[i]->trace_hash, plain[i]->trace_hash) << i;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(PhysicsVersions, EvaluateBatchTest,
                          ::testing::Values(1, 2, 0),
                          [](const ::testing::TestParamInfo<int>& info) {
