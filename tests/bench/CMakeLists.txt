@@ -10,6 +10,11 @@ if(EVO_BUILD_CLIENT)
   add_executable(service_bench service_bench.cc)
   evo_target_options(service_bench)
   target_link_libraries(service_bench PRIVATE evo_command_line evo_test_evod evo_client_lib evo_service)
+  # A smoke run (2,000 genomes): it proves the bench runs end to end (it dies on
+  # any failed call); its timings are not pass/fail.
+  add_test(NAME service_bench_smoke COMMAND service_bench --genomes 2000)
+  set_tests_properties(service_bench_smoke PROPERTIES TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "service_bench: done")
 endif()
 
 # box2d_bench: evo's walker2d against Box2D 2.4 simulating the same five-limb chain

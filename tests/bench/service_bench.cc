@@ -2,12 +2,14 @@
 // compared with, measured in the same run:
 //   1. evaluated-and-stored genomes per second through Evolve, against the
 //      in-process evaluation rate (LocalEvaluator, same worker count);
-//   2. Mutate round-trip latency, p50 / p99;
+//   2. Mutate round-trip latency, p50 / p99, idle and while an Evolve of
+//      1,000 walkers keeps the workers busy;
 //   3. listing a 10,000-genome population page by page.
 //
 //   build/tests/bench/service_bench [--workers N] [--genomes N]   (or
 //   scripts/bench)
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -21,6 +23,7 @@
 #include "client/evo_client.h"
 #include "server/evolution/breeding.h"
 #include "server/service/evaluator.h"
+#include "server/sim/settings.h"
 #include "tests/service/evod_process.h"
 
 ABSL_FLAG(int, workers, 2, "evod's evaluation threads");
@@ -43,7 +46,9 @@ double Seconds(Clock::time_point since) {
 }
 
 // Evaluations per second of `genomes` random walkers on `workers` threads, in
-// process, in batches of 16 as the engine's workers take them.
+// process, in batches of 16 as the engine's workers take them, with the
+// settings a population created without any gets (physics version 2's
+// defaults), as the Evolve it is compared with.
 double InProcessRate(int workers, int genomes) {
   std::vector<evolution::Offspring> population =
       evolution::RandomGeneration(17, genomes, 4242);
@@ -56,7 +61,8 @@ double InProcessRate(int workers, int genomes) {
         std::vector<service::EvaluationRequest> batch;
         for (int i = first; i < std::min(genomes, first + 16); ++i) {
           batch.push_back(
-              {"walker2d", population[static_cast<size_t>(i)].genes, {}});
+              {"walker2d", population[static_cast<size_t>(i)].genes,
+               sim::DefaultSettings(sim::kLatestPhysicsVersion)});
         }
         evaluator.EvaluateBatch(batch);
       }
@@ -119,8 +125,12 @@ Latency GetLatency(client::EvoClient* c, const std::string& genome, int calls) {
   return Percentiles(ms);
 }
 
-Latency MutateLatency(client::EvoClient* c, int calls,
-                      std::string* some_genome) {
+// Mutate round trips on a small population. With `busy` set, an Evolve of
+// that population runs meanwhile on another connection (the workers busy
+// with bulk evaluation), and is cancelled afterwards.
+Latency MutateLatency(client::EvoClient* c, int calls, std::string* some_genome,
+                      client::EvoClient* busy_client = nullptr,
+                      const std::string& busy = "") {
   const v1::Population p = Create(c, 20, 9);
   WaitIdle(c, p.name());
   v1::ListGenomesRequest list;
@@ -128,6 +138,18 @@ Latency MutateLatency(client::EvoClient* c, int calls,
   absl::StatusOr<v1::ListGenomesResponse> genomes = c->ListGenomes(list);
   if (!genomes.ok()) Die("ListGenomes", genomes.status());
   *some_genome = genomes->genomes(0).name();
+  std::atomic<bool> stop{false};
+  std::thread evolve;
+  if (busy_client != nullptr) {
+    evolve = std::thread([&] {
+      v1::EvolveRequest request;
+      request.set_population(busy);
+      request.set_generations(10000);  // until cancelled below
+      (void)busy_client->Evolve(request,
+                                [&](const auto&) { return !stop.load(); });
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
   std::vector<double> ms;
   for (int i = 0; i < calls; ++i) {
     v1::MutateRequest request;
@@ -136,6 +158,14 @@ Latency MutateLatency(client::EvoClient* c, int calls,
     absl::StatusOr<v1::MutateResponse> child = c->Mutate(request);
     ms.push_back(Seconds(start) * 1e3);
     if (!child.ok()) Die("Mutate", child.status());
+  }
+  if (busy_client != nullptr) {
+    stop = true;
+    v1::CancelEvolutionRequest cancel;
+    cancel.set_population(busy);
+    absl::StatusOr<v1::Population> cancelled = c->CancelEvolution(cancel);
+    if (!cancelled.ok()) Die("CancelEvolution", cancelled.status());
+    evolve.join();
   }
   return Percentiles(ms);
 }
@@ -178,8 +208,10 @@ int Main(int argc, char** argv) {
       client::EvoClient::Connect(server->address(), options);
   if (!c.ok()) Die("connecting", c.status());
 
-  std::printf("evod on %s, %d workers, walker2d, 10 s evaluations\n\n",
-              server->address().c_str(), workers);
+  std::printf(
+      "evod on %s, %d workers, walker2d, 10 s evaluations, physics version 2 "
+      "on both sides\n\n",
+      server->address().c_str(), workers);
   // Alternate the two, three rounds each, and compare the best of each: this
   // machine's speed drifts between runs more than the difference measured.
   const int size = 1000, generations = genomes / size - 1;
@@ -199,11 +231,21 @@ int Main(int argc, char** argv) {
 
   std::string genome;
   const Latency mutate = MutateLatency(c->get(), 2000, &genome);
+  absl::StatusOr<std::unique_ptr<client::EvoClient>> evolver =
+      client::EvoClient::Connect(server->address(), options);
+  if (!evolver.ok()) Die("connecting", evolver.status());
+  const v1::Population busy = Create(c->get(), 1000, 13);
+  WaitIdle(c->get(), busy.name());
+  const Latency under_evolve =
+      MutateLatency(c->get(), 2000, &genome, evolver->get(), busy.name());
   const Latency get = GetLatency(c->get(), genome, 2000);
+  std::printf("%-44s %8.3f ms p50  %8.3f ms p99  %8.3f ms max\n",
+              "Mutate round trip (2000 calls)", mutate.p50_ms, mutate.p99_ms,
+              mutate.max_ms);
   std::printf(
       "%-44s %8.3f ms p50  %8.3f ms p99  %8.3f ms max   (target p99 < 1 ms)\n",
-      "Mutate round trip (2000 calls)", mutate.p50_ms, mutate.p99_ms,
-      mutate.max_ms);
+      "Mutate round trip while an Evolve runs", under_evolve.p50_ms,
+      under_evolve.p99_ms, under_evolve.max_ms);
   std::printf("%-44s %8.3f ms p50  %8.3f ms p99  %8.3f ms max\n\n",
               "GetGenome round trip (2000 calls)", get.p50_ms, get.p99_ms,
               get.max_ms);
@@ -222,6 +264,7 @@ int Main(int argc, char** argv) {
           seconds * 1e3);
     }
   }
+  std::printf("service_bench: done\n");
   return 0;
 }
 
