@@ -16,7 +16,7 @@ BatchWriter::BatchWriter(std::unique_ptr<Connection> connection, int max_batch)
 
 BatchWriter::~BatchWriter() { Stop(); }
 
-absl::Status BatchWriter::Submit(Work work) {
+absl::Status BatchWriter::Submit(Work work, Priority priority) {
   if (std::this_thread::get_id() == thread_id_) {
     return absl::FailedPreconditionError(
         "a store write was called from inside a store write (a Breeder must "
@@ -25,7 +25,7 @@ absl::Status BatchWriter::Submit(Work work) {
   Request request(work);
   std::unique_lock<std::mutex> lock(mu_);
   if (stopping_) return absl::FailedPreconditionError("the store is closed");
-  queue_.push_back(&request);
+  (priority == Priority::kBulk ? bulk_queue_ : queue_).push_back(&request);
   work_cv_.notify_one();
   request.done_cv.wait(lock, [&request] { return request.done; });
   return request.status;
@@ -51,7 +51,19 @@ void BatchWriter::AddStats(SqliteStoreStats* stats) const {
 
 size_t BatchWriter::Queued() const {
   std::lock_guard<std::mutex> lock(mu_);
-  return queue_.size();
+  return queue_.size() + bulk_queue_.size();
+}
+
+void BatchWriter::TakeBatch(std::vector<Request*>* batch) {
+  const bool bulk_turn =
+      queue_.empty() || (!bulk_queue_.empty() &&
+                         interactive_in_a_row_ >= kMaxInteractiveInARow);
+  std::deque<Request*>& from = bulk_turn ? bulk_queue_ : queue_;
+  interactive_in_a_row_ =
+      bulk_turn || bulk_queue_.empty() ? 0 : interactive_in_a_row_ + 1;
+  const size_t n = std::min(from.size(), max_batch_);
+  batch->assign(from.begin(), from.begin() + static_cast<long>(n));
+  from.erase(from.begin(), from.begin() + static_cast<long>(n));
 }
 
 void BatchWriter::Loop() {
@@ -59,11 +71,12 @@ void BatchWriter::Loop() {
   while (true) {
     {
       std::unique_lock<std::mutex> lock(mu_);
-      work_cv_.wait(lock, [this] { return !queue_.empty() || stopping_; });
-      if (queue_.empty()) return;  // stopping, and everything is done
-      const size_t n = std::min(queue_.size(), max_batch_);
-      batch.assign(queue_.begin(), queue_.begin() + static_cast<long>(n));
-      queue_.erase(queue_.begin(), queue_.begin() + static_cast<long>(n));
+      work_cv_.wait(lock, [this] {
+        return !queue_.empty() || !bulk_queue_.empty() || stopping_;
+      });
+      // Stopping, and everything is done.
+      if (queue_.empty() && bulk_queue_.empty()) return;
+      TakeBatch(&batch);
     }
     RunBatch(batch);
     int64_t failed = 0;

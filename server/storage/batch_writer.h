@@ -7,6 +7,13 @@
 // COMMITs, and only then completes the requests: Submit returns after the
 // commit. So concurrent writers share one commit, and a read-then-write request
 // is atomic (nothing else writes while it runs).
+//
+// Two priorities: interactive requests (API calls a user waits on) go ahead of
+// bulk ones (the engine's outcomes and bred generations). While interactive
+// requests wait, a batch takes only them, so one waits at most for the
+// transaction already running, not for the bulk queue; after
+// kMaxInteractiveInARow such batches with bulk requests waiting, one bulk
+// batch runs, so bulk work is never starved.
 #ifndef EVO_SERVER_STORAGE_BATCH_WRITER_H_
 #define EVO_SERVER_STORAGE_BATCH_WRITER_H_
 
@@ -31,6 +38,8 @@ class BatchWriter {
   // Runs inside the batch's transaction, in its own savepoint. An error rolls
   // back what it wrote and is returned by Submit.
   using Work = absl::FunctionRef<absl::Status(Connection& connection)>;
+  enum class Priority { kInteractive, kBulk };
+  static constexpr int kMaxInteractiveInARow = 4;
 
   // Starts the writer thread, which owns `connection` from now on.
   BatchWriter(std::unique_ptr<Connection> connection, int max_batch);
@@ -42,7 +51,7 @@ class BatchWriter {
   // Returns work's error, or the transaction's (then nothing of `work` is
   // kept). FAILED_PRECONDITION when called from the writer thread itself (from
   // inside a Work: it would wait for itself) or after Stop.
-  absl::Status Submit(Work work);
+  absl::Status Submit(Work work, Priority priority = Priority::kInteractive);
 
   // Runs every queued request, stops the thread and hands the connection back
   // (null after the first call).
@@ -51,7 +60,7 @@ class BatchWriter {
   // Counters so far: requests, transactions, commits, largest batch.
   void AddStats(SqliteStoreStats* stats) const;
 
-  // Requests waiting for the next batch (for tests).
+  // Requests waiting for the next batch, of both priorities (for tests).
   size_t Queued() const;
 
  private:
@@ -64,6 +73,9 @@ class BatchWriter {
   };
 
   void Loop();
+  // Moves the next batch's requests (see the priorities above) into *batch.
+  // Precondition: mu_ held, and a queue is not empty.
+  void TakeBatch(std::vector<Request*>* batch);
   void RunBatch(const std::vector<Request*>& batch);
   // Runs batch[begin, ...) in one transaction; returns where a transaction that
   // SQLite rolled back by itself stopped (batch.size() when none was).
@@ -77,7 +89,9 @@ class BatchWriter {
   // ThreadSanitizer annotations, and this is the code TSan should check.
   mutable std::mutex mu_;
   std::condition_variable work_cv_;  // signalled on a new request, and on Stop
-  std::deque<Request*> queue_;       // guarded by mu_
+  std::deque<Request*> queue_;       // interactive; guarded by mu_
+  std::deque<Request*> bulk_queue_;  // guarded by mu_
+  int interactive_in_a_row_ = 0;     // batches; touched only by the thread
   bool stopping_ = false;            // guarded by mu_
 
   std::thread thread_;

@@ -313,7 +313,7 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListUnfinished() {
 absl::Status SqliteStoreImpl::MarkRunning(
     const std::vector<int64_t>& genome_ids) {
   if (genome_ids.empty()) return absl::OkStatus();
-  return WriteStatus([&](Connection& db) -> absl::Status {
+  return WriteStatusBulk([&](Connection& db) -> absl::Status {
     for (const int64_t id : genome_ids) {
       EVO_RETURN_IF_ERROR(internal::SetRunning(db, id));
     }
@@ -324,7 +324,7 @@ absl::Status SqliteStoreImpl::MarkRunning(
 absl::Status SqliteStoreImpl::RecordOutcomes(
     const std::vector<EvaluationOutcome>& outcomes) {
   if (outcomes.empty()) return absl::OkStatus();
-  return WriteStatus([&](Connection& db) -> absl::Status {
+  return WriteStatusBulk([&](Connection& db) -> absl::Status {
     for (const EvaluationOutcome& outcome : outcomes) {
       EVO_RETURN_IF_ERROR(internal::SetOutcome(db, Storable(outcome)));
     }
@@ -357,7 +357,7 @@ absl::StatusOr<std::vector<GenomeRecord>> BreedAndInsert(
 absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::AdvanceGeneration(
     int64_t population_id, int64_t from_generation, const Breeder& breed) {
   using Genomes = std::vector<GenomeRecord>;
-  return Write<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
+  return WriteBulk<Genomes>([&](Connection& db) -> absl::StatusOr<Genomes> {
     EVO_ASSIGN_OR_RETURN(const PopulationRecord p,
                                  internal::LoadPopulation(db, population_id));
     if (p.generation != from_generation ||

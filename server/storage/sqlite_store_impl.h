@@ -189,6 +189,24 @@ class SqliteStoreImpl final : public Store {
     return writer_->Submit(work);
   }
 
+  // The engine's writes (outcomes, bred generations): behind the API's.
+  template <typename T>
+  absl::StatusOr<T> WriteBulk(
+      absl::FunctionRef<absl::StatusOr<T>(Connection&)> work) {
+    std::optional<T> result;
+    EVO_RETURN_IF_ERROR(writer_->Submit(
+        [&](Connection& db) -> absl::Status {
+          EVO_ASSIGN_OR_RETURN(result, work(db));
+          return absl::OkStatus();
+        },
+        internal::BatchWriter::Priority::kBulk));
+    return *std::move(result);
+  }
+  absl::Status WriteStatusBulk(
+      absl::FunctionRef<absl::Status(Connection&)> work) {
+    return writer_->Submit(work, internal::BatchWriter::Priority::kBulk);
+  }
+
   // Runs `work` on a read connection, in one read transaction (one snapshot).
   template <typename T>
   absl::StatusOr<T> Read(

@@ -102,6 +102,9 @@ class PopulationStore {
   // Every genome still pending or running (after a restart: to be run again),
   // by id.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() = 0;
+  // MarkRunning, RecordOutcomes and AdvanceGeneration are the engine's bulk
+  // writes: a store may run them after the API's waiting writes (the SQLite
+  // store does; batch_writer.h), never instead of them.
   // Pending genomes become running; others (and ids that no longer exist) are
   // left.
   virtual absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) = 0;

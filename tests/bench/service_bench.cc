@@ -28,6 +28,8 @@
 
 ABSL_FLAG(int, workers, 2, "evod's evaluation threads");
 ABSL_FLAG(int, genomes, 6000, "genomes per measured run");
+ABSL_FLAG(int, list_rounds, 0,
+          "only list a 10,000-genome population this many times (profiling)");
 
 namespace evo {
 namespace {
@@ -189,7 +191,8 @@ double ListAll(client::EvoClient* c, const std::string& population,
 int Main(int argc, char** argv) {
   static const base::CommandLine line{
       .synopsis = "service_bench [--workers N] [--genomes N]\n",
-      .flags = {base::Flag(FLAGS_workers, "N"), base::Flag(FLAGS_genomes, "N")},
+      .flags = {base::Flag(FLAGS_workers, "N"), base::Flag(FLAGS_genomes, "N"),
+                base::Flag(FLAGS_list_rounds, "N")},
       .max_positional = 0,
       .epilogue = "",
   };
@@ -208,6 +211,20 @@ int Main(int argc, char** argv) {
       client::EvoClient::Connect(server->address(), options);
   if (!c.ok()) Die("connecting", c.status());
 
+  if (absl::GetFlag(FLAGS_list_rounds) > 0) {
+    // Listing only, round after round: for profiling the listing path.
+    const v1::Population big = Create(c->get(), 10000, 11);
+    WaitIdle(c->get(), big.name());
+    for (int round = 0; round < absl::GetFlag(FLAGS_list_rounds); ++round) {
+      size_t count = 0;
+      const double seconds =
+          ListAll(c->get(), big.name(), 1000, v1::BY_ID, &count);
+      std::printf("list %zu genomes, 1000 per page, by id: %.1f ms\n", count,
+                  seconds * 1e3);
+    }
+    std::printf("service_bench: done\n");
+    return 0;
+  }
   std::printf(
       "evod on %s, %d workers, walker2d, 10 s evaluations, physics version 2 "
       "on both sides\n\n",

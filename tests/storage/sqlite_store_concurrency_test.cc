@@ -2,11 +2,13 @@
 #include <atomic>
 #include <chrono>
 #include <future>
+#include <mutex>
 #include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/base/status_macros.h"
@@ -269,6 +271,57 @@ TEST_F(BatchWriterTest, AFailingRequestRollsBackOnlyItself) {
   EXPECT_EQ(
       raw.Text("SELECT group_concat(x) FROM (SELECT x FROM t ORDER BY x)"),
       "1,4");
+}
+
+// Requests queued behind a held writer, one batch each (max_batch 1): the
+// interactive ones run first, but after kMaxInteractiveInARow of them a
+// waiting bulk one gets its turn.
+TEST_F(BatchWriterTest, InteractiveWritesGoFirstAndBulkOnesAreNotStarved) {
+  writer_.reset();
+  writer_ = std::make_unique<BatchWriter>(
+      Connection::Open(path_, SQLITE_OPEN_READWRITE, 5000).value(),
+      /*max_batch=*/1);
+  Signal entered;
+  Signal release;
+  std::thread blocker([&] {
+    EXPECT_TRUE(writer_
+                    ->Submit([&](Connection&) {
+                      entered.Notify();
+                      release.Wait();
+                      return absl::OkStatus();
+                    })
+                    .ok());
+  });
+  entered.Wait();
+  std::mutex mu;
+  std::vector<std::string> order;
+  std::vector<std::thread> threads;
+  const auto submit = [&](std::string label, BatchWriter::Priority priority) {
+    const size_t queued = writer_->Queued();
+    threads.emplace_back([&, label, priority] {
+      EXPECT_TRUE(writer_
+                      ->Submit(
+                          [&](Connection&) {
+                            std::lock_guard<std::mutex> lock(mu);
+                            order.push_back(label);
+                            return absl::OkStatus();
+                          },
+                          priority)
+                      .ok());
+    });
+    while (writer_->Queued() <= queued) std::this_thread::yield();
+  };
+  submit("b1", BatchWriter::Priority::kBulk);
+  submit("b2", BatchWriter::Priority::kBulk);
+  for (int i = 1; i <= 6; ++i) {
+    submit(absl::StrCat("i", i), BatchWriter::Priority::kInteractive);
+  }
+  release.Notify();
+  blocker.join();
+  for (std::thread& thread : threads) thread.join();
+  static_assert(BatchWriter::kMaxInteractiveInARow == 4);
+  EXPECT_THAT(order, ::testing::ElementsAre("i1", "i2", "i3", "i4", "b1", "i5",
+                                            "i6", "b2"));
 }
 
 TEST_F(BatchWriterTest, StopRunsEverythingQueued) {
