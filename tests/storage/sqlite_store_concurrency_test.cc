@@ -2,6 +2,7 @@
 #include <atomic>
 #include <chrono>
 #include <future>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <string>
@@ -216,6 +217,23 @@ class BatchWriterTest : public ::testing::Test {
       return s.Run();
     });
   }
+  // Holds the writer thread inside a request until `release` is notified;
+  // returns once it is held (join the thread after releasing it).
+  std::thread HoldWriter(Signal* release) {
+    // Shared: the thread may still be inside Notify when this returns.
+    auto entered = std::make_shared<Signal>();
+    std::thread blocker([this, entered, release] {
+      EXPECT_TRUE(writer_
+                      ->Submit([&](Connection&) {
+                        entered->Notify();
+                        release->Wait();
+                        return absl::OkStatus();
+                      })
+                      .ok());
+    });
+    entered->Wait();
+    return blocker;
+  }
   SqliteStoreStats Stats() {
     SqliteStoreStats stats;
     writer_->AddStats(&stats);
@@ -229,18 +247,8 @@ class BatchWriterTest : public ::testing::Test {
 TEST_F(BatchWriterTest, AFailingRequestRollsBackOnlyItself) {
   // Hold the writer thread in a first request while three more queue up: they
   // run as one batch.
-  Signal entered;
   Signal release;
-  std::thread blocker([&] {
-    EXPECT_TRUE(writer_
-                    ->Submit([&](Connection&) {
-                      entered.Notify();
-                      release.Wait();
-                      return absl::OkStatus();
-                    })
-                    .ok());
-  });
-  entered.Wait();
+  std::thread blocker = HoldWriter(&release);
   absl::Status first, failing, last;
   std::thread a([&] { first = Insert(1); });
   while (writer_->Queued() < 1) std::this_thread::yield();
@@ -281,18 +289,8 @@ TEST_F(BatchWriterTest, InteractiveWritesGoFirstAndBulkOnesAreNotStarved) {
   writer_ = std::make_unique<BatchWriter>(
       Connection::Open(path_, SQLITE_OPEN_READWRITE, 5000).value(),
       /*max_batch=*/1);
-  Signal entered;
   Signal release;
-  std::thread blocker([&] {
-    EXPECT_TRUE(writer_
-                    ->Submit([&](Connection&) {
-                      entered.Notify();
-                      release.Wait();
-                      return absl::OkStatus();
-                    })
-                    .ok());
-  });
-  entered.Wait();
+  std::thread blocker = HoldWriter(&release);
   std::mutex mu;
   std::vector<std::string> order;
   std::vector<std::thread> threads;
@@ -325,18 +323,8 @@ TEST_F(BatchWriterTest, InteractiveWritesGoFirstAndBulkOnesAreNotStarved) {
 }
 
 TEST_F(BatchWriterTest, StopRunsEverythingQueued) {
-  Signal entered;
   Signal release;
-  std::thread blocker([&] {
-    EXPECT_TRUE(writer_
-                    ->Submit([&](Connection&) {
-                      entered.Notify();
-                      release.Wait();
-                      return absl::OkStatus();
-                    })
-                    .ok());
-  });
-  entered.Wait();
+  std::thread blocker = HoldWriter(&release);
   std::vector<std::thread> threads;
   std::atomic<int> ok{0};
   for (int i = 0; i < 5; ++i) {
