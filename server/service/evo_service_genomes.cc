@@ -403,7 +403,10 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
       Recheck(context, [this, id = id](const Caller& again) {
         return ReadableGenome(store_, again, id).status();
       });
-  const auto& [genome, population] = found;
+  // Named references, not a structured binding: the lambda below uses them,
+  // and clang before 16 cannot capture a binding.
+  const storage::GenomeRecord& genome = found.first;
+  const storage::PopulationRecord& population = found.second;
   sim::Settings settings = population.settings;
   if (request->has_frame_rate()) settings.frame_rate = request->frame_rate();
   absl::Status valid = sim::ValidateSettings(settings);
