@@ -24,15 +24,33 @@ const FlagSpec* FindFlag(absl::Span<const FlagSpec> flags,
 
 absl::StatusOr<Args> Args::Parse(absl::Span<const std::string> words,
                                  absl::Span<const FlagSpec> flags) {
+  return ParseWords(words, flags, /*leading=*/false, nullptr);
+}
+
+absl::StatusOr<Args> Args::ParseLeading(absl::Span<const std::string> words,
+                                        absl::Span<const FlagSpec> flags,
+                                        size_t* consumed) {
+  return ParseWords(words, flags, /*leading=*/true, consumed);
+}
+
+absl::StatusOr<Args> Args::ParseWords(absl::Span<const std::string> words,
+                                      absl::Span<const FlagSpec> flags,
+                                      bool leading, size_t* consumed) {
   Args args;
+  if (leading) *consumed = words.size();
   for (size_t i = 0; i < words.size(); ++i) {
     const absl::string_view word = words[i];
+    const bool flag_word = absl::StartsWith(word, "--") && word.size() > 2;
+    if (leading && !flag_word) {
+      *consumed = word == "--" ? i + 1 : i;  // "--" ends them, consumed
+      break;
+    }
     if (word == "--") {
       args.positional_.insert(args.positional_.end(), words.begin() + i + 1,
                               words.end());
       break;
     }
-    if (!absl::StartsWith(word, "--") || word.size() == 2) {
+    if (!flag_word) {
       args.positional_.emplace_back(word);
       continue;
     }

@@ -38,6 +38,13 @@ class Args {
   // or a second use of a flag that is not repeatable.
   static absl::StatusOr<Args> Parse(absl::Span<const std::string> words,
                                     absl::Span<const FlagSpec> flags);
+  // Parses the flags at the front of `words` (and their values), as Parse
+  // does, up to the first word that is not a flag: evo's global flags, before
+  // the command ("--" ends them too, and is consumed). *consumed is how many
+  // words they took.
+  static absl::StatusOr<Args> ParseLeading(absl::Span<const std::string> words,
+                                           absl::Span<const FlagSpec> flags,
+                                           size_t* consumed);
 
   const std::vector<std::string>& positional() const { return positional_; }
   bool Has(absl::string_view flag) const;
@@ -68,6 +75,12 @@ class Args {
   void Fail(absl::Status error);
 
  private:
+  // Parse and ParseLeading: with `leading`, stops before the first positional
+  // word and sets *consumed.
+  static absl::StatusOr<Args> ParseWords(absl::Span<const std::string> words,
+                                         absl::Span<const FlagSpec> flags,
+                                         bool leading, size_t* consumed);
+
   std::vector<std::string> positional_;
   std::map<std::string, std::vector<std::string>, std::less<>> values_;
   absl::Status status_;

@@ -174,30 +174,17 @@ absl::Status ApplyGlobals(const Args& args, Context* ctx) {
   return absl::OkStatus();
 }
 
-// The global flags before the command, parsed by the same Args::Parse as the
-// command's own (with --version besides); returns the index of the command's
-// first word, -1 for --help (or -h), -2 for --version.
+// The global flags before the command, parsed by Args::ParseLeading (the same
+// parser as the command's own, with --version besides); returns the index of
+// the command's first word, -1 for --help (or -h), -2 for --version.
 absl::StatusOr<int> ParseGlobals(const std::vector<std::string>& words,
                                  Context* ctx) {
   std::vector<FlagSpec> flags = kGlobalFlags;
   flags.push_back({"version", false});
-  // The flags run up to the first word that is neither a flag nor the value
-  // of the flag before it.
   size_t end = 0;
-  while (end < words.size() && absl::StartsWith(words[end], "-")) {
-    if (words[end] == "-h") return -1;
-    const std::string& word = words[end];
-    const size_t eq = word.find('=');
-    const std::string name =
-        word.substr(0, eq).substr(std::min(word.find_first_not_of('-'), eq));
-    bool takes_value = false;
-    for (const FlagSpec& f : flags) takes_value |= f.name == name && f.takes_value;
-    end += takes_value && eq == std::string::npos ? 2 : 1;
-  }
-  end = std::min(end, words.size());
-  absl::StatusOr<Args> args =
-      Args::Parse(absl::MakeConstSpan(words).subspan(0, end), flags);
+  absl::StatusOr<Args> args = Args::ParseLeading(words, flags, &end);
   if (!args.ok()) return args.status();
+  if (end < words.size() && words[end] == "-h") return -1;
   if (args->Has("help")) return -1;
   if (args->Has("version")) return -2;
   absl::Status globals = ApplyGlobals(*args, ctx);

@@ -150,15 +150,12 @@ std::string Usage(const CommandLine& line) {
     if (!f.value_name.empty()) absl::StrAppend(&head, " ", f.value_name);
     // The help on the same line when it fits after the name, else below.
     std::string text = std::move(head);
-    size_t column = text.size() + 2;
-    if (column > kColumn) {
+    if (text.size() + 2 > kColumn) {
       absl::StrAppend(&text, "\n", std::string(kColumn, ' '));
-      column = kColumn;
     } else {
       text.append(kColumn - text.size(), ' ');
-      column = kColumn;
     }
-    size_t used = column;
+    size_t used = kColumn;
     bool first_word = true;
     for (absl::string_view word :
          absl::StrSplit(f.flag->Help(), ' ', absl::SkipEmpty())) {

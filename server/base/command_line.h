@@ -33,7 +33,7 @@
 
 namespace evo::base {
 
-// One flag a program accepts, and the placeholder of its value in the usage
+// One flag a program accepts, and the name its value has in the usage
 // ("N", "PATH"; empty for a bool flag, which takes no value). Borrows the
 // flag, which absl keeps for the life of the process.
 struct FlagInfo {

@@ -56,6 +56,28 @@ TEST(ArgsTest, FlagsValuesAndPositionals) {
   EXPECT_TRUE(args->status().ok());
 }
 
+// The leading flags stop at the first word that is not one (the command).
+TEST(ArgsTest, ParseLeadingStopsAtTheFirstPositional) {
+  size_t consumed = 99;
+  const std::vector<std::string> words = {"--size", "3", "--all", "population",
+                                          "list", "--rate", "1"};
+  absl::StatusOr<Args> args = Args::ParseLeading(words, kFlags, &consumed);
+  ASSERT_TRUE(args.ok()) << args.status();
+  EXPECT_EQ(consumed, 3u);
+  EXPECT_EQ(args->Int("size", 2, 100), 3);
+  EXPECT_TRUE(args->Has("all"));
+  EXPECT_FALSE(args->Has("rate"));
+  EXPECT_TRUE(args->positional().empty());
+  const std::vector<std::string> dashes = {"--all", "--", "list"};
+  ASSERT_TRUE(Args::ParseLeading(dashes, kFlags, &consumed).ok());
+  EXPECT_EQ(consumed, 2u);
+  const std::vector<std::string> only = {"--all"};
+  ASSERT_TRUE(Args::ParseLeading(only, kFlags, &consumed).ok());
+  EXPECT_EQ(consumed, 1u);
+  const std::vector<std::string> bad = {"--nope", "list"};
+  EXPECT_FALSE(Args::ParseLeading(bad, kFlags, &consumed).ok());
+}
+
 TEST(ArgsTest, ParseErrors) {
   EXPECT_THAT(std::string(Parse({"--nope"}).status().message()),
               HasSubstr("unknown flag --nope"));
