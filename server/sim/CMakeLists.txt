@@ -5,6 +5,7 @@ set(EVO_SIM_SOURCES
   math.cc
   model.cc
   physics2d.cc
+  physics2d_avx2.cc
   physics3d.cc
   series.cc
   settings.cc

@@ -86,6 +86,21 @@ inline constexpr int kMaxLanes = 8;
 // states[l]; lanes may share a model but not a state.
 void StepLanes2(const Model* const* models, State2* const* states, int count);
 
+// The instruction sets StepLanes2 can run its lanes in. Every path gives the
+// same bits (the golden hashes hold on each); only the speed differs.
+enum class LanePath {
+  kBaseline,  // two lanes to a register: SSE2 (or simd2.h's portable form)
+  kAvx2,      // four to a register, where the CPU (and this build) has AVX2
+};
+// Whether this build and CPU can run `path` (kBaseline always).
+bool LanePathAvailable(LanePath path);
+// Makes StepLanes2 take `path` from now on, in every thread (for tests and
+// benchmarks; the default is the widest available). False, and nothing
+// changes, when the path is not available. Thread-safe.
+bool SetLanePath(LanePath path);
+LanePath CurrentLanePath();
+const char* LanePathName(LanePath path);  // "avx2", "sse2" or "portable"
+
 // World position of node i.
 inline Vec2 NodePosition(const State2& s, int i) {
   return s.c + s.offset[static_cast<size_t>(i)];

@@ -5,6 +5,10 @@
 // prints v2's rate as a fraction of v1's, measured in the same run (the target:
 // at least 0.8, docs/model.md 7).
 //
+// BM_EvaluateBatch runs each lane path (/avx2: four lanes to a register, where
+// the CPU has AVX2; /sse2: two), so scripts/bench can print their ratio from
+// one run.
+//
 // Each benchmark cycles through kGenomeCount fixed genomes drawn from a
 // SplitMix64 stream with a fixed seed, so the timings are repeatable but the
 // branch predictors cannot learn one figure's contact pattern.
@@ -22,6 +26,7 @@
 #include "server/sim/body.h"
 #include "server/sim/evaluate.h"
 #include "server/sim/model.h"
+#include "server/sim/physics2d.h"
 #include "server/sim/settings.h"
 #include "server/sim/species.h"
 
@@ -124,7 +129,12 @@ void BM_ExpressCompileEvaluate(benchmark::State& state,
 // EvaluateBatch over all kGenomeCount models per iteration (the path evaluation
 // workers take); items are evaluations.
 void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
-                      std::optional<double> gene0, int physics) {
+                      std::optional<double> gene0, int physics, LanePath path) {
+  if (!SetLanePath(path)) {
+    return state.SkipWithError(
+        absl::StrCat(LanePathName(path), " is not available on this CPU")
+            .c_str());
+  }
   absl::StatusOr<const Species*> species = FindSpecies(species_name);
   if (!species.ok()) return state.SkipWithError("unknown species");
   std::vector<Model> models(kGenomeCount);
@@ -145,13 +155,29 @@ void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
   state.SetItemsProcessed(state.iterations() * kGenomeCount);
 }
 
-BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/v1, "walker2d", std::nullopt, 1)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/avx2/v1, "walker2d", std::nullopt, 1,
+                  LanePath::kAvx2)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/v2, "walker2d", std::nullopt, 2)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/avx2/v2, "walker2d", std::nullopt, 2,
+                  LanePath::kAvx2)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/v1, "morph2d", 1.0, 1)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/sse2/v1, "walker2d", std::nullopt, 1,
+                  LanePath::kBaseline)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/v2, "morph2d", 1.0, 2)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/sse2/v2, "walker2d", std::nullopt, 2,
+                  LanePath::kBaseline)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/avx2/v1, "morph2d", 1.0, 1,
+                  LanePath::kAvx2)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/avx2/v2, "morph2d", 1.0, 2,
+                  LanePath::kAvx2)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/sse2/v1, "morph2d", 1.0, 1,
+                  LanePath::kBaseline)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/sse2/v2, "morph2d", 1.0, 2,
+                  LanePath::kBaseline)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Evaluate, walker2d/v1, "walker2d", std::nullopt, 1)
     ->Unit(benchmark::kMicrosecond);

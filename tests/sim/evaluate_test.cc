@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -229,7 +230,24 @@ TEST(EvaluateTest, TraceHasEveryFrameWithNodesAndCentreOfMass) {
 // neighbours do.
 // Physics version 1, version 2, or the two alternating (a batch groups lanes
 // by version).
-class EvaluateBatchTest : public ::testing::TestWithParam<int> {};
+// Each with the lanes forced onto each lane path (physics2d.h): every path
+// must give the lone evaluation's bits.
+
+class EvaluateBatchTest
+    : public ::testing::TestWithParam<std::tuple<int, LanePath>> {
+ protected:
+  void SetUp() override {
+    if (!SetLanePath(std::get<1>(GetParam()))) {
+      GTEST_SKIP() << LanePathName(std::get<1>(GetParam()))
+                   << " lanes are not available on this CPU or build";
+    }
+  }
+  void TearDown() override { SetLanePath(default_path_); }
+  int Version() const { return std::get<0>(GetParam()); }
+
+ private:
+  const LanePath default_path_ = CurrentLanePath();
+};
 
 TEST_P(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   std::vector<Model> models;
@@ -237,7 +255,7 @@ TEST_P(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   for (int i = 0; i < 22; ++i) {
     const Species& species =
         *AllSpecies()[static_cast<size_t>(i % 7 == 3 ? 2 : i % 2)];
-    const int version = GetParam() == 0 ? 1 + i % 2 : GetParam();
+    const int version = Version() == 0 ? 1 + i % 2 : Version();
     Settings settings = DefaultSettings(version);
     if (i == 9) settings.duration_s = 4;           // a different step count
     if (i == 14) settings.impulse_iterations = 7;  // a different solver length
@@ -248,7 +266,7 @@ TEST_P(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   Phenotype exploding = *Express("walker2d", std::vector<double>(17, 0.5));
   for (double& l : exploding.body.length) l = 1e200;
   models.insert(models.begin() + 5,
-                CompileOrDie(exploding, DefaultSettings(GetParam() == 2 ? 2 : 1)));
+                CompileOrDie(exploding, DefaultSettings(Version() == 2 ? 2 : 1)));
   std::vector<const Model*> pointers;
   for (const Model& m : models) pointers.push_back(&m);
 
@@ -323,13 +341,16 @@ TEST(EvaluateTest, PausePointIsCalledEveryNStepsAndChangesNothing) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(PhysicsVersions, EvaluateBatchTest,
-                         ::testing::Values(1, 2, 0),
-                         [](const ::testing::TestParamInfo<int>& info) {
-                           return info.param == 0
-                                      ? std::string("Mixed")
-                                      : absl::StrCat("V", info.param);
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    PhysicsVersionsAndLanePaths, EvaluateBatchTest,
+    ::testing::Combine(::testing::Values(1, 2, 0),
+                       ::testing::Values(LanePath::kBaseline, LanePath::kAvx2)),
+    [](const ::testing::TestParamInfo<std::tuple<int, LanePath>>& info) {
+      const int version = std::get<0>(info.param);
+      return absl::StrCat(version == 0 ? std::string("Mixed")
+                                       : absl::StrCat("V", version),
+                          "_", LanePathName(std::get<1>(info.param)));
+    });
 
 // Version 2's golden hashes (docs/model.md 7), as GoldenTraceHashes does for
 // version 1.
@@ -345,6 +366,43 @@ TEST(EvaluateTest, GoldenTraceHashesOfPhysicsVersion2) {
 }
 
 // The two versions are different physics: no genome moves the same in both.
+// The golden genomes of both versions through EvaluateBatch's lanes, on every
+// lane path this CPU has: each gives the golden hash and displacement.
+TEST(EvaluateTest, GoldenTraceHashesOnEveryLanePath) {
+  const LanePath default_path = CurrentLanePath();
+  int paths_run = 0;
+  for (LanePath path : {LanePath::kBaseline, LanePath::kAvx2}) {
+    if (!SetLanePath(path)) {
+      std::printf("[ NOTE     ] %s lanes are not available here\n",
+                  LanePathName(path));
+      continue;
+    }
+    ++paths_run;
+    for (int version : {1, 2}) {
+      const absl::Span<const Golden> goldens =
+          version == 1 ? absl::Span<const Golden>(kGolden) : kGoldenV2;
+      std::vector<Model> models;
+      for (const Golden& g : goldens) {
+        models.push_back(CompileOrDie(**FindSpecies(g.species), GoldenGenes(g),
+                                      DefaultSettings(version)));
+      }
+      std::vector<const Model*> pointers;
+      for (const Model& m : models) pointers.push_back(&m);
+      const std::vector<absl::StatusOr<Evaluation>> batch =
+          EvaluateBatch(pointers);
+      for (size_t i = 0; i < goldens.size(); ++i) {
+        ASSERT_TRUE(batch[i].ok()) << batch[i].status();
+        EXPECT_EQ(batch[i]->trace_hash, goldens[i].hash)
+            << LanePathName(path) << " v" << version << " " << i;
+        EXPECT_EQ(batch[i]->displacement, goldens[i].displacement)
+            << LanePathName(path) << " v" << version << " " << i;
+      }
+    }
+  }
+  SetLanePath(default_path);
+  EXPECT_GE(paths_run, 1);
+}
+
 TEST(EvaluateTest, PhysicsVersionsGiveDifferentMotion) {
   for (const Species* species : AllSpecies()) {
     const std::vector<double> genes = SeededGenes(*species, 5);
