@@ -408,6 +408,7 @@ int Run(const Flags& flags) {
        .evaluations = {.max_per_user = flags.max_evaluations_per_user,
                        .max_trace_bytes_per_user =
                            flags.max_trace_mb_per_user << 20},
+       .evaluation_threads = WorkerCount(flags),
        .require_auth = !flags.insecure_no_auth,
        .call_log = &call_log});
   grpc::EnableDefaultHealthCheckService(true);

@@ -25,6 +25,7 @@ add_library(evo_service STATIC
   evaluation_gate.cc
   malformed_request.cc
   evo_service.cc
+  evo_service_evaluate.cc
   evo_service_evolution.cc
   evo_service_gallery.cc
   evo_service_sessions.cc

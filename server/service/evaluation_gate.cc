@@ -32,6 +32,15 @@ EvaluationGate::Ticket::~Ticket() {
   if (gate_ != nullptr) gate_->Release(user_, bytes_);
 }
 
+std::optional<EvaluationGate::Ticket> EvaluationGate::AdmitSpare(
+    const std::string& user) {
+  absl::MutexLock lock(&mu_);
+  Load& load = loads_[user];
+  if (load.running >= options_.max_per_user) return std::nullopt;
+  ++load.running;
+  return Ticket(this, user, 0, false);
+}
+
 absl::StatusOr<EvaluationGate::Ticket> EvaluationGate::Admit(
     const std::string& user, int64_t trace_bytes) {
   absl::Status refused;

@@ -29,6 +29,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <utility>
@@ -81,6 +82,12 @@ class EvaluationGate {
   // (evod --max-evaluations-per-user)" or "... of traces ...", after
   // sleeping the refusal delay (see above).
   absl::StatusOr<Ticket> Admit(const std::string& user, int64_t trace_bytes);
+
+  // A further evaluation of `user` (no trace) where one is already admitted,
+  // for a batch that could use another thread: a ticket when the user is
+  // below max_per_user, else nothing, with no refusal recorded and no delay
+  // (the batch then runs on the threads it has).
+  std::optional<Ticket> AdmitSpare(const std::string& user);
 
   // Runs `work` (which must not throw): a `quick` one (a few milliseconds)
   // of a first ticket inline; any other on a new thread, joined before

@@ -1,5 +1,6 @@
-// EvoService: evaluation, populations and server status. Genomes are in
-// evo_service_genomes.cc, evolution streams in evo_service_evolution.cc.
+// EvoService: populations and server status. Direct evaluation is in
+// evo_service_evaluate.cc, genomes in evo_service_genomes.cc, evolution
+// streams in evo_service_evolution.cc.
 #include "server/service/evo_service.h"
 
 #include <algorithm>
@@ -21,52 +22,6 @@ constexpr int kMaxPageSize = 1000;
 // ListGenerationStats: the genomes (population size times generations) one
 // page may summarise.
 constexpr int64_t kMaxStatsGenomes = 200000;
-
-absl::Status CheckSpecies(const std::string& species, const char* field) {
-  absl::StatusOr<const sim::Species*> found = sim::FindSpecies(species);
-  if (found.ok()) return absl::OkStatus();
-  return absl::InvalidArgumentError(
-      absl::StrCat(field, ": ", found.status().message()));
-}
-
-// Evaluates one EvaluateRequest (validation included).
-absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
-    const v1::EvaluateRequest& request) {
-  absl::Status species = CheckSpecies(request.species(), "species");
-  if (!species.ok()) return species;
-  absl::StatusOr<sim::Settings> settings =
-      SettingsFromProto(request.settings());
-  if (!settings.ok()) return settings.status();
-  const sim::EvaluationOptions options =
-      YieldingEvaluationOptions(request.include_trace());
-  absl::StatusOr<sim::Evaluation> e = sim::Evaluate(
-      request.species(), GenesFromProto(request.genes()), *settings, options);
-  if (!e.ok()) return e.status();
-  v1::EvaluateResponse response;
-  response.set_tag(request.tag());
-  MetricsToProto(*e, response.mutable_metrics());
-  if (e->trace.has_value()) TraceToProto(*e->trace, response.mutable_trace());
-  return response;
-}
-
-// The trace bytes an Evaluate will make (0 without include_trace), or the
-// request's own validation error.
-absl::StatusOr<int64_t> EstimatedTraceBytes(
-    const v1::EvaluateRequest& request) {
-  if (!request.include_trace()) return 0;
-  absl::Status species = CheckSpecies(request.species(), "species");
-  if (!species.ok()) return species;
-  absl::StatusOr<sim::Settings> settings =
-      SettingsFromProto(request.settings());
-  if (!settings.ok()) return settings.status();
-  absl::StatusOr<sim::Phenotype> phenotype =
-      sim::Express(request.species(), GenesFromProto(request.genes()));
-  if (!phenotype.ok()) return int64_t{0};  // EvaluateOne reports it
-  const double rate = std::min(settings->frame_rate,
-                               static_cast<double>(settings->steps_per_second));
-  const auto frames = static_cast<int64_t>(settings->duration_s * rate) + 2;
-  return TraceBytes(frames, phenotype->body.node_count(), phenotype->body.dims);
-}
 
 }  // namespace
 
@@ -109,63 +64,6 @@ EvoService::EvoService(storage::Store* store, Engine* engine,
       options_(options),
       gate_(options.evaluations),
       start_time_(absl::Now()) {}
-
-absl::StatusOr<v1::EvaluateResponse> EvoService::GatedEvaluate(
-    const Caller& caller, const v1::EvaluateRequest& request) {
-  absl::StatusOr<int64_t> bytes = EstimatedTraceBytes(request);
-  if (!bytes.ok()) return bytes.status();
-  absl::StatusOr<EvaluationGate::Ticket> ticket =
-      gate_.Admit(caller.user, *bytes);
-  if (!ticket.ok()) return ticket.status();
-  absl::StatusOr<v1::EvaluateResponse> result =
-      absl::InternalError("not evaluated");
-  // Up to 10 s of motion at 120 steps/s, the defaults: a few milliseconds.
-  constexpr int64_t kQuickSteps = 1200;
-  absl::StatusOr<sim::Settings> settings =
-      SettingsFromProto(request.settings());
-  const bool quick = settings.ok() && settings->step_count() <= kQuickSteps;
-  gate_.Run(*ticket, quick, [&] { result = EvaluateOne(request); });
-  return result;
-}
-
-grpc::Status EvoService::Evaluate(grpc::ServerContext* context,
-                                  const v1::EvaluateRequest* request,
-                                  v1::EvaluateResponse* response) {
-  EVO_AUTHENTICATE(caller, context);
-  EVO_GRPC_ASSIGN_OR_RETURN(v1::EvaluateResponse result,
-                            GatedEvaluate(caller, *request));
-  *response = std::move(result);
-  return grpc::Status::OK;
-}
-
-// Answers each request in order as it arrives; a bad request gets its error in
-// its own response and the stream goes on.
-grpc::Status EvoService::BatchEvaluate(
-    grpc::ServerContext* context,
-    grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>*
-        stream) {
-  EVO_AUTHENTICATE(caller, context);
-  // A revoked token ends the stream at its next request (or within a second
-  // while a response waits for a client that does not read).
-  StreamRecheck recheck = Recheck(
-      context, [](const Caller& /*again*/) { return absl::OkStatus(); });
-  v1::EvaluateRequest request;
-  while (!context->IsCancelled() && stream->Read(&request)) {
-    EVO_GRPC_RETURN_IF_ERROR(recheck.Due());
-    absl::StatusOr<v1::EvaluateResponse> result =
-        GatedEvaluate(caller, request);
-    v1::EvaluateResponse response;
-    if (result.ok()) {
-      response = *std::move(result);
-    } else {
-      response.set_tag(request.tag());
-      response.set_error_code(static_cast<int>(result.status().code()));
-      response.set_error_message(std::string(result.status().message()));
-    }
-    if (!recheck.Write(stream, response)) break;
-  }
-  return context->IsCancelled() ? grpc::Status::CANCELLED : grpc::Status::OK;
-}
 
 storage::Quota EvoService::WriteQuota() const {
   return {.max_unfinished = options_.max_queued_per_user,

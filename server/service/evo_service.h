@@ -50,6 +50,9 @@ struct ServiceOptions {
   int max_populations_per_user = 1000;  // evod --max-populations-per-user
   // Direct evaluations (Evaluate, BatchEvaluate): evaluation_gate.h.
   EvaluationGateOptions evaluations;
+  // The most threads one BatchEvaluate stream evaluates on at once (each one
+  // of its user's running evaluations); evod sets its --workers.
+  int evaluation_threads = 2;
   // false: no token checks, every caller is anonymous (local single-user use).
   bool require_auth = true;
   // Told each authenticated caller, for its request log; may be null.
@@ -214,6 +217,10 @@ class EvoService final : public v1::Evo::Service {
   // EvaluateOne, admitted and run by gate_ for `caller`.
   absl::StatusOr<v1::EvaluateResponse> GatedEvaluate(
       const Caller& caller, const v1::EvaluateRequest& request);
+  // BatchEvaluate's responses to `requests`, in order, the planar ones
+  // evaluated together in lanes (evo_service_evaluate.cc).
+  std::vector<v1::EvaluateResponse> EvaluateTogether(
+      const Caller& caller, const std::vector<v1::EvaluateRequest>& requests);
   // The quotas every write on a user's behalf carries into the store.
   storage::Quota WriteQuota() const;
   absl::Status FillPopulation(const storage::PopulationRecord& record,

@@ -74,6 +74,29 @@ double InProcessRate(int workers, int genomes) {
   return genomes / Seconds(start);
 }
 
+// Evaluations per second through one BatchEvaluate stream of `genomes` random
+// walkers (the same genomes and settings as InProcessRate), the client
+// writing ahead of the answers as BatchEvaluateAll does.
+double StreamRate(client::EvoClient* c, int genomes) {
+  std::vector<evolution::Offspring> population =
+      evolution::RandomGeneration(17, genomes, 4242);
+  std::vector<v1::EvaluateRequest> requests(static_cast<size_t>(genomes));
+  for (size_t i = 0; i < requests.size(); ++i) {
+    requests[i].set_species("walker2d");
+    for (double g : population[i].genes) requests[i].add_genes(g);
+    requests[i].set_tag(i);
+  }
+  const Clock::time_point start = Clock::now();
+  absl::StatusOr<std::vector<v1::EvaluateResponse>> responses =
+      c->BatchEvaluateAll(requests);
+  const double seconds = Seconds(start);
+  if (!responses.ok()) Die("BatchEvaluate", responses.status());
+  for (const v1::EvaluateResponse& r : *responses) {
+    if (r.error_code() != 0) Die("BatchEvaluate", absl::InternalError(r.error_message()));
+  }
+  return genomes / seconds;
+}
+
 v1::Population Create(client::EvoClient* c, int size, uint64_t seed) {
   v1::CreatePopulationRequest request;
   request.set_species("walker2d");
@@ -232,10 +255,11 @@ int Main(int argc, char** argv) {
   // Alternate the two, three rounds each, and compare the best of each: this
   // machine's speed drifts between runs more than the difference measured.
   const int size = 1000, generations = genomes / size - 1;
-  double local = 0, remote = 0;
+  double local = 0, remote = 0, stream = 0;
   for (int round = 0; round < 3; ++round) {
     local = std::max(local, InProcessRate(workers, genomes));
     remote = std::max(remote, EndToEndRate(c->get(), size, generations));
+    stream = std::max(stream, StreamRate(c->get(), genomes));
   }
   std::printf("%-44s %12s\n", "throughput (best of 3 rounds each)",
               "genomes/s");
@@ -243,8 +267,12 @@ int Main(int argc, char** argv) {
               local);
   std::printf("%-44s %12.0f\n", "through evod: Evolve, evaluated and stored",
               remote);
-  std::printf("%-44s %11.1f%%   (target >= 80%%)\n\n", "ratio",
+  std::printf("%-44s %11.1f%%   (target >= 90%%)\n", "ratio",
               100 * remote / local);
+  std::printf("%-44s %12.0f\n", "one BatchEvaluate stream (not stored)",
+              stream);
+  std::printf("%-44s %11.1f%%   (target >= 90%%)\n\n", "ratio",
+              100 * stream / local);
 
   std::string genome;
   const Latency mutate = MutateLatency(c->get(), 2000, &genome);

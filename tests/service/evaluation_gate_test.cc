@@ -41,6 +41,29 @@ TEST(EvaluationGateTest, EachUserHasItsOwnLimitOfRunningEvaluations) {
   EXPECT_TRUE(gate.Admit("alice", 0).ok());
 }
 
+// A spare ticket (a batch's further thread) is had only below the limit, and
+// not having one is no refusal: the user's next Admit is not delayed and its
+// first place is kept.
+TEST(EvaluationGateTest, SpareTicketsStayWithinTheLimitAndRefuseNothing) {
+  EvaluationGate gate({.max_per_user = 2,
+                       .refusal_delay = absl::Seconds(5),
+                       .max_refusal_delay = absl::Seconds(5)});
+  absl::StatusOr<EvaluationGate::Ticket> first = gate.Admit("alice", 0);
+  ASSERT_TRUE(first.ok());
+  std::optional<EvaluationGate::Ticket> spare = gate.AdmitSpare("alice");
+  ASSERT_TRUE(spare.has_value());
+  EXPECT_FALSE(spare->first());
+  EXPECT_FALSE(gate.AdmitSpare("alice").has_value());  // at the limit
+  EXPECT_TRUE(gate.AdmitSpare("bob").has_value());     // bob's own count
+  spare.reset();
+  first = absl::CancelledError();
+  const absl::Time start = absl::Now();
+  absl::StatusOr<EvaluationGate::Ticket> again = gate.Admit("alice", 0);
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->first());  // no refusal was recorded
+  EXPECT_LT(absl::Now() - start, absl::Seconds(1));
+}
+
 TEST(EvaluationGateTest, TraceBytesAreBoundedPerUser) {
   EvaluationGate gate({.max_per_user = 8, .max_trace_bytes_per_user = 3 << 20});
   absl::StatusOr<EvaluationGate::Ticket> big = gate.Admit("alice", 2 << 20);

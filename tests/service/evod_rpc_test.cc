@@ -116,6 +116,56 @@ TEST_F(EvodRpcTest, BatchEvaluateAnswersEveryRequestInOrder) {
   EXPECT_EQ(responses[18].metrics().steps(), 120);
 }
 
+// A stream's waiting requests are evaluated together in lanes, on several
+// threads: every response must still be exactly the one a lone Evaluate
+// gives, whatever it shares its lanes with (planar figures of both physics
+// versions and durations, beside 3D figures, traces and bad genomes that
+// are evaluated alone).
+TEST_F(EvodRpcTest, BatchEvaluateInLanesAnswersAsLoneEvaluates) {
+  std::vector<v1::EvaluateRequest> requests;
+  for (int i = 0; i < 48; ++i) {
+    v1::EvaluateRequest r;
+    const char* species = i % 11 == 4 ? "morph3d" : i % 3 == 1 ? "morph2d"
+                                                               : "walker2d";
+    r.set_species(species);
+    const int genes = species[5] == '3' ? 52 : species[0] == 'm' ? 32 : 17;
+    for (int g = 0; g < genes; ++g) {
+      r.add_genes(std::fmod(0.37 * i + 0.113 * g, 1.0));
+    }
+    r.set_tag(1000 + static_cast<uint64_t>(i));
+    r.mutable_settings()->set_duration_s(i % 5 == 0 ? 2 : 1);
+    if (i % 4 == 3) r.mutable_settings()->set_physics_version(1);
+    if (i == 9) r.set_include_trace(true);
+    if (i == 21) r.set_genes(0, -1.0);  // its own error
+    requests.push_back(r);
+  }
+  ASSERT_OK_AND_ASSIGN(batch, client_->BatchEvaluateAll(requests));
+  ASSERT_EQ(batch.size(), requests.size());
+  for (size_t i = 0; i < requests.size(); ++i) {
+    const absl::StatusOr<v1::EvaluateResponse> lone =
+        client_->Evaluate(requests[i]);
+    EXPECT_EQ(batch[i].tag(), requests[i].tag());
+    if (!lone.ok()) {
+      EXPECT_EQ(batch[i].error_code(), static_cast<int>(lone.status().code()));
+      EXPECT_EQ(batch[i].error_message(), lone.status().message());
+      continue;
+    }
+    EXPECT_EQ(batch[i].error_code(), 0) << i << ": " << batch[i].error_message();
+    EXPECT_EQ(batch[i].metrics().trace_hash(), lone->metrics().trace_hash())
+        << i;
+    EXPECT_EQ(batch[i].metrics().displacement(), lone->metrics().displacement())
+        << i;
+    EXPECT_EQ(batch[i].metrics().head_height(), lone->metrics().head_height())
+        << i;
+    EXPECT_EQ(batch[i].metrics().motor_clock(), lone->metrics().motor_clock())
+        << i;
+    EXPECT_EQ(batch[i].metrics().steps(), lone->metrics().steps()) << i;
+    EXPECT_EQ(batch[i].has_trace(), lone->has_trace()) << i;
+  }
+  EXPECT_NE(batch[21].error_code(), 0);
+  EXPECT_TRUE(batch[9].has_trace());
+}
+
 TEST_F(EvodRpcTest, PopulationsAreCreatedListedAndDeleted) {
   const v1::Population a = CreatePopulation(client_.get(), "walker2d", 10, 1);
   EXPECT_THAT(a.name(), ::testing::StartsWith("populations/"));

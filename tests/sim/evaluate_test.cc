@@ -4,6 +4,7 @@
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
+#include <ostream>
 #include <string>
 #include <thread>
 #include <tuple>
@@ -19,6 +20,9 @@
 #include "tests/sim/test_util.h"
 
 namespace evo::sim {
+
+// Test names and messages print a lane path by its name.
+void PrintTo(LanePath path, std::ostream* os) { *os << LanePathName(path); }
 namespace {
 
 using testing::CompileOrDie;

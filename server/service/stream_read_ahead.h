@@ -1,0 +1,125 @@
+// Reading a bidirectional stream's requests ahead of its handler, on a thread
+// of its own, so that the handler can take every request that has already
+// arrived (BatchEvaluate evaluates them together in lanes) without blocking on
+// the next one. A synchronous gRPC stream allows one reader and one writer at
+// once, so the handler keeps writing responses while this reads.
+//
+// Each request read is re-checked first (StreamRecheck::Due, as the handler's
+// own loop would): a failed check ends the reading, and status() holds the
+// failure for the handler to return once it has answered what came before.
+//
+// Thread-safe between the one handler thread and the reader thread.
+#ifndef EVO_SERVER_SERVICE_STREAM_READ_AHEAD_H_
+#define EVO_SERVER_SERVICE_STREAM_READ_AHEAD_H_
+
+#include <cstddef>
+#include <deque>
+#include <functional>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
+#include "server/service/stream_recheck.h"
+
+namespace evo::service {
+
+template <typename Request, typename Stream>
+class StreamReadAhead {
+ public:
+  // Starts reading `stream` (not owned; it and `recheck` must outlive this
+  // object), holding at most `capacity` (>= 1) requests not yet taken.
+  // `cancel` cancels the call (grpc::ServerContext::TryCancel): the only way
+  // to end a read the client leaves open, used by Stop.
+  StreamReadAhead(Stream* stream, StreamRecheck* recheck, size_t capacity,
+                  std::function<void()> cancel)
+      : stream_(stream),
+        recheck_(recheck),
+        capacity_(capacity < 1 ? 1 : capacity),
+        cancel_(std::move(cancel)),
+        thread_([this] { Loop(); }) {}
+  StreamReadAhead(const StreamReadAhead&) = delete;
+  StreamReadAhead& operator=(const StreamReadAhead&) = delete;
+  ~StreamReadAhead() { Stop(); }
+
+  // Blocks until a request is waiting or the reading has ended; then moves up
+  // to `most` (>= 1) waiting requests, in order, into *out (replacing its
+  // contents). False, with *out empty, once the reading has ended and every
+  // request has been taken.
+  bool Take(size_t most, std::vector<Request>* out) {
+    out->clear();
+    absl::MutexLock lock(&mu_);
+    mu_.Await(absl::Condition(this, &StreamReadAhead::ReadyLocked));
+    while (!queue_.empty() && out->size() < most) {
+      out->push_back(std::move(queue_.front()));
+      queue_.pop_front();
+    }
+    return !out->empty();
+  }
+
+  // Why the reading ended: OK at the end of the stream or on cancellation,
+  // else the failed re-check's status. Meaningful once Take returned false.
+  absl::Status status() const {
+    absl::MutexLock lock(&mu_);
+    return status_;
+  }
+
+  // Stops reading: cancels the call if the reader is still waiting for the
+  // client, and joins the reader. Idempotent; the destructor calls it.
+  void Stop() {
+    bool cancel = false;
+    {
+      absl::MutexLock lock(&mu_);
+      stopping_ = true;
+      cancel = !ended_;
+    }
+    if (cancel && cancel_) cancel_();
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  bool ReadyLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    return !queue_.empty() || ended_;
+  }
+  bool RoomLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    return queue_.size() < capacity_ || stopping_;
+  }
+
+  void Loop() {
+    for (;;) {
+      {
+        absl::MutexLock lock(&mu_);
+        mu_.Await(absl::Condition(this, &StreamReadAhead::RoomLocked));
+        if (stopping_) break;
+      }
+      Request request;
+      if (!stream_->Read(&request)) break;
+      absl::Status due = recheck_->Due();
+      absl::MutexLock lock(&mu_);
+      if (!due.ok()) {
+        status_ = std::move(due);
+        break;
+      }
+      queue_.push_back(std::move(request));
+    }
+    absl::MutexLock lock(&mu_);
+    ended_ = true;
+  }
+
+  Stream* const stream_;
+  StreamRecheck* const recheck_;
+  const size_t capacity_;
+  const std::function<void()> cancel_;
+  mutable absl::Mutex mu_;
+  std::deque<Request> queue_ ABSL_GUARDED_BY(mu_);
+  absl::Status status_ ABSL_GUARDED_BY(mu_);
+  bool ended_ ABSL_GUARDED_BY(mu_) = false;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::thread thread_;  // last: started once everything above is set
+};
+
+}  // namespace evo::service
+
+#endif  // EVO_SERVER_SERVICE_STREAM_READ_AHEAD_H_
