@@ -31,6 +31,8 @@ evo_test(service_offspring_test SOURCES offspring_test.cc LIBS evo_service)
 evo_test(service_rounding_test SOURCES rounding_test.cc LIBS evo_service)
 evo_test(service_stream_recheck_test SOURCES stream_recheck_test.cc
   LIBS evo_service)
+evo_test(service_stream_read_ahead_test SOURCES stream_read_ahead_test.cc
+  LIBS evo_service)
 
 # Integration tests against a real evod.
 if(EVO_BUILD_CLIENT)
