@@ -47,13 +47,13 @@ double Seconds(Clock::time_point since) {
   std::exit(1);
 }
 
-// Evaluations per second of `genomes` random walkers on `workers` threads, in
+// Evaluations per second of walkers with these genes on `workers` threads, in
 // process, in batches of 16 as the engine's workers take them, with the
 // settings a population created without any gets (physics version 2's
 // defaults), as the Evolve it is compared with.
-double InProcessRate(int workers, int genomes) {
-  std::vector<evolution::Offspring> population =
-      evolution::RandomGeneration(17, genomes, 4242);
+double InProcessRateOf(int workers,
+                       const std::vector<std::vector<double>>& genes) {
+  const int genomes = static_cast<int>(genes.size());
   service::LocalEvaluator evaluator;
   const Clock::time_point start = Clock::now();
   std::vector<std::thread> threads;
@@ -63,7 +63,7 @@ double InProcessRate(int workers, int genomes) {
         std::vector<service::EvaluationRequest> batch;
         for (int i = first; i < std::min(genomes, first + 16); ++i) {
           batch.push_back(
-              {"walker2d", population[static_cast<size_t>(i)].genes,
+              {"walker2d", genes[static_cast<size_t>(i)],
                sim::DefaultSettings(sim::kLatestPhysicsVersion)});
         }
         evaluator.EvaluateBatch(batch);
@@ -72,6 +72,14 @@ double InProcessRate(int workers, int genomes) {
   }
   for (std::thread& t : threads) t.join();
   return genomes / Seconds(start);
+}
+
+// InProcessRateOf `genomes` random walkers (generation 0's kind).
+double InProcessRate(int workers, int genomes) {
+  std::vector<std::vector<double>> genes;
+  for (evolution::Offspring& o : evolution::RandomGeneration(17, genomes, 4242))
+    genes.push_back(std::move(o.genes));
+  return InProcessRateOf(workers, genes);
 }
 
 // Evaluations per second through one BatchEvaluate stream of `genomes` random
@@ -116,9 +124,11 @@ void WaitIdle(client::EvoClient* c, const std::string& population) {
 
 // Genomes evaluated and stored per second: create + `generations` more, all
 // through the server, timed until the last generation is fully evaluated.
-double EndToEndRate(client::EvoClient* c, int size, int generations) {
+double EndToEndRate(client::EvoClient* c, int size, int generations,
+                    std::string* population = nullptr) {
   const Clock::time_point start = Clock::now();
   const v1::Population p = Create(c, size, 7);
+  if (population != nullptr) *population = p.name();
   v1::EvolveRequest evolve;
   evolve.set_population(p.name());
   evolve.set_generations(generations);
@@ -256,10 +266,28 @@ int Main(int argc, char** argv) {
   // machine's speed drifts between runs more than the difference measured.
   const int size = 1000, generations = genomes / size - 1;
   double local = 0, remote = 0, stream = 0;
+  std::string evolved;
   for (int round = 0; round < 3; ++round) {
     local = std::max(local, InProcessRate(workers, genomes));
-    remote = std::max(remote, EndToEndRate(c->get(), size, generations));
+    remote =
+        std::max(remote, EndToEndRate(c->get(), size, generations, &evolved));
     stream = std::max(stream, StreamRate(c->get(), genomes));
+  }
+  // Evolved walkers cost more to simulate than random ones (more contacts,
+  // more of version 2's retries): the same genomes the Evolve evaluated, in
+  // process, are the fair measure of what evod's storing and serving cost.
+  v1::ListGenomesRequest all;
+  all.set_population(evolved);
+  all.set_page_size(1000);
+  absl::StatusOr<std::vector<v1::Genome>> listed = c->get()->ListAllGenomes(all);
+  if (!listed.ok()) Die("ListGenomes", listed.status());
+  std::vector<std::vector<double>> evolved_genes;
+  for (const v1::Genome& g : *listed) {
+    evolved_genes.emplace_back(g.genes().begin(), g.genes().end());
+  }
+  double local_same = 0;
+  for (int round = 0; round < 3; ++round) {
+    local_same = std::max(local_same, InProcessRateOf(workers, evolved_genes));
   }
   std::printf("%-44s %12s\n", "throughput (best of 3 rounds each)",
               "genomes/s");
@@ -267,8 +295,11 @@ int Main(int argc, char** argv) {
               local);
   std::printf("%-44s %12.0f\n", "through evod: Evolve, evaluated and stored",
               remote);
-  std::printf("%-44s %11.1f%%   (target >= 90%%)\n", "ratio",
-              100 * remote / local);
+  std::printf("%-44s %11.1f%%\n", "ratio", 100 * remote / local);
+  std::printf("%-44s %12.0f\n", "in-process, the genomes Evolve evaluated",
+              local_same);
+  std::printf("%-44s %11.1f%%   (target >= 90%%)\n", "Evolve's ratio to that",
+              100 * remote / local_same);
   std::printf("%-44s %12.0f\n", "one BatchEvaluate stream (not stored)",
               stream);
   std::printf("%-44s %11.1f%%   (target >= 90%%)\n\n", "ratio",
