@@ -414,7 +414,7 @@ int Main(int argc, char** argv) {
       std::sqrt(tracking_sq / static_cast<double>(tracking_n)) * 180 / M_PI;
   std::printf("\nBox2D joint tracking error, RMS over all steps: %.2f deg\n",
               rms_deg);
-  std::printf("ratio evo EvaluateBatch / Box2D: %.1fx (target >= 30x)\n",
+  std::printf("ratio evo EvaluateBatch / Box2D: %.1fx (target >= 60x, issue 13)\n",
               batched.per_second / box2d.per_second);
   std::printf("ratio evo Evaluate / Box2D: %.1fx\n",
               single.per_second / box2d.per_second);
