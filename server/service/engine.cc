@@ -217,6 +217,15 @@ bool Engine::WaitForChange(int64_t population_id, uint64_t seen,
   return !stopping_.load() && versions_[population_id] != seen;
 }
 
+bool Engine::WaitForIdle(int64_t population_id, absl::Duration timeout) {
+  const absl::Time deadline = absl::Now() + timeout;
+  absl::MutexLock lock(&mu_);
+  while (!stopping_.load() && outstanding_.count(population_id) > 0) {
+    if (changed_.WaitWithDeadline(&mu_, deadline)) break;  // timed out
+  }
+  return outstanding_.count(population_id) == 0;
+}
+
 EngineStats Engine::Stats() {
   EngineStats stats;
   stats.workers = std::max(1, options_.workers);

@@ -90,6 +90,11 @@ class Engine {
   uint64_t Version(int64_t population_id);
   bool WaitForChange(int64_t population_id, uint64_t seen,
                      absl::Duration timeout);
+  // Waits until the population has no genome queued or being evaluated (its
+  // run has ended, or is between a generation's last outcome and the next
+  // generation), or `timeout` passes, or the engine stops. True when it has
+  // none.
+  bool WaitForIdle(int64_t population_id, absl::Duration timeout);
 
   EngineStats Stats();
 

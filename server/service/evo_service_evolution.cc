@@ -66,8 +66,11 @@ grpc::Status EvoService::StreamProgress(
   absl::Time last_time = absl::InfinitePast();
   absl::Duration interval = kMinProgressInterval;
   for (;;) {
+    // Intermediate states at most once an interval; but once nothing of the
+    // population is left to evaluate, the state is read at once, so that the
+    // last one (the run's end) is not held back by the rate limit.
     const absl::Duration since = absl::Now() - last_time;
-    if (since < interval) absl::SleepFor(interval - since);
+    if (since < interval) engine_->WaitForIdle(population_id, interval - since);
     const uint64_t version = engine_->Version(population_id);
     // Checked before the read, so that a deletion is reported as such below.
     const absl::Status allowed = recheck->Due();

@@ -105,6 +105,21 @@ double StreamRate(client::EvoClient* c, int genomes) {
   return genomes / seconds;
 }
 
+// The genes of every genome of `population`, all generations.
+std::vector<std::vector<double>> GenesOf(client::EvoClient* c,
+                                         const std::string& population) {
+  v1::ListGenomesRequest all;
+  all.set_population(population);
+  all.set_page_size(1000);
+  absl::StatusOr<std::vector<v1::Genome>> listed = c->ListAllGenomes(all);
+  if (!listed.ok()) Die("ListGenomes", listed.status());
+  std::vector<std::vector<double>> genes;
+  for (const v1::Genome& g : *listed) {
+    genes.emplace_back(g.genes().begin(), g.genes().end());
+  }
+  return genes;
+}
+
 v1::Population Create(client::EvoClient* c, int size, uint64_t seed) {
   v1::CreatePopulationRequest request;
   request.set_species("walker2d");
@@ -265,29 +280,19 @@ int Main(int argc, char** argv) {
   // Alternate the two, three rounds each, and compare the best of each: this
   // machine's speed drifts between runs more than the difference measured.
   const int size = 1000, generations = genomes / size - 1;
-  double local = 0, remote = 0, stream = 0;
-  std::string evolved;
-  for (int round = 0; round < 3; ++round) {
-    local = std::max(local, InProcessRate(workers, genomes));
-    remote =
-        std::max(remote, EndToEndRate(c->get(), size, generations, &evolved));
-    stream = std::max(stream, StreamRate(c->get(), genomes));
-  }
   // Evolved walkers cost more to simulate than random ones (more contacts,
   // more of version 2's retries): the same genomes the Evolve evaluated, in
   // process, are the fair measure of what evod's storing and serving cost.
-  v1::ListGenomesRequest all;
-  all.set_population(evolved);
-  all.set_page_size(1000);
-  absl::StatusOr<std::vector<v1::Genome>> listed = c->get()->ListAllGenomes(all);
-  if (!listed.ok()) Die("ListGenomes", listed.status());
-  std::vector<std::vector<double>> evolved_genes;
-  for (const v1::Genome& g : *listed) {
-    evolved_genes.emplace_back(g.genes().begin(), g.genes().end());
-  }
-  double local_same = 0;
+  // Each round measures all four side by side.
+  double local = 0, remote = 0, stream = 0, local_same = 0;
   for (int round = 0; round < 3; ++round) {
-    local_same = std::max(local_same, InProcessRateOf(workers, evolved_genes));
+    local = std::max(local, InProcessRate(workers, genomes));
+    std::string evolved;
+    remote =
+        std::max(remote, EndToEndRate(c->get(), size, generations, &evolved));
+    local_same =
+        std::max(local_same, InProcessRateOf(workers, GenesOf(c->get(), evolved)));
+    stream = std::max(stream, StreamRate(c->get(), genomes));
   }
   std::printf("%-44s %12s\n", "throughput (best of 3 rounds each)",
               "genomes/s");
