@@ -155,30 +155,22 @@ void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
   state.SetItemsProcessed(state.iterations() * kGenomeCount);
 }
 
-BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/avx2/v1, "walker2d", std::nullopt, 1,
-                  LanePath::kAvx2)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/avx2/v2, "walker2d", std::nullopt, 2,
-                  LanePath::kAvx2)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/sse2/v1, "walker2d", std::nullopt, 1,
-                  LanePath::kBaseline)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/sse2/v2, "walker2d", std::nullopt, 2,
-                  LanePath::kBaseline)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/avx2/v1, "morph2d", 1.0, 1,
-                  LanePath::kAvx2)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/avx2/v2, "morph2d", 1.0, 2,
-                  LanePath::kAvx2)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/sse2/v1, "morph2d", 1.0, 1,
-                  LanePath::kBaseline)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph2d_12limbs/sse2/v2, "morph2d", 1.0, 2,
-                  LanePath::kBaseline)
-    ->Unit(benchmark::kMicrosecond);
+// BM_EvaluateBatch of one species on each lane path and physics version.
+#define EVO_BATCH_BENCHMARKS(name, species, gene0)                          \
+  BENCHMARK_CAPTURE(BM_EvaluateBatch, name/avx2/v1, species, gene0, 1,      \
+                    LanePath::kAvx2)                                        \
+      ->Unit(benchmark::kMicrosecond);                                      \
+  BENCHMARK_CAPTURE(BM_EvaluateBatch, name/avx2/v2, species, gene0, 2,      \
+                    LanePath::kAvx2)                                        \
+      ->Unit(benchmark::kMicrosecond);                                      \
+  BENCHMARK_CAPTURE(BM_EvaluateBatch, name/sse2/v1, species, gene0, 1,      \
+                    LanePath::kBaseline)                                    \
+      ->Unit(benchmark::kMicrosecond);                                      \
+  BENCHMARK_CAPTURE(BM_EvaluateBatch, name/sse2/v2, species, gene0, 2,      \
+                    LanePath::kBaseline)                                    \
+      ->Unit(benchmark::kMicrosecond)
+EVO_BATCH_BENCHMARKS(walker2d, "walker2d", std::nullopt);
+EVO_BATCH_BENCHMARKS(morph2d_12limbs, "morph2d", 1.0);
 BENCHMARK_CAPTURE(BM_Evaluate, walker2d/v1, "walker2d", std::nullopt, 1)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Evaluate, walker2d/v2, "walker2d", std::nullopt, 2)
