@@ -362,7 +362,54 @@ absl::StatusOr<v1::ListGenomesResponse> EvoClient::ListGenomes(
   return Unary(&v1::Evo::Stub::ListGenomes, request, options);
 }
 
+// A listing's announced count is trusted this far (a larger one is still
+// listed, the vector growing as it goes).
+constexpr int64_t kMaxReservedGenomes = 10'000'000;
+
+absl::Status EvoClient::StreamGenomes(
+    const v1::ListGenomesRequest& request,
+    const Callback<v1::ListGenomesResponse>& on_page,
+    const CallOptions& options) {
+  return ServerStream(&v1::Evo::Stub::StreamGenomes, request, on_page, options);
+}
+
 absl::StatusOr<std::vector<v1::Genome>> EvoClient::ListAllGenomes(
+    v1::ListGenomesRequest request, const CallOptions& options) {
+  std::vector<v1::Genome> genomes;
+  bool unimplemented = false;
+  {
+    grpc::ClientContext context;
+    Prepare(&context, options);
+    ScopedCall call(options.canceller, &context);
+    if (!call.attached()) return ScopedCall::CancelledByClient();
+    std::unique_ptr<grpc::ClientReader<v1::ListGenomesResponse>> reader =
+        stub_->StreamGenomes(&context, request);
+    // One page object, reused: its emptied messages take the next page's.
+    v1::ListGenomesResponse page;
+    while (reader->Read(&page)) {
+      // Sized once from the first message's count: growing the vector page
+      // by page would touch twice the memory, and fresh memory is much of a
+      // large listing's cost.
+      if (page.has_total_size() && page.total_size() > 0 &&
+          page.total_size() <= kMaxReservedGenomes) {
+        genomes.reserve(static_cast<size_t>(page.total_size()));
+      }
+      for (v1::Genome& genome : *page.mutable_genomes()) {
+        genomes.push_back(std::move(genome));
+      }
+    }
+    const grpc::Status status = reader->Finish();
+    // An evod from before StreamGenomes: page by page instead.
+    unimplemented = status.error_code() == grpc::StatusCode::UNIMPLEMENTED &&
+                    genomes.empty();
+    absl::Status finished = Classify(call.Finish(status));
+    if (!finished.ok() && !unimplemented) return finished;
+  }
+  if (unimplemented) return ListAllGenomesByPage(std::move(request), options);
+  return genomes;
+}
+
+absl::StatusOr<std::vector<v1::Genome>> EvoClient::ListAllGenomesByPage(
     v1::ListGenomesRequest request, const CallOptions& options) {
   std::vector<v1::Genome> genomes;
   do {

@@ -218,8 +218,22 @@ class EvoClient {
                                        const CallOptions& options = {});
   absl::StatusOr<v1::ListGenomesResponse> ListGenomes(
       const v1::ListGenomesRequest& request, const CallOptions& options = {});
-  // Every page of ListGenomes from request.page_token on.
+  // The listing's pages in one server stream (StreamGenomes), from
+  // request.page_token on: on_page gets each (return false to stop). The
+  // options' timeout bounds the whole stream.
+  absl::Status StreamGenomes(const v1::ListGenomesRequest& request,
+                             const Callback<v1::ListGenomesResponse>& on_page,
+                             const CallOptions& options = {});
+  // Every genome of the listing from request.page_token on, through
+  // StreamGenomes (so only those that exist when it starts); from an evod
+  // without it, ListAllGenomesByPage. The options' timeout bounds the whole
+  // stream.
   absl::StatusOr<std::vector<v1::Genome>> ListAllGenomes(
+      v1::ListGenomesRequest request, const CallOptions& options = {});
+  // Every page of ListGenomes from request.page_token on, a call per page
+  // (each with the options' timeout); genomes added meanwhile may be
+  // included.
+  absl::StatusOr<std::vector<v1::Genome>> ListAllGenomesByPage(
       v1::ListGenomesRequest request, const CallOptions& options = {});
   absl::StatusOr<v1::GetLineageResponse> GetLineage(
       const v1::GetLineageRequest& request, const CallOptions& options = {});

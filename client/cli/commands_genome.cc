@@ -93,22 +93,26 @@ v1::ListGenomesRequest ListRequest(Args& args) {
 int RunList(Context& ctx, Args& args) {
   v1::ListGenomesRequest request = ListRequest(args);
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
-  const bool all = args.Has("all");
   std::vector<v1::Genome> genomes;
   std::string more;
-  do {
+  if (args.Has("all")) {
+    // One stream of pages (StreamGenomes; page by page from an older evod),
+    // not a round trip per 50 genomes.
+    absl::StatusOr<std::vector<v1::Genome>> listed =
+        ctx.client->ListAllGenomes(request, ctx.Call());
+    if (!listed.ok()) return RpcFailure(listed.status());
+    genomes = std::move(*listed);
+  } else {
     absl::StatusOr<v1::ListGenomesResponse> page =
         ctx.client->ListGenomes(request, ctx.Call());
     if (!page.ok()) return RpcFailure(page.status());
-    if (ctx.json) {
-      for (const v1::Genome& genome : page->genomes()) PrintJson(genome);
-    }
-    genomes.insert(genomes.end(), page->genomes().begin(),
-                   page->genomes().end());
+    genomes.assign(page->genomes().begin(), page->genomes().end());
     more = page->next_page_token();
-    request.set_page_token(more);
-  } while (all && !more.empty());
-  if (ctx.json) return kExitOk;
+  }
+  if (ctx.json) {
+    for (const v1::Genome& genome : genomes) PrintJson(genome);
+    return kExitOk;
+  }
   if (genomes.empty()) {
     std::printf("no genomes\n");
     return kExitOk;

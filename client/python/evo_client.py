@@ -146,8 +146,19 @@ class Client:
         return self.stub.GetGenome(pb.GetGenomeRequest(name=name), timeout=timeout)
 
     def list_genomes(self, population, timeout=None, **fields):
-        """Every genome, following page tokens. fields: generation, order, state..."""
+        """Every genome of the listing, from one StreamGenomes stream (page by
+        page from an evod without it). fields: generation, order, state...
+        timeout bounds the whole stream."""
         request = pb.ListGenomesRequest(population=population, **fields)
+        delivered = False
+        try:
+            for page in self.stub.StreamGenomes(request, timeout=timeout):
+                delivered = True
+                yield from page.genomes
+            return
+        except grpc.RpcError as e:
+            if delivered or e.code() != grpc.StatusCode.UNIMPLEMENTED:
+                raise
         while True:
             page = self.stub.ListGenomes(request, timeout=timeout)
             yield from page.genomes

@@ -18,7 +18,6 @@
 namespace evo::service {
 namespace {
 
-constexpr int kMaxPageSize = 1000;
 // ListGenerationStats: the genomes (population size times generations) one
 // page may summarise.
 constexpr int64_t kMaxStatsGenomes = 200000;

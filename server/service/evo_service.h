@@ -109,6 +109,9 @@ class EvoService final : public v1::Evo::Service {
   grpc::Status ListGenomes(grpc::ServerContext* context,
                            const v1::ListGenomesRequest* request,
                            v1::ListGenomesResponse* response) override;
+  grpc::Status StreamGenomes(
+      grpc::ServerContext* context, const v1::ListGenomesRequest* request,
+      grpc::ServerWriter<v1::ListGenomesResponse>* writer) override;
   grpc::Status GetLineage(grpc::ServerContext* context,
                           const v1::GetLineageRequest* request,
                           v1::GetLineageResponse* response) override;
@@ -306,9 +309,10 @@ grpc::Status ToGrpc(const absl::Status& status);
 absl::StatusOr<std::vector<storage::GenomeRecord>> ListGeneration(
     storage::Store* store, int64_t population_id, int64_t generation);
 
-// A request's page_size: 0 means `default_size`, at most 1000; negative is
-// INVALID_ARGUMENT.
+// A request's page_size: 0 means `default_size`, at most kMaxPageSize;
+// negative is INVALID_ARGUMENT.
 inline constexpr int kDefaultPageSize = 50;
+inline constexpr int kMaxPageSize = 1000;
 absl::StatusOr<int> PageSize(int requested,
                              int default_size = kDefaultPageSize);
 

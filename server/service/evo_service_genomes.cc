@@ -158,39 +158,128 @@ absl::StatusOr<storage::GenomeQuery> GenomeQueryFrom(
 
 }  // namespace
 
+namespace {
+
+// A ListGenomes or StreamGenomes request, checked: the store query of its
+// first page (the token's position applied) and what its pages need.
+struct GenomeListing {
+  int64_t population_id = 0;
+  storage::GenomeQuery query;  // limit = page_size + 1, to see if there is more
+  int page_size = 0;
+  std::string key;  // what its page tokens are bound to (GenomeQueryKey)
+};
+
+absl::StatusOr<GenomeListing> ListingOf(const v1::ListGenomesRequest& request,
+                                        int default_page_size) {
+  GenomeListing listing;
+  EVO_ASSIGN_OR_RETURN(listing.population_id,
+                       ParsePopulationName(request.population(), "population"));
+  EVO_ASSIGN_OR_RETURN(listing.page_size,
+                       PageSize(request.page_size(), default_page_size));
+  EVO_ASSIGN_OR_RETURN(listing.query,
+                       GenomeQueryFrom(request, listing.population_id));
+  listing.key = GenomeQueryKey(request);
+  if (!request.page_token().empty()) {
+    EVO_ASSIGN_OR_RETURN(PagePosition position,
+                         DecodePageToken(request.page_token(), listing.key));
+    listing.query.after_id = position.last_id;
+    if (listing.query.order == storage::GenomeOrder::kByFitnessDesc) {
+      listing.query.after_fitness = position.last_fitness;
+    }
+  }
+  listing.query.limit = listing.page_size + 1;
+  return listing;
+}
+
+// Reads the listing's next page into `response` (with a next_page_token when
+// more follow) and moves the listing's query past it. True when more follow.
+absl::StatusOr<bool> ReadGenomePage(storage::Store* store,
+                                    const storage::PopulationRecord& population,
+                                    GenomeListing* listing,
+                                    v1::ListGenomesResponse* response) {
+  EVO_ASSIGN_OR_RETURN(std::vector<storage::GenomeRecord> page,
+                       store->ListGenomes(listing->query));
+  const bool more = page.size() > static_cast<size_t>(listing->page_size);
+  if (more) page.pop_back();
+  response->mutable_genomes()->Reserve(static_cast<int>(page.size()));
+  for (const storage::GenomeRecord& g : page) {
+    GenomeToProto(g, population, response->add_genomes());
+  }
+  if (more) {
+    const PagePosition last{page.back().id, page.back().fitness};
+    response->set_next_page_token(EncodePageToken(listing->key, last));
+    listing->query.after_id = last.last_id;
+    if (listing->query.order == storage::GenomeOrder::kByFitnessDesc) {
+      listing->query.after_fitness = last.last_fitness;
+    }
+  }
+  return more;
+}
+
+// A listing the caller may read: its query, and the population it lists.
+struct ReadableListing {
+  GenomeListing listing;
+  storage::PopulationRecord population;
+};
+
+absl::StatusOr<ReadableListing> OpenListing(
+    storage::Store* store, const Caller& caller,
+    const v1::ListGenomesRequest& request, int default_page_size) {
+  ReadableListing open;
+  EVO_ASSIGN_OR_RETURN(open.listing, ListingOf(request, default_page_size));
+  EVO_ASSIGN_OR_RETURN(
+      open.population,
+      ReadablePopulation(store, caller, open.listing.population_id));
+  return open;
+}
+
+}  // namespace
+
 grpc::Status EvoService::ListGenomes(grpc::ServerContext* context,
                                      const v1::ListGenomesRequest* request,
                                      v1::ListGenomesResponse* response) {
   EVO_AUTHENTICATE(caller, context);
   EVO_GRPC_ASSIGN_OR_RETURN(
-      int64_t id, ParsePopulationName(request->population(), "population"));
-  EVO_GRPC_ASSIGN_OR_RETURN(int page_size, PageSize(request->page_size()));
-  EVO_GRPC_ASSIGN_OR_RETURN(storage::GenomeQuery query,
-                            GenomeQueryFrom(*request, id));
-  const std::string key = GenomeQueryKey(*request);
-  if (!request->page_token().empty()) {
-    EVO_GRPC_ASSIGN_OR_RETURN(PagePosition position,
-                              DecodePageToken(request->page_token(), key));
-    query.after_id = position.last_id;
-    if (query.order == storage::GenomeOrder::kByFitnessDesc) {
-      query.after_fitness = position.last_fitness;
-    }
-  }
-  EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord population,
-                            ReadablePopulation(store_, caller, id));
-  query.limit = page_size + 1;
-  EVO_GRPC_ASSIGN_OR_RETURN(std::vector<storage::GenomeRecord> page,
-                            store_->ListGenomes(query));
-  const bool more = page.size() > static_cast<size_t>(page_size);
-  if (more) page.pop_back();
-  for (const storage::GenomeRecord& g : page) {
-    GenomeToProto(g, population, response->add_genomes());
-  }
-  if (more) {
-    response->set_next_page_token(
-        EncodePageToken(key, {page.back().id, page.back().fitness}));
-  }
+      ReadableListing open,
+      OpenListing(store_, caller, *request, kDefaultPageSize));
+  EVO_GRPC_RETURN_IF_ERROR(
+      ReadGenomePage(store_, open.population, &open.listing, response)
+          .status());
   return grpc::Status::OK;
+}
+
+// The pages of one listing, read and written in turn: a page is read while
+// the one before is on its way to the client and being parsed there. Bounded
+// to the genomes that exist at the start, so that it ends even while an
+// evolution adds genomes faster than the client reads.
+grpc::Status EvoService::StreamGenomes(
+    grpc::ServerContext* context, const v1::ListGenomesRequest* request,
+    grpc::ServerWriter<v1::ListGenomesResponse>* writer) {
+  EVO_AUTHENTICATE(caller, context);
+  EVO_GRPC_ASSIGN_OR_RETURN(ReadableListing open,
+                            OpenListing(store_, caller, *request, kMaxPageSize));
+  GenomeListing& listing = open.listing;
+  EVO_GRPC_ASSIGN_OR_RETURN(listing.query.through_id, store_->NewestGenomeId());
+  EVO_GRPC_ASSIGN_OR_RETURN(const int64_t total,
+                            store_->CountGenomes(listing.query));
+  StreamRecheck recheck =
+      Recheck(context, [this, id = listing.population_id](const Caller& again) {
+        return ReadablePopulation(store_, again, id).status();
+      });
+  bool first = true;
+  while (true) {
+    if (context->IsCancelled()) return grpc::Status::CANCELLED;
+    // A clock read per page; the store only about once a second.
+    EVO_GRPC_RETURN_IF_ERROR(recheck.Due());
+    v1::ListGenomesResponse page;
+    if (first) page.set_total_size(total);
+    first = false;
+    EVO_GRPC_ASSIGN_OR_RETURN(
+        const bool more,
+        ReadGenomePage(store_, open.population, &listing, &page));
+    if (!recheck.Write(writer, page)) return grpc::Status::CANCELLED;
+    if (!more) return grpc::Status::OK;
+  }
 }
 
 grpc::Status EvoService::GetLineage(grpc::ServerContext* context,

@@ -6,6 +6,7 @@
 #define EVO_SERVER_STORAGE_RECORDS_H_
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -209,6 +210,9 @@ struct GenomeQuery {
   // order. Without it, kByFitnessDesc starts at the best (after_id is then
   // ignored).
   std::optional<double> after_fitness;
+  // Only ids <= through_id (a listing bounded to the genomes that existed at
+  // its start: NewestGenomeId then). Both orders.
+  int64_t through_id = std::numeric_limits<int64_t>::max();
   int limit = 100;  // [1, 10000] (room for a page of 1000 plus one)
 };
 

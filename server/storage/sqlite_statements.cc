@@ -188,11 +188,11 @@ absl::StatusOr<std::vector<GenomeRecord>> ReadGenomes(Connection& db,
   return genomes;
 }
 
-// ListGenomes' SQL: fixed fragments only, chosen by which filters are set; the
-// values are parameters ?1 population, ?2 generation, ?3 state, ?4 after_id,
-// ?5 after_fitness, ?6 limit.
-std::string QueryGenomesSql(const GenomeQuery& q) {
-  std::string sql = absl::StrCat("SELECT ", kGenomeColumns, " FROM genomes");
+// ListGenomes' rows, from FROM to the end of WHERE: fixed fragments only,
+// chosen by which filters are set; the values are parameters ?1 population,
+// ?2 generation, ?3 state, ?4 after_id, ?5 after_fitness, ?7 through_id.
+std::string GenomeFilterSql(const GenomeQuery& q) {
+  std::string sql = " FROM genomes";
   if (q.generation.has_value()) {
     absl::StrAppend(&sql, " INDEXED BY genomes_by_generation");
   }
@@ -200,22 +200,48 @@ std::string QueryGenomesSql(const GenomeQuery& q) {
   if (q.generation.has_value()) absl::StrAppend(&sql, " AND generation = ?2");
   if (q.order == GenomeOrder::kById) {
     if (q.state.has_value()) absl::StrAppend(&sql, " AND state = ?3");
-    absl::StrAppend(&sql, " AND id > ?4 ORDER BY id LIMIT ?6");
+    absl::StrAppend(&sql, " AND id > ?4 AND id <= ?7");
     return sql;
   }
   // The literal "state = 2" lets SQLite use the partial index
-  // genomes_by_fitness.
-  absl::StrAppend(&sql, " AND state = 2");
+  // genomes_by_fitness. "+id" keeps the bound a filter: as a range on id it
+  // would draw SQLite to genomes_by_state and a sort of every done genome.
+  absl::StrAppend(&sql, " AND state = 2 AND +id <= ?7");
   if (q.after_fitness.has_value()) {
     // (fitness, id) strictly after (?5, ?4) in "fitness DESC, id ASC". The
     // first term is a range on the index; the second only sorts out the ties.
     absl::StrAppend(&sql, " AND fitness <= ?5 AND (fitness < ?5 OR id > ?4)");
   }
-  absl::StrAppend(&sql, " ORDER BY fitness DESC, id LIMIT ?6");
   return sql;
 }
 
+// The query's parameters (those its SQL does not use are ignored).
+void BindGenomeQuery(const GenomeQuery& query, Statement* s) {
+  s->BindInt(1, query.population_id);
+  if (query.generation.has_value()) s->BindInt(2, *query.generation);
+  if (query.order == GenomeOrder::kById) {
+    if (query.state.has_value()) s->BindInt(3, static_cast<int>(*query.state));
+    s->BindInt(4, query.after_id);
+  } else if (query.after_fitness.has_value()) {
+    s->BindInt(4, query.after_id);
+    s->BindDouble(5, *query.after_fitness);
+  }
+  s->BindInt(7, query.through_id);
+}
+
 }  // namespace
+
+// ListGenomes' SQL: the rows in the query's order, at most ?6 of them.
+std::string ListGenomesSql(const GenomeQuery& q) {
+  return absl::StrCat("SELECT ", kGenomeColumns, GenomeFilterSql(q),
+                      q.order == GenomeOrder::kById
+                          ? " ORDER BY id LIMIT ?6"
+                          : " ORDER BY fitness DESC, id LIMIT ?6");
+}
+
+std::string CountGenomesSql(const GenomeQuery& q) {
+  return absl::StrCat("SELECT COUNT(*)", GenomeFilterSql(q));
+}
 
 std::string EncodeGenes(const std::vector<double>& genes) {
   std::string blob(genes.size() * 8, '\0');
@@ -390,18 +416,20 @@ absl::StatusOr<GenomeRecord> LoadGenome(Connection& db, int64_t id) {
 
 absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
     Connection& db, const GenomeQuery& query) {
-  EVO_ASSIGN_OR_RETURN(Statement s, db.Prepare(QueryGenomesSql(query)));
-  s.BindInt(1, query.population_id);
-  if (query.generation.has_value()) s.BindInt(2, *query.generation);
-  if (query.order == GenomeOrder::kById) {
-    if (query.state.has_value()) s.BindInt(3, static_cast<int>(*query.state));
-    s.BindInt(4, query.after_id);
-  } else if (query.after_fitness.has_value()) {
-    s.BindInt(4, query.after_id);
-    s.BindDouble(5, *query.after_fitness);
-  }
+  EVO_ASSIGN_OR_RETURN(Statement s, db.Prepare(ListGenomesSql(query)));
+  BindGenomeQuery(query, &s);
   s.BindInt(6, query.limit);
   return ReadGenomes(db, s);
+}
+
+absl::StatusOr<int64_t> CountGenomes(Connection& db, const GenomeQuery& query) {
+  EVO_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare(CountGenomesSql(query)));
+  BindGenomeQuery(query, &s);
+  EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
+  if (!row) return absl::InternalError("COUNT(*) returned no row");
+  return s.Int(0);
 }
 
 absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,

@@ -57,6 +57,12 @@ absl::StatusOr<GenomeRecord> LoadGenome(Connection& db, int64_t id);
 // Validated by the caller: the population exists, limit in range.
 absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
     Connection& db, const GenomeQuery& query);
+// The SQL of QueryGenomes and CountGenomes for `query` (its parameters bound
+// by them), for tests of their query plans.
+std::string ListGenomesSql(const GenomeQuery& query);
+std::string CountGenomesSql(const GenomeQuery& query);
+// How many rows QueryGenomes would give without the limit.
+absl::StatusOr<int64_t> CountGenomes(Connection& db, const GenomeQuery& query);
 // Done genomes of one generation, by id.
 absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
                                                           int64_t population_id,

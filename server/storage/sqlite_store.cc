@@ -262,6 +262,32 @@ absl::StatusOr<std::vector<GenomeRecord>> SqliteStoreImpl::ListGenomes(
       });
 }
 
+absl::StatusOr<int64_t> SqliteStoreImpl::CountGenomes(
+    const GenomeQuery& query) {
+  if (query.after_fitness.has_value()) {
+    EVO_RETURN_IF_ERROR(NotNaN(*query.after_fitness, "after_fitness"));
+  }
+  return Read<int64_t>([&](Connection& db) -> absl::StatusOr<int64_t> {
+    EVO_RETURN_IF_ERROR(
+        internal::LoadPopulation(db, query.population_id).status());
+    if (query.order == GenomeOrder::kByFitnessDesc && query.state.has_value() &&
+        *query.state != GenomeState::kDone) {
+      return 0;  // as ListGenomes: only done genomes have a fitness
+    }
+    return internal::CountGenomes(db, query);
+  });
+}
+
+absl::StatusOr<int64_t> SqliteStoreImpl::NewestGenomeId() {
+  // AUTOINCREMENT (migrations/0001): ids are never reused, so the counter in
+  // sqlite_sequence is the largest ever assigned, deleted genomes included.
+  return Read<int64_t>([](Connection& db) {
+    return db.QueryInt(
+        "SELECT COALESCE((SELECT seq FROM sqlite_sequence WHERE name = "
+        "'genomes'), 0)");
+  });
+}
+
 absl::StatusOr<GenerationSummary> SqliteStoreImpl::SummarizeGeneration(
     int64_t population_id, int64_t generation) {
   return Read<GenerationSummary>(
@@ -491,6 +517,10 @@ absl::Status CheckOptions(const std::string& path,
     return absl::InvalidArgumentError(absl::StrCat(
         "read_connections ", options.read_connections, " is outside [1, 64]"));
   }
+  if (options.read_cache_mib < 0 || options.read_cache_mib > 4096) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "read_cache_mib ", options.read_cache_mib, " is outside [0, 4096]"));
+  }
   if (options.max_batch < 1 || options.max_batch > 100000) {
     return absl::InvalidArgumentError(absl::StrCat(
         "max_batch ", options.max_batch, " is outside [1, 100000]"));
@@ -602,6 +632,12 @@ absl::StatusOr<std::unique_ptr<Store>> OpenLocked(
     EVO_ASSIGN_OR_RETURN(
         std::unique_ptr<Connection> reader,
         Connection::Open(path, SQLITE_OPEN_READONLY, options.busy_timeout_ms));
+    if (options.read_cache_mib > 0) {
+      // A negative cache_size is in KiB.
+      const std::string cache = absl::StrCat(
+          "PRAGMA cache_size = -", int64_t{options.read_cache_mib} * 1024);
+      EVO_RETURN_IF_ERROR(reader->Exec(cache.c_str()));
+    }
     readers.push_back(std::move(reader));
   }
   EVO_ASSIGN_OR_RETURN(

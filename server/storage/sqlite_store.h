@@ -50,6 +50,12 @@ namespace evo::storage {
 struct SqliteStoreOptions {
   // Read-only connections, [1, 64]: at most this many reads run at once.
   int read_connections = 4;
+  // Each read connection's page cache, in MiB, [0, 4096] (0: SQLite's own
+  // 2 MiB); memory is taken only as pages are read. A listing by fitness
+  // visits the rows in fitness order, all over the table: with SQLite's
+  // default every page of 10,000 genomes is read from the OS again (a quarter
+  // of the listing's time, docs/performance.md).
+  int read_cache_mib = 32;
   // Most write requests committed in one transaction, [1, 100000].
   int max_batch = 512;
   // How long a connection waits for a lock held by someone else (only another

@@ -101,6 +101,8 @@ class SqliteStoreImpl final : public Store {
   absl::StatusOr<GenomeRecord> GetGenome(int64_t id) override;
   absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
       const GenomeQuery& query) override;
+  absl::StatusOr<int64_t> CountGenomes(const GenomeQuery& query) override;
+  absl::StatusOr<int64_t> NewestGenomeId() override;
   absl::StatusOr<GenerationSummary> SummarizeGeneration(
       int64_t population_id, int64_t generation) override;
   absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(

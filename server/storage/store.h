@@ -86,6 +86,15 @@ class PopulationStore {
   // is empty.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListGenomes(
       const GenomeQuery& query) = 0;
+  // How many genomes ListGenomes would give for `query` without its limit,
+  // page after page (the same snapshot rules: a count, not a promise). The
+  // same errors, but any limit.
+  virtual absl::StatusOr<int64_t> CountGenomes(const GenomeQuery& query) = 0;
+  // The largest genome id assigned so far, in any population (0 before the
+  // first). Ids are never reused, so every genome added later has a larger
+  // one: GenomeQuery::through_id set to it bounds a listing to the genomes
+  // that exist now.
+  virtual absl::StatusOr<int64_t> NewestGenomeId() = 0;
   // NOT_FOUND unless 0 <= generation <= the population's generation. As
   // SummarizeGenerations(population_id, generation, 1) gives it.
   virtual absl::StatusOr<GenerationSummary> SummarizeGeneration(

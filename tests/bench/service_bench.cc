@@ -4,7 +4,8 @@
 //      in-process evaluation rate (LocalEvaluator, same worker count);
 //   2. Mutate round-trip latency, p50 / p99, idle and while an Evolve of
 //      1,000 walkers keeps the workers busy;
-//   3. listing a 10,000-genome population page by page.
+//   3. listing a 10,000-genome population in one stream (StreamGenomes) and
+//      page by page.
 //
 //   build/tests/bench/service_bench [--workers N] [--genomes N]   (or
 //   scripts/bench)
@@ -222,14 +223,20 @@ Latency MutateLatency(client::EvoClient* c, int calls, std::string* some_genome,
 
 // Total time to page through a population of `size` genomes, `page_size` at a
 // time.
+// How ListAll reads: StreamGenomes, or a ListGenomes call per page.
+enum class Listing { kStream, kByPage };
+
 double ListAll(client::EvoClient* c, const std::string& population,
-               int page_size, v1::GenomeOrder order, size_t* count) {
+               int page_size, v1::GenomeOrder order, Listing how,
+               size_t* count) {
   v1::ListGenomesRequest request;
   request.set_population(population);
   request.set_page_size(page_size);
   request.set_order(order);
   const Clock::time_point start = Clock::now();
-  absl::StatusOr<std::vector<v1::Genome>> all = c->ListAllGenomes(request);
+  absl::StatusOr<std::vector<v1::Genome>> all =
+      how == Listing::kStream ? c->ListAllGenomes(request)
+                              : c->ListAllGenomesByPage(request);
   const double seconds = Seconds(start);
   if (!all.ok()) Die("ListGenomes", all.status());
   *count = all->size();
@@ -264,11 +271,19 @@ int Main(int argc, char** argv) {
     const v1::Population big = Create(c->get(), 10000, 11);
     WaitIdle(c->get(), big.name());
     for (int round = 0; round < absl::GetFlag(FLAGS_list_rounds); ++round) {
-      size_t count = 0;
-      const double seconds =
-          ListAll(c->get(), big.name(), 1000, v1::BY_ID, &count);
-      std::printf("list %zu genomes, 1000 per page, by id: %.1f ms\n", count,
-                  seconds * 1e3);
+      // Each round alternates which goes first (the first is the colder).
+      const Listing first =
+          round % 2 == 0 ? Listing::kStream : Listing::kByPage;
+      const Listing second =
+          first == Listing::kStream ? Listing::kByPage : Listing::kStream;
+      for (Listing how : {first, second}) {
+        size_t count = 0;
+        const double seconds =
+            ListAll(c->get(), big.name(), 1000, v1::BY_ID, how, &count);
+        std::printf("list %zu genomes, 1000 per page, by id, %s: %.1f ms\n",
+                    count, how == Listing::kStream ? "streamed" : "by page",
+                    seconds * 1e3);
+      }
     }
     std::printf("service_bench: done\n");
     return 0;
@@ -333,16 +348,22 @@ int Main(int argc, char** argv) {
 
   const v1::Population big = Create(c->get(), 10000, 11);
   WaitIdle(c->get(), big.name());
-  for (int page_size : {1000, 100}) {
-    for (v1::GenomeOrder order : {v1::BY_ID, v1::BY_FITNESS}) {
-      size_t count = 0;
-      const double seconds =
-          ListAll(c->get(), big.name(), page_size, order, &count);
-      std::printf(
-          "list %zu genomes, %4d per page, %-10s %8.1f ms in all   (target < "
-          "50 ms)\n",
-          count, page_size, order == v1::BY_ID ? "by id" : "by fitness",
-          seconds * 1e3);
+  // The first listing of this process comes first: the client touches fresh
+  // memory for every genome then, which on this VM costs about 10 us a 4 KiB
+  // page (half of that listing's time); later ones reuse what it freed.
+  for (Listing how : {Listing::kStream, Listing::kByPage}) {
+    for (int page_size : {1000, 100}) {
+      for (v1::GenomeOrder order : {v1::BY_ID, v1::BY_FITNESS}) {
+        size_t count = 0;
+        const double seconds =
+            ListAll(c->get(), big.name(), page_size, order, how, &count);
+        std::printf(
+            "list %zu genomes, %-9s %4d per page, %-10s %8.1f ms in all   "
+            "(target < 30 ms)\n",
+            count, how == Listing::kStream ? "streamed," : "by page,",
+            page_size, order == v1::BY_ID ? "by id" : "by fitness",
+            seconds * 1e3);
+      }
     }
   }
   std::printf("service_bench: done\n");

@@ -124,15 +124,50 @@ TEST_F(EvoClientTest, CancellerStopsAStreamFromAnotherThread) {
             absl::StatusCode::kCancelled);
 }
 
-TEST_F(EvoClientTest, ListAllGenomesFollowsPageTokens) {
+TEST_F(EvoClientTest, ListAllGenomesReadsTheStream) {
+  service_.serve_stream_genomes = true;
   v1::ListGenomesRequest request;
   request.set_population("populations/1");
   absl::StatusOr<std::vector<v1::Genome>> genomes =
       client_->ListAllGenomes(request);
   ASSERT_TRUE(genomes.ok()) << genomes.status();
   ASSERT_EQ(genomes->size(), 10u);
+  for (size_t i = 0; i < genomes->size(); ++i) {
+    EXPECT_EQ((*genomes)[i].name(), GenomeName(static_cast<int64_t>(i) + 1));
+  }
+  EXPECT_EQ(service_.stream_genomes_calls, 1);
+}
+
+TEST_F(EvoClientTest, ListAllGenomesFollowsPageTokensWithoutTheStream) {
+  v1::ListGenomesRequest request;
+  request.set_population("populations/1");
+  absl::StatusOr<std::vector<v1::Genome>> genomes =
+      client_->ListAllGenomes(request);
+  ASSERT_TRUE(genomes.ok()) << genomes.status();
+  EXPECT_EQ(service_.stream_genomes_calls, 1);  // tried, UNIMPLEMENTED
+  ASSERT_EQ(genomes->size(), 10u);
   EXPECT_EQ(genomes->front().name(), "genomes/1");
   EXPECT_EQ(genomes->back().name(), "genomes/10");
+  absl::StatusOr<std::vector<v1::Genome>> by_page =
+      client_->ListAllGenomesByPage(request);
+  ASSERT_TRUE(by_page.ok()) << by_page.status();
+  EXPECT_EQ(by_page->size(), 10u);
+  EXPECT_EQ(service_.stream_genomes_calls, 1);
+}
+
+TEST_F(EvoClientTest, StreamGenomesHandsOverEachPage) {
+  service_.serve_stream_genomes = true;
+  std::vector<int> sizes;
+  std::vector<int64_t> totals;
+  absl::Status status = client_->StreamGenomes(
+      v1::ListGenomesRequest(), [&](const v1::ListGenomesResponse& page) {
+        sizes.push_back(page.genomes_size());
+        totals.push_back(page.has_total_size() ? page.total_size() : -1);
+        return true;
+      });
+  ASSERT_TRUE(status.ok()) << status;
+  EXPECT_EQ(sizes, (std::vector<int>{4, 4, 2}));
+  EXPECT_EQ(totals, (std::vector<int64_t>{10, -1, -1}));
 }
 
 TEST_F(EvoClientTest, FetchTraceAssemblesTheChunks) {

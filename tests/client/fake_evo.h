@@ -82,6 +82,29 @@ class FakeEvo final : public v1::Evo::Service {
     return grpc::Status::OK;
   }
 
+  // Off: UNIMPLEMENTED, as from an evod before it. On: the same ten genomes
+  // in messages of four, the first announcing ten.
+  std::atomic<bool> serve_stream_genomes{false};
+  std::atomic<int> stream_genomes_calls{0};
+  grpc::Status StreamGenomes(
+      grpc::ServerContext*, const v1::ListGenomesRequest*,
+      grpc::ServerWriter<v1::ListGenomesResponse>* writer) override {
+    ++stream_genomes_calls;
+    if (!serve_stream_genomes) {
+      return grpc::Status(grpc::StatusCode::UNIMPLEMENTED, "not here");
+    }
+    for (int first = 1; first <= 10; first += 4) {
+      v1::ListGenomesResponse page;
+      if (first == 1) page.set_total_size(10);
+      for (int id = first; id < first + 4 && id <= 10; ++id) {
+        page.add_genomes()->set_name(GenomeName(id));
+      }
+      if (first + 4 <= 10) page.set_next_page_token(std::to_string(first + 4));
+      if (!writer->Write(page)) break;
+    }
+    return grpc::Status::OK;
+  }
+
   grpc::Status GetServerStatus(grpc::ServerContext*,
                                const v1::GetServerStatusRequest*,
                                v1::ServerStatus* response) override {

@@ -54,9 +54,30 @@ class FakeEvo(pb_grpc.EvoServicer):
             generations=generations, next_start_generation=first + 2 if more else 0)
 
     def ListGenomes(self, request, context):
-        assert request.order == pb.BY_FITNESS and request.page_size == 1
-        return pb.ListGenomesResponse(genomes=[pb.Genome(
-            name="genomes/42", fitness=2.5, genes=[0.1, 0.30000000000000004, 1.0])])
+        if request.order == pb.BY_FITNESS:
+            assert request.page_size == 1
+            return pb.ListGenomesResponse(genomes=[pb.Genome(
+                name="genomes/42", fitness=2.5,
+                genes=[0.1, 0.30000000000000004, 1.0])])
+        return self.genome_page(int(request.page_token or "1"), 2)
+
+    def StreamGenomes(self, request, context):
+        """populations/7 in pages of three; populations/8 as an evod without it."""
+        if request.population == "populations/8":
+            context.abort(grpc.StatusCode.UNIMPLEMENTED, "Method not found!")
+        first = 1
+        while first:
+            page = self.genome_page(first, 3)
+            yield page
+            first = int(page.next_page_token or "0")
+
+    @staticmethod
+    def genome_page(first, size):
+        """genomes/1 .. genomes/7, `size` from `first` on."""
+        last = min(first + size, 8)
+        return pb.ListGenomesResponse(
+            genomes=[pb.Genome(name="genomes/%d" % i) for i in range(first, last)],
+            next_page_token=str(last) if last < 8 else "")
 
 
 class PythonClientTest(unittest.TestCase):
@@ -112,6 +133,11 @@ class PythonClientTest(unittest.TestCase):
             self.assertEqual(stats[3].median_fitness, 0.75)
             tail = list(client.generation_stats("populations/7", start_generation=3))
             self.assertEqual([s.generation for s in tail], [3, 4])
+            names = ["genomes/%d" % i for i in range(1, 8)]
+            streamed = client.list_genomes("populations/7")
+            self.assertEqual([g.name for g in streamed], names)
+            by_page = client.list_genomes("populations/8")
+            self.assertEqual([g.name for g in by_page], names)
 
 
 if __name__ == "__main__":

@@ -94,6 +94,12 @@ std::vector<NameTarget> EvodBadInputTest::PopulationTargets() {
       target("ListGenomes", "population",
              WithName(c, &EvoClient::ListGenomes,
                       &v1::ListGenomesRequest::mutable_population)),
+      target("StreamGenomes", "population",
+             [c](const std::string& n) {
+               v1::ListGenomesRequest r;
+               r.set_population(n);
+               return c->StreamGenomes(r, Ignore<v1::ListGenomesResponse>());
+             }),
       target("ListGenerationStats", "population",
              WithName(c, &EvoClient::ListGenerationStats,
                       &v1::ListGenerationStatsRequest::mutable_population)),
@@ -169,6 +175,14 @@ std::vector<NameTarget> EvodBadInputTest::GenomeTargets() {
   targets.push_back({"ListGenomes", "after", "genomes", walkers_, "",
                      WithName(c, &EvoClient::ListGenomes,
                               &v1::ListGenomesRequest::mutable_after, list),
+                     /*required=*/false});
+  targets.push_back({"StreamGenomes", "after", "genomes", walkers_, "",
+                     [c, list](const std::string& n) {
+                       v1::ListGenomesRequest r = list;
+                       r.set_after(n);
+                       return c->StreamGenomes(
+                           r, Ignore<v1::ListGenomesResponse>());
+                     },
                      /*required=*/false});
   return targets;
 }

@@ -267,11 +267,20 @@ std::vector<BadCase> EvodBadInputTest::ListCases() {
     request.set_page_token(token);
     return Unary(&client::EvoClient::ListPopulations, request);
   };
-  auto genomes = [this](std::function<void(v1::ListGenomesRequest*)> set) {
-    v1::ListGenomesRequest request;
-    request.set_population(walkers_);
-    set(&request);
-    return Unary(&client::EvoClient::ListGenomes, request);
+  // ListGenomes' cases are StreamGenomes' too (the same checks, before the
+  // stream's first message).
+  struct GenomeCase {
+    std::string name;
+    std::function<void(v1::ListGenomesRequest*)> set;
+    Code code;
+    std::string message;
+  };
+  std::vector<GenomeCase> genome_cases;
+  auto genomes = [&](std::string name,
+                     std::function<void(v1::ListGenomesRequest*)> set,
+                     Code code, std::string message) {
+    genome_cases.push_back(
+        {std::move(name), std::move(set), code, std::move(message)});
   };
   auto stats = [this](int64_t start, int page_size) {
     v1::ListGenerationStatsRequest request;
@@ -285,6 +294,41 @@ std::vector<BadCase> EvodBadInputTest::ListCases() {
   const std::string other_query = "page_token was made for another query";
   // Well-formed base64 of what the server could never have written.
   const std::string negative_id = "MToxOi01OjA";  // "1:1:-5:0"
+  genomes(
+      "ListGenomes page_size -5", [](G* r) { r->set_page_size(-5); },
+      Code::kInvalidArgument, "page_size is -5");
+  genomes(
+      "ListGenomes token garbage", [](G* r) { r->set_page_token("%%%"); },
+      Code::kInvalidArgument, malformed);
+  genomes(
+      "ListGenomes token of another population",
+      [this](G* r) {
+        r->set_population(morphs_);
+        r->set_page_token(walkers_token_);
+      },
+      Code::kInvalidArgument, other_query);
+  genomes(
+      "ListGenomes token with another order",
+      [this](G* r) {
+        r->set_order(v1::BY_FITNESS);
+        r->set_page_token(walkers_token_);
+      },
+      Code::kInvalidArgument, other_query);
+  genomes(
+      "ListGenomes order 7",
+      [](G* r) { r->set_order(static_cast<v1::GenomeOrder>(7)); },
+      Code::kInvalidArgument, "order 7 is not known");
+  genomes(
+      "ListGenomes state 9",
+      [](G* r) { r->set_state(static_cast<v1::EvaluationState>(9)); },
+      Code::kInvalidArgument, "state 9 is not a known state");
+  genomes(
+      "ListGenomes after with BY_FITNESS",
+      [this](G* r) {
+        r->set_order(v1::BY_FITNESS);
+        r->set_after(walker_);
+      },
+      Code::kInvalidArgument, "after needs order BY_ID");
   std::vector<BadCase> cases = {
       {"ListPopulations page_size -1", pops(-1, ""), Code::kInvalidArgument,
        "page_size is -1"},
@@ -303,40 +347,29 @@ std::vector<BadCase> EvodBadInputTest::ListCases() {
        Code::kInvalidArgument, malformed},
       {"ListPopulations ListGenomes' token", pops(0, walkers_token_),
        Code::kInvalidArgument, other_query},
-      {"ListGenomes page_size -5", genomes([](G* r) { r->set_page_size(-5); }),
-       Code::kInvalidArgument, "page_size is -5"},
-      {"ListGenomes token garbage",
-       genomes([](G* r) { r->set_page_token("%%%"); }), Code::kInvalidArgument,
-       malformed},
-      {"ListGenomes token of another population", genomes([this](G* r) {
-         r->set_population(morphs_);
-         r->set_page_token(walkers_token_);
-       }),
-       Code::kInvalidArgument, other_query},
-      {"ListGenomes token with another order", genomes([this](G* r) {
-         r->set_order(v1::BY_FITNESS);
-         r->set_page_token(walkers_token_);
-       }),
-       Code::kInvalidArgument, other_query},
-      {"ListGenomes order 7",
-       genomes([](G* r) { r->set_order(static_cast<v1::GenomeOrder>(7)); }),
-       Code::kInvalidArgument, "order 7 is not known"},
-      {"ListGenomes state 9",
-       genomes([](G* r) { r->set_state(static_cast<v1::EvaluationState>(9)); }),
-       Code::kInvalidArgument, "state 9 is not a known state"},
-      {"ListGenomes after with BY_FITNESS", genomes([this](G* r) {
-         r->set_order(v1::BY_FITNESS);
-         r->set_after(walker_);
-       }),
-       Code::kInvalidArgument, "after needs order BY_ID"},
       {"ListGenerationStats start_generation -1", stats(-1, 0),
        Code::kInvalidArgument, "start_generation is -1; it must be >= 0"},
       {"ListGenerationStats start_generation INT64_MIN",
        stats(std::numeric_limits<int64_t>::min(), 0), Code::kInvalidArgument,
        "start_generation is -9223372036854775808"},
-      {"ListGenerationStats page_size -1", stats(0, -1),
-       Code::kInvalidArgument, "page_size is -1"},
+      {"ListGenerationStats page_size -1", stats(0, -1), Code::kInvalidArgument,
+       "page_size is -1"},
   };
+  for (const GenomeCase& g : genome_cases) {
+    for (bool stream : {false, true}) {
+      v1::ListGenomesRequest request;
+      request.set_population(walkers_);
+      g.set(&request);
+      client::EvoClient* c = client_.get();
+      std::function<absl::Status()> call =
+          stream ? std::function<absl::Status()>([c, request] {
+            return c->StreamGenomes(request, Ignore<v1::ListGenomesResponse>());
+          })
+                 : Unary(&client::EvoClient::ListGenomes, request);
+      cases.push_back({(stream ? "Stream" : "List") + g.name.substr(4),
+                       std::move(call), g.code, g.message});
+    }
+  }
   return cases;
 }
 

@@ -5,10 +5,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "gmock/gmock.h"
 #include "protos/health.grpc.pb.h"
@@ -360,6 +364,173 @@ TEST_F(EvodRpcTest, ListGenomesPagesFollowsAndFilters) {
   since.set_page_size(-1);
   EXPECT_THAT(client_->ListGenomes(since).status().message(),
               HasSubstr("page_size"));
+}
+
+// The names of a StreamGenomes listing, and its messages' sizes and tokens.
+struct Streamed {
+  std::vector<std::string> names;
+  std::vector<int> sizes;
+  std::vector<std::string> tokens;
+  std::optional<int64_t> total;  // the first message's total_size
+  absl::Status status;
+};
+
+Streamed StreamAll(client::EvoClient* c, const v1::ListGenomesRequest& r) {
+  Streamed out;
+  out.status = c->StreamGenomes(r, [&](const v1::ListGenomesResponse& page) {
+    if (out.sizes.empty() && page.has_total_size()) {
+      out.total = page.total_size();
+    }
+    EXPECT_TRUE(out.sizes.empty() || !page.has_total_size());
+    out.sizes.push_back(page.genomes_size());
+    out.tokens.push_back(page.next_page_token());
+    for (const v1::Genome& g : page.genomes()) out.names.push_back(g.name());
+    return true;
+  });
+  return out;
+}
+
+std::vector<std::string> Names(const std::vector<v1::Genome>& genomes) {
+  std::vector<std::string> names;
+  for (const v1::Genome& g : genomes) names.push_back(g.name());
+  return names;
+}
+
+TEST_F(EvodRpcTest, StreamGenomesListsWhatListGenomesPagesThrough) {
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 25, 8);
+  WaitIdle(client_.get(), p.name());
+  v1::EvolveRequest evolve;
+  evolve.set_population(p.name());
+  evolve.set_generations(1);
+  ASSERT_TRUE(client_->Evolve(evolve, [](const auto&) { return true; }).ok());
+  for (v1::GenomeOrder order : {v1::BY_ID, v1::BY_FITNESS}) {
+    for (std::optional<int64_t> generation :
+         {std::optional<int64_t>(), std::optional<int64_t>(1)}) {
+      v1::ListGenomesRequest request;
+      request.set_population(p.name());
+      request.set_order(order);
+      request.set_page_size(4);
+      if (generation.has_value()) request.set_generation(*generation);
+      ASSERT_OK_AND_ASSIGN(by_page, client_->ListAllGenomesByPage(request));
+      const size_t count = generation.has_value() ? 25u : 50u;
+      ASSERT_EQ(by_page.size(), count);
+      const Streamed streamed = StreamAll(client_.get(), request);
+      ASSERT_TRUE(streamed.status.ok()) << streamed.status;
+      EXPECT_EQ(streamed.names, Names(by_page));
+      EXPECT_EQ(streamed.total, static_cast<int64_t>(count));
+      // Messages of page_size; a token on each but the last.
+      ASSERT_EQ(streamed.sizes.size(), (count + 3) / 4);
+      for (size_t i = 0; i < streamed.sizes.size(); ++i) {
+        const bool last = i + 1 == streamed.sizes.size();
+        EXPECT_EQ(streamed.sizes[i],
+                  last ? static_cast<int>(count - 4 * i) : 4);
+        EXPECT_EQ(streamed.tokens[i].empty(), last) << i;
+      }
+      // A token resumes the listing, by either RPC.
+      request.set_page_token(streamed.tokens[2]);
+      const Streamed rest = StreamAll(client_.get(), request);
+      ASSERT_TRUE(rest.status.ok()) << rest.status;
+      EXPECT_EQ(rest.names,
+                std::vector<std::string>(streamed.names.begin() + 12,
+                                         streamed.names.end()));
+      EXPECT_EQ(rest.total, static_cast<int64_t>(count - 12));
+      ASSERT_OK_AND_ASSIGN(next, client_->ListGenomes(request));
+      EXPECT_EQ(next.genomes(0).name(), streamed.names[12]);
+    }
+  }
+  // The default message is 1000 genomes; the client library reads the stream.
+  v1::ListGenomesRequest all;
+  all.set_population(p.name());
+  const Streamed whole = StreamAll(client_.get(), all);
+  EXPECT_EQ(whole.sizes, std::vector<int>{50});
+  ASSERT_OK_AND_ASSIGN(listed, client_->ListAllGenomes(all));
+  EXPECT_EQ(Names(listed), whole.names);
+  // An empty listing is one empty message.
+  all.set_generation(7);
+  const Streamed none = StreamAll(client_.get(), all);
+  ASSERT_TRUE(none.status.ok()) << none.status;
+  EXPECT_EQ(none.sizes, std::vector<int>{0});
+  EXPECT_EQ(none.total, 0);
+}
+
+TEST_F(EvodRpcTest, StreamGenomesRejectsBadInputNamingTheField) {
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 4, 8);
+  v1::ListGenomesRequest request;
+  request.set_population(p.name());
+  request.set_page_size(-1);
+  Streamed bad = StreamAll(client_.get(), request);
+  EXPECT_EQ(bad.status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(bad.status.message(), HasSubstr("page_size"));
+  EXPECT_TRUE(bad.sizes.empty());
+  request.set_page_size(2);
+  request.set_population("populations/x");
+  bad = StreamAll(client_.get(), request);
+  EXPECT_EQ(bad.status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(bad.status.message(), HasSubstr("population"));
+  request.set_population("populations/999");
+  bad = StreamAll(client_.get(), request);
+  EXPECT_EQ(bad.status.code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(bad.status.message(), "population 999 does not exist");
+  // A token of another query.
+  request.set_population(p.name());
+  const Streamed first = StreamAll(client_.get(), request);
+  ASSERT_GE(first.tokens.size(), 2u);
+  request.set_page_token(first.tokens[0]);
+  request.set_order(v1::BY_FITNESS);
+  bad = StreamAll(client_.get(), request);
+  EXPECT_EQ(bad.status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(bad.status.message(), HasSubstr("another query"));
+  request.set_order(v1::BY_ID);
+  request.set_page_token("garbage");
+  bad = StreamAll(client_.get(), request);
+  EXPECT_EQ(bad.status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(bad.status.message(), HasSubstr("page_token"));
+}
+
+// A stream lists the genomes that existed when it started, even when more are
+// added while it is still being read: so it ends while an evolution breeds
+// faster than the client reads.
+TEST_F(EvodRpcTest, StreamGenomesListsOnlyTheGenomesThatExistedAtItsStart) {
+  // 2,000 messages of one genome, far beyond what flow control lets the
+  // server write ahead: it is still reading pages when the genomes come.
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 2000, 8);
+  v1::ListGenomesRequest request;
+  request.set_population(p.name());
+  request.set_page_size(1);
+  std::vector<std::string> names;
+  bool added = false;
+  std::vector<std::string> submitted;
+  const absl::Status status =
+      client_->StreamGenomes(request, [&](const v1::ListGenomesResponse& page) {
+        for (const v1::Genome& g : page.genomes()) names.push_back(g.name());
+        if (!added) {
+          added = true;
+          v1::SubmitGenomesRequest submit;
+          submit.set_population(p.name());
+          for (int i = 0; i < 5; ++i) {
+            v1::GenomeInput* input = submit.add_genomes();
+            for (double g : Genes(17, 0.1 * i)) input->add_genes(g);
+          }
+          absl::StatusOr<v1::SubmitGenomesResponse> done =
+              client_->SubmitGenomes(submit);
+          EXPECT_TRUE(done.ok()) << done.status();
+          if (done.ok()) {
+            for (const v1::Genome& g : done->genomes()) {
+              submitted.push_back(g.name());
+            }
+          }
+        }
+        return true;
+      });
+  ASSERT_TRUE(status.ok()) << status;
+  ASSERT_EQ(submitted.size(), 5u);
+  EXPECT_EQ(names.size(), 2000u);
+  for (const std::string& name : submitted) {
+    EXPECT_EQ(std::count(names.begin(), names.end(), name), 0) << name;
+  }
+  // A listing started now has them.
+  ASSERT_OK_AND_ASSIGN(now, client_->ListAllGenomes(request));
+  EXPECT_EQ(now.size(), 2005u);
 }
 
 TEST_F(EvodRpcTest, EvolveStreamsProgressToTheTargetAndLineageGoesBack) {

@@ -142,6 +142,36 @@ class EvodStreamAccessTest : public EvodSessionsTest {
     };
   }
 
+  // `user`'s reader of a population's genomes, one per message and 1 ms
+  // apart, on a channel whose flow-control window stays at 16 KiB (no BDP
+  // probing): evod can write only about 50 messages ahead of it, so its
+  // stream is still open, and mostly blocked in writes, when access goes.
+  Stream SlowGenomeReader(const std::string& user,
+                          const std::string& population) {
+    grpc::ChannelArguments args;
+    args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+    args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 16 << 10);
+    client::ChannelOptions options;
+    options.bearer_token = tokens_[user];
+    auto reader = std::make_shared<client::EvoClient>(
+        grpc::CreateCustomChannel(server_->address(),
+                                  grpc::InsecureChannelCredentials(), args),
+        options);
+    return [reader, population](const std::function<void()>& opened) {
+      v1::ListGenomesRequest request;
+      request.set_population(population);
+      request.set_page_size(1);
+      return reader->StreamGenomes(
+          request,
+          [&](const v1::ListGenomesResponse&) {
+            opened();
+            absl::SleepFor(absl::Milliseconds(1));
+            return true;
+          },
+          Bounded());
+    };
+  }
+
   static Stream WatchEvolution(client::EvoClient* c,
                                const std::string& population) {
     v1::WatchEvolutionRequest request;
@@ -184,6 +214,36 @@ TEST_F(EvodStreamAccessTest, EvolveEndsWhenTheTokenIsRevoked) {
   request.set_generations(10000);
   ExpectEndsOnRevocation(
       "alice", Open(alice_.get(), &client::EvoClient::Evolve, request));
+}
+
+v1::CreatePopulationRequest StreamedPopulation(v1::Visibility visibility) {
+  v1::CreatePopulationRequest create;
+  create.set_species("walker2d");
+  create.set_size(3000);
+  create.set_seed(31);
+  create.set_visibility(visibility);
+  return create;
+}
+
+TEST_F(EvodStreamAccessTest, StreamGenomesEndsWhenTheTokenIsRevoked) {
+  ASSERT_OK_AND_ASSIGN(
+      p, alice_->CreatePopulation(StreamedPopulation(v1::PRIVATE)));
+  ExpectEndsOnRevocation("alice", SlowGenomeReader("alice", p.name()));
+}
+
+TEST_F(EvodStreamAccessTest, StreamGenomesEndsWhenThePopulationIsMadePrivate) {
+  ASSERT_OK_AND_ASSIGN(
+      p, alice_->CreatePopulation(StreamedPopulation(v1::PUBLIC)));
+  ExpectEnded(EndAfterLoss(SlowGenomeReader("bob", p.name()),
+                           [&] { SetVisibility(p.name(), v1::PRIVATE); }),
+              absl::StatusCode::kNotFound, NotFound(p));
+  // Private from the start: NOT_FOUND at once, as GetPopulation says.
+  v1::ListGenomesRequest request;
+  request.set_population(p.name());
+  const absl::Status refused = bob_->StreamGenomes(
+      request, [](const v1::ListGenomesResponse&) { return true; });
+  EXPECT_EQ(refused.code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(refused.message(), NotFound(p));
 }
 
 TEST_F(EvodStreamAccessTest, WatchEvolutionEndsWhenThePopulationIsMadePrivate) {

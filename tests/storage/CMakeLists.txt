@@ -12,4 +12,5 @@ evo_test(storage_sqlite_store_test
     sqlite_store_users_test.cc
     sqlite_store_wal_test.cc
     sqlite_db_test.cc
+    sqlite_statements_test.cc
   LIBS evo_storage)

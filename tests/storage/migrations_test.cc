@@ -203,6 +203,13 @@ TEST(OpenTest, BadOptionsAndPathsAreRejected) {
   options.max_batch = 0;
   EXPECT_EQ(OpenSqliteStore(path, options).status().code(),
             absl::StatusCode::kInvalidArgument);
+  options = SqliteStoreOptions();
+  for (int mib : {-1, 4097}) {
+    options.read_cache_mib = mib;
+    const absl::Status bad = OpenSqliteStore(path, options).status();
+    EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_THAT(bad.message(), HasSubstr("read_cache_mib"));
+  }
   EXPECT_EQ(OpenSqliteStore(":memory:").status().code(),
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(OpenSqliteStore("").status().code(),

@@ -194,6 +194,10 @@ TEST_F(PopulationTest, CreateRejectsNaNAndDuplicateIndexes) {
   EXPECT_THAT(store_->ListPopulations(0, 10).value(), IsEmpty());
 }
 
+TEST_F(PopulationTest, NewestGenomeIdIsZeroBeforeTheFirstGenome) {
+  EXPECT_EQ(store_->NewestGenomeId().value(), 0);
+}
+
 TEST_F(PopulationTest, GetMissingIsNotFound) {
   ExpectNotFound(store_->GetPopulation(7).status(),
                  "population 7 does not exist");
@@ -634,6 +638,8 @@ TEST_F(ListGenomesTest, FiltersByGenerationAndState) {
             << "generation " << generation.value_or(-1) << " state "
             << static_cast<int>(state.value_or(GenomeState{-1})) << " order "
             << static_cast<int>(order);
+        EXPECT_EQ(store_->CountGenomes(query).value(),
+                  static_cast<int64_t>(expected.size()));
       }
     }
   }
@@ -642,6 +648,54 @@ TEST_F(ListGenomesTest, FiltersByGenerationAndState) {
   pending.generation = 1;
   pending.state = GenomeState::kPending;
   EXPECT_EQ(store_->ListGenomes(pending)->size(), 3u);
+}
+
+TEST_F(ListGenomesTest, ThroughIdBoundsBothOrders) {
+  const int64_t newest = store_->NewestGenomeId().value();
+  int64_t largest = 0;
+  for (const GenomeRecord& g : genomes_) largest = std::max(largest, g.id);
+  EXPECT_EQ(newest, largest);
+  // A bound in the middle: exactly the genomes up to it, in each order.
+  const int64_t middle = genomes_[genomes_.size() / 2].id;
+  for (GenomeOrder order : {GenomeOrder::kById, GenomeOrder::kByFitnessDesc}) {
+    GenomeQuery query;
+    query.population_id = population_.id;
+    query.order = order;
+    query.through_id = middle;
+    std::vector<int64_t> expected;
+    for (int64_t id : Expected(std::nullopt, std::nullopt, order)) {
+      if (id <= middle) expected.push_back(id);
+    }
+    ASSERT_FALSE(expected.empty());
+    EXPECT_EQ(PageThrough(query, 3), expected) << static_cast<int>(order);
+    EXPECT_EQ(store_->CountGenomes(query).value(),
+              static_cast<int64_t>(expected.size()));
+    // From a position on: what the pages after it hold.
+    query.limit = 2;
+    const std::vector<GenomeRecord> first = store_->ListGenomes(query).value();
+    ASSERT_EQ(first.size(), 2u);
+    query.after_id = first.back().id;
+    if (order == GenomeOrder::kByFitnessDesc) {
+      query.after_fitness = first.back().fitness;
+    }
+    EXPECT_EQ(store_->CountGenomes(query).value(),
+              static_cast<int64_t>(expected.size()) - 2);
+  }
+  // Genomes added later lie beyond the bound taken before them.
+  const std::vector<GenomeRecord> later =
+      store_->AddGenomes(population_.id, SampleGeneration(2)).value();
+  ASSERT_EQ(later.size(), 2u);
+  EXPECT_GT(later[0].id, newest);
+  EXPECT_EQ(store_->NewestGenomeId().value(), later[1].id);
+  GenomeQuery bounded;
+  bounded.population_id = population_.id;
+  bounded.through_id = newest;
+  bounded.limit = 1000;
+  EXPECT_EQ(store_->ListGenomes(bounded)->size(), genomes_.size());
+  // Deleting the newest genomes does not lower the counter: ids are not
+  // reused.
+  ASSERT_TRUE(store_->DeletePopulation(population_.id).ok());
+  EXPECT_EQ(store_->NewestGenomeId().value(), later[1].id);
 }
 
 TEST_F(ListGenomesTest, RejectsBadQueries) {
@@ -663,6 +717,12 @@ TEST_F(ListGenomesTest, RejectsBadQueries) {
   query.after_fitness = std::nan("");
   EXPECT_EQ(store_->ListGenomes(query).status().code(),
             absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(store_->CountGenomes(query).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  query.population_id = 999;
+  query.after_fitness.reset();
+  ExpectNotFound(store_->CountGenomes(query).status(),
+                 "population 999 does not exist");
 }
 
 TEST_F(ListGenomesTest, SummarizeGeneration) {

@@ -321,6 +321,25 @@ TEST_F(EvodHttpTest, ServerStreamsAreNdjsonLines) {
     EXPECT_TRUE(Parse<v1::TraceChunk>(ResultOf(lines[i])).has_frames());
   }
 
+  // StreamGenomes: pages as lines, the same genomes as ListGenomes gives.
+  httplib::Result streamed =
+      Call("StreamGenomes",
+           absl::StrCat(R"({"population":")", name, R"(","pageSize":4})"));
+  ASSERT_TRUE(streamed);
+  EXPECT_EQ(streamed->status, 200);
+  lines = Lines(streamed->body);
+  v1::ListGenomesRequest all;
+  all.set_population(name);
+  ASSERT_OK_AND_ASSIGN(listed, client_->ListAllGenomesByPage(all));
+  ASSERT_EQ(listed.size(), 18u);  // generations 0 to 2 of 6
+  ASSERT_EQ(lines.size(), 5u);    // 4 a line
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const auto page = Parse<v1::ListGenomesResponse>(ResultOf(lines[i]));
+    ASSERT_EQ(page.genomes_size(), i < 4 ? 4 : 2);
+    EXPECT_EQ(page.genomes(0).name(), listed[4 * i].name());
+    EXPECT_EQ(page.has_total_size(), i == 0);
+  }
+
   // A client that accepts gzip gets the stream gzip-encoded, line by line;
   // it decodes to the same lines (httplib's client inflates it).
   httplib::Result gzipped =
