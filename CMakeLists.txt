@@ -23,6 +23,7 @@ if(NOT EVO_FUZZ)
   find_package(SQLite3 REQUIRED)
   find_package(OpenSSL REQUIRED)  # libcrypto: SHA-256 of API tokens
   find_package(Threads REQUIRED)
+  find_package(prometheus-cpp CONFIG REQUIRED)  # evod --metrics
 endif()
 
 enable_testing()

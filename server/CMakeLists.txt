@@ -13,7 +13,7 @@ add_subdirectory(web)
 # evod: the server.
 add_executable(evod main.cc evod_user.cc)
 evo_target_options(evod)
-target_link_libraries(evod PRIVATE evo_service evo_web evo_command_line
+target_link_libraries(evod PRIVATE evo_service evo_metrics evo_web evo_command_line
   gRPC::grpc++_reflection)
 evo_use_version(evod)
 

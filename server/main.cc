@@ -48,6 +48,7 @@
 #include "server/service/evaluator.h"
 #include "server/service/evo_service.h"
 #include "server/service/malformed_request.h"
+#include "server/service/metrics.h"
 #include "server/storage/sqlite_store.h"
 #include "server/web/http_gateway.h"
 
@@ -82,6 +83,10 @@ ABSL_FLAG(int, max_evaluations_per_user, 8,
 ABSL_FLAG(int, max_trace_mb_per_user, 256,
           "MiB of motion traces a user's evaluations may be making at once "
           "(default 256)");
+ABSL_FLAG(std::string, metrics, "",
+          "serve Prometheus metrics at http://HOST:PORT/metrics (no "
+          "authentication: bind it to loopback or the scraper's network; port "
+          "0 picks a free port; default: none)");
 ABSL_FLAG(bool, log_requests, false,
           "one line per call on standard error: request id, method, user, "
           "status and milliseconds (internal errors are always logged, with "
@@ -93,6 +98,7 @@ struct Flags {
   std::string db;
   std::string listen;
   std::string http;  // empty: no HTTP
+  std::string metrics;  // empty: no metrics endpoint
   int http_max_streams = 0;
   int workers = 0;  // 0: one per core
   bool insecure_no_auth = false;
@@ -117,6 +123,7 @@ const evo::base::CommandLine& ServeCommandLine() {
           "--help)\n",
       .flags = {Flag(FLAGS_db, "PATH"), Flag(FLAGS_listen, "HOST:PORT"),
                 Flag(FLAGS_workers, "N"), Flag(FLAGS_http, "HOST:PORT"),
+                Flag(FLAGS_metrics, "HOST:PORT"),
                 Flag(FLAGS_http_max_streams, "N"),
                 Flag(FLAGS_tls_cert, "FILE"), Flag(FLAGS_tls_key, "FILE"),
                 Flag(FLAGS_insecure_no_auth),
@@ -183,6 +190,12 @@ bool CheckFlags(const Flags& flags, std::string* error) {
         absl::StrCat("--http is \"", flags.http, "\"; it must be HOST:PORT");
     return false;
   }
+  if (!flags.metrics.empty() &&
+      (ListenHost(flags.metrics).empty() || ListenPort(flags.metrics) < 0)) {
+    *error = absl::StrCat("--metrics is \"", flags.metrics,
+                          "\"; it must be HOST:PORT");
+    return false;
+  }
   for (const std::string& address : {flags.listen, flags.http}) {
     if (flags.insecure_no_auth && !address.empty() && !IsLoopback(address)) {
       *error = absl::StrCat(
@@ -230,6 +243,7 @@ absl::Status ReadFlags(const evo::base::ParsedCommandLine& parsed,
   flags->db = absl::GetFlag(FLAGS_db);
   flags->listen = absl::GetFlag(FLAGS_listen);
   flags->http = absl::GetFlag(FLAGS_http);
+  flags->metrics = absl::GetFlag(FLAGS_metrics);
   flags->http_max_streams = absl::GetFlag(FLAGS_http_max_streams);
   flags->insecure_no_auth = absl::GetFlag(FLAGS_insecure_no_auth);
   flags->tls_cert = absl::GetFlag(FLAGS_tls_cert);
@@ -395,10 +409,30 @@ int Run(const Flags& flags) {
     std::fprintf(stderr, "evod: %s\n", started.ToString().c_str());
     return 1;
   }
+  std::unique_ptr<evo::service::MetricsServer> metrics;
+  if (!flags.metrics.empty()) {
+    absl::StatusOr<std::unique_ptr<evo::service::MetricsServer>> started_metrics =
+        evo::service::MetricsServer::Start(flags.metrics, &engine,
+                                           store->get());
+    if (!started_metrics.ok()) {
+      std::fprintf(stderr, "evod: %s\n",
+                   started_metrics.status().ToString().c_str());
+      engine.Stop();
+      return 1;
+    }
+    metrics = *std::move(started_metrics);
+    std::printf("evod metrics on http://%s/metrics\n",
+                BoundAddress(flags.metrics, metrics->port()).c_str());
+  }
   evo::service::CallLog call_log(
-      flags.log_requests, [](absl::string_view line) {
+      flags.log_requests,
+      [](absl::string_view line) {
         std::fprintf(stderr, "%.*s\n", static_cast<int>(line.size()),
                      line.data());
+      },
+      [metrics = metrics.get()](absl::string_view method,
+                                grpc::StatusCode code, double seconds) {
+        if (metrics != nullptr) metrics->Observe(method, code, seconds);
       });
   evo::service::EvoService service(
       store->get(), &engine,

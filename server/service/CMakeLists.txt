@@ -1,4 +1,5 @@
-# The service layer, in three parts, each depending only on those before it:
+# The service layer, in three parts, each depending only on those before it
+# (and evo_metrics, evod --metrics, over the engine and the store):
 #   evo_engine   queues, workers, breeding and progress (engine.cc) and the
 #                evaluator they call (evaluator.cc): no gRPC, no protobuf;
 #   evo_api      proto <-> domain conversion, resource names, page tokens
@@ -40,3 +41,12 @@ target_link_libraries(evo_service PUBLIC
   absl::status absl::statusor absl::strings absl::str_format
   absl::synchronization absl::time
   OpenSSL::Crypto)
+
+# evod --metrics: Prometheus text over HTTP (prometheus-cpp's civetweb
+# exposer), apart so that only evod links it.
+add_library(evo_metrics STATIC metrics.cc)
+evo_target_options(evo_metrics)
+target_link_libraries(evo_metrics PUBLIC
+  evo_service evo_engine evo_storage
+  prometheus-cpp::pull prometheus-cpp::core
+  absl::status absl::statusor absl::strings)

@@ -27,18 +27,6 @@ bool IsInternal(grpc::StatusCode code) {
          code == grpc::StatusCode::DATA_LOSS;
 }
 
-// gRPC's names for status codes, as clients print them.
-const char* CodeName(grpc::StatusCode code) {
-  static constexpr const char* kNames[] = {
-      "OK",           "CANCELLED",          "UNKNOWN",
-      "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-      "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
-      "FAILED_PRECONDITION", "ABORTED",       "OUT_OF_RANGE",
-      "UNIMPLEMENTED", "INTERNAL",          "UNAVAILABLE",
-      "DATA_LOSS",     "UNAUTHENTICATED"};
-  const int i = static_cast<int>(code);
-  return i >= 0 && i < 17 ? kNames[i] : "?";
-}
 
 class CallLogInterceptor : public grpc::experimental::Interceptor {
  public:
@@ -69,10 +57,11 @@ class CallLogInterceptor : public grpc::experimental::Interceptor {
     if (internal || log_->every_call()) {
       std::string line = absl::StrFormat(
           "evod call %s %s user=%s status=%s ms=%.1f", id_, method_,
-          user.empty() ? "-" : user, CodeName(status.error_code()), ms);
+          user.empty() ? "-" : user, StatusCodeName(status.error_code()), ms);
       if (internal) absl::StrAppend(&line, " detail=", status.error_message());
       log_->Write(line);
     }
+    log_->Observe(method_, status.error_code(), ms / 1e3);
     if (internal) {
       methods->ModifySendStatus(grpc::Status(
           status.error_code(),
@@ -103,9 +92,22 @@ class CallLogFactory
 
 }  // namespace
 
-CallLog::CallLog(bool every_call, Sink sink)
+const char* StatusCodeName(grpc::StatusCode code) {
+  static constexpr const char* kNames[] = {
+      "OK",           "CANCELLED",          "UNKNOWN",
+      "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
+      "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
+      "FAILED_PRECONDITION", "ABORTED",       "OUT_OF_RANGE",
+      "UNIMPLEMENTED", "INTERNAL",          "UNAVAILABLE",
+      "DATA_LOSS",     "UNAUTHENTICATED"};
+  const int i = static_cast<int>(code);
+  return i >= 0 && i < 17 ? kNames[i] : "?";
+}
+
+CallLog::CallLog(bool every_call, Sink sink, Observer observer)
     : every_call_(every_call),
       sink_(std::move(sink)),
+      observer_(std::move(observer)),
       seed_((static_cast<uint64_t>(std::random_device()()) << 32) ^
             std::random_device()()) {}
 

@@ -31,14 +31,25 @@
 
 namespace evo::service {
 
+// gRPC's names for status codes, as clients print them ("NOT_FOUND"; "?"
+// for a code it does not define).
+const char* StatusCodeName(grpc::StatusCode code);
+
 class CallLog {
  public:
   // Receives each finished log line (no trailing newline). Called from gRPC's
   // threads, concurrently.
   using Sink = std::function<void(absl::string_view line)>;
 
+  // Told of every finished call: its method ("/evo.v1.Evo/Mutate"), the
+  // status code the client gets, and how long the call took. Called from
+  // gRPC's threads, concurrently.
+  using Observer = std::function<void(absl::string_view method,
+                                      grpc::StatusCode code, double seconds)>;
+
   // `every_call`: a line for every call; otherwise only for internal errors.
-  CallLog(bool every_call, Sink sink);
+  // `observer` may be null.
+  CallLog(bool every_call, Sink sink, Observer observer = nullptr);
   CallLog(const CallLog&) = delete;
   CallLog& operator=(const CallLog&) = delete;
 
@@ -55,10 +66,15 @@ class CallLog {
   std::string TakeUser(const grpc::ServerContextBase* context);
   bool every_call() const { return every_call_; }
   void Write(absl::string_view line) { sink_(line); }
+  void Observe(absl::string_view method, grpc::StatusCode code,
+               double seconds) {
+    if (observer_) observer_(method, code, seconds);
+  }
 
  private:
   const bool every_call_;
   const Sink sink_;
+  const Observer observer_;
   const uint64_t seed_;
   std::atomic<uint64_t> counter_{0};
   absl::Mutex mu_;

@@ -234,6 +234,7 @@ EngineStats Engine::Stats() {
   absl::MutexLock lock(&mu_);
   stats.queued = queued_ + running_;
   stats.evaluations_total = evaluations_total_;
+  stats.evaluations_by_species = evaluations_by_species_;
   int64_t recent = 0;
   for (const auto& [second, count] : per_second_) {
     if (second > now - kRateWindowSeconds) recent += count;
@@ -328,7 +329,8 @@ void Engine::RunBatch(std::vector<Job> batch) {
     absl::MutexLock lock(&mu_);
     running_ -= static_cast<int64_t>(batch.size());
   }
-  CountEvaluations(static_cast<int64_t>(batch.size()));
+  CountEvaluations(static_cast<int64_t>(batch.size()),
+                   batch.front().request.species);
   // Outcomes that cannot be stored for lack of space are kept and retried:
   // an evaluation is never thrown away for a full disk.
   absl::Status recorded = RetryWhileDiskFull(
@@ -381,10 +383,11 @@ void Engine::Bump(int64_t population_id) {
   changed_.SignalAll();
 }
 
-void Engine::CountEvaluations(int64_t n) {
+void Engine::CountEvaluations(int64_t n, const std::string& species) {
   const int64_t now = absl::ToUnixSeconds(absl::Now());
   absl::MutexLock lock(&mu_);
   evaluations_total_ += n;
+  evaluations_by_species_[species] += n;
   if (!per_second_.empty() && per_second_.back().first == now) {
     per_second_.back().second += n;
   } else {

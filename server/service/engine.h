@@ -56,6 +56,8 @@ struct EngineStats {
   int64_t queued = 0;  // waiting or being evaluated
   int64_t evaluations_total = 0;
   double evaluations_per_second = 0;  // over the last 10 s
+  // evaluations_total by species (the populations' genomes evaluated).
+  std::map<std::string, int64_t> evaluations_by_species;
 };
 
 class Engine {
@@ -116,7 +118,7 @@ class Engine {
   absl::Status RetryWhileDiskFull(const std::string& what,
                                   const std::function<absl::Status()>& write);
   void Bump(int64_t population_id);
-  void CountEvaluations(int64_t n);
+  void CountEvaluations(int64_t n, const std::string& species);
 
   storage::Store* const store_;
   Evaluator* const evaluator_;
@@ -131,6 +133,7 @@ class Engine {
   std::map<int64_t, std::deque<Job>> queues_ ABSL_GUARDED_BY(mu_);
   std::deque<int64_t> turns_
       ABSL_GUARDED_BY(mu_);  // populations with queued work
+  std::map<std::string, int64_t> evaluations_by_species_ ABSL_GUARDED_BY(mu_);
   int64_t queued_ ABSL_GUARDED_BY(mu_) = 0;
   int64_t running_ ABSL_GUARDED_BY(mu_) = 0;
   // Per population: genomes queued or being evaluated. Every unfinished genome

@@ -1,6 +1,7 @@
 #include "server/storage/batch_writer.h"
 
 #include <algorithm>
+#include <chrono>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -47,6 +48,11 @@ void BatchWriter::AddStats(SqliteStoreStats* stats) const {
   stats->transactions = transactions_.load();
   stats->commits = commits_.load();
   stats->largest_batch = largest_batch_.load();
+  for (size_t i = 0; i < transaction_buckets_.size(); ++i) {
+    stats->transaction_buckets[i] = transaction_buckets_[i].load();
+  }
+  stats->transaction_seconds =
+      static_cast<double>(transaction_micros_.load()) / 1e6;
 }
 
 size_t BatchWriter::Queued() const {
@@ -120,6 +126,21 @@ void BatchWriter::RunBatch(const std::vector<Request*>& batch) {
 
 size_t BatchWriter::RunTransaction(const std::vector<Request*>& batch,
                                    size_t begin) {
+  const auto start = std::chrono::steady_clock::now();
+  const size_t stopped = RunTransactionBody(batch, begin);
+  const double ms = std::chrono::duration<double, std::milli>(
+                        std::chrono::steady_clock::now() - start)
+                        .count();
+  const auto& bounds = SqliteStoreStats::kTransactionBucketsMs;
+  const size_t bucket = static_cast<size_t>(
+      std::lower_bound(bounds.begin(), bounds.end(), ms) - bounds.begin());
+  ++transaction_buckets_[bucket];
+  transaction_micros_ += static_cast<int64_t>(ms * 1e3);
+  return stopped;
+}
+
+size_t BatchWriter::RunTransactionBody(const std::vector<Request*>& batch,
+                                       size_t begin) {
   ++transactions_;
   absl::StatusOr<Transaction> transaction =
       Transaction::Begin(connection_.get());

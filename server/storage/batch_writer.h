@@ -17,6 +17,7 @@
 #ifndef EVO_SERVER_STORAGE_BATCH_WRITER_H_
 #define EVO_SERVER_STORAGE_BATCH_WRITER_H_
 
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -80,6 +81,8 @@ class BatchWriter {
   // Runs batch[begin, ...) in one transaction; returns where a transaction that
   // SQLite rolled back by itself stopped (batch.size() when none was).
   size_t RunTransaction(const std::vector<Request*>& batch, size_t begin);
+  // RunTransaction without the timing.
+  size_t RunTransactionBody(const std::vector<Request*>& batch, size_t begin);
   void RunInSavepoint(Request* request);
 
   const size_t max_batch_;
@@ -102,6 +105,11 @@ class BatchWriter {
   std::atomic<int64_t> transactions_{0};
   std::atomic<int64_t> commits_{0};
   std::atomic<int64_t> largest_batch_{0};
+  // SqliteStoreStats' transaction histogram.
+  std::array<std::atomic<int64_t>,
+             SqliteStoreStats::kTransactionBucketsMs.size() + 1>
+      transaction_buckets_{};
+  std::atomic<int64_t> transaction_micros_{0};
 };
 
 }  // namespace evo::storage::internal

@@ -39,6 +39,7 @@ int Checkpointer::OnCommit(void* self, sqlite3* /*db*/, const char* /*name*/,
 }
 
 void Checkpointer::AfterCommit(int frames) {
+  wal_frames_.store(frames);
   if (frames < kRestartFrames) return;
   std::unique_lock<std::mutex> lock(mu_);
   if (!requested_) {

@@ -4,6 +4,7 @@
 
 #include <sqlite3.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -62,6 +63,10 @@ class Checkpointer {
   Checkpointer& operator=(const Checkpointer&) = delete;
   ~Checkpointer();
 
+  // Frames in the WAL after the latest commit (0 before the first): how far
+  // checkpoints lag behind. Thread-safe.
+  int64_t WalFrames() const { return wal_frames_.load(); }
+
   // Hooks the writer connection's commits to this checkpointer and returns
   // it. Unwatch before this checkpointer goes.
   std::unique_ptr<Connection> Watch(std::unique_ptr<Connection> writer);
@@ -86,6 +91,7 @@ class Checkpointer {
   bool requested_ = false;         // guarded by mu_
   bool running_ = false;           // a round in progress; guarded by mu_
   int64_t rounds_ = 0;             // rounds finished; guarded by mu_
+  std::atomic<int64_t> wal_frames_{0};
   std::thread thread_;
 };
 

@@ -38,6 +38,7 @@
 #ifndef EVO_SERVER_STORAGE_SQLITE_STORE_H_
 #define EVO_SERVER_STORAGE_SQLITE_STORE_H_
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -105,6 +106,15 @@ struct SqliteStoreStats {
   int64_t commits = 0;          // ... of which committed
   int64_t largest_batch = 0;    // most requests in one batch
   int64_t schema_version = 0;   // the newest migration applied
+  // Write transactions by how long they took, BEGIN to COMMIT (what a write
+  // request waits once its batch starts): transaction_buckets[i] counts those
+  // of at most kTransactionBucketsMs[i] ms (not cumulative); the last bucket,
+  // those longer than every bound.
+  static constexpr std::array<double, 10> kTransactionBucketsMs = {
+      0.25, 0.5, 1, 2, 5, 10, 25, 50, 100, 250};
+  std::array<int64_t, kTransactionBucketsMs.size() + 1> transaction_buckets{};
+  double transaction_seconds = 0;  // their sum
+  int64_t wal_frames = 0;          // frames in the WAL after the last commit
 };
 
 // The counters of a store made by OpenSqliteStore; all zero for another Store.

@@ -79,6 +79,7 @@ class SqliteStoreImpl final : public Store {
     SqliteStoreStats stats;
     writer_->AddStats(&stats);
     stats.schema_version = schema_version_;
+    stats.wal_frames = checkpointer_->WalFrames();
     return stats;
   }
 

@@ -42,6 +42,8 @@ if(EVO_BUILD_CLIENT)
     LIBS evo_test_evod evo_client_lib)
   evo_test(evod_stats_test SOURCES evod_stats_test.cc
     LIBS evo_test_evod evo_client_lib)
+  evo_test(evod_metrics_test SOURCES evod_metrics_test.cc
+    LIBS evo_test_evod evo_client_lib PkgConfig::HTTPLIB)
   evo_test(evod_disk_full_test SOURCES evod_disk_full_test.cc
     LIBS evo_test_evod evo_client_lib)
   evo_test(evod_clients_test SOURCES evod_clients_test.cc

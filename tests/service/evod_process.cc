@@ -22,6 +22,7 @@ namespace {
 
 constexpr char kReady[] = "evod listening on ";
 constexpr char kWebReady[] = "evod web on ";
+constexpr char kMetricsReady[] = "evod metrics on ";
 constexpr int kStartTimeoutMs = 30000;
 
 std::vector<char*> Argv(std::vector<std::string>& args) {
@@ -107,6 +108,10 @@ absl::StatusOr<EvodProcess> EvodProcess::Start(const std::string& db_path,
   absl::StatusOr<std::string> line = ReadLine(out[0], kStartTimeoutMs);
   EvodProcess process;
   process.pid_ = pid;
+  if (line.ok() && absl::StartsWith(*line, kMetricsReady)) {
+    process.metrics_url_ = line->substr(sizeof kMetricsReady - 1);
+    line = ReadLine(out[0], kStartTimeoutMs);
+  }
   if (line.ok() && absl::StartsWith(*line, kWebReady)) {
     process.web_url_ = line->substr(sizeof kWebReady - 1);
     const size_t scheme_end = process.web_url_.find("://");
@@ -138,7 +143,8 @@ EvodProcess::EvodProcess(EvodProcess&& other) noexcept
     : pid_(other.pid_),
       address_(std::move(other.address_)),
       web_url_(std::move(other.web_url_)),
-      web_address_(std::move(other.web_address_)) {
+      web_address_(std::move(other.web_address_)),
+      metrics_url_(std::move(other.metrics_url_)) {
   other.pid_ = -1;
 }
 
@@ -148,6 +154,7 @@ EvodProcess& EvodProcess::operator=(EvodProcess&& other) noexcept {
     pid_ = other.pid_;
     address_ = std::move(other.address_);
     web_url_ = std::move(other.web_url_);
+    metrics_url_ = std::move(other.metrics_url_);
     web_address_ = std::move(other.web_address_);
     other.pid_ = -1;
   }

@@ -27,8 +27,9 @@ class EvodProcess {
  public:
   // Starts `evod --db db_path --listen 127.0.0.1:0 --workers workers` (plus
   // --insecure-no-auth for Auth::kInsecureNoAuth, plus `extra` flags) and
-  // waits for its "evod listening on HOST:PORT" line (after the "evod web on
-  // URL" line when `extra` has --http).
+  // waits for its "evod listening on HOST:PORT" line (after the "evod metrics
+  // on URL" line when `extra` has --metrics, and the "evod web on URL" line
+  // when it has --http).
   static absl::StatusOr<EvodProcess> Start(const std::string& db_path,
                                            int workers,
                                            std::vector<std::string> extra = {},
@@ -42,6 +43,9 @@ class EvodProcess {
   // and its HOST:PORT; empty otherwise.
   const std::string& web_url() const { return web_url_; }
   const std::string& web_address() const { return web_address_; }
+  // With --metrics: the URL of the "evod metrics on" line
+  // ("http://127.0.0.1:PORT/metrics"); empty otherwise.
+  const std::string& metrics_url() const { return metrics_url_; }
   pid_t pid() const { return pid_; }
 
   // SIGTERM and wait; returns the exit status (0 for a clean shutdown).
@@ -55,6 +59,7 @@ class EvodProcess {
   std::string address_;
   std::string web_url_;
   std::string web_address_;
+  std::string metrics_url_;
 };
 
 // The evod binary under test (set by CMake).

@@ -130,6 +130,12 @@ TEST_F(StoreTest, SixteenConcurrentWritersLoseNothingAndShareCommits) {
   EXPECT_EQ(after.failed_requests, before.failed_requests);
   EXPECT_LT(commits, writes) << "no batching happened";
   EXPECT_GT(after.largest_batch, 1);
+  // Every transaction is in the duration histogram once; the WAL holds them.
+  int64_t timed = 0;
+  for (int64_t n : after.transaction_buckets) timed += n;
+  EXPECT_EQ(timed, after.transactions);
+  EXPECT_GT(after.transaction_seconds, before.transaction_seconds);
+  EXPECT_GT(after.wal_frames, 0);
   std::printf(
       "[ measured ] %lld writes in %lld commits (largest batch %lld), "
       "%.3f s\n",

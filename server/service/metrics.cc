@@ -1,0 +1,233 @@
+#include "server/service/metrics.h"
+
+#include <prometheus/collectable.h>
+#include <prometheus/counter.h>
+#include <prometheus/exposer.h>
+#include <prometheus/family.h>
+#include <prometheus/histogram.h>
+#include <prometheus/metric_family.h>
+#include <prometheus/registry.h>
+
+#include <exception>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "google/protobuf/descriptor.h"
+#include "server/service/call_log.h"
+#include "server/storage/sqlite_store.h"
+
+namespace evo::service {
+namespace {
+
+// The services evod registers, whose methods may be labels.
+constexpr const char* kServices[] = {
+    "evo.v1.Evo",
+    "grpc.health.v1.Health",
+    "grpc.reflection.v1alpha.ServerReflection",
+};
+
+std::set<std::string, std::less<>> KnownMethods() {
+  std::set<std::string, std::less<>> methods;
+  const google::protobuf::DescriptorPool* pool =
+      google::protobuf::DescriptorPool::generated_pool();
+  for (const char* name : kServices) {
+    const google::protobuf::ServiceDescriptor* service =
+        pool->FindServiceByName(name);
+    if (service == nullptr) continue;  // not linked in
+    for (int i = 0; i < service->method_count(); ++i) {
+      methods.insert(absl::StrCat("/", name, "/", service->method(i)->name()));
+    }
+  }
+  // Health and reflection are served from descriptors gRPC may not have put
+  // in the generated pool.
+  methods.insert("/grpc.health.v1.Health/Check");
+  methods.insert("/grpc.health.v1.Health/Watch");
+  methods.insert(
+      "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo");
+  return methods;
+}
+
+// Call durations, from the quick unary calls to streams that last minutes.
+const prometheus::Histogram::BucketBoundaries& RpcBuckets() {
+  static const auto* bounds = new prometheus::Histogram::BucketBoundaries{
+      0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025,
+      0.05,   0.1,     0.25,   0.5,   1,      2.5,   10,    60};
+  return *bounds;
+}
+
+prometheus::MetricFamily Family(std::string name, std::string help,
+                                prometheus::MetricType type) {
+  prometheus::MetricFamily family;
+  family.name = std::move(name);
+  family.help = std::move(help);
+  family.type = type;
+  return family;
+}
+
+prometheus::ClientMetric Gauge(double value) {
+  prometheus::ClientMetric metric;
+  metric.gauge.value = value;
+  return metric;
+}
+
+// What the engine and the store say at the moment of a scrape.
+class SampledMetrics final : public prometheus::Collectable {
+ public:
+  SampledMetrics(Engine* engine, storage::Store* store)
+      : engine_(engine), store_(store) {}
+
+  std::vector<prometheus::MetricFamily> Collect() const override {
+    std::vector<prometheus::MetricFamily> families;
+    const EngineStats engine = engine_->Stats();
+    families.push_back(Single("evod_queue_depth",
+                              "Genomes pending or being evaluated.",
+                              static_cast<double>(engine.queued)));
+    families.push_back(Single("evod_workers", "Evaluation threads.",
+                              engine.workers));
+    families.push_back(Single("evod_busy_workers",
+                              "Evaluation threads evaluating now.",
+                              engine.busy_workers));
+    prometheus::MetricFamily evaluations =
+        Family("evod_evaluations_total",
+               "Genomes of populations evaluated, by species.",
+               prometheus::MetricType::Counter);
+    for (const auto& [species, count] : engine.evaluations_by_species) {
+      prometheus::ClientMetric metric;
+      metric.label.push_back({"species", species});
+      metric.counter.value = static_cast<double>(count);
+      evaluations.metric.push_back(std::move(metric));
+    }
+    families.push_back(std::move(evaluations));
+    AddStore(&families);
+    return families;
+  }
+
+ private:
+  static prometheus::MetricFamily Single(std::string name, std::string help,
+                                         double value) {
+    prometheus::MetricFamily family =
+        Family(std::move(name), std::move(help), prometheus::MetricType::Gauge);
+    family.metric.push_back(Gauge(value));
+    return family;
+  }
+
+  void AddStore(std::vector<prometheus::MetricFamily>* families) const {
+    const storage::SqliteStoreStats stats =
+        storage::GetSqliteStoreStats(*store_);
+    prometheus::MetricFamily transactions =
+        Family("evod_store_transactions_total",
+               "Write transactions begun (each holds a batch of requests).",
+               prometheus::MetricType::Counter);
+    prometheus::ClientMetric total;
+    total.counter.value = static_cast<double>(stats.transactions);
+    transactions.metric.push_back(total);
+    families->push_back(std::move(transactions));
+
+    prometheus::MetricFamily durations =
+        Family("evod_store_transaction_seconds",
+               "Write transactions by how long they took, BEGIN to COMMIT.",
+               prometheus::MetricType::Histogram);
+    prometheus::ClientMetric histogram;
+    uint64_t cumulative = 0;
+    const auto& bounds = storage::SqliteStoreStats::kTransactionBucketsMs;
+    for (size_t i = 0; i < bounds.size(); ++i) {
+      cumulative += static_cast<uint64_t>(stats.transaction_buckets[i]);
+      histogram.histogram.bucket.push_back({cumulative, bounds[i] / 1e3});
+    }
+    cumulative +=
+        static_cast<uint64_t>(stats.transaction_buckets[bounds.size()]);
+    histogram.histogram.bucket.push_back(
+        {cumulative, std::numeric_limits<double>::infinity()});
+    histogram.histogram.sample_count = cumulative;
+    histogram.histogram.sample_sum = stats.transaction_seconds;
+    durations.metric.push_back(std::move(histogram));
+    families->push_back(std::move(durations));
+
+    families->push_back(Single(
+        "evod_store_wal_frames",
+        "Frames in the SQLite WAL after the last commit (checkpoint lag).",
+        static_cast<double>(stats.wal_frames)));
+    absl::StatusOr<int64_t> bytes = store_->DatabaseSizeBytes();
+    if (bytes.ok()) {
+      families->push_back(Single("evod_database_bytes",
+                                 "Size of the database file.",
+                                 static_cast<double>(*bytes)));
+    }
+  }
+
+  Engine* const engine_;
+  storage::Store* const store_;
+};
+
+}  // namespace
+
+struct MetricsServer::Impl {
+  std::unique_ptr<prometheus::Exposer> exposer;
+  std::shared_ptr<prometheus::Registry> registry;
+  std::shared_ptr<SampledMetrics> sampled;
+  prometheus::Family<prometheus::Counter>* requests = nullptr;
+  prometheus::Family<prometheus::Histogram>* durations = nullptr;
+  std::set<std::string, std::less<>> known_methods;
+};
+
+absl::StatusOr<std::unique_ptr<MetricsServer>> MetricsServer::Start(
+    const std::string& host_port, Engine* engine, storage::Store* store) {
+  const size_t colon = host_port.rfind(':');
+  int port = 0;
+  if (colon == std::string::npos || colon == 0 ||
+      !absl::SimpleAtoi(host_port.substr(colon + 1), &port) || port < 0 ||
+      port > 65535) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--metrics is \"", host_port, "\"; it must be HOST:PORT"));
+  }
+  auto impl = std::make_unique<Impl>();
+  try {
+    // Two threads: scrapes are rare and quick.
+    impl->exposer = std::make_unique<prometheus::Exposer>(host_port, 2);
+  } catch (const std::exception& e) {
+    return absl::UnavailableError(absl::StrCat(
+        "cannot serve metrics on ", host_port, ": ", e.what()));
+  }
+  if (impl->exposer->GetListeningPorts().empty()) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot serve metrics on ", host_port));
+  }
+  impl->registry = std::make_shared<prometheus::Registry>();
+  impl->requests = &prometheus::BuildCounter()
+                        .Name("evod_rpc_requests_total")
+                        .Help("RPCs ended, by method and status code.")
+                        .Register(*impl->registry);
+  impl->durations = &prometheus::BuildHistogram()
+                         .Name("evod_rpc_duration_seconds")
+                         .Help("RPC durations, by method (streams included).")
+                         .Register(*impl->registry);
+  impl->sampled = std::make_shared<SampledMetrics>(engine, store);
+  impl->known_methods = KnownMethods();
+  impl->exposer->RegisterCollectable(impl->registry);
+  impl->exposer->RegisterCollectable(impl->sampled);
+  return std::unique_ptr<MetricsServer>(new MetricsServer(std::move(impl)));
+}
+
+MetricsServer::MetricsServer(std::unique_ptr<Impl> impl)
+    : impl_(std::move(impl)) {}
+
+MetricsServer::~MetricsServer() = default;
+
+int MetricsServer::port() const {
+  return impl_->exposer->GetListeningPorts().front();
+}
+
+void MetricsServer::Observe(absl::string_view method, grpc::StatusCode code,
+                            double seconds) {
+  const std::string label = impl_->known_methods.count(method) > 0
+                                ? std::string(method)
+                                : std::string("unknown");
+  impl_->requests->Add({{"method", label}, {"code", StatusCodeName(code)}})
+      .Increment();
+  impl_->durations->Add({{"method", label}}, RpcBuckets()).Observe(seconds);
+}
+
+}  // namespace evo::service

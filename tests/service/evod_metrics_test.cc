@@ -1,0 +1,192 @@
+// evod --metrics against a real evod: the Prometheus endpoint read over HTTP
+// (cpp-httplib's client) while an evolution runs, and the flag's errors.
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
+
+#include <future>
+#include <map>
+#include <string>
+#include <thread>
+
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+#include "absl/time/clock.h"
+#include "gmock/gmock.h"
+#include "httplib.h"
+#include "tests/service/test_fixture.h"
+
+namespace evo::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+// A scrape: each sample line's value by its name and labels as written
+// ("evod_rpc_requests_total{code=\"OK\",method=\"/evo.v1.Evo/Evolve\"}").
+using Samples = std::map<std::string, double>;
+
+// The sample `key`; a missing one fails the test (and reads as -1).
+double Get(const Samples& samples, const std::string& key) {
+  auto found = samples.find(key);
+  if (found == samples.end()) {
+    ADD_FAILURE() << "no sample " << key;
+    return -1;
+  }
+  return found->second;
+}
+
+class EvodMetricsTest : public EvodTest {
+ protected:
+  void StartWithMetrics() {
+    absl::StatusOr<EvodProcess> server =
+        EvodProcess::Start(db_, 2, {"--metrics", "127.0.0.1:0"});
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = std::make_unique<EvodProcess>(*std::move(server));
+    client_ = Connect(server_->address());
+    const std::string url = server_->metrics_url();
+    ASSERT_TRUE(absl::StartsWith(url, "http://127.0.0.1:")) << url;
+    ASSERT_TRUE(absl::EndsWith(url, "/metrics")) << url;
+    host_port_ = std::string(absl::StripSuffix(
+        absl::StripPrefix(url, "http://"), "/metrics"));
+  }
+
+  Samples Scrape(std::string* text = nullptr) {
+    const size_t colon = host_port_.rfind(':');
+    int port = 0;
+    EXPECT_TRUE(absl::SimpleAtoi(host_port_.substr(colon + 1), &port));
+    httplib::Client http(host_port_.substr(0, colon), port);
+    http.set_read_timeout(10, 0);
+    httplib::Result got = http.Get("/metrics");
+    Samples samples;
+    EXPECT_TRUE(got);
+    if (!got) return samples;
+    EXPECT_EQ(got->status, 200);
+    EXPECT_THAT(got->get_header_value("Content-Type"),
+                HasSubstr("text/plain"));
+    if (text != nullptr) *text = got->body;
+    for (absl::string_view line : absl::StrSplit(got->body, '\n')) {
+      if (line.empty() || line[0] == '#') continue;
+      const size_t space = line.rfind(' ');
+      double value = 0;
+      if (space == absl::string_view::npos ||
+          !absl::SimpleAtod(line.substr(space + 1), &value)) {
+        ADD_FAILURE() << "not a sample: " << line;
+        continue;
+      }
+      samples[std::string(line.substr(0, space))] = value;
+    }
+    return samples;
+  }
+
+  std::string host_port_;
+};
+
+TEST_F(EvodMetricsTest, TheEndpointFollowsAnEvolutionAsItRuns) {
+  StartWithMetrics();
+  const Samples idle = Scrape();
+  EXPECT_EQ(Get(idle, "evod_workers"), 2);
+  EXPECT_EQ(Get(idle, "evod_queue_depth"), 0);
+  EXPECT_GT(Get(idle, "evod_database_bytes"), 0);
+  EXPECT_EQ(idle.count("evod_evaluations_total{species=\"walker2d\"}"), 0u);
+
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 200, 3);
+  // Scrapes while 30 generations of 200 are bred and evaluated.
+  v1::EvolveRequest evolve;
+  evolve.set_population(p.name());
+  evolve.set_generations(30);
+  std::future<absl::Status> run = std::async(std::launch::async, [&] {
+    return client_->Evolve(evolve, [](const auto&) { return true; });
+  });
+  double most_queued = 0, last_evaluated = 0;
+  bool grew = false;
+  for (int i = 0; i < 200 && run.wait_for(std::chrono::milliseconds(0)) !=
+                                 std::future_status::ready;
+       ++i) {
+    const Samples during = Scrape();
+    most_queued = std::max(most_queued, Get(during, "evod_queue_depth"));
+    auto evaluated = during.find("evod_evaluations_total{species=\"walker2d\"}");
+    if (evaluated != during.end()) {
+      grew = grew || (last_evaluated > 0 && evaluated->second > last_evaluated);
+      EXPECT_GE(evaluated->second, last_evaluated);  // a counter
+      last_evaluated = evaluated->second;
+    }
+    absl::SleepFor(absl::Milliseconds(20));
+  }
+  ASSERT_TRUE(run.get().ok());
+  EXPECT_GT(most_queued, 0);
+  EXPECT_TRUE(grew) << "no scrape saw the evaluations go up";
+
+  std::string text;
+  const Samples after = Scrape(&text);
+  EXPECT_EQ(Get(after, "evod_evaluations_total{species=\"walker2d\"}"),
+            200.0 * 31);
+  EXPECT_EQ(Get(after, "evod_queue_depth"), 0);
+  EXPECT_EQ(Get(after, "evod_rpc_requests_total{code=\"OK\",method=\"/evo.v1."
+                     "Evo/CreatePopulation\"}"),
+            1);
+  EXPECT_EQ(Get(after, "evod_rpc_requests_total{code=\"OK\",method=\"/evo.v1."
+                     "Evo/Evolve\"}"),
+            1);
+  EXPECT_EQ(Get(after, "evod_rpc_duration_seconds_count{method=\"/evo.v1.Evo/"
+                     "Evolve\"}"),
+            1);
+  // Every write transaction is in the histogram, and the WAL has frames.
+  const double transactions = Get(after, "evod_store_transactions_total");
+  EXPECT_GT(transactions, 31);
+  EXPECT_EQ(Get(after, "evod_store_transaction_seconds_count"), transactions);
+  EXPECT_EQ(Get(after, "evod_store_transaction_seconds_bucket{le=\"+Inf\"}"),
+            transactions);
+  EXPECT_GT(Get(after, "evod_store_transaction_seconds_sum"), 0);
+  EXPECT_GT(Get(after, "evod_store_wal_frames"), 0);
+  EXPECT_THAT(text, HasSubstr("# TYPE evod_store_transaction_seconds histogram"));
+  EXPECT_THAT(text, HasSubstr("# TYPE evod_evaluations_total counter"));
+}
+
+// Failed calls are counted by code; a made-up method name is "unknown", so a
+// client cannot grow the label set.
+TEST_F(EvodMetricsTest, CodesAndUnknownMethodsAreCountedWithinBoundLabels) {
+  StartWithMetrics();
+  v1::GetGenomeRequest missing;
+  missing.set_name("genomes/999");
+  EXPECT_EQ(client_->GetGenome(missing).status().code(),
+            absl::StatusCode::kNotFound);
+  grpc::GenericStub stub(client_->channel());
+  for (int i = 0; i < 3; ++i) {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() +
+                         std::chrono::seconds(10));
+    grpc::Slice empty("");
+    grpc::ByteBuffer request(&empty, 1), response;
+    std::promise<grpc::Status> done;
+    stub.UnaryCall(&context, "/evo.v1.Evo/NoSuchMethod" + std::to_string(i),
+                   {}, &request, &response,
+                   [&done](grpc::Status s) { done.set_value(std::move(s)); });
+    EXPECT_EQ(done.get_future().get().error_code(),
+              grpc::StatusCode::UNIMPLEMENTED);
+  }
+  std::string text;
+  const Samples samples = Scrape(&text);
+  EXPECT_EQ(Get(samples, "evod_rpc_requests_total{code=\"NOT_FOUND\",method=\"/"
+                       "evo.v1.Evo/GetGenome\"}"),
+            1);
+  EXPECT_THAT(text, Not(HasSubstr("NoSuchMethod")));
+  EXPECT_EQ(Get(samples, "evod_rpc_requests_total{code=\"UNIMPLEMENTED\","
+                         "method=\"unknown\"}"),
+            3);
+}
+
+TEST(EvodMetricsFlagTest, ABadAddressIsRefusedNamingTheFlag) {
+  for (const char* bad : {"nope", "127.0.0.1:99999", ":80"}) {
+    const CommandResult result =
+        RunCommand({EvodPath(), "--db", ::testing::TempDir() + "metrics.db",
+                    "--listen", "127.0.0.1:0", "--insecure-no-auth",
+                    "--metrics", bad});
+    EXPECT_NE(result.exit_code, 0) << bad;
+    EXPECT_THAT(result.err, HasSubstr("--metrics")) << bad;
+  }
+}
+
+}  // namespace
+}  // namespace evo::testing
