@@ -9,6 +9,8 @@
 #include <prometheus/registry.h>
 
 #include <exception>
+#include <functional>
+#include <limits>
 #include <set>
 #include <utility>
 #include <vector>
