@@ -169,6 +169,14 @@ struct GenomeListing {
   std::string key;  // what its page tokens are bound to (GenomeQueryKey)
 };
 
+// Moves `query` past a page's last genome (the position of its token).
+void StartAfter(const PagePosition& position, storage::GenomeQuery* query) {
+  query->after_id = position.last_id;
+  if (query->order == storage::GenomeOrder::kByFitnessDesc) {
+    query->after_fitness = position.last_fitness;
+  }
+}
+
 absl::StatusOr<GenomeListing> ListingOf(const v1::ListGenomesRequest& request,
                                         int default_page_size) {
   GenomeListing listing;
@@ -182,10 +190,7 @@ absl::StatusOr<GenomeListing> ListingOf(const v1::ListGenomesRequest& request,
   if (!request.page_token().empty()) {
     EVO_ASSIGN_OR_RETURN(PagePosition position,
                          DecodePageToken(request.page_token(), listing.key));
-    listing.query.after_id = position.last_id;
-    if (listing.query.order == storage::GenomeOrder::kByFitnessDesc) {
-      listing.query.after_fitness = position.last_fitness;
-    }
+    StartAfter(position, &listing.query);
   }
   listing.query.limit = listing.page_size + 1;
   return listing;
@@ -208,10 +213,7 @@ absl::StatusOr<bool> ReadGenomePage(storage::Store* store,
   if (more) {
     const PagePosition last{page.back().id, page.back().fitness};
     response->set_next_page_token(EncodePageToken(listing->key, last));
-    listing->query.after_id = last.last_id;
-    if (listing->query.order == storage::GenomeOrder::kByFitnessDesc) {
-      listing->query.after_fitness = last.last_fitness;
-    }
+    StartAfter(last, &listing->query);
   }
   return more;
 }

@@ -17,6 +17,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "evo/v1/evo.grpc.pb.h"
 #include "google/protobuf/descriptor.h"
 #include "server/service/call_log.h"
 #include "server/storage/sqlite_store.h"
@@ -24,31 +25,21 @@
 namespace evo::service {
 namespace {
 
-// The services evod registers, whose methods may be labels.
-constexpr const char* kServices[] = {
-    "evo.v1.Evo",
-    "grpc.health.v1.Health",
-    "grpc.reflection.v1alpha.ServerReflection",
-};
-
+// The methods evod serves, which alone may be labels: evo.v1.Evo's from its
+// descriptor, and the health and reflection services gRPC adds.
 std::set<std::string, std::less<>> KnownMethods() {
-  std::set<std::string, std::less<>> methods;
-  const google::protobuf::DescriptorPool* pool =
-      google::protobuf::DescriptorPool::generated_pool();
-  for (const char* name : kServices) {
-    const google::protobuf::ServiceDescriptor* service =
-        pool->FindServiceByName(name);
-    if (service == nullptr) continue;  // not linked in
-    for (int i = 0; i < service->method_count(); ++i) {
-      methods.insert(absl::StrCat("/", name, "/", service->method(i)->name()));
-    }
+  std::set<std::string, std::less<>> methods = {
+      "/grpc.health.v1.Health/Check",
+      "/grpc.health.v1.Health/Watch",
+      "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
+  };
+  const google::protobuf::ServiceDescriptor* evo =
+      google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(
+          v1::Evo::service_full_name());
+  for (int i = 0; evo != nullptr && i < evo->method_count(); ++i) {
+    methods.insert(absl::StrCat("/", evo->full_name(), "/",
+                                evo->method(i)->name()));
   }
-  // Health and reflection are served from descriptors gRPC may not have put
-  // in the generated pool.
-  methods.insert("/grpc.health.v1.Health/Check");
-  methods.insert("/grpc.health.v1.Health/Watch");
-  methods.insert(
-      "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo");
   return methods;
 }
 

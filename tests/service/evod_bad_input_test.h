@@ -213,21 +213,6 @@ class EvodBadInputTest : public EvodTest {
     };
   }
 
-  // A unary call with the request's bytes exactly as given.
-  grpc::Status RawUnary(const std::string& method, const std::string& bytes) {
-    grpc::GenericStub stub(client_->channel());
-    grpc::ClientContext context;
-    context.set_deadline(std::chrono::system_clock::now() +
-                         std::chrono::seconds(30));
-    grpc::Slice slice(bytes);
-    grpc::ByteBuffer request(&slice, 1), response;
-    std::promise<grpc::Status> done;
-    stub.UnaryCall(&context, absl::StrCat("/evo.v1.Evo/", method), {}, &request,
-                   &response,
-                   [&done](grpc::Status s) { done.set_value(std::move(s)); });
-    return done.get_future().get();
-  }
-
   std::vector<BadCase> GeneCases();
   std::vector<BadCase> SettingsCases();
   std::vector<BadCase> PopulationCases();

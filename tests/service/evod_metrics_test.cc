@@ -1,6 +1,5 @@
 // evod --metrics against a real evod: the Prometheus endpoint read over HTTP
 // (cpp-httplib's client) while an evolution runs, and the flag's errors.
-#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 
 #include <future>
@@ -152,18 +151,8 @@ TEST_F(EvodMetricsTest, CodesAndUnknownMethodsAreCountedWithinBoundLabels) {
   missing.set_name("genomes/999");
   EXPECT_EQ(client_->GetGenome(missing).status().code(),
             absl::StatusCode::kNotFound);
-  grpc::GenericStub stub(client_->channel());
   for (int i = 0; i < 3; ++i) {
-    grpc::ClientContext context;
-    context.set_deadline(std::chrono::system_clock::now() +
-                         std::chrono::seconds(10));
-    grpc::Slice empty("");
-    grpc::ByteBuffer request(&empty, 1), response;
-    std::promise<grpc::Status> done;
-    stub.UnaryCall(&context, "/evo.v1.Evo/NoSuchMethod" + std::to_string(i),
-                   {}, &request, &response,
-                   [&done](grpc::Status s) { done.set_value(std::move(s)); });
-    EXPECT_EQ(done.get_future().get().error_code(),
+    EXPECT_EQ(RawUnary("NoSuchMethod" + std::to_string(i), "").error_code(),
               grpc::StatusCode::UNIMPLEMENTED);
   }
   std::string text;

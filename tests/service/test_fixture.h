@@ -3,6 +3,8 @@
 #ifndef EVO_TESTS_SERVICE_TEST_FIXTURE_H_
 #define EVO_TESTS_SERVICE_TEST_FIXTURE_H_
 
+#include <chrono>
+#include <future>
 #include <map>
 #include <memory>
 #include <optional>
@@ -10,7 +12,9 @@
 #include <tuple>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "client/evo_client.h"
+#include "grpcpp/generic/generic_stub.h"
 #include "gtest/gtest.h"
 #include "tests/service/evod_process.h"
 
@@ -28,6 +32,22 @@ class EvodTest : public ::testing::Test {
   void SetUp() override {
     dir_ = MakeTempDir();
     db_ = dir_ + "/evo.db";
+  }
+
+  // A unary call of /evo.v1.Evo/`method` (known or not) with the request's
+  // bytes exactly as given, through the fixture's client channel.
+  grpc::Status RawUnary(const std::string& method, const std::string& bytes) {
+    grpc::GenericStub stub(client_->channel());
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() +
+                         std::chrono::seconds(30));
+    grpc::Slice slice(bytes);
+    grpc::ByteBuffer request(&slice, 1), response;
+    std::promise<grpc::Status> done;
+    stub.UnaryCall(&context, absl::StrCat("/evo.v1.Evo/", method), {}, &request,
+                   &response,
+                   [&done](grpc::Status s) { done.set_value(std::move(s)); });
+    return done.get_future().get();
   }
 
   // (Re)starts the server on the fixture's database and connects a client.
