@@ -11,10 +11,10 @@ add_subdirectory(service)
 add_subdirectory(web)
 
 # evod: the server.
-add_executable(evod main.cc evod_user.cc)
+add_executable(evod main.cc evod_evaluator.cc evod_serving.cc evod_user.cc)
 evo_target_options(evod)
-target_link_libraries(evod PRIVATE evo_service evo_metrics evo_web evo_command_line
-  gRPC::grpc++_reflection)
+target_link_libraries(evod PRIVATE evo_service evo_metrics evo_remote_evaluator evo_web
+  evo_command_line gRPC::grpc++_reflection OpenSSL::Crypto)
 evo_use_version(evod)
 
 # evo-sim: evaluates one genome in-process, without a server (diagnostics, demos).

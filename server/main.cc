@@ -17,38 +17,30 @@
 // then "evod listening on HOST:PORT" once both are ready. SIGINT / SIGTERM:
 // stop the HTTP server (ending its streams), stop accepting, finish in-flight
 // work (queued work stays pending in the database), close cleanly.
-#include <arpa/inet.h>
-#include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
-#include <grpcpp/health_check_service_interface.h>
-#include <openssl/bio.h>
-#include <openssl/evp.h>
-#include <openssl/pem.h>
-#include <openssl/x509.h>
-#include <pthread.h>
 #include <signal.h>
 
 #include <cstdio>
-#include <fstream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "evo_version.h"
 #include "absl/flags/flag.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "evo_version.h"
 #include "server/base/command_line.h"
 #include "server/base/status_macros.h"
+#include "server/evod_evaluator.h"
+#include "server/evod_serving.h"
 #include "server/evod_user.h"
 #include "server/service/engine.h"
 #include "server/service/evaluator.h"
 #include "server/service/evo_service.h"
-#include "server/service/malformed_request.h"
 #include "server/service/metrics.h"
+#include "server/service/remote_evaluator.h"
 #include "server/storage/sqlite_store.h"
 #include "server/web/http_gateway.h"
 
@@ -56,8 +48,8 @@ ABSL_FLAG(std::string, db, "evo.db",
           "the SQLite database file (default ./evo.db); evod creates it if "
           "missing, `evod user` only with --create");
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051",
-          "address to serve on (default 127.0.0.1:50051; port 0 picks a free "
-          "port)");
+          "address to serve on (default 127.0.0.1:50051, and 127.0.0.1:50052 "
+          "for `evod evaluator`; port 0 picks a free port)");
 ABSL_FLAG(int, workers, 0, "evaluation threads (default: one per core)");
 ABSL_FLAG(std::string, http, "",
           "also serve the web studio and the API as JSON over HTTP "
@@ -87,10 +79,30 @@ ABSL_FLAG(std::string, metrics, "",
           "serve Prometheus metrics at http://HOST:PORT/metrics (no "
           "authentication: bind it to loopback or the scraper's network; port "
           "0 picks a free port; default: none)");
+ABSL_FLAG(std::string, evaluators, "",
+          "evaluate on a fleet of `evod evaluator`s instead of local workers: "
+          "a gRPC target (ipv4:127.0.0.1:50052,127.0.0.1:50053 or "
+          "dns:///evaluators:50052), balanced round-robin over the healthy "
+          "ones; --workers is then the batches in flight (default 8)");
+ABSL_FLAG(std::string, evaluator_token_file, "",
+          "with --evaluators: a file holding the token the evaluators accept "
+          "(their --token-file)");
+ABSL_FLAG(std::string, evaluator_ca, "",
+          "with --evaluators: talk TLS to them, checking their certificates "
+          "against this PEM file of CA certificates (default: plaintext)");
+ABSL_FLAG(int, evaluator_deadline_ms, 5000,
+          "with --evaluators: a batch not answered within this many "
+          "milliseconds, plus 20 us per simulated step, goes to another "
+          "evaluator (default 5000)");
 ABSL_FLAG(bool, log_requests, false,
           "one line per call on standard error: request id, method, user, "
           "status and milliseconds (internal errors are always logged, with "
           "their detail)");
+
+using evo::BoundAddress;
+using evo::IsLoopback;
+using evo::ListenHost;
+using evo::ListenPort;
 
 namespace {
 
@@ -110,6 +122,10 @@ struct Flags {
   bool log_requests = false;
   int max_evaluations_per_user = 0;
   int64_t max_trace_mb_per_user = 0;
+  std::string evaluators;  // empty: local workers
+  std::string evaluator_token_file;
+  std::string evaluator_ca;
+  int evaluator_deadline_ms = 0;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
@@ -124,54 +140,22 @@ const evo::base::CommandLine& ServeCommandLine() {
       .flags = {Flag(FLAGS_db, "PATH"), Flag(FLAGS_listen, "HOST:PORT"),
                 Flag(FLAGS_workers, "N"), Flag(FLAGS_http, "HOST:PORT"),
                 Flag(FLAGS_metrics, "HOST:PORT"),
-                Flag(FLAGS_http_max_streams, "N"),
-                Flag(FLAGS_tls_cert, "FILE"), Flag(FLAGS_tls_key, "FILE"),
-                Flag(FLAGS_insecure_no_auth),
+                Flag(FLAGS_http_max_streams, "N"), Flag(FLAGS_tls_cert, "FILE"),
+                Flag(FLAGS_tls_key, "FILE"), Flag(FLAGS_insecure_no_auth),
                 Flag(FLAGS_max_queued_per_user, "N"),
                 Flag(FLAGS_max_population_size, "N"),
                 Flag(FLAGS_max_populations_per_user, "N"),
                 Flag(FLAGS_max_evaluations_per_user, "N"),
                 Flag(FLAGS_max_trace_mb_per_user, "N"),
+                Flag(FLAGS_evaluators, "TARGET"),
+                Flag(FLAGS_evaluator_token_file, "FILE"),
+                Flag(FLAGS_evaluator_ca, "FILE"),
+                Flag(FLAGS_evaluator_deadline_ms, "N"),
                 Flag(FLAGS_log_requests)},
       .max_positional = 0,
       .epilogue = "",
   };
   return *line;
-}
-
-// The HOST of HOST:PORT ("[::1]:80" gives "::1").
-std::string ListenHost(const std::string& listen) {
-  const size_t colon = listen.rfind(':');
-  std::string host = listen.substr(0, colon == std::string::npos ? 0 : colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
-    host = host.substr(1, host.size() - 2);
-  }
-  return host;
-}
-
-// 127.0.0.0/8, ::1 or localhost.
-bool IsLoopback(const std::string& listen) {
-  const std::string host = ListenHost(listen);
-  if (host == "localhost") return true;
-  in_addr v4;
-  if (inet_pton(AF_INET, host.c_str(), &v4) == 1) {
-    return (ntohl(v4.s_addr) >> 24) == 127;
-  }
-  in6_addr v6;
-  return inet_pton(AF_INET6, host.c_str(), &v6) == 1 &&
-         IN6_IS_ADDR_LOOPBACK(&v6);
-}
-
-// The PORT of HOST:PORT, or -1 when it is not a number in [0, 65535].
-int ListenPort(const std::string& listen) {
-  const size_t colon = listen.rfind(':');
-  int port = -1;
-  if (colon == std::string::npos ||
-      !absl::SimpleAtoi(listen.substr(colon + 1), &port) || port < 0 ||
-      port > 65535) {
-    return -1;
-  }
-  return port;
 }
 
 // Checks between flags, once all are parsed.
@@ -230,6 +214,8 @@ absl::Status ReadFlags(const evo::base::ParsedCommandLine& parsed,
        1000000},
       {"max_population_size", absl::GetFlag(FLAGS_max_population_size), 2,
        100000},
+      {"evaluator_deadline_ms", absl::GetFlag(FLAGS_evaluator_deadline_ms), 100,
+       3600000},
   };
   for (const Ranged& r : ranged) {
     EVO_RETURN_IF_ERROR(evo::base::CheckRange(r.name, r.value, r.low, r.high));
@@ -256,6 +242,24 @@ absl::Status ReadFlags(const evo::base::ParsedCommandLine& parsed,
       absl::GetFlag(FLAGS_max_evaluations_per_user);
   flags->max_trace_mb_per_user = absl::GetFlag(FLAGS_max_trace_mb_per_user);
   flags->log_requests = absl::GetFlag(FLAGS_log_requests);
+  flags->evaluators = absl::GetFlag(FLAGS_evaluators);
+  flags->evaluator_token_file = absl::GetFlag(FLAGS_evaluator_token_file);
+  flags->evaluator_ca = absl::GetFlag(FLAGS_evaluator_ca);
+  flags->evaluator_deadline_ms = absl::GetFlag(FLAGS_evaluator_deadline_ms);
+  if (parsed.Given("evaluators") && flags->evaluators.empty()) {
+    return absl::InvalidArgumentError(
+        "--evaluators is empty; it must be a gRPC target such as "
+        "ipv4:127.0.0.1:50052,127.0.0.1:50053");
+  }
+  if (flags->evaluators.empty()) {
+    for (const char* only_with :
+         {"evaluator_token_file", "evaluator_ca", "evaluator_deadline_ms"}) {
+      if (parsed.Given(only_with)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            evo::base::DashedName(only_with), " goes with --evaluators"));
+      }
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -283,66 +287,6 @@ bool ParseFlags(int argc, char** argv, Flags* flags, std::string* error) {
   return CheckFlags(*flags, error);
 }
 
-absl::StatusOr<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream contents;
-  contents << in.rdbuf();
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot read ", path));
-  return contents.str();
-}
-
-// Plaintext, or TLS with --tls-cert / --tls-key.
-// gRPC only says "cannot listen" for a bad pair: say which file is wrong.
-absl::Status CheckKeyPair(const Flags& flags, const std::string& cert_pem,
-                          const std::string& key_pem) {
-  using Bio = std::unique_ptr<BIO, decltype(&BIO_free)>;
-  Bio cert_bio(BIO_new_mem_buf(cert_pem.data(), static_cast<int>(cert_pem.size())),
-               &BIO_free);
-  std::unique_ptr<X509, decltype(&X509_free)> cert(
-      PEM_read_bio_X509(cert_bio.get(), nullptr, nullptr, nullptr), &X509_free);
-  if (cert == nullptr) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--tls-cert ", flags.tls_cert, " holds no PEM certificate"));
-  }
-  Bio key_bio(BIO_new_mem_buf(key_pem.data(), static_cast<int>(key_pem.size())),
-              &BIO_free);
-  std::unique_ptr<EVP_PKEY, decltype(&EVP_PKEY_free)> key(
-      PEM_read_bio_PrivateKey(key_bio.get(), nullptr, nullptr, nullptr),
-      &EVP_PKEY_free);
-  if (key == nullptr) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--tls-key ", flags.tls_key,
-        " holds no PEM private key (or it is encrypted)"));
-  }
-  if (X509_check_private_key(cert.get(), key.get()) != 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--tls-key ", flags.tls_key,
-                     " does not match the certificate in --tls-cert ",
-                     flags.tls_cert));
-  }
-  return absl::OkStatus();
-}
-
-absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(
-    const Flags& flags) {
-  if (flags.tls_cert.empty()) return grpc::InsecureServerCredentials();
-  absl::StatusOr<std::string> cert = ReadFile(flags.tls_cert);
-  if (!cert.ok()) return cert.status();
-  absl::StatusOr<std::string> key = ReadFile(flags.tls_key);
-  if (!key.ok()) return key.status();
-  absl::Status pair = CheckKeyPair(flags, *cert, *key);
-  if (!pair.ok()) return pair;
-  grpc::SslServerCredentialsOptions options;
-  options.pem_key_cert_pairs.push_back({*key, *cert});
-  return grpc::SslServerCredentials(options);
-}
-
-// The HOST part of HOST:PORT with the port the server actually bound.
-std::string BoundAddress(const std::string& listen, int port) {
-  const size_t colon = listen.rfind(':');
-  return absl::StrCat(listen.substr(0, colon), ":", port);
-}
-
 // The HTTP gateway of --http, calling `server` through its in-process channel.
 absl::StatusOr<std::unique_ptr<evo::web::HttpGateway>> StartWeb(
     const Flags& flags, grpc::Server* server) {
@@ -359,10 +303,19 @@ absl::StatusOr<std::unique_ptr<evo::web::HttpGateway>> StartWeb(
   return evo::web::HttpGateway::Start(server->InProcessChannel(args), options);
 }
 
-// --workers, or one per core.
+int CoreCount() {
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+// Batches in flight with --evaluators unless --workers says otherwise: two
+// per evaluator of a fleet of four, so each has its next batch waiting.
+constexpr int kDefaultRemoteWorkers = 8;
+
+// --workers, or one per core (kDefaultRemoteWorkers with --evaluators).
 int WorkerCount(const Flags& flags) {
   if (flags.workers > 0) return flags.workers;
-  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (!flags.evaluators.empty()) return kDefaultRemoteWorkers;
+  return CoreCount();
 }
 
 // Waits for SIGINT or SIGTERM, then stops everything in order.
@@ -370,12 +323,7 @@ void ServeUntilSignal(evo::web::HttpGateway* web, evo::service::Engine* engine,
                       grpc::Server* server) {
   // Signals were blocked in every thread before any was made; wait for one
   // here.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  int received = 0;
-  sigwait(&signals, &received);
+  const int received = evo::WaitForShutdownSignal();
   std::fprintf(stderr, "evod: signal %d: shutting down\n", received);
   // The HTTP server first: its streams end (their calls cancelled) and no
   // request reaches the service any more. Then the engine: it finishes
@@ -388,9 +336,48 @@ void ServeUntilSignal(evo::web::HttpGateway* web, evo::service::Engine* engine,
   server->Wait();
 }
 
+// The engine's evaluator: the local workers', or with --evaluators the
+// fleet's (then also `fleet`, for the metrics).
+struct ChosenEvaluator {
+  std::unique_ptr<evo::service::Evaluator> evaluator;
+  const evo::service::RemoteEvaluator* fleet = nullptr;
+};
+
+absl::StatusOr<ChosenEvaluator> MakeEvaluator(const Flags& flags) {
+  if (flags.evaluators.empty()) {
+    return ChosenEvaluator{std::make_unique<evo::service::LocalEvaluator>()};
+  }
+  evo::service::RemoteEvaluatorOptions options;
+  options.target = flags.evaluators;
+  options.base_deadline = absl::Milliseconds(flags.evaluator_deadline_ms);
+  if (!flags.evaluator_token_file.empty()) {
+    absl::StatusOr<std::string> token = evo::ReadTokenFile(
+        flags.evaluator_token_file, "--evaluator-token-file");
+    if (!token.ok()) return token.status();
+    options.token = *std::move(token);
+  }
+  if (!flags.evaluator_ca.empty()) {
+    absl::StatusOr<std::string> roots = evo::ReadFile(flags.evaluator_ca);
+    if (!roots.ok()) return roots.status();
+    options.root_certificates = *std::move(roots);
+  }
+  absl::StatusOr<std::unique_ptr<evo::service::RemoteEvaluator>> remote =
+      evo::service::RemoteEvaluator::Create(std::move(options));
+  if (!remote.ok()) return remote.status();
+  // Not fatal: evaluators may start after the coordinator (batches wait).
+  if (!(*remote)->WaitForEvaluator(absl::Seconds(2))) {
+    std::fprintf(stderr,
+                 "evod: no evaluator of %s is ready yet; batches wait for "
+                 "one\n",
+                 flags.evaluators.c_str());
+  }
+  const evo::service::RemoteEvaluator* fleet = remote->get();
+  return ChosenEvaluator{*std::move(remote), fleet};
+}
+
 int Run(const Flags& flags) {
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
-      Credentials(flags);
+      evo::ServerCredentials(flags.tls_cert, flags.tls_key);
   if (!credentials.ok()) {
     std::fprintf(stderr, "evod: %s\n", credentials.status().ToString().c_str());
     return 1;
@@ -401,8 +388,12 @@ int Run(const Flags& flags) {
     std::fprintf(stderr, "evod: %s\n", store.status().ToString().c_str());
     return 1;
   }
-  evo::service::LocalEvaluator evaluator;
-  evo::service::Engine engine(store->get(), &evaluator,
+  absl::StatusOr<ChosenEvaluator> evaluator = MakeEvaluator(flags);
+  if (!evaluator.ok()) {
+    std::fprintf(stderr, "evod: %s\n", evaluator.status().ToString().c_str());
+    return 1;
+  }
+  evo::service::Engine engine(store->get(), evaluator->evaluator.get(),
                               {.workers = WorkerCount(flags)});
   absl::Status started = engine.Start();
   if (!started.ok()) {
@@ -411,9 +402,11 @@ int Run(const Flags& flags) {
   }
   std::unique_ptr<evo::service::MetricsServer> metrics;
   if (!flags.metrics.empty()) {
-    absl::StatusOr<std::unique_ptr<evo::service::MetricsServer>> started_metrics =
-        evo::service::MetricsServer::Start(flags.metrics, &engine,
-                                           store->get());
+    absl::StatusOr<std::unique_ptr<evo::service::MetricsServer>>
+        started_metrics = evo::service::MetricsServer::Start(
+            flags.metrics, {.engine = &engine,
+                            .store = store->get(),
+                            .fleet = evaluator->fleet});
     if (!started_metrics.ok()) {
       std::fprintf(stderr, "evod: %s\n",
                    started_metrics.status().ToString().c_str());
@@ -440,36 +433,23 @@ int Run(const Flags& flags) {
        .max_queued_per_user = flags.max_queued_per_user,
        .max_populations_per_user = flags.max_populations_per_user,
        .evaluations = {.max_per_user = flags.max_evaluations_per_user,
-                       .max_trace_bytes_per_user =
-                           flags.max_trace_mb_per_user << 20},
-       .evaluation_threads = WorkerCount(flags),
+                       .max_trace_bytes_per_user = flags.max_trace_mb_per_user
+                                                   << 20},
+       // Direct evaluations run here, on the coordinator's own cores.
+       .evaluation_threads =
+           flags.evaluators.empty() ? WorkerCount(flags) : CoreCount(),
        .require_auth = !flags.insecure_no_auth,
        .call_log = &call_log});
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
-  grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(flags.listen, *credentials, &port);
-  // gRPC sets SO_REUSEPORT on Linux by default: a second evod on the same
-  // port would then "listen" too and take half of the connections.
-  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
-  builder.RegisterService(&service);
-  std::vector<
-      std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>>
-      interceptors;
-  interceptors.push_back(
-      std::make_unique<evo::service::MalformedRequestInterceptorFactory>());
-  // After MalformedRequest: it logs the status the client finally gets.
-  interceptors.push_back(call_log.NewInterceptorFactory());
-  builder.experimental().SetInterceptorCreators(std::move(interceptors));
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (server == nullptr || port == 0) {
-    std::fprintf(stderr,
-                 "evod: cannot listen on %s: the address is in use or not "
-                 "available\n",
-                 flags.listen.c_str());
+  absl::StatusOr<std::unique_ptr<grpc::Server>> serving = evo::StartGrpcServer(
+      flags.listen, *credentials, &service, &call_log, &port);
+  if (!serving.ok()) {
+    std::fprintf(stderr, "evod: %s\n",
+                 std::string(serving.status().message()).c_str());
+    engine.Stop();
     return 1;
   }
+  std::unique_ptr<grpc::Server> server = *std::move(serving);
   std::unique_ptr<evo::web::HttpGateway> web;
   if (!flags.http.empty()) {
     absl::StatusOr<std::unique_ptr<evo::web::HttpGateway>> started_web =
@@ -499,6 +479,10 @@ int main(int argc, char** argv) {
   if (argc >= 2 && std::string(argv[1]) == "user") {
     return evo::RunUserCommand(argc - 1, argv + 1);
   }
+  if (argc >= 2 && std::string(argv[1]) == "evaluator") {
+    evo::BlockShutdownSignals();
+    return evo::RunEvaluatorCommand(argc - 1, argv + 1);
+  }
   Flags flags;
   std::string error;
   if (!ParseFlags(argc, argv, &flags, &error)) {
@@ -506,10 +490,6 @@ int main(int argc, char** argv) {
                  error.c_str());
     return 2;
   }
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  evo::BlockShutdownSignals();
   return Run(flags);
 }

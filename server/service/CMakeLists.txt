@@ -1,11 +1,12 @@
-# The service layer, in three parts, each depending only on those before it
+# The service layer, in these parts, each depending only on those before it
 # (and evo_metrics, evod --metrics, over the engine and the store):
 #   evo_engine   queues, workers, breeding and progress (engine.cc) and the
 #                evaluator they call (evaluator.cc): no gRPC, no protobuf;
 #   evo_api      proto <-> domain conversion, resource names, page tokens
 #                (api_library.cmake): no gRPC, store or engine;
 #   evo_service  the gRPC handlers (evo_service*.cc) and what only they need
-#                (auth, access, quotas, streams, logs).
+#                (auth, access, quotas, streams, logs);
+#   evo_remote_evaluator  the engine's evaluator over an evaluator fleet.
 
 add_library(evo_engine STATIC
   engine.cc
@@ -42,11 +43,19 @@ target_link_libraries(evo_service PUBLIC
   absl::synchronization absl::time
   OpenSSL::Crypto)
 
+# evod --evaluators: the engine's evaluator over a fleet of `evod evaluator`s
+# (a gRPC client of BatchEvaluate).
+add_library(evo_remote_evaluator STATIC remote_evaluator.cc)
+evo_target_options(evo_remote_evaluator)
+target_link_libraries(evo_remote_evaluator PUBLIC
+  evo_engine evo_api evo_proto
+  absl::status absl::statusor absl::strings absl::synchronization absl::time)
+
 # evod --metrics: Prometheus text over HTTP (prometheus-cpp's civetweb
 # exposer), apart so that only evod links it.
 add_library(evo_metrics STATIC metrics.cc)
 evo_target_options(evo_metrics)
 target_link_libraries(evo_metrics PUBLIC
-  evo_service evo_engine evo_storage
+  evo_service evo_engine evo_storage evo_remote_evaluator
   prometheus-cpp::pull prometheus-cpp::core
   absl::status absl::statusor absl::strings)

@@ -1,5 +1,6 @@
 #include "server/service/auth.h"
 
+#include <openssl/crypto.h>
 #include <openssl/rand.h>
 #include <openssl/sha.h>
 
@@ -32,18 +33,16 @@ absl::string_view BearerToken(absl::string_view value) {
   return token;
 }
 
-}  // namespace
-
-absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
-                                    storage::UserStore* store, bool required) {
-  if (!required) return Caller{};
+// The token a call carries, or UNAUTHENTICATED.
+absl::StatusOr<absl::string_view> CallToken(const grpc::ServerContext& context,
+                                            absl::string_view how_to_get_one) {
   const auto& metadata = context.client_metadata();
   const auto found = metadata.find("authorization");
   if (found == metadata.end()) {
     return absl::UnauthenticatedError(
-        "this server requires an API token: send the metadata "
-        "\"authorization: Bearer TOKEN\" (evo --token or $EVO_TOKEN; "
-        "`evod user add NAME` makes one)");
+        absl::StrCat("this server requires an API token: send the metadata "
+                     "\"authorization: Bearer TOKEN\" (",
+                     how_to_get_one, ")"));
   }
   const absl::string_view token = BearerToken(
       absl::string_view(found->second.data(), found->second.size()));
@@ -51,13 +50,40 @@ absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
     return absl::UnauthenticatedError(
         "malformed authorization metadata: expected \"Bearer TOKEN\"");
   }
+  return token;
+}
+
+}  // namespace
+
+absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
+                                    storage::UserStore* store, bool required) {
+  if (!required) return Caller{};
+  absl::StatusOr<absl::string_view> token = CallToken(
+      context, "evo --token or $EVO_TOKEN; `evod user add NAME` makes one");
+  if (!token.ok()) return token.status();
   absl::StatusOr<storage::UserRecord> user =
-      store->FindUserByTokenHash(TokenSha256(token));
+      store->FindUserByTokenHash(TokenSha256(*token));
   if (absl::IsNotFound(user.status())) {
     return absl::UnauthenticatedError("the API token is unknown or revoked");
   }
   if (!user.ok()) return user.status();
   return Caller{user->name};
+}
+
+absl::StatusOr<Caller> AuthenticateSharedToken(
+    const grpc::ServerContext& context, absl::string_view token_sha256) {
+  absl::StatusOr<absl::string_view> token =
+      CallToken(context,
+                "the evaluator's --token-file, which coordinators "
+                "read with --evaluator-token-file");
+  if (!token.ok()) return token.status();
+  const std::string hash = TokenSha256(*token);
+  // Constant time: the comparison's duration tells nothing of the token.
+  if (hash.size() != token_sha256.size() ||
+      CRYPTO_memcmp(hash.data(), token_sha256.data(), hash.size()) != 0) {
+    return absl::UnauthenticatedError("the token is not this evaluator's");
+  }
+  return Caller{std::string(kFleetCaller)};
 }
 
 std::string TokenSha256(absl::string_view token) {

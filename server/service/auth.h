@@ -29,6 +29,17 @@ struct Caller {
 absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context,
                                     storage::UserStore* store, bool required);
 
+// The caller of every call to an evaluator (evod evaluator --token-file):
+// the coordinators of a fleet share its one token.
+inline constexpr absl::string_view kFleetCaller = "fleet";
+
+// The caller of `context` when the one accepted token is the one whose
+// TokenSha256 is `token_sha256` (evod evaluator --token-file):
+// Caller{kFleetCaller}, or UNAUTHENTICATED when the metadata is missing or
+// malformed or carries another token. Compares in constant time.
+absl::StatusOr<Caller> AuthenticateSharedToken(
+    const grpc::ServerContext& context, absl::string_view token_sha256);
+
 // SHA-256 of `token` as 64 lowercase hex digits (OpenSSL's libcrypto).
 std::string TokenSha256(absl::string_view token);
 

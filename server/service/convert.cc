@@ -283,6 +283,18 @@ void MetricsToProto(const sim::Evaluation& e, v1::Metrics* p) {
   p->set_motor_clock(e.motor_clock);
 }
 
+sim::Evaluation MetricsFromProto(const v1::Metrics& p) {
+  sim::Evaluation e;
+  e.displacement = p.displacement();
+  e.distance = p.distance();
+  e.head_height = p.head_height();
+  e.trace_hash = p.trace_hash();
+  e.steps = p.steps();
+  e.upright_displacement = p.upright_displacement();
+  e.motor_clock = p.motor_clock();
+  return e;
+}
+
 void TraceToProto(const sim::MotionTrace& t, v1::MotionTrace* p) {
   p->set_dims(t.dims);
   p->set_node_count(t.node_count);

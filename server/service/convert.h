@@ -44,6 +44,9 @@ v1::EvaluationState StateToProto(storage::GenomeState state);
 absl::StatusOr<storage::GenomeState> StateFromProto(v1::EvaluationState state);
 
 void MetricsToProto(const sim::Evaluation& evaluation, v1::Metrics* proto);
+// The inverse of MetricsToProto, bit for bit (doubles travel as IEEE 754
+// binary64), without a trace. Not validated.
+sim::Evaluation MetricsFromProto(const v1::Metrics& proto);
 void TraceToProto(const sim::MotionTrace& trace, v1::MotionTrace* proto);
 
 std::vector<double> GenesFromProto(

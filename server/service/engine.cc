@@ -23,6 +23,27 @@ void LogError(const std::string& what, const absl::Status& status) {
                status.ToString().c_str());
 }
 
+// What is stored of a genome's evaluation under its population's metric.
+storage::EvaluationOutcome OutcomeOf(
+    int64_t genome_id, storage::FitnessMetric metric,
+    const absl::StatusOr<sim::Evaluation>& result) {
+  storage::EvaluationOutcome o;
+  o.genome_id = genome_id;
+  o.ok = result.ok();
+  if (!o.ok) {
+    o.error = std::string(result.status().message());
+    return o;
+  }
+  o.fitness = FitnessOf(*result, metric);
+  o.displacement = result->displacement;
+  o.distance = result->distance;
+  o.head_height = result->head_height;
+  o.upright_displacement = result->upright_displacement;
+  o.motor_clock = result->motor_clock;
+  o.trace_hash = result->trace_hash;
+  return o;
+}
+
 }  // namespace
 
 absl::Status Engine::RetryWhileDiskFull(
@@ -161,6 +182,8 @@ void Engine::Stop() {
     work_ready_.SignalAll();
     changed_.SignalAll();
   }
+  // A remote evaluator waiting on a lost fleet returns at once, UNAVAILABLE.
+  evaluator_->Cancel();
   for (std::thread& t : workers_) t.join();
   workers_.clear();
 }
@@ -298,39 +321,43 @@ void Engine::RunBatch(std::vector<Job> batch) {
     ids.push_back(job.genome_id);
     requests.push_back(job.request);
   }
+  // Every job of a batch is of one population (TakeBatch).
+  const int64_t population_id = batch.front().population_id;
+  const std::string species = batch.front().request.species;
   absl::Status marked = store_->MarkRunning(ids);
   if (!marked.ok()) LogError("marking genomes running", marked);
   std::vector<absl::StatusOr<sim::Evaluation>> results =
       evaluator_->EvaluateBatch(requests);
-  std::vector<storage::EvaluationOutcome> outcomes(batch.size());
+  // What the evaluator did not evaluate (UNAVAILABLE: it was cancelled) is
+  // not an outcome: it goes back to the front of its queue, or, when the
+  // engine stops, stays pending in the store for the next start.
+  std::vector<Job> unevaluated;
+  std::vector<storage::EvaluationOutcome> outcomes;
+  outcomes.reserve(batch.size());
   for (size_t i = 0; i < batch.size(); ++i) {
-    storage::EvaluationOutcome& o = outcomes[i];
-    o.genome_id = batch[i].genome_id;
-    o.ok = results[i].ok();
-    if (!o.ok) {
-      o.error = std::string(results[i].status().message());
+    if (absl::IsUnavailable(results[i].status())) {
+      unevaluated.push_back(std::move(batch[i]));
       continue;
     }
-    o.fitness = FitnessOf(*results[i], batch[i].fitness);
-    o.displacement = results[i]->displacement;
-    o.distance = results[i]->distance;
-    o.head_height = results[i]->head_height;
-    o.upright_displacement = results[i]->upright_displacement;
-    o.motor_clock = results[i]->motor_clock;
-    o.trace_hash = results[i]->trace_hash;
+    outcomes.push_back(
+        OutcomeOf(batch[i].genome_id, batch[i].fitness, results[i]));
+  }
+  if (!unevaluated.empty()) Requeue(std::move(unevaluated));
+  if (outcomes.empty()) {
+    busy_.fetch_sub(1);
+    return;
   }
   // The statistics drop before the outcomes are stored, so that once a
   // watcher sees the generation done in the store, GetServerStatus no longer
   // counts the batch as queued. The outstanding count drops only after: the
   // worker that takes it to zero breeds, and must find every outcome of the
   // generation stored (another worker's included).
-  const int64_t population_id = batch.front().population_id;
+  const auto recorded_count = static_cast<int64_t>(outcomes.size());
   {
     absl::MutexLock lock(&mu_);
-    running_ -= static_cast<int64_t>(batch.size());
+    running_ -= recorded_count;
   }
-  CountEvaluations(static_cast<int64_t>(batch.size()),
-                   batch.front().request.species);
+  CountEvaluations(recorded_count, species);
   // Outcomes that cannot be stored for lack of space are kept and retried:
   // an evaluation is never thrown away for a full disk.
   absl::Status recorded = RetryWhileDiskFull(
@@ -343,7 +370,7 @@ void Engine::RunBatch(std::vector<Job> batch) {
     absl::MutexLock lock(&mu_);
     auto it = outstanding_.find(population_id);
     if (it != outstanding_.end()) {
-      it->second -= static_cast<int64_t>(batch.size());
+      it->second -= recorded_count;
       generation_may_be_complete = it->second <= 0;
       if (generation_may_be_complete) outstanding_.erase(it);
     }
@@ -356,6 +383,22 @@ void Engine::RunBatch(std::vector<Job> batch) {
     if (!advanced.ok()) LogError(what, advanced);
   }
   Bump(population_id);
+}
+
+void Engine::Requeue(std::vector<Job> jobs) {
+  absl::MutexLock lock(&mu_);
+  running_ -= static_cast<int64_t>(jobs.size());
+  if (stopping_.load()) return;  // pending in the store; Start() finds them
+  const int64_t population_id = jobs.front().population_id;
+  // A population forgotten meanwhile (deleted) gets nothing back.
+  if (outstanding_.count(population_id) == 0) return;
+  std::deque<Job>& queue = queues_[population_id];
+  if (queue.empty()) turns_.push_front(population_id);
+  for (auto job = jobs.rbegin(); job != jobs.rend(); ++job) {
+    queue.push_front(std::move(*job));
+  }
+  queued_ += static_cast<int64_t>(jobs.size());
+  work_ready_.SignalAll();
 }
 
 absl::Status Engine::AdvanceIfDue(int64_t population_id) {

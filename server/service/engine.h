@@ -70,8 +70,10 @@ class Engine {
   // Rebuilds the queues from the store, resumes every population whose
   // evolution was under way, and starts the workers.
   absl::Status Start();
-  // Stops taking work; in-flight batches finish and are recorded, queued
-  // genomes stay pending in the store. Wakes every waiter. Idempotent.
+  // Stops taking work and cancels the evaluator (Evaluator::Cancel); in-flight
+  // batches finish and what they evaluated is recorded, queued genomes (and
+  // any a cancelled evaluator did not evaluate) stay pending in the store.
+  // Wakes every waiter. Idempotent.
   void Stop();
   bool stopping() const { return stopping_.load(); }
 
@@ -111,6 +113,9 @@ class Engine {
   void WorkerLoop();
   std::vector<Job> TakeBatch();
   void RunBatch(std::vector<Job> batch);
+  // Puts jobs the evaluator did not evaluate (one population's, taken by one
+  // batch) back at the front of their queue, unless the engine stops.
+  void Requeue(std::vector<Job> jobs);
   absl::Status AdvanceIfDue(int64_t population_id);
   // Runs `write` until it returns anything but RESOURCE_EXHAUSTED (disk full)
   // or the engine stops, waiting 50 ms, 100 ms, ... up to 2 s between tries;

@@ -23,9 +23,17 @@ class Evaluator {
  public:
   virtual ~Evaluator() = default;
   // One result per request, in order; a bad request gets its own error.
+  // UNAVAILABLE means "not evaluated", not the genome's fault (the evaluator
+  // was cancelled): the engine leaves that genome pending. Every other result
+  // is the genome's outcome, exactly what sim::Evaluate gives.
   // Thread-safe: the engine calls it from every worker at once.
   virtual std::vector<absl::StatusOr<sim::Evaluation>> EvaluateBatch(
       const std::vector<EvaluationRequest>& requests) = 0;
+  // Makes calls in flight, and every later one, return soon, UNAVAILABLE
+  // for whatever they have not evaluated (the engine's Stop calls it, so that
+  // evaluations waiting on a lost fleet do not hold the shutdown). An
+  // evaluator that always returns promptly need not override it.
+  virtual void Cancel() {}
 };
 
 // The options every evaluation in evod runs with: a pause point that yields

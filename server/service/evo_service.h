@@ -57,6 +57,10 @@ struct ServiceOptions {
   bool require_auth = true;
   // Told each authenticated caller, for its request log; may be null.
   CallLog* call_log = nullptr;
+  // Non-empty (with require_auth): the TokenSha256 of the one token accepted,
+  // instead of the store's users (evod evaluator --token-file; the store may
+  // then be null, and only the direct evaluations may be called).
+  std::string shared_token_sha256 = "";
 };
 
 // The first line of every RPC handler: authenticates the call (its
@@ -199,7 +203,9 @@ class EvoService final : public v1::Evo::Service {
  private:
   absl::StatusOr<Caller> Authenticate(const grpc::ServerContext& context) {
     absl::StatusOr<Caller> caller =
-        service::Authenticate(context, store_, options_.require_auth);
+        options_.require_auth && !options_.shared_token_sha256.empty()
+            ? AuthenticateSharedToken(context, options_.shared_token_sha256)
+            : service::Authenticate(context, store_, options_.require_auth);
     if (caller.ok() && options_.call_log != nullptr && !caller->user.empty()) {
       options_.call_log->NoteUser(&context, caller->user);
     }

@@ -66,15 +66,42 @@ prometheus::ClientMetric Gauge(double value) {
   return metric;
 }
 
-// What the engine and the store say at the moment of a scrape.
+prometheus::MetricFamily SingleCounter(std::string name, std::string help,
+                                       double value) {
+  prometheus::MetricFamily family =
+      Family(std::move(name), std::move(help), prometheus::MetricType::Counter);
+  prometheus::ClientMetric metric;
+  metric.counter.value = value;
+  family.metric.push_back(std::move(metric));
+  return family;
+}
+
+// What the engine, the store and the evaluator fleet say at the moment of a
+// scrape.
 class SampledMetrics final : public prometheus::Collectable {
  public:
-  SampledMetrics(Engine* engine, storage::Store* store)
-      : engine_(engine), store_(store) {}
+  explicit SampledMetrics(MetricsSources sources) : sources_(sources) {}
 
   std::vector<prometheus::MetricFamily> Collect() const override {
     std::vector<prometheus::MetricFamily> families;
-    const EngineStats engine = engine_->Stats();
+    if (sources_.engine != nullptr) AddEngine(&families);
+    if (sources_.store != nullptr) AddStore(&families);
+    if (sources_.fleet != nullptr) AddFleet(&families);
+    return families;
+  }
+
+ private:
+  static prometheus::MetricFamily Single(std::string name, std::string help,
+                                         double value) {
+    prometheus::MetricFamily family =
+        Family(std::move(name), std::move(help), prometheus::MetricType::Gauge);
+    family.metric.push_back(Gauge(value));
+    return family;
+  }
+
+  void AddEngine(std::vector<prometheus::MetricFamily>* out) const {
+    std::vector<prometheus::MetricFamily>& families = *out;
+    const EngineStats engine = sources_.engine->Stats();
     families.push_back(Single("evod_queue_depth",
                               "Genomes pending or being evaluated.",
                               static_cast<double>(engine.queued)));
@@ -94,22 +121,34 @@ class SampledMetrics final : public prometheus::Collectable {
       evaluations.metric.push_back(std::move(metric));
     }
     families.push_back(std::move(evaluations));
-    AddStore(&families);
-    return families;
   }
 
- private:
-  static prometheus::MetricFamily Single(std::string name, std::string help,
-                                         double value) {
-    prometheus::MetricFamily family =
-        Family(std::move(name), std::move(help), prometheus::MetricType::Gauge);
-    family.metric.push_back(Gauge(value));
-    return family;
+  void AddFleet(std::vector<prometheus::MetricFamily>* families) const {
+    const RemoteEvaluatorStats stats = sources_.fleet->Stats();
+    families->push_back(SingleCounter(
+        "evod_evaluator_batches_total",
+        "Batches the evaluator fleet answered (evod --evaluators).",
+        static_cast<double>(stats.batches)));
+    families->push_back(
+        SingleCounter("evod_evaluator_retries_total",
+                      "Batch attempts sent again after one failed.",
+                      static_cast<double>(stats.retries)));
+    prometheus::MetricFamily failures =
+        Family("evod_evaluator_failures_total",
+               "Batch attempts that failed, by gRPC status code.",
+               prometheus::MetricType::Counter);
+    for (const auto& [code, count] : stats.failures) {
+      prometheus::ClientMetric metric;
+      metric.label.push_back({"code", StatusCodeName(code)});
+      metric.counter.value = static_cast<double>(count);
+      failures.metric.push_back(std::move(metric));
+    }
+    families->push_back(std::move(failures));
   }
 
   void AddStore(std::vector<prometheus::MetricFamily>* families) const {
     const storage::SqliteStoreStats stats =
-        storage::GetSqliteStoreStats(*store_);
+        storage::GetSqliteStoreStats(*sources_.store);
     prometheus::MetricFamily transactions =
         Family("evod_store_transactions_total",
                "Write transactions begun (each holds a batch of requests).",
@@ -143,7 +182,7 @@ class SampledMetrics final : public prometheus::Collectable {
         "evod_store_wal_frames",
         "Frames in the SQLite WAL after the last commit (checkpoint lag).",
         static_cast<double>(stats.wal_frames)));
-    absl::StatusOr<int64_t> bytes = store_->DatabaseSizeBytes();
+    absl::StatusOr<int64_t> bytes = sources_.store->DatabaseSizeBytes();
     if (bytes.ok()) {
       families->push_back(Single("evod_database_bytes",
                                  "Size of the database file.",
@@ -151,8 +190,7 @@ class SampledMetrics final : public prometheus::Collectable {
     }
   }
 
-  Engine* const engine_;
-  storage::Store* const store_;
+  const MetricsSources sources_;
 };
 
 }  // namespace
@@ -167,7 +205,7 @@ struct MetricsServer::Impl {
 };
 
 absl::StatusOr<std::unique_ptr<MetricsServer>> MetricsServer::Start(
-    const std::string& host_port, Engine* engine, storage::Store* store) {
+    const std::string& host_port, MetricsSources sources) {
   const size_t colon = host_port.rfind(':');
   int port = 0;
   if (colon == std::string::npos || colon == 0 ||
@@ -197,7 +235,7 @@ absl::StatusOr<std::unique_ptr<MetricsServer>> MetricsServer::Start(
                          .Name("evod_rpc_duration_seconds")
                          .Help("RPC durations, by method (streams included).")
                          .Register(*impl->registry);
-  impl->sampled = std::make_shared<SampledMetrics>(engine, store);
+  impl->sampled = std::make_shared<SampledMetrics>(sources);
   impl->known_methods = KnownMethods();
   impl->exposer->RegisterCollectable(impl->registry);
   impl->exposer->RegisterCollectable(impl->sampled);

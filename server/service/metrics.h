@@ -13,16 +13,23 @@
 //   evod_store_wal_frames                    gauge: WAL frames after the last
 //                                            commit (checkpoint lag)
 //   evod_database_bytes                      gauge
+//   evod_evaluator_batches_total             counter: batches the evaluator
+//                                            fleet answered (--evaluators)
+//   evod_evaluator_retries_total             counter: attempts sent again
+//   evod_evaluator_failures_total{code}      counter: failed attempts
 //
+// Each group appears when its source is given (MetricsSources): `evod
+// evaluator` has no engine, store or fleet, only the RPC figures.
 // The RPC figures are counted as calls end (Observe, from CallLog's
-// observer); the rest is read from the engine and the store at each scrape.
+// observer); the rest is read from the engine, the store and the fleet at
+// each scrape.
 // `method` is a method of the services evod serves ("/evo.v1.Evo/Mutate"),
 // or "unknown": a client cannot add label values by calling made-up names.
 //
 // The endpoint has no authentication and shows no user data: bind it to
 // loopback or to the network the scraper is on.
 //
-// Thread-safe. The engine and store must outlive the server.
+// Thread-safe. The sources must outlive the server.
 #ifndef EVO_SERVER_SERVICE_METRICS_H_
 #define EVO_SERVER_SERVICE_METRICS_H_
 
@@ -34,9 +41,17 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "server/service/engine.h"
+#include "server/service/remote_evaluator.h"
 #include "server/storage/store.h"
 
 namespace evo::service {
+
+// What a scrape reads, each may be null.
+struct MetricsSources {
+  Engine* engine = nullptr;
+  storage::Store* store = nullptr;
+  const RemoteEvaluator* fleet = nullptr;
+};
 
 class MetricsServer {
  public:
@@ -44,7 +59,7 @@ class MetricsServer {
   // INVALID_ARGUMENT for a malformed address, UNAVAILABLE when it cannot be
   // bound.
   static absl::StatusOr<std::unique_ptr<MetricsServer>> Start(
-      const std::string& host_port, Engine* engine, storage::Store* store);
+      const std::string& host_port, MetricsSources sources);
   ~MetricsServer();
   MetricsServer(const MetricsServer&) = delete;
   MetricsServer& operator=(const MetricsServer&) = delete;

@@ -27,6 +27,8 @@ evo_test(service_call_log_test SOURCES call_log_test.cc LIBS evo_service)
 evo_test(service_evaluation_gate_test SOURCES evaluation_gate_test.cc
   LIBS evo_service)
 evo_test(service_access_test SOURCES access_test.cc LIBS evo_service)
+evo_test(service_remote_evaluator_test SOURCES remote_evaluator_test.cc
+  LIBS evo_remote_evaluator evo_service)
 evo_test(service_offspring_test SOURCES offspring_test.cc LIBS evo_service)
 evo_test(service_rounding_test SOURCES rounding_test.cc LIBS evo_service)
 evo_test(service_stream_recheck_test SOURCES stream_recheck_test.cc
@@ -44,6 +46,8 @@ if(EVO_BUILD_CLIENT)
     LIBS evo_test_evod evo_client_lib)
   evo_test(evod_metrics_test SOURCES evod_metrics_test.cc
     LIBS evo_test_evod evo_client_lib PkgConfig::HTTPLIB)
+  evo_test(evod_fleet_test SOURCES evod_fleet_test.cc
+    LIBS evo_test_evod evo_client_lib evo_test_protos evo_sim PkgConfig::HTTPLIB)
   evo_test(evod_disk_full_test SOURCES evod_disk_full_test.cc
     LIBS evo_test_evod evo_client_lib)
   evo_test(evod_clients_test SOURCES evod_clients_test.cc

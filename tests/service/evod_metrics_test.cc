@@ -14,6 +14,7 @@
 #include "absl/time/clock.h"
 #include "gmock/gmock.h"
 #include "httplib.h"
+#include "tests/service/metrics_scrape.h"
 #include "tests/service/test_fixture.h"
 
 namespace evo::testing {
@@ -21,20 +22,6 @@ namespace {
 
 using ::testing::HasSubstr;
 using ::testing::Not;
-
-// A scrape: each sample line's value by its name and labels as written
-// ("evod_rpc_requests_total{code=\"OK\",method=\"/evo.v1.Evo/Evolve\"}").
-using Samples = std::map<std::string, double>;
-
-// The sample `key`; a missing one fails the test (and reads as -1).
-double Get(const Samples& samples, const std::string& key) {
-  auto found = samples.find(key);
-  if (found == samples.end()) {
-    ADD_FAILURE() << "no sample " << key;
-    return -1;
-  }
-  return found->second;
-}
 
 class EvodMetricsTest : public EvodTest {
  protected:
@@ -44,39 +31,11 @@ class EvodMetricsTest : public EvodTest {
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = std::make_unique<EvodProcess>(*std::move(server));
     client_ = Connect(server_->address());
-    const std::string url = server_->metrics_url();
-    ASSERT_TRUE(absl::StartsWith(url, "http://127.0.0.1:")) << url;
-    ASSERT_TRUE(absl::EndsWith(url, "/metrics")) << url;
-    host_port_ = std::string(absl::StripSuffix(
-        absl::StripPrefix(url, "http://"), "/metrics"));
+    host_port_ = MetricsHostPort(server_->metrics_url());
   }
 
   Samples Scrape(std::string* text = nullptr) {
-    const size_t colon = host_port_.rfind(':');
-    int port = 0;
-    EXPECT_TRUE(absl::SimpleAtoi(host_port_.substr(colon + 1), &port));
-    httplib::Client http(host_port_.substr(0, colon), port);
-    http.set_read_timeout(10, 0);
-    httplib::Result got = http.Get("/metrics");
-    Samples samples;
-    EXPECT_TRUE(got);
-    if (!got) return samples;
-    EXPECT_EQ(got->status, 200);
-    EXPECT_THAT(got->get_header_value("Content-Type"),
-                HasSubstr("text/plain"));
-    if (text != nullptr) *text = got->body;
-    for (absl::string_view line : absl::StrSplit(got->body, '\n')) {
-      if (line.empty() || line[0] == '#') continue;
-      const size_t space = line.rfind(' ');
-      double value = 0;
-      if (space == absl::string_view::npos ||
-          !absl::SimpleAtod(line.substr(space + 1), &value)) {
-        ADD_FAILURE() << "not a sample: " << line;
-        continue;
-      }
-      samples[std::string(line.substr(0, space))] = value;
-    }
-    return samples;
+    return testing::Scrape(host_port_, text);
   }
 
   std::string host_port_;

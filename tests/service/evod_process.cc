@@ -86,14 +86,29 @@ absl::StatusOr<EvodProcess> EvodProcess::Start(const std::string& db_path,
                                                int workers,
                                                std::vector<std::string> extra,
                                                Auth auth) {
-  int out[2];
-  if (pipe(out) != 0) return absl::InternalError("pipe failed");
   std::vector<std::string> args = {
       EvodPath(),           "--db",        db_path,
       "--listen",           "127.0.0.1:0", "--workers",
       absl::StrCat(workers)};
   if (auth == Auth::kInsecureNoAuth) args.push_back("--insecure-no-auth");
   args.insert(args.end(), extra.begin(), extra.end());
+  return Launch(std::move(args));
+}
+
+absl::StatusOr<EvodProcess> EvodProcess::StartEvaluator(
+    int workers, std::vector<std::string> extra, Auth auth,
+    const std::string& listen) {
+  std::vector<std::string> args = {EvodPath(),  "evaluator",
+                                   "--listen",  listen,
+                                   "--workers", absl::StrCat(workers)};
+  if (auth == Auth::kInsecureNoAuth) args.push_back("--insecure-no-auth");
+  args.insert(args.end(), extra.begin(), extra.end());
+  return Launch(std::move(args));
+}
+
+absl::StatusOr<EvodProcess> EvodProcess::Launch(std::vector<std::string> args) {
+  int out[2];
+  if (pipe(out) != 0) return absl::InternalError("pipe failed");
   const pid_t pid = fork();
   if (pid < 0) return absl::InternalError("fork failed");
   if (pid == 0) {
@@ -168,10 +183,19 @@ EvodProcess::~EvodProcess() {
 int EvodProcess::Stop() {
   if (pid_ <= 0) return -1;
   kill(pid_, SIGTERM);
+  kill(pid_, SIGCONT);  // a Pause()d one handles it only when running
   int status = 0;
   waitpid(pid_, &status, 0);
   pid_ = -1;
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+void EvodProcess::Pause() {
+  if (pid_ > 0) kill(pid_, SIGSTOP);
+}
+
+void EvodProcess::Resume() {
+  if (pid_ > 0) kill(pid_, SIGCONT);
 }
 
 void EvodProcess::Kill() {

@@ -34,6 +34,15 @@ class EvodProcess {
                                            int workers,
                                            std::vector<std::string> extra = {},
                                            Auth auth = Auth::kInsecureNoAuth);
+  // Starts `evod evaluator --listen LISTEN --workers workers` (plus
+  // --insecure-no-auth for Auth::kInsecureNoAuth, plus `extra` flags) and
+  // waits for its "evod listening on" line (after "evod metrics on" with
+  // --metrics). `listen` is 127.0.0.1:0 unless given (to restart one on its
+  // old port).
+  static absl::StatusOr<EvodProcess> StartEvaluator(
+      int workers, std::vector<std::string> extra = {},
+      Auth auth = Auth::kInsecureNoAuth,
+      const std::string& listen = "127.0.0.1:0");
   EvodProcess(EvodProcess&& other) noexcept;
   EvodProcess& operator=(EvodProcess&& other) noexcept;
   ~EvodProcess();  // Stop()s if still running.
@@ -50,11 +59,17 @@ class EvodProcess {
 
   // SIGTERM and wait; returns the exit status (0 for a clean shutdown).
   int Stop();
+  // SIGSTOP / SIGCONT: a process that holds its connections but answers
+  // nothing (a hung machine), and its recovery.
+  void Pause();
+  void Resume();
   // SIGKILL and wait.
   void Kill();
 
  private:
   EvodProcess() = default;
+  // Runs `args` (args[0] the evod binary) and waits for its ready line.
+  static absl::StatusOr<EvodProcess> Launch(std::vector<std::string> args);
   pid_t pid_ = -1;
   std::string address_;
   std::string web_url_;
