@@ -170,6 +170,7 @@ int Serve(const EvaluatorFlags& flags) {
   // traces in memory stays.
   options.evaluations.max_per_user = 100000;
   options.evaluation_threads = flags.threads;
+  options.batch_linger = absl::Milliseconds(5);
   options.require_auth = !flags.insecure_no_auth;
   if (!flags.token.empty()) {
     options.shared_token_sha256 = service::TokenSha256(flags.token);

@@ -94,6 +94,9 @@ ABSL_FLAG(int, evaluator_deadline_ms, 5000,
           "with --evaluators: a batch not answered within this many "
           "milliseconds, plus 20 us per simulated step, goes to another "
           "evaluator (default 5000)");
+ABSL_FLAG(int, evaluator_batch, 128,
+          "with --evaluators: genomes sent to an evaluator at a time (default "
+          "128; fewer near the end of a generation)");
 ABSL_FLAG(bool, log_requests, false,
           "one line per call on standard error: request id, method, user, "
           "status and milliseconds (internal errors are always logged, with "
@@ -126,6 +129,7 @@ struct Flags {
   std::string evaluator_token_file;
   std::string evaluator_ca;
   int evaluator_deadline_ms = 0;
+  int evaluator_batch = 0;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
@@ -137,11 +141,15 @@ const evo::base::CommandLine& ServeCommandLine() {
           "evod [--db PATH] [--listen HOST:PORT] [--workers N] [flags]\n"
           "       evod user add|revoke NAME | list [--db PATH]  (evod user "
           "--help)\n",
-      .flags = {Flag(FLAGS_db, "PATH"), Flag(FLAGS_listen, "HOST:PORT"),
-                Flag(FLAGS_workers, "N"), Flag(FLAGS_http, "HOST:PORT"),
+      .flags = {Flag(FLAGS_db, "PATH"),
+                Flag(FLAGS_listen, "HOST:PORT"),
+                Flag(FLAGS_workers, "N"),
+                Flag(FLAGS_http, "HOST:PORT"),
                 Flag(FLAGS_metrics, "HOST:PORT"),
-                Flag(FLAGS_http_max_streams, "N"), Flag(FLAGS_tls_cert, "FILE"),
-                Flag(FLAGS_tls_key, "FILE"), Flag(FLAGS_insecure_no_auth),
+                Flag(FLAGS_http_max_streams, "N"),
+                Flag(FLAGS_tls_cert, "FILE"),
+                Flag(FLAGS_tls_key, "FILE"),
+                Flag(FLAGS_insecure_no_auth),
                 Flag(FLAGS_max_queued_per_user, "N"),
                 Flag(FLAGS_max_population_size, "N"),
                 Flag(FLAGS_max_populations_per_user, "N"),
@@ -151,6 +159,7 @@ const evo::base::CommandLine& ServeCommandLine() {
                 Flag(FLAGS_evaluator_token_file, "FILE"),
                 Flag(FLAGS_evaluator_ca, "FILE"),
                 Flag(FLAGS_evaluator_deadline_ms, "N"),
+                Flag(FLAGS_evaluator_batch, "N"),
                 Flag(FLAGS_log_requests)},
       .max_positional = 0,
       .epilogue = "",
@@ -216,6 +225,7 @@ absl::Status ReadFlags(const evo::base::ParsedCommandLine& parsed,
        100000},
       {"evaluator_deadline_ms", absl::GetFlag(FLAGS_evaluator_deadline_ms), 100,
        3600000},
+      {"evaluator_batch", absl::GetFlag(FLAGS_evaluator_batch), 1, 1024},
   };
   for (const Ranged& r : ranged) {
     EVO_RETURN_IF_ERROR(evo::base::CheckRange(r.name, r.value, r.low, r.high));
@@ -246,14 +256,15 @@ absl::Status ReadFlags(const evo::base::ParsedCommandLine& parsed,
   flags->evaluator_token_file = absl::GetFlag(FLAGS_evaluator_token_file);
   flags->evaluator_ca = absl::GetFlag(FLAGS_evaluator_ca);
   flags->evaluator_deadline_ms = absl::GetFlag(FLAGS_evaluator_deadline_ms);
+  flags->evaluator_batch = absl::GetFlag(FLAGS_evaluator_batch);
   if (parsed.Given("evaluators") && flags->evaluators.empty()) {
     return absl::InvalidArgumentError(
         "--evaluators is empty; it must be a gRPC target such as "
         "ipv4:127.0.0.1:50052,127.0.0.1:50053");
   }
   if (flags->evaluators.empty()) {
-    for (const char* only_with :
-         {"evaluator_token_file", "evaluator_ca", "evaluator_deadline_ms"}) {
+    for (const char* only_with : {"evaluator_token_file", "evaluator_ca",
+                                  "evaluator_deadline_ms", "evaluator_batch"}) {
       if (parsed.Given(only_with)) {
         return absl::InvalidArgumentError(absl::StrCat(
             evo::base::DashedName(only_with), " goes with --evaluators"));
@@ -306,6 +317,9 @@ absl::StatusOr<std::unique_ptr<evo::web::HttpGateway>> StartWeb(
 int CoreCount() {
   return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
+
+// Genomes a local worker takes at a time (lanes of sim::EvaluateBatch).
+constexpr int kLocalBatch = 32;
 
 // Batches in flight with --evaluators unless --workers says otherwise: two
 // per evaluator of a fleet of four, so each has its next batch waiting.
@@ -393,8 +407,11 @@ int Run(const Flags& flags) {
     std::fprintf(stderr, "evod: %s\n", evaluator.status().ToString().c_str());
     return 1;
   }
-  evo::service::Engine engine(store->get(), evaluator->evaluator.get(),
-                              {.workers = WorkerCount(flags)});
+  evo::service::Engine engine(
+      store->get(), evaluator->evaluator.get(),
+      {.workers = WorkerCount(flags),
+       .batch_size =
+           flags.evaluators.empty() ? kLocalBatch : flags.evaluator_batch});
   absl::Status started = engine.Start();
   if (!started.ok()) {
     std::fprintf(stderr, "evod: %s\n", started.ToString().c_str());

@@ -53,6 +53,12 @@ struct ServiceOptions {
   // The most threads one BatchEvaluate stream evaluates on at once (each one
   // of its user's running evaluations); evod sets its --workers.
   int evaluation_threads = 2;
+  // How long BatchEvaluate waits, once a request has arrived, for more to
+  // fill a group (64) before evaluating what it has; a half-close ends the
+  // wait. 0 (evod): a client sending one request at a time gets each answered
+  // at once. evod evaluator sets 5 ms: coordinators send whole batches, which
+  // are then evaluated in full lanes rather than in the pieces they arrive in.
+  absl::Duration batch_linger = absl::ZeroDuration();
   // false: no token checks, every caller is anonymous (local single-user use).
   bool require_auth = true;
   // Told each authenticated caller, for its request log; may be null.

@@ -230,7 +230,8 @@ grpc::Status EvoService::BatchEvaluate(
   StreamReadAhead<v1::EvaluateRequest, Stream> reader(
       stream, &recheck, kReadAhead, [context] { context->TryCancel(); });
   std::vector<v1::EvaluateRequest> requests;
-  while (!context->IsCancelled() && reader.Take(kMostTogether, &requests)) {
+  while (!context->IsCancelled() &&
+         reader.Take(kMostTogether, &requests, options_.batch_linger)) {
     // Requests read before a loss are not answered after it either.
     const absl::Status due = recheck.Due();
     if (!due.ok()) {

@@ -195,10 +195,18 @@ grpc::Status RemoteEvaluator::Attempt(Batch* batch) {
   std::unique_ptr<
       grpc::ClientReaderWriter<v1::EvaluateRequest, v1::EvaluateResponse>>
       stream = stub_->BatchEvaluate(&context);
-  for (size_t i : batch->pending) {
-    if (!stream->Write(batch->protos[i])) break;
+  // The batch leaves in as few frames as fit, half-closed with the last
+  // request, so the evaluator has it whole at once (its batch_linger).
+  for (size_t k = 0; k < batch->pending.size(); ++k) {
+    const v1::EvaluateRequest& request = batch->protos[batch->pending[k]];
+    if (k + 1 < batch->pending.size()) {
+      if (!stream->Write(request, grpc::WriteOptions().set_buffer_hint())) {
+        break;
+      }
+    } else {
+      stream->WriteLast(request, grpc::WriteOptions());
+    }
   }
-  stream->WritesDone();
   // The first per-request error not taken as an outcome, for the status.
   grpc::Status refused;
   v1::EvaluateResponse response;

@@ -22,6 +22,7 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
 #include "server/service/stream_recheck.h"
 
 namespace evo::service {
@@ -44,14 +45,25 @@ class StreamReadAhead {
   StreamReadAhead& operator=(const StreamReadAhead&) = delete;
   ~StreamReadAhead() { Stop(); }
 
-  // Blocks until a request is waiting or the reading has ended; then moves up
-  // to `most` (>= 1) waiting requests, in order, into *out (replacing its
+  // Blocks until a request is waiting or the reading has ended; then, with a
+  // positive `linger`, until `most` are waiting, the reading has ended or
+  // `linger` has passed (a client that sends a whole batch and half-closes
+  // gets it taken whole, not in pieces as it arrives); then moves up to
+  // `most` (>= 1) waiting requests, in order, into *out (replacing its
   // contents). False, with *out empty, once the reading has ended and every
   // request has been taken.
-  bool Take(size_t most, std::vector<Request>* out) {
+  bool Take(size_t most, std::vector<Request>* out,
+            absl::Duration linger = absl::ZeroDuration()) {
     out->clear();
     absl::MutexLock lock(&mu_);
     mu_.Await(absl::Condition(this, &StreamReadAhead::ReadyLocked));
+    if (linger > absl::ZeroDuration() && !ended_ && queue_.size() < most) {
+      const auto full_or_ended = [this, most]()
+                                     ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+                                       return ended_ || queue_.size() >= most;
+                                     };
+      mu_.AwaitWithTimeout(absl::Condition(&full_or_ended), linger);
+    }
     while (!queue_.empty() && out->size() < most) {
       out->push_back(std::move(queue_.front()));
       queue_.pop_front();

@@ -17,6 +17,18 @@ if(EVO_BUILD_CLIENT)
     PASS_REGULAR_EXPRESSION "service_bench: done")
 endif()
 
+# fleet_bench: an evaluator fleet of `evod evaluator` processes on this machine
+# against the local workers, and the coordinator's CPU per genome (scripts/bench
+# runs it). The ctest is a smoke run of 2,000 genomes a round.
+if(EVO_BUILD_CLIENT)
+  add_executable(fleet_bench fleet_bench.cc)
+  evo_target_options(fleet_bench)
+  target_link_libraries(fleet_bench PRIVATE evo_command_line evo_test_evod evo_client_lib)
+  add_test(NAME fleet_bench_smoke COMMAND fleet_bench --genomes 2000)
+  set_tests_properties(fleet_bench_smoke PROPERTIES TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "fleet_bench: done")
+endif()
+
 # box2d_bench: evo's walker2d against Box2D 2.4 simulating the same five-limb chain
 # with the same motor program (scripts/bench runs it). Built only where Box2D is
 # installed (Debian's libbox2d-dev). The ctest is a smoke test of --quick (a few

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <deque>
+#include <thread>
 #include <vector>
 
 #include "absl/synchronization/mutex.h"
@@ -116,6 +117,57 @@ TEST(StreamReadAheadTest, ReadsAtMostCapacityAhead) {
     for (int m : taken) EXPECT_EQ(m, next++);
   }
   EXPECT_EQ(next, 10);
+}
+
+// With a linger, a Take that finds part of a batch waits for the rest: until
+// `most` have come, the client half-closes, or the linger passes.
+TEST(StreamReadAheadTest, ALingerWaitsForTheRestOfABatch) {
+  FakeStream stream;
+  StreamRecheck recheck = AlwaysAllowed();
+  StreamReadAhead<int, FakeStream> reader(&stream, &recheck, 64,
+                                          [&] { stream.Cancel(); });
+  const absl::Duration linger = absl::Seconds(10);
+  std::vector<int> taken;
+  // Full: 4 of at most 4, the fourth coming 50 ms after the first.
+  stream.Feed(0);
+  std::thread feeder([&] {
+    absl::SleepFor(absl::Milliseconds(50));
+    for (int i = 1; i < 6; ++i) stream.Feed(i);
+  });
+  ASSERT_TRUE(reader.Take(4, &taken, linger));
+  EXPECT_EQ(taken, (std::vector<int>{0, 1, 2, 3}));
+  feeder.join();
+  // Ended: two left, then the half-close, well within the linger.
+  ASSERT_TRUE(AwaitReads(&stream, 7));
+  std::thread closer([&] {
+    absl::SleepFor(absl::Milliseconds(50));
+    stream.Close();
+  });
+  const absl::Time start = absl::Now();
+  ASSERT_TRUE(reader.Take(4, &taken, linger));
+  EXPECT_EQ(taken, (std::vector<int>{4, 5}));
+  EXPECT_LT(absl::Now() - start, absl::Seconds(5));
+  closer.join();
+  EXPECT_FALSE(reader.Take(4, &taken, linger));
+}
+
+TEST(StreamReadAheadTest, ALingerEndsWhenItPassesWithWhatHasCome) {
+  FakeStream stream;
+  StreamRecheck recheck = AlwaysAllowed();
+  StreamReadAhead<int, FakeStream> reader(&stream, &recheck, 64,
+                                          [&] { stream.Cancel(); });
+  stream.Feed(7);
+  std::vector<int> taken;
+  const absl::Time start = absl::Now();
+  ASSERT_TRUE(reader.Take(4, &taken, absl::Milliseconds(100)));
+  EXPECT_EQ(taken, (std::vector<int>{7}));
+  EXPECT_GE(absl::Now() - start, absl::Milliseconds(100));
+  // Without one, a Take returns what is there at once.
+  stream.Feed(8);
+  ASSERT_TRUE(AwaitReads(&stream, 3));
+  ASSERT_TRUE(reader.Take(4, &taken));
+  EXPECT_EQ(taken, (std::vector<int>{8}));
+  stream.Close();
 }
 
 // A request read after the caller lost access is not handed over; the loss
