@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "absl/flags/flag.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -83,7 +84,8 @@ ABSL_FLAG(std::string, evaluators, "",
           "evaluate on a fleet of `evod evaluator`s instead of local workers: "
           "a gRPC target (ipv4:127.0.0.1:50052,127.0.0.1:50053 or "
           "dns:///evaluators:50052), balanced round-robin over the healthy "
-          "ones; --workers is then the batches in flight (default 8)");
+          "ones; --workers is then the batches in flight (default: 2 per "
+          "evaluator listed, or 8)");
 ABSL_FLAG(std::string, evaluator_token_file, "",
           "with --evaluators: a file holding the token the evaluators accept "
           "(their --token-file)");
@@ -322,13 +324,24 @@ int CoreCount() {
 constexpr int kLocalBatch = 32;
 
 // Batches in flight with --evaluators unless --workers says otherwise: two
-// per evaluator of a fleet of four, so each has its next batch waiting.
-constexpr int kDefaultRemoteWorkers = 8;
+// per evaluator, so each has its next batch waiting while it answers one (more
+// only slow it: fleet_bench). An ipv4: or ipv6: target lists its evaluators;
+// behind any other name (dns:///...) a fleet of four is assumed.
+int DefaultRemoteWorkers(const std::string& target) {
+  constexpr int kPerEvaluator = 2;
+  constexpr int kAssumedEvaluators = 4;
+  if (absl::StartsWith(target, "ipv4:") || absl::StartsWith(target, "ipv6:")) {
+    const std::vector<absl::string_view> addresses =
+        absl::StrSplit(target.substr(5), ',', absl::SkipEmpty());
+    return kPerEvaluator * std::max<int>(1, static_cast<int>(addresses.size()));
+  }
+  return kPerEvaluator * kAssumedEvaluators;
+}
 
-// --workers, or one per core (kDefaultRemoteWorkers with --evaluators).
+// --workers, or one per core (DefaultRemoteWorkers with --evaluators).
 int WorkerCount(const Flags& flags) {
   if (flags.workers > 0) return flags.workers;
-  if (!flags.evaluators.empty()) return kDefaultRemoteWorkers;
+  if (!flags.evaluators.empty()) return DefaultRemoteWorkers(flags.evaluators);
   return CoreCount();
 }
 
