@@ -169,6 +169,7 @@ int Serve(const EvaluatorFlags& flags) {
   // Every caller is the fleet: no per-user share to keep, but a bound on the
   // traces in memory stays.
   options.evaluations.max_per_user = 100000;
+  options.evaluations.share_by_user = false;
   options.evaluation_threads = flags.threads;
   options.batch_linger = absl::Milliseconds(5);
   options.require_auth = !flags.insecure_no_auth;

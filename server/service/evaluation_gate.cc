@@ -111,7 +111,7 @@ void EvaluationGate::MakeBulk(int tid) const {
 
 void EvaluationGate::Run(const Ticket& ticket, bool quick,
                          absl::FunctionRef<void()> work) {
-  if (quick && ticket.first()) {
+  if (!options_.share_by_user || (quick && ticket.first())) {
     work();
     return;
   }

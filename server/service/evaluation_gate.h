@@ -49,6 +49,11 @@ struct EvaluationGateOptions {
   absl::Duration flood_memory = absl::Seconds(1);
   absl::Duration refusal_delay = absl::Milliseconds(100);
   absl::Duration max_refusal_delay = absl::Seconds(1);
+  // false (evod evaluator, whose one caller is the fleet): no priority
+  // classes, so Run does all work inline on the calling thread (a long-lived
+  // gRPC thread with its memory warm, not a fresh one per call). The limits
+  // and refusals stay.
+  bool share_by_user = true;
 };
 
 class EvaluationGate {
@@ -89,7 +94,8 @@ class EvaluationGate {
   // (the batch then runs on the threads it has).
   std::optional<Ticket> AdmitSpare(const std::string& user);
 
-  // Runs `work` (which must not throw): a `quick` one (a few milliseconds)
+  // Runs `work` (which must not throw). Without options.share_by_user: inline.
+  // Otherwise a `quick` one (a few milliseconds)
   // of a first ticket inline; any other on a new thread, joined before
   // returning, at the caller's priority for a first ticket and in the bulk
   // class otherwise. A refusal moves the user's running threads to the bulk

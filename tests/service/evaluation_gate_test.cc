@@ -125,6 +125,29 @@ TEST(EvaluationGateTest, ConcurrentEvaluationsOfOneUserRunInTheIdleClass) {
   EXPECT_EQ(sched_getscheduler(0), SCHED_OTHER);  // the caller is untouched
 }
 
+// Without share_by_user (evod evaluator) every evaluation runs inline on the
+// caller's thread at its priority, however many a user has at once; the
+// limit still holds.
+TEST(EvaluationGateTest, WithoutSharingEverythingRunsInlineAtTheCallersPlace) {
+  EvaluationGate gate({.max_per_user = 2, .share_by_user = false});
+  absl::StatusOr<EvaluationGate::Ticket> first = gate.Admit("fleet", 0);
+  absl::StatusOr<EvaluationGate::Ticket> second = gate.Admit("fleet", 0);
+  ASSERT_TRUE(first.ok() && second.ok());
+  const std::thread::id caller = std::this_thread::get_id();
+  int ran_inline = 0;
+  for (const EvaluationGate::Ticket* ticket : {&*first, &*second}) {
+    for (bool quick : {true, false}) {
+      gate.Run(*ticket, quick, [&] {
+        ran_inline += std::this_thread::get_id() == caller &&
+                      sched_getscheduler(0) == SCHED_OTHER;
+      });
+    }
+  }
+  EXPECT_EQ(ran_inline, 4);
+  EXPECT_EQ(gate.Admit("fleet", 0).status().code(),
+            absl::StatusCode::kResourceExhausted);
+}
+
 // Without SCHED_IDLE the bulk class is a nice value.
 TEST(EvaluationGateTest, ConcurrentEvaluationsOfOneUserRunNiced) {
   EvaluationGate gate(
