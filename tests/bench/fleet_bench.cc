@@ -57,8 +57,7 @@ double CpuSeconds(pid_t pid) {
   // field 14 and stime field 15.
   const size_t paren = stat.rfind(')');
   if (paren == std::string::npos) return 0;
-  std::vector<std::string> fields =
-      absl::StrSplit(stat.substr(paren + 2), ' ');
+  std::vector<std::string> fields = absl::StrSplit(stat.substr(paren + 2), ' ');
   if (fields.size() < 13) return 0;
   const double ticks = static_cast<double>(sysconf(_SC_CLK_TCK));
   return (std::stod(fields[11]) + std::stod(fields[12])) / ticks;
@@ -106,11 +105,13 @@ Run Evolve(const testing::EvodProcess& server,
 
 int Main(int argc, char** argv) {
   static const base::CommandLine line{
-      .synopsis = "fleet_bench [--evaluators N] [--evaluator-threads N] "
-                  "[--workers N] [--in-flight N] [--genomes N]\n",
+      .synopsis =
+          "fleet_bench [--evaluators N] [--evaluator-threads N] "
+          "[--workers N] [--in-flight N] [--genomes N]\n",
       .flags = {base::Flag(FLAGS_evaluators, "N"),
                 base::Flag(FLAGS_evaluator_threads, "N"),
-                base::Flag(FLAGS_workers, "N"), base::Flag(FLAGS_in_flight, "N"),
+                base::Flag(FLAGS_workers, "N"),
+                base::Flag(FLAGS_in_flight, "N"),
                 base::Flag(FLAGS_genomes, "N")},
       .max_positional = 0,
       .epilogue = "",
@@ -137,7 +138,8 @@ int Main(int argc, char** argv) {
     addresses.push_back(e->address());
     fleet.push_back(*std::move(e));
   }
-  const std::string target = absl::StrCat("ipv4:", absl::StrJoin(addresses, ","));
+  const std::string target =
+      absl::StrCat("ipv4:", absl::StrJoin(addresses, ","));
   absl::StatusOr<testing::EvodProcess> local =
       testing::EvodProcess::Start(dir + "/local.db", workers);
   if (!local.ok()) Die("starting the local coordinator", local.status());
@@ -150,7 +152,8 @@ int Main(int argc, char** argv) {
       "%u cores\n"
       "local: evod --workers %d;  fleet: evod --evaluators (%d evaluators of "
       "%d thread%s) --workers %d\n\n",
-      genomes, std::max(1u, static_cast<unsigned>(sysconf(_SC_NPROCESSORS_ONLN))),
+      genomes,
+      std::max(1u, static_cast<unsigned>(sysconf(_SC_NPROCESSORS_ONLN))),
       workers, evaluators, threads, threads == 1 ? "" : "s", in_flight);
   Run best_local, best_fleet;
   for (int round = 0; round < 3; ++round) {
@@ -165,10 +168,11 @@ int Main(int argc, char** argv) {
   std::printf("\n%-52s %12s\n", "Evolve, evaluated and stored (best of 3)",
               "genomes/s");
   std::printf("%-52s %12.0f\n", "local workers", best_local.genomes_per_second);
-  std::printf("%-52s %12.0f\n", "evaluator fleet", best_fleet.genomes_per_second);
-  std::printf("%-52s %11.1f%%   (target >= 85%%)\n", "ratio fleet / local",
-              100 * best_fleet.genomes_per_second /
-                  best_local.genomes_per_second);
+  std::printf("%-52s %12.0f\n", "evaluator fleet",
+              best_fleet.genomes_per_second);
+  std::printf(
+      "%-52s %11.1f%%   (target >= 85%%)\n", "ratio fleet / local",
+      100 * best_fleet.genomes_per_second / best_local.genomes_per_second);
   std::printf("\n%-52s %12s\n", "CPU per genome (the best runs)", "us");
   std::printf("%-52s %12.1f\n", "local coordinator (evaluating too)",
               1e6 * best_local.coordinator_cpu_s / measured);
