@@ -238,6 +238,11 @@ class DeployFilesTest(unittest.TestCase):
                                 re.M)
             self.assertIsNotNone(batches, text)
             self.assertGreater(float(batches.group(1)), 0)
+            # Each evaluator counts the batches it answered.
+            for e in evaluators:
+                text = urllib.request.urlopen(e.line("evod metrics on "),
+                                              timeout=10).read().decode()
+                self.assertIn('method="/evo.v1.Evo/BatchEvaluate"', text)
             # Without the token the API refuses.
             refused = subprocess.run(
                 [EVO, "--server", coordinator.address, "population", "list"],

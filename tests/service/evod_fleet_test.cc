@@ -223,6 +223,15 @@ TEST_F(EvodFleetTest, AnEvaluatorWithATokenFileServesOnlyCallsCarryingIt) {
   EXPECT_EQ(lineage, LocalLineage());
 }
 
+TEST_F(EvodFleetTest, ACoordinatorTalksTlsToEvaluatorsItCanVerify) {
+  const std::string cert = dir_ + "/cert.pem", key = dir_ + "/key.pem";
+  const CommandResult made = MakeSelfSignedCertificate(cert, key);
+  ASSERT_EQ(made.exit_code, 0) << made.err;
+  StartEvaluators(1, {"--tls-cert", cert, "--tls-key", key});
+  StartCoordinator({"--evaluator-ca", cert});
+  EXPECT_EQ(Breed(), LocalLineage());
+}
+
 TEST_F(EvodFleetTest, BadCommandLinesAreRefusedNamingTheFlag) {
   const std::string token_file =
       WriteFile(dir_ + "/token", "0123456789abcdef0123");
