@@ -325,6 +325,14 @@ void PrintServerStatus(const v1::ServerStatus& s) {
                            s.evaluations_total(), s.evaluations_per_second()))
       .Add("evolving", absl::StrCat(s.evolving_populations(), " populations"))
       .Add("database", FormatBytes(s.database_bytes()));
+  if (s.has_fleet()) {
+    const v1::EvaluatorFleet& f = s.fleet();
+    kv.Add("evaluators",
+           absl::StrCat(f.ready() ? "ready" : "none ready (batches wait)", ", ",
+                        f.batches_total(), " batches, ", f.retries_total(),
+                        " retried, ", f.failed_attempts_total(),
+                        " failed attempts"));
+  }
   kv.Print();
 }
 

@@ -253,6 +253,7 @@ EngineStats Engine::Stats() {
   EngineStats stats;
   stats.workers = std::max(1, options_.workers);
   stats.busy_workers = busy_.load();
+  stats.fleet = evaluator_->Fleet();
   const int64_t now = absl::ToUnixSeconds(absl::Now());
   absl::MutexLock lock(&mu_);
   stats.queued = queued_ + running_;

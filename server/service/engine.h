@@ -30,6 +30,7 @@
 #include <deque>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -58,6 +59,7 @@ struct EngineStats {
   double evaluations_per_second = 0;  // over the last 10 s
   // evaluations_total by species (the populations' genomes evaluated).
   std::map<std::string, int64_t> evaluations_by_species;
+  std::optional<FleetStatus> fleet;  // Evaluator::Fleet()
 };
 
 class Engine {

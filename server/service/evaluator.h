@@ -4,6 +4,8 @@
 #ifndef EVO_SERVER_SERVICE_EVALUATOR_H_
 #define EVO_SERVER_SERVICE_EVALUATOR_H_
 
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +19,14 @@ struct EvaluationRequest {
   std::string species;
   std::vector<double> genes;
   sim::Settings settings;
+};
+
+// What an evaluator that sends its work elsewhere reports of its fleet.
+struct FleetStatus {
+  bool ready = false;  // some evaluator is connected and serving now
+  int64_t batches = 0;
+  int64_t retries = 0;
+  int64_t failed_attempts = 0;
 };
 
 class Evaluator {
@@ -34,6 +44,9 @@ class Evaluator {
   // evaluations waiting on a lost fleet do not hold the shutdown). An
   // evaluator that always returns promptly need not override it.
   virtual void Cancel() {}
+  // The fleet's status for an evaluator that has one; nothing for one that
+  // evaluates in process. Thread-safe.
+  virtual std::optional<FleetStatus> Fleet() const { return std::nullopt; }
 };
 
 // The options every evaluation in evod runs with: a pause point that yields

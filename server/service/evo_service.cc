@@ -258,6 +258,13 @@ grpc::Status EvoService::GetServerStatus(grpc::ServerContext* context,
   response->set_queue_depth(stats.queued);
   response->set_evaluations_per_second(stats.evaluations_per_second);
   response->set_evaluations_total(stats.evaluations_total);
+  if (stats.fleet.has_value()) {
+    v1::EvaluatorFleet* fleet = response->mutable_fleet();
+    fleet->set_ready(stats.fleet->ready);
+    fleet->set_batches_total(stats.fleet->batches);
+    fleet->set_retries_total(stats.fleet->retries);
+    fleet->set_failed_attempts_total(stats.fleet->failed_attempts);
+  }
   EVO_GRPC_ASSIGN_OR_RETURN(int64_t bytes, store_->DatabaseSizeBytes());
   response->set_database_bytes(bytes);
   int evolving = 0;

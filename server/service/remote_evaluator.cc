@@ -97,6 +97,19 @@ RemoteEvaluatorStats RemoteEvaluator::Stats() const {
   return stats_;
 }
 
+std::optional<FleetStatus> RemoteEvaluator::Fleet() const {
+  FleetStatus fleet;
+  fleet.ready =
+      channel_->GetState(/*try_to_connect=*/false) == GRPC_CHANNEL_READY;
+  absl::MutexLock lock(&mu_);
+  fleet.batches = stats_.batches;
+  fleet.retries = stats_.retries;
+  for (const auto& [code, count] : stats_.failures) {
+    fleet.failed_attempts += count;
+  }
+  return fleet;
+}
+
 void RemoteEvaluator::Cancel() {
   absl::MutexLock lock(&mu_);
   cancelled_ = true;

@@ -81,6 +81,7 @@ class RemoteEvaluator : public Evaluator {
   std::vector<absl::StatusOr<sim::Evaluation>> EvaluateBatch(
       const std::vector<EvaluationRequest>& requests) override;
   void Cancel() override;
+  std::optional<FleetStatus> Fleet() const override;
 
   // Waits up to `timeout` for some evaluator to be ready; whether one is.
   bool WaitForEvaluator(absl::Duration timeout);

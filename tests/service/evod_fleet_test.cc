@@ -294,6 +294,20 @@ TEST_F(EvodFleetTest, OneOrThreeEvaluatorsBreedTheLocalWorkersLineage) {
   EXPECT_EQ(Get(samples, "evod_evaluator_retries_total"), 0);
   EXPECT_EQ(Get(samples, "evod_evaluations_total{species=\"walker2d\"}"),
             kSize * (kGenerations + 1));
+  // GetServerStatus (evo status) shows the fleet too.
+  ASSERT_OK_AND_ASSIGN(status, client_->GetServerStatus());
+  ASSERT_TRUE(status.has_fleet());
+  EXPECT_TRUE(status.fleet().ready());
+  EXPECT_EQ(status.fleet().batches_total(),
+            Get(samples, "evod_evaluator_batches_total"));
+  EXPECT_EQ(status.fleet().retries_total(), 0);
+  EXPECT_EQ(status.workers(), 4);  // --workers: the batches in flight
+}
+
+TEST_F(EvodFleetTest, LocalWorkersReportNoFleet) {
+  StartServer();
+  ASSERT_OK_AND_ASSIGN(status, client_->GetServerStatus());
+  EXPECT_FALSE(status.has_fleet());
 }
 
 TEST_F(EvodFleetTest, AnEvaluatorKilledMidRunChangesNothing) {
@@ -335,6 +349,10 @@ TEST_F(EvodFleetTest, AHungEvaluatorsBatchesTimeOutAndGoElsewhere) {
                       "evod_evaluator_failures_total{code=\"DEADLINE_"
                       "EXCEEDED\"}"),
             0);
+  ASSERT_OK_AND_ASSIGN(status, client_->GetServerStatus());
+  EXPECT_GT(status.fleet().failed_attempts_total(), 0);
+  EXPECT_EQ(status.fleet().retries_total(),
+            GetOrZero(samples, "evod_evaluator_retries_total"));
   evaluators_[0].Resume();
 }
 
