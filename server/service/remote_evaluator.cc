@@ -180,7 +180,7 @@ std::vector<absl::StatusOr<sim::Evaluation>> RemoteEvaluator::EvaluateBatch(
     NoteAttempt(Attempt(&batch));
   }
   absl::MutexLock lock(&mu_);
-  ++stats_.batches;
+  if (batch.pending.empty()) ++stats_.batches;  // not one cut short by Cancel
   stats_.evaluations += batch.answered_count;
   return std::move(batch.results);
 }

@@ -64,7 +64,7 @@ struct RemoteEvaluatorOptions {
 };
 
 struct RemoteEvaluatorStats {
-  int64_t batches = 0;      // EvaluateBatch calls returned
+  int64_t batches = 0;      // EvaluateBatch calls answered in full
   int64_t evaluations = 0;  // requests answered by an evaluator
   int64_t retries = 0;      // attempts after a failed one
   // Failed attempts, by the gRPC status code they failed with.

@@ -290,6 +290,9 @@ TEST(RemoteEvaluatorTest, CancelEndsTheWaitOnALostFleetAsUnavailable) {
        remote->EvaluateBatch(requests)) {
     EXPECT_TRUE(absl::IsUnavailable(r.status())) << r.status();
   }
+  // Neither counts as a batch answered.
+  EXPECT_EQ(remote->Stats().batches, 0);
+  EXPECT_EQ(remote->Stats().evaluations, 0);
 }
 
 TEST(RemoteEvaluatorTest, AnEmptyTargetIsRefused) {
