@@ -90,10 +90,7 @@ absl::Status ReadEvaluatorFlags(const base::ParsedCommandLine& parsed,
                                 EvaluatorFlags* flags) {
   flags->listen =
       parsed.Given("listen") ? absl::GetFlag(FLAGS_listen) : kDefaultListen;
-  if (ListenHost(flags->listen).empty() || ListenPort(flags->listen) < 0) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--listen is \"", flags->listen, "\"; it must be HOST:PORT"));
-  }
+  EVO_RETURN_IF_ERROR(CheckHostPort("--listen", flags->listen));
   flags->threads =
       static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (parsed.Given("workers")) {
@@ -127,10 +124,8 @@ absl::Status ReadEvaluatorFlags(const base::ParsedCommandLine& parsed,
     return absl::InvalidArgumentError("--tls-cert and --tls-key go together");
   }
   flags->metrics = absl::GetFlag(FLAGS_metrics);
-  if (!flags->metrics.empty() &&
-      (ListenHost(flags->metrics).empty() || ListenPort(flags->metrics) < 0)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--metrics is \"", flags->metrics, "\"; it must be HOST:PORT"));
+  if (!flags->metrics.empty()) {
+    EVO_RETURN_IF_ERROR(CheckHostPort("--metrics", flags->metrics));
   }
   flags->log_requests = absl::GetFlag(FLAGS_log_requests);
   return absl::OkStatus();

@@ -55,6 +55,14 @@ int ListenPort(const std::string& listen) {
   return port;
 }
 
+absl::Status CheckHostPort(const std::string& flag, const std::string& value) {
+  if (!ListenHost(value).empty() && ListenPort(value) >= 0) {
+    return absl::OkStatus();
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat(flag, " is \"", value, "\"; it must be HOST:PORT"));
+}
+
 std::string BoundAddress(const std::string& listen, int port) {
   const size_t colon = listen.rfind(':');
   return absl::StrCat(listen.substr(0, colon), ":", port);

@@ -23,6 +23,9 @@ std::string ListenHost(const std::string& listen);
 bool IsLoopback(const std::string& listen);
 // The PORT of HOST:PORT, or -1 when it is not a number in [0, 65535].
 int ListenPort(const std::string& listen);
+// OK when `value` is HOST:PORT (ListenHost non-empty, ListenPort valid), else
+// INVALID_ARGUMENT naming `flag`: "--metrics is \"x\"; it must be HOST:PORT".
+absl::Status CheckHostPort(const std::string& flag, const std::string& value);
 // The HOST part of HOST:PORT with the port the server actually bound.
 std::string BoundAddress(const std::string& listen, int port);
 

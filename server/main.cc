@@ -179,17 +179,14 @@ bool CheckFlags(const Flags& flags, std::string* error) {
     *error = "--tls-cert and --tls-key go together";
     return false;
   }
-  if (!flags.http.empty() &&
-      (ListenHost(flags.http).empty() || ListenPort(flags.http) < 0)) {
-    *error =
-        absl::StrCat("--http is \"", flags.http, "\"; it must be HOST:PORT");
-    return false;
-  }
-  if (!flags.metrics.empty() &&
-      (ListenHost(flags.metrics).empty() || ListenPort(flags.metrics) < 0)) {
-    *error = absl::StrCat("--metrics is \"", flags.metrics,
-                          "\"; it must be HOST:PORT");
-    return false;
+  for (const auto& [flag, value] : {std::pair{"--http", &flags.http},
+                                    std::pair{"--metrics", &flags.metrics}}) {
+    if (value->empty()) continue;
+    const absl::Status address = evo::CheckHostPort(flag, *value);
+    if (!address.ok()) {
+      *error = std::string(address.message());
+      return false;
+    }
   }
   for (const std::string& address : {flags.listen, flags.http}) {
     if (flags.insecure_no_auth && !address.empty() && !IsLoopback(address)) {
