@@ -27,7 +27,7 @@ add_library(evo_storage STATIC
   sqlite_session_statements.cc
   sqlite_statements.cc
   sqlite_store.cc
-  sqlite_store_sessions.cc
+  store_checks.cc
   ${EVO_MIGRATIONS_CC}
 )
 evo_target_options(evo_storage)

@@ -75,7 +75,7 @@ double Quantile(const std::vector<double>& sorted, double p) {
   return sorted[low] + fraction * (sorted[low + 1] - sorted[low]);
 }
 
-absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(
+absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerationRows(
     Connection& db, int64_t population_id, int64_t first, int64_t last) {
   EVO_ASSIGN_OR_RETURN(Statement s, db.Prepare(kGenerationRows));
   s.BindInt(1, population_id);

@@ -248,6 +248,15 @@ absl::Status InsertAdvancedEvents(Connection& db, int64_t population_id,
   return s.Run();
 }
 
+absl::StatusOr<int64_t> LastEventIdIn(Connection& db, int64_t session_id) {
+  EVO_ASSIGN_OR_RETURN(Statement s,
+                       db.Prepare("SELECT COALESCE(MAX(id), 0) FROM "
+                                  "session_events WHERE session_id = ?1"));
+  s.BindInt(1, session_id);
+  EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
+  return row ? s.Int(0) : 0;
+}
+
 absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
                                                      int64_t session_id,
                                                      int64_t after_id,

@@ -422,7 +422,8 @@ absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
   return ReadGenomes(db, s);
 }
 
-absl::StatusOr<int64_t> CountGenomes(Connection& db, const GenomeQuery& query) {
+absl::StatusOr<int64_t> CountGenomeRows(Connection& db,
+                                        const GenomeQuery& query) {
   EVO_ASSIGN_OR_RETURN(
       Statement s,
       db.Prepare(CountGenomesSql(query)));
@@ -572,6 +573,20 @@ absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
     s.BindNull(10);
   }
   return s.Run();
+}
+
+absl::StatusOr<int64_t> NewestGenomeIdIn(Connection& db) {
+  // AUTOINCREMENT (migrations/0001): ids are never reused, so the counter in
+  // sqlite_sequence is the largest ever assigned, deleted genomes included.
+  return db.QueryInt(
+      "SELECT COALESCE((SELECT seq FROM sqlite_sequence WHERE name = "
+      "'genomes'), 0)");
+}
+
+absl::StatusOr<int64_t> DatabaseBytes(Connection& db) {
+  return db.QueryInt(
+      "SELECT page_count * page_size FROM pragma_page_count(), "
+      "pragma_page_size()");
 }
 
 }  // namespace evo::storage::internal

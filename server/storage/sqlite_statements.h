@@ -16,6 +16,7 @@
 #include "absl/strings/string_view.h"
 #include "server/storage/sqlite_db.h"
 #include "server/storage/store.h"
+#include "server/storage/store_checks.h"
 
 namespace evo::storage::internal {
 
@@ -62,7 +63,8 @@ absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
 std::string ListGenomesSql(const GenomeQuery& query);
 std::string CountGenomesSql(const GenomeQuery& query);
 // How many rows QueryGenomes would give without the limit.
-absl::StatusOr<int64_t> CountGenomes(Connection& db, const GenomeQuery& query);
+absl::StatusOr<int64_t> CountGenomeRows(Connection& db,
+                                        const GenomeQuery& query);
 // Done genomes of one generation, by id.
 absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
                                                           int64_t population_id,
@@ -87,7 +89,7 @@ absl::StatusOr<int64_t> NextIndex(Connection& db, int64_t population_id,
 // Store::SummarizeGenerations of generations first..last (validated by the
 // caller: 0 <= first <= last <= the population's generation), one summary
 // each, in order (generation_stats.cc).
-absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(
+absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerationRows(
     Connection& db, int64_t population_id, int64_t first, int64_t last);
 // The p-quantile (p in [0, 1]) of `sorted` (ascending, not empty), linearly
 // interpolated between closest ranks: GenerationSummary's quartiles.
@@ -96,6 +98,11 @@ double Quantile(const std::vector<double>& sorted, double p);
 absl::Status SetRunning(Connection& db, int64_t genome_id);
 // Stores the outcome (done or failed); a missing genome is ignored.
 absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome);
+
+// Store::NewestGenomeId.
+absl::StatusOr<int64_t> NewestGenomeIdIn(Connection& db);
+// Store::DatabaseSizeBytes.
+absl::StatusOr<int64_t> DatabaseBytes(Connection& db);
 
 // Users (Store::AddUser and friends, with the same errors). Each runs inside
 // the caller's write (or read) transaction.
@@ -141,6 +148,8 @@ absl::Status InsertEvent(Connection& db, const SessionEvent& event);
 absl::Status InsertAdvancedEvents(Connection& db, int64_t population_id,
                                   int64_t generation, const std::string& actor,
                                   int64_t now_ms);
+// The newest event's id of the session, 0 when it has none.
+absl::StatusOr<int64_t> LastEventIdIn(Connection& db, int64_t session_id);
 absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
                                                      int64_t session_id,
                                                      int64_t after_id,
