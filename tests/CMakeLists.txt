@@ -3,7 +3,7 @@ include(GoogleTest)
 # evo_test(NAME SOURCES... LIBS ... [PREFIX P]): one gtest binary, registered
 # test by test (as P.Suite.Name with a PREFIX, for sources built twice).
 function(evo_test name)
-  cmake_parse_arguments(ARG "" "PREFIX" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "PREFIX" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   evo_target_options(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
@@ -13,8 +13,10 @@ function(evo_test name)
   endif()
   # A GTEST_SKIP shows in ctest as "Skipped" (with its reason in the output),
   # never as "Passed".
+  # PROPERTIES adds ctest properties to every test (FIXTURES_REQUIRED postgres).
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-    SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TEST_PREFIX "${prefix}")
+    SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" ${ARG_PROPERTIES}
+    TEST_PREFIX "${prefix}")
 endfunction()
 
 add_subdirectory(base)

@@ -6,6 +6,7 @@
 // this single ordered scan for 100,000 genomes.
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -13,6 +14,10 @@
 #include "server/storage/sqlite_statements.h"
 
 namespace evo::storage::internal {
+
+// One generation's summary, from its rows in kGenerationRows' order.
+class Accumulator;
+
 namespace {
 
 // The rows of generations ?2..?3 of population ?1, generation by generation;
@@ -26,7 +31,8 @@ constexpr char kGenerationRows[] =
     "WHERE population_id = ?1 AND generation BETWEEN ?2 AND ?3 "
     "ORDER BY generation, fitness, id DESC";
 
-// One generation's summary, from its rows in kGenerationRows' order.
+}  // namespace
+
 class Accumulator {
  public:
   explicit Accumulator(int64_t generation) { summary_.generation = generation; }
@@ -64,8 +70,6 @@ class Accumulator {
   double sum_ = 0;
 };
 
-}  // namespace
-
 double Quantile(const std::vector<double>& sorted, double p) {
   const double h = static_cast<double>(sorted.size() - 1) * p;
   const size_t low = static_cast<size_t>(h);  // floor, as h >= 0
@@ -75,32 +79,46 @@ double Quantile(const std::vector<double>& sorted, double p) {
   return sorted[low] + fraction * (sorted[low + 1] - sorted[low]);
 }
 
+SummaryBuilder::SummaryBuilder(int64_t first, int64_t last)
+    : last_(last), current_(std::make_unique<Accumulator>(first)) {
+  summaries_.reserve(static_cast<size_t>(last - first + 1));
+}
+
+SummaryBuilder::~SummaryBuilder() = default;
+
+// Finishes the current generation and starts the next (a generation without
+// rows, if there were one, is summarised as empty).
+void SummaryBuilder::Next() {
+  const int64_t generation = current_->generation();
+  summaries_.push_back(std::move(*current_).Finish());
+  current_ = std::make_unique<Accumulator>(generation + 1);
+}
+
+void SummaryBuilder::Add(int64_t generation, int64_t id, int state,
+                         double fitness) {
+  while (current_->generation() < generation) Next();
+  current_->Add(id, state, state == kDone ? fitness : 0.0);
+}
+
+std::vector<GenerationSummary> SummaryBuilder::Finish() && {
+  while (current_->generation() <= last_) Next();
+  return std::move(summaries_);
+}
+
 absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerationRows(
     Connection& db, int64_t population_id, int64_t first, int64_t last) {
   EVO_ASSIGN_OR_RETURN(Statement s, db.Prepare(kGenerationRows));
   s.BindInt(1, population_id);
   s.BindInt(2, first);
   s.BindInt(3, last);
-  std::vector<GenerationSummary> summaries;
-  summaries.reserve(static_cast<size_t>(last - first + 1));
-  Accumulator current(first);
-  // Finishes the current generation and starts the next (a generation
-  // without rows, if there were one, is summarised as empty).
-  auto next = [&] {
-    const int64_t generation = current.generation();
-    summaries.push_back(std::move(current).Finish());
-    current = Accumulator(generation + 1);
-  };
+  SummaryBuilder builder(first, last);
   while (true) {
     EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) break;
-    const int64_t generation = s.Int(0);
-    while (current.generation() < generation) next();
     const int state = static_cast<int>(s.Int(2));
-    current.Add(s.Int(1), state, state == kDone ? s.Double(3) : 0.0);
+    builder.Add(s.Int(0), s.Int(1), state, state == kDone ? s.Double(3) : 0.0);
   }
-  while (current.generation() <= last) next();
-  return summaries;
+  return std::move(builder).Finish();
 }
 
 }  // namespace evo::storage::internal

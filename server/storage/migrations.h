@@ -27,8 +27,11 @@ struct Migration {
   const char* sql;   // the whole file
 };
 
-// Every migrations/*.sql, by version (generated source).
+// Every migrations/*.sql (SQLite), by version (generated source).
 absl::Span<const Migration> EmbeddedMigrations();
+// Every migrations/postgresql/*.sql, by version (generated source; applied by
+// pg_store.cc).
+absl::Span<const Migration> EmbeddedPostgresMigrations();
 
 // The newest applied version, 0 for a database without schema_migrations.
 absl::StatusOr<int64_t> SchemaVersion(Connection& connection);

@@ -47,10 +47,6 @@ absl::StatusOr<Statement> PrepareGenerationRows(Connection& db,
 
 }  // namespace
 
-absl::Status SessionNotFound(int64_t id) {
-  return absl::NotFoundError(absl::StrCat("session ", id, " does not exist"));
-}
-
 absl::StatusOr<int64_t> InsertSession(Connection& db,
                                       const SessionRecord& session) {
   EVO_ASSIGN_OR_RETURN(
@@ -194,14 +190,7 @@ absl::Status FillInteractive(Connection& db, int64_t population_id,
                              std::vector<GenomeRecord>* genomes) {
   EVO_ASSIGN_OR_RETURN(const std::vector<Ballot> ballots,
                                LoadBallots(db, population_id, generation));
-  std::map<int64_t, GenomeRecord*> by_id;
-  for (GenomeRecord& g : *genomes) by_id[g.id] = &g;
-  for (const Ballot& b : ballots) {
-    auto it = by_id.find(b.genome_id);
-    if (it == by_id.end()) continue;  // not done
-    it->second->points += b.value;
-    it->second->picked = it->second->picked || b.picked;
-  }
+  AddBallots(ballots, genomes);
   return absl::OkStatus();
 }
 
@@ -427,11 +416,6 @@ absl::Status SetVisibilityRow(Connection& db, int64_t population_id,
 }
 
 // --- The gallery -------------------------------------------------------------
-
-absl::Status GalleryEntryNotFound(int64_t id) {
-  return absl::NotFoundError(
-      absl::StrCat("gallery entry ", id, " does not exist"));
-}
 
 absl::StatusOr<int64_t> InsertGalleryEntry(Connection& db, int64_t genome_id,
                                            const std::string& title,

@@ -243,40 +243,6 @@ std::string CountGenomesSql(const GenomeQuery& q) {
   return absl::StrCat("SELECT COUNT(*)", GenomeFilterSql(q));
 }
 
-std::string EncodeGenes(const std::vector<double>& genes) {
-  std::string blob(genes.size() * 8, '\0');
-  for (size_t i = 0; i < genes.size(); ++i) {
-    const uint64_t bits = std::bit_cast<uint64_t>(genes[i]);
-    for (size_t b = 0; b < 8; ++b) {
-      blob[i * 8 + b] = static_cast<char>((bits >> (8 * b)) & 0xff);
-    }
-  }
-  return blob;
-}
-
-absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
-                                                int64_t genome_id) {
-  if (blob.size() % 8 != 0) {
-    return absl::InternalError(absl::StrCat("genome ", genome_id, ": genes of ",
-                                            blob.size(),
-                                            " bytes, not a multiple of 8"));
-  }
-  std::vector<double> genes(blob.size() / 8);
-  for (size_t i = 0; i < genes.size(); ++i) {
-    uint64_t bits = 0;
-    for (size_t b = 0; b < 8; ++b) {
-      bits |= uint64_t{static_cast<unsigned char>(blob[i * 8 + b])} << (8 * b);
-    }
-    genes[i] = std::bit_cast<double>(bits);
-  }
-  return genes;
-}
-
-absl::Status PopulationNotFound(int64_t id) {
-  return absl::NotFoundError(
-      absl::StrCat("population ", id, " does not exist"));
-}
-
 absl::StatusOr<PopulationRecord> LoadPopulation(Connection& db, int64_t id) {
   EVO_ASSIGN_OR_RETURN(Statement s,
                                db.Prepare(SelectPopulations("WHERE id = ?1")));
@@ -338,10 +304,6 @@ absl::Status DeletePopulationRow(Connection& db, int64_t id) {
   EVO_RETURN_IF_ERROR(s.Run());
   if (db.Changes() == 0) return PopulationNotFound(id);
   return absl::OkStatus();
-}
-
-absl::Status GenomeNotFound(int64_t id) {
-  return absl::NotFoundError(absl::StrCat("genome ", id, " does not exist"));
 }
 
 absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
@@ -484,36 +446,14 @@ absl::StatusOr<int64_t> CountUnfinishedOfOwner(Connection& db,
   return s.Int(0);
 }
 
-absl::Status CheckQuota(Connection& db, const std::string& owner,
-                        const Quota& quota, int64_t adding_unfinished,
-                        int64_t adding_populations) {
-  const std::string user =
-      owner.empty() ? "\"\" (no authentication)" : owner;
-  if (quota.max_unfinished > 0 && adding_unfinished > 0) {
-    EVO_ASSIGN_OR_RETURN(const int64_t queued,
-                                 CountUnfinishedOfOwner(db, owner));
-    if (queued + adding_unfinished > quota.max_unfinished) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "user ", user, " has ", queued,
-          " evaluations queued and this request adds ", adding_unfinished,
-          "; the limit is ", quota.max_unfinished, " (",
-          quota.unfinished_setting, ")"));
-    }
-  }
-  if (quota.max_populations > 0 && adding_populations > 0) {
-    EVO_ASSIGN_OR_RETURN(
-        Statement s,
-        db.Prepare("SELECT COUNT(*) FROM populations WHERE owner = ?1"));
-    s.BindText(1, owner);
-    EVO_RETURN_IF_ERROR(s.Step().status());
-    const int64_t owned = s.Int(0);
-    if (owned + adding_populations > quota.max_populations) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "user ", user, " has ", owned, " populations; the limit is ",
-          quota.max_populations, " (", quota.populations_setting, ")"));
-    }
-  }
-  return absl::OkStatus();
+absl::StatusOr<int64_t> CountPopulationsOf(Connection& db,
+                                           const std::string& owner) {
+  EVO_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare("SELECT COUNT(*) FROM populations WHERE owner = ?1"));
+  s.BindText(1, owner);
+  EVO_RETURN_IF_ERROR(s.Step().status());
+  return s.Int(0);
 }
 
 absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
@@ -597,32 +537,6 @@ namespace evo::storage::internal {
 namespace {
 
 constexpr char kUserColumns[] = "name, token_sha256, created_ms, revoked_ms";
-constexpr size_t kMaxUserName = 64;
-
-absl::Status CheckUserName(const std::string& name) {
-  const bool valid_chars = std::all_of(name.begin(), name.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
-           (c >= '0' && c <= '9') || c == '_' || c == '.' || c == '-';
-  });
-  if (name.empty() || name.size() > kMaxUserName || !valid_chars) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("user name \"", name,
-                     "\" must be 1-64 characters of A-Z a-z 0-9 _ . -"));
-  }
-  return absl::OkStatus();
-}
-
-absl::Status CheckTokenHash(const std::string& hash) {
-  const bool hex = std::all_of(hash.begin(), hash.end(), [](char c) {
-    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
-  });
-  if (hash.size() != 64 || !hex) {
-    return absl::InvalidArgumentError(
-        "a token hash must be 64 lowercase hex digits (SHA-256)");
-  }
-  return absl::OkStatus();
-}
-
 UserRecord ReadUser(const Statement& s) {
   UserRecord u;
   u.name = s.Text(0);

@@ -20,18 +20,7 @@
 
 namespace evo::storage::internal {
 
-// GenomeState values as stored (the genomes.state column).
-inline constexpr int kDone = static_cast<int>(GenomeState::kDone);
-inline constexpr int kFailed = static_cast<int>(GenomeState::kFailed);
-
-// Genes as a BLOB: 8 bytes per gene, the IEEE bits little-endian.
-std::string EncodeGenes(const std::vector<double>& genes);
-// INTERNAL naming the genome when the size is not a multiple of 8.
-absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
-                                                int64_t genome_id);
-
 // Populations.
-absl::Status PopulationNotFound(int64_t id);  // "population 7 does not exist"
 absl::StatusOr<PopulationRecord> LoadPopulation(Connection& db, int64_t id);
 // Store::ListPopulations (viewer "": every population).
 absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
@@ -45,7 +34,6 @@ absl::Status UpdateProgress(Connection& db, int64_t id, int64_t generation,
 absl::Status DeletePopulationRow(Connection& db, int64_t id);
 
 // Genomes.
-absl::Status GenomeNotFound(int64_t id);  // "genome 12 does not exist"
 // Inserts a pending genome and its parents; returns the record as stored.
 absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
                                           int64_t generation, int index,
@@ -71,14 +59,10 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
                                                           int64_t generation);
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db);
 absl::StatusOr<int64_t> CountAllUnfinished(Connection& db);
+// Populations with this owner.
+absl::StatusOr<int64_t> CountPopulationsOf(Connection& db,
+                                           const std::string& owner);
 // Unfinished genomes of the populations with this owner.
-// RESOURCE_EXHAUSTED when `owner`'s unfinished genomes plus
-// adding_unfinished, or its populations plus adding_populations, would exceed
-// the quota: "user alice has 900 evaluations queued and this request adds
-// 900; the limit is 1000 (evod --max-queued-per-user)".
-absl::Status CheckQuota(Connection& db, const std::string& owner,
-                        const Quota& quota, int64_t adding_unfinished,
-                        int64_t adding_populations);
 absl::StatusOr<int64_t> CountUnfinishedOfOwner(Connection& db,
                                                const std::string& owner);
 absl::StatusOr<int64_t> CountUnfinishedIn(Connection& db, int64_t population_id,
@@ -91,9 +75,6 @@ absl::StatusOr<int64_t> NextIndex(Connection& db, int64_t population_id,
 // each, in order (generation_stats.cc).
 absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerationRows(
     Connection& db, int64_t population_id, int64_t first, int64_t last);
-// The p-quantile (p in [0, 1]) of `sorted` (ascending, not empty), linearly
-// interpolated between closest ranks: GenerationSummary's quartiles.
-double Quantile(const std::vector<double>& sorted, double p);
 // pending -> running; any other state (or a missing genome) is left alone.
 absl::Status SetRunning(Connection& db, int64_t genome_id);
 // Stores the outcome (done or failed); a missing genome is ignored.
@@ -117,7 +98,6 @@ absl::StatusOr<UserRecord> FindUserByHash(Connection& db,
 absl::StatusOr<std::vector<UserRecord>> ListUserRows(Connection& db);
 
 // Sessions, votes and picks (sqlite_session_statements.cc).
-absl::Status SessionNotFound(int64_t id);  // "session 3 does not exist"
 absl::StatusOr<int64_t> InsertSession(Connection& db,
                                       const SessionRecord& session);
 absl::StatusOr<std::optional<int64_t>> FindSessionIdByCode(
@@ -157,10 +137,6 @@ absl::StatusOr<std::vector<SessionEvent>> LoadEvents(Connection& db,
 // Departures (migrations/0006_session_departures.sql): the role a user had
 // when it left, and whether the owner removed it. RecordDeparture replaces an
 // earlier row; DeleteDeparture deletes none quietly.
-struct Departure {
-  SessionRole role = SessionRole::kBreeder;
-  bool removed = false;
-};
 absl::Status RecordDeparture(Connection& db, int64_t session_id,
                              const std::string& user, const Departure& d,
                              int64_t now_ms);
@@ -188,8 +164,6 @@ absl::Status SetVisibilityRow(Connection& db, int64_t population_id,
                               Visibility visibility);
 
 // The gallery.
-absl::Status GalleryEntryNotFound(
-    int64_t id);  // "gallery entry 3 does not exist"
 absl::StatusOr<int64_t> InsertGalleryEntry(Connection& db, int64_t genome_id,
                                            const std::string& title,
                                            const std::string& publisher,

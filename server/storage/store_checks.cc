@@ -1,6 +1,9 @@
 #include "server/storage/store_checks.h"
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <unordered_map>
 #include <unordered_set>
 #include <utility>
 
@@ -95,6 +98,91 @@ EvaluationOutcome Storable(const EvaluationOutcome& o) {
     return failed;
   }
   return o;
+}
+
+absl::Status PopulationNotFound(int64_t id) {
+  return absl::NotFoundError(
+      absl::StrCat("population ", id, " does not exist"));
+}
+
+absl::Status GenomeNotFound(int64_t id) {
+  return absl::NotFoundError(absl::StrCat("genome ", id, " does not exist"));
+}
+
+absl::Status SessionNotFound(int64_t id) {
+  return absl::NotFoundError(absl::StrCat("session ", id, " does not exist"));
+}
+
+absl::Status GalleryEntryNotFound(int64_t id) {
+  return absl::NotFoundError(
+      absl::StrCat("gallery entry ", id, " does not exist"));
+}
+
+constexpr size_t kMaxUserName = 64;
+
+absl::Status CheckUserName(const std::string& name) {
+  const bool valid_chars = std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+           (c >= '0' && c <= '9') || c == '_' || c == '.' || c == '-';
+  });
+  if (name.empty() || name.size() > kMaxUserName || !valid_chars) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("user name \"", name,
+                     "\" must be 1-64 characters of A-Z a-z 0-9 _ . -"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckTokenHash(const std::string& hash) {
+  const bool hex = std::all_of(hash.begin(), hash.end(), [](char c) {
+    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+  });
+  if (hash.size() != 64 || !hex) {
+    return absl::InvalidArgumentError(
+        "a token hash must be 64 lowercase hex digits (SHA-256)");
+  }
+  return absl::OkStatus();
+}
+
+void AddBallots(const std::vector<Ballot>& ballots,
+                std::vector<GenomeRecord>* genomes) {
+  std::unordered_map<int64_t, GenomeRecord*> by_id;
+  for (GenomeRecord& g : *genomes) by_id[g.id] = &g;
+  for (const Ballot& b : ballots) {
+    auto it = by_id.find(b.genome_id);
+    if (it == by_id.end()) continue;  // not done
+    it->second->points += b.value;
+    it->second->picked = it->second->picked || b.picked;
+  }
+}
+
+std::string EncodeGenes(const std::vector<double>& genes) {
+  std::string blob(genes.size() * 8, '\0');
+  for (size_t i = 0; i < genes.size(); ++i) {
+    const uint64_t bits = std::bit_cast<uint64_t>(genes[i]);
+    for (size_t b = 0; b < 8; ++b) {
+      blob[i * 8 + b] = static_cast<char>((bits >> (8 * b)) & 0xff);
+    }
+  }
+  return blob;
+}
+
+absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
+                                                int64_t genome_id) {
+  if (blob.size() % 8 != 0) {
+    return absl::InternalError(absl::StrCat("genome ", genome_id, ": genes of ",
+                                            blob.size(),
+                                            " bytes, not a multiple of 8"));
+  }
+  std::vector<double> genes(blob.size() / 8);
+  for (size_t i = 0; i < genes.size(); ++i) {
+    uint64_t bits = 0;
+    for (size_t b = 0; b < 8; ++b) {
+      bits |= uint64_t{static_cast<unsigned char>(blob[i * 8 + b])} << (8 * b);
+    }
+    genes[i] = std::bit_cast<double>(bits);
+  }
+  return genes;
 }
 
 }  // namespace evo::storage::internal

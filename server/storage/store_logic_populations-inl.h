@@ -21,6 +21,36 @@ namespace evo::storage::internal {
 // Inserts `genomes` as members of one generation, created at `now`;
 // `next_index` < 0 keeps each genome's own index, otherwise they get
 // next_index, next_index + 1, ...
+// RESOURCE_EXHAUSTED when `owner`'s unfinished genomes plus
+// adding_unfinished, or its populations plus adding_populations, would exceed
+// the quota: "user alice has 900 evaluations queued and this request adds
+// 900; the limit is 1000 (evod --max-queued-per-user)".
+template <typename Db>
+absl::Status CheckQuota(Db& db, const std::string& owner, const Quota& quota,
+                        int64_t adding_unfinished, int64_t adding_populations) {
+  const std::string user = owner.empty() ? "\"\" (no authentication)" : owner;
+  if (quota.max_unfinished > 0 && adding_unfinished > 0) {
+    EVO_ASSIGN_OR_RETURN(const int64_t queued,
+                         CountUnfinishedOfOwner(db, owner));
+    if (queued + adding_unfinished > quota.max_unfinished) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "user ", user, " has ", queued,
+          " evaluations queued and this request adds ", adding_unfinished,
+          "; the limit is ", quota.max_unfinished, " (",
+          quota.unfinished_setting, ")"));
+    }
+  }
+  if (quota.max_populations > 0 && adding_populations > 0) {
+    EVO_ASSIGN_OR_RETURN(const int64_t owned, CountPopulationsOf(db, owner));
+    if (owned + adding_populations > quota.max_populations) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "user ", user, " has ", owned, " populations; the limit is ",
+          quota.max_populations, " (", quota.populations_setting, ")"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 template <typename Db>
 absl::StatusOr<std::vector<GenomeRecord>> InsertGeneration(
     Db& db, int64_t population_id, int64_t generation,

@@ -1,6 +1,10 @@
-// Helpers shared by the storage tests: fresh database files in the test temp
-// directory, sample records, and raw SQLite access for checking what is on
-// disk.
+// Helpers shared by the storage tests: fresh databases, sample records, and
+// raw SQLite access for checking what is on disk.
+//
+// The store suite (every store_*_test.cc) is built twice: against SQLite
+// files, and with EVO_STORE_TEST_POSTGRES defined, against fresh databases of
+// a real PostgreSQL 15 (postgres_server.h). kPostgres tells a test which; the
+// few checks that read SQLite's file directly run only on SQLite.
 #ifndef EVO_TESTS_STORAGE_TEST_UTIL_H_
 #define EVO_TESTS_STORAGE_TEST_UTIL_H_
 
@@ -11,14 +15,17 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <future>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
+#include "server/storage/pg_store.h"
 #include "server/storage/sqlite_store.h"
 #include "server/storage/store.h"
+#include "tests/storage/postgres_server.h"
 
 namespace evo::storage::testing {
 
@@ -38,6 +45,29 @@ inline std::string FreshDatabasePath() {
     std::remove((name + suffix).c_str());
   }
   return name;
+}
+
+#ifdef EVO_STORE_TEST_POSTGRES
+inline constexpr bool kPostgres = true;
+#else
+inline constexpr bool kPostgres = false;
+#endif
+
+// The test's database: a fresh SQLite file name, or a fresh PostgreSQL
+// database's connection string (a failed test when there is no server).
+inline std::string FreshDatabase() {
+  if (!kPostgres) return FreshDatabasePath();
+  absl::StatusOr<std::string> db = evo::testing::NewPostgresDatabase();
+  EXPECT_TRUE(db.ok()) << db.status();
+  return db.ok() ? *db : std::string("host=/nonexistent");
+}
+
+// Opens the store of the test's backend on `db` (FreshDatabase); `options`
+// apply to SQLite only.
+inline absl::StatusOr<std::unique_ptr<Store>> OpenTestStore(
+    const std::string& db, const SqliteStoreOptions& options = {}) {
+  if (kPostgres) return OpenPostgresStore(db);
+  return OpenSqliteStore(db, options);
 }
 
 inline bool SameBits(double a, double b) {
@@ -147,16 +177,30 @@ class RawDb {
   sqlite3* db_ = nullptr;
 };
 
-// A fixture with a store on a fresh file, and Reopen() to close and open it.
+// A one-shot signal (std::promise; absl::Notification would hide the
+// synchronisation from ThreadSanitizer, as Debian's Abseil is not built for
+// it).
+class Signal {
+ public:
+  void Notify() { promise_.set_value(); }
+  void Wait() { future_.wait(); }
+
+ private:
+  std::promise<void> promise_;
+  std::shared_future<void> future_ = promise_.get_future().share();
+};
+
+// A fixture with a store on a fresh database, and Reopen() to close and open
+// it.
 class StoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    path_ = FreshDatabasePath();
+    path_ = FreshDatabase();
     Open();
   }
   void Open(const SqliteStoreOptions& options = {}) {
     absl::StatusOr<std::unique_ptr<Store>> store =
-        OpenSqliteStore(path_, options);
+        OpenTestStore(path_, options);
     ASSERT_TRUE(store.ok()) << store.status();
     store_ = *std::move(store);
   }
@@ -183,7 +227,7 @@ class StoreTest : public ::testing::Test {
     return *created;
   }
 
-  std::string path_;
+  std::string path_;  // the database (FreshDatabase)
   std::unique_ptr<Store> store_;
 };
 
@@ -192,7 +236,7 @@ class StoreTest : public ::testing::Test {
 class SessionStoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    path_ = FreshDatabasePath();
+    path_ = FreshDatabase();
     Open();
     PopulationRecord p = SamplePopulation();
     p.owner = "alice";
@@ -209,12 +253,12 @@ class SessionStoreTest : public ::testing::Test {
   // (Re)opens the store on the test's database.
   void Open() {
     store_.reset();
-    absl::StatusOr<std::unique_ptr<Store>> store = OpenSqliteStore(path_);
+    absl::StatusOr<std::unique_ptr<Store>> store = OpenTestStore(path_);
     ASSERT_TRUE(store.ok()) << store.status();
     store_ = *std::move(store);
   }
 
-  std::string path_;
+  std::string path_;  // the database (FreshDatabase)
   std::unique_ptr<Store> store_;
   PopulationRecord population_;
   std::vector<int64_t> genomes_;

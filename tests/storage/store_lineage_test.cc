@@ -1,4 +1,4 @@
-// The SQLite store: AdvanceGeneration, ListAncestors, and a reopen that keeps
+// The store: AdvanceGeneration, ListAncestors, and a reopen that keeps
 // everything.
 #include <string>
 #include <vector>

@@ -1,5 +1,6 @@
-// The SQLite store, method by method, on real database files.
-#include "server/storage/sqlite_store.h"
+// The store, method by method, on real databases (SQLite files, or a real
+// PostgreSQL: test_util.h).
+#include "server/storage/store.h"
 
 #include <algorithm>
 #include <bit>
@@ -250,7 +251,7 @@ TEST_F(PopulationTest, DeleteCascadesAndIdsAreNeverReused) {
             (std::vector<int64_t>{genomes[0].id, genomes[1].id}));
   ExpectNotFound(store_->DeletePopulation(doomed.id),
                  absl::StrCat("population ", doomed.id, " does not exist"));
-  {
+  if (!kPostgres) {
     RawDb raw(path_);
     EXPECT_EQ(raw.Int(absl::StrCat("SELECT COUNT(*) FROM genomes WHERE "
                                    "population_id = ",
@@ -375,6 +376,7 @@ TEST_F(GenomeTest, GenesRoundTripBitExact) {
   check();
   Reopen();
   check();
+  if (kPostgres) return;  // PostgreSQL's side: tests/storage/pg_db_test.cc
   // On disk: 8 bytes a gene, little-endian. 0.1 is 0x3fb999999999999a.
   RawDb raw(path_);
   EXPECT_EQ(

@@ -1,5 +1,5 @@
-// The SQLite store's generation statistics (SummarizeGenerations and
-// SummarizeGeneration) on a real file: counts, best, mean, worst and
+// The store's generation statistics (SummarizeGenerations and
+// SummarizeGeneration) on a real database: counts, best, mean, worst and
 // quartiles against values computed here from known fitnesses.
 #include <algorithm>
 #include <vector>
@@ -23,14 +23,23 @@ class GenerationStatsTest : public StoreTest {
   void SetUp() override {
     StoreTest::SetUp();
     population_ = Create(6, &generation0_, /*target=*/3);
-    Evaluate(generation0_, {{"done", 0.1}, {"done", 2.75}, {"done", -1.3},
-                            {"done", 2.75}, {"done", 0.3}, {"done", 1e-3}});
+    Evaluate(generation0_, {{"done", 0.1},
+                            {"done", 2.75},
+                            {"done", -1.3},
+                            {"done", 2.75},
+                            {"done", 0.3},
+                            {"done", 1e-3}});
     Advance(0, 1, {{"done", 0.625}});
     Advance(1, 3, {{"failed", 0}, {"failed", 0}, {"failed", 0}});
     generation3_ = Advance(2, 8,
-                           {{"done", 4.0}, {"failed", 0}, {"done", 1.0},
-                            {"running", 0}, {"done", 3.0}, {"pending", 0},
-                            {"failed", 0}, {"done", 2.0}});
+                           {{"done", 4.0},
+                            {"failed", 0},
+                            {"done", 1.0},
+                            {"running", 0},
+                            {"done", 3.0},
+                            {"pending", 0},
+                            {"failed", 0},
+                            {"done", 2.0}});
     other_ = Create(3);
   }
 

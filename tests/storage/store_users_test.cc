@@ -1,5 +1,5 @@
-// Users (API token hashes) in the SQLite store, and the admin entry points
-// that write them with or without a store holding the database.
+// Users (API token hashes) in the store, and (SQLite) the admin entry
+// points that write them with or without a store holding the database.
 #include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
@@ -23,8 +23,8 @@ std::string Hash(char c) { return std::string(64, c); }
 class UsersTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    path_ = FreshDatabasePath();
-    absl::StatusOr<std::unique_ptr<Store>> store = OpenSqliteStore(path_);
+    path_ = FreshDatabase();
+    absl::StatusOr<std::unique_ptr<Store>> store = OpenTestStore(path_);
     ASSERT_TRUE(store.ok()) << store.status();
     store_ = *std::move(store);
   }
@@ -170,6 +170,8 @@ TEST_F(UsersTest, ListPopulationsShowsAViewerWhatItMaySee) {
 
 // The store holds the lock file: the admin functions write beside it, and the
 // store sees the change at once.
+// The SQLite admin entry points (server/storage/sqlite_store.h).
+#ifndef EVO_STORE_TEST_POSTGRES
 TEST_F(UsersTest, AdminWritesBesideAnOpenStore) {
   absl::StatusOr<UserRecord> added = AdminAddUser(path_, "alice", Hash('a'));
   ASSERT_TRUE(added.ok()) << added.status();
@@ -216,6 +218,8 @@ TEST(UsersAdminTest, AdminRefusesAnOldSchemaHeldByAServer) {
             absl::StatusCode::kFailedPrecondition);
   close(fd);
 }
+
+#endif  // EVO_STORE_TEST_POSTGRES
 
 }  // namespace
 }  // namespace evo::storage::testing

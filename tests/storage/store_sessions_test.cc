@@ -1,4 +1,4 @@
-// Breeding sessions, votes and picks in the SQLite store (migration 0004).
+// Breeding sessions, votes and picks in the store.
 #include <string>
 #include <thread>
 #include <vector>
@@ -90,7 +90,8 @@ TEST_F(SessionsTest, JoiningByCodeRemembersRolesAndRemovals) {
   ASSERT_TRUE(
       store_->SetSessionMember(s.id, {"carol", SessionRole::kWatcher}).ok());
   ASSERT_TRUE(store_->RemoveSessionMember(s.id, "carol", "carol").ok());
-  const SessionRecord back = store_->JoinSessionByCode("code1", "carol").value();
+  const SessionRecord back =
+      store_->JoinSessionByCode("code1", "carol").value();
   EXPECT_EQ(back.members.size(), 3u);
   for (const SessionMember& m : back.members) {
     if (m.user == "carol") {
@@ -125,7 +126,8 @@ TEST_F(SessionsTest, ARotatedJoinCodeReplacesTheOldOne) {
   const SessionRecord other = NewSession("code2");
   EXPECT_EQ(store_->SetSessionJoinCode(s.id, "code2").status().code(),
             absl::StatusCode::kAlreadyExists);
-  const SessionRecord rotated = store_->SetSessionJoinCode(s.id, "code3").value();
+  const SessionRecord rotated =
+      store_->SetSessionJoinCode(s.id, "code3").value();
   EXPECT_EQ(rotated.join_code, "code3");
   EXPECT_EQ(rotated.members.size(), 3u);
   EXPECT_EQ(store_->FindSessionByJoinCode("code1").status().code(),

@@ -1,5 +1,5 @@
 // Session events, leaving and deleting sessions, the MEMBERS visibility and
-// the gallery in the SQLite store (migration 0005).
+// the gallery in the store.
 #include <string>
 #include <vector>
 

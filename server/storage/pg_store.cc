@@ -1,0 +1,302 @@
+#include "server/storage/pg_store.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <random>
+#include <thread>
+#include <utility>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "server/base/status_macros.h"
+#include "server/storage/migrations.h"
+#include "server/storage/pg_db.h"
+#include "server/storage/pg_statements.h"
+#include "server/storage/store_logic.h"
+
+namespace evo::storage {
+namespace internal {
+namespace {
+
+// Session advisory lock key of the one coordinator (PostgresStoreOptions::
+// exclusive) and transaction lock key of schema migrations.
+constexpr int64_t kCoordinatorLock = 0x65766f0002;
+constexpr int64_t kMigrationLock = 0x65766f0003;
+// Transaction advisory lock key that every write transaction takes first.
+constexpr int64_t kWriterLock = 0x65766f0004;
+
+// Connections, each used by one call at a time; a lost one is replaced on its
+// next use.
+class PgPool {
+ public:
+  PgPool(std::string conninfo, int size) : conninfo_(std::move(conninfo)) {
+    free_.resize(static_cast<size_t>(size));
+  }
+
+  // A connection (nullptr slot: connect now). Blocks while all are in use.
+  absl::StatusOr<std::unique_ptr<PgConnection>> Take() {
+    std::unique_ptr<PgConnection> connection;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      available_.wait(lock, [&] { return !free_.empty(); });
+      connection = std::move(free_.back());
+      free_.pop_back();
+    }
+    if (connection == nullptr || connection->Broken()) {
+      absl::StatusOr<std::unique_ptr<PgConnection>> opened =
+          PgConnection::Open(conninfo_);
+      if (!opened.ok()) {
+        Give(nullptr);
+        return opened.status();
+      }
+      connection = *std::move(opened);
+    }
+    return connection;
+  }
+
+  // Returns a connection (nullptr: it was lost; the slot reconnects).
+  void Give(std::unique_ptr<PgConnection> connection) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      free_.push_back(std::move(connection));
+    }
+    available_.notify_one();
+  }
+
+ private:
+  const std::string conninfo_;
+  std::mutex mu_;
+  std::condition_variable available_;
+  std::vector<std::unique_ptr<PgConnection>> free_;
+};
+
+class PgBackend {
+ public:
+  using Db = PgConnection;
+
+  PgBackend(std::unique_ptr<PgPool> pool,
+            std::unique_ptr<PgConnection> coordinator_lock, int max_attempts,
+            int64_t schema_version)
+      : pool_(std::move(pool)),
+        coordinator_lock_(std::move(coordinator_lock)),
+        max_attempts_(max_attempts),
+        schema_version_(schema_version) {}
+
+  absl::Status Run(Access access, absl::FunctionRef<absl::Status(Db&)> work) {
+    // A write from inside a write's callback (a Breeder that writes) would
+    // wait for the writer lock its own transaction holds.
+    thread_local bool in_write = false;
+    if (access != Access::kRead && in_write) {
+      return absl::FailedPreconditionError(
+          "a store write was called from inside a store write (a Breeder must "
+          "not write to the store): it would wait for itself");
+    }
+    struct Mark {
+      explicit Mark(bool write) : write(write) {
+        if (write) in_write = true;
+      }
+      ~Mark() {
+        if (write) in_write = false;
+      }
+      bool write;
+    } mark(access != Access::kRead);
+    absl::Status last;
+    for (int attempt = 1; attempt <= max_attempts_; ++attempt) {
+      if (attempt > 1) {
+        retries_.fetch_add(1, std::memory_order_relaxed);
+        Pause(attempt);
+      }
+      bool commit_sent = false;
+      last = Attempt(access, work, &commit_sent);
+      if (last.ok()) return last;
+      if (commit_sent && IsConnectionLost(last) && access != Access::kRead) {
+        return absl::UnavailableError(absl::StrCat(
+            "the connection to PostgreSQL was lost while committing; the "
+            "write may or may not have been applied (",
+            last.message(), ")"));
+      }
+      if (!IsRetryable(last)) return last;
+    }
+    return absl::AbortedError(absl::StrCat(
+        "a PostgreSQL transaction conflicted with concurrent ones ",
+        max_attempts_, " times in a row; try again (", last.message(), ")"));
+  }
+
+  PostgresStoreStats Stats() const {
+    PostgresStoreStats stats;
+    stats.transactions = transactions_.load(std::memory_order_relaxed);
+    stats.commits = commits_.load(std::memory_order_relaxed);
+    stats.retries = retries_.load(std::memory_order_relaxed);
+    stats.schema_version = schema_version_;
+    return stats;
+  }
+
+ private:
+  // One run of `work` in its own transaction, on a pooled connection.
+  absl::Status Attempt(Access access, absl::FunctionRef<absl::Status(Db&)> work,
+                       bool* commit_sent) {
+    EVO_ASSIGN_OR_RETURN(std::unique_ptr<PgConnection> db, pool_->Take());
+    const bool read = access == Access::kRead;
+    if (!read) transactions_.fetch_add(1, std::memory_order_relaxed);
+    absl::Status status =
+        db->Exec(read ? "BEGIN ISOLATION LEVEL REPEATABLE READ READ ONLY"
+                      : "BEGIN ISOLATION LEVEL READ COMMITTED");
+    // One writer at a time (see pg_store.h): every statement after the lock
+    // sees every write committed before it.
+    if (status.ok() && !read) {
+      status = db->Query("SELECT pg_advisory_xact_lock($1)",
+                         PgParams().Int(kWriterLock))
+                   .status();
+    }
+    if (status.ok()) status = work(*db);
+    if (status.ok()) {
+      *commit_sent = true;
+      status = db->Exec("COMMIT");
+      if (status.ok() && !read) {
+        commits_.fetch_add(1, std::memory_order_relaxed);
+      }
+    } else if (!db->Broken()) {
+      db->Exec("ROLLBACK").IgnoreError();
+    }
+    pool_->Give(db->Broken() ? nullptr : std::move(db));
+    return status;
+  }
+
+  // A randomised pause before attempt n (2, 3, ...): up to 1 ms doubling to
+  // 32 ms, so that conflicting writers do not meet again in step.
+  static void Pause(int attempt) {
+    thread_local std::minstd_rand random(static_cast<unsigned>(
+        std::hash<std::thread::id>()(std::this_thread::get_id())));
+    const int ceiling_us = 1000 << std::min(attempt - 2, 5);
+    std::uniform_int_distribution<int> pause(ceiling_us / 4, ceiling_us);
+    std::this_thread::sleep_for(std::chrono::microseconds(pause(random)));
+  }
+
+  std::unique_ptr<PgPool> pool_;
+  std::unique_ptr<PgConnection> coordinator_lock_;  // null unless exclusive
+  const int max_attempts_;
+  const int64_t schema_version_;
+  std::atomic<int64_t> transactions_{0};
+  std::atomic<int64_t> commits_{0};
+  std::atomic<int64_t> retries_{0};
+};
+
+using PgStoreImpl = StoreLogic<PgBackend>;
+
+absl::Status CheckOptions(const PostgresStoreOptions& options) {
+  if (options.connections < 1 || options.connections > 64) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "connections ", options.connections, " is outside [1, 64]"));
+  }
+  if (options.max_attempts < 1 || options.max_attempts > 1000) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_attempts ", options.max_attempts, " is outside [1, 1000]"));
+  }
+  return absl::OkStatus();
+}
+
+// Brings the schema up to date in one transaction (PostgreSQL's DDL is
+// transactional: a failing migration leaves the version before it), under a
+// transaction advisory lock, so coordinators starting together migrate once.
+// Returns the version reached.
+absl::StatusOr<int64_t> Migrate(PgConnection& db) {
+  const absl::Span<const Migration> migrations = EmbeddedPostgresMigrations();
+  EVO_RETURN_IF_ERROR(db.Exec("BEGIN"));
+  absl::StatusOr<int64_t> version = [&]() -> absl::StatusOr<int64_t> {
+    EVO_RETURN_IF_ERROR(db.Query("SELECT pg_advisory_xact_lock($1)",
+                                 PgParams().Int(kMigrationLock))
+                            .status());
+    EVO_RETURN_IF_ERROR(db.Exec(
+        "CREATE TABLE IF NOT EXISTS schema_migrations (version integer "
+        "PRIMARY KEY, name text NOT NULL, applied_at_ms bigint NOT NULL)"));
+    EVO_ASSIGN_OR_RETURN(
+        int64_t current,
+        db.QueryInt("SELECT COALESCE(MAX(version), 0) FROM schema_migrations"));
+    const int64_t newest = migrations.empty() ? 0 : migrations.back().version;
+    if (current > newest) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("the PostgreSQL database is at schema version ", current,
+                       ", newer than this evod knows (", newest,
+                       "); run a newer evod on it"));
+    }
+    for (const Migration& m : migrations) {
+      if (m.version <= current) continue;
+      const absl::Status applied = db.Exec(m.sql);
+      if (!applied.ok()) {
+        return absl::InternalError(absl::StrCat(
+            "migration ", m.version, "_", m.name, ": ", applied.message()));
+      }
+      EVO_RETURN_IF_ERROR(
+          db.Query("INSERT INTO schema_migrations (version, name, "
+                   "applied_at_ms) VALUES ($1, $2, $3)",
+                   PgParams().Int(m.version).Text(m.name).Int(NowMs()))
+              .status());
+      current = m.version;
+    }
+    return current;
+  }();
+  if (!version.ok()) {
+    db.Exec("ROLLBACK").IgnoreError();
+    return version.status();
+  }
+  EVO_RETURN_IF_ERROR(db.Exec("COMMIT"));
+  return version;
+}
+
+}  // namespace
+}  // namespace internal
+
+using internal::PgConnection;
+using internal::PgParams;
+
+bool IsPostgresUri(absl::string_view db) {
+  return absl::StartsWith(db, "postgresql://") ||
+         absl::StartsWith(db, "postgres://");
+}
+
+absl::StatusOr<std::unique_ptr<Store>> OpenPostgresStore(
+    const std::string& conninfo, const PostgresStoreOptions& options) {
+  EVO_RETURN_IF_ERROR(internal::CheckOptions(options));
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<PgConnection> first,
+                       PgConnection::Open(conninfo));
+  std::unique_ptr<PgConnection> lock;
+  if (options.exclusive) {
+    EVO_ASSIGN_OR_RETURN(
+        const int64_t taken,
+        first->QueryInt("SELECT pg_try_advisory_lock($1)::integer",
+                        PgParams().Int(internal::kCoordinatorLock)));
+    if (taken == 0) {
+      return absl::FailedPreconditionError(
+          "another evod already serves this PostgreSQL database; one "
+          "coordinator per database until coordinators share populations "
+          "through leases");
+    }
+  }
+  EVO_ASSIGN_OR_RETURN(const int64_t version, internal::Migrate(*first));
+  if (options.exclusive) lock = std::move(first);
+  auto pool = std::make_unique<internal::PgPool>(conninfo, options.connections);
+  return std::unique_ptr<Store>(
+      new internal::PgStoreImpl(std::make_unique<internal::PgBackend>(
+          std::move(pool), std::move(lock), options.max_attempts, version)));
+}
+
+absl::StatusOr<std::vector<UserRecord>> ListPostgresUsers(
+    const std::string& conninfo) {
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<PgConnection> db,
+                       PgConnection::Open(conninfo));
+  EVO_ASSIGN_OR_RETURN(
+      const int64_t has_users,
+      db->QueryInt("SELECT (to_regclass('users') IS NOT NULL)::integer"));
+  if (has_users == 0) return std::vector<UserRecord>();
+  return internal::ListUserRows(*db);
+}
+
+PostgresStoreStats GetPostgresStoreStats(const Store& store) {
+  const auto* pg = dynamic_cast<const internal::PgStoreImpl*>(&store);
+  return pg != nullptr ? pg->backend().Stats() : PostgresStoreStats();
+}
+
+}  // namespace evo::storage

@@ -1,0 +1,93 @@
+// The PostgreSQL implementation of Store (store.h): `evod --db
+// postgresql://...`. The same logic as the SQLite store (store_logic.h), the
+// same errors and the same bit-exact values; only the transactions differ.
+//
+// Transactions: a pool of connections, each used by one call at a time. A
+// read runs in one REPEATABLE READ READ ONLY transaction (one snapshot), beside
+// any number of others. A write runs in one READ COMMITTED transaction whose
+// first statement takes a transaction advisory lock, the writer lock, held
+// until it commits: one write at a time on the database, whatever process
+// makes it, as SQLite's one writer thread. So read-then-write methods
+// (AdvanceGeneration, quotas, index assignment) are atomic, exactly one of
+// concurrent AdvanceNow calls succeeds, and genome and session event ids
+// commit in increasing order (a reader following "ids after N" never misses
+// one that commits late). Every statement after the lock sees every write
+// committed before it. Serialisable transactions without the lock were tried
+// first: 16 threads of mixed writes then needed 1.4 retries per write and
+// took 25 % longer (docs/performance.md). A write that fails on a deadlock, a
+// unique key or a connection lost before COMMIT is rolled back and run again
+// from the start, up to max_attempts times, after a short randomised pause.
+// A write's callback that writes to the store (a Breeder must not) gets
+// FAILED_PRECONDITION instead of waiting for itself.
+//
+// Durability: a write that returned OK is committed. With the server's
+// default synchronous_commit = on it survives a crash of PostgreSQL or of the
+// machine; a connection lost while COMMIT was in flight returns UNAVAILABLE
+// ("may or may not have been applied") rather than a guess.
+//
+// One coordinator: until coordinators share populations through leases, a
+// store opened with `exclusive` holds a session advisory lock on the database
+// for its lifetime, and a second one is refused (FAILED_PRECONDITION), as
+// the SQLite store refuses a second server on its file.
+//
+// Bit-exactness: every value is sent and read in PostgreSQL's binary format
+// (pg_db.h): doubles keep their IEEE bits, -0.0 and denormals included; genes
+// are a bytea of little-endian doubles; uint64 values are the int64 with the
+// same bits. NaN is refused before it is sent.
+#ifndef EVO_SERVER_STORAGE_PG_STORE_H_
+#define EVO_SERVER_STORAGE_PG_STORE_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "server/storage/store.h"
+
+namespace evo::storage {
+
+struct PostgresStoreOptions {
+  // Connections in the pool, [1, 64]: at most this many calls run at once.
+  int connections = 8;
+  // Hold the database's coordinator lock (see above). Tools that only add or
+  // list users (`evod user`) open the store without it.
+  bool exclusive = true;
+  // Runs of one write before its serialization failure is returned, [1, 1000].
+  int max_attempts = 100;
+};
+
+// Whether `db` names a PostgreSQL database: a postgresql:// or postgres://
+// URI (libpq's connection URI; a password is best given in PGPASSWORD or
+// ~/.pgpass rather than in the URI, which shows in `ps`).
+bool IsPostgresUri(absl::string_view db);
+
+// Connects to the database `conninfo` names (a URI or libpq key=value
+// string), brings its schema up to date (migrations/postgresql/*.sql,
+// embedded in the binary; concurrent openers wait for each other) and opens
+// the pool. Errors: UNAVAILABLE when the server cannot be reached;
+// FAILED_PRECONDITION when the schema is newer than this binary knows or
+// another exclusive store holds the database; INVALID_ARGUMENT for bad
+// options; INTERNAL for other PostgreSQL failures. Messages never show the
+// URI (it may hold a password).
+absl::StatusOr<std::unique_ptr<Store>> OpenPostgresStore(
+    const std::string& conninfo, const PostgresStoreOptions& options = {});
+
+// Every user of the database (`evod user list`), by name, revoked ones too.
+absl::StatusOr<std::vector<UserRecord>> ListPostgresUsers(
+    const std::string& conninfo);
+
+struct PostgresStoreStats {
+  int64_t transactions = 0;  // write transactions begun, attempts included
+  int64_t commits = 0;       // ... of which committed
+  int64_t retries = 0;       // attempts run again after a conflict
+  int64_t schema_version = 0;
+};
+
+// The counters of a store made by OpenPostgresStore; all zero for another.
+PostgresStoreStats GetPostgresStoreStats(const Store& store);
+
+}  // namespace evo::storage
+
+#endif  // EVO_SERVER_STORAGE_PG_STORE_H_
