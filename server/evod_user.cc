@@ -7,15 +7,15 @@
 #include <string>
 #include <vector>
 
-#include "evo_version.h"
 #include "absl/flags/declare.h"
 #include "absl/flags/flag.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
+#include "evo_version.h"
 #include "server/base/command_line.h"
 #include "server/service/auth.h"
-#include "server/storage/sqlite_store.h"
+#include "server/storage/open_store.h"
 
 ABSL_DECLARE_FLAG(std::string, db);  // evod's (server/main.cc)
 ABSL_FLAG(bool, create, false,
@@ -27,10 +27,11 @@ namespace {
 
 const base::CommandLine& UserCommandLine() {
   static const base::CommandLine* line = new base::CommandLine{
-      .synopsis = "evod user add NAME [--db PATH] [--create]\n"
-                  "       evod user revoke NAME [--db PATH]\n"
-                  "       evod user list [--db PATH]\n",
-      .flags = {base::Flag(FLAGS_db, "PATH"), base::Flag(FLAGS_create)},
+      .synopsis =
+          "evod user add NAME [--db DB] [--create]\n"
+          "       evod user revoke NAME [--db DB]\n"
+          "       evod user list [--db DB]\n",
+      .flags = {base::Flag(FLAGS_db, "DB"), base::Flag(FLAGS_create)},
       .max_positional = 3,  // "user", the verb, NAME
       .epilogue =
           "add makes a user and prints its API token once (the database keeps "
@@ -51,11 +52,6 @@ int Failed(const absl::Status& status) {
   return 1;
 }
 
-bool Exists(const std::string& path) {
-  struct stat info;
-  return ::stat(path.c_str(), &info) == 0;
-}
-
 // A missing database: an error naming the path and the way out.
 int NoDatabase(const std::string& db, bool can_create) {
   std::fprintf(stderr, "evod: no database at %s (give --db PATH of evod's database%s)\n",
@@ -67,7 +63,7 @@ int AddUser(const std::string& db, const std::string& name) {
   absl::StatusOr<std::string> token = service::NewToken();
   if (!token.ok()) return Failed(token.status());
   absl::StatusOr<storage::UserRecord> user =
-      storage::AdminAddUser(db, name, service::TokenSha256(*token));
+      storage::AddUserTo(db, name, service::TokenSha256(*token));
   if (!user.ok()) return Failed(user.status());
   // The token alone on stdout (TOKEN=$(evod user add NAME)); the rest on
   // stderr.
@@ -88,7 +84,7 @@ std::string FormatMs(int64_t ms) {
 
 int ListUsers(const std::string& db) {
   absl::StatusOr<std::vector<storage::UserRecord>> users =
-      storage::AdminListUsers(db);
+      storage::ListUsersIn(db);
   if (!users.ok()) return Failed(users.status());
   size_t width = 4;  // "NAME"
   for (const storage::UserRecord& u : *users) width = std::max(width, u.name.size());
@@ -103,12 +99,13 @@ int ListUsers(const std::string& db) {
                 FormatMs(u.created_ms).c_str(), state.c_str());
   }
   std::fprintf(stderr, "evod: %zu user%s in %s\n", users->size(),
-               users->size() == 1 ? "" : "s", db.c_str());
+               users->size() == 1 ? "" : "s",
+               storage::DescribeDatabase(db).c_str());
   return 0;
 }
 
 int RevokeUser(const std::string& db, const std::string& name) {
-  const absl::Status revoked = storage::AdminRevokeUser(db, name);
+  const absl::Status revoked = storage::RevokeUserIn(db, name);
   if (!revoked.ok()) return Failed(revoked);
   std::fprintf(stderr, "evod: user %s revoked\n", name.c_str());
   return 0;
@@ -136,7 +133,7 @@ int RunUserCommand(int argc, char** argv) {
   if (db.empty()) return Usage("--db must not be empty");
   const std::string verb = words.empty() ? "" : words[0];
   if (verb == "list" && words.size() == 1 && !create) {
-    return Exists(db) ? ListUsers(db) : NoDatabase(db, false);
+    return storage::DatabaseExists(db) ? ListUsers(db) : NoDatabase(db, false);
   }
   if ((verb != "add" && verb != "revoke") || words.size() != 2 ||
       (create && verb != "add")) {
@@ -144,7 +141,7 @@ int RunUserCommand(int argc, char** argv) {
         "expected \"user add NAME [--create]\", \"user revoke NAME\" or "
         "\"user list\"");
   }
-  if (!Exists(db) && !(verb == "add" && create)) {
+  if (!storage::DatabaseExists(db) && !(verb == "add" && create)) {
     return NoDatabase(db, verb == "add");
   }
   return verb == "add" ? AddUser(db, words[1]) : RevokeUser(db, words[1]);

@@ -4,8 +4,8 @@
 // HTTP (server/web, proto/evo/v1/HTTP.md), through the server's in-process
 // channel.
 //
-//   evod [--db PATH] [--listen HOST:PORT] [--workers N] [flags]  (evod --help)
-//   evod user add|revoke NAME | list [--db PATH]
+//   evod [--db DB] [--listen HOST:PORT] [--workers N] [flags]  (evod --help)
+//   evod user add|revoke NAME | list [--db DB]
 //
 // Flags are absl flags (below), parsed by server/base/command_line.h.
 //
@@ -42,12 +42,14 @@
 #include "server/service/evo_service.h"
 #include "server/service/metrics.h"
 #include "server/service/remote_evaluator.h"
-#include "server/storage/sqlite_store.h"
+#include "server/storage/open_store.h"
 #include "server/web/http_gateway.h"
 
 ABSL_FLAG(std::string, db, "evo.db",
-          "the SQLite database file (default ./evo.db); evod creates it if "
-          "missing, `evod user` only with --create");
+          "the database: an SQLite file (default ./evo.db), created if "
+          "missing (`evod user` only with --create), or a PostgreSQL URI, "
+          "postgresql://USER@HOST:PORT/DBNAME (password in PGPASSWORD or "
+          "~/.pgpass; docs/operations.md)");
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051",
           "address to serve on (default 127.0.0.1:50051, and 127.0.0.1:50052 "
           "for `evod evaluator`; port 0 picks a free port)");
@@ -140,10 +142,10 @@ const evo::base::CommandLine& ServeCommandLine() {
   using evo::base::Flag;
   static const evo::base::CommandLine* line = new evo::base::CommandLine{
       .synopsis =
-          "evod [--db PATH] [--listen HOST:PORT] [--workers N] [flags]\n"
-          "       evod user add|revoke NAME | list [--db PATH]  (evod user "
+          "evod [--db DB] [--listen HOST:PORT] [--workers N] [flags]\n"
+          "       evod user add|revoke NAME | list [--db DB]  (evod user "
           "--help)\n",
-      .flags = {Flag(FLAGS_db, "PATH"),
+      .flags = {Flag(FLAGS_db, "DB"),
                 Flag(FLAGS_listen, "HOST:PORT"),
                 Flag(FLAGS_workers, "N"),
                 Flag(FLAGS_http, "HOST:PORT"),
@@ -407,7 +409,7 @@ int Run(const Flags& flags) {
     return 1;
   }
   absl::StatusOr<std::unique_ptr<evo::storage::Store>> store =
-      evo::storage::OpenSqliteStore(flags.db);
+      evo::storage::OpenStore(flags.db);
   if (!store.ok()) {
     std::fprintf(stderr, "evod: %s\n", store.status().ToString().c_str());
     return 1;

@@ -38,6 +38,7 @@ add_library(evo_storage STATIC
   file_lock.cc
   generation_stats.cc
   migrations.cc
+  open_store.cc
   pg_db.cc
   pg_session_statements.cc
   pg_statements.cc

@@ -48,6 +48,9 @@ if(EVO_BUILD_CLIENT)
     LIBS evo_test_evod evo_client_lib PkgConfig::HTTPLIB)
   evo_test(evod_fleet_test SOURCES evod_fleet_test.cc
     LIBS evo_test_evod evo_client_lib evo_test_protos evo_sim PkgConfig::HTTPLIB)
+  evo_test(evod_postgres_test SOURCES evod_postgres_test.cc
+    LIBS evo_test_evod evo_client_lib evo_test_postgres
+    PROPERTIES FIXTURES_REQUIRED postgres)
   evo_test(evod_disk_full_test SOURCES evod_disk_full_test.cc
     LIBS evo_test_evod evo_client_lib)
   evo_test(evod_clients_test SOURCES evod_clients_test.cc

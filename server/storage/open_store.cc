@@ -1,0 +1,53 @@
+#include "server/storage/open_store.h"
+
+#include <sys/stat.h>
+
+#include "server/base/status_macros.h"
+#include "server/storage/pg_store.h"
+#include "server/storage/sqlite_store.h"
+
+namespace evo::storage {
+namespace {
+
+// `evod user`'s PostgreSQL store: one connection, beside a running server.
+absl::StatusOr<std::unique_ptr<Store>> OpenForAdmin(const std::string& db) {
+  return OpenPostgresStore(db, {.connections = 1, .exclusive = false});
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& db) {
+  if (IsPostgresUri(db)) return OpenPostgresStore(db);
+  return OpenSqliteStore(db);
+}
+
+std::string DescribeDatabase(const std::string& db) {
+  return IsPostgresUri(db) ? "the PostgreSQL database" : db;
+}
+
+bool DatabaseExists(const std::string& db) {
+  if (IsPostgresUri(db)) return true;
+  struct stat info;
+  return ::stat(db.c_str(), &info) == 0;
+}
+
+absl::StatusOr<UserRecord> AddUserTo(const std::string& db,
+                                     const std::string& name,
+                                     const std::string& token_sha256) {
+  if (!IsPostgresUri(db)) return AdminAddUser(db, name, token_sha256);
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<Store> store, OpenForAdmin(db));
+  return store->AddUser(name, token_sha256);
+}
+
+absl::Status RevokeUserIn(const std::string& db, const std::string& name) {
+  if (!IsPostgresUri(db)) return AdminRevokeUser(db, name);
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<Store> store, OpenForAdmin(db));
+  return store->RevokeUser(name);
+}
+
+absl::StatusOr<std::vector<UserRecord>> ListUsersIn(const std::string& db) {
+  if (!IsPostgresUri(db)) return AdminListUsers(db);
+  return ListPostgresUsers(db);
+}
+
+}  // namespace evo::storage

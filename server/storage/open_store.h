@@ -1,0 +1,42 @@
+// Opening the store that `evod --db DB` names: a postgresql:// (or
+// postgres://) URI selects the PostgreSQL store (pg_store.h), anything else is
+// an SQLite file (sqlite_store.h). The account administration of `evod user`
+// goes to the same place.
+#ifndef EVO_SERVER_STORAGE_OPEN_STORE_H_
+#define EVO_SERVER_STORAGE_OPEN_STORE_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "server/storage/store.h"
+
+namespace evo::storage {
+
+// The server's store, with each backend's defaults (the PostgreSQL one holds
+// the database's coordinator lock). Errors as OpenSqliteStore /
+// OpenPostgresStore.
+absl::StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& db);
+
+// How to name `db` in messages: the file name, or "the PostgreSQL database"
+// (a URI may hold a password).
+std::string DescribeDatabase(const std::string& db);
+
+// Whether there is a database to administer: the SQLite file exists; a
+// PostgreSQL database always counts (connecting tells).
+bool DatabaseExists(const std::string& db);
+
+// `evod user add|revoke|list`, whether or not a server runs on `db`: SQLite's
+// Admin* (sqlite_store.h), or a PostgreSQL store opened beside the server
+// (without its coordinator lock). Errors as Store::AddUser / RevokeUser.
+absl::StatusOr<UserRecord> AddUserTo(const std::string& db,
+                                     const std::string& name,
+                                     const std::string& token_sha256);
+absl::Status RevokeUserIn(const std::string& db, const std::string& name);
+absl::StatusOr<std::vector<UserRecord>> ListUsersIn(const std::string& db);
+
+}  // namespace evo::storage
+
+#endif  // EVO_SERVER_STORAGE_OPEN_STORE_H_

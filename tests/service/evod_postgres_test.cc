@@ -1,0 +1,164 @@
+// evod on a real PostgreSQL 15 (`--db postgresql://...`), against real
+// processes on loopback: the lineage of a seed is exactly the SQLite store's,
+// a kill -9 mid-run loses nothing and changes nothing, a second evod on the
+// same database is refused, and `evod user` administers accounts beside a
+// running server, counting at once.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "gmock/gmock.h"
+#include "tests/service/test_fixture.h"
+#include "tests/storage/postgres_server.h"
+
+namespace evo::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+using ::testing::StartsWith;
+
+constexpr char kSpecies[] = "walker2d";
+constexpr int kSize = 40;
+constexpr uint64_t kSeed = 23;
+constexpr int kGenerations = 8;
+
+class EvodPostgresTest : public EvodTest {
+ protected:
+  void SetUp() override {
+    EvodTest::SetUp();
+    absl::StatusOr<std::string> db = NewPostgresDatabase();
+    ASSERT_TRUE(db.ok()) << db.status();
+    sqlite_db_ = db_;
+    db_ = PostgresUri(*db);
+  }
+
+  // Breeds the test's run on `c` (Evolve to the end); the population's name.
+  std::string Breed(client::EvoClient* c) {
+    const v1::Population p = CreatePopulation(c, kSpecies, kSize, kSeed);
+    Evolve(c, p.name(), kGenerations);
+    return p.name();
+  }
+
+  // The whole lineage of a finished run, checked to be whole.
+  std::map<Position, Member> Finished(client::EvoClient* c,
+                                      const std::string& population) {
+    const std::vector<v1::Genome> genomes = AllGenomes(c, population);
+    EXPECT_EQ(genomes.size(), static_cast<size_t>(kSize * (kGenerations + 1)));
+    for (const v1::Genome& g : genomes) {
+      EXPECT_EQ(g.state(), v1::DONE) << g.name() << " " << g.error();
+    }
+    return Lineage(genomes);
+  }
+
+  // The lineage the SQLite store breeds for the same seed.
+  std::map<Position, Member> SqliteLineage() {
+    absl::StatusOr<EvodProcess> sqlite = EvodProcess::Start(sqlite_db_, 2);
+    EXPECT_TRUE(sqlite.ok()) << sqlite.status();
+    if (!sqlite.ok()) return {};
+    std::unique_ptr<client::EvoClient> c = Connect(sqlite->address());
+    return Finished(c.get(), Breed(c.get()));
+  }
+
+  std::string sqlite_db_;  // the fixture's SQLite file, for the comparison
+};
+
+TEST_F(EvodPostgresTest, BreedsTheSqliteLineage) {
+  const std::map<Position, Member> sqlite = SqliteLineage();
+  StartServer();
+  EXPECT_EQ(Finished(client_.get(), Breed(client_.get())), sqlite);
+  ASSERT_OK_AND_ASSIGN(status, client_->GetServerStatus());
+  EXPECT_GT(status.database_bytes(), 0);
+  EXPECT_EQ(server_->Stop(), 0);
+}
+
+TEST_F(EvodPostgresTest, AKillMidRunLosesNothingAndKeepsTheLineage) {
+  const std::map<Position, Member> sqlite = SqliteLineage();
+  StartServer();
+  const v1::Population p =
+      CreatePopulation(client_.get(), kSpecies, kSize, kSeed);
+  v1::EvolveRequest request;
+  request.set_population(p.name());
+  request.set_generations(kGenerations);
+  bool killed = false;
+  // The stream ends with the process; its status is not the point.
+  client_
+      ->Evolve(request,
+               [&](const v1::EvolutionProgress& progress) {
+                 if (progress.generation() >= 1 && !killed) {
+                   server_->Kill();
+                   killed = true;
+                   return false;
+                 }
+                 return true;
+               })
+      .IgnoreError();
+  ASSERT_TRUE(killed);
+  // The restarted server resumes the run from the database: the target, the
+  // unfinished genomes.
+  StartServer();
+  const v1::EvolutionProgress last = WaitIdle(client_.get(), p.name());
+  EXPECT_EQ(last.generation(), kGenerations);
+  EXPECT_EQ(Finished(client_.get(), p.name()), sqlite);
+}
+
+TEST_F(EvodPostgresTest, ASecondEvodOnTheDatabaseIsRefused) {
+  StartServer();
+  const CommandResult second =
+      RunCommand({EvodPath(), "--db", db_, "--listen", "127.0.0.1:0",
+                  "--insecure-no-auth"});
+  EXPECT_EQ(second.exit_code, 1);
+  EXPECT_THAT(second.err, HasSubstr("another evod already serves this "
+                                    "PostgreSQL database"));
+  // The first one serves on.
+  EXPECT_TRUE(client_->GetServerStatus().ok());
+}
+
+TEST_F(EvodPostgresTest, BadUrisFailClearlyWithoutShowingThePassword) {
+  const CommandResult unreachable = RunCommand(
+      {EvodPath(), "--db", "postgresql://evo:hunter2@%2Fnonexistent-evo/x",
+       "--listen", "127.0.0.1:0", "--insecure-no-auth"});
+  EXPECT_EQ(unreachable.exit_code, 1);
+  EXPECT_THAT(unreachable.err, HasSubstr("UNAVAILABLE"));
+  EXPECT_THAT(unreachable.err, HasSubstr("cannot connect"));
+  EXPECT_THAT(unreachable.err, Not(HasSubstr("hunter2")));
+}
+
+TEST_F(EvodPostgresTest, UsersAddedBesideTheServerCountAtOnce) {
+  absl::StatusOr<EvodProcess> server =
+      EvodProcess::Start(db_, 1, {}, Auth::kRequired);
+  ASSERT_TRUE(server.ok()) << server.status();
+  server_ = std::make_unique<EvodProcess>(*std::move(server));
+  const CommandResult added =
+      RunCommand({EvodPath(), "user", "add", "alice", "--db", db_});
+  ASSERT_EQ(added.exit_code, 0) << added.err;
+  std::string token = added.out;
+  if (!token.empty() && token.back() == '\n') token.pop_back();
+  EXPECT_THAT(token, StartsWith("evo_"));
+
+  client::ChannelOptions options;
+  options.bearer_token = token;
+  options.default_timeout = absl::Seconds(60);
+  std::unique_ptr<client::EvoClient> alice =
+      client::EvoClient::Connect(server_->address(), options).value();
+  EXPECT_TRUE(alice->GetServerStatus().ok());
+  const v1::Population p = CreatePopulation(alice.get(), kSpecies, 4, 1);
+  EXPECT_FALSE(p.name().empty());
+
+  const CommandResult listed =
+      RunCommand({EvodPath(), "user", "list", "--db", db_});
+  EXPECT_EQ(listed.exit_code, 0) << listed.err;
+  EXPECT_THAT(listed.out, HasSubstr("alice"));
+  EXPECT_THAT(listed.err, HasSubstr("1 user in the PostgreSQL database"));
+
+  const CommandResult revoked =
+      RunCommand({EvodPath(), "user", "revoke", "alice", "--db", db_});
+  EXPECT_EQ(revoked.exit_code, 0) << revoked.err;
+  EXPECT_EQ(alice->GetServerStatus().status().code(),
+            absl::StatusCode::kUnauthenticated);
+}
+
+}  // namespace
+}  // namespace evo::testing
