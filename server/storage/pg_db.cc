@@ -208,6 +208,8 @@ PgConnection::~PgConnection() { PQfinish(conn_); }
 
 bool PgConnection::Broken() const { return PQstatus(conn_) != CONNECTION_OK; }
 
+int PgConnection::BackendPid() const { return PQbackendPID(conn_); }
+
 absl::Status PgConnection::ErrorOf(pg_result* result,
                                    absl::string_view what) const {
   const char* field = result != nullptr

@@ -97,6 +97,8 @@ class PgConnection {
 
   // Whether the connection to the server is gone (it must be replaced).
   bool Broken() const;
+  // The server process serving this connection (pg_locks.pid).
+  int BackendPid() const;
 
  private:
   explicit PgConnection(pg_conn* conn) : conn_(conn) {}

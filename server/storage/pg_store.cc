@@ -77,10 +77,11 @@ class PgBackend {
  public:
   using Db = PgConnection;
 
-  PgBackend(std::unique_ptr<PgPool> pool,
+  PgBackend(std::string conninfo, std::unique_ptr<PgPool> pool,
             std::unique_ptr<PgConnection> coordinator_lock, int max_attempts,
             int64_t schema_version)
-      : pool_(std::move(pool)),
+      : conninfo_(std::move(conninfo)),
+        pool_(std::move(pool)),
         coordinator_lock_(std::move(coordinator_lock)),
         max_attempts_(max_attempts),
         schema_version_(schema_version) {}
@@ -151,6 +152,7 @@ class PgBackend {
                          PgParams().Int(kWriterLock))
                    .status();
     }
+    if (status.ok() && !read) status = CheckCoordinatorLock(*db);
     if (status.ok()) status = work(*db);
     if (status.ok()) {
       *commit_sent = true;
@@ -165,6 +167,47 @@ class PgBackend {
     return status;
   }
 
+  // Inside a write, holding the writer lock: an exclusive store writes only
+  // while its lock session still holds the coordinator lock. That session
+  // ends with its connection (a PostgreSQL restart, an administrator's
+  // pg_terminate_backend); then the store takes the lock again on a new
+  // connection if it is free, and otherwise refuses every write: another
+  // evod serves the database now.
+  absl::Status CheckCoordinatorLock(PgConnection& db) {
+    std::lock_guard<std::mutex> guard(lock_mu_);
+    if (coordinator_lock_ == nullptr && !lost_lock_) return absl::OkStatus();
+    if (coordinator_lock_ != nullptr) {
+      // An advisory lock's bigint key is (classid << 32) | objid.
+      EVO_ASSIGN_OR_RETURN(
+          const int64_t held,
+          db.QueryInt("SELECT COUNT(*) FROM pg_locks WHERE locktype = "
+                      "'advisory' AND granted AND pid = $1 AND "
+                      "((classid::bigint << 32) | objid::bigint) = $2",
+                      PgParams()
+                          .Int(coordinator_lock_->BackendPid())
+                          .Int(kCoordinatorLock)));
+      if (held > 0) return absl::OkStatus();
+      coordinator_lock_.reset();
+    }
+    lost_lock_ = true;
+    absl::StatusOr<std::unique_ptr<PgConnection>> again =
+        PgConnection::Open(conninfo_);
+    if (again.ok()) {
+      absl::StatusOr<int64_t> taken =
+          (*again)->QueryInt("SELECT pg_try_advisory_lock($1)::integer",
+                             PgParams().Int(kCoordinatorLock));
+      if (taken.ok() && *taken == 1) {
+        coordinator_lock_ = *std::move(again);
+        lost_lock_ = false;
+        return absl::OkStatus();
+      }
+    }
+    return absl::FailedPreconditionError(
+        "this evod lost its hold on the PostgreSQL database (its lock "
+        "session ended) and another evod serves it now; this one writes "
+        "nothing more: stop it");
+  }
+
   // A randomised pause before attempt n (2, 3, ...): up to 1 ms doubling to
   // 32 ms, so that conflicting writers do not meet again in step.
   static void Pause(int attempt) {
@@ -175,8 +218,13 @@ class PgBackend {
     std::this_thread::sleep_for(std::chrono::microseconds(pause(random)));
   }
 
+  const std::string conninfo_;
   std::unique_ptr<PgPool> pool_;
-  std::unique_ptr<PgConnection> coordinator_lock_;  // null unless exclusive
+  std::mutex lock_mu_;
+  // Null unless exclusive; guarded by lock_mu_, as is lost_lock_ (set once
+  // the session lost the lock, until it is taken again).
+  std::unique_ptr<PgConnection> coordinator_lock_;
+  bool lost_lock_ = false;
   const int max_attempts_;
   const int64_t schema_version_;
   std::atomic<int64_t> transactions_{0};
@@ -280,7 +328,8 @@ absl::StatusOr<std::unique_ptr<Store>> OpenPostgresStore(
   auto pool = std::make_unique<internal::PgPool>(conninfo, options.connections);
   return std::unique_ptr<Store>(
       new internal::PgStoreImpl(std::make_unique<internal::PgBackend>(
-          std::move(pool), std::move(lock), options.max_attempts, version)));
+          conninfo, std::move(pool), std::move(lock), options.max_attempts,
+          version)));
 }
 
 absl::StatusOr<std::vector<UserRecord>> ListPostgresUsers(

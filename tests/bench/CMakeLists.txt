@@ -105,3 +105,14 @@ if(EVO_BUILD_CLIENT AND EXISTS /usr/bin/python3)
             --quick --build ${CMAKE_BINARY_DIR})
   set_tests_properties(optuna_bench_smoke PROPERTIES TIMEOUT 120)
 endif()
+
+# store_bench: the PostgreSQL store's write and read rates beside SQLite's, in
+# process, in one run (scripts/bench runs it). The ctest smoke (--quick) needs
+# the tests' PostgreSQL (fixture "postgres"); it checks no timings.
+add_executable(store_bench store_bench.cc)
+evo_target_options(store_bench)
+target_link_libraries(store_bench PRIVATE evo_command_line evo_storage
+  evo_test_postgres)
+add_test(NAME store_bench_smoke COMMAND store_bench --quick)
+set_tests_properties(store_bench_smoke PROPERTIES TIMEOUT 120
+  FIXTURES_REQUIRED postgres PASS_REGULAR_EXPRESSION "store_bench: done")

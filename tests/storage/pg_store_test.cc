@@ -104,6 +104,37 @@ TEST(PostgresStoreTest, OneExclusiveStorePerDatabase) {
   EXPECT_TRUE(OpenPostgresStore(db).ok());
 }
 
+// The coordinator lock lives in one session. When that session ends (a
+// PostgreSQL restart, pg_terminate_backend), the store takes the lock again
+// if it is free, and otherwise writes nothing more: two evods never both
+// serve one database.
+TEST(PostgresStoreTest, AStoreThatLostItsLockWritesOnlyIfItRetakesIt) {
+  const std::string db = FreshDatabase();
+  std::unique_ptr<Store> first = OpenPostgresStore(db).value();
+  const PopulationRecord p =
+      first->CreatePopulation(SamplePopulation(), {}).value();
+  RawPg raw(db);
+  const std::string kill_lock_session =
+      "SELECT COUNT(pg_terminate_backend(pid))::text FROM pg_locks "
+      "WHERE locktype = 'advisory' AND granted AND "
+      "((classid::bigint << 32) | objid::bigint) = 435778682882";  // 0x65766f0002
+  // Nobody else wants it: the first store takes it again and writes on.
+  EXPECT_EQ(raw.Text(kill_lock_session), "1");
+  EXPECT_TRUE(first->AddTargetGenerations(p.id, 1).ok());
+  EXPECT_EQ(OpenPostgresStore(db).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  // Killed again, and a second store takes the database first.
+  EXPECT_EQ(raw.Text(kill_lock_session), "1");
+  std::unique_ptr<Store> second = OpenPostgresStore(db).value();
+  const absl::Status refused = first->AddTargetGenerations(p.id, 1).status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(refused.message(), HasSubstr("lost its hold"));
+  EXPECT_TRUE(second->AddTargetGenerations(p.id, 1).ok());
+  EXPECT_EQ(second->GetPopulation(p.id)->target_generation, 2);
+  // Reads still work on the first (it only stops writing).
+  EXPECT_TRUE(first->GetPopulation(p.id).ok());
+}
+
 TEST(PostgresStoreTest, RefusesANewerSchemaAndMigratesOnce) {
   const std::string db = FreshDatabase();
   // Eight openers at once migrate the new database once.
