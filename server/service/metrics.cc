@@ -20,7 +20,7 @@
 #include "evo/v1/evo.grpc.pb.h"
 #include "google/protobuf/descriptor.h"
 #include "server/service/call_log.h"
-#include "server/storage/sqlite_store.h"
+#include "server/storage/open_store.h"
 
 namespace evo::service {
 namespace {
@@ -147,8 +147,8 @@ class SampledMetrics final : public prometheus::Collectable {
   }
 
   void AddStore(std::vector<prometheus::MetricFamily>* families) const {
-    const storage::SqliteStoreStats stats =
-        storage::GetSqliteStoreStats(*sources_.store);
+    const storage::StoreWriteStats stats =
+        storage::GetStoreWriteStats(*sources_.store);
     prometheus::MetricFamily transactions =
         Family("evod_store_transactions_total",
                "Write transactions begun (each holds a batch of requests).",
@@ -178,10 +178,18 @@ class SampledMetrics final : public prometheus::Collectable {
     durations.metric.push_back(std::move(histogram));
     families->push_back(std::move(durations));
 
-    families->push_back(Single(
-        "evod_store_wal_frames",
-        "Frames in the SQLite WAL after the last commit (checkpoint lag).",
-        static_cast<double>(stats.wal_frames)));
+    if (stats.postgres) {
+      families->push_back(SingleCounter(
+          "evod_store_retries_total",
+          "PostgreSQL write transactions run again (deadlock, lost "
+          "connection, unique key taken concurrently).",
+          static_cast<double>(stats.retries)));
+    } else {
+      families->push_back(Single(
+          "evod_store_wal_frames",
+          "Frames in the SQLite WAL after the last commit (checkpoint lag).",
+          static_cast<double>(stats.wal_frames)));
+    }
     absl::StatusOr<int64_t> bytes = sources_.store->DatabaseSizeBytes();
     if (bytes.ok()) {
       families->push_back(Single("evod_database_bytes",

@@ -50,4 +50,23 @@ absl::StatusOr<std::vector<UserRecord>> ListUsersIn(const std::string& db) {
   return ListPostgresUsers(db);
 }
 
+StoreWriteStats GetStoreWriteStats(const Store& store) {
+  StoreWriteStats stats;
+  const PostgresStoreStats pg = GetPostgresStoreStats(store);
+  if (pg.schema_version > 0) {
+    stats.postgres = true;
+    stats.transactions = pg.transactions;
+    stats.retries = pg.retries;
+    stats.transaction_buckets = pg.transaction_buckets;
+    stats.transaction_seconds = pg.transaction_seconds;
+    return stats;
+  }
+  const SqliteStoreStats sqlite = GetSqliteStoreStats(store);
+  stats.transactions = sqlite.transactions;
+  stats.transaction_buckets = sqlite.transaction_buckets;
+  stats.transaction_seconds = sqlite.transaction_seconds;
+  stats.wal_frames = sqlite.wal_frames;
+  return stats;
+}
+
 }  // namespace evo::storage

@@ -5,12 +5,15 @@
 #ifndef EVO_SERVER_STORAGE_OPEN_STORE_H_
 #define EVO_SERVER_STORAGE_OPEN_STORE_H_
 
+#include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "server/storage/sqlite_store.h"
 #include "server/storage/store.h"
 
 namespace evo::storage {
@@ -36,6 +39,19 @@ absl::StatusOr<UserRecord> AddUserTo(const std::string& db,
                                      const std::string& token_sha256);
 absl::Status RevokeUserIn(const std::string& db, const std::string& name);
 absl::StatusOr<std::vector<UserRecord>> ListUsersIn(const std::string& db);
+
+// The write transactions of a store made by OpenStore, whatever its backend,
+// for evod's metrics; wal_frames only for SQLite.
+struct StoreWriteStats {
+  bool postgres = false;
+  int64_t transactions = 0;
+  int64_t retries = 0;  // PostgreSQL: attempts run again
+  std::array<int64_t, SqliteStoreStats::kTransactionBucketsMs.size() + 1>
+      transaction_buckets{};
+  double transaction_seconds = 0;
+  int64_t wal_frames = 0;
+};
+StoreWriteStats GetStoreWriteStats(const Store& store);
 
 }  // namespace evo::storage
 

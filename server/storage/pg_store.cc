@@ -132,6 +132,11 @@ class PgBackend {
     stats.commits = commits_.load(std::memory_order_relaxed);
     stats.retries = retries_.load(std::memory_order_relaxed);
     stats.schema_version = schema_version_;
+    for (size_t i = 0; i < transaction_buckets_.size(); ++i) {
+      stats.transaction_buckets[i] = transaction_buckets_[i].load();
+    }
+    stats.transaction_seconds =
+        static_cast<double>(transaction_micros_.load()) / 1e6;
     return stats;
   }
 
@@ -141,6 +146,7 @@ class PgBackend {
                        bool* commit_sent) {
     EVO_ASSIGN_OR_RETURN(std::unique_ptr<PgConnection> db, pool_->Take());
     const bool read = access == Access::kRead;
+    const auto start = std::chrono::steady_clock::now();
     if (!read) transactions_.fetch_add(1, std::memory_order_relaxed);
     absl::Status status =
         db->Exec(read ? "BEGIN ISOLATION LEVEL REPEATABLE READ READ ONLY"
@@ -164,6 +170,17 @@ class PgBackend {
       db->Exec("ROLLBACK").IgnoreError();
     }
     pool_->Give(db->Broken() ? nullptr : std::move(db));
+    if (!read) {
+      const double ms = std::chrono::duration<double, std::milli>(
+                            std::chrono::steady_clock::now() - start)
+                            .count();
+      const auto& bounds = SqliteStoreStats::kTransactionBucketsMs;
+      const size_t bucket = static_cast<size_t>(
+          std::lower_bound(bounds.begin(), bounds.end(), ms) - bounds.begin());
+      transaction_buckets_[bucket].fetch_add(1, std::memory_order_relaxed);
+      transaction_micros_.fetch_add(static_cast<int64_t>(ms * 1e3),
+                                    std::memory_order_relaxed);
+    }
     return status;
   }
 
@@ -230,6 +247,10 @@ class PgBackend {
   std::atomic<int64_t> transactions_{0};
   std::atomic<int64_t> commits_{0};
   std::atomic<int64_t> retries_{0};
+  std::array<std::atomic<int64_t>,
+             SqliteStoreStats::kTransactionBucketsMs.size() + 1>
+      transaction_buckets_{};
+  std::atomic<int64_t> transaction_micros_{0};
 };
 
 using PgStoreImpl = StoreLogic<PgBackend>;

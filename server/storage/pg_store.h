@@ -37,6 +37,7 @@
 #ifndef EVO_SERVER_STORAGE_PG_STORE_H_
 #define EVO_SERVER_STORAGE_PG_STORE_H_
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -44,6 +45,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "server/storage/sqlite_store.h"
 #include "server/storage/store.h"
 
 namespace evo::storage {
@@ -83,6 +85,12 @@ struct PostgresStoreStats {
   int64_t commits = 0;       // ... of which committed
   int64_t retries = 0;       // attempts run again after a conflict
   int64_t schema_version = 0;
+  // Write transactions by how long they took, BEGIN to COMMIT's answer (the
+  // writer lock's wait included), in SqliteStoreStats' buckets (ms; the last,
+  // those longer than every bound); their sum in seconds.
+  std::array<int64_t, SqliteStoreStats::kTransactionBucketsMs.size() + 1>
+      transaction_buckets{};
+  double transaction_seconds = 0;
 };
 
 // The counters of a store made by OpenPostgresStore; all zero for another.

@@ -49,7 +49,7 @@ if(EVO_BUILD_CLIENT)
   evo_test(evod_fleet_test SOURCES evod_fleet_test.cc
     LIBS evo_test_evod evo_client_lib evo_test_protos evo_sim PkgConfig::HTTPLIB)
   evo_test(evod_postgres_test SOURCES evod_postgres_test.cc
-    LIBS evo_test_evod evo_client_lib evo_test_postgres
+    LIBS evo_test_evod evo_client_lib evo_test_postgres PkgConfig::HTTPLIB
     PROPERTIES FIXTURES_REQUIRED postgres)
   evo_test(evod_disk_full_test SOURCES evod_disk_full_test.cc
     LIBS evo_test_evod evo_client_lib)

@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
+#include "tests/service/metrics_scrape.h"
 #include "tests/service/test_fixture.h"
 #include "tests/storage/postgres_server.h"
 
@@ -65,12 +66,25 @@ class EvodPostgresTest : public EvodTest {
   std::string sqlite_db_;  // the fixture's SQLite file, for the comparison
 };
 
-TEST_F(EvodPostgresTest, BreedsTheSqliteLineage) {
+TEST_F(EvodPostgresTest, BreedsTheSqliteLineageAndServesStoreMetrics) {
   const std::map<Position, Member> sqlite = SqliteLineage();
-  StartServer();
+  absl::StatusOr<EvodProcess> server =
+      EvodProcess::Start(db_, 2, {"--metrics", "127.0.0.1:0"});
+  ASSERT_TRUE(server.ok()) << server.status();
+  server_ = std::make_unique<EvodProcess>(*std::move(server));
+  client_ = Connect(server_->address());
   EXPECT_EQ(Finished(client_.get(), Breed(client_.get())), sqlite);
   ASSERT_OK_AND_ASSIGN(status, client_->GetServerStatus());
   EXPECT_GT(status.database_bytes(), 0);
+  // The store's commit latency and retries, PostgreSQL's own (no WAL frames:
+  // they are SQLite's).
+  const Samples samples = Scrape(MetricsHostPort(server_->metrics_url()));
+  EXPECT_GT(Get(samples, "evod_store_transactions_total"), kGenerations);
+  EXPECT_EQ(Get(samples, "evod_store_transaction_seconds_count"),
+            Get(samples, "evod_store_transactions_total"));
+  EXPECT_GE(Get(samples, "evod_store_retries_total"), 0);
+  EXPECT_EQ(samples.count("evod_store_wal_frames"), 0u);
+  EXPECT_GT(Get(samples, "evod_database_bytes"), 0);
   EXPECT_EQ(server_->Stop(), 0);
 }
 
