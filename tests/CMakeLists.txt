@@ -19,6 +19,16 @@ function(evo_test name)
     TEST_PREFIX "${prefix}")
 endfunction()
 
+# The tests' PostgreSQL. ctest starts one server for the whole run (fixture
+# "postgres": every test that needs it lists FIXTURES_REQUIRED postgres) and
+# stops it at the end; a test binary run by hand starts its own
+# (postgres_server.cc). Its directory is per build tree, under /tmp: the
+# server's socket path must be short, and reachable by Debian's postgres user
+# when the tests run as root.
+string(MD5 EVO_BUILD_HASH "${CMAKE_BINARY_DIR}")
+string(SUBSTRING "${EVO_BUILD_HASH}" 0 10 EVO_BUILD_HASH)
+set(EVO_TEST_POSTGRES_DIR "/tmp/evo-test-postgres-${EVO_BUILD_HASH}")
+
 add_subdirectory(base)
 add_subdirectory(sim)
 add_subdirectory(evolution)

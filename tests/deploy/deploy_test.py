@@ -8,7 +8,10 @@ two evaluators and a coordinator that needs an API token, which breeds a
 population through them with the evo command line. And runtime-packages.sh,
 which the Dockerfile uses, must name a package for every library evod loads.
 
-  /usr/bin/python3 deploy_test.py ROOT EVOD EVO
+The PostgreSQL coordinator's command line runs against a fresh database of
+the tests' PostgreSQL (ctest's "postgres" fixture, socket directory PGDIR).
+
+  /usr/bin/python3 deploy_test.py ROOT EVOD EVO PGDIR
 """
 
 import os
@@ -19,11 +22,12 @@ import sys
 import tempfile
 import time
 import unittest
+import urllib.parse
 import urllib.request
 
 import yaml
 
-ROOT, EVOD, EVO = sys.argv[1:4]
+ROOT, EVOD, EVO, PGDIR = sys.argv[1:5]
 DEPLOY = os.path.join(ROOT, "docs", "deploy")
 
 
@@ -91,6 +95,7 @@ class DeployFilesTest(unittest.TestCase):
         self.compose = load_all("compose.yaml")[0]
         self.evaluator_docs = load_all("kubernetes/evaluators.yaml")
         self.coordinator_docs = load_all("kubernetes/coordinator.yaml")
+        self.postgres_docs = load_all("kubernetes/coordinator-postgres.yaml")
 
     def kind(self, docs, kind):
         found = [d for d in docs if d["kind"] == kind]
@@ -197,8 +202,10 @@ class DeployFilesTest(unittest.TestCase):
                    rewrite["replacement"].replace("$", "\\"), joined),
             "10.1.2.3:9464")
 
-    def run_fleet(self, evaluator_command, coordinator_command):
-        """Runs the commands on loopback; breeds through them; stops them."""
+    def run_fleet(self, evaluator_command, coordinator_command, db=None):
+        """Runs the commands on loopback; breeds through them; stops them.
+
+        The coordinator's --db becomes `db`, or a fresh SQLite file."""
         work = tempfile.mkdtemp(prefix="evo-deploy-")
         token_file = os.path.join(work, "fleet-token")
         with open(token_file, "w") as f:
@@ -211,7 +218,7 @@ class DeployFilesTest(unittest.TestCase):
 
         evaluators = [Process(local(evaluator_command, "--token-file"))
                       for _ in range(2)]
-        db = os.path.join(work, "evo.db")
+        db = db or os.path.join(work, "evo.db")
         token = subprocess.run([EVOD, "user", "add", "alice", "--db", db,
                                 "--create"], capture_output=True, text=True,
                                check=True).stdout.strip()
@@ -265,6 +272,51 @@ class DeployFilesTest(unittest.TestCase):
             self.container(self.kind(self.coordinator_docs,
                                      "Deployment"))["command"])
 
+    def test_the_postgres_coordinator_agrees_and_runs(self):
+        docs = self.postgres_docs
+        external = [d for d in docs if d["kind"] == "Service"
+                    and d["spec"].get("type") == "ExternalName"]
+        self.assertEqual(len(external), 1)
+        deployment = self.kind(docs, "Deployment")
+        self.assertEqual(deployment["spec"]["replicas"], 1)
+        self.assertEqual(deployment["spec"]["strategy"]["type"], "Recreate")
+        container = self.container(deployment)
+        command = container["command"]
+        uri = urllib.parse.urlsplit(flag(command, "--db"))
+        self.assertEqual(uri.scheme, "postgresql")
+        # The URI names the ExternalName Service by its cluster DNS name, and
+        # holds no password (PGPASSWORD comes from the Secret).
+        service = external[0]["metadata"]
+        self.assertEqual(uri.hostname, "%s.%s.svc.cluster.local"
+                         % (service["name"], service["namespace"]))
+        self.assertIsNone(uri.password)
+        env = {e["name"]: e for e in container["env"]}
+        secret = env["PGPASSWORD"]["valueFrom"]["secretKeyRef"]["name"]
+        query = urllib.parse.parse_qs(uri.query)
+        self.assertEqual(query["sslmode"], ["verify-full"])
+        mounts = {m["mountPath"]: m["name"]
+                  for m in container["volumeMounts"]}
+        ca_dir, ca_file = os.path.split(query["sslrootcert"][0])
+        volumes = {v["name"]: v for v in deployment["spec"]["template"]
+                   ["spec"]["volumes"]}
+        ca_volume = volumes[mounts[ca_dir]]["secret"]
+        self.assertEqual(ca_volume["secretName"], secret)
+        self.assertEqual([i["path"] for i in ca_volume["items"]], [ca_file])
+        # No volume for a database file: the database is PostgreSQL's.
+        self.assertNotIn("persistentVolumeClaim",
+                         str(deployment["spec"]["template"]["spec"]))
+        # Its command line breeds, on a fresh database of the tests' server.
+        name = "evo_deploy_%d" % os.getpid()
+        subprocess.run(["psql", "-q", "-h", PGDIR, "-U", "evo", "-d",
+                        "postgres", "-c", "CREATE DATABASE " + name],
+                       check=True, capture_output=True, text=True)
+        local_uri = "postgresql://evo@%s:5432/%s" % (
+            urllib.parse.quote(PGDIR, safe=""), name)
+        self.run_fleet(
+            self.container(self.kind(self.evaluator_docs,
+                                     "Deployment"))["command"],
+            command, db=local_uri)
+
     def test_runtime_packages_name_every_library_evod_loads(self):
         script = os.path.join(DEPLOY, "runtime-packages.sh")
         result = subprocess.run([script, EVOD, EVO], capture_output=True,
@@ -272,7 +324,7 @@ class DeployFilesTest(unittest.TestCase):
         self.assertEqual(result.returncode, 0, result.stderr)
         packages = result.stdout.split()
         for needed in ("libgrpc++1.51", "libsqlite3-0", "libprotobuf32",
-                       "libssl3"):
+                       "libssl3", "libpq5"):
             self.assertIn(needed, packages)
         # A library that no package holds (a private copy) is named, exit 1.
         private = tempfile.mkdtemp(prefix="evo-libs-")

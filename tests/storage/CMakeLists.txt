@@ -1,15 +1,7 @@
 # Real databases, no mocks: SQLite files in the test temp directory, and a real
 # PostgreSQL 15 (postgres_test_server).
 
-# The tests' PostgreSQL. ctest starts one server for the whole run (fixture
-# "postgres": every test that needs it lists FIXTURES_REQUIRED postgres) and
-# stops it at the end; a test binary run by hand starts its own
-# (postgres_server.cc). Its directory is per build tree, under /tmp: the
-# server's socket path must be short, and reachable by Debian's postgres user
-# when the tests run as root.
-string(MD5 EVO_BUILD_HASH "${CMAKE_BINARY_DIR}")
-string(SUBSTRING "${EVO_BUILD_HASH}" 0 10 EVO_BUILD_HASH)
-set(EVO_TEST_POSTGRES_DIR "/tmp/evo-test-postgres-${EVO_BUILD_HASH}")
+# The tests' PostgreSQL (EVO_TEST_POSTGRES_DIR: tests/CMakeLists.txt).
 set(EVO_TEST_POSTGRES_SCRIPT "${CMAKE_CURRENT_SOURCE_DIR}/postgres_test_server")
 add_test(NAME postgres.ServerStart
   COMMAND ${EVO_TEST_POSTGRES_SCRIPT} start ${EVO_TEST_POSTGRES_DIR})
