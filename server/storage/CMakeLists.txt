@@ -43,6 +43,7 @@ add_library(evo_storage STATIC
   pg_session_statements.cc
   pg_statements.cc
   pg_store.cc
+  pg_writer.cc
   sqlite_db.cc
   sqlite_session_statements.cc
   sqlite_statements.cc

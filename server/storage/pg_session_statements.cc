@@ -216,9 +216,12 @@ absl::Status InsertAdvancedEvents(PgConnection& db, int64_t population_id,
 }
 
 absl::StatusOr<int64_t> LastEventIdIn(PgConnection& db, int64_t session_id) {
-  return db.QueryInt(
-      "SELECT COALESCE(MAX(id), 0) FROM session_events WHERE session_id = $1",
-      PgParams().Int(session_id));
+  EVO_ASSIGN_OR_RETURN(
+      const PgResult r,
+      db.Query("SELECT id FROM session_events WHERE session_id = $1 "
+               "ORDER BY id DESC LIMIT 1",
+               PgParams().Int(session_id)));
+  return r.rows() == 0 ? 0 : r.Int(0, 0);
 }
 
 absl::StatusOr<std::vector<SessionEvent>> LoadEvents(PgConnection& db,

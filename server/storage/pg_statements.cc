@@ -372,10 +372,15 @@ absl::StatusOr<int64_t> CountUnfinishedIn(PgConnection& db,
 
 absl::StatusOr<int64_t> NextIndex(PgConnection& db, int64_t population_id,
                                   int64_t generation) {
-  return db.QueryInt(
-      "SELECT COALESCE(MAX(idx) + 1, 0) FROM genomes "
-      "WHERE population_id = $1 AND generation = $2",
-      PgParams().Int(population_id).Int(generation));
+  // ORDER BY ... LIMIT 1, not MAX(idx): a generic plan (and a table without
+  // statistics) read every member of the generation for MAX, ~10 ms at
+  // 20,000; this is one step down the index.
+  EVO_ASSIGN_OR_RETURN(
+      const PgResult r,
+      db.Query("SELECT idx FROM genomes WHERE population_id = $1 AND "
+               "generation = $2 ORDER BY idx DESC LIMIT 1",
+               PgParams().Int(population_id).Int(generation)));
+  return r.rows() == 0 ? 0 : r.Int(0, 0) + 1;
 }
 
 // NULLS FIRST: SQLite's order, which the summaries expect (not done first).

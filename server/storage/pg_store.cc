@@ -15,6 +15,7 @@
 #include "server/storage/migrations.h"
 #include "server/storage/pg_db.h"
 #include "server/storage/pg_statements.h"
+#include "server/storage/pg_writer.h"
 #include "server/storage/store_logic.h"
 
 namespace evo::storage {
@@ -78,110 +79,66 @@ class PgBackend {
   using Db = PgConnection;
 
   PgBackend(std::string conninfo, std::unique_ptr<PgPool> pool,
-            std::unique_ptr<PgConnection> coordinator_lock, int max_attempts,
-            int64_t schema_version)
+            std::unique_ptr<PgConnection> coordinator_lock,
+            const PostgresStoreOptions& options, int64_t schema_version)
       : conninfo_(std::move(conninfo)),
         pool_(std::move(pool)),
         coordinator_lock_(std::move(coordinator_lock)),
-        max_attempts_(max_attempts),
-        schema_version_(schema_version) {}
+        max_attempts_(options.max_attempts),
+        schema_version_(schema_version),
+        writer_(std::make_unique<PgWriter>(
+            conninfo_, [this](PgConnection& db) { return Prologue(db); },
+            options.max_batch, options.max_attempts)) {}
 
+  ~PgBackend() { writer_.reset(); }  // before what its prologue uses
+
+  // Writes: one request of the writer thread's next batch (pg_writer.h).
+  // Reads: one REPEATABLE READ READ ONLY transaction on a pooled connection,
+  // run again on a connection lost, up to max_attempts times.
   absl::Status Run(Access access, absl::FunctionRef<absl::Status(Db&)> work) {
-    // A write from inside a write's callback (a Breeder that writes) would
-    // wait for the writer lock its own transaction holds.
-    thread_local bool in_write = false;
-    if (access != Access::kRead && in_write) {
-      return absl::FailedPreconditionError(
-          "a store write was called from inside a store write (a Breeder must "
-          "not write to the store): it would wait for itself");
+    if (access != Access::kRead) {
+      return writer_->Submit(work, access == Access::kWriteBulk
+                                       ? PgWriter::Priority::kBulk
+                                       : PgWriter::Priority::kInteractive);
     }
-    struct Mark {
-      explicit Mark(bool write) : write(write) {
-        if (write) in_write = true;
-      }
-      ~Mark() {
-        if (write) in_write = false;
-      }
-      bool write;
-    } mark(access != Access::kRead);
     absl::Status last;
     for (int attempt = 1; attempt <= max_attempts_; ++attempt) {
-      if (attempt > 1) {
-        retries_.fetch_add(1, std::memory_order_relaxed);
-        Pause(attempt);
-      }
-      bool commit_sent = false;
-      last = Attempt(access, work, &commit_sent);
-      if (last.ok()) return last;
-      if (commit_sent && IsConnectionLost(last) && access != Access::kRead) {
-        return absl::UnavailableError(absl::StrCat(
-            "the connection to PostgreSQL was lost while committing; the "
-            "write may or may not have been applied (",
-            last.message(), ")"));
-      }
-      if (!IsRetryable(last)) return last;
+      if (attempt > 1) Pause(attempt);
+      last = Read(work);
+      if (last.ok() || !IsConnectionLost(last)) return last;
     }
-    return absl::AbortedError(absl::StrCat(
-        "a PostgreSQL transaction conflicted with concurrent ones ",
-        max_attempts_, " times in a row; try again (", last.message(), ")"));
+    return last;
   }
 
   PostgresStoreStats Stats() const {
     PostgresStoreStats stats;
-    stats.transactions = transactions_.load(std::memory_order_relaxed);
-    stats.commits = commits_.load(std::memory_order_relaxed);
-    stats.retries = retries_.load(std::memory_order_relaxed);
+    writer_->AddStats(&stats);
     stats.schema_version = schema_version_;
-    for (size_t i = 0; i < transaction_buckets_.size(); ++i) {
-      stats.transaction_buckets[i] = transaction_buckets_[i].load();
-    }
-    stats.transaction_seconds =
-        static_cast<double>(transaction_micros_.load()) / 1e6;
     return stats;
   }
 
  private:
-  // One run of `work` in its own transaction, on a pooled connection.
-  absl::Status Attempt(Access access, absl::FunctionRef<absl::Status(Db&)> work,
-                       bool* commit_sent) {
+  absl::Status Read(absl::FunctionRef<absl::Status(Db&)> work) {
     EVO_ASSIGN_OR_RETURN(std::unique_ptr<PgConnection> db, pool_->Take());
-    const bool read = access == Access::kRead;
-    const auto start = std::chrono::steady_clock::now();
-    if (!read) transactions_.fetch_add(1, std::memory_order_relaxed);
     absl::Status status =
-        db->Exec(read ? "BEGIN ISOLATION LEVEL REPEATABLE READ READ ONLY"
-                      : "BEGIN ISOLATION LEVEL READ COMMITTED");
-    // One writer at a time (see pg_store.h): every statement after the lock
-    // sees every write committed before it.
-    if (status.ok() && !read) {
-      status = db->Query("SELECT pg_advisory_xact_lock($1)",
-                         PgParams().Int(kWriterLock))
-                   .status();
-    }
-    if (status.ok() && !read) status = CheckCoordinatorLock(*db);
+        db->Exec("BEGIN ISOLATION LEVEL REPEATABLE READ READ ONLY");
     if (status.ok()) status = work(*db);
-    if (status.ok()) {
-      *commit_sent = true;
-      status = db->Exec("COMMIT");
-      if (status.ok() && !read) {
-        commits_.fetch_add(1, std::memory_order_relaxed);
-      }
-    } else if (!db->Broken()) {
-      db->Exec("ROLLBACK").IgnoreError();
-    }
+    // A read-only transaction: COMMIT and ROLLBACK end it alike.
+    const absl::Status ended =
+        db->Broken() ? absl::OkStatus() : db->Exec("COMMIT");
+    if (status.ok()) status = ended;
     pool_->Give(db->Broken() ? nullptr : std::move(db));
-    if (!read) {
-      const double ms = std::chrono::duration<double, std::milli>(
-                            std::chrono::steady_clock::now() - start)
-                            .count();
-      const auto& bounds = SqliteStoreStats::kTransactionBucketsMs;
-      const size_t bucket = static_cast<size_t>(
-          std::lower_bound(bounds.begin(), bounds.end(), ms) - bounds.begin());
-      transaction_buckets_[bucket].fetch_add(1, std::memory_order_relaxed);
-      transaction_micros_.fetch_add(static_cast<int64_t>(ms * 1e3),
-                                    std::memory_order_relaxed);
-    }
     return status;
+  }
+
+  // The start of every write transaction. One writer at a time (see
+  // pg_store.h): every statement after the lock sees every write committed
+  // before it.
+  absl::Status Prologue(PgConnection& db) {
+    EVO_RETURN_IF_ERROR(db.Query("SELECT pg_advisory_xact_lock($1)",
+                                 PgParams().Int(kWriterLock))
+                            .status());
+    return CheckCoordinatorLock(db);
   }
 
   // Inside a write, holding the writer lock: an exclusive store writes only
@@ -244,13 +201,7 @@ class PgBackend {
   bool lost_lock_ = false;
   const int max_attempts_;
   const int64_t schema_version_;
-  std::atomic<int64_t> transactions_{0};
-  std::atomic<int64_t> commits_{0};
-  std::atomic<int64_t> retries_{0};
-  std::array<std::atomic<int64_t>,
-             SqliteStoreStats::kTransactionBucketsMs.size() + 1>
-      transaction_buckets_{};
-  std::atomic<int64_t> transaction_micros_{0};
+  std::unique_ptr<PgWriter> writer_;  // last: it runs Prologue
 };
 
 using PgStoreImpl = StoreLogic<PgBackend>;
@@ -259,6 +210,10 @@ absl::Status CheckOptions(const PostgresStoreOptions& options) {
   if (options.connections < 1 || options.connections > 64) {
     return absl::InvalidArgumentError(absl::StrCat(
         "connections ", options.connections, " is outside [1, 64]"));
+  }
+  if (options.max_batch < 1 || options.max_batch > 100000) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_batch ", options.max_batch, " is outside [1, 100000]"));
   }
   if (options.max_attempts < 1 || options.max_attempts > 1000) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -349,8 +304,7 @@ absl::StatusOr<std::unique_ptr<Store>> OpenPostgresStore(
   auto pool = std::make_unique<internal::PgPool>(conninfo, options.connections);
   return std::unique_ptr<Store>(
       new internal::PgStoreImpl(std::make_unique<internal::PgBackend>(
-          conninfo, std::move(pool), std::move(lock), options.max_attempts,
-          version)));
+          conninfo, std::move(pool), std::move(lock), options, version)));
 }
 
 absl::StatusOr<std::vector<UserRecord>> ListPostgresUsers(

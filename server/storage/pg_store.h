@@ -2,22 +2,24 @@
 // postgresql://...`. The same logic as the SQLite store (store_logic.h), the
 // same errors and the same bit-exact values; only the transactions differ.
 //
-// Transactions: a pool of connections, each used by one call at a time. A
-// read runs in one REPEATABLE READ READ ONLY transaction (one snapshot), beside
-// any number of others. A write runs in one READ COMMITTED transaction whose
-// first statement takes a transaction advisory lock, the writer lock, held
-// until it commits: one write at a time on the database, whatever process
-// makes it, as SQLite's one writer thread. So read-then-write methods
-// (AdvanceGeneration, quotas, index assignment) are atomic, exactly one of
-// concurrent AdvanceNow calls succeeds, and genome and session event ids
-// commit in increasing order (a reader following "ids after N" never misses
-// one that commits late). Every statement after the lock sees every write
-// committed before it. Serialisable transactions without the lock were tried
-// first: 16 threads of mixed writes then needed 1.4 retries per write and
-// took 25 % longer (docs/performance.md). A write that fails on a deadlock, a
-// unique key or a connection lost before COMMIT is rolled back and run again
-// from the start, up to max_attempts times, after a short randomised pause.
-// A write's callback that writes to the store (a Breeder must not) gets
+// Transactions. Reads: a pool of connections, each used by one call at a
+// time; a read runs in one REPEATABLE READ READ ONLY transaction (one
+// snapshot), beside any number of others. Writes: one writer thread
+// (pg_writer.h) runs every queued write request (up to max_batch) in one READ
+// COMMITTED transaction, each in its own SAVEPOINT, and commits them together,
+// as SQLite's writer thread does. The transaction first takes a transaction
+// advisory lock, the writer lock, held until it commits: one write
+// transaction at a time on the database, whatever process makes it. So
+// read-then-write methods (AdvanceGeneration, quotas, index assignment) are
+// atomic, exactly one of concurrent AdvanceNow calls succeeds, and genome and
+// session event ids commit in increasing order (a reader following "ids
+// after N" never misses one that commits late). Serialisable transactions
+// without the lock were tried first: 16 threads of mixed writes needed 1.4
+// retries per write and took 25 % longer; one commit per write behind the
+// lock gave 244 single-genome writes a second from 8 threads
+// (docs/performance.md). A batch that fails as a whole before COMMIT (a lost
+// connection) runs again from the start, up to max_attempts times. A write's
+// callback that writes to the store (a Breeder must not) gets
 // FAILED_PRECONDITION instead of waiting for itself.
 //
 // Durability: a write that returned OK is committed. With the server's
@@ -56,7 +58,10 @@ struct PostgresStoreOptions {
   // Hold the database's coordinator lock (see above). Tools that only add or
   // list users (`evod user`) open the store without it.
   bool exclusive = true;
-  // Runs of one write before its serialization failure is returned, [1, 1000].
+  // Most write requests committed in one transaction, [1, 100000].
+  int max_batch = 512;
+  // Runs of one transaction (a batch of writes, or a read) before a lost
+  // connection or a deadlock is returned, [1, 1000].
   int max_attempts = 100;
 };
 

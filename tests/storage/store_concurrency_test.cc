@@ -108,14 +108,15 @@ TEST_F(StoreTest, SixteenConcurrentWritersLoseNothing) {
   EXPECT_EQ(store_->CountUnfinished().value(), 0);
 
   if (kPostgres) {
-    // Every write committed once; conflicts were run again, never lost.
+    // Concurrent writes shared commits; nothing had to run again.
     const PostgresStoreStats after = GetPostgresStoreStats(*store_);
-    EXPECT_EQ(after.commits - before_pg.commits, 2 * kThreads * kRounds);
-    std::printf(
-        "[ measured ] %d writes, %lld retries after conflicts, %.3f s\n",
-        2 * kThreads * kRounds,
-        static_cast<long long>(after.retries - before_pg.retries),
-        seconds.count());
+    const int64_t commits = after.commits - before_pg.commits;
+    EXPECT_LT(commits, 2 * kThreads * kRounds) << "no batching happened";
+    EXPECT_EQ(after.retries, before_pg.retries);
+    EXPECT_EQ(after.transactions - before_pg.transactions, commits);
+    std::printf("[ measured ] %d writes in %lld commits, %.3f s\n",
+                2 * kThreads * kRounds, static_cast<long long>(commits),
+                seconds.count());
     return;
   }
   const SqliteStoreStats after = GetSqliteStoreStats(*store_);
