@@ -26,7 +26,7 @@ absl::Status BatchWriter::Submit(Work work, Priority priority) {
   Request request(work);
   std::unique_lock<std::mutex> lock(mu_);
   if (stopping_) return absl::FailedPreconditionError("the store is closed");
-  (priority == Priority::kBulk ? bulk_queue_ : queue_).push_back(&request);
+  queues_.Push(&request, priority == Priority::kBulk);
   work_cv_.notify_one();
   request.done_cv.wait(lock, [&request] { return request.done; });
   return request.status;
@@ -57,19 +57,7 @@ void BatchWriter::AddStats(SqliteStoreStats* stats) const {
 
 size_t BatchWriter::Queued() const {
   std::lock_guard<std::mutex> lock(mu_);
-  return queue_.size() + bulk_queue_.size();
-}
-
-void BatchWriter::TakeBatch(std::vector<Request*>* batch) {
-  const bool bulk_turn =
-      queue_.empty() || (!bulk_queue_.empty() &&
-                         interactive_in_a_row_ >= kMaxInteractiveInARow);
-  std::deque<Request*>& from = bulk_turn ? bulk_queue_ : queue_;
-  interactive_in_a_row_ =
-      bulk_turn || bulk_queue_.empty() ? 0 : interactive_in_a_row_ + 1;
-  const size_t n = std::min(from.size(), max_batch_);
-  batch->assign(from.begin(), from.begin() + static_cast<long>(n));
-  from.erase(from.begin(), from.begin() + static_cast<long>(n));
+  return queues_.size();
 }
 
 void BatchWriter::Loop() {
@@ -77,12 +65,9 @@ void BatchWriter::Loop() {
   while (true) {
     {
       std::unique_lock<std::mutex> lock(mu_);
-      work_cv_.wait(lock, [this] {
-        return !queue_.empty() || !bulk_queue_.empty() || stopping_;
-      });
-      // Stopping, and everything is done.
-      if (queue_.empty() && bulk_queue_.empty()) return;
-      TakeBatch(&batch);
+      work_cv_.wait(lock, [this] { return !queues_.empty() || stopping_; });
+      if (queues_.empty()) return;  // stopping, and everything is done
+      queues_.TakeBatch(max_batch_, &batch);
     }
     RunBatch(batch);
     int64_t failed = 0;

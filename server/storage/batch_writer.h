@@ -12,7 +12,7 @@
 // bulk ones (the engine's outcomes and bred generations). While interactive
 // requests wait, a batch takes only them, so one waits at most for the
 // transaction already running, not for the bulk queue; after
-// kMaxInteractiveInARow such batches with bulk requests waiting, one bulk
+// WriteQueues::kMaxInARow such batches with bulk requests waiting, one bulk
 // batch runs, so bulk work is never starved.
 #ifndef EVO_SERVER_STORAGE_BATCH_WRITER_H_
 #define EVO_SERVER_STORAGE_BATCH_WRITER_H_
@@ -31,6 +31,7 @@
 #include "absl/status/status.h"
 #include "server/storage/sqlite_db.h"
 #include "server/storage/sqlite_store.h"
+#include "server/storage/write_queues.h"
 
 namespace evo::storage::internal {
 
@@ -40,7 +41,6 @@ class BatchWriter {
   // back what it wrote and is returned by Submit.
   using Work = absl::FunctionRef<absl::Status(Connection& connection)>;
   enum class Priority { kInteractive, kBulk };
-  static constexpr int kMaxInteractiveInARow = 4;
 
   // Starts the writer thread, which owns `connection` from now on.
   BatchWriter(std::unique_ptr<Connection> connection, int max_batch);
@@ -74,9 +74,6 @@ class BatchWriter {
   };
 
   void Loop();
-  // Moves the next batch's requests (see the priorities above) into *batch.
-  // Precondition: mu_ held, and a queue is not empty.
-  void TakeBatch(std::vector<Request*>* batch);
   void RunBatch(const std::vector<Request*>& batch);
   // Runs batch[begin, ...) in one transaction; returns where a transaction that
   // SQLite rolled back by itself stopped (batch.size() when none was).
@@ -92,9 +89,7 @@ class BatchWriter {
   // ThreadSanitizer annotations, and this is the code TSan should check.
   mutable std::mutex mu_;
   std::condition_variable work_cv_;  // signalled on a new request, and on Stop
-  std::deque<Request*> queue_;       // interactive; guarded by mu_
-  std::deque<Request*> bulk_queue_;  // guarded by mu_
-  int interactive_in_a_row_ = 0;     // batches; touched only by the thread
+  WriteQueues<Request> queues_;      // guarded by mu_
   bool stopping_ = false;            // guarded by mu_
 
   std::thread thread_;

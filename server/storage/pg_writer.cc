@@ -36,7 +36,7 @@ absl::Status PgWriter::Submit(Work work, Priority priority) {
   Request request(work);
   std::unique_lock<std::mutex> lock(mu_);
   if (stopping_) return absl::FailedPreconditionError("the store is closed");
-  (priority == Priority::kBulk ? bulk_queue_ : queue_).push_back(&request);
+  queues_.Push(&request, priority == Priority::kBulk);
   work_cv_.notify_one();
   request.done_cv.wait(lock, [&request] { return request.done; });
   return request.status;
@@ -52,30 +52,14 @@ void PgWriter::AddStats(PostgresStoreStats* stats) const {
   stats->transaction_seconds = static_cast<double>(micros_.load()) / 1e6;
 }
 
-// BatchWriter::TakeBatch's rule: interactive requests first, but after
-// kMaxInteractiveInARow such batches with bulk ones waiting, a bulk batch.
-void PgWriter::TakeBatch(std::vector<Request*>* batch) {
-  const bool bulk_turn =
-      queue_.empty() ||
-      (!bulk_queue_.empty() && interactive_in_a_row_ >= kMaxInteractiveInARow);
-  std::deque<Request*>& from = bulk_turn ? bulk_queue_ : queue_;
-  interactive_in_a_row_ =
-      bulk_turn || bulk_queue_.empty() ? 0 : interactive_in_a_row_ + 1;
-  const size_t n = std::min(from.size(), max_batch_);
-  batch->assign(from.begin(), from.begin() + static_cast<long>(n));
-  from.erase(from.begin(), from.begin() + static_cast<long>(n));
-}
-
 void PgWriter::Loop() {
   std::vector<Request*> batch;
   while (true) {
     {
       std::unique_lock<std::mutex> lock(mu_);
-      work_cv_.wait(lock, [this] {
-        return !queue_.empty() || !bulk_queue_.empty() || stopping_;
-      });
-      if (queue_.empty() && bulk_queue_.empty()) return;  // stopping, done
-      TakeBatch(&batch);
+      work_cv_.wait(lock, [this] { return !queues_.empty() || stopping_; });
+      if (queues_.empty()) return;  // stopping, and everything is done
+      queues_.TakeBatch(max_batch_, &batch);
     }
     RunBatch(batch);
     // Notified under the lock: once `done` is seen, the request may be gone.

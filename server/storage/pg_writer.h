@@ -5,7 +5,7 @@
 //
 // Every write is a request, run on the thread against its own connection.
 // The thread takes what is queued (up to max_batch requests; interactive ones
-// first, with the BatchWriter's rule that bulk ones are never starved), opens
+// first, bulk ones never starved: write_queues.h), opens
 // one transaction, runs the prologue (the writer lock and the coordinator
 // check, pg_store.cc), runs each request in its own SAVEPOINT (a failing
 // request rolls back only itself and gets its own error), COMMITs, and only
@@ -21,7 +21,6 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -33,6 +32,7 @@
 #include "absl/status/status.h"
 #include "server/storage/pg_db.h"
 #include "server/storage/pg_store.h"
+#include "server/storage/write_queues.h"
 
 namespace evo::storage::internal {
 
@@ -42,7 +42,6 @@ class PgWriter {
   // Runs first in every batch's transaction; its error fails the batch.
   using Prologue = std::function<absl::Status(PgConnection&)>;
   enum class Priority { kInteractive, kBulk };
-  static constexpr int kMaxInteractiveInARow = 4;
 
   // Starts the thread; it connects to `conninfo` (and again after a loss).
   PgWriter(std::string conninfo, Prologue prologue, int max_batch,
@@ -69,7 +68,6 @@ class PgWriter {
   };
 
   void Loop();
-  void TakeBatch(std::vector<Request*>* batch);  // mu_ held
   void RunBatch(const std::vector<Request*>& batch);
   // One attempt; false when the whole batch should run again.
   bool Attempt(const std::vector<Request*>& batch, absl::Status* failure);
@@ -83,10 +81,8 @@ class PgWriter {
 
   mutable std::mutex mu_;
   std::condition_variable work_cv_;
-  std::deque<Request*> queue_;       // interactive; guarded by mu_
-  std::deque<Request*> bulk_queue_;  // guarded by mu_
-  int interactive_in_a_row_ = 0;     // touched only by the thread
-  bool stopping_ = false;            // guarded by mu_
+  WriteQueues<Request> queues_;  // guarded by mu_
+  bool stopping_ = false;        // guarded by mu_
   std::thread thread_;
   std::thread::id thread_id_;
 

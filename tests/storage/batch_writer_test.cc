@@ -108,7 +108,7 @@ TEST_F(BatchWriterTest, AFailingRequestRollsBackOnlyItself) {
 }
 
 // Requests queued behind a held writer, one batch each (max_batch 1): the
-// interactive ones run first, but after kMaxInteractiveInARow of them a
+// interactive ones run first, but after WriteQueues::kMaxInARow of them a
 // waiting bulk one gets its turn.
 TEST_F(BatchWriterTest, InteractiveWritesGoFirstAndBulkOnesAreNotStarved) {
   writer_.reset();
@@ -143,7 +143,7 @@ TEST_F(BatchWriterTest, InteractiveWritesGoFirstAndBulkOnesAreNotStarved) {
   release.Notify();
   blocker.join();
   for (std::thread& thread : threads) thread.join();
-  static_assert(BatchWriter::kMaxInteractiveInARow == 4);
+  static_assert(internal::WriteQueues<int>::kMaxInARow == 4);
   EXPECT_THAT(order, ::testing::ElementsAre("i1", "i2", "i3", "i4", "b1", "i5",
                                             "i6", "b2"));
 }
