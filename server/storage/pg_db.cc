@@ -24,7 +24,9 @@ constexpr unsigned int kInt2Oid = 21;
 constexpr unsigned int kInt4Oid = 23;
 constexpr unsigned int kTextOid = 25;
 constexpr unsigned int kFloat8Oid = 701;
+constexpr unsigned int kTextArrayOid = 1009;
 constexpr unsigned int kInt8ArrayOid = 1016;
+constexpr unsigned int kFloat8ArrayOid = 1022;
 
 // The status payload that carries a failure's SQLSTATE.
 constexpr char kSqlStateUrl[] = "type.evo/postgresql.sqlstate";
@@ -90,22 +92,70 @@ PgParams& PgParams::Bool(bool value) {
 }
 
 // The binary array format: dimensions, a has-nulls flag, the element type,
-// then each dimension's size and lower bound, then each element's length and
-// bytes. An empty array has no dimensions.
-PgParams& PgParams::IntArray(const std::vector<int64_t>& values) {
+// then each dimension's size and lower bound, then each element's length (-1
+// for NULL) and bytes. An empty array has no dimensions.
+PgParams& PgParams::AddArray(
+    unsigned int array_type, unsigned int element,
+    const std::vector<std::optional<std::string>>& elements) {
+  bool nulls = false;
+  for (const auto& e : elements) nulls = nulls || !e.has_value();
   std::string out;
-  out += BigEndian(values.empty() ? 0 : 1, 4);
-  out += BigEndian(0, 4);
-  out += BigEndian(kInt8Oid, 4);
-  if (!values.empty()) {
-    out += BigEndian(values.size(), 4);
+  out += BigEndian(elements.empty() ? 0 : 1, 4);
+  out += BigEndian(nulls ? 1 : 0, 4);
+  out += BigEndian(element, 4);
+  if (!elements.empty()) {
+    out += BigEndian(elements.size(), 4);
     out += BigEndian(1, 4);
-    for (const int64_t v : values) {
-      out += BigEndian(8, 4);
-      out += BigEndian(static_cast<uint64_t>(v), 8);
+    for (const auto& e : elements) {
+      if (!e.has_value()) {
+        out += BigEndian(0xffffffffu, 4);  // -1: NULL
+        continue;
+      }
+      out += BigEndian(e->size(), 4);
+      out += *e;
     }
   }
-  return Add(kInt8ArrayOid, std::move(out));
+  return Add(array_type, std::move(out));
+}
+
+PgParams& PgParams::IntArray(const std::vector<int64_t>& values) {
+  std::vector<std::optional<std::string>> elements;
+  for (const int64_t v : values) {
+    elements.emplace_back(BigEndian(static_cast<uint64_t>(v), 8));
+  }
+  return AddArray(kInt8ArrayOid, kInt8Oid, elements);
+}
+
+PgParams& PgParams::NullableIntArray(
+    const std::vector<std::optional<int64_t>>& values) {
+  std::vector<std::optional<std::string>> elements;
+  for (const auto& v : values) {
+    if (v.has_value()) {
+      elements.emplace_back(BigEndian(static_cast<uint64_t>(*v), 8));
+    } else {
+      elements.emplace_back(std::nullopt);
+    }
+  }
+  return AddArray(kInt8ArrayOid, kInt8Oid, elements);
+}
+
+PgParams& PgParams::DoubleArray(
+    const std::vector<std::optional<double>>& values) {
+  std::vector<std::optional<std::string>> elements;
+  for (const auto& v : values) {
+    if (v.has_value()) {
+      elements.emplace_back(BigEndian(std::bit_cast<uint64_t>(*v), 8));
+    } else {
+      elements.emplace_back(std::nullopt);
+    }
+  }
+  return AddArray(kFloat8ArrayOid, kFloat8Oid, elements);
+}
+
+PgParams& PgParams::TextArray(const std::vector<std::string>& values) {
+  std::vector<std::optional<std::string>> elements(values.begin(),
+                                                   values.end());
+  return AddArray(kTextArrayOid, kTextOid, elements);
 }
 
 PgParams& PgParams::NullDouble() { return Add(kFloat8Oid, "", true); }

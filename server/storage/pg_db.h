@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -33,6 +34,10 @@ class PgParams {
   PgParams& Bytes(absl::string_view value);  // bytea
   PgParams& Bool(bool value);
   PgParams& IntArray(const std::vector<int64_t>& values);  // bigint[]
+  // bigint[], double precision[] and text[] with NULL elements (nullopt).
+  PgParams& NullableIntArray(const std::vector<std::optional<int64_t>>& values);
+  PgParams& DoubleArray(const std::vector<std::optional<double>>& values);
+  PgParams& TextArray(const std::vector<std::string>& values);
   PgParams& NullDouble();
   PgParams& NullInt();
 
@@ -43,6 +48,10 @@ class PgParams {
 
  private:
   PgParams& Add(unsigned int type, std::string bytes, bool null = false);
+  // One-dimensional array of `element` type, each element's binary bytes or
+  // nullopt for NULL.
+  PgParams& AddArray(unsigned int array_type, unsigned int element,
+                     const std::vector<std::optional<std::string>>& elements);
   std::vector<unsigned int> types_;  // OIDs
   std::vector<std::string> values_;  // binary
   std::vector<bool> nulls_;

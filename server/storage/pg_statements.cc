@@ -3,6 +3,8 @@
 // order each PgParams adds them.
 #include "server/storage/pg_statements.h"
 
+#include <optional>
+#include <unordered_map>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -400,44 +402,68 @@ absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerationRows(
   return std::move(builder).Finish();
 }
 
-absl::Status SetRunning(PgConnection& db, int64_t genome_id) {
+absl::Status SetRunning(PgConnection& db, const std::vector<int64_t>& ids) {
   return db
-      .Query("UPDATE genomes SET state = 1 WHERE id = $1 AND state = 0",
-             PgParams().Int(genome_id))
+      .Query("UPDATE genomes SET state = 1 WHERE id = ANY($1) AND state = 0",
+             PgParams().IntArray(ids))
       .status();
 }
 
-absl::Status SetOutcome(PgConnection& db, const EvaluationOutcome& outcome) {
-  PgParams params;
-  params.Int(outcome.genome_id);
-  if (outcome.ok) {
-    params.Int(kDone)
-        .Double(outcome.fitness)
-        .Double(outcome.displacement)
-        .Double(outcome.distance)
-        .Double(outcome.head_height)
-        .Int(static_cast<int64_t>(outcome.trace_hash))
-        .Text("")
-        .Double(outcome.upright_displacement)
-        .Double(outcome.motor_clock);
-  } else {
-    params.Int(kFailed)
-        .NullDouble()
-        .NullDouble()
-        .NullDouble()
-        .NullDouble()
-        .NullInt()
-        .Text(outcome.error)
-        .NullDouble()
-        .NullDouble();
+// One UPDATE over unnest() of column arrays: a batch of 32 outcomes is one
+// round trip instead of 32. A failed outcome's measures are NULLs.
+absl::Status SetOutcomes(PgConnection& db,
+                         const std::vector<EvaluationOutcome>& outcomes) {
+  if (outcomes.empty()) return absl::OkStatus();
+  // The last outcome of each genome (an UPDATE ... FROM would apply any one).
+  std::unordered_map<int64_t, size_t> last;
+  for (size_t i = 0; i < outcomes.size(); ++i) {
+    last[outcomes[i].genome_id] = i;
+  }
+  std::vector<int64_t> ids, states;
+  std::vector<std::optional<int64_t>> hashes;
+  std::vector<std::optional<double>> fitness, displacement, distance, head,
+      upright, clock;
+  std::vector<std::string> errors;
+  for (size_t i = 0; i < outcomes.size(); ++i) {
+    const EvaluationOutcome& o = outcomes[i];
+    if (last[o.genome_id] != i) continue;
+    ids.push_back(o.genome_id);
+    states.push_back(o.ok ? kDone : kFailed);
+    const auto value = [&o](double v) {
+      return o.ok ? std::optional<double>(v) : std::nullopt;
+    };
+    fitness.push_back(value(o.fitness));
+    displacement.push_back(value(o.displacement));
+    distance.push_back(value(o.distance));
+    head.push_back(value(o.head_height));
+    upright.push_back(value(o.upright_displacement));
+    clock.push_back(value(o.motor_clock));
+    hashes.push_back(
+        o.ok ? std::optional<int64_t>(static_cast<int64_t>(o.trace_hash))
+             : std::nullopt);
+    errors.push_back(o.ok ? "" : o.error);
   }
   return db
       .Query(
-          "UPDATE genomes SET state = $2, fitness = $3, "
-          "displacement = $4, distance = $5, head_height = $6, "
-          "trace_hash = $7, error = $8, upright_displacement = $9, "
-          "motor_clock = $10 WHERE id = $1",
-          params)
+          "UPDATE genomes SET state = u.state, fitness = u.fitness, "
+          "displacement = u.displacement, distance = u.distance, "
+          "head_height = u.head_height, trace_hash = u.trace_hash, "
+          "error = u.error, upright_displacement = u.upright, "
+          "motor_clock = u.clock FROM unnest($1, $2, $3, $4, $5, $6, $7, "
+          "$8, $9, $10) AS u(id, state, fitness, displacement, distance, "
+          "head_height, trace_hash, error, upright, clock) "
+          "WHERE genomes.id = u.id",
+          PgParams()
+              .IntArray(ids)
+              .IntArray(states)
+              .DoubleArray(fitness)
+              .DoubleArray(displacement)
+              .DoubleArray(distance)
+              .DoubleArray(head)
+              .NullableIntArray(hashes)
+              .TextArray(errors)
+              .DoubleArray(upright)
+              .DoubleArray(clock))
       .status();
 }
 

@@ -74,9 +74,12 @@ absl::StatusOr<int64_t> NextIndex(PgConnection& db, int64_t population_id,
 absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerationRows(
     PgConnection& db, int64_t population_id, int64_t first, int64_t last);
 // pending -> running; any other state (or a missing genome) is left alone.
-absl::Status SetRunning(PgConnection& db, int64_t genome_id);
-// Stores the outcome (done or failed); a missing genome is ignored.
-absl::Status SetOutcome(PgConnection& db, const EvaluationOutcome& outcome);
+// One statement for all of them.
+absl::Status SetRunning(PgConnection& db, const std::vector<int64_t>& ids);
+// Stores the outcomes (done or failed) in one statement; missing genomes are
+// ignored, and of two outcomes for one genome the later wins.
+absl::Status SetOutcomes(PgConnection& db,
+                         const std::vector<EvaluationOutcome>& outcomes);
 
 // Store::NewestGenomeId.
 absl::StatusOr<int64_t> NewestGenomeIdIn(PgConnection& db);

@@ -515,6 +515,19 @@ absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
   return s.Run();
 }
 
+absl::Status SetRunning(Connection& db, const std::vector<int64_t>& ids) {
+  for (const int64_t id : ids) EVO_RETURN_IF_ERROR(SetRunning(db, id));
+  return absl::OkStatus();
+}
+
+absl::Status SetOutcomes(Connection& db,
+                         const std::vector<EvaluationOutcome>& outcomes) {
+  for (const EvaluationOutcome& outcome : outcomes) {
+    EVO_RETURN_IF_ERROR(SetOutcome(db, outcome));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<int64_t> NewestGenomeIdIn(Connection& db) {
   // AUTOINCREMENT (migrations/0001): ids are never reused, so the counter in
   // sqlite_sequence is the largest ever assigned, deleted genomes included.

@@ -79,6 +79,10 @@ absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerationRows(
 absl::Status SetRunning(Connection& db, int64_t genome_id);
 // Stores the outcome (done or failed); a missing genome is ignored.
 absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome);
+// Both, for many genomes, in order (a later outcome for a genome wins).
+absl::Status SetRunning(Connection& db, const std::vector<int64_t>& ids);
+absl::Status SetOutcomes(Connection& db,
+                         const std::vector<EvaluationOutcome>& outcomes);
 
 // Store::NewestGenomeId.
 absl::StatusOr<int64_t> NewestGenomeIdIn(Connection& db);

@@ -281,24 +281,21 @@ template <typename Backend>
 absl::Status StoreLogic<Backend>::MarkRunning(
     const std::vector<int64_t>& genome_ids) {
   if (genome_ids.empty()) return absl::OkStatus();
-  return WriteStatusBulk([&](Db& db) -> absl::Status {
-    for (const int64_t id : genome_ids) {
-      EVO_RETURN_IF_ERROR(SetRunning(db, id));
-    }
-    return absl::OkStatus();
-  });
+  return WriteStatusBulk(
+      [&](Db& db) -> absl::Status { return SetRunning(db, genome_ids); });
 }
 
 template <typename Backend>
 absl::Status StoreLogic<Backend>::RecordOutcomes(
     const std::vector<EvaluationOutcome>& outcomes) {
   if (outcomes.empty()) return absl::OkStatus();
-  return WriteStatusBulk([&](Db& db) -> absl::Status {
-    for (const EvaluationOutcome& outcome : outcomes) {
-      EVO_RETURN_IF_ERROR(SetOutcome(db, Storable(outcome)));
-    }
-    return absl::OkStatus();
-  });
+  std::vector<EvaluationOutcome> storable;
+  storable.reserve(outcomes.size());
+  for (const EvaluationOutcome& outcome : outcomes) {
+    storable.push_back(Storable(outcome));
+  }
+  return WriteStatusBulk(
+      [&](Db& db) -> absl::Status { return SetOutcomes(db, storable); });
 }
 
 template <typename Backend>
