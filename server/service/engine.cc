@@ -46,21 +46,26 @@ storage::EvaluationOutcome OutcomeOf(
 
 }  // namespace
 
-absl::Status Engine::RetryWhileDiskFull(
+absl::Status Engine::RetryWhileStoreDown(
     const std::string& what, const std::function<absl::Status()>& write) {
   absl::Duration backoff = absl::Milliseconds(50);
   bool waited = false;
   for (;;) {
     const absl::Status status = write();
-    if (!absl::IsResourceExhausted(status) || stopping_.load()) {
+    const bool down =
+        absl::IsResourceExhausted(status) || absl::IsUnavailable(status);
+    if (!down || stopping_.load()) {
       if (waited && status.ok()) {
-        std::fprintf(stderr, "evod: %s: done, the disk has space again\n",
+        std::fprintf(stderr, "evod: %s: done, the store takes writes again\n",
                      what.c_str());
       }
       return status;
     }
     if (!waited) {
-      LogError(absl::StrCat(what, " (retrying until there is space)"), status);
+      LogError(absl::StrCat(what, absl::IsUnavailable(status)
+                                      ? " (retrying until the database is back)"
+                                      : " (retrying until there is space)"),
+               status);
       waited = true;
     }
     // Stop-aware: Stop() interrupts the wait within 50 ms.
@@ -361,7 +366,7 @@ void Engine::RunBatch(std::vector<Job> batch) {
   CountEvaluations(recorded_count, species);
   // Outcomes that cannot be stored for lack of space are kept and retried:
   // an evaluation is never thrown away for a full disk.
-  absl::Status recorded = RetryWhileDiskFull(
+  absl::Status recorded = RetryWhileStoreDown(
       absl::StrCat("recording ", outcomes.size(), " outcomes of population ",
                    population_id),
       [&] { return store_->RecordOutcomes(outcomes); });
@@ -379,8 +384,8 @@ void Engine::RunBatch(std::vector<Job> batch) {
   busy_.fetch_sub(1);
   if (generation_may_be_complete) {
     const std::string what = absl::StrCat("breeding population ", population_id);
-    absl::Status advanced = RetryWhileDiskFull(
-        what, [&] { return AdvanceIfDue(population_id); });
+    absl::Status advanced =
+        RetryWhileStoreDown(what, [&] { return AdvanceIfDue(population_id); });
     if (!advanced.ok()) LogError(what, advanced);
   }
   Bump(population_id);

@@ -120,10 +120,12 @@ class Engine {
   void Requeue(std::vector<Job> jobs);
   absl::Status AdvanceIfDue(int64_t population_id);
   // Runs `write` until it returns anything but RESOURCE_EXHAUSTED (disk full)
-  // or the engine stops, waiting 50 ms, 100 ms, ... up to 2 s between tries;
-  // logs the first failure and the recovery.
-  absl::Status RetryWhileDiskFull(const std::string& what,
-                                  const std::function<absl::Status()>& write);
+  // or UNAVAILABLE (the database unreachable: a PostgreSQL restart), or the
+  // engine stops, waiting 50 ms, 100 ms, ... up to 2 s between tries; logs
+  // the first failure and the recovery. Safe to repeat: outcomes are stored
+  // again with the same values, and a breeding re-reads the population first.
+  absl::Status RetryWhileStoreDown(const std::string& what,
+                                   const std::function<absl::Status()>& write);
   void Bump(int64_t population_id);
   void CountEvaluations(int64_t n, const std::string& species);
 

@@ -33,6 +33,7 @@ class EvodPostgresTest : public EvodTest {
     absl::StatusOr<std::string> db = NewPostgresDatabase();
     ASSERT_TRUE(db.ok()) << db.status();
     sqlite_db_ = db_;
+    conninfo_ = *db;
     db_ = PostgresUri(*db);
   }
 
@@ -64,6 +65,7 @@ class EvodPostgresTest : public EvodTest {
   }
 
   std::string sqlite_db_;  // the fixture's SQLite file, for the comparison
+  std::string conninfo_;   // db_ as a libpq connection string
 };
 
 TEST_F(EvodPostgresTest, BreedsTheSqliteLineageAndServesStoreMetrics) {
@@ -116,6 +118,46 @@ TEST_F(EvodPostgresTest, AKillMidRunLosesNothingAndKeepsTheLineage) {
   const v1::EvolutionProgress last = WaitIdle(client_.get(), p.name());
   EXPECT_EQ(last.generation(), kGenerations);
   EXPECT_EQ(Finished(client_.get(), p.name()), sqlite);
+}
+
+// Every connection evod has to PostgreSQL dropped mid-run, twice (what a
+// PostgreSQL restart or failover does to it): evod reconnects, takes its lock
+// again, stores what it evaluated, and the run finishes with the lineage.
+TEST_F(EvodPostgresTest, DroppedDatabaseConnectionsMidRunChangeNothing) {
+  const std::map<Position, Member> sqlite = SqliteLineage();
+  StartServer();
+  const v1::Population p =
+      CreatePopulation(client_.get(), kSpecies, kSize, kSeed);
+  const std::string conninfo = conninfo_;
+  int drops = 0;
+  const auto drop_all = [&] {
+    const CommandResult dropped = RunCommand(
+        {"/usr/bin/psql", "-qAt", conninfo, "-c",
+         "SELECT COUNT(pg_terminate_backend(pid)) FROM pg_stat_activity "
+         "WHERE datname = current_database() AND pid <> pg_backend_pid()"});
+    EXPECT_EQ(dropped.exit_code, 0) << dropped.err;
+    EXPECT_NE(dropped.out, "0\n");
+    ++drops;
+  };
+  v1::EvolveRequest request;
+  request.set_population(p.name());
+  request.set_generations(kGenerations);
+  // The stream may end with an error when its own reads lose the server;
+  // WaitIdle below follows the run to its end either way.
+  client_
+      ->Evolve(request,
+               [&](const v1::EvolutionProgress& progress) {
+                 if (progress.generation() >= 1 + drops && drops < 2) {
+                   drop_all();
+                 }
+                 return true;
+               })
+      .IgnoreError();
+  EXPECT_EQ(drops, 2);
+  const v1::EvolutionProgress last = WaitIdle(client_.get(), p.name());
+  EXPECT_EQ(last.generation(), kGenerations);
+  EXPECT_EQ(Finished(client_.get(), p.name()), sqlite);
+  EXPECT_EQ(server_->Stop(), 0);
 }
 
 TEST_F(EvodPostgresTest, ASecondEvodOnTheDatabaseIsRefused) {
