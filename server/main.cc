@@ -43,6 +43,7 @@
 #include "server/service/metrics.h"
 #include "server/service/remote_evaluator.h"
 #include "server/storage/open_store.h"
+#include "server/storage/pg_store.h"
 #include "server/web/http_gateway.h"
 
 ABSL_FLAG(std::string, db, "evo.db",
@@ -176,6 +177,17 @@ bool CheckFlags(const Flags& flags, std::string* error) {
   if (flags.db.empty()) {
     *error = "--db must not be empty";
     return false;
+  }
+  const size_t user_info = flags.db.find("://") + 3;
+  const size_t at = flags.db.find('@', user_info);
+  if (evo::storage::IsPostgresUri(flags.db) && at != std::string::npos &&
+      flags.db.find(':', user_info) < at) {
+    // postgresql://USER:PASSWORD@...: the process list shows it to every
+    // local user.
+    std::fprintf(stderr,
+                 "evod: warning: --db holds a password, which `ps` shows to "
+                 "every user of this machine; give it in PGPASSWORD or "
+                 "~/.pgpass instead\n");
   }
   if (flags.tls_cert.empty() != flags.tls_key.empty()) {
     *error = "--tls-cert and --tls-key go together";

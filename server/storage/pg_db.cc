@@ -276,6 +276,24 @@ absl::Status PgConnection::ErrorOf(pg_result* result,
             "postgresql: the connection was lost (", what, "): ", message)),
         kConnectionFailure);
   }
+  // Class 53, insufficient resources (53100 disk full, 53200 out of memory):
+  // RESOURCE_EXHAUSTED, which the engine waits out as it does SQLite's full
+  // disk, and the API reports as such. Class 57P0x, the server shutting down
+  // or starting up: UNAVAILABLE.
+  if (absl::StartsWith(state, "53")) {
+    return WithSqlState(
+        absl::ResourceExhaustedError(absl::StrCat(
+            "postgresql: the database server is out of space or memory (", what,
+            "): ", message)),
+        state);
+  }
+  if (absl::StartsWith(state, "57P0")) {
+    return WithSqlState(
+        absl::UnavailableError(
+            absl::StrCat("postgresql: the database server is not available (",
+                         what, "): ", message)),
+        state);
+  }
   return WithSqlState(
       absl::InternalError(absl::StrCat("postgresql: ", what, ": ", message)),
       state);
@@ -341,7 +359,7 @@ bool IsConnectionLost(const absl::Status& status) {
 bool IsRetryable(const absl::Status& status) {
   const std::string state = SqlStateOf(status);
   return state == "40001" || state == "40P01" || state == "23505" ||
-         absl::StartsWith(state, "08");
+         absl::StartsWith(state, "08") || absl::StartsWith(state, "57P0");
 }
 
 }  // namespace evo::storage::internal

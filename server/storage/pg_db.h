@@ -120,7 +120,9 @@ class PgConnection {
 // Whether `status` came from a transaction PostgreSQL rolled back that may
 // succeed when run again: a serialization failure (40001), a deadlock
 // (40P01), a unique violation (23505, from a concurrent insert that the
-// transaction's reads could not see), or a connection lost before COMMIT.
+// transaction's reads could not see), a connection lost before COMMIT, or
+// the server shutting down or starting (57P0x). Class 53 (disk full, out of
+// memory) is RESOURCE_EXHAUSTED, not retried here: the engine waits it out.
 bool IsRetryable(const absl::Status& status);
 // Whether `status` reports a lost connection (the connection must be
 // replaced).

@@ -180,6 +180,13 @@ TEST_F(EvodPostgresTest, BadUrisFailClearlyWithoutShowingThePassword) {
   EXPECT_THAT(unreachable.err, HasSubstr("UNAVAILABLE"));
   EXPECT_THAT(unreachable.err, HasSubstr("cannot connect"));
   EXPECT_THAT(unreachable.err, Not(HasSubstr("hunter2")));
+  // A password in the URI is legal, but the process list shows it.
+  EXPECT_THAT(unreachable.err, HasSubstr("warning: --db holds a password"));
+  const CommandResult without = RunCommand(
+      {EvodPath(), "--db", "postgres://evo@%2Fnonexistent-evo:5432/x",
+       "--listen", "127.0.0.1:0", "--insecure-no-auth"});
+  EXPECT_EQ(without.exit_code, 1);
+  EXPECT_THAT(without.err, Not(HasSubstr("warning")));
 }
 
 TEST_F(EvodPostgresTest, UsersAddedBesideTheServerCountAtOnce) {
