@@ -24,6 +24,7 @@ constexpr unsigned int kInt2Oid = 21;
 constexpr unsigned int kInt4Oid = 23;
 constexpr unsigned int kTextOid = 25;
 constexpr unsigned int kFloat8Oid = 701;
+constexpr unsigned int kByteaArrayOid = 1001;
 constexpr unsigned int kTextArrayOid = 1009;
 constexpr unsigned int kInt8ArrayOid = 1016;
 constexpr unsigned int kFloat8ArrayOid = 1022;
@@ -150,6 +151,12 @@ PgParams& PgParams::DoubleArray(
     }
   }
   return AddArray(kFloat8ArrayOid, kFloat8Oid, elements);
+}
+
+PgParams& PgParams::BytesArray(const std::vector<std::string>& values) {
+  std::vector<std::optional<std::string>> elements(values.begin(),
+                                                   values.end());
+  return AddArray(kByteaArrayOid, kByteaOid, elements);
 }
 
 PgParams& PgParams::TextArray(const std::vector<std::string>& values) {

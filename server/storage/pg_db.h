@@ -38,6 +38,7 @@ class PgParams {
   PgParams& NullableIntArray(const std::vector<std::optional<int64_t>>& values);
   PgParams& DoubleArray(const std::vector<std::optional<double>>& values);
   PgParams& TextArray(const std::vector<std::string>& values);
+  PgParams& BytesArray(const std::vector<std::string>& values);  // bytea[]
   PgParams& NullDouble();
   PgParams& NullInt();
 

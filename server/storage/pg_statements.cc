@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "server/base/status_macros.h"
 
 namespace evo::storage::internal {
@@ -254,38 +255,66 @@ absl::Status DeletePopulationRow(PgConnection& db, int64_t id) {
   return absl::OkStatus();
 }
 
-absl::StatusOr<GenomeRecord> InsertGenome(PgConnection& db,
-                                          int64_t population_id,
-                                          int64_t generation, int index,
-                                          const NewGenome& genome,
-                                          int64_t create_time_ms) {
-  GenomeRecord g;
-  g.population_id = population_id;
-  g.generation = generation;
-  g.index = index;
-  g.genes = genome.genes;
-  g.origin = genome.origin;
-  g.parents = genome.parents;
-  g.seed = genome.seed;
-  g.creator = genome.creator;
-  g.state = GenomeState::kPending;
-  g.create_time_ms = create_time_ms;
+// One INSERT ... SELECT over unnest() of column arrays. Ids are drawn in the
+// SELECT's order (WITH ORDINALITY, sorted), under the writer lock; each row
+// comes back with its index, unique within the generation, which matches it
+// to its genome whatever order RETURNING gives.
+absl::StatusOr<std::vector<GenomeRecord>> InsertGenomes(
+    PgConnection& db, int64_t population_id, int64_t generation,
+    const std::vector<int>& indexes, const std::vector<NewGenome>& genomes,
+    int64_t create_time_ms) {
+  std::vector<GenomeRecord> records(genomes.size());
+  if (genomes.empty()) return records;
+  std::vector<int64_t> idx, origins, seeds;
+  std::vector<std::string> genes, parents, creators;
+  std::unordered_map<int, size_t> by_index;
+  for (size_t i = 0; i < genomes.size(); ++i) {
+    const NewGenome& genome = genomes[i];
+    GenomeRecord& g = records[i];
+    g.population_id = population_id;
+    g.generation = generation;
+    g.index = indexes[i];
+    g.genes = genome.genes;
+    g.origin = genome.origin;
+    g.parents = genome.parents;
+    g.seed = genome.seed;
+    g.creator = genome.creator;
+    g.state = GenomeState::kPending;
+    g.create_time_ms = create_time_ms;
+    by_index[g.index] = i;
+    idx.push_back(g.index);
+    genes.push_back(EncodeGenes(g.genes));
+    origins.push_back(static_cast<int>(g.origin));
+    parents.push_back(absl::StrCat("{", absl::StrJoin(g.parents, ","), "}"));
+    seeds.push_back(static_cast<int64_t>(g.seed));
+    creators.push_back(g.creator);
+  }
   EVO_ASSIGN_OR_RETURN(
-      g.id, db.QueryInt("INSERT INTO genomes (population_id, generation, idx, "
-                        "genes, origin, parents, seed, creator, state, "
-                        "create_time_ms) VALUES ($1, $2, $3, $4, $5, $6, $7, "
-                        "$8, 0, $9) RETURNING id",
-                        PgParams()
-                            .Int(population_id)
-                            .Int(generation)
-                            .Int(index)
-                            .Bytes(EncodeGenes(g.genes))
-                            .Int(static_cast<int>(g.origin))
-                            .IntArray(g.parents)
-                            .Int(static_cast<int64_t>(g.seed))
-                            .Text(g.creator)
-                            .Int(create_time_ms)));
-  return g;
+      const PgResult r,
+      db.Query("INSERT INTO genomes (population_id, generation, idx, genes, "
+               "origin, parents, seed, creator, state, create_time_ms) "
+               "SELECT $1, $2, u.idx, u.genes, u.origin, u.parents::bigint[], "
+               "u.seed, u.creator, 0, $3 FROM unnest($4, $5, $6, $7, $8, $9) "
+               "WITH ORDINALITY AS u(idx, genes, origin, parents, seed, "
+               "creator, n) ORDER BY u.n RETURNING id, idx",
+               PgParams()
+                   .Int(population_id)
+                   .Int(generation)
+                   .Int(create_time_ms)
+                   .IntArray(idx)
+                   .BytesArray(genes)
+                   .IntArray(origins)
+                   .TextArray(parents)
+                   .IntArray(seeds)
+                   .TextArray(creators)));
+  if (r.rows() != static_cast<int>(genomes.size())) {
+    return absl::InternalError(absl::StrCat("postgresql: inserted ", r.rows(),
+                                            " genomes of ", genomes.size()));
+  }
+  for (int row = 0; row < r.rows(); ++row) {
+    records[by_index.at(static_cast<int>(r.Int(row, 1)))].id = r.Int(row, 0);
+  }
+  return records;
 }
 
 absl::StatusOr<std::optional<GenomeRecord>> FindGenome(PgConnection& db,

@@ -34,12 +34,12 @@ absl::Status UpdateProgress(PgConnection& db, int64_t id, int64_t generation,
 absl::Status DeletePopulationRow(PgConnection& db, int64_t id);
 
 // Genomes.
-// Inserts a pending genome and its parents; returns the record as stored.
-absl::StatusOr<GenomeRecord> InsertGenome(PgConnection& db,
-                                          int64_t population_id,
-                                          int64_t generation, int index,
-                                          const NewGenome& genome,
-                                          int64_t create_time_ms);
+// Inserts pending genomes, genomes[i] with index indexes[i], in one
+// statement; their records as stored, in order.
+absl::StatusOr<std::vector<GenomeRecord>> InsertGenomes(
+    PgConnection& db, int64_t population_id, int64_t generation,
+    const std::vector<int>& indexes, const std::vector<NewGenome>& genomes,
+    int64_t create_time_ms);
 // The genome with its parents, or nullopt.
 absl::StatusOr<std::optional<GenomeRecord>> FindGenome(PgConnection& db,
                                                        int64_t id);

@@ -353,6 +353,21 @@ absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
   return g;
 }
 
+absl::StatusOr<std::vector<GenomeRecord>> InsertGenomes(
+    Connection& db, int64_t population_id, int64_t generation,
+    const std::vector<int>& indexes, const std::vector<NewGenome>& genomes,
+    int64_t create_time_ms) {
+  std::vector<GenomeRecord> records;
+  records.reserve(genomes.size());
+  for (size_t i = 0; i < genomes.size(); ++i) {
+    EVO_ASSIGN_OR_RETURN(GenomeRecord record,
+                         InsertGenome(db, population_id, generation, indexes[i],
+                                      genomes[i], create_time_ms));
+    records.push_back(std::move(record));
+  }
+  return records;
+}
+
 absl::StatusOr<std::optional<GenomeRecord>> FindGenome(Connection& db,
                                                        int64_t id) {
   GenomeRecord genome;

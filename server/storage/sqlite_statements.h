@@ -39,6 +39,12 @@ absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
                                           int64_t generation, int index,
                                           const NewGenome& genome,
                                           int64_t create_time_ms);
+// InsertGenome for each genome, genomes[i] with index indexes[i], in order;
+// their records.
+absl::StatusOr<std::vector<GenomeRecord>> InsertGenomes(
+    Connection& db, int64_t population_id, int64_t generation,
+    const std::vector<int>& indexes, const std::vector<NewGenome>& genomes,
+    int64_t create_time_ms);
 // The genome with its parents, or nullopt.
 absl::StatusOr<std::optional<GenomeRecord>> FindGenome(Connection& db,
                                                        int64_t id);

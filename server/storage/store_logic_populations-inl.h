@@ -55,18 +55,15 @@ template <typename Db>
 absl::StatusOr<std::vector<GenomeRecord>> InsertGeneration(
     Db& db, int64_t population_id, int64_t generation,
     const std::vector<NewGenome>& genomes, int64_t next_index, int64_t now) {
-  std::vector<GenomeRecord> records;
-  records.reserve(genomes.size());
+  std::vector<int> indexes;
+  indexes.reserve(genomes.size());
   for (size_t i = 0; i < genomes.size(); ++i) {
-    const int index =
-        next_index < 0 ? genomes[i].index
-                       : static_cast<int>(next_index + static_cast<int64_t>(i));
-    EVO_ASSIGN_OR_RETURN(
-        GenomeRecord record,
-        InsertGenome(db, population_id, generation, index, genomes[i], now));
-    records.push_back(std::move(record));
+    indexes.push_back(
+        next_index < 0
+            ? genomes[i].index
+            : static_cast<int>(next_index + static_cast<int64_t>(i)));
   }
-  return records;
+  return InsertGenomes(db, population_id, generation, indexes, genomes, now);
 }
 
 // Inside a write: breeds generation p.generation + 1 from the done genomes of

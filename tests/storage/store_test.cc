@@ -302,6 +302,37 @@ TEST_F(PopulationTest, CancelEvolution) {
 
 using GenomeTest = StoreTest;
 
+// Ids follow the order genomes are given in, whatever their indexes: a
+// generation inserted whole (PostgreSQL: one statement) keeps it too.
+TEST_F(GenomeTest, IdsFollowTheOrderGivenAndRecordsMatchTheRows) {
+  PopulationRecord p = SamplePopulation();
+  std::vector<NewGenome> generation0;
+  for (const int index : {4, 0, 3, 1, 2}) {
+    generation0.push_back(SampleGenome(index, {100 + index}));
+  }
+  const PopulationRecord created =
+      store_->CreatePopulation(p, generation0).value();
+  const std::vector<GenomeRecord> stored =
+      store_->ListGenomes(AllOf(created.id)).value();
+  ASSERT_EQ(stored.size(), 5u);
+  for (size_t i = 0; i < stored.size(); ++i) {
+    EXPECT_EQ(stored[i].index, generation0[i].index);
+    EXPECT_EQ(stored[i].parents, generation0[i].parents);
+    EXPECT_EQ(stored[i].genes, generation0[i].genes);
+  }
+  const std::vector<GenomeRecord> added =
+      store_->AddGenomes(created.id, {SampleGenome(9), SampleGenome(8)})
+          .value();
+  ASSERT_EQ(added.size(), 2u);
+  EXPECT_GT(added[0].id, stored.back().id);
+  EXPECT_EQ(added[1].id, added[0].id + 1);
+  for (const GenomeRecord& g : added) {
+    ExpectSameGenome(store_->GetGenome(g.id).value(), g);
+  }
+  EXPECT_EQ(added[0].index, 5);  // after the generation's members
+  EXPECT_EQ(added[1].index, 6);
+}
+
 TEST_F(GenomeTest, AddGenomesAppendsToTheCurrentGeneration) {
   const PopulationRecord p = Create(3);
   NewGenome a = SampleGenome(77, {1, 2});
