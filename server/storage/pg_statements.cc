@@ -269,18 +269,9 @@ absl::StatusOr<std::vector<GenomeRecord>> InsertGenomes(
   std::vector<std::string> genes, parents, creators;
   std::unordered_map<int, size_t> by_index;
   for (size_t i = 0; i < genomes.size(); ++i) {
-    const NewGenome& genome = genomes[i];
     GenomeRecord& g = records[i];
-    g.population_id = population_id;
-    g.generation = generation;
-    g.index = indexes[i];
-    g.genes = genome.genes;
-    g.origin = genome.origin;
-    g.parents = genome.parents;
-    g.seed = genome.seed;
-    g.creator = genome.creator;
-    g.state = GenomeState::kPending;
-    g.create_time_ms = create_time_ms;
+    g = PendingRecord(population_id, generation, indexes[i], genomes[i],
+                      create_time_ms);
     by_index[g.index] = i;
     idx.push_back(g.index);
     genes.push_back(EncodeGenes(g.genes));

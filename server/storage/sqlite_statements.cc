@@ -310,17 +310,8 @@ absl::StatusOr<GenomeRecord> InsertGenome(Connection& db, int64_t population_id,
                                           int64_t generation, int index,
                                           const NewGenome& genome,
                                           int64_t create_time_ms) {
-  GenomeRecord g;
-  g.population_id = population_id;
-  g.generation = generation;
-  g.index = index;
-  g.genes = genome.genes;
-  g.origin = genome.origin;
-  g.parents = genome.parents;
-  g.seed = genome.seed;
-  g.creator = genome.creator;
-  g.state = GenomeState::kPending;
-  g.create_time_ms = create_time_ms;
+  GenomeRecord g =
+      PendingRecord(population_id, generation, index, genome, create_time_ms);
   {
     EVO_ASSIGN_OR_RETURN(
         Statement s,

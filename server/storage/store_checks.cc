@@ -144,6 +144,22 @@ absl::Status CheckTokenHash(const std::string& hash) {
   return absl::OkStatus();
 }
 
+GenomeRecord PendingRecord(int64_t population_id, int64_t generation, int index,
+                           const NewGenome& genome, int64_t create_time_ms) {
+  GenomeRecord g;
+  g.population_id = population_id;
+  g.generation = generation;
+  g.index = index;
+  g.genes = genome.genes;
+  g.origin = genome.origin;
+  g.parents = genome.parents;
+  g.seed = genome.seed;
+  g.creator = genome.creator;
+  g.state = GenomeState::kPending;
+  g.create_time_ms = create_time_ms;
+  return g;
+}
+
 void AddBallots(const std::vector<Ballot>& ballots,
                 std::vector<GenomeRecord>* genomes) {
   std::unordered_map<int64_t, GenomeRecord*> by_id;

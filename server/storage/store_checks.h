@@ -66,6 +66,10 @@ absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
 // interpolated between closest ranks: GenerationSummary's quartiles.
 double Quantile(const std::vector<double>& sorted, double p);
 
+// The record of a genome about to be inserted, pending, without its id.
+GenomeRecord PendingRecord(int64_t population_id, int64_t generation, int index,
+                           const NewGenome& genome, int64_t create_time_ms);
+
 // Adds each ballot's vote to its genome's points and sets picked (ballots on
 // genomes not in `genomes` are skipped).
 void AddBallots(const std::vector<Ballot>& ballots,
