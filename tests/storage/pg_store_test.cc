@@ -116,7 +116,8 @@ TEST(PostgresStoreTest, AStoreThatLostItsLockWritesOnlyIfItRetakesIt) {
   RawPg raw(db);
   const std::string kill_lock_session =
       "SELECT COUNT(pg_terminate_backend(pid))::text FROM pg_locks "
-      "WHERE locktype = 'advisory' AND granted AND "
+      "WHERE locktype = 'advisory' AND granted AND database = (SELECT oid "
+      "FROM pg_database WHERE datname = current_database()) AND "
       "((classid::bigint << 32) | objid::bigint) = 435778682882";  // 0x65766f0002
   // Nobody else wants it: the first store takes it again and writes on.
   EXPECT_EQ(raw.Text(kill_lock_session), "1");
