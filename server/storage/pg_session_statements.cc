@@ -170,15 +170,6 @@ absl::StatusOr<std::vector<Ballot>> LoadBallots(PgConnection& db,
   return result;
 }
 
-absl::Status FillInteractive(PgConnection& db, int64_t population_id,
-                             int64_t generation,
-                             std::vector<GenomeRecord>* genomes) {
-  EVO_ASSIGN_OR_RETURN(const std::vector<Ballot> ballots,
-                       LoadBallots(db, population_id, generation));
-  AddBallots(ballots, genomes);
-  return absl::OkStatus();
-}
-
 // --- Session events ----------------------------------------------------------
 
 absl::Status InsertEvent(PgConnection& db, const SessionEvent& e) {

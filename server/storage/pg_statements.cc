@@ -352,9 +352,7 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(PgConnection& db,
                             " FROM genomes WHERE population_id = $1 AND "
                             "generation = $2 AND state = 2 ORDER BY id"),
                PgParams().Int(population_id).Int(generation)));
-  EVO_ASSIGN_OR_RETURN(std::vector<GenomeRecord> genomes, ReadGenomes(r));
-  EVO_RETURN_IF_ERROR(FillInteractive(db, population_id, generation, &genomes));
-  return genomes;
+  return ReadGenomes(r);
 }
 
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(PgConnection& db) {

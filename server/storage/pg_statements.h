@@ -50,7 +50,8 @@ absl::StatusOr<std::vector<GenomeRecord>> QueryGenomes(
 // How many rows QueryGenomes would give without the limit.
 absl::StatusOr<int64_t> CountGenomeRows(PgConnection& db,
                                         const GenomeQuery& query);
-// Done genomes of one generation, by id.
+// Done genomes of one generation, by id (points and picked unset: the
+// store's logic adds the ballots).
 absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(PgConnection& db,
                                                           int64_t population_id,
                                                           int64_t generation);
@@ -118,11 +119,6 @@ absl::Status WriteBallot(PgConnection& db, const char* table,
 absl::StatusOr<std::vector<Ballot>> LoadBallots(PgConnection& db,
                                                 int64_t population_id,
                                                 int64_t generation);
-// Adds each genome's votes to its points and sets picked (genomes of the
-// population's `generation`).
-absl::Status FillInteractive(PgConnection& db, int64_t population_id,
-                             int64_t generation,
-                             std::vector<GenomeRecord>* genomes);
 
 // Session events, membership and visibility.
 absl::Status InsertEvent(PgConnection& db, const SessionEvent& event);

@@ -185,15 +185,6 @@ absl::StatusOr<std::vector<Ballot>> LoadBallots(Connection& db,
   return result;
 }
 
-absl::Status FillInteractive(Connection& db, int64_t population_id,
-                             int64_t generation,
-                             std::vector<GenomeRecord>* genomes) {
-  EVO_ASSIGN_OR_RETURN(const std::vector<Ballot> ballots,
-                               LoadBallots(db, population_id, generation));
-  AddBallots(ballots, genomes);
-  return absl::OkStatus();
-}
-
 }  // namespace evo::storage::internal
 
 namespace evo::storage::internal {

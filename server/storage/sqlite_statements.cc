@@ -414,11 +414,7 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
   s.BindInt(1, population_id);
   s.BindInt(2, generation);
   s.BindInt(3, kDone);
-  EVO_ASSIGN_OR_RETURN(std::vector<GenomeRecord> genomes,
-                               ReadGenomes(db, s));
-  EVO_RETURN_IF_ERROR(
-      FillInteractive(db, population_id, generation, &genomes));
-  return genomes;
+  return ReadGenomes(db, s);
 }
 
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db) {

@@ -59,7 +59,8 @@ std::string CountGenomesSql(const GenomeQuery& query);
 // How many rows QueryGenomes would give without the limit.
 absl::StatusOr<int64_t> CountGenomeRows(Connection& db,
                                         const GenomeQuery& query);
-// Done genomes of one generation, by id.
+// Done genomes of one generation, by id (points and picked unset: the
+// store's logic adds the ballots).
 absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
                                                           int64_t population_id,
                                                           int64_t generation);
@@ -126,11 +127,6 @@ absl::Status WriteBallot(Connection& db, const char* table, int64_t session_id,
 absl::StatusOr<std::vector<Ballot>> LoadBallots(Connection& db,
                                                 int64_t population_id,
                                                 int64_t generation);
-// Adds each genome's votes to its points and sets picked (genomes of the
-// population's `generation`).
-absl::Status FillInteractive(Connection& db, int64_t population_id,
-                             int64_t generation,
-                             std::vector<GenomeRecord>* genomes);
 
 // Session events, membership and visibility (migrations/0005_sharing.sql).
 absl::Status InsertEvent(Connection& db, const SessionEvent& event);

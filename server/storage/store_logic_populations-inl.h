@@ -74,8 +74,11 @@ absl::StatusOr<std::vector<GenomeRecord>> BreedAndInsert(
     Db& db, const PopulationRecord& p, int64_t target,
     const Store::Breeder& breed, const std::string& actor) {
   using Genomes = std::vector<GenomeRecord>;
-  EVO_ASSIGN_OR_RETURN(const Genomes done,
-                       LoadDoneGenomes(db, p.id, p.generation));
+  EVO_ASSIGN_OR_RETURN(Genomes done, LoadDoneGenomes(db, p.id, p.generation));
+  // The breeder weighs votes and picks (GenomeRecord::points, picked).
+  EVO_ASSIGN_OR_RETURN(const std::vector<Ballot> ballots,
+                       LoadBallots(db, p.id, p.generation));
+  AddBallots(ballots, &done);
   EVO_ASSIGN_OR_RETURN(const std::vector<NewGenome> children, breed(p, done));
   EVO_RETURN_IF_ERROR(CheckIndexes(children));
   EVO_ASSIGN_OR_RETURN(
