@@ -19,9 +19,11 @@
 // work (queued work stays pending in the database), close cleanly.
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <memory>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -102,6 +104,15 @@ ABSL_FLAG(int, evaluator_deadline_ms, 5000,
 ABSL_FLAG(int, evaluator_batch, 128,
           "with --evaluators: genomes sent to an evaluator at a time (default "
           "128; fewer near the end of a generation)");
+ABSL_FLAG(bool, shared_db, false,
+          "share the PostgreSQL database with other evods started with "
+          "--shared-db: each drives the populations whose lease it holds, "
+          "takes over those of one that stopped or died, and answers every "
+          "call (docs/operations.md, \"Several coordinators\")");
+ABSL_FLAG(int, lease_ms, 10000,
+          "with --shared-db: a coordinator that stops renewing its leases "
+          "(killed, cut off) loses them after this many milliseconds, and "
+          "another takes its populations over (default 10000)");
 ABSL_FLAG(bool, log_requests, false,
           "one line per call on standard error: request id, method, user, "
           "status and milliseconds (internal errors are always logged, with "
@@ -135,6 +146,8 @@ struct Flags {
   std::string evaluator_ca;
   int evaluator_deadline_ms = 0;
   int evaluator_batch = 0;
+  bool shared_db = false;
+  int lease_ms = 0;
 };
 
 constexpr auto kShutdownGrace = std::chrono::milliseconds(1000);
@@ -165,6 +178,8 @@ const evo::base::CommandLine& ServeCommandLine() {
                 Flag(FLAGS_evaluator_ca, "FILE"),
                 Flag(FLAGS_evaluator_deadline_ms, "N"),
                 Flag(FLAGS_evaluator_batch, "N"),
+                Flag(FLAGS_shared_db),
+                Flag(FLAGS_lease_ms, "N"),
                 Flag(FLAGS_log_requests)},
       .max_positional = 0,
       .epilogue = "",
@@ -239,6 +254,7 @@ absl::Status ReadFlags(const evo::base::ParsedCommandLine& parsed,
       {"evaluator_deadline_ms", absl::GetFlag(FLAGS_evaluator_deadline_ms), 100,
        3600000},
       {"evaluator_batch", absl::GetFlag(FLAGS_evaluator_batch), 1, 1024},
+      {"lease_ms", absl::GetFlag(FLAGS_lease_ms), 100, 3600000},
   };
   for (const Ranged& r : ranged) {
     EVO_RETURN_IF_ERROR(evo::base::CheckRange(r.name, r.value, r.low, r.high));
@@ -270,6 +286,16 @@ absl::Status ReadFlags(const evo::base::ParsedCommandLine& parsed,
   flags->evaluator_ca = absl::GetFlag(FLAGS_evaluator_ca);
   flags->evaluator_deadline_ms = absl::GetFlag(FLAGS_evaluator_deadline_ms);
   flags->evaluator_batch = absl::GetFlag(FLAGS_evaluator_batch);
+  flags->shared_db = absl::GetFlag(FLAGS_shared_db);
+  flags->lease_ms = absl::GetFlag(FLAGS_lease_ms);
+  if (parsed.Given("lease_ms") && !flags->shared_db) {
+    return absl::InvalidArgumentError("--lease-ms goes with --shared-db");
+  }
+  if (flags->shared_db && !evo::storage::IsPostgresUri(flags->db)) {
+    return absl::InvalidArgumentError(
+        "--shared-db needs a PostgreSQL database (--db postgresql://...): an "
+        "SQLite file is served by one evod");
+  }
   if (parsed.Given("evaluators") && flags->evaluators.empty()) {
     return absl::InvalidArgumentError(
         "--evaluators is empty; it must be a gRPC target such as "
@@ -413,6 +439,22 @@ absl::StatusOr<ChosenEvaluator> MakeEvaluator(const Flags& flags) {
   return ChosenEvaluator{*std::move(remote), fleet};
 }
 
+// A name no other coordinator has, now or later: host, process and 64
+// random bits (a restarted coordinator is a new one; its old leases expire).
+std::string CoordinatorName() {
+  char host[256] = {};
+  if (gethostname(host, sizeof(host) - 1) != 0 || host[0] == '\0') {
+    std::snprintf(host, sizeof(host), "evod");
+  }
+  for (char* c = host; *c != '\0'; ++c) {
+    if (*c == ' ' || *c == '\t') *c = '_';
+  }
+  std::random_device random;
+  const uint64_t bits = (static_cast<uint64_t>(random()) << 32) ^ random();
+  return absl::StrCat(absl::string_view(host).substr(0, 64), "-", getpid(), "-",
+                      absl::Hex(bits, absl::kZeroPad16));
+}
+
 int Run(const Flags& flags) {
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
       evo::ServerCredentials(flags.tls_cert, flags.tls_key);
@@ -420,11 +462,22 @@ int Run(const Flags& flags) {
     std::fprintf(stderr, "evod: %s\n", credentials.status().ToString().c_str());
     return 1;
   }
+  evo::storage::SharingOptions sharing;
+  if (flags.shared_db) {
+    sharing.coordinator = CoordinatorName();
+    sharing.lease_time = absl::Milliseconds(flags.lease_ms);
+  }
   absl::StatusOr<std::unique_ptr<evo::storage::Store>> store =
-      evo::storage::OpenStore(flags.db);
+      evo::storage::OpenStore(flags.db, sharing);
   if (!store.ok()) {
     std::fprintf(stderr, "evod: %s\n", store.status().ToString().c_str());
     return 1;
+  }
+  evo::storage::Coordination* coordination =
+      evo::storage::CoordinationOf(**store);
+  if (coordination != nullptr) {
+    std::printf("evod coordinator %s shares the PostgreSQL database\n",
+                coordination->name().c_str());
   }
   absl::StatusOr<ChosenEvaluator> evaluator = MakeEvaluator(flags);
   if (!evaluator.ok()) {
@@ -435,7 +488,8 @@ int Run(const Flags& flags) {
       store->get(), evaluator->evaluator.get(),
       {.workers = WorkerCount(flags),
        .batch_size =
-           flags.evaluators.empty() ? kLocalBatch : flags.evaluator_batch});
+           flags.evaluators.empty() ? kLocalBatch : flags.evaluator_batch,
+       .coordination = coordination});
   absl::Status started = engine.Start();
   if (!started.ok()) {
     std::fprintf(stderr, "evod: %s\n", started.ToString().c_str());

@@ -10,6 +10,7 @@
 
 add_library(evo_engine STATIC
   engine.cc
+  engine_coordination.cc
   evaluator.cc
 )
 evo_target_options(evo_engine)

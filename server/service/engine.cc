@@ -150,6 +150,7 @@ Engine::Engine(storage::Store* store, Evaluator* evaluator,
 Engine::~Engine() { Stop(); }
 
 absl::Status Engine::Start() {
+  if (options_.coordination != nullptr) return StartShared();
   absl::StatusOr<std::vector<storage::GenomeRecord>> unfinished =
       store_->ListUnfinished();
   if (!unfinished.ok()) return unfinished.status();
@@ -189,27 +190,56 @@ void Engine::Stop() {
   }
   // A remote evaluator waiting on a lost fleet returns at once, UNAVAILABLE.
   evaluator_->Cancel();
+  if (coordinator_.joinable()) coordinator_.join();
   for (std::thread& t : workers_) t.join();
   workers_.clear();
+  // What the workers had is recorded: others may take over at once.
+  if (options_.coordination != nullptr) {
+    const absl::Status released = options_.coordination->ReleaseAll();
+    if (!released.ok())
+      LogError("releasing this coordinator's leases", released);
+  }
 }
 
 void Engine::Enqueue(const storage::PopulationRecord& population,
                      const std::vector<storage::GenomeRecord>& genomes) {
   if (genomes.empty()) return;
+  // Shared: only the lease's holder queues; claiming it catches up with the
+  // store, these genomes included.
+  if (options_.coordination != nullptr && !Holds(population.id)) {
+    Adopt(population.id);
+    return;
+  }
   absl::MutexLock lock(&mu_);
   std::deque<Job>& queue = queues_[population.id];
-  if (queue.empty()) turns_.push_back(population.id);
+  const bool was_empty = queue.empty();
+  int64_t added = 0;
   for (const storage::GenomeRecord& g : genomes) {
+    if (options_.coordination != nullptr) {
+      if (!known_[population.id].insert(g.id).second) continue;
+      last_active_[population.id] = absl::Now();
+    }
     queue.push_back(Job{
         g.id, population.id, population.fitness,
         EvaluationRequest{population.species, g.genes, population.settings}});
+    ++added;
   }
-  queued_ += static_cast<int64_t>(genomes.size());
-  outstanding_[population.id] += static_cast<int64_t>(genomes.size());
+  if (added == 0) {
+    if (queue.empty()) queues_.erase(population.id);
+    return;
+  }
+  if (was_empty) turns_.push_back(population.id);
+  queued_ += added;
+  outstanding_[population.id] += added;
   work_ready_.SignalAll();
 }
 
 absl::Status Engine::Kick(int64_t population_id) {
+  if (options_.coordination != nullptr && !Holds(population_id)) {
+    Adopt(population_id);  // breeds if due; if another holds it, it does
+    Bump(population_id);
+    return absl::OkStatus();
+  }
   absl::Status status = AdvanceIfDue(population_id);
   Bump(population_id);
   return status;
@@ -226,6 +256,9 @@ void Engine::Forget(int64_t population_id) {
     outstanding_.erase(population_id);
     turns_.erase(std::remove(turns_.begin(), turns_.end(), population_id),
                  turns_.end());
+    known_.erase(population_id);
+    held_.erase(population_id);
+    last_active_.erase(population_id);
   }
   Bump(population_id);
 }
@@ -248,6 +281,12 @@ bool Engine::WaitForChange(int64_t population_id, uint64_t seen,
 bool Engine::WaitForIdle(int64_t population_id, absl::Duration timeout) {
   const absl::Time deadline = absl::Now() + timeout;
   absl::MutexLock lock(&mu_);
+  if (options_.coordination != nullptr && held_.count(population_id) == 0) {
+    // Driven elsewhere, or not at all: nothing here to wait for but time.
+    while (!stopping_.load() && !changed_.WaitWithDeadline(&mu_, deadline)) {
+    }
+    return false;
+  }
   while (!stopping_.load() && outstanding_.count(population_id) > 0) {
     if (changed_.WaitWithDeadline(&mu_, deadline)) break;  // timed out
   }
@@ -331,6 +370,16 @@ void Engine::RunBatch(std::vector<Job> batch) {
   const int64_t population_id = batch.front().population_id;
   const std::string species = batch.front().request.species;
   absl::Status marked = store_->MarkRunning(ids);
+  if (LeaseLost(marked)) {
+    // Another coordinator drives the population now and evaluates these.
+    {
+      absl::MutexLock lock(&mu_);
+      running_ -= static_cast<int64_t>(batch.size());
+    }
+    busy_.fetch_sub(1);
+    Drop(population_id);
+    return;
+  }
   if (!marked.ok()) LogError("marking genomes running", marked);
   std::vector<absl::StatusOr<sim::Evaluation>> results =
       evaluator_->EvaluateBatch(requests);
@@ -370,10 +419,28 @@ void Engine::RunBatch(std::vector<Job> batch) {
       absl::StrCat("recording ", outcomes.size(), " outcomes of population ",
                    population_id),
       [&] { return store_->RecordOutcomes(outcomes); });
+  if (LeaseLost(recorded)) {
+    busy_.fetch_sub(1);
+    Drop(population_id);
+    return;
+  }
   if (!recorded.ok()) LogError("recording outcomes", recorded);
   bool generation_may_be_complete = false;
   {
     absl::MutexLock lock(&mu_);
+    if (options_.coordination != nullptr) {
+      // Recorded (or, on another error, pending again in the store: a Resync
+      // queues it again).
+      auto known = known_.find(population_id);
+      if (known != known_.end()) {
+        for (const storage::EvaluationOutcome& o : outcomes) {
+          known->second.erase(o.genome_id);
+        }
+      }
+      if (held_.count(population_id) > 0) {
+        last_active_[population_id] = absl::Now();
+      }
+    }
     auto it = outstanding_.find(population_id);
     if (it != outstanding_.end()) {
       it->second -= recorded_count;
@@ -421,6 +488,10 @@ absl::Status Engine::AdvanceIfDue(int64_t population_id) {
   absl::StatusOr<std::vector<storage::GenomeRecord>> bred =
       store_->AdvanceGeneration(population_id, population->generation,
                                 &BreedNext);
+  if (LeaseLost(bred.status())) {
+    Drop(population_id);  // the new holder breeds it
+    return absl::OkStatus();
+  }
   if (!bred.ok()) return bred.status();
   Enqueue(*population, *bred);
   return absl::OkStatus();

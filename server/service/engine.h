@@ -19,6 +19,19 @@
 //   generations that cannot be written are retried until there is space (or
 //   the engine stops; the genomes are then still pending in the store and run
 //   again at the next start), so a run resumes by itself.
+// - Several coordinators on one database (EngineOptions::coordination): the
+//   engine drives only the populations whose lease it holds
+//   (storage/coordination.h). It claims a population's lease when the API
+//   gives it work (Enqueue, Kick), takes over the populations of a
+//   coordinator whose leases expired, renews its own every third of the
+//   lease time, and releases those idle for a lease time. Work that another
+//   coordinator's API calls give a population held here, and every change
+//   made elsewhere, arrive through the change feed: the engine bumps the
+//   population's version (so watch streams see it) and, when it holds the
+//   lease, queues the new pending genomes and breeds when due. A lease lost
+//   (the store refuses the engine's writes with ABORTED) drops the
+//   population's queued work here; the new holder evaluates it again, with
+//   the same results.
 //
 // Thread-safe. The store and evaluator are borrowed and must outlive the
 // engine.
@@ -31,6 +44,7 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -39,6 +53,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "server/service/evaluator.h"
+#include "server/storage/coordination.h"
 #include "server/storage/store.h"
 
 namespace evo::service {
@@ -49,6 +64,9 @@ struct EngineOptions {
   // Workers run at this nice increment (Linux, per thread), so API calls get a
   // core at once even while every worker is busy evaluating.
   int worker_nice = 10;
+  // Non-null: share the store with other coordinators under leases (see
+  // above). Borrowed; must outlive the engine.
+  storage::Coordination* coordination = nullptr;
 };
 
 struct EngineStats {
@@ -92,14 +110,17 @@ class Engine {
   void Forget(int64_t population_id);
 
   // The population's change counter, and a wait for it to pass `seen`. Returns
-  // false on timeout or when the engine stops.
+  // false on timeout or when the engine stops. With coordination, changes
+  // made by other coordinators count too.
   uint64_t Version(int64_t population_id);
   bool WaitForChange(int64_t population_id, uint64_t seen,
                      absl::Duration timeout);
   // Waits until the population has no genome queued or being evaluated (its
   // run has ended, or is between a generation's last outcome and the next
   // generation), or `timeout` passes, or the engine stops. True when it has
-  // none.
+  // none. With coordination, a population driven by another coordinator is
+  // never seen idle here: the wait lasts `timeout` (or until the engine
+  // stops), and returns false.
   bool WaitForIdle(int64_t population_id, absl::Duration timeout);
 
   EngineStats Stats();
@@ -129,6 +150,27 @@ class Engine {
   void Bump(int64_t population_id);
   void CountEvaluations(int64_t n, const std::string& species);
 
+  // Several coordinators (engine_coordination.cc); only with coordination.
+  bool Holds(int64_t population_id);
+  // Claims the population's lease and, when it is ours, catches up with the
+  // store (Resync). Logs its errors.
+  void Adopt(int64_t population_id);
+  // Queues the population's unfinished genomes not queued or running here,
+  // and breeds if due.
+  absl::Status Resync(int64_t population_id);
+  // Forgets the population's work here, and its lease (lost, or the
+  // population deleted).
+  void Drop(int64_t population_id);
+  // Renews the leases in use, releases idle ones, drops lost ones and claims
+  // orphans (queued for Resync in `dirty`).
+  void RenewLeases(std::set<int64_t>* dirty);
+  void CoordinateLoop();
+  absl::Status StartShared();
+  // Whether `status` is a shared store's fence: the lease is another's.
+  bool LeaseLost(const absl::Status& status) const {
+    return options_.coordination != nullptr && absl::IsAborted(status);
+  }
+
   storage::Store* const store_;
   Evaluator* const evaluator_;
   const EngineOptions options_;
@@ -151,6 +193,13 @@ class Engine {
   // store need not be asked.
   std::map<int64_t, int64_t> outstanding_ ABSL_GUARDED_BY(mu_);
   std::map<int64_t, uint64_t> versions_ ABSL_GUARDED_BY(mu_);
+  // With coordination: the leases held, when each population last had work
+  // here, and per population the genome ids queued or being evaluated here
+  // (so that a Resync queues each once).
+  std::set<int64_t> held_ ABSL_GUARDED_BY(mu_);
+  std::map<int64_t, absl::Time> last_active_ ABSL_GUARDED_BY(mu_);
+  std::map<int64_t, std::set<int64_t>> known_ ABSL_GUARDED_BY(mu_);
+  std::thread coordinator_;
   int64_t evaluations_total_ ABSL_GUARDED_BY(mu_) = 0;
   // Evaluations per second over the last kRateWindow seconds, by whole second.
   std::deque<std::pair<int64_t, int64_t>> per_second_ ABSL_GUARDED_BY(mu_);

@@ -39,6 +39,7 @@ add_library(evo_storage STATIC
   generation_stats.cc
   migrations.cc
   open_store.cc
+  pg_coordination.cc
   pg_db.cc
   pg_session_statements.cc
   pg_statements.cc

@@ -16,9 +16,24 @@ absl::StatusOr<std::unique_ptr<Store>> OpenForAdmin(const std::string& db) {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& db) {
-  if (IsPostgresUri(db)) return OpenPostgresStore(db);
+absl::StatusOr<std::unique_ptr<Store>> OpenStore(
+    const std::string& db, const SharingOptions& sharing) {
+  if (IsPostgresUri(db)) {
+    PostgresStoreOptions options;
+    options.coordinator = sharing.coordinator;
+    options.lease_time = sharing.lease_time;
+    return OpenPostgresStore(db, options);
+  }
+  if (!sharing.coordinator.empty()) {
+    return absl::InvalidArgumentError(
+        "--shared-db needs a PostgreSQL database (--db postgresql://...): "
+        "an SQLite file is served by one evod");
+  }
   return OpenSqliteStore(db);
+}
+
+Coordination* CoordinationOf(const Store& store) {
+  return GetPostgresCoordination(store);
 }
 
 std::string DescribeDatabase(const std::string& db) {

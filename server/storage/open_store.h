@@ -13,15 +13,31 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "server/storage/coordination.h"
 #include "server/storage/sqlite_store.h"
 #include "server/storage/store.h"
 
 namespace evo::storage {
 
+// How a server shares its database with other servers.
+struct SharingOptions {
+  // Non-empty: `evod --shared-db`, a coordinator of this name among several
+  // on one PostgreSQL database (pg_store.h, coordination.h). An SQLite file
+  // has one server: INVALID_ARGUMENT.
+  std::string coordinator{};
+  absl::Duration lease_time = absl::Seconds(10);
+};
+
 // The server's store, with each backend's defaults (the PostgreSQL one holds
-// the database's coordinator lock). Errors as OpenSqliteStore /
-// OpenPostgresStore.
-absl::StatusOr<std::unique_ptr<Store>> OpenStore(const std::string& db);
+// the database's coordinator lock, exclusively unless shared). Errors as
+// OpenSqliteStore / OpenPostgresStore.
+absl::StatusOr<std::unique_ptr<Store>> OpenStore(
+    const std::string& db, const SharingOptions& sharing = {});
+
+// The leases and change feed of a shared store (OpenStore with a
+// coordinator name); nullptr for a store its server has alone.
+Coordination* CoordinationOf(const Store& store);
 
 // How to name `db` in messages: the file name, or "the PostgreSQL database"
 // (a URI may hold a password).

@@ -1,8 +1,10 @@
 #include "server/storage/pg_db.h"
 
 #include <libpq-fe.h>
+#include <poll.h>
 
 #include <bit>
+#include <cerrno>
 #include <cstdlib>
 #include <cstring>
 #include <optional>
@@ -266,6 +268,44 @@ PgConnection::~PgConnection() { PQfinish(conn_); }
 bool PgConnection::Broken() const { return PQstatus(conn_) != CONNECTION_OK; }
 
 int PgConnection::BackendPid() const { return PQbackendPID(conn_); }
+
+absl::StatusOr<std::vector<std::string>> PgConnection::WaitForNotifications(
+    absl::Duration timeout) {
+  const auto lost = [&] {
+    return WithSqlState(
+        absl::UnavailableError(absl::StrCat(
+            "postgresql: the connection was lost (waiting for "
+            "notifications): ",
+            absl::StripTrailingAsciiWhitespace(PQerrorMessage(conn_)))),
+        kConnectionFailure);
+  };
+  std::vector<std::string> payloads;
+  // Takes what has arrived: PQnotifies only returns what PQconsumeInput read.
+  const auto take = [&]() -> bool {
+    if (PQconsumeInput(conn_) == 0) return false;
+    while (PGnotify* n = PQnotifies(conn_)) {
+      payloads.emplace_back(n->extra != nullptr ? n->extra : "");
+      PQfreemem(n);
+    }
+    return true;
+  };
+  if (!take()) return lost();
+  if (!payloads.empty()) return payloads;
+  const absl::Time deadline = absl::Now() + timeout;
+  for (;;) {
+    const absl::Duration left = deadline - absl::Now();
+    if (left <= absl::ZeroDuration()) return payloads;
+    pollfd fd{PQsocket(conn_), POLLIN, 0};
+    if (fd.fd < 0) return lost();
+    const int ready = poll(&fd, 1,
+                           static_cast<int>(absl::ToInt64Milliseconds(
+                               left + absl::Milliseconds(1))));
+    if (ready < 0 && errno != EINTR) return lost();
+    if (ready <= 0) continue;
+    if (!take() || Broken()) return lost();
+    if (!payloads.empty()) return payloads;
+  }
+}
 
 absl::Status PgConnection::ErrorOf(pg_result* result,
                                    absl::string_view what) const {

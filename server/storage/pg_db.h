@@ -14,11 +14,13 @@
 #include <optional>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "absl/time/time.h"
 
 struct pg_conn;
 struct pg_result;
@@ -110,11 +112,24 @@ class PgConnection {
   // The server process serving this connection (pg_locks.pid).
   int BackendPid() const;
 
+  // Notifications (LISTEN channel, then NOTIFY from any session): waits up to
+  // `timeout` for at least one to arrive, and returns the payloads of all
+  // that have, in order (empty on timeout). Only for a connection that runs
+  // nothing else. UNAVAILABLE when the connection is lost.
+  absl::StatusOr<std::vector<std::string>> WaitForNotifications(
+      absl::Duration timeout);
+
+  // The shared coordinator (coordination.h) whose write transaction runs on
+  // this connection, or empty; set by the store's writer before each batch.
+  const std::string& coordinator() const { return coordinator_; }
+  void set_coordinator(std::string name) { coordinator_ = std::move(name); }
+
  private:
   explicit PgConnection(pg_conn* conn) : conn_(conn) {}
   absl::Status ErrorOf(pg_result* result, absl::string_view what) const;
 
   pg_conn* conn_;
+  std::string coordinator_;
   std::unordered_map<std::string, std::string> prepared_;  // SQL -> name
 };
 

@@ -363,6 +363,17 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(PgConnection& db) {
   return ReadGenomes(r);
 }
 
+absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinishedIn(
+    PgConnection& db, int64_t population_id) {
+  EVO_ASSIGN_OR_RETURN(
+      const PgResult r,
+      db.Query(absl::StrCat("SELECT ", kGenomeColumns,
+                            " FROM genomes WHERE population_id = $1 AND "
+                            "state < 2 ORDER BY id"),
+               PgParams().Int(population_id)));
+  return ReadGenomes(r);
+}
+
 absl::StatusOr<int64_t> CountAllUnfinished(PgConnection& db) {
   return db.QueryInt("SELECT COUNT(*) FROM genomes WHERE state < 2");
 }

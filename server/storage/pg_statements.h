@@ -14,6 +14,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "server/storage/pg_coordination.h"
 #include "server/storage/pg_db.h"
 #include "server/storage/store.h"
 #include "server/storage/store_checks.h"
@@ -56,6 +57,8 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(PgConnection& db,
                                                           int64_t population_id,
                                                           int64_t generation);
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(PgConnection& db);
+absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinishedIn(
+    PgConnection& db, int64_t population_id);
 absl::StatusOr<int64_t> CountAllUnfinished(PgConnection& db);
 // Populations with this owner.
 absl::StatusOr<int64_t> CountPopulationsOf(PgConnection& db,

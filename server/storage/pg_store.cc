@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/base/status_macros.h"
 #include "server/storage/migrations.h"
+#include "server/storage/pg_coordination.h"
 #include "server/storage/pg_db.h"
 #include "server/storage/pg_statements.h"
 #include "server/storage/pg_writer.h"
@@ -74,6 +75,13 @@ class PgPool {
   std::vector<std::unique_ptr<PgConnection>> free_;
 };
 
+// Takes the coordinator lock: exclusive alone, shared among named
+// coordinators (pg_store.h). 1 when taken.
+const char* TryLockSql(bool shared) {
+  return shared ? "SELECT pg_try_advisory_lock_shared($1)::integer"
+                : "SELECT pg_try_advisory_lock($1)::integer";
+}
+
 class PgBackend {
  public:
   using Db = PgConnection;
@@ -84,13 +92,27 @@ class PgBackend {
       : conninfo_(std::move(conninfo)),
         pool_(std::move(pool)),
         coordinator_lock_(std::move(coordinator_lock)),
+        coordinator_(options.coordinator),
         max_attempts_(options.max_attempts),
         schema_version_(schema_version),
         writer_(std::make_unique<PgWriter>(
             conninfo_, [this](PgConnection& db) { return Prologue(db); },
-            options.max_batch, options.max_attempts)) {}
+            options.max_batch, options.max_attempts)) {
+    if (!coordinator_.empty()) {
+      coordination_ = NewPgCoordination(
+          conninfo_, coordinator_, options.lease_time,
+          [this](absl::FunctionRef<absl::Status(PgConnection&)> work) {
+            return writer_->Submit(work, PgWriter::Priority::kInteractive);
+          });
+    }
+  }
 
-  ~PgBackend() { writer_.reset(); }  // before what its prologue uses
+  ~PgBackend() {
+    coordination_.reset();
+    writer_.reset();  // before what its prologue uses
+  }
+
+  Coordination* coordination() const { return coordination_.get(); }
 
   // Writes: one request of the writer thread's next batch (pg_writer.h).
   // Reads: one REPEATABLE READ READ ONLY transaction on a pooled connection,
@@ -133,11 +155,22 @@ class PgBackend {
 
   // The start of every write transaction. One writer at a time (see
   // pg_store.h): every statement after the lock sees every write committed
-  // before it.
+  // before it. A shared coordinator names itself for the transaction: the
+  // change triggers put the name in their notifications, and the fence checks
+  // leases against it (0002_leases.sql, pg_coordination.h).
   absl::Status Prologue(PgConnection& db) {
-    EVO_RETURN_IF_ERROR(db.Query("SELECT pg_advisory_xact_lock($1)",
-                                 PgParams().Int(kWriterLock))
-                            .status());
+    if (coordinator_.empty()) {
+      EVO_RETURN_IF_ERROR(db.Query("SELECT pg_advisory_xact_lock($1)",
+                                   PgParams().Int(kWriterLock))
+                              .status());
+    } else {
+      EVO_RETURN_IF_ERROR(
+          db.Query("SELECT pg_advisory_xact_lock($1), "
+                   "set_config('evo.coordinator', $2, true)",
+                   PgParams().Int(kWriterLock).Text(coordinator_))
+              .status());
+    }
+    db.set_coordinator(coordinator_);
     return CheckCoordinatorLock(db);
   }
 
@@ -167,9 +200,8 @@ class PgBackend {
     absl::StatusOr<std::unique_ptr<PgConnection>> again =
         PgConnection::Open(conninfo_);
     if (again.ok()) {
-      absl::StatusOr<int64_t> taken =
-          (*again)->QueryInt("SELECT pg_try_advisory_lock($1)::integer",
-                             PgParams().Int(kCoordinatorLock));
+      absl::StatusOr<int64_t> taken = (*again)->QueryInt(
+          TryLockSql(!coordinator_.empty()), PgParams().Int(kCoordinatorLock));
       if (taken.ok() && *taken == 1) {
         coordinator_lock_ = *std::move(again);
         lost_lock_ = false;
@@ -199,9 +231,12 @@ class PgBackend {
   // the session lost the lock, until it is taken again).
   std::unique_ptr<PgConnection> coordinator_lock_;
   bool lost_lock_ = false;
+  const std::string coordinator_;  // empty unless shared
   const int max_attempts_;
   const int64_t schema_version_;
-  std::unique_ptr<PgWriter> writer_;  // last: it runs Prologue
+  std::unique_ptr<PgWriter> writer_;            // it runs Prologue
+  std::unique_ptr<Coordination> coordination_;  // null unless shared; uses
+                                                // writer_
 };
 
 using PgStoreImpl = StoreLogic<PgBackend>;
@@ -218,6 +253,24 @@ absl::Status CheckOptions(const PostgresStoreOptions& options) {
   if (options.max_attempts < 1 || options.max_attempts > 1000) {
     return absl::InvalidArgumentError(absl::StrCat(
         "max_attempts ", options.max_attempts, " is outside [1, 1000]"));
+  }
+  if (!options.coordinator.empty()) {
+    if (!options.exclusive) {
+      return absl::InvalidArgumentError(
+          "a coordinator name needs the coordinator lock (exclusive)");
+    }
+    if (options.coordinator.size() > 200 ||
+        options.coordinator.find_first_of(" \t\n\r") != std::string::npos) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "coordinator name \"", options.coordinator.substr(0, 200),
+          "\" is longer than 200 bytes or holds white space"));
+    }
+    if (options.lease_time < absl::Milliseconds(100) ||
+        options.lease_time > absl::Hours(1)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("lease_time ", absl::FormatDuration(options.lease_time),
+                       " is outside [100ms, 1h]"));
+    }
   }
   return absl::OkStatus();
 }
@@ -288,15 +341,19 @@ absl::StatusOr<std::unique_ptr<Store>> OpenPostgresStore(
                        PgConnection::Open(conninfo));
   std::unique_ptr<PgConnection> lock;
   if (options.exclusive) {
+    const bool shared = !options.coordinator.empty();
     EVO_ASSIGN_OR_RETURN(
         const int64_t taken,
-        first->QueryInt("SELECT pg_try_advisory_lock($1)::integer",
+        first->QueryInt(internal::TryLockSql(shared),
                         PgParams().Int(internal::kCoordinatorLock)));
     if (taken == 0) {
       return absl::FailedPreconditionError(
-          "another evod already serves this PostgreSQL database; one "
-          "coordinator per database until coordinators share populations "
-          "through leases");
+          shared ? "an evod without --shared-db serves this PostgreSQL "
+                   "database alone; stop it, or give every coordinator "
+                   "--shared-db"
+                 : "another evod already serves this PostgreSQL database; "
+                   "stop it, or give every coordinator --shared-db to share "
+                   "the database");
     }
   }
   EVO_ASSIGN_OR_RETURN(const int64_t version, internal::Migrate(*first));
@@ -316,6 +373,11 @@ absl::StatusOr<std::vector<UserRecord>> ListPostgresUsers(
       db->QueryInt("SELECT (to_regclass('users') IS NOT NULL)::integer"));
   if (has_users == 0) return std::vector<UserRecord>();
   return internal::ListUserRows(*db);
+}
+
+Coordination* GetPostgresCoordination(const Store& store) {
+  const auto* pg = dynamic_cast<const internal::PgStoreImpl*>(&store);
+  return pg != nullptr ? pg->backend().coordination() : nullptr;
 }
 
 PostgresStoreStats GetPostgresStoreStats(const Store& store) {

@@ -27,10 +27,14 @@
 // machine; a connection lost while COMMIT was in flight returns UNAVAILABLE
 // ("may or may not have been applied") rather than a guess.
 //
-// One coordinator: until coordinators share populations through leases, a
-// store opened with `exclusive` holds a session advisory lock on the database
-// for its lifetime, and a second one is refused (FAILED_PRECONDITION), as
-// the SQLite store refuses a second server on its file.
+// Coordinators: a store opened with `exclusive` holds the coordinator lock, a
+// session advisory lock on the database, for its lifetime. Alone (no
+// `coordinator` name) it holds it exclusively, and a second one is refused
+// (FAILED_PRECONDITION), as the SQLite store refuses a second server on its
+// file. With a `coordinator` name it holds it shared with other named
+// coordinators (`evod --shared-db`), which then drive populations under
+// leases (coordination.h, pg_coordination.h); an exclusive coordinator and
+// shared ones refuse each other.
 //
 // Bit-exactness: every value is sent and read in PostgreSQL's binary format
 // (pg_db.h): doubles keep their IEEE bits, -0.0 and denormals included; genes
@@ -47,6 +51,8 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "absl/time/time.h"
+#include "server/storage/coordination.h"
 #include "server/storage/sqlite_store.h"
 #include "server/storage/store.h"
 
@@ -58,6 +64,12 @@ struct PostgresStoreOptions {
   // Hold the database's coordinator lock (see above). Tools that only add or
   // list users (`evod user`) open the store without it.
   bool exclusive = true;
+  // Non-empty: share the database with other coordinators under this name,
+  // unique among them (at most 200 bytes, no spaces). Needs `exclusive`.
+  std::string coordinator{};
+  // How long a shared coordinator's leases last without renewal, [0.1 s,
+  // 1 h].
+  absl::Duration lease_time = absl::Seconds(10);
   // Most write requests committed in one transaction, [1, 100000].
   int max_batch = 512;
   // Runs of one transaction (a batch of writes, or a read) before a lost
@@ -97,6 +109,10 @@ struct PostgresStoreStats {
       transaction_buckets{};
   double transaction_seconds = 0;
 };
+
+// The leases and change feed of a store made by OpenPostgresStore with a
+// `coordinator` name; nullptr for any other store. Owned by the store.
+Coordination* GetPostgresCoordination(const Store& store);
 
 // The counters of a store made by OpenPostgresStore; all zero for another.
 PostgresStoreStats GetPostgresStoreStats(const Store& store);

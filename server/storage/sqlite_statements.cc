@@ -426,6 +426,17 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db) {
   return ReadGenomes(db, s);
 }
 
+absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinishedIn(
+    Connection& db, int64_t population_id) {
+  EVO_ASSIGN_OR_RETURN(
+      Statement s,
+      db.Prepare(absl::StrCat("SELECT ", kGenomeColumns,
+                              " FROM genomes WHERE population_id = ?1 AND "
+                              "state < 2 ORDER BY id")));
+  s.BindInt(1, population_id);
+  return ReadGenomes(db, s);
+}
+
 absl::StatusOr<int64_t> CountAllUnfinished(Connection& db) {
   return db.QueryInt(
       "SELECT COUNT(*) FROM genomes INDEXED BY genomes_unfinished "

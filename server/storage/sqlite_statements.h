@@ -65,6 +65,17 @@ absl::StatusOr<std::vector<GenomeRecord>> LoadDoneGenomes(Connection& db,
                                                           int64_t population_id,
                                                           int64_t generation);
 absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinished(Connection& db);
+absl::StatusOr<std::vector<GenomeRecord>> LoadUnfinishedIn(
+    Connection& db, int64_t population_id);
+// The fence of a shared database's coordinators (coordination.h): an SQLite
+// file has one server, which drives every population.
+inline absl::Status CheckLeaseOf(Connection&, int64_t) {
+  return absl::OkStatus();
+}
+inline absl::Status CheckLeaseOfGenomes(Connection&,
+                                        const std::vector<int64_t>&) {
+  return absl::OkStatus();
+}
 absl::StatusOr<int64_t> CountAllUnfinished(Connection& db);
 // Populations with this owner.
 absl::StatusOr<int64_t> CountPopulationsOf(Connection& db,

@@ -111,9 +111,15 @@ class PopulationStore {
   // Every genome still pending or running (after a restart: to be run again),
   // by id.
   virtual absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() = 0;
+  // The same, of one population (a coordinator taking over its lease,
+  // coordination.h). Empty for a missing population.
+  virtual absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished(
+      int64_t population_id) = 0;
   // MarkRunning, RecordOutcomes and AdvanceGeneration are the engine's bulk
   // writes: a store may run them after the API's waiting writes (the SQLite
-  // store does; batch_writer.h), never instead of them.
+  // store does; batch_writer.h), never instead of them. A store shared by
+  // several coordinators refuses them with ABORTED for a population whose
+  // lease is not this coordinator's (coordination.h), changing nothing.
   // Pending genomes become running; others (and ids that no longer exist) are
   // left.
   virtual absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) = 0;

@@ -77,6 +77,8 @@ class StoreLogic final : public Store {
   absl::StatusOr<std::vector<GenerationSummary>> SummarizeGenerations(
       int64_t population_id, int64_t first_generation, int limit) override;
   absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished() override;
+  absl::StatusOr<std::vector<GenomeRecord>> ListUnfinished(
+      int64_t population_id) override;
   absl::Status MarkRunning(const std::vector<int64_t>& genome_ids) override;
   absl::Status RecordOutcomes(
       const std::vector<EvaluationOutcome>& outcomes) override;

@@ -278,11 +278,20 @@ StoreLogic<Backend>::ListUnfinished() {
 }
 
 template <typename Backend>
+absl::StatusOr<std::vector<GenomeRecord>> StoreLogic<Backend>::ListUnfinished(
+    int64_t population_id) {
+  return Read<std::vector<GenomeRecord>>(
+      [&](Db& db) { return LoadUnfinishedIn(db, population_id); });
+}
+
+template <typename Backend>
 absl::Status StoreLogic<Backend>::MarkRunning(
     const std::vector<int64_t>& genome_ids) {
   if (genome_ids.empty()) return absl::OkStatus();
-  return WriteStatusBulk(
-      [&](Db& db) -> absl::Status { return SetRunning(db, genome_ids); });
+  return WriteStatusBulk([&](Db& db) -> absl::Status {
+    EVO_RETURN_IF_ERROR(CheckLeaseOfGenomes(db, genome_ids));
+    return SetRunning(db, genome_ids);
+  });
 }
 
 template <typename Backend>
@@ -290,12 +299,17 @@ absl::Status StoreLogic<Backend>::RecordOutcomes(
     const std::vector<EvaluationOutcome>& outcomes) {
   if (outcomes.empty()) return absl::OkStatus();
   std::vector<EvaluationOutcome> storable;
+  std::vector<int64_t> ids;
   storable.reserve(outcomes.size());
+  ids.reserve(outcomes.size());
   for (const EvaluationOutcome& outcome : outcomes) {
     storable.push_back(Storable(outcome));
+    ids.push_back(outcome.genome_id);
   }
-  return WriteStatusBulk(
-      [&](Db& db) -> absl::Status { return SetOutcomes(db, storable); });
+  return WriteStatusBulk([&](Db& db) -> absl::Status {
+    EVO_RETURN_IF_ERROR(CheckLeaseOfGenomes(db, ids));
+    return SetOutcomes(db, storable);
+  });
 }
 
 template <typename Backend>
@@ -307,6 +321,7 @@ StoreLogic<Backend>::AdvanceGeneration(int64_t population_id,
   return WriteBulk<Genomes>([&](Db& db) -> absl::StatusOr<Genomes> {
     EVO_ASSIGN_OR_RETURN(const PopulationRecord p,
                          LoadPopulation(db, population_id));
+    EVO_RETURN_IF_ERROR(CheckLeaseOf(db, population_id));
     if (p.generation != from_generation ||
         p.target_generation <= from_generation) {
       return Genomes();

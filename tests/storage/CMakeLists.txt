@@ -46,6 +46,7 @@ evo_test(storage_postgres_store_test
   PREFIX postgres
   SOURCES
     ${EVO_STORE_SUITE}
+    pg_coordination_test.cc
     pg_store_test.cc
   LIBS evo_storage evo_test_postgres
   PROPERTIES FIXTURES_REQUIRED postgres)

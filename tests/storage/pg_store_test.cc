@@ -151,7 +151,7 @@ TEST(PostgresStoreTest, RefusesANewerSchemaAndMigratesOnce) {
   for (std::thread& t : openers) t.join();
   EXPECT_EQ(failures.load(), 0);
   RawPg raw(db);
-  EXPECT_EQ(raw.Text("SELECT COUNT(*)::text FROM schema_migrations"), "1");
+  EXPECT_EQ(raw.Text("SELECT COUNT(*)::text FROM schema_migrations"), "2");
   raw.Text("INSERT INTO schema_migrations VALUES (99, 'future', 0)");
   const absl::StatusOr<std::unique_ptr<Store>> opened = OpenPostgresStore(db);
   EXPECT_EQ(opened.status().code(), absl::StatusCode::kFailedPrecondition);
