@@ -476,8 +476,11 @@ int Run(const Flags& flags) {
   evo::storage::Coordination* coordination =
       evo::storage::CoordinationOf(**store);
   if (coordination != nullptr) {
-    std::printf("evod coordinator %s shares the PostgreSQL database\n",
-                coordination->name().c_str());
+    // On standard error: standard output's first line stays the ready line
+    // that scripts wait for.
+    std::fprintf(stderr,
+                 "evod: coordinator %s shares the PostgreSQL database\n",
+                 coordination->name().c_str());
   }
   absl::StatusOr<ChosenEvaluator> evaluator = MakeEvaluator(flags);
   if (!evaluator.ok()) {

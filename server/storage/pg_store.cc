@@ -29,6 +29,10 @@ constexpr int64_t kCoordinatorLock = 0x65766f0002;
 constexpr int64_t kMigrationLock = 0x65766f0003;
 // Transaction advisory lock key that every write transaction takes first.
 constexpr int64_t kWriterLock = 0x65766f0004;
+// A write transaction idle this long (its process stalled) is ended by the
+// server (Prologue); a shared coordinator's is half its lease time. Breeding,
+// the longest client-side work inside one, takes milliseconds.
+constexpr int64_t kIdleTimeoutMs = 10000;
 
 // Connections, each used by one call at a time; a lost one is replaced on its
 // next use.
@@ -93,6 +97,11 @@ class PgBackend {
         pool_(std::move(pool)),
         coordinator_lock_(std::move(coordinator_lock)),
         coordinator_(options.coordinator),
+        idle_timeout_ms_(
+            options.coordinator.empty()
+                ? kIdleTimeoutMs
+                : std::max<int64_t>(
+                      50, absl::ToInt64Milliseconds(options.lease_time / 2))),
         max_attempts_(options.max_attempts),
         schema_version_(schema_version),
         writer_(std::make_unique<PgWriter>(
@@ -158,18 +167,26 @@ class PgBackend {
   // before it. A shared coordinator names itself for the transaction: the
   // change triggers put the name in their notifications, and the fence checks
   // leases against it (0002_leases.sql, pg_coordination.h).
+  //
+  // The transaction also gets an idle timeout: a process that stalls while
+  // its transaction holds the writer lock (SIGSTOP, a frozen machine, a
+  // partition) would hold up every writer of the database, every other
+  // coordinator's lease renewals included. PostgreSQL ends such a session
+  // after the timeout, which rolls its transaction back and frees the lock;
+  // the stalled writer finds its connection lost when it wakes, and runs its
+  // batch again (fenced, if its leases were taken meanwhile). The timeout is
+  // half a lease for a shared coordinator, so that the others' leases
+  // outlive it.
   absl::Status Prologue(PgConnection& db) {
-    if (coordinator_.empty()) {
-      EVO_RETURN_IF_ERROR(db.Query("SELECT pg_advisory_xact_lock($1)",
-                                   PgParams().Int(kWriterLock))
-                              .status());
-    } else {
-      EVO_RETURN_IF_ERROR(
-          db.Query("SELECT pg_advisory_xact_lock($1), "
-                   "set_config('evo.coordinator', $2, true)",
-                   PgParams().Int(kWriterLock).Text(coordinator_))
-              .status());
-    }
+    EVO_RETURN_IF_ERROR(
+        db.Query("SELECT pg_advisory_xact_lock($1), "
+                 "set_config('evo.coordinator', $2, true), "
+                 "set_config('idle_in_transaction_session_timeout', $3, true)",
+                 PgParams()
+                     .Int(kWriterLock)
+                     .Text(coordinator_)
+                     .Text(absl::StrCat(idle_timeout_ms_)))
+            .status());
     db.set_coordinator(coordinator_);
     return CheckCoordinatorLock(db);
   }
@@ -232,6 +249,7 @@ class PgBackend {
   std::unique_ptr<PgConnection> coordinator_lock_;
   bool lost_lock_ = false;
   const std::string coordinator_;  // empty unless shared
+  const int64_t idle_timeout_ms_;  // of write transactions (Prologue)
   const int max_attempts_;
   const int64_t schema_version_;
   std::unique_ptr<PgWriter> writer_;            // it runs Prologue

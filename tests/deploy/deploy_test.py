@@ -202,10 +202,13 @@ class DeployFilesTest(unittest.TestCase):
                    rewrite["replacement"].replace("$", "\\"), joined),
             "10.1.2.3:9464")
 
-    def run_fleet(self, evaluator_command, coordinator_command, db=None):
+    def run_fleet(self, evaluator_command, coordinator_command, db=None,
+                  coordinators=1):
         """Runs the commands on loopback; breeds through them; stops them.
 
-        The coordinator's --db becomes `db`, or a fresh SQLite file."""
+        The coordinator's --db becomes `db`, or a fresh SQLite file. With
+        several coordinators (--shared-db), the population is made through the
+        first, which then drives it, and evolved through the last."""
         work = tempfile.mkdtemp(prefix="evo-deploy-")
         token_file = os.path.join(work, "fleet-token")
         with open(token_file, "w") as f:
@@ -228,14 +231,18 @@ class DeployFilesTest(unittest.TestCase):
         command = replace_flag(
             command, "--evaluators",
             "ipv4:" + ",".join(e.address for e in evaluators))
-        coordinator = Process(command)
+        started = []
         try:
+            for _ in range(coordinators):
+                started.append(Process(command))
+            coordinator = started[0]
             evo = [EVO, "--server", coordinator.address, "--token", token]
             subprocess.run(evo + ["population", "create", "--species",
                                   "walker2d", "--size", "30", "--seed", "5"],
                            capture_output=True, text=True, check=True)
-            run = subprocess.run(evo + ["evolve", "populations/1",
-                                        "--generations", "3"],
+            run = subprocess.run([EVO, "--server", started[-1].address,
+                                  "--token", token, "evolve", "populations/1",
+                                  "--generations", "3"],
                                  capture_output=True, text=True, timeout=120)
             self.assertEqual(run.returncode, 0, run.stderr)
             self.assertIn("done: populations/1 at generation 3/3", run.stdout)
@@ -256,7 +263,8 @@ class DeployFilesTest(unittest.TestCase):
                 capture_output=True, text=True)
             self.assertNotEqual(refused.returncode, 0)
         finally:
-            self.assertEqual(coordinator.stop(), 0)
+            for c in started:
+                self.assertEqual(c.stop(), 0)
             for e in evaluators:
                 self.assertEqual(e.stop(), 0)
 
@@ -278,10 +286,14 @@ class DeployFilesTest(unittest.TestCase):
                     and d["spec"].get("type") == "ExternalName"]
         self.assertEqual(len(external), 1)
         deployment = self.kind(docs, "Deployment")
-        self.assertEqual(deployment["spec"]["replicas"], 1)
-        self.assertEqual(deployment["spec"]["strategy"]["type"], "Recreate")
+        # Several coordinators share the database, so pods may come and go
+        # one at a time: a stopped one hands its runs over at once.
+        self.assertGreaterEqual(deployment["spec"]["replicas"], 2)
+        self.assertEqual(deployment["spec"]["strategy"]["type"],
+                         "RollingUpdate")
         container = self.container(deployment)
         command = container["command"]
+        self.assertIn("--shared-db", command)
         uri = urllib.parse.urlsplit(flag(command, "--db"))
         self.assertEqual(uri.scheme, "postgresql")
         # The URI names the ExternalName Service by its cluster DNS name, and
@@ -315,7 +327,8 @@ class DeployFilesTest(unittest.TestCase):
         self.run_fleet(
             self.container(self.kind(self.evaluator_docs,
                                      "Deployment"))["command"],
-            command, db=local_uri)
+            command, db=local_uri,
+            coordinators=deployment["spec"]["replicas"])
 
     def test_runtime_packages_name_every_library_evod_loads(self):
         script = os.path.join(DEPLOY, "runtime-packages.sh")

@@ -2,9 +2,16 @@
 // processes on loopback: the lineage of a seed is exactly the SQLite store's,
 // a kill -9 mid-run loses nothing and changes nothing, a second evod on the
 // same database is refused, and `evod user` administers accounts beside a
-// running server, counting at once.
+// running server, counting at once. With --shared-db, several coordinators
+// serve one database: any of them answers, watch streams follow a run driven
+// by another, and a coordinator killed or stopped mid-run hands its run over
+// with the lineage unchanged.
+#include <signal.h>
+
+#include <functional>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -62,6 +69,50 @@ class EvodPostgresTest : public EvodTest {
     if (!sqlite.ok()) return {};
     std::unique_ptr<client::EvoClient> c = Connect(sqlite->address());
     return Finished(c.get(), Breed(c.get()));
+  }
+
+  // A coordinator sharing the database (--shared-db), 1 worker: a lease
+  // that lasts `lease_ms` without renewal.
+  std::unique_ptr<EvodProcess> StartShared(int lease_ms) {
+    absl::StatusOr<EvodProcess> started = EvodProcess::Start(
+        db_, 1, {"--shared-db", "--lease-ms", std::to_string(lease_ms)});
+    EXPECT_TRUE(started.ok()) << started.status();
+    return started.ok() ? std::make_unique<EvodProcess>(*std::move(started))
+                        : nullptr;
+  }
+
+  // Two coordinators sharing the database, and the test's population, made
+  // through a (which so drives it).
+  struct Pair {
+    std::unique_ptr<EvodProcess> a, b;
+    std::unique_ptr<client::EvoClient> ca, cb;
+    v1::Population p;
+  };
+  bool StartPair(int lease_ms, Pair* pair) {
+    pair->a = StartShared(lease_ms);
+    pair->b = StartShared(lease_ms);
+    if (pair->a == nullptr || pair->b == nullptr) return false;
+    pair->ca = Connect(pair->a->address());
+    pair->cb = Connect(pair->b->address());
+    pair->p = CreatePopulation(pair->ca.get(), kSpecies, kSize, kSeed);
+    return !pair->p.name().empty();
+  }
+
+  // Streams Evolve on `c` until the run ends, calling `on_progress` with
+  // each message (it returns false to stop the stream).
+  void EvolveWith(
+      client::EvoClient* c, const std::string& population,
+      const std::function<bool(const v1::EvolutionProgress&)>& on_progress) {
+    v1::EvolveRequest request;
+    request.set_population(population);
+    request.set_generations(kGenerations);
+    c->Evolve(request, on_progress).IgnoreError();  // it may end with a kill
+  }
+
+  int64_t Evaluations(client::EvoClient* c) {
+    absl::StatusOr<v1::ServerStatus> status = c->GetServerStatus();
+    EXPECT_TRUE(status.ok()) << status.status();
+    return status.ok() ? status->evaluations_total() : -1;
   }
 
   std::string sqlite_db_;  // the fixture's SQLite file, for the comparison
@@ -221,6 +272,164 @@ TEST_F(EvodPostgresTest, UsersAddedBesideTheServerCountAtOnce) {
   EXPECT_EQ(revoked.exit_code, 0) << revoked.err;
   EXPECT_EQ(alice->GetServerStatus().status().code(),
             absl::StatusCode::kUnauthenticated);
+}
+
+// A run asked of one coordinator, on a population that another created and
+// so drives: the other evaluates it all, the first streams its progress, and
+// the lineage is the one a single server breeds. Work that the first adds to
+// the population (a Mutate) is evaluated by the lease's holder too.
+TEST_F(EvodPostgresTest, SharedCoordinatorsAnswerForEachOther) {
+  const std::map<Position, Member> sqlite = SqliteLineage();
+  Pair pair;
+  ASSERT_TRUE(StartPair(10000, &pair));
+  auto& [a, b, ca, cb, p] = pair;
+  std::set<int64_t> generations;  // of b's progress messages
+  v1::EvolutionProgress last;
+  EvolveWith(cb.get(), p.name(), [&](const v1::EvolutionProgress& progress) {
+    generations.insert(progress.generation());
+    last = progress;
+    return true;
+  });
+  EXPECT_EQ(last.generation(), kGenerations);
+  // b saw the run go on, not only its end.
+  EXPECT_GT(generations.size(), 1u);
+  EXPECT_EQ(Finished(cb.get(), p.name()), sqlite);
+  EXPECT_EQ(Finished(ca.get(), p.name()), sqlite);
+  EXPECT_EQ(Evaluations(ca.get()), kSize * (kGenerations + 1));
+  EXPECT_EQ(Evaluations(cb.get()), 0);
+
+  v1::MutateRequest mutate;
+  mutate.set_parent(last.best_genome());
+  mutate.set_count(3);
+  absl::StatusOr<v1::MutateResponse> children = cb->Mutate(mutate);
+  ASSERT_TRUE(children.ok()) << children.status();
+  WaitIdle(cb.get(), p.name());
+  for (const v1::Genome& child : children->children()) {
+    v1::GetGenomeRequest get;
+    get.set_name(child.name());
+    absl::StatusOr<v1::Genome> done = cb->GetGenome(get);
+    ASSERT_TRUE(done.ok()) << done.status();
+    EXPECT_EQ(done->state(), v1::DONE) << child.name();
+  }
+  EXPECT_EQ(Evaluations(ca.get()), kSize * (kGenerations + 1) + 3);
+  EXPECT_EQ(Evaluations(cb.get()), 0);
+  EXPECT_EQ(a->Stop(), 0);
+  EXPECT_EQ(b->Stop(), 0);
+}
+
+// kill -9 the coordinator driving a run: once its lease expires (1 s), the
+// other takes the run over and finishes it, with the same lineage.
+TEST_F(EvodPostgresTest, AKilledCoordinatorsRunIsTakenOver) {
+  const std::map<Position, Member> sqlite = SqliteLineage();
+  Pair pair;
+  ASSERT_TRUE(StartPair(1000, &pair));
+  auto& [a, b, ca, cb, p] = pair;
+  bool killed = false;
+  EvolveWith(ca.get(), p.name(), [&](const v1::EvolutionProgress& progress) {
+    if (progress.generation() >= 2 && !killed) {
+      a->Kill();
+      killed = true;
+      return false;
+    }
+    return true;
+  });
+  ASSERT_TRUE(killed);
+  const v1::EvolutionProgress last = WaitIdle(cb.get(), p.name());
+  EXPECT_EQ(last.generation(), kGenerations);
+  EXPECT_EQ(Finished(cb.get(), p.name()), sqlite);
+  EXPECT_GT(Evaluations(cb.get()), 0);
+  EXPECT_EQ(b->Stop(), 0);
+}
+
+// A coordinator that stalls (SIGSTOP: a long pause, a partition) past its
+// lease loses its run to the other. When it wakes, the store refuses what it
+// still had in flight for the population (the fence), it drops its copy of
+// the work, and the lineage is unchanged.
+TEST_F(EvodPostgresTest, AStalledCoordinatorIsFencedOffItsLostRun) {
+  const std::map<Position, Member> sqlite = SqliteLineage();
+  Pair pair;
+  ASSERT_TRUE(StartPair(1000, &pair));
+  auto& [a, b, ca, cb, p] = pair;
+  int64_t paused_at = -1;
+  bool resumed = false;
+  v1::EvolutionProgress last;
+  EvolveWith(cb.get(), p.name(), [&](const v1::EvolutionProgress& progress) {
+    last = progress;
+    if (paused_at < 0 && progress.generation() >= 2) {
+      EXPECT_EQ(kill(a->pid(), SIGSTOP), 0);
+      paused_at = progress.generation();
+    } else if (paused_at >= 0 && !resumed &&
+               progress.generation() >= paused_at + 2) {
+      // b has bred generations since: it holds the run.
+      EXPECT_EQ(kill(a->pid(), SIGCONT), 0);
+      resumed = true;
+    }
+    return true;
+  });
+  ASSERT_GE(paused_at, 0);
+  if (!resumed) kill(a->pid(), SIGCONT);
+  EXPECT_TRUE(resumed);
+  EXPECT_EQ(last.generation(), kGenerations);
+  EXPECT_EQ(Finished(cb.get(), p.name()), sqlite);
+  // Both drove part of the run, and a, awake, serves the same lineage.
+  EXPECT_GT(Evaluations(ca.get()), 0);
+  EXPECT_GT(Evaluations(cb.get()), 0);
+  EXPECT_EQ(Finished(ca.get(), p.name()), sqlite);
+  EXPECT_EQ(a->Stop(), 0);
+  EXPECT_EQ(b->Stop(), 0);
+}
+
+// A coordinator stopped cleanly (a rolling restart) releases its leases, and
+// the other takes its run over at once, long before the leases (60 s) would
+// have expired.
+TEST_F(EvodPostgresTest, AStoppedCoordinatorHandsItsRunOverAtOnce) {
+  const std::map<Position, Member> sqlite = SqliteLineage();
+  Pair pair;
+  ASSERT_TRUE(StartPair(60000, &pair));
+  auto& [a, b, ca, cb, p] = pair;
+  absl::Time stopped = absl::InfiniteFuture();
+  v1::EvolutionProgress last;
+  EvolveWith(cb.get(), p.name(), [&](const v1::EvolutionProgress& progress) {
+    last = progress;
+    if (progress.generation() >= 2 && stopped == absl::InfiniteFuture()) {
+      EXPECT_EQ(a->Stop(), 0);
+      stopped = absl::Now();
+    }
+    return true;
+  });
+  ASSERT_NE(stopped, absl::InfiniteFuture());
+  EXPECT_EQ(last.generation(), kGenerations);
+  // b's own orphan claim comes every 20 s (a third of the lease).
+  EXPECT_LT(absl::Now() - stopped, absl::Seconds(15));
+  EXPECT_EQ(Finished(cb.get(), p.name()), sqlite);
+  EXPECT_EQ(b->Stop(), 0);
+}
+
+TEST_F(EvodPostgresTest, SharedAndLoneCoordinatorsRefuseEachOther) {
+  std::unique_ptr<EvodProcess> shared = StartShared(1000);
+  ASSERT_TRUE(shared != nullptr);
+  const CommandResult alone = RunCommand({EvodPath(), "--db", db_, "--listen",
+                                          "127.0.0.1:0", "--insecure-no-auth"});
+  EXPECT_EQ(alone.exit_code, 1);
+  EXPECT_THAT(alone.err, HasSubstr("--shared-db"));
+  EXPECT_EQ(shared->Stop(), 0);
+  StartServer();  // alone
+  const CommandResult refused =
+      RunCommand({EvodPath(), "--db", db_, "--shared-db", "--listen",
+                  "127.0.0.1:0", "--insecure-no-auth"});
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_THAT(refused.err, HasSubstr("serves this PostgreSQL database alone"));
+  // Flags that make no sense are refused before anything opens.
+  const CommandResult sqlite =
+      RunCommand({EvodPath(), "--db", sqlite_db_, "--shared-db", "--listen",
+                  "127.0.0.1:0", "--insecure-no-auth"});
+  EXPECT_EQ(sqlite.exit_code, 2);
+  EXPECT_THAT(sqlite.err, HasSubstr("--shared-db needs a PostgreSQL"));
+  const CommandResult lease =
+      RunCommand({EvodPath(), "--db", db_, "--lease-ms", "5000", "--listen",
+                  "127.0.0.1:0", "--insecure-no-auth"});
+  EXPECT_EQ(lease.exit_code, 2);
+  EXPECT_THAT(lease.err, HasSubstr("--lease-ms goes with --shared-db"));
 }
 
 }  // namespace

@@ -6,8 +6,10 @@
 #include <libpq-fe.h>
 
 #include <algorithm>
+#include <atomic>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/time/clock.h"
@@ -134,6 +136,44 @@ TEST_F(PostgresCoordinationTest, BreedingIsFencedToo) {
   EXPECT_EQ(by_a.status().code(), absl::StatusCode::kAborted);
   EXPECT_EQ(a->GetPopulation(p).value().generation, 0);
   EXPECT_EQ(b->AdvanceGeneration(p, 0, breed).value().size(), 4u);
+}
+
+// A writer that stalls inside its transaction (here a breeder that sleeps for
+// two lease times; in life SIGSTOP or a frozen machine) holds the writer lock
+// for half a lease at most: the server ends its idle session, the others
+// write meanwhile, and the stalled write runs again when it wakes.
+TEST_F(PostgresCoordinationTest, AStalledWriterDoesNotHoldUpTheOthers) {
+  std::vector<int64_t> genomes;
+  const int64_t p = PendingPopulation(*a, &genomes);
+  const int64_t q = PendingPopulation(*a, &genomes);
+  ASSERT_TRUE(a->AddTargetGenerations(p, 1).ok());
+  ASSERT_TRUE(ca->Claim(p).value());
+  std::vector<EvaluationOutcome> outcomes;
+  for (size_t i = 0; i < 4; ++i) outcomes.push_back(DoneOutcome(genomes[i], 1));
+  ASSERT_TRUE(a->RecordOutcomes(outcomes).ok());
+  std::atomic<int> calls{0};
+  std::atomic<bool> stall_over{false};
+  std::atomic<bool> breeding{false};
+  const auto breed = [&](const PopulationRecord&,
+                         const std::vector<GenomeRecord>&) {
+    if (calls.fetch_add(1) == 0) {
+      breeding = true;
+      absl::SleepFor(2 * kLease);
+      stall_over = true;
+    }
+    return absl::StatusOr<std::vector<NewGenome>>(SampleGeneration(4));
+  };
+  absl::StatusOr<std::vector<GenomeRecord>> bred;
+  std::thread stalled([&] { bred = a->AdvanceGeneration(p, 0, breed); });
+  while (!breeding) absl::SleepFor(absl::Milliseconds(5));
+  // b writes while a's transaction is stalled.
+  EXPECT_TRUE(cb->Claim(q).value());
+  EXPECT_FALSE(stall_over.load());
+  stalled.join();
+  ASSERT_TRUE(bred.ok()) << bred.status();
+  EXPECT_EQ(bred->size(), 4u);
+  EXPECT_EQ(calls.load(), 2);  // the stalled attempt was rolled back
+  EXPECT_EQ(b->GetPopulation(p).value().generation, 1);
 }
 
 TEST_F(PostgresCoordinationTest, ReleasedAndIdleLeasesAreFreeAtOnce) {

@@ -84,7 +84,7 @@ TEST(PostgresStoreTest, StoresEveryBitAsPostgresSeesIt) {
             "9a9999999999b93f0000000000000080");
   EXPECT_EQ(raw.Text("SELECT parents::text FROM genomes" + genome_where),
             "{7,9}");
-  EXPECT_EQ(raw.Text("SELECT MAX(version)::text FROM schema_migrations"), "1");
+  EXPECT_EQ(raw.Text("SELECT MAX(version)::text FROM schema_migrations"), "2");
 }
 
 TEST(PostgresStoreTest, OneExclusiveStorePerDatabase) {

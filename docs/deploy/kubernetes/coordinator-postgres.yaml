@@ -7,9 +7,12 @@
 #       --from-literal=password=... --from-file=ca.crt=server-ca.pem
 # libpq reads the password from PGPASSWORD, so it is in no command line, and
 # verify-full checks the server's certificate against that CA and its name.
-# Still one replica, replaced with Recreate: until coordinators share
-# populations through leases, one evod serves a database (a second is
-# refused with "another evod already serves this PostgreSQL database").
+# Several replicas share the database (--shared-db): each drives the
+# populations whose lease it holds and answers every call; a pod that stops
+# releases its leases and another takes its runs over at once, and one that
+# dies loses them after --lease-ms (10 s). So pods are replaced one at a
+# time (RollingUpdate), with no gap in service. See docs/deploy.md for how
+# many coordinators one database keeps up with.
 apiVersion: v1
 kind: Service
 metadata:
@@ -25,9 +28,12 @@ metadata:
   name: evo-coordinator
   namespace: evo
 spec:
-  replicas: 1
+  replicas: 2
   strategy:
-    type: Recreate   # one coordinator per database
+    type: RollingUpdate
+    rollingUpdate:
+      maxUnavailable: 0
+      maxSurge: 1
   selector:
     matchLabels:
       app: evo-coordinator
@@ -45,6 +51,7 @@ spec:
           image: evo:latest
           command: ["evod",
                     "--db", "postgresql://evo@postgres.evo.svc.cluster.local:5432/evo?sslmode=verify-full&sslrootcert=/etc/evo-postgres/ca.crt",
+                    "--shared-db",
                     "--listen", "0.0.0.0:50051",
                     "--http", "0.0.0.0:8080",
                     "--evaluators", "dns:///evaluators.evo.svc.cluster.local:50052",
