@@ -333,6 +333,12 @@ void PrintServerStatus(const v1::ServerStatus& s) {
                         " retried, ", f.failed_attempts_total(),
                         " failed attempts"));
   }
+  if (s.has_shared()) {
+    kv.Add("coordinator",
+           absl::StrCat(s.shared().coordinator(), ", driving ",
+                        s.shared().leases_held(),
+                        " populations (the database is shared)"));
+  }
   kv.Print();
 }
 

@@ -303,6 +303,10 @@ EngineStats Engine::Stats() {
   stats.queued = queued_ + running_;
   stats.evaluations_total = evaluations_total_;
   stats.evaluations_by_species = evaluations_by_species_;
+  if (options_.coordination != nullptr) {
+    stats.shared.emplace(options_.coordination->name(),
+                         static_cast<int64_t>(held_.size()));
+  }
   int64_t recent = 0;
   for (const auto& [second, count] : per_second_) {
     if (second > now - kRateWindowSeconds) recent += count;

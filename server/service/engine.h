@@ -47,6 +47,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -78,6 +79,8 @@ struct EngineStats {
   // evaluations_total by species (the populations' genomes evaluated).
   std::map<std::string, int64_t> evaluations_by_species;
   std::optional<FleetStatus> fleet;  // Evaluator::Fleet()
+  // With coordination: this coordinator's name and the leases it holds.
+  std::optional<std::pair<std::string, int64_t>> shared;
 };
 
 class Engine {

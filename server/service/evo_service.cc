@@ -265,6 +265,11 @@ grpc::Status EvoService::GetServerStatus(grpc::ServerContext* context,
     fleet->set_retries_total(stats.fleet->retries);
     fleet->set_failed_attempts_total(stats.fleet->failed_attempts);
   }
+  if (stats.shared.has_value()) {
+    response->mutable_shared()->set_coordinator(stats.shared->first);
+    response->mutable_shared()->set_leases_held(
+        static_cast<int32_t>(stats.shared->second));
+  }
   EVO_GRPC_ASSIGN_OR_RETURN(int64_t bytes, store_->DatabaseSizeBytes());
   response->set_database_bytes(bytes);
   int evolving = 0;

@@ -110,6 +110,12 @@ class SampledMetrics final : public prometheus::Collectable {
     families.push_back(Single("evod_busy_workers",
                               "Evaluation threads evaluating now.",
                               engine.busy_workers));
+    if (engine.shared.has_value()) {
+      families.push_back(
+          Single("evod_leases_held",
+                 "Populations this coordinator drives (evod --shared-db).",
+                 static_cast<double>(engine.shared->second)));
+    }
     prometheus::MetricFamily evaluations =
         Family("evod_evaluations_total",
                "Genomes of populations evaluated, by species.",

@@ -297,6 +297,13 @@ TEST_F(EvodPostgresTest, SharedCoordinatorsAnswerForEachOther) {
   EXPECT_EQ(Finished(ca.get(), p.name()), sqlite);
   EXPECT_EQ(Evaluations(ca.get()), kSize * (kGenerations + 1));
   EXPECT_EQ(Evaluations(cb.get()), 0);
+  // Each says who it is and what it drives.
+  const v1::ServerStatus status_a = ca->GetServerStatus().value();
+  const v1::ServerStatus status_b = cb->GetServerStatus().value();
+  EXPECT_EQ(status_a.shared().leases_held(), 1);
+  EXPECT_EQ(status_b.shared().leases_held(), 0);
+  EXPECT_NE(status_a.shared().coordinator(), status_b.shared().coordinator());
+  EXPECT_FALSE(status_b.shared().coordinator().empty());
 
   v1::MutateRequest mutate;
   mutate.set_parent(last.best_genome());
