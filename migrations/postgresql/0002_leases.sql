@@ -11,8 +11,10 @@
 --   evo_changes with "<population id> <coordinator>" for every population it
 --   touched, when it commits. The other coordinators wake their watch streams
 --   with it, and the holder of the lease picks up new work. Writes made
---   without evo.coordinator (an exclusive coordinator, `evod user`) notify
---   nothing: no other coordinator runs beside an exclusive one.
+--   without evo.coordinator (`evod user`) notify nothing. A coordinator alone
+--   on the database turns the triggers off at start (nobody listens, and
+--   their transition tables cost its writes), and a shared one turns them
+--   on (server/storage/pg_store.cc, SetChangeTriggers).
 
 CREATE TABLE population_leases (
   population_id bigint PRIMARY KEY

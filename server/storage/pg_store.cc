@@ -341,6 +341,19 @@ absl::StatusOr<int64_t> Migrate(PgConnection& db) {
   return version;
 }
 
+// The change triggers (0002_leases.sql) serve only coordinators that share
+// the database: a lone one turns them off, sparing every write their
+// transition tables (6 % of the store's write rate in store_bench), and a
+// shared one turns them on. Run holding the coordinator lock, so the two
+// never run at once.
+absl::Status SetChangeTriggers(PgConnection& db, bool shared) {
+  const char* mode = shared ? "ENABLE" : "DISABLE";
+  return db.Exec(absl::StrCat(
+      "BEGIN; ALTER TABLE genomes ", mode, " TRIGGER USER; ALTER TABLE ",
+      "populations ", mode, " TRIGGER USER; ALTER TABLE session_events ", mode,
+      " TRIGGER USER; ALTER TABLE sessions ", mode, " TRIGGER USER; COMMIT"));
+}
+
 }  // namespace
 }  // namespace internal
 
@@ -375,7 +388,11 @@ absl::StatusOr<std::unique_ptr<Store>> OpenPostgresStore(
     }
   }
   EVO_ASSIGN_OR_RETURN(const int64_t version, internal::Migrate(*first));
-  if (options.exclusive) lock = std::move(first);
+  if (options.exclusive) {
+    EVO_RETURN_IF_ERROR(
+        internal::SetChangeTriggers(*first, !options.coordinator.empty()));
+    lock = std::move(first);
+  }
   auto pool = std::make_unique<internal::PgPool>(conninfo, options.connections);
   return std::unique_ptr<Store>(
       new internal::PgStoreImpl(std::make_unique<internal::PgBackend>(

@@ -106,6 +106,20 @@ if(EVO_BUILD_CLIENT AND EXISTS /usr/bin/python3)
   set_tests_properties(optuna_bench_smoke PROPERTIES TIMEOUT 120)
 endif()
 
+# shared_db_bench: several coordinators on one PostgreSQL (--shared-db) against
+# one alone, in one run (scripts/bench runs it). The ctest smoke needs the
+# tests' PostgreSQL (fixture "postgres"); it checks no timings.
+if(EVO_BUILD_CLIENT)
+  add_executable(shared_db_bench shared_db_bench.cc)
+  evo_target_options(shared_db_bench)
+  target_link_libraries(shared_db_bench PRIVATE evo_command_line evo_test_evod
+    evo_client_lib evo_test_postgres)
+  add_test(NAME shared_db_bench_smoke
+    COMMAND shared_db_bench --genomes 4000 --rounds 1)
+  set_tests_properties(shared_db_bench_smoke PROPERTIES TIMEOUT 300
+    FIXTURES_REQUIRED postgres PASS_REGULAR_EXPRESSION "shared_db_bench: done")
+endif()
+
 # store_bench: the PostgreSQL store's write and read rates beside SQLite's, in
 # process, in one run (scripts/bench runs it). The ctest smoke (--quick) needs
 # the tests' PostgreSQL (fixture "postgres"); it checks no timings.

@@ -49,6 +49,18 @@ int64_t PendingPopulation(Store& store, std::vector<int64_t>* genomes) {
   return p.id;
 }
 
+// pg_trigger.tgenabled of the change trigger on genomes: "O" on, "D" off.
+std::string ChangeTriggerState(const std::string& db) {
+  PGconn* conn = PQconnectdb(db.c_str());
+  PGresult* r = PQexec(conn,
+                       "SELECT tgenabled FROM pg_trigger WHERE tgname = "
+                       "'genomes_inserted'");
+  std::string state = PQntuples(r) == 1 ? PQgetvalue(r, 0, 0) : "";
+  PQclear(r);
+  PQfinish(conn);
+  return state;
+}
+
 // Reads the feed until a call returns no `everything` (the first does).
 Changes NextChanges(Coordination& c, absl::Duration timeout) {
   for (;;) {
@@ -251,12 +263,15 @@ TEST(PostgresCoordinationModesTest,
   {
     std::unique_ptr<Store> a = OpenShared(db, "a");
     std::unique_ptr<Store> b = OpenShared(db, "b");
+    EXPECT_EQ(ChangeTriggerState(db), "O");
     const absl::StatusOr<std::unique_ptr<Store>> alone = OpenPostgresStore(db);
     EXPECT_EQ(alone.status().code(), absl::StatusCode::kFailedPrecondition);
     EXPECT_THAT(alone.status().message(), HasSubstr("--shared-db"));
   }
   std::unique_ptr<Store> alone = OpenPostgresStore(db).value();
   EXPECT_EQ(GetPostgresCoordination(*alone), nullptr);
+  // Alone, nobody listens: the change triggers are off.
+  EXPECT_EQ(ChangeTriggerState(db), "D");
   PostgresStoreOptions shared;
   shared.coordinator = "a";
   const absl::StatusOr<std::unique_ptr<Store>> refused =
