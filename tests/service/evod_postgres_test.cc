@@ -13,9 +13,11 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
 #include "gmock/gmock.h"
 #include "tests/service/metrics_scrape.h"
 #include "tests/service/test_fixture.h"
@@ -410,6 +412,69 @@ TEST_F(EvodPostgresTest, AStoppedCoordinatorHandsItsRunOverAtOnce) {
   EXPECT_LT(absl::Now() - stopped, absl::Seconds(15));
   EXPECT_EQ(Finished(cb.get(), p.name()), sqlite);
   EXPECT_EQ(b->Stop(), 0);
+}
+
+// A breeding session across coordinators: events written through one (a
+// vote, an Advance) reach a WatchSession stream on the other, and the
+// Advance's children are evaluated by the population's lease holder.
+TEST_F(EvodPostgresTest, SessionEventsCrossCoordinators) {
+  std::vector<std::unique_ptr<EvodProcess>> servers;
+  for (int i = 0; i < 2; ++i) {
+    absl::StatusOr<EvodProcess> started = EvodProcess::Start(
+        db_, 1, {"--shared-db", "--lease-ms", "10000"}, Auth::kRequired);
+    ASSERT_TRUE(started.ok()) << started.status();
+    servers.push_back(std::make_unique<EvodProcess>(*std::move(started)));
+  }
+  const CommandResult added =
+      RunCommand({EvodPath(), "user", "add", "alice", "--db", db_});
+  ASSERT_EQ(added.exit_code, 0) << added.err;
+  client::ChannelOptions options;
+  options.bearer_token =
+      std::string(absl::StripTrailingAsciiWhitespace(added.out));
+  options.default_timeout = absl::Seconds(60);
+  std::unique_ptr<client::EvoClient> a =
+      client::EvoClient::Connect(servers[0]->address(), options).value();
+  std::unique_ptr<client::EvoClient> b =
+      client::EvoClient::Connect(servers[1]->address(), options).value();
+  const v1::Population p = CreatePopulation(a.get(), kSpecies, 8, kSeed);
+  WaitIdle(a.get(), p.name());
+  v1::CreateSessionRequest create;
+  create.set_population(p.name());
+  absl::StatusOr<v1::Session> session = a->CreateSession(create);
+  ASSERT_TRUE(session.ok()) << session.status();
+  const std::string genome = AllGenomes(a.get(), p.name()).front().name();
+
+  // b watches; everything is done through a.
+  std::vector<v1::SessionEventKind> seen;
+  std::thread watcher([&] {
+    v1::WatchSessionRequest request;
+    request.set_session(session->name());
+    b->WatchSession(request, [&](const v1::SessionEvent& e) {
+       if (e.kind() == v1::SNAPSHOT) {
+         v1::VoteRequest vote;
+         vote.set_session(session->name());
+         vote.set_genome(genome);
+         vote.set_value(1);
+         EXPECT_TRUE(a->Vote(vote).ok());
+         v1::AdvanceRequest advance;
+         advance.set_session(session->name());
+         advance.set_expected_generation(0);
+         EXPECT_TRUE(a->Advance(advance).ok());
+       }
+       if (e.kind() != v1::PROGRESS) seen.push_back(e.kind());
+       return e.kind() != v1::ADVANCED;
+     }).IgnoreError();
+  });
+  watcher.join();
+  EXPECT_THAT(seen,
+              ::testing::ElementsAre(v1::SNAPSHOT, v1::VOTE, v1::ADVANCED));
+  // The Advance went through a, the population's holder; b asked nothing.
+  const v1::EvolutionProgress last = WaitIdle(b.get(), p.name());
+  EXPECT_EQ(last.generation(), 1);
+  for (const v1::Genome& g : AllGenomes(b.get(), p.name())) {
+    EXPECT_EQ(g.state(), v1::DONE) << g.name();
+  }
+  EXPECT_EQ(b->GetServerStatus().value().evaluations_total(), 0);
 }
 
 TEST_F(EvodPostgresTest, SharedAndLoneCoordinatorsRefuseEachOther) {
