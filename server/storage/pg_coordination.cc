@@ -109,10 +109,26 @@ class PgCoordination final : public Coordination {
       listener_.reset();
       EVO_ASSIGN_OR_RETURN(std::unique_ptr<PgConnection> listener,
                            PgConnection::Open(conninfo_));
-      EVO_RETURN_IF_ERROR(listener->Exec(absl::StrCat("LISTEN ", kChannel)));
+      // A listener that stops reading (its process frozen) keeps every
+      // notification since in the server's queue, which is shared by the
+      // database cluster and refuses NOTIFY, and so every write here, once
+      // full (8 GB by default). So the server ends a listener session idle
+      // for a lease; a live one says something every third of a lease.
+      EVO_RETURN_IF_ERROR(listener->Exec(absl::StrCat(
+          "SET idle_session_timeout = ", absl::ToInt64Milliseconds(lease_time_),
+          "; LISTEN ", kChannel)));
       listener_ = std::move(listener);
+      last_said_ = absl::Now();
       changes.everything = true;
       return changes;
+    }
+    if (absl::Now() - last_said_ >= lease_time_ / 3) {
+      const absl::Status said = listener_->Exec("SELECT 1");
+      if (!said.ok()) {
+        listener_.reset();
+        return said;
+      }
+      last_said_ = absl::Now();
     }
     absl::StatusOr<std::vector<std::string>> payloads =
         listener_->WaitForNotifications(timeout);
@@ -171,7 +187,10 @@ class PgCoordination final : public Coordination {
   const std::string name_;
   const absl::Duration lease_time_;
   const PgWrite write_;
-  std::unique_ptr<PgConnection> listener_;  // WaitForChanges' thread only
+  // WaitForChanges' thread only: the feed's connection, and when it last ran
+  // a statement (the server's idle_session_timeout counts from there).
+  std::unique_ptr<PgConnection> listener_;
+  absl::Time last_said_;
 };
 
 absl::Status NotOurs(int64_t population_id, const std::string& name) {

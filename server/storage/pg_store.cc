@@ -38,7 +38,10 @@ constexpr int64_t kIdleTimeoutMs = 10000;
 // next use.
 class PgPool {
  public:
-  PgPool(std::string conninfo, int size) : conninfo_(std::move(conninfo)) {
+  // Each new connection first runs `setup` (one statement without
+  // parameters).
+  PgPool(std::string conninfo, int size, std::string setup)
+      : conninfo_(std::move(conninfo)), setup_(std::move(setup)) {
     free_.resize(static_cast<size_t>(size));
   }
 
@@ -54,9 +57,11 @@ class PgPool {
     if (connection == nullptr || connection->Broken()) {
       absl::StatusOr<std::unique_ptr<PgConnection>> opened =
           PgConnection::Open(conninfo_);
-      if (!opened.ok()) {
+      absl::Status ready = opened.status();
+      if (ready.ok()) ready = (*opened)->Exec(setup_);
+      if (!ready.ok()) {
         Give(nullptr);
-        return opened.status();
+        return ready;
       }
       connection = *std::move(opened);
     }
@@ -74,6 +79,7 @@ class PgPool {
 
  private:
   const std::string conninfo_;
+  const std::string setup_;
   std::mutex mu_;
   std::condition_variable available_;
   std::vector<std::unique_ptr<PgConnection>> free_;
@@ -84,6 +90,14 @@ class PgPool {
 const char* TryLockSql(bool shared) {
   return shared ? "SELECT pg_try_advisory_lock_shared($1)::integer"
                 : "SELECT pg_try_advisory_lock($1)::integer";
+}
+
+// How long the server lets a transaction of this store sit idle (see
+// Prologue): half a lease when shared, kIdleTimeoutMs alone.
+int64_t IdleTimeoutMs(const PostgresStoreOptions& options) {
+  if (options.coordinator.empty()) return kIdleTimeoutMs;
+  return std::max<int64_t>(50,
+                           absl::ToInt64Milliseconds(options.lease_time / 2));
 }
 
 class PgBackend {
@@ -97,11 +111,7 @@ class PgBackend {
         pool_(std::move(pool)),
         coordinator_lock_(std::move(coordinator_lock)),
         coordinator_(options.coordinator),
-        idle_timeout_ms_(
-            options.coordinator.empty()
-                ? kIdleTimeoutMs
-                : std::max<int64_t>(
-                      50, absl::ToInt64Milliseconds(options.lease_time / 2))),
+        idle_timeout_ms_(IdleTimeoutMs(options)),
         max_attempts_(options.max_attempts),
         schema_version_(schema_version),
         writer_(std::make_unique<PgWriter>(
@@ -393,7 +403,12 @@ absl::StatusOr<std::unique_ptr<Store>> OpenPostgresStore(
         internal::SetChangeTriggers(*first, !options.coordinator.empty()));
     lock = std::move(first);
   }
-  auto pool = std::make_unique<internal::PgPool>(conninfo, options.connections);
+  // A read stalled inside its transaction (its process frozen) would hold
+  // back vacuum's horizon: the server ends it as it ends a stalled write.
+  auto pool = std::make_unique<internal::PgPool>(
+      conninfo, options.connections,
+      absl::StrCat("SET idle_in_transaction_session_timeout = ",
+                   internal::IdleTimeoutMs(options)));
   return std::unique_ptr<Store>(
       new internal::PgStoreImpl(std::make_unique<internal::PgBackend>(
           conninfo, std::move(pool), std::move(lock), options, version)));

@@ -188,6 +188,47 @@ TEST_F(PostgresCoordinationTest, AStalledWriterDoesNotHoldUpTheOthers) {
   EXPECT_EQ(b->GetPopulation(p).value().generation, 1);
 }
 
+// A coordinator that stops reading its feed (frozen) would pin every later
+// notification in the server's shared queue, which refuses NOTIFY once full:
+// the server ends its idle listener after a lease. A live one keeps its
+// session however quiet the database is.
+TEST_F(PostgresCoordinationTest, AFrozenFeedIsEndedAndALiveOneKept) {
+  const std::string listening =
+      "SELECT COUNT(*)::text FROM pg_stat_activity WHERE datname = "
+      "current_database() AND query LIKE 'SET idle_session_timeout%'";
+  ASSERT_TRUE(ca->WaitForChanges(absl::Milliseconds(10)).value().everything);
+  ASSERT_TRUE(cb->WaitForChanges(absl::Milliseconds(10)).value().everything);
+  PGconn* admin = PQconnectdb(db.c_str());
+  const auto count = [&] {
+    PGresult* r = PQexec(admin, listening.c_str());
+    std::string n = PQntuples(r) == 1 ? PQgetvalue(r, 0, 0) : "";
+    PQclear(r);
+    return n;
+  };
+  EXPECT_EQ(count(), "2");
+  // a follows its feed for three leases; b does not call it at all.
+  const absl::Time until = absl::Now() + 3 * kLease;
+  while (absl::Now() < until) {
+    absl::StatusOr<Changes> changes = ca->WaitForChanges(kLease / 10);
+    ASSERT_TRUE(changes.ok()) << changes.status();
+    EXPECT_FALSE(changes->everything);
+  }
+  // Only a's listener is left (its last statement is now the keepalive).
+  const std::string all =
+      "SELECT COUNT(*)::text FROM pg_stat_activity WHERE datname = "
+      "current_database() AND (query LIKE 'SET idle_session_timeout%' OR "
+      "query = 'SELECT 1')";
+  PGresult* r = PQexec(admin, all.c_str());
+  EXPECT_STREQ(PQgetvalue(r, 0, 0), "1");
+  PQclear(r);
+  PQfinish(admin);
+  // b finds its feed gone, and says anything may have changed.
+  absl::StatusOr<Changes> after = cb->WaitForChanges(absl::Milliseconds(50));
+  if (!after.ok()) after = cb->WaitForChanges(absl::Milliseconds(50));
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_TRUE(after->everything);
+}
+
 TEST_F(PostgresCoordinationTest, ReleasedAndIdleLeasesAreFreeAtOnce) {
   std::vector<int64_t> genomes;
   const int64_t p = PendingPopulation(*a, &genomes);

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/storage/test_util.h"
@@ -119,13 +120,28 @@ TEST(PostgresStoreTest, AStoreThatLostItsLockWritesOnlyIfItRetakesIt) {
       "WHERE locktype = 'advisory' AND granted AND database = (SELECT oid "
       "FROM pg_database WHERE datname = current_database()) AND "
       "((classid::bigint << 32) | objid::bigint) = 435778682882";  // 0x65766f0002
+  // pg_terminate_backend only signals: waits (up to 5 s) until the session
+  // has ended and its lock is free.
+  const auto lock_freed = [&] {
+    const std::string held =
+        "SELECT COUNT(*)::text FROM pg_locks WHERE locktype = 'advisory' AND "
+        "granted AND database = (SELECT oid FROM pg_database WHERE datname = "
+        "current_database()) AND ((classid::bigint << 32) | objid::bigint) = "
+        "435778682882";
+    for (int i = 0; i < 500 && raw.Text(held) != "0"; ++i) {
+      absl::SleepFor(absl::Milliseconds(10));
+    }
+    return raw.Text(held) == "0";
+  };
   // Nobody else wants it: the first store takes it again and writes on.
   EXPECT_EQ(raw.Text(kill_lock_session), "1");
+  EXPECT_TRUE(lock_freed());
   EXPECT_TRUE(first->AddTargetGenerations(p.id, 1).ok());
   EXPECT_EQ(OpenPostgresStore(db).status().code(),
             absl::StatusCode::kFailedPrecondition);
   // Killed again, and a second store takes the database first.
   EXPECT_EQ(raw.Text(kill_lock_session), "1");
+  EXPECT_TRUE(lock_freed());
   std::unique_ptr<Store> second = OpenPostgresStore(db).value();
   const absl::Status refused = first->AddTargetGenerations(p.id, 1).status();
   EXPECT_EQ(refused.code(), absl::StatusCode::kFailedPrecondition);
