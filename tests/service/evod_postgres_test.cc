@@ -414,6 +414,36 @@ TEST_F(EvodPostgresTest, AStoppedCoordinatorHandsItsRunOverAtOnce) {
   EXPECT_EQ(b->Stop(), 0);
 }
 
+// Every database connection of both coordinators dropped mid-run, twice (a
+// PostgreSQL restart): their writes, lease renewals and feeds reconnect, and
+// the run finishes with the lineage, watched through the one not driving it.
+TEST_F(EvodPostgresTest, SharedCoordinatorsRideOutDroppedConnections) {
+  const std::map<Position, Member> sqlite = SqliteLineage();
+  Pair pair;
+  ASSERT_TRUE(StartPair(2000, &pair));
+  auto& [a, b, ca, cb, p] = pair;
+  const std::string conninfo = conninfo_;
+  int drops = 0;
+  EvolveWith(cb.get(), p.name(), [&](const v1::EvolutionProgress& progress) {
+    if (progress.generation() >= 1 + 2 * drops && drops < 2) {
+      const CommandResult dropped = RunCommand(
+          {"/usr/bin/psql", "-qAt", conninfo, "-c",
+           "SELECT COUNT(pg_terminate_backend(pid)) FROM pg_stat_activity "
+           "WHERE datname = current_database() AND pid <> pg_backend_pid()"});
+      EXPECT_EQ(dropped.exit_code, 0) << dropped.err;
+      ++drops;
+    }
+    return true;
+  });
+  EXPECT_EQ(drops, 2);
+  const v1::EvolutionProgress last = WaitIdle(cb.get(), p.name());
+  EXPECT_EQ(last.generation(), kGenerations);
+  EXPECT_EQ(Finished(cb.get(), p.name()), sqlite);
+  EXPECT_EQ(Finished(ca.get(), p.name()), sqlite);
+  EXPECT_EQ(a->Stop(), 0);
+  EXPECT_EQ(b->Stop(), 0);
+}
+
 // A breeding session across coordinators: events written through one (a
 // vote, an Advance) reach a WatchSession stream on the other, and the
 // Advance's children are evaluated by the population's lease holder.
