@@ -195,6 +195,10 @@ void Engine::Stop() {
   workers_.clear();
   // What the workers had is recorded: others may take over at once.
   if (options_.coordination != nullptr) {
+    {
+      absl::MutexLock lock(&mu_);
+      while (claiming_ > 0) changed_.Wait(&mu_);
+    }
     const absl::Status released = options_.coordination->ReleaseAll();
     if (!released.ok())
       LogError("releasing this coordinator's leases", released);

@@ -202,6 +202,7 @@ class Engine {
   std::set<int64_t> held_ ABSL_GUARDED_BY(mu_);
   std::map<int64_t, absl::Time> last_active_ ABSL_GUARDED_BY(mu_);
   std::map<int64_t, std::set<int64_t>> known_ ABSL_GUARDED_BY(mu_);
+  int claiming_ ABSL_GUARDED_BY(mu_) = 0;  // Adopt()s between check and claim
   std::thread coordinator_;
   int64_t evaluations_total_ ABSL_GUARDED_BY(mu_) = 0;
   // Evaluations per second over the last kRateWindow seconds, by whole second.

@@ -50,7 +50,20 @@ bool Engine::Holds(int64_t population_id) {
 }
 
 void Engine::Adopt(int64_t population_id) {
+  // A stopping engine claims nothing: Stop() releases every lease once the
+  // claims in flight are done, so none outlives it.
+  {
+    absl::MutexLock lock(&mu_);
+    if (stopping_.load()) return;
+    ++claiming_;
+  }
   absl::StatusOr<bool> ours = options_.coordination->Claim(population_id);
+  {
+    absl::MutexLock lock(&mu_);
+    --claiming_;
+    if (claiming_ == 0) changed_.SignalAll();
+  }
+  if (stopping_.load()) return;  // Stop() releases it
   if (!ours.ok()) {
     // The lease's holder, or the next orphan claim, picks the work up.
     LogError(absl::StrCat("claiming population ", population_id),
