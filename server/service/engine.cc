@@ -18,11 +18,6 @@ namespace {
 constexpr int64_t kRateWindowSeconds = 10;
 constexpr int kPopulationPage = 500;
 
-void LogError(const std::string& what, const absl::Status& status) {
-  std::fprintf(stderr, "evod: %s: %s\n", what.c_str(),
-               status.ToString().c_str());
-}
-
 // What is stored of a genome's evaluation under its population's metric.
 storage::EvaluationOutcome OutcomeOf(
     int64_t genome_id, storage::FitnessMetric metric,
@@ -45,6 +40,11 @@ storage::EvaluationOutcome OutcomeOf(
 }
 
 }  // namespace
+
+void Engine::LogError(const std::string& what, const absl::Status& status) {
+  std::fprintf(stderr, "evod: %s: %s\n", what.c_str(),
+               status.ToString().c_str());
+}
 
 absl::Status Engine::RetryWhileStoreDown(
     const std::string& what, const std::function<absl::Status()>& write) {

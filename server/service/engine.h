@@ -152,6 +152,8 @@ class Engine {
                                    const std::function<absl::Status()>& write);
   void Bump(int64_t population_id);
   void CountEvaluations(int64_t n, const std::string& species);
+  // "evod: what: status" on standard error.
+  static void LogError(const std::string& what, const absl::Status& status);
 
   // Several coordinators (engine_coordination.cc); only with coordination.
   bool Holds(int64_t population_id);

@@ -16,26 +16,18 @@ namespace {
 // stop is seen soon.
 constexpr absl::Duration kFeedWait = absl::Milliseconds(200);
 
-void LogError(const std::string& what, const absl::Status& status) {
-  std::fprintf(stderr, "evod: %s: %s\n", what.c_str(),
-               status.ToString().c_str());
-}
-
 }  // namespace
 
 absl::Status Engine::StartShared() {
   // Our populations are those with work whose lease is free or expired: the
   // ones a stopped coordinator released, or a dead one's after expiry.
+  // CoordinateLoop's first round catches them up with the store.
   absl::StatusOr<std::vector<int64_t>> claimed =
       options_.coordination->ClaimOrphans();
   if (!claimed.ok()) return claimed.status();
   {
     absl::MutexLock lock(&mu_);
     held_.insert(claimed->begin(), claimed->end());
-  }
-  for (const int64_t id : *claimed) {
-    absl::Status resynced = Resync(id);
-    if (!resynced.ok()) return resynced;
   }
   for (int i = 0; i < std::max(1, options_.workers); ++i) {
     workers_.emplace_back([this] { WorkerLoop(); });
@@ -171,7 +163,11 @@ void Engine::RenewLeases(std::set<int64_t>* dirty) {
 void Engine::CoordinateLoop() {
   const absl::Duration renewal = options_.coordination->lease_time() / 3;
   absl::Time next_renewal = absl::Now() + renewal;
-  std::set<int64_t> dirty;  // held populations to catch up with
+  std::set<int64_t> dirty;  // held populations to catch up with: all, first
+  {
+    absl::MutexLock lock(&mu_);
+    dirty.insert(held_.begin(), held_.end());
+  }
   bool feed_down = false;
   while (!stopping_.load()) {
     const absl::Duration wait =

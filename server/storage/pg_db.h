@@ -10,6 +10,7 @@
 #define EVO_SERVER_STORAGE_PG_DB_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -86,6 +87,11 @@ class PgResult {
   pg_result* result_;
 };
 
+class PgConnection;
+// Opens a connection ready for use (a store's session settings applied).
+using PgConnect =
+    std::function<absl::StatusOr<std::unique_ptr<PgConnection>>()>;
+
 class PgConnection {
  public:
   // Connects with a libpq connection string or URI (postgresql://...).
@@ -119,8 +125,8 @@ class PgConnection {
   absl::StatusOr<std::vector<std::string>> WaitForNotifications(
       absl::Duration timeout);
 
-  // The shared coordinator (coordination.h) whose write transaction runs on
-  // this connection, or empty; set by the store's writer before each batch.
+  // The shared coordinator (coordination.h) this connection's session writes
+  // for, or empty; set when the store opens the session.
   const std::string& coordinator() const { return coordinator_; }
   void set_coordinator(std::string name) { coordinator_ = std::move(name); }
 

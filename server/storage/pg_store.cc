@@ -30,18 +30,15 @@ constexpr int64_t kMigrationLock = 0x65766f0003;
 // Transaction advisory lock key that every write transaction takes first.
 constexpr int64_t kWriterLock = 0x65766f0004;
 // A write transaction idle this long (its process stalled) is ended by the
-// server (Prologue); a shared coordinator's is half its lease time. Breeding,
-// the longest client-side work inside one, takes milliseconds.
+// server (OpenSession); a shared coordinator's is half its lease time.
+// Breeding, the longest client-side work inside one, takes milliseconds.
 constexpr int64_t kIdleTimeoutMs = 10000;
 
 // Connections, each used by one call at a time; a lost one is replaced on its
 // next use.
 class PgPool {
  public:
-  // Each new connection first runs `setup` (one statement without
-  // parameters).
-  PgPool(std::string conninfo, int size, std::string setup)
-      : conninfo_(std::move(conninfo)), setup_(std::move(setup)) {
+  PgPool(PgConnect connect, int size) : connect_(std::move(connect)) {
     free_.resize(static_cast<size_t>(size));
   }
 
@@ -55,13 +52,10 @@ class PgPool {
       free_.pop_back();
     }
     if (connection == nullptr || connection->Broken()) {
-      absl::StatusOr<std::unique_ptr<PgConnection>> opened =
-          PgConnection::Open(conninfo_);
-      absl::Status ready = opened.status();
-      if (ready.ok()) ready = (*opened)->Exec(setup_);
-      if (!ready.ok()) {
+      absl::StatusOr<std::unique_ptr<PgConnection>> opened = connect_();
+      if (!opened.ok()) {
         Give(nullptr);
-        return ready;
+        return opened.status();
       }
       connection = *std::move(opened);
     }
@@ -78,8 +72,7 @@ class PgPool {
   }
 
  private:
-  const std::string conninfo_;
-  const std::string setup_;
+  const PgConnect connect_;
   std::mutex mu_;
   std::condition_variable available_;
   std::vector<std::unique_ptr<PgConnection>> free_;
@@ -93,11 +86,40 @@ const char* TryLockSql(bool shared) {
 }
 
 // How long the server lets a transaction of this store sit idle (see
-// Prologue): half a lease when shared, kIdleTimeoutMs alone.
+// OpenSession): half a lease when shared, kIdleTimeoutMs alone.
 int64_t IdleTimeoutMs(const PostgresStoreOptions& options) {
   if (options.coordinator.empty()) return kIdleTimeoutMs;
   return std::max<int64_t>(50,
                            absl::ToInt64Milliseconds(options.lease_time / 2));
+}
+
+// A connection of the store's pool or writer, with the session's settings:
+//  - A shared coordinator names itself (evo.coordinator): the change triggers
+//    put the name in their notifications, and the fence checks leases against
+//    it (0002_leases.sql, pg_coordination.h).
+//  - An idle timeout for transactions: a process that stalls while its
+//    transaction holds the writer lock (SIGSTOP, a frozen machine, a
+//    partition) would hold up every writer of the database, every other
+//    coordinator's lease renewals included, and a stalled read would hold
+//    back vacuum. PostgreSQL ends such a session after the timeout, which
+//    rolls its transaction back and frees the lock; the stalled writer finds
+//    its connection lost when it wakes, and runs its batch again (fenced, if
+//    its leases were taken meanwhile). The timeout is half a lease for a
+//    shared coordinator, so that the others' leases outlive it.
+absl::StatusOr<std::unique_ptr<PgConnection>> OpenSession(
+    const std::string& conninfo, const PostgresStoreOptions& options) {
+  EVO_ASSIGN_OR_RETURN(std::unique_ptr<PgConnection> db,
+                       PgConnection::Open(conninfo));
+  EVO_RETURN_IF_ERROR(db->Exec(absl::StrCat(
+      "SET idle_in_transaction_session_timeout = ", IdleTimeoutMs(options))));
+  if (!options.coordinator.empty()) {
+    EVO_RETURN_IF_ERROR(
+        db->Query("SELECT set_config('evo.coordinator', $1, false)",
+                  PgParams().Text(options.coordinator))
+            .status());
+    db->set_coordinator(options.coordinator);
+  }
+  return db;
 }
 
 class PgBackend {
@@ -111,11 +133,13 @@ class PgBackend {
         pool_(std::move(pool)),
         coordinator_lock_(std::move(coordinator_lock)),
         coordinator_(options.coordinator),
-        idle_timeout_ms_(IdleTimeoutMs(options)),
         max_attempts_(options.max_attempts),
         schema_version_(schema_version),
         writer_(std::make_unique<PgWriter>(
-            conninfo_, [this](PgConnection& db) { return Prologue(db); },
+            [conninfo = conninfo_, options] {
+              return OpenSession(conninfo, options);
+            },
+            [this](PgConnection& db) { return Prologue(db); },
             options.max_batch, options.max_attempts)) {
     if (!coordinator_.empty()) {
       coordination_ = NewPgCoordination(
@@ -174,30 +198,12 @@ class PgBackend {
 
   // The start of every write transaction. One writer at a time (see
   // pg_store.h): every statement after the lock sees every write committed
-  // before it. A shared coordinator names itself for the transaction: the
-  // change triggers put the name in their notifications, and the fence checks
-  // leases against it (0002_leases.sql, pg_coordination.h).
-  //
-  // The transaction also gets an idle timeout: a process that stalls while
-  // its transaction holds the writer lock (SIGSTOP, a frozen machine, a
-  // partition) would hold up every writer of the database, every other
-  // coordinator's lease renewals included. PostgreSQL ends such a session
-  // after the timeout, which rolls its transaction back and frees the lock;
-  // the stalled writer finds its connection lost when it wakes, and runs its
-  // batch again (fenced, if its leases were taken meanwhile). The timeout is
-  // half a lease for a shared coordinator, so that the others' leases
-  // outlive it.
+  // before it. (The session's settings, OpenSession, name a shared
+  // coordinator and bound how long a stalled transaction holds the lock.)
   absl::Status Prologue(PgConnection& db) {
-    EVO_RETURN_IF_ERROR(
-        db.Query("SELECT pg_advisory_xact_lock($1), "
-                 "set_config('evo.coordinator', $2, true), "
-                 "set_config('idle_in_transaction_session_timeout', $3, true)",
-                 PgParams()
-                     .Int(kWriterLock)
-                     .Text(coordinator_)
-                     .Text(absl::StrCat(idle_timeout_ms_)))
-            .status());
-    db.set_coordinator(coordinator_);
+    EVO_RETURN_IF_ERROR(db.Query("SELECT pg_advisory_xact_lock($1)",
+                                 PgParams().Int(kWriterLock))
+                            .status());
     return CheckCoordinatorLock(db);
   }
 
@@ -259,7 +265,6 @@ class PgBackend {
   std::unique_ptr<PgConnection> coordinator_lock_;
   bool lost_lock_ = false;
   const std::string coordinator_;  // empty unless shared
-  const int64_t idle_timeout_ms_;  // of write transactions (Prologue)
   const int max_attempts_;
   const int64_t schema_version_;
   std::unique_ptr<PgWriter> writer_;            // it runs Prologue
@@ -403,12 +408,9 @@ absl::StatusOr<std::unique_ptr<Store>> OpenPostgresStore(
         internal::SetChangeTriggers(*first, !options.coordinator.empty()));
     lock = std::move(first);
   }
-  // A read stalled inside its transaction (its process frozen) would hold
-  // back vacuum's horizon: the server ends it as it ends a stalled write.
   auto pool = std::make_unique<internal::PgPool>(
-      conninfo, options.connections,
-      absl::StrCat("SET idle_in_transaction_session_timeout = ",
-                   internal::IdleTimeoutMs(options)));
+      [conninfo, options] { return internal::OpenSession(conninfo, options); },
+      options.connections);
   return std::unique_ptr<Store>(
       new internal::PgStoreImpl(std::make_unique<internal::PgBackend>(
           conninfo, std::move(pool), std::move(lock), options, version)));

@@ -8,9 +8,9 @@
 
 namespace evo::storage::internal {
 
-PgWriter::PgWriter(std::string conninfo, Prologue prologue, int max_batch,
+PgWriter::PgWriter(PgConnect connect, Prologue prologue, int max_batch,
                    int max_attempts)
-    : conninfo_(std::move(conninfo)),
+    : connect_(std::move(connect)),
       prologue_(std::move(prologue)),
       max_batch_(static_cast<size_t>(max_batch)),
       max_attempts_(max_attempts) {
@@ -93,8 +93,7 @@ void PgWriter::RunBatch(const std::vector<Request*>& batch) {
 bool PgWriter::Attempt(const std::vector<Request*>& batch,
                        absl::Status* failure) {
   if (connection_ == nullptr || connection_->Broken()) {
-    absl::StatusOr<std::unique_ptr<PgConnection>> opened =
-        PgConnection::Open(conninfo_);
+    absl::StatusOr<std::unique_ptr<PgConnection>> opened = connect_();
     if (!opened.ok()) {
       *failure = opened.status();
       return false;

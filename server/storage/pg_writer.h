@@ -43,8 +43,8 @@ class PgWriter {
   using Prologue = std::function<absl::Status(PgConnection&)>;
   enum class Priority { kInteractive, kBulk };
 
-  // Starts the thread; it connects to `conninfo` (and again after a loss).
-  PgWriter(std::string conninfo, Prologue prologue, int max_batch,
+  // Starts the thread; it connects with `connect` (and again after a loss).
+  PgWriter(PgConnect connect, Prologue prologue, int max_batch,
            int max_attempts);
   PgWriter(const PgWriter&) = delete;
   PgWriter& operator=(const PgWriter&) = delete;
@@ -73,7 +73,7 @@ class PgWriter {
   bool Attempt(const std::vector<Request*>& batch, absl::Status* failure);
   void Record(double ms);
 
-  const std::string conninfo_;
+  const PgConnect connect_;
   const Prologue prologue_;
   const size_t max_batch_;
   const int max_attempts_;
