@@ -407,6 +407,74 @@ TEST(EvaluateTest, GoldenTraceHashesOnEveryLanePath) {
   EXPECT_GE(paths_run, 1);
 }
 
+// Many spatial figures, both versions and three sets of settings, one at a
+// time and through EvaluateBatch: a wider net than the golden genomes for any
+// change to the 3D step, whose lanes must give exactly these bits. After a
+// deliberate change, the failure message holds the new
+// tests/sim/golden_hashes_3d.inc.
+struct Golden3d {
+  int version;
+  int variant;  // WideSettings3d
+  uint64_t seed;
+  uint64_t hash;
+  double displacement;
+};
+
+constexpr Golden3d kGolden3d[] = {
+#include "tests/sim/golden_hashes_3d.inc"
+};
+
+Settings WideSettings3d(int version, int variant) {
+  Settings s = DefaultSettings(version);
+  s.duration_s = 4;
+  if (variant == 1) {
+    s.friction = 0.4;
+    s.restitution = 0.6;
+    s.impulse_iterations = 7;
+  } else if (variant == 2) {
+    s.steps_per_second = 200;
+    s.gravity = 5;
+    s.muscle_strength = 6;
+  }
+  return s;
+}
+
+TEST(EvaluateTest, ManySpatialFiguresKeepTheirHashes) {
+  std::vector<Model> models;
+  std::string table;
+  bool all_equal = true;
+  for (int version : {1, 2}) {
+    for (uint64_t seed = 1; seed <= 24; ++seed) {
+      const int variant = static_cast<int>(seed % 3);
+      models.push_back(CompileOrDie(Morph3dSpecies(),
+                                    SeededGenes(Morph3dSpecies(), 3000 + seed),
+                                    WideSettings3d(version, variant)));
+      const Evaluation e = *Evaluate(models.back());
+      char line[160];
+      std::snprintf(line, sizeof line,
+                    "    {%d, %d, %" PRIu64 ", 0x%016" PRIx64 "ULL, %a},\n",
+                    version, variant, seed, e.trace_hash, e.displacement);
+      table += line;
+      const size_t i = models.size() - 1;
+      all_equal = all_equal && i < std::size(kGolden3d) &&
+                  kGolden3d[i].hash == e.trace_hash &&
+                  kGolden3d[i].displacement == e.displacement;
+    }
+  }
+  EXPECT_TRUE(all_equal) << "the 3D motion changed; if on purpose, the new "
+                            "table is:\n"
+                         << table;
+  ASSERT_EQ(models.size(), std::size(kGolden3d));
+  std::vector<const Model*> pointers;
+  for (const Model& m : models) pointers.push_back(&m);
+  const std::vector<absl::StatusOr<Evaluation>> batch = EvaluateBatch(pointers);
+  for (size_t i = 0; i < models.size(); ++i) {
+    ASSERT_TRUE(batch[i].ok()) << batch[i].status();
+    EXPECT_EQ(batch[i]->trace_hash, kGolden3d[i].hash) << i;
+    EXPECT_EQ(batch[i]->displacement, kGolden3d[i].displacement) << i;
+  }
+}
+
 TEST(EvaluateTest, PhysicsVersionsGiveDifferentMotion) {
   for (const Species* species : AllSpecies()) {
     const std::vector<double> genes = SeededGenes(*species, 5);
