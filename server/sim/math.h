@@ -74,26 +74,26 @@ struct Mat3 {
   static Mat3 Zero() { return Mat3{{{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}}; }
   static Mat3 Identity() { return Mat3{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}}; }
 };
-Vec3 operator*(const Mat3& a, Vec3 v);
-Mat3 operator*(const Mat3& a, const Mat3& b);
-Mat3 Transpose(const Mat3& a);
+inline Vec3 operator*(const Mat3& a, Vec3 v);
+inline Mat3 operator*(const Mat3& a, const Mat3& b);
+inline Mat3 Transpose(const Mat3& a);
 // Inverse of a symmetric positive-definite matrix (an inertia tensor) by
 // cofactors. Precondition: det(a) != 0.
-Mat3 InverseSymmetric(const Mat3& a);
+inline Mat3 InverseSymmetric(const Mat3& a);
 // a^T v without forming the transpose.
-Vec3 TransposeTimes(const Mat3& a, Vec3 v);
+inline Vec3 TransposeTimes(const Mat3& a, Vec3 v);
 
 // Hamilton quaternion (w, x, y, z); a unit quaternion maps body axes to world
 // axes.
 struct Quat {
   double w = 1, x = 0, y = 0, z = 0;
 };
-Quat operator*(Quat a, Quat b);  // Hamilton product: rotation b, then a.
-Quat Normalize(Quat q);
+inline Quat operator*(Quat a, Quat b);  // Hamilton product: rotation b, then a.
+inline Quat Normalize(Quat q);
 // Q(theta): the rotation by the rotation vector theta (angle |theta| about its
 // axis); the identity when theta is exactly zero.
-Quat FromRotationVector(Vec3 theta);
-Mat3 ToMatrix(Quat q);
+inline Quat FromRotationVector(Vec3 theta);
+inline Mat3 ToMatrix(Quat q);
 
 namespace math_internal {
 
@@ -176,6 +176,94 @@ inline SinCosResult SinCos(double x) {
     default:
       return {-c, s};
   }
+}
+
+// Inline: the 3D step calls these hundreds of times a step.
+inline Vec3 operator*(const Mat3& a, Vec3 v) {
+  return {a.m[0][0] * v.x + a.m[0][1] * v.y + a.m[0][2] * v.z,
+          a.m[1][0] * v.x + a.m[1][1] * v.y + a.m[1][2] * v.z,
+          a.m[2][0] * v.x + a.m[2][1] * v.y + a.m[2][2] * v.z};
+}
+
+inline Vec3 TransposeTimes(const Mat3& a, Vec3 v) {
+  return {a.m[0][0] * v.x + a.m[1][0] * v.y + a.m[2][0] * v.z,
+          a.m[0][1] * v.x + a.m[1][1] * v.y + a.m[2][1] * v.z,
+          a.m[0][2] * v.x + a.m[1][2] * v.y + a.m[2][2] * v.z};
+}
+
+inline Mat3 operator*(const Mat3& a, const Mat3& b) {
+  Mat3 r;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      r.m[i][j] =
+          a.m[i][0] * b.m[0][j] + a.m[i][1] * b.m[1][j] + a.m[i][2] * b.m[2][j];
+    }
+  }
+  return r;
+}
+
+inline Mat3 Transpose(const Mat3& a) {
+  Mat3 r;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) r.m[i][j] = a.m[j][i];
+  }
+  return r;
+}
+
+inline Mat3 InverseSymmetric(const Mat3& a) {
+  const auto& m = a.m;
+  const double c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
+  const double c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
+  const double c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
+  const double c11 = m[0][0] * m[2][2] - m[0][2] * m[2][0];
+  const double c12 = m[0][1] * m[2][0] - m[0][0] * m[2][1];
+  const double c22 = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+  const double inv_det = 1.0 / (m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02);
+  Mat3 r;
+  r.m[0][0] = c00 * inv_det;
+  r.m[1][1] = c11 * inv_det;
+  r.m[2][2] = c22 * inv_det;
+  r.m[0][1] = r.m[1][0] = c01 * inv_det;
+  r.m[0][2] = r.m[2][0] = c02 * inv_det;
+  r.m[1][2] = r.m[2][1] = c12 * inv_det;
+  return r;
+}
+
+inline Quat operator*(Quat a, Quat b) {
+  return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
+          a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+          a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
+          a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+}
+
+inline Quat Normalize(Quat q) {
+  const double inv = 1.0 / Sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+  return {q.w * inv, q.x * inv, q.y * inv, q.z * inv};
+}
+
+inline Quat FromRotationVector(Vec3 theta) {
+  const double angle = Length(theta);
+  if (angle == 0.0) return Quat{};
+  const SinCosResult h = SinCos(0.5 * angle);
+  const double k = h.sin / angle;
+  return {h.cos, k * theta.x, k * theta.y, k * theta.z};
+}
+
+inline Mat3 ToMatrix(Quat q) {
+  const double xx = q.x * q.x, yy = q.y * q.y, zz = q.z * q.z;
+  const double xy = q.x * q.y, xz = q.x * q.z, yz = q.y * q.z;
+  const double wx = q.w * q.x, wy = q.w * q.y, wz = q.w * q.z;
+  Mat3 r;
+  r.m[0][0] = 1.0 - 2.0 * (yy + zz);
+  r.m[0][1] = 2.0 * (xy - wz);
+  r.m[0][2] = 2.0 * (xz + wy);
+  r.m[1][0] = 2.0 * (xy + wz);
+  r.m[1][1] = 1.0 - 2.0 * (xx + zz);
+  r.m[1][2] = 2.0 * (yz - wx);
+  r.m[2][0] = 2.0 * (xz - wy);
+  r.m[2][1] = 2.0 * (yz + wx);
+  r.m[2][2] = 1.0 - 2.0 * (xx + yy);
+  return r;
 }
 
 }  // namespace evo::sim
