@@ -61,6 +61,12 @@ struct Pack4 {
   static V Add(V a, V b) { return _mm256_add_pd(a, b); }
   static V Sub(V a, V b) { return _mm256_sub_pd(a, b); }
   static V Mul(V a, V b) { return _mm256_mul_pd(a, b); }
+  static V Div(V a, V b) { return _mm256_div_pd(a, b); }
+  static V Sqrt(V a) { return _mm256_sqrt_pd(a); }
+  // The predicates of SSE2's cmpltpd, cmplepd and cmpeqpd.
+  static V CmpLt(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_LT_OS); }
+  static V CmpLe(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_LE_OS); }
+  static V CmpEq(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_EQ_OQ); }
   // vminpd / vmaxpd: a < b ? a : b and a > b ? a : b, as minpd / maxpd.
   static V Min(V a, V b) { return _mm256_min_pd(a, b); }
   static V Max(V a, V b) { return _mm256_max_pd(a, b); }

@@ -4,8 +4,23 @@
 #include <cmath>
 #include <limits>
 
+#include "server/sim/simd2.h"
+#include "server/sim/simd_pack.h"
+
 namespace evo::sim {
+
+// Independent sines and arctangents of one figure a pack at a time: each
+// result has SinCos's and Atan2's bits (sincos_lanes.inc).
+namespace packs3 {
+using P = Pack2;
+#include "server/sim/sincos_lanes.inc"
+}  // namespace packs3
+
 namespace {
+
+// Room for one value per limb (or two), rounded up to whole packs.
+inline constexpr int kLimbSlots = kMaxLimbs + packs3::P::kWidth;
+inline constexpr int kAxisSlots = 2 * kMaxLimbs + packs3::P::kWidth;
 
 // Rz(yaw) Rp(pitch) with
 //   Rz(a) = [[cos a, -sin a, 0], [sin a, cos a, 0], [0, 0, 1]]
@@ -24,20 +39,39 @@ Mat3 YawPitch(SinCosResult yaw, SinCosResult pitch) {
   return r;
 }
 
-SinCosResult MotorSinCos(const CompiledMotor& m, SinCosResult clock) {
-  if (!m.on) return {m.rest_sin, m.rest_cos};
-  return SinCos(JointAngle(m, clock));
+// The angle of one motor axis at the motor clock. A switched-off axis rests,
+// and SinCos(rest) is exactly its precomputed rest_sin and rest_cos
+// (model.cc), so both kinds share one pack of sines.
+double MotorAngle(const CompiledMotor& m, SinCosResult clock) {
+  return m.on ? JointAngle(m, clock) : m.rest;
 }
 
-// The rotation vector taking unit vector a to unit vector b, divided by nothing
-// yet:
+// The rotation vectors taking each unit vector a[k] to b[k], k < count:
 //   angle * unit(a x b), angle = atan2(|a x b|, a . b); zero when parallel.
-Vec3 RotationBetween(Vec3 a, Vec3 b) {
-  const Vec3 axis = Cross(a, b);
-  const double sin_angle = Length(axis);
-  if (sin_angle == 0.0) return {0.0, 0.0, 0.0};
-  const double angle = Atan2(sin_angle, Dot(a, b));
-  return (angle / sin_angle) * axis;
+// The square roots, arctangents and divisions go a pack at a time.
+void RotationsBetween(const Vec3* a, const Vec3* b, int count, Vec3* out) {
+  using packs3::P;
+  alignas(16) double length_squared[kLimbSlots], cosine[kLimbSlots];
+  alignas(16) double sine[kLimbSlots], factor[kLimbSlots];
+  for (int k = 0; k < count; ++k) {
+    out[k] = Cross(a[k], b[k]);
+    length_squared[k] = Dot(out[k], out[k]);
+    cosine[k] = Dot(a[k], b[k]);
+  }
+  for (int k = count; k % P::kWidth != 0; ++k) {
+    length_squared[k] = 0.0;  // padding: computed, never read
+    cosine[k] = 1.0;
+  }
+  for (int k = 0; k < count; k += P::kWidth) {
+    const P::V sin_angle = P::Sqrt(P::LoadU(length_squared + k));  // |a x b|
+    P::StoreU(sine + k, sin_angle);
+    P::StoreU(
+        factor + k,
+        P::Div(packs3::Atan2Pack(sin_angle, P::LoadU(cosine + k)), sin_angle));
+  }
+  for (int k = 0; k < count; ++k) {
+    out[k] = sine[k] == 0.0 ? Vec3{0.0, 0.0, 0.0} : factor[k] * out[k];
+  }
 }
 
 // Adds s * (x x^T) to m.
@@ -70,6 +104,16 @@ void ComputeShape3(const Model& model, double t, Shape3* shape) {
   node[0] = {0.0, 0.0, 0.0};
   node[1] = {model.length[0], 0.0, 0.0};
   const SinCosResult clock = MotorClock(model, t);
+  // Limb k's yaw at 2 (k - 1), its pitch after it.
+  alignas(16) double angle[kAxisSlots], sine[kAxisSlots], cosine[kAxisSlots];
+  const int axes = 2 * (n - 1);
+  for (int k = 1; k < n; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    angle[2 * k - 2] = MotorAngle(model.yaw[i], clock);
+    angle[2 * k - 1] = MotorAngle(model.pitch[i], clock);
+  }
+  for (int j = axes; j % packs3::P::kWidth != 0; ++j) angle[j] = 0.0;
+  packs3::SinCosMany(angle, axes, sine, cosine);
   for (int k = 1; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
     Mat3 ref = frame[static_cast<size_t>(model.ref_limb[i])];
@@ -79,8 +123,8 @@ void ComputeShape3(const Model& model, double t, Shape3* shape) {
         ref.m[row][2] = -ref.m[row][2];
       }
     }
-    frame[i] = ref * YawPitch(MotorSinCos(model.yaw[i], clock),
-                              MotorSinCos(model.pitch[i], clock));
+    frame[i] = ref * YawPitch({sine[2 * k - 2], cosine[2 * k - 2]},
+                              {sine[2 * k - 1], cosine[2 * k - 1]});
     const Vec3 e{frame[i].m[0][0], frame[i].m[1][0], frame[i].m[2][0]};
     shape->axis[i] = e;
     node[i + 1] =
@@ -231,12 +275,14 @@ Vec3 AdvanceShape(const Model& model, double t, State3* s) {
   const Shape3& prev = s->shapes[static_cast<size_t>(s->step & 1)];
   Shape3& next = s->shapes[static_cast<size_t>((s->step + 1) & 1)];
   ComputeShape3(model, t, &next);
+  std::array<Vec3, kMaxLimbs> turn;
+  RotationsBetween(prev.axis.data(), next.axis.data(), model.limb_count,
+                   turn.data());
   Vec3 l_int_body{0.0, 0.0, 0.0};
   for (int k = 0; k < model.limb_count; ++k) {
     const size_t i = static_cast<size_t>(k);
-    l_int_body =
-        l_int_body + model.mass[i] * Cross(prev.rod[i], next.rod[i]) +
-        model.rod_inertia[i] * RotationBetween(prev.axis[i], next.axis[i]);
+    l_int_body = l_int_body + model.mass[i] * Cross(prev.rod[i], next.rod[i]) +
+                 model.rod_inertia[i] * turn[i];
   }
   return model.inv_dt * l_int_body;
 }

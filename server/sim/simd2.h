@@ -14,6 +14,7 @@
 #ifndef EVO_SERVER_SIM_SIMD2_H_
 #define EVO_SERVER_SIM_SIMD2_H_
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -40,6 +41,11 @@ inline F64x2 Add(F64x2 a, F64x2 b) { return _mm_add_pd(a, b); }
 inline F64x2 Sub(F64x2 a, F64x2 b) { return _mm_sub_pd(a, b); }
 inline F64x2 Mul(F64x2 a, F64x2 b) { return _mm_mul_pd(a, b); }
 inline F64x2 Div(F64x2 a, F64x2 b) { return _mm_div_pd(a, b); }
+inline F64x2 Sqrt(F64x2 a) { return _mm_sqrt_pd(a); }
+// Comparisons give all ones where true, all zeros where false (or unordered).
+inline F64x2 CmpLt(F64x2 a, F64x2 b) { return _mm_cmplt_pd(a, b); }
+inline F64x2 CmpLe(F64x2 a, F64x2 b) { return _mm_cmple_pd(a, b); }
+inline F64x2 CmpEq(F64x2 a, F64x2 b) { return _mm_cmpeq_pd(a, b); }
 inline F64x2 Min(F64x2 a, F64x2 b) { return _mm_min_pd(a, b); }
 inline F64x2 Max(F64x2 a, F64x2 b) { return _mm_max_pd(a, b); }
 inline F64x2 And(F64x2 a, F64x2 b) { return _mm_and_pd(a, b); }
@@ -82,6 +88,8 @@ inline double Double(uint64_t u) {
   std::memcpy(&d, &u, sizeof d);
   return d;
 }
+// A comparison's result: all ones for true, all zeros for false.
+inline double Mask(bool b) { return Double(b ? ~uint64_t{0} : 0); }
 template <typename Op>
 inline F64x2 Each(F64x2 a, F64x2 b, Op op) {
   return {{op(a.v[0], b.v[0]), op(a.v[1], b.v[1])}};
@@ -115,6 +123,19 @@ inline F64x2 Mul(F64x2 a, F64x2 b) {
 }
 inline F64x2 Div(F64x2 a, F64x2 b) {
   return internal::Each(a, b, [](double x, double y) { return x / y; });
+}
+inline F64x2 Sqrt(F64x2 a) { return {{std::sqrt(a.v[0]), std::sqrt(a.v[1])}}; }
+inline F64x2 CmpLt(F64x2 a, F64x2 b) {
+  return internal::Each(
+      a, b, [](double x, double y) { return internal::Mask(x < y); });
+}
+inline F64x2 CmpLe(F64x2 a, F64x2 b) {
+  return internal::Each(
+      a, b, [](double x, double y) { return internal::Mask(x <= y); });
+}
+inline F64x2 CmpEq(F64x2 a, F64x2 b) {
+  return internal::Each(
+      a, b, [](double x, double y) { return internal::Mask(x == y); });
 }
 inline F64x2 Min(F64x2 a, F64x2 b) {
   return internal::Each(a, b, [](double x, double y) { return x < y ? x : y; });

@@ -30,6 +30,11 @@ struct Pack2 {
   static V Add(V a, V b) { return simd::Add(a, b); }
   static V Sub(V a, V b) { return simd::Sub(a, b); }
   static V Mul(V a, V b) { return simd::Mul(a, b); }
+  static V Div(V a, V b) { return simd::Div(a, b); }
+  static V Sqrt(V a) { return simd::Sqrt(a); }
+  static V CmpLt(V a, V b) { return simd::CmpLt(a, b); }
+  static V CmpLe(V a, V b) { return simd::CmpLe(a, b); }
+  static V CmpEq(V a, V b) { return simd::CmpEq(a, b); }
   static V Min(V a, V b) { return simd::Min(a, b); }
   static V Max(V a, V b) { return simd::Max(a, b); }
   static V And(V a, V b) { return simd::And(a, b); }

@@ -1,7 +1,8 @@
-// SinCos of several independent arguments at once, one pack (simd_pack.h) of
-// P::kWidth arguments per register. Included inside a namespace that defines
-// the pack type P (physics2d.cc: Pack2; physics2d_avx2.cc: Pack4, in its AVX2
-// region), so that each instruction set gets its own copy of these functions.
+// SinCos and Atan2 of several independent arguments at once, one pack
+// (simd_pack.h) of P::kWidth arguments per register. Included inside a
+// namespace that defines the pack type P (physics2d.cc: Pack2;
+// physics2d_avx2.cc: Pack4, in its AVX2 region; physics3d.cc: Pack2), so that
+// each instruction set gets its own copy of these functions.
 //
 // Lockstep lanes (physics2d_lanes.inc) need the sine and cosine of one angle
 // per lane at the same point of a step. Each pack operation performs, per
@@ -90,4 +91,56 @@ inline void SinCosLanes(const double* x, double* sin_out, double* cos_out) {
       cos_out[l] = c_out[l - kFirst];
     }
   }
+}
+
+// SinCos of x[0 .. count), a pack at a time. Precondition: the arrays hold
+// count rounded up to a whole pack, and x's padding is finite (its results are
+// written and meaningless).
+inline void SinCosMany(const double* x, int count, double* sin_out,
+                       double* cos_out) {
+  for (int l = 0; l < count; l += P::kWidth) {
+    P::V s, c;
+    SinCosPack(P::LoadU(x + l), &s, &c);
+    P::StoreU(sin_out + l, s);
+    P::StoreU(cos_out + l, c);
+  }
+}
+
+// mask ? a : b, element by element, for comparison masks.
+inline P::V Select(P::V mask, P::V a, P::V b) {
+  return P::Or(P::And(mask, a), P::AndNot(mask, b));
+}
+
+// Atan2 (math.cc) of every element, bit for bit: the same operations in the
+// same order, with each branch's two sides computed and one kept.
+inline P::V Atan2Pack(P::V y, P::V x) {
+  const P::V sign = P::Set1(-0.0);
+  const P::V ax = P::AndNot(sign, x), ay = P::AndNot(sign, y);  // fabs
+  const P::V y_smaller = P::CmpLe(ay, ax);
+  const P::V t =
+      P::Div(Select(y_smaller, ay, ax), Select(y_smaller, ax, ay));
+  // AtanUnit(t): above tan(pi/8), pi/4 + atan((t - 1) / (t + 1)).
+  const P::V one = P::Set1(1.0);
+  const P::V reduce = P::CmpLt(P::Set1(0.41421356237309503), t);
+  const P::V base = P::And(reduce, P::Set1(kPi / 4.0));
+  const P::V z =
+      Select(reduce, P::Div(P::Sub(t, one), P::Add(t, one)), t);
+  const P::V half =
+      P::Div(z, P::Add(one, P::Sqrt(P::Add(one, P::Mul(z, z)))));
+  // AtanKernel(half), by Horner's rule as math.cc evaluates it.
+  const P::V z2 = P::Mul(half, half);
+  P::V p = P::Set1(-1.0 / 23.0);
+  for (double c : {1.0 / 21.0, -1.0 / 19.0, 1.0 / 17.0, -1.0 / 15.0,
+                   1.0 / 13.0, -1.0 / 11.0, 1.0 / 9.0, -1.0 / 7.0, 1.0 / 5.0,
+                   -1.0 / 3.0}) {
+    p = P::Add(P::Set1(c), P::Mul(z2, p));
+  }
+  const P::V kernel = P::Add(half, P::Mul(P::Mul(half, z2), p));
+  const P::V unit = P::Add(base, P::Mul(P::Set1(2.0), kernel));
+  P::V a = Select(y_smaller, unit, P::Sub(P::Set1(kPi / 2.0), unit));
+  a = Select(P::CmpLt(x, P::Zero()), P::Sub(P::Set1(kPi), a), a);
+  a = P::Xor(a, P::And(P::CmpLt(y, P::Zero()), sign));
+  const P::V both_zero =
+      P::And(P::CmpEq(ax, P::Zero()), P::CmpEq(ay, P::Zero()));
+  return P::AndNot(both_zero, a);
 }
