@@ -2,11 +2,28 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <vector>
 
 #include "gtest/gtest.h"
+#include "server/sim/simd_pack.h"
 
 namespace evo::sim {
+
+// The packed transcendentals as the 3D step compiles them (physics3d.cc).
+namespace packs {
+using P = Pack2;
+#include "server/sim/sincos_lanes.inc"
+}  // namespace packs
+
 namespace {
+
+uint64_t BitsOf(double d) {
+  uint64_t u;
+  std::memcpy(&u, &d, sizeof u);
+  return u;
+}
 
 // Our SinCos must agree with a correctly rounded libm to within ~2 ulp on the range a
 // simulation uses (motor clocks reach ~2,000 rad, orientations more).
@@ -48,6 +65,59 @@ TEST(Atan2Test, MatchesLibmInEveryQuadrant) {
   EXPECT_NEAR(Atan2(1.0, 0.0), kPi / 2, 1e-16);
   EXPECT_NEAR(Atan2(0.0, -1.0), kPi, 1e-15);
   EXPECT_NEAR(Atan2(1e-300, 1.0), 1e-300, 1e-310);
+}
+
+// Atan2Pack and SinCosMany give Atan2's and SinCos's bits, argument by
+// argument: both signs of zero, the axes, |y| = |x|, tan(pi/8) on either side,
+// tiny and huge ratios, and random arguments in every quadrant.
+TEST(PackedTranscendentalsTest, GiveTheScalarFunctionsBits) {
+  std::vector<double> ys, xs;
+  const double special[] = {0.0,
+                            -0.0,
+                            1.0,
+                            -1.0,
+                            0.41421356237309503,
+                            0.41421356237309509,
+                            0.41421356237309498,
+                            1e-300,
+                            -1e-300,
+                            1e300,
+                            3.0,
+                            -0.5,
+                            2.5e-8};
+  for (double y : special) {
+    for (double x : special) {
+      ys.push_back(y);
+      xs.push_back(x);
+    }
+  }
+  uint64_t state = 12345;
+  for (int i = 0; i < 20000; ++i) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    const double u = static_cast<double>(state >> 11) * 0x1.0p-53;
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    const double v = static_cast<double>(state >> 11) * 0x1.0p-53;
+    ys.push_back((u - 0.5) * 40.0);
+    xs.push_back((v - 0.5) * (i % 2 == 0 ? 40.0 : 1e-3));
+  }
+  for (size_t i = 0; i + 1 < ys.size(); i += 2) {
+    double a[2];
+    packs::P::StoreU(
+        a, packs::Atan2Pack(packs::P::LoadU(&ys[i]), packs::P::LoadU(&xs[i])));
+    for (size_t j = 0; j < 2; ++j) {
+      ASSERT_EQ(BitsOf(a[j]), BitsOf(Atan2(ys[i + j], xs[i + j])))
+          << "atan2(" << ys[i + j] << ", " << xs[i + j] << ")";
+    }
+  }
+  std::vector<double> s(ys.size() + 2), c(ys.size() + 2), x = ys;
+  x.resize(ys.size() + 2, 0.0);
+  packs::SinCosMany(x.data(), static_cast<int>(ys.size()), s.data(), c.data());
+  for (size_t i = 0; i < ys.size(); ++i) {
+    if (!(std::fabs(ys[i]) < 1e6)) continue;  // outside SinCos's domain
+    const SinCosResult r = SinCos(ys[i]);
+    ASSERT_EQ(BitsOf(s[i]), BitsOf(r.sin)) << "sin " << ys[i];
+    ASSERT_EQ(BitsOf(c[i]), BitsOf(r.cos)) << "cos " << ys[i];
+  }
 }
 
 TEST(QuatTest, RotationVectorRoundTripsThroughTheMatrix) {
