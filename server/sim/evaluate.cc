@@ -102,12 +102,36 @@ double UprightBar(const Model& m, const typename Dim::State& start) {
 }
 
 // Per-dimension pieces of the evaluation loop.
+// IsFinite(s), cheaper: x - x is +0 for every finite x and NaN for infinities
+// and NaN, so the sum is +0 exactly when all six are finite.
+inline bool AllFinite(const State2& s) {
+  const double zero = (s.c.x - s.c.x) + (s.c.y - s.c.y) + (s.v.x - s.v.x) +
+                      (s.v.y - s.v.y) + (s.a - s.a) + (s.L - s.L);
+  return zero == 0.0;
+}
+
 struct Planar {
   using State = State2;
+  static constexpr int kMaxLanes = evo::sim::kMaxLanes;
+  // The trace hash's doubles: 6, and the motor time in version 2.
+  static constexpr int kPhysical = 6;
   static State Start(const Model& m) { return InitialState2(m); }
   static void Advance(const Model& m, State* s, StepReport* r) {
     Step2(m, s, r);
   }
+  static void AdvanceLanes(const Model* const* m, State* const* s, int n) {
+    StepLanes2(m, s, n);
+  }
+  static void HashValues(const Model& m, const State& s, double* v) {
+    v[0] = s.c.x;
+    v[1] = s.c.y;
+    v[2] = s.v.x;
+    v[3] = s.v.y;
+    v[4] = s.a;
+    v[5] = s.L;
+    v[6] = MotorTime(m, s);
+  }
+  static bool Finite(const State& s) { return AllFinite(s); }
   static uint64_t Hash(const Model& m, uint64_t h, const State& s) {
     const double v[] = {s.c.x, s.c.y, s.v.x, s.v.y, s.a, s.L, MotorTime(m, s)};
     return HashDoubles(h, absl::MakeConstSpan(v, HashedCount(m, 6)));
@@ -122,10 +146,22 @@ struct Planar {
 
 struct Spatial {
   using State = State3;
+  static constexpr int kMaxLanes = kMaxLanes3;
+  static constexpr int kPhysical = 13;
   static State Start(const Model& m) { return InitialState3(m); }
   static void Advance(const Model& m, State* s, StepReport* r) {
     Step3(m, s, r);
   }
+  static void AdvanceLanes(const Model* const* m, State* const* s, int n) {
+    StepLanes3(m, s, n);
+  }
+  static void HashValues(const Model& m, const State& s, double* v) {
+    const double values[] = {s.c.x, s.c.y, s.c.z, s.v.x,          s.v.y,
+                             s.v.z, s.q.w, s.q.x, s.q.y,          s.q.z,
+                             s.L.x, s.L.y, s.L.z, MotorTime(m, s)};
+    std::copy(std::begin(values), std::end(values), v);
+  }
+  static bool Finite(const State& s) { return IsFinite(s); }
   static uint64_t Hash(const Model& m, uint64_t h, const State& s) {
     const double v[] = {s.c.x, s.c.y, s.c.z, s.v.x, s.v.y,
                         s.v.z, s.q.w, s.q.x, s.q.y, s.q.z,
@@ -214,28 +250,22 @@ absl::StatusOr<Evaluation> Run(const Model& model,
   return result;
 }
 
-// FNV-1a over the six doubles of W planar states at once, lane-interleaved so
-// that the W serial multiply chains overlap. Per lane, the same bytes in the
-// same order as HashDoubles.
-template <int W, int N>
-void HashStates(const Model* const* models, const State2* const* states,
-                uint64_t* hashes) {
+// FNV-1a over the hashed doubles of W states at once (N of them: Dim's
+// physical ones, and the motor time in version 2), lane-interleaved so that
+// the W serial multiply chains overlap. Per lane, the same bytes in the same
+// order as HashDoubles.
+template <typename Dim, int W, int N>
+void HashStates(const Model* const* models,
+                const typename Dim::State* const* states, uint64_t* hashes) {
   static_assert(std::endian::native == std::endian::little,
                 "the trace hash reads doubles' bytes in memory order");
   uint64_t h[W];
-  double values[W][N];
+  double values[W][Dim::kPhysical + 1];
   for (int l = 0; l < W; ++l) {
-    const State2& s = *states[l];
-    values[l][0] = s.c.x;
-    values[l][1] = s.c.y;
-    values[l][2] = s.v.x;
-    values[l][3] = s.v.y;
-    values[l][4] = s.a;
-    values[l][5] = s.L;
-    if constexpr (N == 7) values[l][6] = MotorTime(*models[l], s);
+    Dim::HashValues(*models[l], *states[l], values[l]);
     h[l] = hashes[l];
   }
-  for (size_t byte = 0; byte < sizeof values[0]; ++byte) {
+  for (size_t byte = 0; byte < N * sizeof(double); ++byte) {
     for (int l = 0; l < W; ++l) {
       h[l] ^= reinterpret_cast<const unsigned char*>(values[l])[byte];
       h[l] *= kFnvPrime;
@@ -244,32 +274,27 @@ void HashStates(const Model* const* models, const State2* const* states,
   for (int l = 0; l < W; ++l) hashes[l] = h[l];
 }
 
-// IsFinite(s), cheaper: x - x is +0 for every finite x and NaN for infinities
-// and NaN, so the sum is +0 exactly when all six are finite.
-inline bool AllFinite(const State2& s) {
-  const double zero = (s.c.x - s.c.x) + (s.c.y - s.c.y) + (s.v.x - s.v.x) +
-                      (s.v.y - s.v.y) + (s.a - s.a) + (s.L - s.L);
-  return zero == 0.0;
-}
-
-// Runs W planar models with the same step count and physics version in
-// lockstep. A lane that goes
-// non-finite gets its error; it is then restarted and its results ignored, so
-// the other lanes carry on untouched.
-template <int W>
+// Runs W models of one dimension with the same step count and physics
+// version in lockstep (Dim::AdvanceLanes). A lane that goes non-finite gets
+// its error; it is then restarted and its results ignored, so the other lanes
+// carry on untouched. Each lane's results are Run's, bit for bit.
+template <typename Dim, int W>
 void RunLanes(const Model* const* models, const EvaluationOptions& options,
               std::vector<absl::StatusOr<Evaluation>>::iterator results) {
-  State2 states[W];
-  State2* lanes[W];
+  using State = typename Dim::State;
+  State states[W];
+  State* lanes[W];
+  State starts[W];
   uint64_t hashes[W];
   double head_sum[W], upright[W], bar[W];
   bool failed[W];
   for (int l = 0; l < W; ++l) {
-    states[l] = InitialState2(*models[l]);
+    states[l] = Dim::Start(*models[l]);
+    starts[l] = states[l];
     lanes[l] = &states[l];
     hashes[l] = kFnvOffsetBasis;
     head_sum[l] = upright[l] = 0.0;
-    bar[l] = UprightBar<Planar>(*models[l], states[l]);
+    bar[l] = UprightBar<Dim>(*models[l], states[l]);
     failed[l] = false;
   }
   const bool v2 = models[0]->settings.physics_version == 2;
@@ -278,30 +303,30 @@ void RunLanes(const Model* const* models, const EvaluationOptions& options,
   for (int64_t k = 0; k < steps; ++k) {
     pause.Tick();
     double before[W];
-    for (int l = 0; l < W; ++l) before[l] = states[l].c.x;
-    StepLanes2(models, lanes, W);
+    for (int l = 0; l < W; ++l) before[l] = Dim::Forward(states[l]);
+    Dim::AdvanceLanes(models, lanes, W);
     for (int l = 0; l < W; ++l) {
-      if (AllFinite(states[l])) continue;
+      if (Dim::Finite(states[l])) continue;
       if (!failed[l]) results[l] = NonFiniteError(*models[l], states[l].step);
       failed[l] = true;
-      states[l] = InitialState2(*models[l]);
+      states[l] = Dim::Start(*models[l]);
     }
     if (v2) {
-      HashStates<W, 7>(models, lanes, hashes);
+      HashStates<Dim, W, Dim::kPhysical + 1>(models, lanes, hashes);
     } else {
-      HashStates<W, 6>(models, lanes, hashes);
+      HashStates<Dim, W, Dim::kPhysical>(models, lanes, hashes);
     }
     for (int l = 0; l < W; ++l) {
-      const double head = NodePosition(states[l], 0).y;
+      const double head = Dim::HeadHeight(states[l]);
       head_sum[l] += head;
-      if (head >= bar[l]) upright[l] += states[l].c.x - before[l];
+      if (head >= bar[l]) upright[l] += Dim::Forward(states[l]) - before[l];
     }
   }
   for (int l = 0; l < W; ++l) {
     if (failed[l]) continue;
     Evaluation e;
-    e.displacement = states[l].c.x;  // c.x starts at 0
-    e.distance = std::fabs(states[l].c.x);
+    e.displacement = Dim::Forward(states[l]) - Dim::Forward(starts[l]);
+    e.distance = Dim::Distance(starts[l], states[l]);
     e.head_height = head_sum[l] / static_cast<double>(steps);
     e.upright_displacement = upright[l];
     e.motor_clock = ClockRate(*models[l], states[l]);
@@ -311,26 +336,28 @@ void RunLanes(const Model* const* models, const EvaluationOptions& options,
   }
 }
 
+template <typename Dim>
 void RunLaneGroup(const Model* const* models, int count,
                   const EvaluationOptions& options,
                   std::vector<absl::StatusOr<Evaluation>>::iterator results) {
+  static_assert(Dim::kMaxLanes == 8, "one case per lane count");
   switch (count) {
     case 1:
-      return RunLanes<1>(models, options, results);
+      return RunLanes<Dim, 1>(models, options, results);
     case 2:
-      return RunLanes<2>(models, options, results);
+      return RunLanes<Dim, 2>(models, options, results);
     case 3:
-      return RunLanes<3>(models, options, results);
+      return RunLanes<Dim, 3>(models, options, results);
     case 4:
-      return RunLanes<4>(models, options, results);
+      return RunLanes<Dim, 4>(models, options, results);
     case 5:
-      return RunLanes<5>(models, options, results);
+      return RunLanes<Dim, 5>(models, options, results);
     case 6:
-      return RunLanes<6>(models, options, results);
+      return RunLanes<Dim, 6>(models, options, results);
     case 7:
-      return RunLanes<7>(models, options, results);
+      return RunLanes<Dim, 7>(models, options, results);
     default:
-      return RunLanes<8>(models, options, results);
+      return RunLanes<Dim, 8>(models, options, results);
   }
 }
 
@@ -416,22 +443,31 @@ std::vector<absl::StatusOr<Evaluation>> EvaluateBatch(
   size_t i = 0;
   while (i < models.size()) {
     const Model& first = *models[i];
-    if (first.dims != 2 || options.record_trace) {
+    if (options.record_trace) {
       results[i] = Evaluate(first, options);
       ++i;
       continue;
     }
-    // A lane group: consecutive planar models with the same step count.
+    // A lane group: consecutive models of one dimension with the same step
+    // count and physics version.
+    const size_t most = static_cast<size_t>(
+        first.dims == 2 ? Planar::kMaxLanes : Spatial::kMaxLanes);
     size_t end = i + 1;
-    while (end < models.size() && end - i < static_cast<size_t>(kMaxLanes) &&
-           models[end]->dims == 2 &&
+    while (end < models.size() && end - i < most &&
+           models[end]->dims == first.dims &&
            models[end]->step_count == first.step_count &&
            models[end]->settings.physics_version ==
                first.settings.physics_version) {
       ++end;
     }
-    RunLaneGroup(&models[i], static_cast<int>(end - i), options,
-                 results.begin() + static_cast<std::ptrdiff_t>(i));
+    const auto group_results = results.begin() + static_cast<std::ptrdiff_t>(i);
+    if (first.dims == 2) {
+      RunLaneGroup<Planar>(&models[i], static_cast<int>(end - i), options,
+                           group_results);
+    } else {
+      RunLaneGroup<Spatial>(&models[i], static_cast<int>(end - i), options,
+                            group_results);
+    }
     i = end;
   }
   return results;
@@ -451,13 +487,19 @@ uint64_t HashDoubles(uint64_t hash, absl::Span<const double> values) {
 
 absl::StatusOr<Evaluation> Evaluate(const Model& model,
                                     const EvaluationOptions& options) {
-  if (model.dims == 3) return Run<Spatial>(model, options);
-  if (options.record_trace) return Run<Planar>(model, options);
-  // Without a trace, a planar evaluation is a batch of one.
+  if (options.record_trace) {
+    if (model.dims == 3) return Run<Spatial>(model, options);
+    return Run<Planar>(model, options);
+  }
+  // Without a trace, an evaluation is a batch of one.
   std::vector<absl::StatusOr<Evaluation>> result(1,
                                                  absl::UnknownError("not run"));
   const Model* models[1] = {&model};
-  RunLanes<1>(models, options, result.begin());
+  if (model.dims == 3) {
+    RunLanes<Spatial, 1>(models, options, result.begin());
+  } else {
+    RunLanes<Planar, 1>(models, options, result.begin());
+  }
   return std::move(result[0]);
 }
 

@@ -22,6 +22,11 @@ namespace {
 inline constexpr int kLimbSlots = kMaxLimbs + packs3::P::kWidth;
 inline constexpr int kAxisSlots = 2 * kMaxLimbs + packs3::P::kWidth;
 
+// The shape a step computes: at t_{k+1} (the other of the state's two).
+inline const Shape3& NextShape(const State3& s) {
+  return s.shapes[static_cast<size_t>((s.step + 1) & 1)];
+}
+
 // Rz(yaw) Rp(pitch) with
 //   Rz(a) = [[cos a, -sin a, 0], [sin a, cos a, 0], [0, 0, 1]]
 //   Rp(a) = [[cos a, 0, -sin a], [0, 1, 0], [sin a, 0, cos a]]
@@ -182,8 +187,8 @@ struct Contact3 {
   double normal_mass;  // 1 / (1/M + (r x n) . I^-1 (r x n))
   double kinv[2][2];  // inverse of the tangential block of the effective-mass K
   double target_vn;   // normal velocity the normal impulse aims for
-  double jn = 0;      // accumulated normal impulse
-  double jx = 0, jy = 0;  // accumulated friction impulse (x, y)
+  double jn;          // accumulated normal impulse
+  double jx, jy;      // accumulated friction impulse (x, y)
 };
 
 // w = I_world^-1 (L - L_int).
@@ -199,6 +204,7 @@ Contact3 MakeContact(const Model& model, const Mat3& inv_inertia_world, Vec3 r,
   Contact3 c;
   c.r = r;
   c.u = u;
+  c.jn = c.jx = c.jy = 0.0;
   const Vec3 rx{0.0, r.z, -r.y};  // r x (1, 0, 0)
   const Vec3 ry{-r.z, 0.0, r.x};  // r x (0, 1, 0)
   const Vec3 rz{r.y, -r.x, 0.0};  // r x (0, 0, 1)
@@ -217,41 +223,83 @@ Contact3 MakeContact(const Model& model, const Mat3& inv_inertia_world, Vec3 r,
   return c;
 }
 
-// Step 5: as in 2D (physics2d.cc), with friction a 2-vector:
-//   j_t' = j_t - K_tt^-1 v_p,t, scaled back onto the disc |j_t'| <= mu jn'.
-void SolveContacts(const Model& model, const Mat3& inv_inertia_world,
-                   Vec3 l_int, int count, Contact3* contacts, State3* s) {
+// Step 5's sequential impulses at one contact, as in 2D (physics2d.cc), with
+// friction a 2-vector:
+//   jn' = clamp(jn + m_n (target - v_p,n), 0, jn_max);
+//   j_t' = j_t - K_tt^-1 v_p,t, scaled back onto the disc |j_t'| <= mu jn';
+// each change applied to v and L, and w = I_world^-1 (L - L_int) renewed.
+inline void SolveOneContact(const Model& model, const Mat3& inv_inertia_world,
+                            Vec3 l_int, Contact3& c, State3* s, Vec3* w) {
   const double mu = model.settings.friction;
   const double jn_max = model.max_normal_impulse;
-  Vec3 w = AngularVelocity(inv_inertia_world, s->L, l_int);
-  for (int iter = 0; iter < model.settings.impulse_iterations; ++iter) {
-    for (int ci = 0; ci < count; ++ci) {
-      Contact3& c = contacts[ci];
-      Vec3 vp = s->v + Cross(w, c.r) + c.u;
-      const double jn =
-          std::clamp(c.jn + c.normal_mass * (c.target_vn - vp.z), 0.0, jn_max);
-      const double dn = jn - c.jn;
-      c.jn = jn;
-      s->v.z += dn * model.inv_mass;
-      s->L = s->L + Vec3{c.r.y * dn, -c.r.x * dn, 0.0};  // r x (0, 0, dn)
-      w = AngularVelocity(inv_inertia_world, s->L, l_int);
+  Vec3 vp = s->v + Cross(*w, c.r) + c.u;
+  const double jn =
+      std::clamp(c.jn + c.normal_mass * (c.target_vn - vp.z), 0.0, jn_max);
+  const double dn = jn - c.jn;
+  c.jn = jn;
+  s->v.z += dn * model.inv_mass;
+  s->L = s->L + Vec3{c.r.y * dn, -c.r.x * dn, 0.0};  // r x (0, 0, dn)
+  *w = AngularVelocity(inv_inertia_world, s->L, l_int);
 
-      vp = s->v + Cross(w, c.r) + c.u;
-      double jx = c.jx - (c.kinv[0][0] * vp.x + c.kinv[0][1] * vp.y);
-      double jy = c.jy - (c.kinv[1][0] * vp.x + c.kinv[1][1] * vp.y);
-      const double limit = mu * jn;
-      const double magnitude = Sqrt(jx * jx + jy * jy);
-      if (magnitude > limit) {
-        const double scale = magnitude > 0.0 ? limit / magnitude : 0.0;
-        jx *= scale;
-        jy *= scale;
+  vp = s->v + Cross(*w, c.r) + c.u;
+  double jx = c.jx - (c.kinv[0][0] * vp.x + c.kinv[0][1] * vp.y);
+  double jy = c.jy - (c.kinv[1][0] * vp.x + c.kinv[1][1] * vp.y);
+  const double limit = mu * jn;
+  const double magnitude = Sqrt(jx * jx + jy * jy);
+  if (magnitude > limit) {
+    const double scale = magnitude > 0.0 ? limit / magnitude : 0.0;
+    jx *= scale;
+    jy *= scale;
+  }
+  const Vec3 dj{jx - c.jx, jy - c.jy, 0.0};
+  c.jx = jx;
+  c.jy = jy;
+  s->v = s->v + model.inv_mass * dj;
+  s->L = s->L + Cross(c.r, dj);
+  *w = AngularVelocity(inv_inertia_world, s->L, l_int);
+}
+
+// One lane's step in progress: what each phase of a step hands on to the
+// next. Lanes step in lockstep (StepLanes3): every phase runs for all of them
+// before the next, so that the CPU overlaps their serial chains, while each
+// lane's arithmetic stays its own, in Step3's order.
+struct Lane3 {
+  const Model* model;
+  State3* s;
+  Vec3 l_int_body;  // step 2's L_int, body axes
+  std::array<Contact3, kMaxNodes> contacts;
+  int count = 0;  // contacts in use
+  Mat3 inv_inertia_world;
+  Vec3 l_int;      // R L_int,body
+  double deepest;  // the deepest contact's depth
+  // Version 2: the attempt's kinetic energy before and after the impulses
+  // (with reports), and -I_world^-1 L_int at the contacts' pose.
+  double kinetic_before = 0, kinetic_after = 0;
+  Vec3 w_int{0.0, 0.0, 0.0};
+};
+
+// SolveOneContact over every contact of each active lane,
+// impulse_iterations rounds each, the lanes interleaved contact by contact.
+void SolveContactsLanes(Lane3* lanes, const int* active, int n) {
+  Vec3 w[kMaxLanes3];
+  int rounds = 0, most = 0;
+  for (int j = 0; j < n; ++j) {
+    const Lane3& lane = lanes[active[j]];
+    w[j] = AngularVelocity(lane.inv_inertia_world, lane.s->L, lane.l_int);
+    rounds = std::max(rounds, lane.model->settings.impulse_iterations);
+    most = std::max(most, lane.count);
+  }
+  for (int iter = 0; iter < rounds; ++iter) {
+    for (int ci = 0; ci < most; ++ci) {
+      for (int j = 0; j < n; ++j) {
+        Lane3& lane = lanes[active[j]];
+        if (ci >= lane.count ||
+            iter >= lane.model->settings.impulse_iterations) {
+          continue;
+        }
+        SolveOneContact(*lane.model, lane.inv_inertia_world, lane.l_int,
+                        lane.contacts[static_cast<size_t>(ci)], lane.s, &w[j]);
       }
-      const Vec3 dj{jx - c.jx, jy - c.jy, 0.0};
-      c.jx = jx;
-      c.jy = jy;
-      s->v = s->v + model.inv_mass * dj;
-      s->L = s->L + Cross(c.r, dj);
-      w = AngularVelocity(inv_inertia_world, s->L, l_int);
     }
   }
 }
@@ -262,10 +310,6 @@ Vec3 BodyAngularVelocity(const Mat3& rot, const Mat3& inv_inertia_body, Vec3 L,
                          Vec3 l_int_body) {
   return rot * (inv_inertia_body * (TransposeTimes(rot, L) - l_int_body));
 }
-
-}  // namespace
-
-namespace {
 
 // Steps 1-2: the shape at motor time t into the state's spare buffer, and the
 // internal angular momentum of the change, in body axes:
@@ -287,18 +331,29 @@ Vec3 AdvanceShape(const Model& model, double t, State3* s) {
   return model.inv_dt * l_int_body;
 }
 
-// The midpoint rotation of step 4, from q_k with the state's L:
+// The midpoint rotation of step 4 for each active lane j, from q_k[j] with the
+// state's L:
 //   q_h = normalise(Q(w dt/2) q_k), w = R(q_k) I^-1 (R(q_k)^T L - L_int,body);
 //   w_h = I_world(q_h)^-1 (L - R(q_h) L_int,body);
 //   q_{k+1} = normalise(Q(w_h dt) q_k).
-Quat MidpointRotation(const Model& model, const Shape3& next, Quat q_k, Vec3 L,
-                      Vec3 l_int_body) {
-  const Vec3 w = BodyAngularVelocity(ToMatrix(q_k), next.inv_inertia, L,
-                                     l_int_body);
-  const Quat q_half = Normalize(FromRotationVector((0.5 * model.dt) * w) * q_k);
-  const Vec3 w_half =
-      BodyAngularVelocity(ToMatrix(q_half), next.inv_inertia, L, l_int_body);
-  return Normalize(FromRotationVector(model.dt * w_half) * q_k);
+void MidpointRotationLanes(Lane3* lanes, const int* active, int n,
+                           const Quat* q_k) {
+  Quat q_half[kMaxLanes3];
+  for (int j = 0; j < n; ++j) {
+    const Lane3& lane = lanes[active[j]];
+    const Vec3 w =
+        BodyAngularVelocity(ToMatrix(q_k[j]), NextShape(*lane.s).inv_inertia,
+                            lane.s->L, lane.l_int_body);
+    q_half[j] =
+        Normalize(FromRotationVector((0.5 * lane.model->dt) * w) * q_k[j]);
+  }
+  for (int j = 0; j < n; ++j) {
+    Lane3& lane = lanes[active[j]];
+    const Vec3 w_half =
+        BodyAngularVelocity(ToMatrix(q_half[j]), NextShape(*lane.s).inv_inertia,
+                            lane.s->L, lane.l_int_body);
+    lane.s->q = Normalize(FromRotationVector(lane.model->dt * w_half) * q_k[j]);
+  }
 }
 
 // StepReport's kinetic energy at the state's pose: M |v|^2 / 2 +
@@ -387,183 +442,281 @@ int DetectContacts3(const Model& model, const Shape3& prev, const Shape3& next,
   return count;
 }
 
-void StepV1(const Model& model, State3* s, StepReport* report) {
-  const int64_t next_step = s->step + 1;
-  const double t = static_cast<double>(next_step) * model.dt;
-  const Shape3& prev = s->shapes[static_cast<size_t>(s->step & 1)];
-  const Shape3& next = s->shapes[static_cast<size_t>(next_step & 1)];
-  // 1-2. Shape at t_{k+1}, L_int,body.
-  const Vec3 l_int_body = AdvanceShape(model, t, s);
-  // 3. Gravity and damping.
-  s->v.z -= model.settings.gravity * model.dt;
-  s->v = model.linear_keep * s->v;
-  s->L = model.angular_keep * s->L;
-  // 4. Integrate: c += v dt, and the midpoint rotation.
-  s->c = s->c + model.dt * s->v;
-  s->q = MidpointRotation(model, next, s->q, s->L, l_int_body);
-  const double before =
-      report != nullptr ? RigidKinetic(model, next, *s, l_int_body) : 0.0;
-  double after = before;
-  // 5. Ground contact with R = R(q_{k+1}): I_world^-1 = R I_body^-1 R^T,
-  //    L_int = R L_int,body, r_i = R (b_i - b_c), u_i = R [delta (b_i - b_c)] /
-  //    dt.
-  std::array<Contact3, kMaxNodes> contacts;
-  Mat3 inv_inertia_world;
-  Vec3 l_int;
-  double deepest;
-  const int count =
-      DetectContacts3(model, prev, next, l_int_body, s,
-                      contacts.data(), &inv_inertia_world, &l_int, &deepest);
-  if (count > 0) {
-    SolveContacts(model, inv_inertia_world, l_int, count, contacts.data(), s);
-    if (report != nullptr) after = RigidKinetic(model, next, *s, l_int_body);
-    s->c.z += deepest;  // Lift: positions only.
-  }
-  s->step = next_step;
-  if (report == nullptr) return;
-  report->contacts = count;
-  report->motor_ticks = kMotorTicksPerStep;
-  const Vec3 w_int =
-      count > 0 ? -1.0 * (inv_inertia_world * l_int) : Vec3{0.0, 0.0, 0.0};
-  double effort;
-  MuscleEffort3(contacts.data(), count, w_int, &report->push_impulse, &effort);
-  report->muscle_work = LimbWork3(contacts.data(), count);
-  // The impulses' change of K, and the lift's M g d.
-  const double lift = count > 0 ? deepest : 0.0;
-  report->ground_energy =
-      after - before + model.total_mass * model.settings.gravity * lift;
-  report->deepest = Deepest3(model, *s);
-}
-
-struct Attempt3 {
-  std::array<Contact3, kMaxNodes> contacts;
-  int count = 0;
-  double kinetic_before = 0, kinetic_after = 0;
-  Vec3 l_int_body;
-  Vec3 w_int{0.0, 0.0, 0.0};  // -I_world^-1 L_int at the contacts' pose
+// A lane's pose at the start of a step, which version 2 returns to between
+// attempts.
+struct Pose3 {
+  Vec3 c, v;
+  Quat q;
+  Vec3 L;
 };
 
-// One version 2 attempt (docs/model.md 7): steps 1-4 at motor time tau', the
-// contacts of the predicted pose, the impulses, then the pose again from t_k
-// with the velocities the ground left (c += v' dt; the midpoint rotation with
-// L').
-void AttemptV2(const Model& model, const State3& start, int advance,
-               bool report, State3* s, Attempt3* attempt) {
-  const Shape3& prev = s->shapes[static_cast<size_t>(s->step & 1)];
-  const Shape3& next = s->shapes[static_cast<size_t>((s->step + 1) & 1)];
-  const double t =
-      static_cast<double>(s->motor_ticks + advance) * model.motor_tick;
-  const Vec3 l_int_body = AdvanceShape(model, t, s);
-  attempt->l_int_body = l_int_body;
-  s->v.z -= model.settings.gravity * model.dt;
-  s->v = model.linear_keep * s->v;
-  s->L = model.angular_keep * s->L;
-  s->c = s->c + model.dt * s->v;
-  s->q = MidpointRotation(model, next, s->q, s->L, l_int_body);
-  if (report) {
-    attempt->kinetic_before = attempt->kinetic_after =
-        RigidKinetic(model, next, *s, l_int_body);
+// Steps 1-4 for each active lane j, from its state's pose: the shape at motor
+// time t[j] and L_int,body (steps 1-2), gravity and damping (3), c += v dt and
+// the midpoint rotation (4).
+void PredictLanes(Lane3* lanes, const int* active, int n, const double* t) {
+  Quat q_k[kMaxLanes3];
+  for (int j = 0; j < n; ++j) {
+    Lane3& lane = lanes[active[j]];
+    const Model& model = *lane.model;
+    State3* s = lane.s;
+    lane.l_int_body = AdvanceShape(model, t[j], s);
+    s->v.z -= model.settings.gravity * model.dt;
+    s->v = model.linear_keep * s->v;
+    s->L = model.angular_keep * s->L;
+    s->c = s->c + model.dt * s->v;
+    q_k[j] = s->q;
   }
-  Mat3 inv_inertia_world;
-  Vec3 l_int;
-  double deepest;
-  attempt->count = DetectContacts3(model, prev, next, l_int_body, s,
-                                   attempt->contacts.data(), &inv_inertia_world,
-                                   &l_int, &deepest);
-  if (attempt->count == 0) return;  // the predicted pose stands
-  attempt->w_int = -1.0 * (inv_inertia_world * l_int);
-  const Vec3 pre_v = s->v, pre_L = s->L;
-  SolveContacts(model, inv_inertia_world, l_int, attempt->count,
-                attempt->contacts.data(), s);
-  // As in 2D (physics2d.cc, KeepTheGroundPassive): scale the solve's change
-  // by the largest lambda in [0, 1] with dK(lambda) <= lambda max(0, W),
-  //   A = M v.dv + dL . I_world^-1 (L - L_int),
-  //   B = M |dv|^2 / 2 + dL . I_world^-1 dL / 2.
-  const Vec3 dv = s->v - pre_v, dL = s->L - pre_L;
-  const double a = model.total_mass * Dot(pre_v, dv) +
-                   Dot(dL, inv_inertia_world * (pre_L - l_int));
+  MidpointRotationLanes(lanes, active, n, q_k);
+}
+
+// Step 5's contacts of each active lane at its predicted pose
+// (DetectContacts3); returns the lanes that touch the ground in `touching`,
+// and their number.
+int DetectLanes(Lane3* lanes, const int* active, int n, int* touching) {
+  int m = 0;
+  for (int j = 0; j < n; ++j) {
+    Lane3& lane = lanes[active[j]];
+    lane.count =
+        DetectContacts3(*lane.model, CurrentShape(*lane.s), NextShape(*lane.s),
+                        lane.l_int_body, lane.s, lane.contacts.data(),
+                        &lane.inv_inertia_world, &lane.l_int, &lane.deepest);
+    if (lane.count > 0) touching[m++] = active[j];
+  }
+  return m;
+}
+
+// Version 1 (docs/model.md 4) for every lane: steps 1-4, then the contacts
+// at R = R(q_{k+1}) with I_world^-1 = R I_body^-1 R^T, L_int = R L_int,body,
+// r_i = R (b_i - b_c), u_i = R [delta (b_i - b_c)] / dt; the impulses; and
+// the lift (positions only).
+void StepV1Lanes(Lane3* lanes, int n, StepReport* const* reports) {
+  // Zero-filled: GCC cannot see that only the first n are read.
+  int all[kMaxLanes3] = {};
+  double t[kMaxLanes3] = {}, before[kMaxLanes3] = {};
+  for (int j = 0; j < n; ++j) {
+    all[j] = j;
+    t[j] = static_cast<double>(lanes[j].s->step + 1) * lanes[j].model->dt;
+  }
+  PredictLanes(lanes, all, n, t);
+  for (int j = 0; j < n; ++j) {
+    const Lane3& lane = lanes[j];
+    before[j] = reports[j] != nullptr
+                    ? RigidKinetic(*lane.model, NextShape(*lane.s), *lane.s,
+                                   lane.l_int_body)
+                    : 0.0;
+  }
+  int touching[kMaxLanes3] = {};
+  const int m = DetectLanes(lanes, all, n, touching);
+  SolveContactsLanes(lanes, touching, m);
+  for (int j = 0; j < n; ++j) {
+    Lane3& lane = lanes[j];
+    const Model& model = *lane.model;
+    State3* s = lane.s;
+    StepReport* report = reports[j];
+    double after = before[j];
+    if (lane.count > 0) {
+      if (report != nullptr) {
+        after = RigidKinetic(model, NextShape(*s), *s, lane.l_int_body);
+      }
+      s->c.z += lane.deepest;  // Lift: positions only.
+    }
+    s->step += 1;
+    if (report == nullptr) continue;
+    report->contacts = lane.count;
+    report->motor_ticks = kMotorTicksPerStep;
+    const Vec3 w_int = lane.count > 0
+                           ? -1.0 * (lane.inv_inertia_world * lane.l_int)
+                           : Vec3{0.0, 0.0, 0.0};
+    double effort;
+    MuscleEffort3(lane.contacts.data(), lane.count, w_int,
+                  &report->push_impulse, &effort);
+    report->muscle_work = LimbWork3(lane.contacts.data(), lane.count);
+    // The impulses' change of K, and the lift's M g d.
+    const double lift = lane.count > 0 ? lane.deepest : 0.0;
+    report->ground_energy =
+        after - before[j] + model.total_mass * model.settings.gravity * lift;
+    report->deepest = Deepest3(model, *s);
+  }
+}
+
+// As in 2D (physics2d.cc, KeepTheGroundPassive): scales the solve's change of
+// a touching lane by the largest lambda in [0, 1] with dK(lambda) <= lambda
+// max(0, W),
+//   A = M v.dv + dL . I_world^-1 (L - L_int),
+//   B = M |dv|^2 / 2 + dL . I_world^-1 dL / 2.
+void KeepTheGroundPassive3(const Pose3& pre, Lane3* lane) {
+  const Model& model = *lane->model;
+  State3* s = lane->s;
+  const Vec3 dv = s->v - pre.v, dL = s->L - pre.L;
+  const double a = model.total_mass * Dot(pre.v, dv) +
+                   Dot(dL, lane->inv_inertia_world * (pre.L - lane->l_int));
   const double b = 0.5 * model.total_mass * Dot(dv, dv) +
-                   0.5 * Dot(dL, inv_inertia_world * dL);
+                   0.5 * Dot(dL, lane->inv_inertia_world * dL);
   const double limb =
-      std::max(0.0, LimbWork3(attempt->contacts.data(), attempt->count));
+      std::max(0.0, LimbWork3(lane->contacts.data(), lane->count));
   if (a + b > limb && b > 0.0) {
     const double lambda = std::clamp((limb - a) / b, 0.0, 1.0);
-    s->v = pre_v + lambda * dv;
-    s->L = pre_L + lambda * dL;
-    for (int ci = 0; ci < attempt->count; ++ci) {
-      Contact3& c = attempt->contacts[static_cast<size_t>(ci)];
+    s->v = pre.v + lambda * dv;
+    s->L = pre.L + lambda * dL;
+    for (int ci = 0; ci < lane->count; ++ci) {
+      Contact3& c = lane->contacts[static_cast<size_t>(ci)];
       c.jn *= lambda;
       c.jx *= lambda;
       c.jy *= lambda;
     }
   }
-  if (report) {
-    attempt->kinetic_after = RigidKinetic(model, next, *s, l_int_body);
+}
+
+// One version 2 attempt (docs/model.md 7) of each active lane j, lane
+// active[j] at advance[j] ticks from start[j]: steps 1-4 at motor time tau',
+// the contacts of the predicted pose, the impulses kept passive, then the pose
+// again from t_k with the velocities the ground left (c += v' dt; the midpoint
+// rotation with L').
+void AttemptV2Lanes(Lane3* lanes, const int* active, int n, const Pose3* start,
+                    const int* advance, StepReport* const* reports) {
+  double t[kMaxLanes3];
+  for (int j = 0; j < n; ++j) {
+    const Lane3& lane = lanes[active[j]];
+    t[j] = static_cast<double>(lane.s->motor_ticks + advance[active[j]]) *
+           lane.model->motor_tick;
   }
-  s->c = start.c + model.dt * s->v;
-  s->q = MidpointRotation(model, next, start.q, s->L, l_int_body);
-  const Mat3 rot = ToMatrix(s->q);
-  for (int i = 0; i < model.node_count; ++i) {
-    const size_t j = static_cast<size_t>(i);
-    s->offset[j] = rot * next.node[j];
+  PredictLanes(lanes, active, n, t);
+  for (int j = 0; j < n; ++j) {
+    Lane3& lane = lanes[active[j]];
+    if (reports[active[j]] == nullptr) continue;
+    lane.kinetic_before = lane.kinetic_after =
+        RigidKinetic(*lane.model, NextShape(*lane.s), *lane.s, lane.l_int_body);
+  }
+  int touching[kMaxLanes3] = {};
+  const int m = DetectLanes(lanes, active, n, touching);
+  Pose3 pre[kMaxLanes3];
+  for (int j = 0; j < m; ++j) {  // a lane without contacts keeps its pose
+    Lane3& lane = lanes[touching[j]];
+    lane.w_int = -1.0 * (lane.inv_inertia_world * lane.l_int);
+    pre[j].v = lane.s->v;
+    pre[j].L = lane.s->L;
+  }
+  SolveContactsLanes(lanes, touching, m);
+  Quat q_k[kMaxLanes3];
+  for (int j = 0; j < m; ++j) {
+    Lane3& lane = lanes[touching[j]];
+    KeepTheGroundPassive3(pre[j], &lane);
+    if (reports[touching[j]] != nullptr) {
+      lane.kinetic_after = RigidKinetic(*lane.model, NextShape(*lane.s),
+                                        *lane.s, lane.l_int_body);
+    }
+    lane.s->c = start[touching[j]].c + lane.model->dt * lane.s->v;
+    q_k[j] = start[touching[j]].q;
+  }
+  MidpointRotationLanes(lanes, touching, m, q_k);
+  for (int j = 0; j < m; ++j) {
+    const Lane3& lane = lanes[touching[j]];
+    const Mat3 rot = ToMatrix(lane.s->q);
+    const Shape3& next = NextShape(*lane.s);
+    for (int i = 0; i < lane.model->node_count; ++i) {
+      const size_t k = static_cast<size_t>(i);
+      lane.s->offset[k] = rot * next.node[k];
+    }
   }
 }
 
-void StepV2(const Model& model, State3* s, StepReport* report) {
-  const State3 start_pose = [&] {
-    State3 p;
-    p.c = s->c;
-    p.v = s->v;
-    p.q = s->q;
-    p.L = s->L;
-    return p;
-  }();
-  int advance = s->motor_advance;
-  double headroom = 0.0;
-  Attempt3 attempt;
-  for (;;) {
-    AttemptV2(model, start_pose, advance, report != nullptr, s, &attempt);
-    double push, effort;
-    MuscleEffort3(attempt.contacts.data(), attempt.count, attempt.w_int, &push,
-                  &effort);
-    const bool strong = !(push > model.max_push_impulse);
-    const bool powerful = !(effort > model.max_muscle_work);
-    // As in 2D: the headroom, and n' = min(n - 1, floor(n headroom)).
-    double fraction = std::numeric_limits<double>::infinity();
-    if (push > 0.0) {
-      fraction = std::min(fraction, model.max_push_impulse / push);
-    }
-    if (effort > 0.0) {
-      fraction = std::min(fraction, std::sqrt(model.max_muscle_work / effort));
-    }
-    headroom = fraction;
-    if (advance == 0 || (strong && powerful)) break;
-    const double scaled = std::floor(static_cast<double>(advance) * fraction);
-    advance = scaled >= 0.0 ? std::min(advance - 1, static_cast<int>(scaled)) : 0;
-    s->c = start_pose.c;
-    s->v = start_pose.v;
-    s->q = start_pose.q;
-    s->L = start_pose.L;
+// Version 2 for every lane: attempts until the muscles hold (strong and
+// powerful) or the clock stands still, each lane as Step3 alone would; the
+// lanes still retrying make the next attempt together.
+void StepV2Lanes(Lane3* lanes, int n, StepReport* const* reports) {
+  Pose3 start[kMaxLanes3];
+  int advance[kMaxLanes3], pending[kMaxLanes3];
+  double headroom[kMaxLanes3];
+  for (int j = 0; j < n; ++j) {
+    const State3& s = *lanes[j].s;
+    start[j] = {s.c, s.v, s.q, s.L};
+    advance[j] = s.motor_advance;
+    pending[j] = j;
   }
-  s->motor_ticks += advance;
-  s->motor_advance = NextFirstAdvance(advance, headroom);
-  s->step += 1;
-  if (report == nullptr) return;
-  report->contacts = attempt.count;
-  report->motor_ticks = advance;
-  double effort;
-  MuscleEffort3(attempt.contacts.data(), attempt.count, attempt.w_int,
-                &report->push_impulse, &effort);
-  report->muscle_work = LimbWork3(attempt.contacts.data(), attempt.count);
-  report->ground_energy = attempt.kinetic_after - attempt.kinetic_before;
-  report->deepest = Deepest3(model, *s);
+  int retrying = n;
+  while (retrying > 0) {
+    AttemptV2Lanes(lanes, pending, retrying, start, advance, reports);
+    int still = 0;
+    for (int j = 0; j < retrying; ++j) {
+      const int l = pending[j];
+      const Lane3& lane = lanes[l];
+      const Model& model = *lane.model;
+      double push, effort;
+      MuscleEffort3(lane.contacts.data(), lane.count, lane.w_int, &push,
+                    &effort);
+      const bool strong = !(push > model.max_push_impulse);
+      const bool powerful = !(effort > model.max_muscle_work);
+      // As in 2D: the headroom, and n' = min(n - 1, floor(n headroom)).
+      double fraction = std::numeric_limits<double>::infinity();
+      if (push > 0.0) {
+        fraction = std::min(fraction, model.max_push_impulse / push);
+      }
+      if (effort > 0.0) {
+        fraction =
+            std::min(fraction, std::sqrt(model.max_muscle_work / effort));
+      }
+      headroom[l] = fraction;
+      if (advance[l] == 0 || (strong && powerful)) continue;
+      const double scaled =
+          std::floor(static_cast<double>(advance[l]) * fraction);
+      advance[l] = scaled >= 0.0
+                       ? std::min(advance[l] - 1, static_cast<int>(scaled))
+                       : 0;
+      State3* s = lane.s;
+      s->c = start[l].c;
+      s->v = start[l].v;
+      s->q = start[l].q;
+      s->L = start[l].L;
+      pending[still++] = l;
+    }
+    retrying = still;
+  }
+  for (int j = 0; j < n; ++j) {
+    const Lane3& lane = lanes[j];
+    State3* s = lane.s;
+    s->motor_ticks += advance[j];
+    s->motor_advance = NextFirstAdvance(advance[j], headroom[j]);
+    s->step += 1;
+    StepReport* report = reports[j];
+    if (report == nullptr) continue;
+    report->contacts = lane.count;
+    report->motor_ticks = advance[j];
+    double effort;
+    MuscleEffort3(lane.contacts.data(), lane.count, lane.w_int,
+                  &report->push_impulse, &effort);
+    report->muscle_work = LimbWork3(lane.contacts.data(), lane.count);
+    report->ground_energy = lane.kinetic_after - lane.kinetic_before;
+    report->deepest = Deepest3(*lane.model, *s);
+  }
+}
+
+// `lanes` holds `count` lanes' scratch (its contents are overwritten).
+void StepLanesWithReports(const Model* const* models, State3* const* states,
+                          int count, StepReport* const* reports, Lane3* lanes) {
+  for (int j = 0; j < count; ++j) {
+    lanes[j].model = models[j];
+    lanes[j].s = states[j];
+  }
+  if (models[0]->settings.physics_version == 2) {
+    return StepV2Lanes(lanes, count, reports);
+  }
+  StepV1Lanes(lanes, count, reports);
 }
 
 }  // namespace
 
 void Step3(const Model& model, State3* s, StepReport* report) {
-  if (model.settings.physics_version == 2) return StepV2(model, s, report);
-  StepV1(model, s, report);
+  const Model* models[1] = {&model};
+  State3* states[1] = {s};
+  StepReport* reports[1] = {report};
+  Lane3 lane;
+  StepLanesWithReports(models, states, 1, reports, &lane);
+}
+
+void StepLanes3(const Model* const* models, State3* const* states, int count) {
+  StepReport* none[kMaxLanes3] = {};
+  Lane3 lanes[kMaxLanes3];
+  StepLanesWithReports(models, states, count, none, lanes);
 }
 
 bool IsFinite(const State3& s) {

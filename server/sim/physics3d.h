@@ -60,6 +60,17 @@ State3 InitialState3(const Model& model, Quat initial_orientation = Quat{});
 // version). Precondition: model.dims == 3. Fills `report` when not null.
 void Step3(const Model& model, State3* state, StepReport* report = nullptr);
 
+// Up to this many states advance together in StepLanes3.
+inline constexpr int kMaxLanes3 = 8;
+
+// Advances `count` (1..kMaxLanes3) independent states by one step each,
+// exactly as Step3 would, bit for bit (precondition: the models share one
+// physics version, and model.dims == 3); faster per state, because the
+// lanes' serial chains (the midpoint rotation, the sequential impulses)
+// overlap in the CPU. models[l] drives states[l]; lanes may share a model but
+// not a state.
+void StepLanes3(const Model* const* models, State3* const* states, int count);
+
 inline const Shape3& CurrentShape(const State3& s) {
   return s.shapes[s.step & 1];
 }

@@ -303,6 +303,63 @@ TEST_P(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
   EXPECT_FALSE(batch[5].ok());
 }
 
+// Spatial figures in lane groups of up to kMaxLanes3: every lane's results
+// are a lone evaluation's, bit for bit, with different solver lengths, weak
+// muscles (lanes retrying different numbers of times) and an exploding
+// figure in one group.
+TEST(EvaluateBatchTest, SpatialLanesMatchLoneEvaluationsBitForBit) {
+  for (int version : {1, 2}) {
+    std::vector<Model> models;
+    std::vector<bool> weak;
+    SplitMix64 rng(47 + static_cast<uint64_t>(version));
+    for (int i = 0; i < 19; ++i) {
+      Settings settings = DefaultSettings(version);
+      settings.duration_s = 3;
+      if (i % 5 == 1) settings.impulse_iterations = 2 + i % 7;
+      weak.push_back(i % 4 == 2);
+      if (weak.back()) settings.muscle_strength = 1.1;  // the clock yields
+      if (i % 6 == 3) settings.friction = 0.3;
+      models.push_back(CompileOrDie(
+          Morph3dSpecies(), RandomGenes(Morph3dSpecies(), &rng), settings));
+    }
+    Phenotype exploding =
+        *Express("morph3d", RandomGenes(Morph3dSpecies(), &rng));
+    for (double& l : exploding.body.length) l = 1e200;
+    Settings short_run = DefaultSettings(version);
+    short_run.duration_s = 3;
+    models.insert(models.begin() + 3, CompileOrDie(exploding, short_run));
+    weak.insert(weak.begin() + 3, false);
+    std::vector<const Model*> pointers;
+    for (const Model& m : models) pointers.push_back(&m);
+    const std::vector<absl::StatusOr<Evaluation>> batch =
+        EvaluateBatch(pointers);
+    ASSERT_EQ(batch.size(), models.size());
+    EXPECT_FALSE(batch[3].ok());
+    for (size_t i = 0; i < models.size(); ++i) {
+      const absl::StatusOr<Evaluation> lone =
+          Evaluate(models[i], {.record_trace = true});
+      ASSERT_EQ(batch[i].ok(), lone.ok()) << i;
+      if (!lone.ok()) {
+        EXPECT_EQ(batch[i].status(), lone.status());
+        continue;
+      }
+      EXPECT_EQ(batch[i]->trace_hash, lone->trace_hash) << version << " " << i;
+      EXPECT_EQ(batch[i]->displacement, lone->displacement) << i;
+      EXPECT_EQ(batch[i]->distance, lone->distance) << i;
+      EXPECT_EQ(batch[i]->head_height, lone->head_height) << i;
+      EXPECT_EQ(batch[i]->upright_displacement, lone->upright_displacement)
+          << i;
+      EXPECT_EQ(batch[i]->motor_clock, lone->motor_clock) << i;
+      if (version == 2 && weak[i]) {
+        EXPECT_LT(lone->motor_clock, 1.0) << i;
+      }
+      const absl::StatusOr<GaitReport> gait = AnalyzeGait(models[i]);
+      ASSERT_TRUE(gait.ok()) << gait.status();
+      EXPECT_EQ(gait->evaluation.trace_hash, lone->trace_hash) << i;
+    }
+  }
+}
+
 int pauses = 0;  // PausePoint's count (the pause point takes no context)
 void CountPause() { ++pauses; }
 
