@@ -79,16 +79,16 @@ void RotationsBetween(const Vec3* a, const Vec3* b, int count, Vec3* out) {
   }
 }
 
-// Adds s * (x x^T) to m.
-void AddOuter(double s, Vec3 x, Mat3* m) {
+// Adds s * (x x^T), element by element m_rc += (s x_r) x_c, to a matrix held
+// as rows of (column 0, column 1) pairs and a column 2 (ComputeShape3).
+inline void AddOuterRows(double s, Vec3 x, simd::F64x2* row01, double* col2) {
   const double v[3] = {x.x, x.y, x.z};
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) m->m[i][j] += s * v[i] * v[j];
+  const simd::F64x2 xy = simd::Set(x.y, x.x);
+  for (int r = 0; r < 3; ++r) {
+    const double t = s * v[r];
+    row01[r] = simd::Add(row01[r], simd::Mul(simd::Set1(t), xy));
+    col2[r] += t * x.z;
   }
-}
-
-void AddDiagonal(double s, Mat3* m) {
-  for (int i = 0; i < 3; ++i) m->m[i][i] += s;
 }
 
 }  // namespace
@@ -143,16 +143,37 @@ void ComputeShape3(const Model& model, double t, Shape3* shape) {
     weighted = weighted + model.mass[i] * mid[i];
   }
   const Vec3 com = model.inv_mass * weighted;
-  Mat3 inertia = Mat3::Zero();
+  // The inertia's rows, columns 0 and 1 of each in one SSE2 register and
+  // column 2 beside it; each element gets exactly the scalar sums
+  //   m_rc += diag (r = c);  m_rc += (s e_r) e_c;  m_rc += (-m d_r) d_c,
+  // limb by limb. A diagonal term also adds +0 to its pair's other element,
+  // which changes nothing: a sum that starts at +0 is never -0.
+  simd::F64x2 row01[3] = {simd::Zero(), simd::Zero(), simd::Zero()};
+  double col2[3] = {0.0, 0.0, 0.0};
   for (int k = 0; k < n; ++k) {
     const size_t i = static_cast<size_t>(k);
     const Vec3 d = mid[i] - com;
     const Vec3 e = shape->axis[i];
     const double spin = 0.5 * model.mass[i] * kRodRadius * kRodRadius;
-    shape->rod[i] = d;
-    AddDiagonal(model.rod_inertia[i] + model.mass[i] * Dot(d, d), &inertia);
-    AddOuter(spin - model.rod_inertia[i], e, &inertia);
-    AddOuter(-model.mass[i], d, &inertia);
+    // Field by field: a struct copy here was two 8-byte stores read back as
+    // one 16-byte load, which stalls store forwarding.
+    shape->rod[i].x = d.x;
+    shape->rod[i].y = d.y;
+    shape->rod[i].z = d.z;
+    const double diag = model.rod_inertia[i] + model.mass[i] * Dot(d, d);
+    row01[0] = simd::Add(row01[0], simd::Set(0.0, diag));
+    row01[1] = simd::Add(row01[1], simd::Set(diag, 0.0));
+    col2[2] += diag;
+    AddOuterRows(spin - model.rod_inertia[i], e, row01, col2);
+    AddOuterRows(-model.mass[i], d, row01, col2);
+  }
+  Mat3 inertia;
+  for (int r = 0; r < 3; ++r) {
+    double pair[2];
+    simd::StoreU(pair, row01[r]);
+    inertia.m[r][0] = pair[0];
+    inertia.m[r][1] = pair[1];
+    inertia.m[r][2] = col2[r];
   }
   for (int i = 0; i <= n; ++i) {
     shape->node[static_cast<size_t>(i)] = node[static_cast<size_t>(i)] - com;

@@ -173,12 +173,15 @@ EVO_BATCH_BENCHMARKS(walker2d, "walker2d", std::nullopt);
 EVO_BATCH_BENCHMARKS(morph2d_12limbs, "morph2d", 1.0);
 // The spatial lanes have one path (SSE2 pairs for their sines and
 // arctangents).
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph3d_12limbs / sse2 / v1, "morph3d", 1.0,
-                  1, LanePath::kBaseline)
+// (A space around a slash would be part of the name.)
+// clang-format off
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph3d_12limbs/sse2/v1, "morph3d", 1.0, 1,
+                  LanePath::kBaseline)
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_EvaluateBatch, morph3d_12limbs / sse2 / v2, "morph3d", 1.0,
-                  2, LanePath::kBaseline)
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph3d_12limbs/sse2/v2, "morph3d", 1.0, 2,
+                  LanePath::kBaseline)
     ->Unit(benchmark::kMicrosecond);
+// clang-format on
 BENCHMARK_CAPTURE(BM_Evaluate, walker2d/v1, "walker2d", std::nullopt, 1)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Evaluate, walker2d/v2, "walker2d", std::nullopt, 2)
