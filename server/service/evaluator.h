@@ -56,8 +56,9 @@ class Evaluator {
 // request waiting for a core would wait that long behind an evaluation.
 sim::EvaluationOptions YieldingEvaluationOptions(bool record_trace = false);
 
-// Evaluates on the calling thread with sim::EvaluateBatch (planar figures in
-// lockstep lanes), yielding the CPU as YieldingEvaluationOptions does.
+// Evaluates on the calling thread with sim::EvaluateBatch (planar and spatial
+// figures in lockstep lanes), yielding the CPU as YieldingEvaluationOptions
+// does.
 class LocalEvaluator : public Evaluator {
  public:
   std::vector<absl::StatusOr<sim::Evaluation>> EvaluateBatch(

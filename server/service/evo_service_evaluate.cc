@@ -85,8 +85,9 @@ v1::EvaluateResponse ErrorResponse(const v1::EvaluateRequest& request,
 }
 
 // The model a request would be evaluated with, when it can run in lanes
-// beside others: planar, without a trace, and valid. Anything else goes
-// through EvaluateOne alone, which gives it its own result or error.
+// beside others: without a trace, and valid (planar and spatial figures both
+// have lanes). Anything else goes through EvaluateOne alone, which gives it
+// its own result or error.
 std::optional<sim::Model> LaneModel(const v1::EvaluateRequest& request) {
   if (request.include_trace()) return std::nullopt;
   if (!CheckSpecies(request.species(), "species").ok()) return std::nullopt;
@@ -95,7 +96,7 @@ std::optional<sim::Model> LaneModel(const v1::EvaluateRequest& request) {
   if (!settings.ok()) return std::nullopt;
   absl::StatusOr<sim::Phenotype> phenotype =
       sim::Express(request.species(), GenesFromProto(request.genes()));
-  if (!phenotype.ok() || phenotype->body.dims != 2) return std::nullopt;
+  if (!phenotype.ok()) return std::nullopt;
   absl::StatusOr<sim::Model> model = sim::Compile(*phenotype, *settings);
   if (!model.ok()) return std::nullopt;
   return *std::move(model);

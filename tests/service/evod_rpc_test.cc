@@ -122,15 +122,19 @@ TEST_F(EvodRpcTest, BatchEvaluateAnswersEveryRequestInOrder) {
 
 // A stream's waiting requests are evaluated together in lanes, on several
 // threads: every response must still be exactly the one a lone Evaluate
-// gives, whatever it shares its lanes with (planar figures of both physics
-// versions and durations, beside 3D figures, traces and bad genomes that
+// gives, whatever it shares its lanes with (planar and spatial figures of
+// both physics versions and durations, beside traces and bad genomes that
 // are evaluated alone).
 TEST_F(EvodRpcTest, BatchEvaluateInLanesAnswersAsLoneEvaluates) {
   std::vector<v1::EvaluateRequest> requests;
   for (int i = 0; i < 48; ++i) {
     v1::EvaluateRequest r;
-    const char* species = i % 11 == 4 ? "morph3d" : i % 3 == 1 ? "morph2d"
-                                                               : "walker2d";
+    // 3D figures alone between planar ones, and six in a row (one group of
+    // spatial lanes).
+    const bool spatial = i % 11 == 4 || (i >= 30 && i < 36);
+    const char* species = spatial      ? "morph3d"
+                          : i % 3 == 1 ? "morph2d"
+                                       : "walker2d";
     r.set_species(species);
     const int genes = species[5] == '3' ? 52 : species[0] == 'm' ? 32 : 17;
     for (int g = 0; g < genes; ++g) {
