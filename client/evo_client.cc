@@ -98,6 +98,37 @@ bool ReadAll(grpc::ClientContext* context, Stream* stream,
   return false;
 }
 
+// BatchEvaluate's messages (proto EvaluateRequest.batch): runs of requests
+// without a trace or a batch of their own go up to kGenomesPerMessage to a
+// carrier message; any other request, and a run of one, goes alone.
+constexpr size_t kGenomesPerMessage = 256;
+
+struct BatchMessage {
+  size_t begin, end;  // the requests it carries: [begin, end)
+  bool carrier;       // sent as one message with these requests as its batch
+};
+
+std::vector<BatchMessage> PackBatch(
+    absl::Span<const v1::EvaluateRequest> requests) {
+  std::vector<BatchMessage> messages;
+  size_t i = 0;
+  while (i < requests.size()) {
+    const auto packable = [&](size_t k) {
+      return !requests[k].include_trace() && requests[k].batch_size() == 0;
+    };
+    size_t end = i + 1;
+    if (packable(i)) {
+      while (end < requests.size() && end - i < kGenomesPerMessage &&
+             packable(end)) {
+        ++end;
+      }
+    }
+    messages.push_back({i, end, end - i > 1});
+    i = end;
+  }
+  return messages;
+}
+
 bool IsUnbounded(absl::Duration timeout) {
   return timeout <= absl::ZeroDuration() || timeout == absl::InfiniteDuration();
 }
@@ -255,15 +286,61 @@ absl::Status EvoClient::BatchEvaluate(
   ScopedCall call(options.canceller, &context);
   if (!call.attached()) return ScopedCall::CancelledByClient();
   auto stream = stub_->BatchEvaluate(&context);
+  const std::vector<BatchMessage> messages = PackBatch(requests);
   // The sync API needs a writer thread: writing everything before reading can
   // deadlock on flow control once the server's responses fill the window.
-  std::thread writer([&stream, requests] {
-    for (const v1::EvaluateRequest& request : requests) {
-      if (!stream->Write(request)) break;  // the call failed or was cancelled
+  std::thread writer([&stream, &messages, requests] {
+    for (const BatchMessage& m : messages) {
+      bool written;
+      if (m.carrier) {
+        v1::EvaluateRequest carrier;
+        for (size_t i = m.begin; i < m.end; ++i) {
+          *carrier.add_batch() = requests[i];
+        }
+        written = stream->Write(carrier);
+      } else {
+        written = stream->Write(requests[m.begin]);
+      }
+      if (!written) break;  // the call failed or was cancelled
     }
     stream->WritesDone();
   });
-  const bool stopped = ReadAll(&context, stream.get(), on_response);
+  // One response per message, in order; a carrier's holds its genomes' in
+  // its batch, or (a carrier evod refused) one error for all of them.
+  size_t next = 0;
+  v1::EvaluateResponse response;
+  bool stopped = false;
+  while (!stopped && stream->Read(&response)) {
+    if (next >= messages.size()) break;  // more answers than messages
+    const BatchMessage& m = messages[next++];
+    if (!m.carrier) {
+      stopped = !on_response(response);
+      continue;
+    }
+    const size_t count = m.end - m.begin;
+    if (static_cast<size_t>(response.batch_size()) == count) {
+      for (const v1::EvaluateResponse& one : response.batch()) {
+        if (!on_response(one)) {
+          stopped = true;
+          break;
+        }
+      }
+      continue;
+    }
+    for (size_t i = m.begin; i < m.end && !stopped; ++i) {
+      v1::EvaluateResponse error;
+      error.set_tag(requests[i].tag());
+      error.set_error_code(response.error_code() != 0 ? response.error_code()
+                                                      : 13);  // INTERNAL
+      error.set_error_message(response.error_message());
+      stopped = !on_response(error);
+    }
+  }
+  if (stopped) {
+    context.TryCancel();
+    while (stream->Read(&response)) {
+    }
+  }
   writer.join();
   const grpc::Status status = stream->Finish();
   if (stopped) return absl::OkStatus();

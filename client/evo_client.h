@@ -175,8 +175,11 @@ class EvoClient {
   absl::StatusOr<v1::EvaluateResponse> Evaluate(
       const v1::EvaluateRequest& request, const CallOptions& options = {});
   // Sends every request (from a writer thread) while reading the responses,
-  // which come in request order; a bad genome gets error_code set in its own
-  // response and the stream goes on.
+  // which come in request order, one per request; a bad genome gets
+  // error_code set in its own response and the stream goes on. Runs of
+  // requests without a trace go up to 256 to a message
+  // (EvaluateRequest.batch), which costs gRPC a small part of 256 messages'
+  // work on both sides.
   absl::Status BatchEvaluate(absl::Span<const v1::EvaluateRequest> requests,
                              const Callback<v1::EvaluateResponse>& on_response,
                              const CallOptions& options = {});

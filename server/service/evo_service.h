@@ -28,6 +28,7 @@
 #define EVO_SERVER_SERVICE_EVO_SERVICE_H_
 
 #include <atomic>
+#include <functional>
 #include <string>
 #include <utility>
 
@@ -236,6 +237,9 @@ class EvoService final : public v1::Evo::Service {
   // evaluated together in lanes (evo_service_evaluate.cc).
   std::vector<v1::EvaluateResponse> EvaluateTogether(
       const Caller& caller, const std::vector<v1::EvaluateRequest>& requests);
+  std::vector<v1::EvaluateResponse> AnswerMessages(
+      const Caller& caller, std::vector<v1::EvaluateRequest>* messages,
+      const std::function<bool()>& keep_going);
   // The quotas every write on a user's behalf carries into the store.
   storage::Quota WriteQuota() const;
   absl::Status FillPopulation(const storage::PopulationRecord& record,

@@ -2,6 +2,8 @@
 // run by the evaluation gate (evaluation_gate.h) on the handler's thread and
 // threads of their own, never queued behind population work.
 #include <algorithm>
+#include <functional>
+#include <iterator>
 #include <optional>
 #include <string>
 #include <thread>
@@ -22,10 +24,13 @@ namespace {
 
 // Up to 10 s of motion at 120 steps/s, the defaults: a few milliseconds.
 constexpr int64_t kQuickSteps = 1200;
-// BatchEvaluate: requests read ahead of the evaluation, and the most taken
-// together (lanes of sim::EvaluateBatch, split across the threads).
-constexpr size_t kReadAhead = 128;
-constexpr size_t kMostTogether = 64;
+// BatchEvaluate: genomes read ahead of the evaluation, and the most taken
+// together (lanes of sim::EvaluateBatch, split across the threads), counted
+// by genome whether they come one to a message or many (a batch).
+constexpr size_t kReadAhead = 512;
+constexpr size_t kMostTogether = 256;
+// The most genomes one BatchEvaluate message may carry (EvaluateRequest.batch).
+constexpr int kMostInOneMessage = 1000;
 // The most quick evaluations one slice runs inline, on the handler's thread.
 constexpr size_t kMostInline = 16;
 
@@ -100,6 +105,42 @@ std::optional<sim::Model> LaneModel(const v1::EvaluateRequest& request) {
   absl::StatusOr<sim::Model> model = sim::Compile(*phenotype, *settings);
   if (!model.ok()) return std::nullopt;
   return *std::move(model);
+}
+
+// The genomes a BatchEvaluate message carries: itself, or its batch.
+size_t GenomesIn(const v1::EvaluateRequest& message) {
+  return message.batch_size() == 0 ? 1
+                                   : static_cast<size_t>(message.batch_size());
+}
+
+// Whether a message with a batch is a well-formed carrier (the proto's
+// EvaluateRequest.batch): nothing of its own but its tag, at most
+// kMostInOneMessage genomes, none with a batch or a trace.
+absl::Status CheckCarrier(const v1::EvaluateRequest& message) {
+  if (!message.species().empty() || message.genes_size() > 0 ||
+      message.has_settings() || message.include_trace()) {
+    return absl::InvalidArgumentError(
+        "batch: a message with a batch carries no genome of its own (leave "
+        "species, genes, settings and include_trace unset)");
+  }
+  if (message.batch_size() > kMostInOneMessage) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("batch: ", message.batch_size(),
+                     " genomes in one message; at most ", kMostInOneMessage));
+  }
+  for (int i = 0; i < message.batch_size(); ++i) {
+    const v1::EvaluateRequest& genome = message.batch(i);
+    if (genome.batch_size() > 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("batch[", i, "].batch: a batch cannot hold batches"));
+    }
+    if (genome.include_trace()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "batch[", i,
+          "].include_trace: a trace goes in a message of its own"));
+    }
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -212,6 +253,65 @@ std::vector<v1::EvaluateResponse> EvoService::EvaluateTogether(
   return responses;
 }
 
+// The answers to BatchEvaluate messages, one per message in order: every
+// genome they carry, alone or in batches, is evaluated together
+// (EvaluateTogether, kMostTogether at a time), and a batch's answers go back
+// in one message. Empty when `keep_going`, asked between those parts, says
+// to stop.
+std::vector<v1::EvaluateResponse> EvoService::AnswerMessages(
+    const Caller& caller, std::vector<v1::EvaluateRequest>* messages,
+    const std::function<bool()>& keep_going) {
+  std::vector<v1::EvaluateRequest> genomes;
+  // Per message: how many of `genomes` it carried, or -1 for a bad carrier.
+  std::vector<int> carried;
+  std::vector<v1::EvaluateResponse> answers(messages->size());
+  for (size_t m = 0; m < messages->size(); ++m) {
+    v1::EvaluateRequest& message = (*messages)[m];
+    if (message.batch_size() == 0) {
+      carried.push_back(0);
+      genomes.push_back(std::move(message));
+      continue;
+    }
+    const absl::Status bad = CheckCarrier(message);
+    if (!bad.ok()) {
+      carried.push_back(-1);
+      answers[m] = ErrorResponse(message, bad);
+      continue;
+    }
+    carried.push_back(message.batch_size());
+    answers[m].set_tag(message.tag());
+    for (v1::EvaluateRequest& genome : *message.mutable_batch()) {
+      genomes.push_back(std::move(genome));
+    }
+  }
+  // At most kMostTogether at a time, so that a carrier of many long
+  // evaluations still lets the stream notice a loss between them.
+  std::vector<v1::EvaluateResponse> responses;
+  responses.reserve(genomes.size());
+  for (size_t begin = 0; begin < genomes.size(); begin += kMostTogether) {
+    if (begin > 0 && !keep_going()) return {};
+    const size_t end = std::min(genomes.size(), begin + kMostTogether);
+    const std::vector<v1::EvaluateRequest> part(
+        std::make_move_iterator(genomes.begin() +
+                                static_cast<ptrdiff_t>(begin)),
+        std::make_move_iterator(genomes.begin() + static_cast<ptrdiff_t>(end)));
+    for (v1::EvaluateResponse& r : EvaluateTogether(caller, part)) {
+      responses.push_back(std::move(r));
+    }
+  }
+  size_t next = 0;
+  for (size_t m = 0; m < messages->size(); ++m) {
+    if (carried[m] == 0) {
+      answers[m] = std::move(responses[next++]);
+      continue;
+    }
+    for (int i = 0; i < carried[m]; ++i) {
+      *answers[m].add_batch() = std::move(responses[next++]);
+    }
+  }
+  return answers;
+}
+
 // Answers every request, in order. The requests that have arrived by the time
 // the last ones are answered are evaluated together (EvaluateTogether); a
 // client that sends one and waits for its answer gets each evaluated alone, as
@@ -229,18 +329,26 @@ grpc::Status EvoService::BatchEvaluate(
   using Stream =
       grpc::ServerReaderWriter<v1::EvaluateResponse, v1::EvaluateRequest>;
   StreamReadAhead<v1::EvaluateRequest, Stream> reader(
-      stream, &recheck, kReadAhead, [context] { context->TryCancel(); });
-  std::vector<v1::EvaluateRequest> requests;
+      stream, &recheck, kReadAhead, [context] { context->TryCancel(); },
+      &GenomesIn);
+  std::vector<v1::EvaluateRequest> messages;
   while (!context->IsCancelled() &&
-         reader.Take(kMostTogether, &requests, options_.batch_linger)) {
+         reader.Take(kMostTogether, &messages, options_.batch_linger)) {
     // Requests read before a loss are not answered after it either.
     const absl::Status due = recheck.Due();
     if (!due.ok()) {
       reader.Stop();
       return ToGrpc(due);
     }
-    for (const v1::EvaluateResponse& response :
-         EvaluateTogether(caller, requests)) {
+    const std::vector<v1::EvaluateResponse> answers = AnswerMessages(
+        caller, &messages,
+        [&] { return !context->IsCancelled() && recheck.Due().ok(); });
+    if (answers.size() != messages.size()) {  // stopped between parts
+      reader.Stop();
+      const absl::Status lost = recheck.Due();
+      return lost.ok() ? grpc::Status::CANCELLED : ToGrpc(lost);
+    }
+    for (const v1::EvaluateResponse& response : answers) {
       if (!recheck.Write(stream, response)) {
         reader.Stop();
         return grpc::Status::CANCELLED;

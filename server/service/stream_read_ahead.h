@@ -12,6 +12,7 @@
 #ifndef EVO_SERVER_SERVICE_STREAM_READ_AHEAD_H_
 #define EVO_SERVER_SERVICE_STREAM_READ_AHEAD_H_
 
+#include <algorithm>
 #include <cstddef>
 #include <deque>
 #include <functional>
@@ -30,42 +31,55 @@ namespace evo::service {
 template <typename Request, typename Stream>
 class StreamReadAhead {
  public:
+  // How much of `capacity` and of Take's `most` a request counts for (at
+  // least 1): BatchEvaluate counts the genomes a message carries.
+  using Weight = std::function<size_t(const Request&)>;
+
   // Starts reading `stream` (not owned; it and `recheck` must outlive this
-  // object), holding at most `capacity` (>= 1) requests not yet taken.
-  // `cancel` cancels the call (grpc::ServerContext::TryCancel): the only way
-  // to end a read the client leaves open, used by Stop.
+  // object), holding requests not yet taken up to a total weight of
+  // `capacity` (>= 1; one request is read even if it weighs more). Without a
+  // `weight`, each request weighs 1. `cancel` cancels the call
+  // (grpc::ServerContext::TryCancel): the only way to end a read the client
+  // leaves open, used by Stop.
   StreamReadAhead(Stream* stream, StreamRecheck* recheck, size_t capacity,
-                  std::function<void()> cancel)
+                  std::function<void()> cancel, Weight weight = nullptr)
       : stream_(stream),
         recheck_(recheck),
         capacity_(capacity < 1 ? 1 : capacity),
         cancel_(std::move(cancel)),
+        weight_(std::move(weight)),
         thread_([this] { Loop(); }) {}
   StreamReadAhead(const StreamReadAhead&) = delete;
   StreamReadAhead& operator=(const StreamReadAhead&) = delete;
   ~StreamReadAhead() { Stop(); }
 
   // Blocks until a request is waiting or the reading has ended; then, with a
-  // positive `linger`, until `most` are waiting, the reading has ended or
-  // `linger` has passed (a client that sends a whole batch and half-closes
-  // gets it taken whole, not in pieces as it arrives); then moves up to
-  // `most` (>= 1) waiting requests, in order, into *out (replacing its
-  // contents). False, with *out empty, once the reading has ended and every
-  // request has been taken.
+  // positive `linger`, until requests of weight `most` are waiting, the
+  // reading has ended or `linger` has passed (a client that sends a whole
+  // batch and half-closes gets it taken whole, not in pieces as it arrives);
+  // then moves waiting requests, in order, into *out (replacing its
+  // contents): the first, and each next one while their weight stays within
+  // `most` (>= 1). False, with *out empty, once the reading has ended and
+  // every request has been taken.
   bool Take(size_t most, std::vector<Request>* out,
             absl::Duration linger = absl::ZeroDuration()) {
     out->clear();
     absl::MutexLock lock(&mu_);
     mu_.Await(absl::Condition(this, &StreamReadAhead::ReadyLocked));
-    if (linger > absl::ZeroDuration() && !ended_ && queue_.size() < most) {
+    if (linger > absl::ZeroDuration() && !ended_ && weight_queued_ < most) {
       const auto full_or_ended = [this, most]()
                                      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-                                       return ended_ || queue_.size() >= most;
+                                       return ended_ || weight_queued_ >= most;
                                      };
       mu_.AwaitWithTimeout(absl::Condition(&full_or_ended), linger);
     }
-    while (!queue_.empty() && out->size() < most) {
-      out->push_back(std::move(queue_.front()));
+    size_t taken = 0;
+    while (!queue_.empty()) {
+      const size_t next = queue_.front().second;
+      if (!out->empty() && taken + next > most) break;
+      taken += next;
+      weight_queued_ -= next;
+      out->push_back(std::move(queue_.front().first));
       queue_.pop_front();
     }
     return !out->empty();
@@ -96,7 +110,7 @@ class StreamReadAhead {
     return !queue_.empty() || ended_;
   }
   bool RoomLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    return queue_.size() < capacity_ || stopping_;
+    return weight_queued_ < capacity_ || stopping_;
   }
 
   void Loop() {
@@ -114,7 +128,10 @@ class StreamReadAhead {
         status_ = std::move(due);
         break;
       }
-      queue_.push_back(std::move(request));
+      const size_t weight =
+          weight_ == nullptr ? 1 : std::max<size_t>(1, weight_(request));
+      weight_queued_ += weight;
+      queue_.emplace_back(std::move(request), weight);
     }
     absl::MutexLock lock(&mu_);
     ended_ = true;
@@ -124,8 +141,11 @@ class StreamReadAhead {
   StreamRecheck* const recheck_;
   const size_t capacity_;
   const std::function<void()> cancel_;
+  const Weight weight_;
   mutable absl::Mutex mu_;
-  std::deque<Request> queue_ ABSL_GUARDED_BY(mu_);
+  // Requests not yet taken, with their weights, and the weights' sum.
+  std::deque<std::pair<Request, size_t>> queue_ ABSL_GUARDED_BY(mu_);
+  size_t weight_queued_ ABSL_GUARDED_BY(mu_) = 0;
   absl::Status status_ ABSL_GUARDED_BY(mu_);
   bool ended_ ABSL_GUARDED_BY(mu_) = false;
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;

@@ -174,6 +174,108 @@ TEST_F(EvodRpcTest, BatchEvaluateInLanesAnswersAsLoneEvaluates) {
   EXPECT_TRUE(batch[9].has_trace());
 }
 
+// Several genomes in one message (EvaluateRequest.batch) are answered in
+// one message, each exactly as a lone Evaluate; a carrier that breaks the
+// rules gets one INVALID_ARGUMENT response naming the field, and the stream
+// goes on. Raw messages, not EvoClient (which packs its own).
+TEST_F(EvodRpcTest, BatchEvaluateAnswersACarrierInOneMessage) {
+  std::unique_ptr<v1::Evo::Stub> stub = v1::Evo::NewStub(client_->channel());
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() +
+                       std::chrono::seconds(60));
+  auto stream = stub->BatchEvaluate(&context);
+  v1::EvaluateRequest carrier;
+  carrier.set_tag(7);
+  for (int i = 0; i < 5; ++i) {
+    v1::EvaluateRequest* genome = carrier.add_batch();
+    *genome = WalkerRequest(0.1 + 0.15 * i, 70 + static_cast<uint64_t>(i));
+    genome->mutable_settings()->set_duration_s(1);
+  }
+  carrier.mutable_batch(3)->set_genes(2, 7.0);  // its own error, in place
+  ASSERT_TRUE(stream->Write(carrier));
+  v1::EvaluateResponse response;
+  ASSERT_TRUE(stream->Read(&response));
+  EXPECT_EQ(response.tag(), 7u);
+  EXPECT_EQ(response.error_code(), 0);
+  ASSERT_EQ(response.batch_size(), 5);
+  for (int i = 0; i < 5; ++i) {
+    const v1::EvaluateResponse& one = response.batch(i);
+    EXPECT_EQ(one.tag(), 70u + static_cast<uint64_t>(i));
+    if (i == 3) {
+      EXPECT_EQ(one.error_code(), 3);
+      EXPECT_THAT(one.error_message(), HasSubstr("genes[2]"));
+      continue;
+    }
+    ASSERT_OK_AND_ASSIGN(lone, client_->Evaluate(carrier.batch(i)));
+    EXPECT_EQ(one.metrics().trace_hash(), lone.metrics().trace_hash()) << i;
+    EXPECT_EQ(one.metrics().displacement(), lone.metrics().displacement());
+  }
+
+  // Bad carriers, each answered alone with its tag and the field.
+  struct Bad {
+    const char* field;
+    v1::EvaluateRequest message;
+  };
+  std::vector<Bad> bad(4);
+  for (Bad& b : bad) *b.message.add_batch() = WalkerRequest(0.5);
+  bad[0].field = "batch: a message with a batch carries no genome";
+  bad[0].message.set_species("walker2d");
+  bad[1].field = "batch[1].batch: a batch cannot hold batches";
+  *bad[1].message.add_batch()->add_batch() = WalkerRequest(0.5);
+  bad[2].field = "batch[0].include_trace";
+  bad[2].message.mutable_batch(0)->set_include_trace(true);
+  bad[3].field = "batch: 1001 genomes in one message; at most 1000";
+  for (int i = 0; i < 1000; ++i)
+    *bad[3].message.add_batch() = WalkerRequest(0.5);
+  for (size_t b = 0; b < bad.size(); ++b) {
+    bad[b].message.set_tag(100 + b);
+    ASSERT_TRUE(stream->Write(bad[b].message));
+    ASSERT_TRUE(stream->Read(&response)) << b;
+    EXPECT_EQ(response.tag(), 100 + b);
+    EXPECT_EQ(response.error_code(), 3) << b;
+    EXPECT_THAT(response.error_message(), HasSubstr(bad[b].field));
+    EXPECT_EQ(response.batch_size(), 0);
+  }
+  // The stream goes on, with a lone genome.
+  v1::EvaluateRequest single = WalkerRequest(0.4, 9);
+  single.mutable_settings()->set_duration_s(1);
+  ASSERT_TRUE(stream->Write(single));
+  ASSERT_TRUE(stream->Read(&response));
+  EXPECT_EQ(response.tag(), 9u);
+  EXPECT_EQ(response.error_code(), 0);
+  EXPECT_EQ(response.metrics().steps(), 120);
+  stream->WritesDone();
+  EXPECT_FALSE(stream->Read(&response));
+  EXPECT_TRUE(stream->Finish().ok());
+}
+
+// EvoClient packs runs of genomes into carriers and unpacks the answers:
+// 600 requests (runs broken by traces and a request that is its own carrier)
+// come back one answer each, in order.
+TEST_F(EvodRpcTest, BatchEvaluateAllPacksAndUnpacksCarriers) {
+  std::vector<v1::EvaluateRequest> requests;
+  for (int i = 0; i < 600; ++i) {
+    requests.push_back(WalkerRequest(0.001 * i, static_cast<uint64_t>(i)));
+    requests.back().mutable_settings()->set_duration_s(0.05);
+  }
+  requests[300].set_include_trace(true);
+  requests[301].set_include_trace(true);
+  requests[450].clear_genes();      // its own error
+  v1::EvaluateRequest own_carrier;  // sent as it is, answered as one
+  own_carrier.set_tag(500);
+  own_carrier.add_batch()->Swap(&requests[500]);
+  *own_carrier.add_batch() = *own_carrier.mutable_batch(0);
+  requests[500] = own_carrier;
+  ASSERT_OK_AND_ASSIGN(responses, client_->BatchEvaluateAll(requests));
+  ASSERT_EQ(responses.size(), requests.size());
+  for (size_t i = 0; i < requests.size(); ++i) {
+    EXPECT_EQ(responses[i].tag(), i);
+    EXPECT_EQ(responses[i].error_code() != 0, i == 450) << i;
+    EXPECT_EQ(responses[i].has_trace(), i == 300 || i == 301) << i;
+    EXPECT_EQ(responses[i].batch_size(), i == 500 ? 2 : 0) << i;
+  }
+}
+
 TEST_F(EvodRpcTest, PopulationsAreCreatedListedAndDeleted) {
   const v1::Population a = CreatePopulation(client_.get(), "walker2d", 10, 1);
   EXPECT_THAT(a.name(), ::testing::StartsWith("populations/"));

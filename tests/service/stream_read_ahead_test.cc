@@ -119,6 +119,40 @@ TEST(StreamReadAheadTest, ReadsAtMostCapacityAhead) {
   EXPECT_EQ(next, 10);
 }
 
+// With a weight (BatchEvaluate counts the genomes a message carries), the
+// capacity and Take's `most` count weight, not messages: a message that
+// weighs more than what is left waits for the next Take, and one heavier than
+// `most` is taken alone.
+TEST(StreamReadAheadTest, AWeightCountsForCapacityAndTake) {
+  FakeStream stream;
+  StreamRecheck recheck = AlwaysAllowed();
+  // Message m weighs m (0 weighs 1, as every message weighs at least 1).
+  for (int m : {3, 2, 5, 0, 9, 1}) stream.Feed(m);
+  StreamReadAhead<int, FakeStream> reader(
+      &stream, &recheck, 10, [&] { stream.Cancel(); },
+      [](const int& m) { return static_cast<size_t>(m); });
+  // 3 + 2 + 5 = 10 fills the capacity: three reads, then it waits.
+  ASSERT_TRUE(AwaitReads(&stream, 3));
+  absl::SleepFor(absl::Milliseconds(50));
+  EXPECT_EQ(stream.Reads(), 3);
+  std::vector<int> taken;
+  ASSERT_TRUE(reader.Take(6, &taken));
+  EXPECT_EQ(taken, (std::vector<int>{3, 2}));  // 5 more would make 10 > 6
+  // Room for 0 and 9 (5 + 1 + 9 = 15), then none.
+  ASSERT_TRUE(AwaitReads(&stream, 5));
+  absl::SleepFor(absl::Milliseconds(50));
+  EXPECT_EQ(stream.Reads(), 5);
+  ASSERT_TRUE(reader.Take(6, &taken));
+  EXPECT_EQ(taken, (std::vector<int>{5, 0}));
+  ASSERT_TRUE(AwaitReads(&stream, 6));  // 9 queued: room again
+  ASSERT_TRUE(reader.Take(6, &taken));
+  EXPECT_EQ(taken, (std::vector<int>{9}));  // heavier than 6: alone
+  stream.Close();
+  ASSERT_TRUE(reader.Take(6, &taken));
+  EXPECT_EQ(taken, (std::vector<int>{1}));
+  EXPECT_FALSE(reader.Take(6, &taken));
+}
+
 // With a linger, a Take that finds part of a batch waits for the rest: until
 // `most` have come, the client half-closes, or the linger passes.
 TEST(StreamReadAheadTest, ALingerWaitsForTheRestOfABatch) {
