@@ -95,8 +95,12 @@ def main():
         frames = list(range(0, len(trace["times"]), step))
         panels = max(panels, len(frames))
         start_x = frame_points(trace, 0)[-1][0]
-        body.append(f'<text x="8" y="{y0 + PANEL_H / 2}" font-size="12" '
-                    f'fill="#222">{escape(label)}</text>')
+        # One line per comma-separated part, so long names fit the column.
+        parts = label.split(", ")
+        top = y0 + PANEL_H / 2 - 7 * (len(parts) - 1)
+        for n, part in enumerate(parts):
+            body.append(f'<text x="8" y="{top + 14 * n:.1f}" font-size="12" '
+                        f'fill="#222">{escape(part)}</text>')
         for i, f in enumerate(frames):
             body += panel(trace, f, LABEL_W + i * PANEL_W, y0, start_x)
     width = LABEL_W + panels * PANEL_W + 10

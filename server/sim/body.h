@@ -10,7 +10,8 @@
 namespace evo::sim {
 
 // Bodies have at most this many limbs (so kMaxLimbs + 1 nodes). morph2d and
-// morph3d reach 12; the headroom is for future body plans.
+// morph3d reach 12, the vertebrates 18; the headroom is for future body
+// plans.
 inline constexpr int kMaxLimbs = 32;
 inline constexpr int kMaxNodes = kMaxLimbs + 1;
 

@@ -117,6 +117,140 @@ Phenotype ExpressMorph3d(absl::Span<const double> g) {
   return p;
 }
 
+// Vertebrates (docs/model.md 3.4): a spine of N segments, each a spine limb
+// and a pair of legs at its far end. Segment s is limbs 3s (the spine: node
+// 3s - 2, or the head for s = 0, to node 3s + 1), 3s + 1 (the left leg) and
+// 3s + 2 (the right leg), both from node 3s + 1, whose reference is segment
+// s's spine. Series run along the spine: a spine attribute's value j goes to
+// segment j (segments 1..N-1 have spine joints), a leg attribute's value j to
+// segment j - 1, so a phase series' step turns into a wave travelling down the
+// spine.
+struct VertebrateLayout {
+  int segments;
+  std::vector<double> spine_length, leg_length;  // one value per segment
+};
+
+// Genes 0-10, shared by both vertebrates: N = 2 + int(g_0, 5), the spine
+// lengths 1-5 and the leg lengths 6-10.
+VertebrateLayout ExpressVertebrateBody(absl::Span<const double> g, Body* body) {
+  VertebrateLayout layout;
+  layout.segments = 2 + DecodeInt(g[0], 5);
+  const int n = layout.segments;
+  layout.spine_length = GenerateSeries(&g[1], n);
+  layout.leg_length = GenerateSeries(&g[6], n);
+  for (int s = 0; s < n; ++s) {
+    const size_t j = static_cast<size_t>(s);
+    const int spine_start = s == 0 ? 0 : 3 * s - 2;
+    AddLimb(spine_start, kLength.Map(layout.spine_length[j]), body);
+    for (int side = 0; side < 2; ++side) {
+      AddLimb(3 * s + 1, kLength.Map(layout.leg_length[j]), body);
+    }
+  }
+  return layout;
+}
+
+// One motor axis's four series (rest, amplitude, phase, switch) starting at
+// `first` and five genes apart, generated for `count` values.
+struct AxisSeries {
+  std::vector<double> rest, amplitude, phase, on;
+};
+AxisSeries AxisSeriesAt(absl::Span<const double> g, int first, int stride,
+                        int count) {
+  return {GenerateSeries(&g[static_cast<size_t>(first)], count),
+          GenerateSeries(&g[static_cast<size_t>(first + stride)], count),
+          GenerateSeries(&g[static_cast<size_t>(first + 2 * stride)], count),
+          GenerateSeries(&g[static_cast<size_t>(first + 3 * stride)], count)};
+}
+
+Motor MotorFrom(const AxisSeries& a, size_t j, Range rest_deg,
+                Range amplitude_deg = kAmplitudeDeg) {
+  Motor m;
+  m.rest = rest_deg.MapDegrees(a.rest[j]);
+  m.amplitude = amplitude_deg.MapDegrees(a.amplitude[j]);
+  m.phase = kPhase.Map(a.phase[j]);
+  m.on = a.on[j] >= kSwitchOn;
+  return m;
+}
+
+// A backbone bends little: the legs carry and push the body.
+constexpr Range kSpineRestDeg{-30, 30};
+constexpr Range kSpineAmplitudeDeg{0, 30};
+
+// docs/model.md 3.4: spine rest 11-15 in [-30, 30] deg, amplitude 16-20 in
+// [0, 30] deg, phase 21-25, switch 26-30; leg rest 31-35 in [-150, -30] deg,
+// amplitude 36-40, phase 41-45, switch 46-50; the right leg's phase offset 51;
+// rate 52. The right leg is the left one a phase offset later.
+Phenotype ExpressVertebrate2d(absl::Span<const double> g) {
+  constexpr Range kLegRestDeg{-150, -30};
+  Phenotype p;
+  p.body.dims = 2;
+  const VertebrateLayout layout = ExpressVertebrateBody(g, &p.body);
+  const int n = layout.segments;
+  const AxisSeries spine = AxisSeriesAt(g, 11, 5, n - 1);
+  const AxisSeries leg = AxisSeriesAt(g, 31, 5, n);
+  const double offset = kPhase.Map(g[51]);
+  p.motor.pitch.assign(static_cast<size_t>(3 * n), Motor{});
+  for (int s = 0; s < n; ++s) {
+    const size_t k = static_cast<size_t>(3 * s);
+    if (s > 0) {
+      p.motor.pitch[k] = MotorFrom(spine, static_cast<size_t>(s - 1),
+                                   kSpineRestDeg, kSpineAmplitudeDeg);
+    }
+    Motor left = MotorFrom(leg, static_cast<size_t>(s), kLegRestDeg);
+    Motor right = left;
+    right.phase = left.phase + offset;
+    p.motor.pitch[k + 1] = left;
+    p.motor.pitch[k + 2] = right;
+  }
+  p.motor.rate_hz = Rate(g[52]);
+  return p;
+}
+
+// docs/model.md 3.4: the spine's pitch and yaw axes from genes 11-50 (rest
+// pitch, rest yaw, amplitudes, phases, switches, as morph3d's 11-50 with rests
+// in [-30, 30] deg and amplitudes in [0, 30] deg), the legs' from 51-90 (rest
+// pitch [-90, 0] deg: level to straight down; rest yaw [0, 180] deg: the left
+// side), the right leg's phase offset 91 and the rate 92. The right leg is the
+// left one mirrored through the spine's vertical plane (yaw rest negated, yaw
+// swing reversed: phase + pi) and a phase offset later.
+Phenotype ExpressVertebrate3d(absl::Span<const double> g) {
+  constexpr Range kLegPitchDeg{-90, 0};
+  constexpr Range kLegYawDeg{0, 180};
+  Phenotype p;
+  p.body.dims = 3;
+  const VertebrateLayout layout = ExpressVertebrateBody(g, &p.body);
+  const int n = layout.segments;
+  const AxisSeries spine_pitch = AxisSeriesAt(g, 11, 10, n - 1);
+  const AxisSeries spine_yaw = AxisSeriesAt(g, 16, 10, n - 1);
+  const AxisSeries leg_pitch = AxisSeriesAt(g, 51, 10, n);
+  const AxisSeries leg_yaw = AxisSeriesAt(g, 56, 10, n);
+  const double offset = kPhase.Map(g[91]);
+  p.motor.pitch.assign(static_cast<size_t>(3 * n), Motor{});
+  p.motor.yaw.assign(static_cast<size_t>(3 * n), Motor{});
+  for (int s = 0; s < n; ++s) {
+    const size_t k = static_cast<size_t>(3 * s);
+    const size_t j = static_cast<size_t>(s);
+    if (s > 0) {
+      p.motor.pitch[k] =
+          MotorFrom(spine_pitch, j - 1, kSpineRestDeg, kSpineAmplitudeDeg);
+      p.motor.yaw[k] =
+          MotorFrom(spine_yaw, j - 1, kSpineRestDeg, kSpineAmplitudeDeg);
+    }
+    const Motor pitch = MotorFrom(leg_pitch, j, kLegPitchDeg);
+    const Motor yaw = MotorFrom(leg_yaw, j, kLegYawDeg);
+    p.motor.pitch[k + 1] = pitch;
+    p.motor.yaw[k + 1] = yaw;
+    Motor right_pitch = pitch, right_yaw = yaw;
+    right_pitch.phase = pitch.phase + offset;
+    right_yaw.rest = -yaw.rest;
+    right_yaw.phase = yaw.phase + offset + kPi;
+    p.motor.pitch[k + 2] = right_pitch;
+    p.motor.yaw[k + 2] = right_yaw;
+  }
+  p.motor.rate_hz = Rate(g[92]);
+  return p;
+}
+
 const Species kWalker2d{
     "walker2d", 17, 2,
     "the seed's five-limb planar chain: 4 joints x (amplitude, "
@@ -131,7 +265,18 @@ const Species kMorph3d{
     "3D tree of 2-12 limbs, pitch and yaw joints, from series "
     "generators",
     &ExpressMorph3d};
-const Species* const kAllSpecies[] = {&kWalker2d, &kMorph2d, &kMorph3d};
+const Species kVertebrate2d{
+    "vertebrate2d", 53, 2,
+    "planar spine of 2-6 segments, each with a pair of legs; series "
+    "along the spine",
+    &ExpressVertebrate2d};
+const Species kVertebrate3d{
+    "vertebrate3d", 93, 3,
+    "3D spine of 2-6 segments, each with a mirrored pair of legs; "
+    "series along the spine",
+    &ExpressVertebrate3d};
+const Species* const kAllSpecies[] = {&kWalker2d, &kMorph2d, &kMorph3d,
+                                      &kVertebrate2d, &kVertebrate3d};
 
 std::string KnownNames() {
   std::vector<absl::string_view> names;
@@ -144,6 +289,8 @@ std::string KnownNames() {
 const Species& Walker2dSpecies() { return kWalker2d; }
 const Species& Morph2dSpecies() { return kMorph2d; }
 const Species& Morph3dSpecies() { return kMorph3d; }
+const Species& Vertebrate2dSpecies() { return kVertebrate2d; }
+const Species& Vertebrate3dSpecies() { return kVertebrate3d; }
 
 absl::Span<const Species* const> AllSpecies() { return kAllSpecies; }
 

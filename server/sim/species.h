@@ -39,10 +39,12 @@ absl::Status ValidateGenes(const Species& species,
 absl::StatusOr<Phenotype> Express(absl::string_view species,
                                   absl::Span<const double> genes);
 
-// The three species of docs/model.md, for callers that need them directly.
+// The species of docs/model.md, for callers that need them directly.
 const Species& Walker2dSpecies();
 const Species& Morph2dSpecies();
 const Species& Morph3dSpecies();
+const Species& Vertebrate2dSpecies();
+const Species& Vertebrate3dSpecies();
 
 }  // namespace evo::sim
 

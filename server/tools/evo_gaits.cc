@@ -4,7 +4,7 @@
 // number, its head height and the energy audit (docs/model.md 7.5). It is the
 // evidence that a physics version breeds walkers rather than exploits.
 //
-//   evo-gaits                                 # the three species, v1 and v2
+//   evo-gaits                                 # every species, v1 and v2
 //   evo-gaits --species walker2d --physics 2 --fitness upright --json
 //   evo-gaits --out docs/gaits                # also writes each best genome
 //
@@ -39,8 +39,9 @@
 #include "server/sim/settings.h"
 #include "server/sim/species.h"
 
-ABSL_FLAG(std::string, species, "walker2d,morph2d,morph3d",
-          "species (default walker2d,morph2d,morph3d)");
+ABSL_FLAG(std::string, species,
+          "walker2d,morph2d,morph3d,vertebrate2d,vertebrate3d",
+          "species (default: all five)");
 ABSL_FLAG(std::string, physics, "1,2", "physics versions (default 1,2)");
 ABSL_FLAG(std::string, fitness, "displacement",
           "displacement (default), upright, distance or head");

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "protos/health.grpc.pb.h"
 #include "protos/reflection.grpc.pb.h"
@@ -97,6 +98,46 @@ TEST_F(EvodRpcTest, EvaluateRejectsBadInputNamingTheField) {
   absl::Status status = client_->Evaluate(request).status();
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(status.message(), HasSubstr("settings.duration_s"));
+}
+
+// The vertebrates are species like any other over the API: evaluated as the
+// simulation evaluates them, bred in populations, and a wrong gene count is
+// named.
+TEST_F(EvodRpcTest, VertebratesAreEvaluatedAndBredLikeAnySpecies) {
+  for (const sim::Species* species :
+       {&sim::Vertebrate2dSpecies(), &sim::Vertebrate3dSpecies()}) {
+    const std::string name(species->name);
+    v1::EvaluateRequest request;
+    request.set_species(name);
+    for (double g : Genes(species->gene_count, 0.4)) request.add_genes(g);
+    request.mutable_settings()->set_duration_s(2);
+    ASSERT_OK_AND_ASSIGN(response, client_->Evaluate(request));
+    sim::Settings settings = sim::DefaultSettings(2);
+    settings.duration_s = 2;
+    const sim::Evaluation local =
+        *sim::Evaluate(name, Genes(species->gene_count, 0.4), settings);
+    EXPECT_EQ(response.metrics().trace_hash(), local.trace_hash) << name;
+    EXPECT_EQ(response.metrics().displacement(), local.displacement) << name;
+    request.add_genes(0.5);
+    const absl::Status wrong = client_->Evaluate(request).status();
+    EXPECT_EQ(wrong.code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_THAT(wrong.message(),
+                HasSubstr(absl::StrCat("genes has ", species->gene_count + 1,
+                                       " values")));
+
+    const v1::Population p = CreatePopulation(client_.get(), name, 12, 5);
+    ASSERT_EQ(p.species(), name);
+    const v1::EvolutionProgress last = Evolve(client_.get(), p.name(), 2);
+    EXPECT_EQ(last.generation(), 2) << name;
+    v1::ListGenomesRequest list;
+    list.set_population(p.name());
+    ASSERT_OK_AND_ASSIGN(genomes, client_->ListAllGenomes(list));
+    ASSERT_EQ(genomes.size(), 36u);
+    for (const v1::Genome& g : genomes) {
+      EXPECT_EQ(g.genes_size(), species->gene_count);
+      EXPECT_EQ(g.state(), v1::DONE) << g.name();
+    }
+  }
 }
 
 TEST_F(EvodRpcTest, BatchEvaluateAnswersEveryRequestInOrder) {

@@ -1,5 +1,6 @@
 #include "server/sim/species.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -9,6 +10,8 @@
 #include "gtest/gtest.h"
 #include "server/sim/evaluate.h"
 #include "server/sim/math.h"
+#include "server/sim/model.h"
+#include "server/sim/physics3d.h"
 #include "tests/sim/test_util.h"
 
 namespace evo::sim {
@@ -17,20 +20,26 @@ namespace {
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
-TEST(SpeciesTest, RegistryHasTheThreeSpeciesWithTheirGeneCounts) {
-  ASSERT_EQ(AllSpecies().size(), 3u);
+TEST(SpeciesTest, RegistryHasTheFiveSpeciesWithTheirGeneCounts) {
+  ASSERT_EQ(AllSpecies().size(), 5u);
   EXPECT_EQ(AllSpecies()[0]->name, "walker2d");
   EXPECT_EQ((*FindSpecies("walker2d"))->gene_count, 17);
   EXPECT_EQ((*FindSpecies("morph2d"))->gene_count, 32);
   EXPECT_EQ((*FindSpecies("morph3d"))->gene_count, 52);
   EXPECT_EQ((*FindSpecies("morph3d"))->dims, 3);
+  EXPECT_EQ((*FindSpecies("vertebrate2d"))->gene_count, 53);
+  EXPECT_EQ((*FindSpecies("vertebrate2d"))->dims, 2);
+  EXPECT_EQ((*FindSpecies("vertebrate3d"))->gene_count, 93);
+  EXPECT_EQ((*FindSpecies("vertebrate3d"))->dims, 3);
 }
 
 TEST(SpeciesTest, UnknownSpeciesIsRejectedByName) {
   absl::StatusOr<const Species*> s = FindSpecies("vertebrate");
   EXPECT_EQ(s.status().code(), absl::StatusCode::kNotFound);
   EXPECT_THAT(s.status().message(), HasSubstr("\"vertebrate\""));
-  EXPECT_THAT(s.status().message(), HasSubstr("walker2d, morph2d, morph3d"));
+  EXPECT_THAT(s.status().message(),
+              HasSubstr("walker2d, morph2d, morph3d, vertebrate2d, "
+                        "vertebrate3d"));
   std::vector<double> genes(17, 0.5);
   absl::StatusOr<Phenotype> p = Express("Walker2d", genes);
   EXPECT_EQ(p.status().code(), absl::StatusCode::kInvalidArgument);
@@ -68,7 +77,7 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         BadGenome{"Empty", 0, -1, 0, "genes has 0 values"},
         BadGenome{"Short", 16, -1, 0, "genes has 16 values"},
-        BadGenome{"Long", 53, -1, 0, "genes has 53 values"},
+        BadGenome{"Long", 200, -1, 0, "genes has 200 values"},
         BadGenome{"NaN", -1, 5, kNaN, "genes[5] is nan"},
         BadGenome{"PlusInf", -1, 3, kInf, "genes[3] is inf"},
         BadGenome{"MinusInf", -1, 0, -kInf, "genes[0] is -inf"},
@@ -248,6 +257,117 @@ TEST(Morph3dTest, DecodesBothAxes) {
   EXPECT_FALSE(pitch.on);
   EXPECT_TRUE(yaw.on);
   EXPECT_DOUBLE_EQ(p.motor.rate_hz, 1.375);
+}
+
+// A series stepping 1 through a period of 4 from 0 to 1: values 1/4, 2/4,
+// 3/4, 0, 1/4, ... (docs/model.md 1.3).
+void SetWaveSeries(std::vector<double>* g, int first) {
+  (*g)[static_cast<size_t>(first)] = 0.375;    // period 1 + int(8 * 0.375) = 4
+  (*g)[static_cast<size_t>(first + 1)] = 0.0;  // start 0
+  (*g)[static_cast<size_t>(first + 2)] = 0.3;  // step int(4 * 0.3) = 1
+  (*g)[static_cast<size_t>(first + 3)] = 0.0;  // low
+  (*g)[static_cast<size_t>(first + 4)] = 1.0;  // high
+}
+
+// docs/model.md 3.4: N segments of a spine limb and two legs; the legs of
+// segment s hang from the spine's far end, node 3s + 1.
+TEST(VertebrateTest, IsASpineOfSegmentsEachWithAPairOfLegs) {
+  for (const Species* species :
+       {&Vertebrate2dSpecies(), &Vertebrate3dSpecies()}) {
+    std::vector<double> g(static_cast<size_t>(species->gene_count), 0.5);
+    g[0] = 0.7;                              // N = 2 + int(5 * 0.7) = 5
+    testing::SetConstantSeries(&g, 1, 0.5);  // spine 0.25 m
+    testing::SetConstantSeries(&g, 6, 0.0);  // legs 0.1 m
+    const Phenotype p = *Express(species->name, g);
+    ASSERT_EQ(p.body.limb_count(), 15) << species->name;
+    EXPECT_EQ(p.body.dims, species->dims);
+    for (int s = 0; s < 5; ++s) {
+      const size_t k = static_cast<size_t>(3 * s);
+      EXPECT_EQ(p.body.parent[k], s == 0 ? 0 : 3 * s - 2) << s;
+      EXPECT_EQ(p.body.parent[k + 1], 3 * s + 1) << s;
+      EXPECT_EQ(p.body.parent[k + 2], 3 * s + 1) << s;
+      EXPECT_DOUBLE_EQ(p.body.length[k], 0.25);
+      EXPECT_DOUBLE_EQ(p.body.length[k + 1], 0.1);
+      EXPECT_DOUBLE_EQ(p.body.mass[k + 2], 0.1);
+    }
+    EXPECT_TRUE(ValidatePhenotype(p).ok());
+  }
+  std::vector<double> two(53, 0.0);  // N = 2
+  EXPECT_EQ(Express("vertebrate2d", two)->body.limb_count(), 6);
+  std::vector<double> six(93, 1.0);  // N = 2 + min(4, int(5)) = 6
+  EXPECT_EQ(Express("vertebrate3d", six)->body.limb_count(), 18);
+}
+
+// The series run along the spine: a stepping phase series puts successive
+// spine joints a quarter period apart (a travelling wave), and each pair's
+// right leg is its left leg the offset gene's phase later.
+TEST(VertebrateTest, SeriesRunAlongTheSpineAndTheRightLegFollowsTheLeft) {
+  std::vector<double> g(53, 0.5);
+  g[0] = 1.0;                                // N = 6
+  testing::SetConstantSeries(&g, 11, 0.5);   // spine rest 0 deg
+  testing::SetConstantSeries(&g, 16, 0.5);   // spine amplitude 15 deg
+  SetWaveSeries(&g, 21);                     // spine phases
+  testing::SetConstantSeries(&g, 26, 1.0);   // spine joints on
+  testing::SetConstantSeries(&g, 31, 0.25);  // leg rest -120 deg
+  SetWaveSeries(&g, 41);                     // leg phases
+  g[51] = 0.5;                               // right legs half a period later
+  const Phenotype p = *Express("vertebrate2d", g);
+  ASSERT_EQ(p.body.limb_count(), 18);
+  const double quarter[] = {0.25, 0.5, 0.75, 0.0, 0.25, 0.5};
+  for (int s = 0; s < 6; ++s) {
+    const size_t k = static_cast<size_t>(3 * s);
+    if (s > 0) {
+      const Motor& spine = p.motor.pitch[k];
+      EXPECT_DOUBLE_EQ(spine.phase, kTwoPi * quarter[s - 1]) << s;
+      EXPECT_DOUBLE_EQ(spine.amplitude, 15.0 * kDegToRad);
+      EXPECT_DOUBLE_EQ(spine.rest, 0.0);
+      EXPECT_TRUE(spine.on);
+    }
+    const Motor& left = p.motor.pitch[k + 1];
+    const Motor& right = p.motor.pitch[k + 2];
+    EXPECT_DOUBLE_EQ(left.phase, kTwoPi * quarter[s]) << s;
+    EXPECT_DOUBLE_EQ(left.rest, -120.0 * kDegToRad);
+    EXPECT_DOUBLE_EQ(right.phase, left.phase + kPi) << s;
+    EXPECT_EQ(right.rest, left.rest);
+    EXPECT_EQ(right.amplitude, left.amplitude);
+    EXPECT_EQ(right.on, left.on);
+  }
+}
+
+// In 3D the right leg is the left one mirrored through the spine's vertical
+// plane: with a straight, unturning spine and no phase offset, every right
+// foot is its left foot's mirror image at every instant.
+TEST(VertebrateTest, The3dRightLegMirrorsTheLeft) {
+  std::vector<double> g(93, 0.5);
+  g[0] = 0.5;                               // N = 4
+  testing::SetConstantSeries(&g, 11, 0.5);  // spine rest pitch 0
+  testing::SetConstantSeries(&g, 16, 0.5);  // spine rest yaw 0
+  testing::SetConstantSeries(&g, 46, 0.0);  // spine yaw off
+  SetWaveSeries(&g, 31);                    // spine pitch phases: a wave
+  testing::SetConstantSeries(&g, 41, 1.0);  // spine pitch on
+  SetWaveSeries(&g, 71);                    // leg pitch phases
+  SetWaveSeries(&g, 76);                    // leg yaw phases
+  testing::SetConstantSeries(&g, 81, 1.0);  // leg pitch on
+  testing::SetConstantSeries(&g, 86, 1.0);  // leg yaw on
+  g[91] = 0.0;                              // no offset
+  const Phenotype p = *Express("vertebrate3d", g);
+  const Model m = *Compile(p, Settings{});
+  double widest = 0.0;
+  for (double t : {0.0, 0.13, 0.71, 1.9}) {
+    Shape3 shape;
+    ComputeShape3(m, t, &shape);
+    // Body frame offsets from the centre of mass; the mirror is y -> 2 c_y - y
+    // in body coordinates, where c_y = 0 for a symmetric figure.
+    for (int s = 0; s < 4; ++s) {
+      const Vec3 left = shape.node[static_cast<size_t>(3 * s + 2)];
+      const Vec3 right = shape.node[static_cast<size_t>(3 * s + 3)];
+      EXPECT_NEAR(right.x, left.x, 1e-12) << t << " " << s;
+      EXPECT_NEAR(right.y, -left.y, 1e-12) << t << " " << s;
+      EXPECT_NEAR(right.z, left.z, 1e-12) << t << " " << s;
+      widest = std::max(widest, std::fabs(left.y));
+    }
+  }
+  EXPECT_GT(widest, 0.02);  // the legs do stand apart
 }
 
 TEST(PhenotypeTest, ValidationNamesTheField) {

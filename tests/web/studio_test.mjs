@@ -258,6 +258,28 @@ test('morph3d renders in 3D and orbits by dragging', async () => {
   await screenshot(page, 'studio-3d.png');
 });
 
+test('the home form offers every species and starts a vertebrate3d population', async () => {
+  const {page} = alice;
+  await page.goto(`${evod.url}#/`);
+  await page.waitForSelector('form select[name=species]');
+  const offered = await page.$$eval('form select[name=species] option', os => os.map(o => o.value));
+  assert.deepEqual(offered, ['walker2d', 'morph2d', 'morph3d', 'vertebrate2d', 'vertebrate3d']);
+  await page.selectOption('form select[name=species]', 'vertebrate3d');
+  await page.$eval('form input[name=size]', input => { input.value = '8'; });
+  await page.$eval('form input[name=display]', input => { input.value = 'spines'; });
+  await page.click('form button[type=submit]');
+  await page.waitForFunction(() => /^#\/populations\/\d+$/.test(location.hash), null, {timeout: 10 * SECOND});
+  await page.waitForFunction(() => document.querySelectorAll('#grid .tile canvas[data-ready=true]').length === 8,
+                             null, {timeout: 30 * SECOND});
+  const first = '#grid .tile:first-child canvas';
+  assert.ok(await inkedPixels(page, first) > 50, 'the vertebrate tile is blank');
+  const name = await page.evaluate(() => location.hash.slice(2));
+  const population = await evod.call('GetPopulation', {name}, evod.tokens.alice);
+  assert.equal(population.species, 'vertebrate3d');
+  assert.equal(population.displayName, 'spines');
+  await screenshot(page, 'studio-vertebrates.png');
+});
+
 test('no page logged a console error or a failed request', () => {
   const problems = watchers.flatMap(w => w.problems());
   assert.deepEqual(problems, []);

@@ -4,7 +4,7 @@
 import {call, num} from './api.js';
 import {h, act, field, genomeTile, hrefOf, metres, notice} from './ui.js';
 
-const SPECIES = ['walker2d', 'morph2d', 'morph3d'];
+const SPECIES = ['walker2d', 'morph2d', 'morph3d', 'vertebrate2d', 'vertebrate3d'];
 
 // The best genome to show for a population: its newest generation's best, or
 // the best evaluated genome of any generation while the newest is running.
