@@ -718,4 +718,9 @@ absl::StatusOr<v1::ServerStatus> EvoClient::GetServerStatus(
   return Unary(&v1::Evo::Stub::GetServerStatus, request, options);
 }
 
+absl::StatusOr<v1::ListSpeciesResponse> EvoClient::ListSpecies(
+    const v1::ListSpeciesRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::ListSpecies, request, options);
+}
+
 }  // namespace evo::client

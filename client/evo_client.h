@@ -323,6 +323,9 @@ class EvoClient {
   absl::StatusOr<v1::ServerStatus> GetServerStatus(
       const v1::GetServerStatusRequest& request = {},
       const CallOptions& options = {});
+  absl::StatusOr<v1::ListSpeciesResponse> ListSpecies(
+      const v1::ListSpeciesRequest& request = {},
+      const CallOptions& options = {});
 
  private:
   template <typename Request, typename Response>

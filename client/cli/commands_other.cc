@@ -138,6 +138,24 @@ int RunStatus(Context& ctx, Args& args) {
   return kExitOk;
 }
 
+int RunSpecies(Context& ctx, Args& args) {
+  args.AtMostPositionals(0);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::ListSpeciesResponse> species =
+      ctx.client->ListSpecies({}, ctx.Call());
+  if (!species.ok()) return RpcFailure(species.status());
+  if (ctx.json) {
+    PrintJson(*species);
+    return kExitOk;
+  }
+  std::printf("%-14s %5s %4s  %s\n", "species", "genes", "dims", "description");
+  for (const v1::SpeciesInfo& s : species->species()) {
+    std::printf("%-14s %5d %4d  %s\n", s.name().c_str(), s.gene_count(),
+                s.dims(), s.description().c_str());
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 std::vector<Command> OtherCommands() {
@@ -170,6 +188,11 @@ std::vector<Command> OtherCommands() {
        "the server's workers, queue, throughput and database",
        {},
        RunStatus},
+      {"species",
+       "",
+       "the species the server breeds: name, gene count, dimensions",
+       {},
+       RunSpecies},
   };
 }
 

@@ -288,4 +288,18 @@ grpc::Status EvoService::GetServerStatus(grpc::ServerContext* context,
   return grpc::Status::OK;
 }
 
+grpc::Status EvoService::ListSpecies(grpc::ServerContext* context,
+                                     const v1::ListSpeciesRequest*,
+                                     v1::ListSpeciesResponse* response) {
+  EVO_REQUIRE_AUTH(context);
+  for (const sim::Species* species : sim::AllSpecies()) {
+    v1::SpeciesInfo* info = response->add_species();
+    info->set_name(std::string(species->name));
+    info->set_gene_count(species->gene_count);
+    info->set_dims(species->dims);
+    info->set_description(std::string(species->description));
+  }
+  return grpc::Status::OK;
+}
+
 }  // namespace evo::service

@@ -147,6 +147,9 @@ class EvoService final : public v1::Evo::Service {
   grpc::Status GetServerStatus(grpc::ServerContext* context,
                                const v1::GetServerStatusRequest* request,
                                v1::ServerStatus* response) override;
+  grpc::Status ListSpecies(grpc::ServerContext* context,
+                           const v1::ListSpeciesRequest* request,
+                           v1::ListSpeciesResponse* response) override;
   // Breeding sessions (evo_service_sessions.cc).
   grpc::Status CreateSession(grpc::ServerContext* context,
                              const v1::CreateSessionRequest* request,

@@ -118,6 +118,26 @@ TEST_F(EvodClientsTest, TheCliDrivesAWholeRun) {
   EXPECT_THAT(status.out, HasSubstr("\"workers\":2"));
 }
 
+// `evo species` lists what the server breeds, as a table and as JSON, and a
+// vertebrate is evaluated by name from the command line.
+TEST_F(EvodClientsTest, CliListsTheSpeciesAndEvaluatesAVertebrate) {
+  CommandResult table = Evo({"species"});
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_THAT(table.out, HasSubstr("walker2d"));
+  EXPECT_THAT(table.out,
+              ::testing::ContainsRegex("vertebrate3d +93 +3  3D spine"));
+  CommandResult json = Evo({"--json", "species"});
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_THAT(json.out, HasSubstr("\"name\":\"vertebrate2d\",\"gene_count\":53,"
+                                  "\"dims\":2"));
+  std::string genes;
+  for (int i = 0; i < 53; ++i) genes += i == 0 ? "0.3" : ",0.3";
+  CommandResult eval = Evo({"--json", "eval", "--species", "vertebrate2d",
+                            "--genes", genes, "--duration", "1"});
+  ASSERT_EQ(eval.exit_code, 0) << eval.err;
+  EXPECT_THAT(eval.out, HasSubstr("\"steps\":\"120\""));
+}
+
 TEST_F(EvodClientsTest, CliErrorsAreOneLineAndNonZero) {
   CommandResult missing = Evo({"genome", "show", "genomes/424242"});
   EXPECT_EQ(missing.exit_code, 1);

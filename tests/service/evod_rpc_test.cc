@@ -100,6 +100,22 @@ TEST_F(EvodRpcTest, EvaluateRejectsBadInputNamingTheField) {
   EXPECT_THAT(status.message(), HasSubstr("settings.duration_s"));
 }
 
+// ListSpecies is the simulation's registry, in its order.
+TEST_F(EvodRpcTest, ListSpeciesIsTheRegistry) {
+  ASSERT_OK_AND_ASSIGN(listed, client_->ListSpecies());
+  ASSERT_EQ(static_cast<size_t>(listed.species_size()),
+            sim::AllSpecies().size());
+  for (int i = 0; i < listed.species_size(); ++i) {
+    const sim::Species& want = *sim::AllSpecies()[static_cast<size_t>(i)];
+    const v1::SpeciesInfo& got = listed.species(i);
+    EXPECT_EQ(got.name(), want.name);
+    EXPECT_EQ(got.gene_count(), want.gene_count);
+    EXPECT_EQ(got.dims(), want.dims);
+    EXPECT_EQ(got.description(), want.description);
+  }
+  EXPECT_EQ(listed.species(4).name(), "vertebrate3d");
+}
+
 // The vertebrates are species like any other over the API: evaluated as the
 // simulation evaluates them, bred in populations, and a wrong gene count is
 // named.

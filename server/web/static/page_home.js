@@ -4,8 +4,6 @@
 import {call, num} from './api.js';
 import {h, act, field, genomeTile, hrefOf, metres, notice} from './ui.js';
 
-const SPECIES = ['walker2d', 'morph2d', 'morph3d', 'vertebrate2d', 'vertebrate3d'];
-
 // The best genome to show for a population: its newest generation's best, or
 // the best evaluated genome of any generation while the newest is running.
 async function bestGenomeOf(population, signal) {
@@ -43,8 +41,10 @@ function galleryCard(entry) {
       h('p', {class: 'muted'}, `${entry.name} · ${entry.species} · by ${entry.publisher || 'anonymous'}`));
 }
 
-function createForm() {
-  const species = h('select', {name: 'species'}, SPECIES.map(s => h('option', {value: s}, s)));
+// `known`: ListSpecies' species, in the server's order.
+function createForm(known) {
+  const species = h('select', {name: 'species'}, known.map(s =>
+      h('option', {value: s.name, title: s.description}, `${s.name} (${s.dims}D, ${s.geneCount} genes)`)));
   const size = h('input', {name: 'size', type: 'number', min: 2, max: 100000, value: 60});
   const seed = h('input', {name: 'seed', type: 'number', min: 0, value: Math.floor(Math.random() * 1e6)});
   const display = h('input', {name: 'display', type: 'text', maxlength: 200, value: 'walkers'});
@@ -86,10 +86,11 @@ function joinForm() {
 }
 
 export async function renderHome(root, _params, signal) {
-  const [populations, sessions, gallery] = await Promise.all([
+  const [populations, sessions, gallery, species] = await Promise.all([
     call('ListPopulations', {pageSize: 50}, {signal}),
     call('ListSessions', {pageSize: 50}, {signal}),
     call('ListGallery', {pageSize: 24}, {signal}),
+    call('ListSpecies', {}, {signal}),
   ]);
   const pops = populations.populations || [];
   const entries = gallery.entries || [];
@@ -107,5 +108,5 @@ export async function renderHome(root, _params, signal) {
       h('h2', {}, 'Gallery'),
       entries.length ? h('ul', {class: 'cards', id: 'gallery'}, entries.map(galleryCard)) :
           h('p', {class: 'muted'}, 'Nothing published yet.'),
-      h('div', {class: 'forms'}, createForm(), joinForm()));
+      h('div', {class: 'forms'}, createForm(species.species || []), joinForm()));
 }
