@@ -109,12 +109,13 @@ struct BatchMessage {
 };
 
 std::vector<BatchMessage> PackBatch(
-    absl::Span<const v1::EvaluateRequest> requests) {
+    absl::Span<const v1::EvaluateRequest> requests, bool carriers) {
   std::vector<BatchMessage> messages;
   size_t i = 0;
   while (i < requests.size()) {
     const auto packable = [&](size_t k) {
-      return !requests[k].include_trace() && requests[k].batch_size() == 0;
+      return carriers && !requests[k].include_trace() &&
+             requests[k].batch_size() == 0;
     };
     size_t end = i + 1;
     if (packable(i)) {
@@ -281,12 +282,13 @@ absl::Status EvoClient::BatchEvaluate(
     absl::Span<const v1::EvaluateRequest> requests,
     const Callback<v1::EvaluateResponse>& on_response,
     const CallOptions& options) {
+  const std::vector<BatchMessage> messages =
+      PackBatch(requests, TakesCarriers(options));
   grpc::ClientContext context;
   Prepare(&context, options);
   ScopedCall call(options.canceller, &context);
   if (!call.attached()) return ScopedCall::CancelledByClient();
   auto stream = stub_->BatchEvaluate(&context);
-  const std::vector<BatchMessage> messages = PackBatch(requests);
   // The sync API needs a writer thread: writing everything before reading can
   // deadlock on flow control once the server's responses fill the window.
   std::thread writer([&stream, &messages, requests] {
@@ -345,6 +347,23 @@ absl::Status EvoClient::BatchEvaluate(
   const grpc::Status status = stream->Finish();
   if (stopped) return absl::OkStatus();
   return Classify(call.Finish(status));
+}
+
+bool EvoClient::TakesCarriers(const CallOptions& options) {
+  const int known = takes_carriers_.load(std::memory_order_relaxed);
+  if (known != 0) return known > 0;
+  CallOptions probe = options;
+  probe.canceller = nullptr;  // a probe of its own, not the caller's call
+  const absl::StatusOr<v1::ListSpeciesResponse> species =
+      ListSpecies({}, probe);
+  if (species.ok()) {
+    takes_carriers_.store(1, std::memory_order_relaxed);
+    return true;
+  }
+  if (species.status().code() == absl::StatusCode::kUnimplemented) {
+    takes_carriers_.store(-1, std::memory_order_relaxed);
+  }
+  return false;
 }
 
 absl::StatusOr<std::vector<v1::EvaluateResponse>> EvoClient::BatchEvaluateAll(

@@ -33,6 +33,7 @@
 #ifndef EVO_CLIENT_EVO_CLIENT_H_
 #define EVO_CLIENT_EVO_CLIENT_H_
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -179,7 +180,7 @@ class EvoClient {
   // error_code set in its own response and the stream goes on. Runs of
   // requests without a trace go up to 256 to a message
   // (EvaluateRequest.batch), which costs gRPC a small part of 256 messages'
-  // work on both sides.
+  // work on both sides; to an evod older than that, one a message.
   absl::Status BatchEvaluate(absl::Span<const v1::EvaluateRequest> requests,
                              const Callback<v1::EvaluateResponse>& on_response,
                              const CallOptions& options = {});
@@ -346,10 +347,18 @@ class EvoClient {
   // channel has no connection.
   absl::Status Classify(absl::Status status) const;
 
+  // Whether the server takes many genomes to a BatchEvaluate message
+  // (EvaluateRequest.batch): asked once, by whether it has ListSpecies,
+  // which came in the same release; an older evod (UNIMPLEMENTED) gets one
+  // genome a message. Any other failure is not remembered.
+  bool TakesCarriers(const CallOptions& options);
+
   std::string address_;  // the target given to Connect ("" for a channel)
   ChannelOptions options_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::Evo::Stub> stub_;
+  // TakesCarriers' answer: 0 not asked yet, 1 yes, -1 no.
+  std::atomic<int> takes_carriers_{0};
 };
 
 }  // namespace evo::client

@@ -193,23 +193,42 @@ TEST_F(EvoClientTest, FetchTraceRejectsAGap) {
               HasSubstr("malformed trace stream"));
 }
 
+// Both against an evod that takes many genomes to a message and against one
+// from before (one a message): every answer in order, each its own, without
+// a deadlock on flow control.
 TEST_F(EvoClientTest, BatchEvaluateAnswersInOrderWithoutDeadlock) {
-  // Enough traffic that writing everything before reading would fill the
-  // flow-control windows.
-  std::vector<v1::EvaluateRequest> requests(3000);
-  for (size_t i = 0; i < requests.size(); ++i) {
-    requests[i].set_species(i == 5 ? "" : "walker2d");
-    requests[i].set_tag(i);
-    for (int g = 0; g < 52; ++g) requests[i].add_genes(0.5);
+  for (bool modern : {false, true}) {
+    service_.modern = modern;
+    service_.batch_messages_read = 0;
+    // A new client: each asks once what the server takes.
+    ChannelOptions options;
+    options.connect_timeout = absl::Seconds(10);
+    absl::StatusOr<std::unique_ptr<EvoClient>> client =
+        EvoClient::Connect(server_.address(), options);
+    ASSERT_TRUE(client.ok()) << client.status();
+    // Enough traffic that writing everything before reading would fill the
+    // flow-control windows.
+    std::vector<v1::EvaluateRequest> requests(3000);
+    for (size_t i = 0; i < requests.size(); ++i) {
+      requests[i].set_species(i == 5 ? "" : "walker2d");
+      requests[i].set_tag(i);
+      for (int g = 0; g < 52; ++g) requests[i].add_genes(0.5);
+    }
+    absl::StatusOr<std::vector<v1::EvaluateResponse>> responses =
+        (*client)->BatchEvaluateAll(requests);
+    ASSERT_TRUE(responses.ok()) << responses.status();
+    ASSERT_EQ(responses->size(), requests.size());
+    for (size_t i = 0; i < requests.size(); ++i) {
+      const v1::EvaluateResponse& r = (*responses)[i];
+      EXPECT_EQ(r.tag(), i) << modern;
+      EXPECT_EQ(r.error_code(), i == 5 ? 3 : 0) << modern << " " << i;
+      if (i != 5) {
+        EXPECT_EQ(r.metrics().displacement(), 26.0) << i;
+      }
+    }
+    // 3000 messages one by one; with carriers, 12 of up to 256.
+    EXPECT_EQ(service_.batch_messages_read.load(), modern ? 12 : 3000);
   }
-  absl::StatusOr<std::vector<v1::EvaluateResponse>> responses =
-      client_->BatchEvaluateAll(requests);
-  ASSERT_TRUE(responses.ok()) << responses.status();
-  ASSERT_EQ(responses->size(), requests.size());
-  for (size_t i = 0; i < requests.size(); ++i) {
-    EXPECT_EQ((*responses)[i].tag(), i);
-  }
-  EXPECT_EQ((*responses)[5].error_code(), 3);
 }
 
 TEST_F(EvoClientTest, BatchEvaluateCanStopEarly) {

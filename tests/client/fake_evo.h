@@ -24,6 +24,19 @@ class FakeEvo final : public v1::Evo::Service {
  public:
   std::atomic<int> watch_writes{0};
   std::string last_authorization;
+  // As an evod with ListSpecies and many genomes to a BatchEvaluate message
+  // (EvaluateRequest.batch); otherwise as one from before them.
+  std::atomic<bool> modern{false};
+  std::atomic<int> batch_messages_read{0};
+
+  grpc::Status ListSpecies(grpc::ServerContext*, const v1::ListSpeciesRequest*,
+                           v1::ListSpeciesResponse* response) override {
+    if (!modern.load()) {
+      return grpc::Status(grpc::StatusCode::UNIMPLEMENTED, "");
+    }
+    response->add_species()->set_name("walker2d");
+    return grpc::Status::OK;
+  }
 
   grpc::Status Evaluate(grpc::ServerContext* context,
                         const v1::EvaluateRequest* request,
@@ -49,11 +62,15 @@ class FakeEvo final : public v1::Evo::Service {
           stream) override {
     v1::EvaluateRequest request;
     while (stream->Read(&request)) {
+      ++batch_messages_read;
       v1::EvaluateResponse response;
-      Evaluate(context, &request, &response);
-      if (request.species().empty()) {
+      if (modern.load() && request.batch_size() > 0) {
         response.set_tag(request.tag());
-        response.set_error_code(3);
+        for (const v1::EvaluateRequest& genome : request.batch()) {
+          EvaluateOneOf(context, genome, response.add_batch());
+        }
+      } else {
+        EvaluateOneOf(context, request, &response);
       }
       if (!stream->Write(response)) break;
     }
@@ -168,6 +185,18 @@ class FakeEvo final : public v1::Evo::Service {
       writer->Write(frames);
     }
     return grpc::Status::OK;
+  }
+
+ private:
+  // One BatchEvaluate answer: Evaluate's, or error_code 3 without a species.
+  void EvaluateOneOf(grpc::ServerContext* context,
+                     const v1::EvaluateRequest& request,
+                     v1::EvaluateResponse* response) {
+    Evaluate(context, &request, response);
+    if (request.species().empty()) {
+      response->set_tag(request.tag());
+      response->set_error_code(3);
+    }
   }
 };
 
