@@ -109,6 +109,10 @@ class Client:
     def server_status(self, timeout=None):
         return self.stub.GetServerStatus(pb.GetServerStatusRequest(), timeout=timeout)
 
+    def species(self, timeout=None):
+        """The species the server breeds (SpeciesInfo: name, gene_count, dims, description)."""
+        return list(self.stub.ListSpecies(pb.ListSpeciesRequest(), timeout=timeout).species)
+
     def evaluate(self, species, genes, include_trace=False, timeout=None, **settings):
         request = pb.EvaluateRequest(
             species=species, genes=genes, include_trace=include_trace,

@@ -29,6 +29,11 @@ pb, pb_grpc = evo_client.pb, evo_client.pb_grpc
 class FakeEvo(pb_grpc.EvoServicer):
     """Populations get id 7; Evolve streams a message per generation."""
 
+    def ListSpecies(self, request, context):
+        return pb.ListSpeciesResponse(species=[
+            pb.SpeciesInfo(name="walker2d", gene_count=17, dims=2),
+            pb.SpeciesInfo(name="vertebrate3d", gene_count=93, dims=3)])
+
     def CreatePopulation(self, request, context):
         if request.species != "walker2d":
             context.abort(grpc.StatusCode.INVALID_ARGUMENT, "species: unknown")
@@ -133,6 +138,8 @@ class PythonClientTest(unittest.TestCase):
             self.assertEqual(stats[3].median_fitness, 0.75)
             tail = list(client.generation_stats("populations/7", start_generation=3))
             self.assertEqual([s.generation for s in tail], [3, 4])
+            self.assertEqual([(s.name, s.gene_count, s.dims) for s in client.species()],
+                             [("walker2d", 17, 2), ("vertebrate3d", 93, 3)])
             names = ["genomes/%d" % i for i in range(1, 8)]
             streamed = client.list_genomes("populations/7")
             self.assertEqual([g.name for g in streamed], names)
