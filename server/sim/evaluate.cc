@@ -132,10 +132,6 @@ struct Planar {
     v[6] = MotorTime(m, s);
   }
   static bool Finite(const State& s) { return AllFinite(s); }
-  static uint64_t Hash(const Model& m, uint64_t h, const State& s) {
-    const double v[] = {s.c.x, s.c.y, s.v.x, s.v.y, s.a, s.L, MotorTime(m, s)};
-    return HashDoubles(h, absl::MakeConstSpan(v, HashedCount(m, 6)));
-  }
   static double HeadHeight(const State& s) { return NodePosition(s, 0).y; }
   static double Height(const State& s, int i) { return NodePosition(s, i).y; }
   static double Forward(const State& s) { return s.c.x; }
@@ -156,18 +152,12 @@ struct Spatial {
     StepLanes3(m, s, n);
   }
   static void HashValues(const Model& m, const State& s, double* v) {
-    const double values[] = {s.c.x, s.c.y, s.c.z, s.v.x,          s.v.y,
-                             s.v.z, s.q.w, s.q.x, s.q.y,          s.q.z,
-                             s.L.x, s.L.y, s.L.z, MotorTime(m, s)};
+    const double values[kPhysical + 1] = {
+        s.c.x, s.c.y, s.c.z, s.v.x, s.v.y, s.v.z, s.q.w,
+        s.q.x, s.q.y, s.q.z, s.L.x, s.L.y, s.L.z, MotorTime(m, s)};
     std::copy(std::begin(values), std::end(values), v);
   }
   static bool Finite(const State& s) { return IsFinite(s); }
-  static uint64_t Hash(const Model& m, uint64_t h, const State& s) {
-    const double v[] = {s.c.x, s.c.y, s.c.z, s.v.x, s.v.y,
-                        s.v.z, s.q.w, s.q.x, s.q.y, s.q.z,
-                        s.L.x, s.L.y, s.L.z, MotorTime(m, s)};
-    return HashDoubles(h, absl::MakeConstSpan(v, HashedCount(m, 13)));
-  }
   static double HeadHeight(const State& s) { return NodePosition(s, 0).z; }
   static double Height(const State& s, int i) { return NodePosition(s, i).z; }
   static double Forward(const State& s) { return s.c.x; }
@@ -176,6 +166,15 @@ struct Spatial {
     return Sqrt(dx * dx + dy * dy);
   }
 };
+
+// One step of a state's trace hash (docs/model.md 5): Dim's physical
+// doubles, and the motor time after them in version 2.
+template <typename Dim>
+uint64_t HashState(const Model& m, uint64_t h, const typename Dim::State& s) {
+  double v[Dim::kPhysical + 1];
+  Dim::HashValues(m, s, v);
+  return HashDoubles(h, absl::MakeConstSpan(v, HashedCount(m, Dim::kPhysical)));
+}
 
 // The motor clock's mean rate over the run: tau / t (1 in version 1).
 template <typename State>
@@ -227,7 +226,7 @@ absl::StatusOr<Evaluation> Run(const Model& model,
     const double before = Dim::Forward(s);
     Dim::Advance(model, &s, nullptr);
     if (!IsFinite(s)) return NonFiniteError(model, s.step);
-    hash = Dim::Hash(model, hash, s);
+    hash = HashState<Dim>(model, hash, s);
     const double head = Dim::HeadHeight(s);
     head_sum += head;
     // Forward motion counts while the head is up: sum of dx over steps
@@ -387,7 +386,7 @@ absl::StatusOr<GaitReport> Analyze(const Model& model) {
     StepReport r;
     Dim::Advance(model, &s, &r);
     if (!IsFinite(s)) return NonFiniteError(model, s.step);
-    hash = Dim::Hash(model, hash, s);
+    hash = HashState<Dim>(model, hash, s);
     const double head = Dim::HeadHeight(s);
     head_sum += head;
     forward.push_back(Dim::Forward(s));

@@ -237,6 +237,17 @@ TEST(EvaluateTest, TraceHasEveryFrameWithNodesAndCentreOfMass) {
 // Each with the lanes forced onto each lane path (physics2d.h): every path
 // must give the lone evaluation's bits.
 
+// A batched evaluation's metrics are the lone one's, bit for bit.
+void ExpectSameMetrics(const Evaluation& batch, const Evaluation& lone,
+                       const std::string& where) {
+  EXPECT_EQ(batch.trace_hash, lone.trace_hash) << where;
+  EXPECT_EQ(batch.displacement, lone.displacement) << where;
+  EXPECT_EQ(batch.distance, lone.distance) << where;
+  EXPECT_EQ(batch.head_height, lone.head_height) << where;
+  EXPECT_EQ(batch.upright_displacement, lone.upright_displacement) << where;
+  EXPECT_EQ(batch.motor_clock, lone.motor_clock) << where;
+}
+
 class EvaluateBatchTest
     : public ::testing::TestWithParam<std::tuple<int, LanePath>> {
  protected:
@@ -284,12 +295,7 @@ TEST_P(EvaluateBatchTest, MatchesLoneEvaluationsBitForBit) {
       EXPECT_EQ(batch[i].status(), lone.status());
       continue;
     }
-    EXPECT_EQ(batch[i]->trace_hash, lone->trace_hash) << i;
-    EXPECT_EQ(batch[i]->displacement, lone->displacement) << i;
-    EXPECT_EQ(batch[i]->distance, lone->distance) << i;
-    EXPECT_EQ(batch[i]->head_height, lone->head_height) << i;
-    EXPECT_EQ(batch[i]->upright_displacement, lone->upright_displacement) << i;
-    EXPECT_EQ(batch[i]->motor_clock, lone->motor_clock) << i;
+    ExpectSameMetrics(*batch[i], *lone, absl::StrCat(i));
     EXPECT_EQ(batch[i]->steps, lone->steps) << i;
     EXPECT_FALSE(batch[i]->trace.has_value());
     // AnalyzeGait reports on exactly the same motion.
@@ -343,13 +349,7 @@ TEST(EvaluateBatchTest, SpatialLanesMatchLoneEvaluationsBitForBit) {
         EXPECT_EQ(batch[i].status(), lone.status());
         continue;
       }
-      EXPECT_EQ(batch[i]->trace_hash, lone->trace_hash) << version << " " << i;
-      EXPECT_EQ(batch[i]->displacement, lone->displacement) << i;
-      EXPECT_EQ(batch[i]->distance, lone->distance) << i;
-      EXPECT_EQ(batch[i]->head_height, lone->head_height) << i;
-      EXPECT_EQ(batch[i]->upright_displacement, lone->upright_displacement)
-          << i;
-      EXPECT_EQ(batch[i]->motor_clock, lone->motor_clock) << i;
+      ExpectSameMetrics(*batch[i], *lone, absl::StrCat(version, " ", i));
       if (version == 2 && weak[i]) {
         EXPECT_LT(lone->motor_clock, 1.0) << i;
       }
