@@ -11,6 +11,7 @@ add_library(evo_cli_lib STATIC
   distinct.cc
   interrupt.cc
   output.cc
+  path_file.cc
   progress.cc
 )
 evo_target_options(evo_cli_lib)

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "absl/time/time.h"
 #include "client/cli/args.h"
@@ -54,6 +55,13 @@ std::vector<Command> OtherCommands();  // commands_other.cc: eval, trace, status
 // --strength S, --power P and --upright F into `settings` (errors in
 // args.status()).
 void ReadPhysicsFlags(Args& args, v1::SimulationSettings* settings);
+
+// --fitness-path FILE (path_file.h) for a figure of `species`, whose
+// dimensions it asks the server (ListSpecies); nothing without the flag.
+// INVALID_ARGUMENT for a bad file or an unknown species (a usage error);
+// the RPC's own error otherwise.
+absl::StatusOr<std::optional<v1::FitnessPath>> ReadFitnessPathFlag(
+    Context& ctx, Args& args, const std::string& species);
 
 // Every command, in the order `evo --help` lists them.
 const std::vector<Command>& AllCommands();

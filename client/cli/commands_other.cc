@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/cli/commands.h"
 #include "client/cli/output.h"
+#include "client/cli/path_file.h"
 #include "client/svg.h"
 
 namespace evo::cli {
@@ -39,6 +40,24 @@ void ReadPhysicsFlags(Args& args, v1::SimulationSettings* settings) {
   if (auto v = args.Double("upright")) settings->set_upright_fraction(*v);
 }
 
+absl::StatusOr<std::optional<v1::FitnessPath>> ReadFitnessPathFlag(
+    Context& ctx, Args& args, const std::string& species) {
+  const std::optional<std::string> file = args.String("fitness-path");
+  if (!file.has_value()) return std::nullopt;
+  absl::StatusOr<v1::ListSpeciesResponse> known =
+      ctx.client->ListSpecies({}, ctx.Call());
+  if (!known.ok()) return known.status();
+  for (const v1::SpeciesInfo& s : known->species()) {
+    if (s.name() != species) continue;
+    absl::StatusOr<v1::FitnessPath> path = ReadPathFile(*file, s.dims());
+    if (!path.ok()) return path.status();
+    return *std::move(path);
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("--species ", species,
+                   " is not a species this server breeds (see evo species)"));
+}
+
 namespace {
 
 // The EvaluateRequest of `eval`'s flags (errors in args.status()).
@@ -68,8 +87,15 @@ v1::EvaluateRequest EvalRequest(Args& args) {
 }
 
 int RunEval(Context& ctx, Args& args) {
-  const v1::EvaluateRequest request = EvalRequest(args);
+  v1::EvaluateRequest request = EvalRequest(args);
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<std::optional<v1::FitnessPath>> path =
+      ReadFitnessPathFlag(ctx, args, request.species());
+  if (absl::IsInvalidArgument(path.status())) {
+    return UsageFailure(ctx, path.status());
+  }
+  if (!path.ok()) return RpcFailure(path.status());
+  if (path->has_value()) *request.mutable_fitness_path() = **path;
   absl::StatusOr<v1::EvaluateResponse> response =
       ctx.client->Evaluate(request, ctx.Call());
   if (!response.ok()) return RpcFailure(response.status());
@@ -163,10 +189,11 @@ std::vector<Command> OtherCommands() {
       {"eval",
        "--species S --genes a,b,... [--duration S] [--frame-rate F] "
        "[--trace-svg FILE] [--physics 1|2] [--strength S] [--power P] "
-       "[--upright F]",
+       "[--upright F] [--fitness-path FILE]",
        "evaluate one genome server-side, storing nothing; --trace-svg: its "
        "motion as an animated SVG. --physics: the physics version (default "
-       "2: finite muscles; 1: the original model)",
+       "2: finite muscles; 1: the original model). --fitness-path: also "
+       "score how closely the head follows the path in FILE (path_error)",
        {{"species"},
         {"genes"},
         {"duration"},
@@ -175,7 +202,8 @@ std::vector<Command> OtherCommands() {
         {"physics"},
         {"strength"},
         {"power"},
-        {"upright"}},
+        {"upright"},
+        {"fitness-path"}},
        RunEval},
       {"trace",
        "GENOME [--svg FILE] [--frame-rate F]",

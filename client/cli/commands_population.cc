@@ -24,7 +24,8 @@ constexpr std::pair<absl::string_view, int> kFitness[] = {
     {"displacement", v1::DISPLACEMENT},
     {"distance", v1::DISTANCE},
     {"head_height", v1::HEAD_HEIGHT},
-    {"upright", v1::UPRIGHT_DISPLACEMENT}};
+    {"upright", v1::UPRIGHT_DISPLACEMENT},
+    {"path", v1::FOLLOW_PATH}};
 constexpr std::pair<absl::string_view, int> kVisibility[] = {
     {"private", v1::PRIVATE}, {"public", v1::PUBLIC}, {"members", v1::MEMBERS}};
 constexpr std::pair<absl::string_view, int> kCrossover[] = {
@@ -81,6 +82,25 @@ int RunCreate(Context& ctx, Args& args) {
   }
   ReadBreeding(args, request.mutable_breeding());
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  // --fitness-path FILE means --fitness path; another --fitness with it is
+  // a contradiction.
+  absl::StatusOr<std::optional<v1::FitnessPath>> path =
+      ReadFitnessPathFlag(ctx, args, request.species());
+  if (absl::IsInvalidArgument(path.status())) {
+    return UsageFailure(ctx, path.status());
+  }
+  if (!path.ok()) return RpcFailure(path.status());
+  if (path->has_value()) {
+    if (request.fitness() != v1::FITNESS_METRIC_UNSPECIFIED &&
+        request.fitness() != v1::FOLLOW_PATH) {
+      return UsageFailure(
+          ctx,
+          absl::InvalidArgumentError(
+              "--fitness-path goes with --fitness path (or no --fitness)"));
+    }
+    request.set_fitness(v1::FOLLOW_PATH);
+    *request.mutable_fitness_path() = **path;
+  }
   absl::StatusOr<v1::Population> population =
       ctx.client->CreatePopulation(request, ctx.Call());
   if (!population.ok()) return RpcFailure(population.status());
@@ -309,7 +329,8 @@ std::vector<Command> PopulationCommands() {
   return {
       {"population create",
        "--species S --size N --seed K [--name TEXT] "
-       "[--fitness displacement|distance|head_height|upright] "
+       "[--fitness displacement|distance|head_height|upright|path] "
+       "[--fitness-path FILE] "
        "[--mutation-rate R] [--mutation-sigma S] "
        "[--crossover uniform|one_point] [--reproduction sexual|asexual] "
        "[--selection tournament|proportional] [--tournament-size N] "
@@ -317,7 +338,10 @@ std::vector<Command> PopulationCommands() {
        "[--visibility private|members|public] [--physics 1|2] "
        "[--strength S] [--power P] [--upright F]",
        "create a population and its random generation 0 (private: only you "
-       "see it; public: everyone reads it, only you change it)",
+       "see it; public: everyone reads it, only you change it). "
+       "--fitness-path: breed heads that follow the path drawn in FILE "
+       "(lines of x y, or x y z in 3D, in standing heights; a time first "
+       "on every line to set the pace)",
        {{"species"},
         {"size"},
         {"seed"},
@@ -336,7 +360,8 @@ std::vector<Command> PopulationCommands() {
         {"physics"},
         {"strength"},
         {"power"},
-        {"upright"}},
+        {"upright"},
+        {"fitness-path"}},
        RunCreate},
       {"population list", "", "list the populations you can see", {}, RunList},
       {"population show",

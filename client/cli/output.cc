@@ -214,9 +214,17 @@ void PrintPopulation(const v1::Population& p) {
       .Add("seed", absl::StrCat(p.seed()))
       .Add("fitness", v1::FitnessMetric_Name(p.fitness()))
       .Add("owner", p.owner().empty() ? "-" : p.owner())
-      .Add("visibility", VisibilityWord(p.visibility()))
-      .Add("generation", absl::StrCat(p.generation(), " (target ",
-                                      p.target_generation(), ")"))
+      .Add("visibility", VisibilityWord(p.visibility()));
+  if (p.has_fitness_path()) {
+    const v1::FitnessPath& path = p.fitness_path();
+    kv.Add("fitness_path",
+           absl::StrCat(path.points_size(), " coordinates",
+                        path.times_size() > 0
+                            ? absl::StrCat(", ", path.times_size(), " times")
+                            : ", untimed"));
+  }
+  kv.Add("generation",
+         absl::StrCat(p.generation(), " (target ", p.target_generation(), ")"))
       .Add("state", v1::EvolutionState_Name(p.state()))
       .Add("latest", StatsLine(p.latest()))
       .Add("settings", SettingsLine(p.settings()))
@@ -309,8 +317,13 @@ void PrintMetrics(const v1::Metrics& m, KeyValues* out) {
       .Add("distance", FormatMetres(m.distance()))
       .Add("head_height", FormatMetres(m.head_height()))
       .Add("upright", FormatMetres(m.upright_displacement()))
-      .Add("motor_clock", absl::StrFormat("%.3f", m.motor_clock()))
-      .Add("trace_hash", absl::StrFormat("%016x", m.trace_hash()))
+      .Add("motor_clock", absl::StrFormat("%.3f", m.motor_clock()));
+  // Only evaluations scored against a path have one (FOLLOW_PATH).
+  if (m.path_error() != 0) {
+    out->Add("path_error",
+             absl::StrFormat("%.6f standing heights", m.path_error()));
+  }
+  out->Add("trace_hash", absl::StrFormat("%016x", m.trace_hash()))
       .Add("steps", absl::StrCat(m.steps()));
 }
 

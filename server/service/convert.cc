@@ -3,6 +3,7 @@
 #include "absl/strings/str_cat.h"
 #include "google/protobuf/util/time_util.h"
 #include "server/service/names.h"
+#include "server/sim/species.h"
 
 namespace evo::service {
 namespace {
@@ -150,6 +151,8 @@ absl::StatusOr<storage::FitnessMetric> FitnessFromProto(
       return storage::FitnessMetric::kHeadHeight;
     case v1::UPRIGHT_DISPLACEMENT:
       return storage::FitnessMetric::kUprightDisplacement;
+    case v1::FOLLOW_PATH:
+      return storage::FitnessMetric::kFollowPath;
     default:
       return absl::InvalidArgumentError(absl::StrCat(
           "fitness ", static_cast<int>(metric), " is not a known metric"));
@@ -164,6 +167,8 @@ v1::FitnessMetric FitnessToProto(storage::FitnessMetric metric) {
       return v1::HEAD_HEIGHT;
     case storage::FitnessMetric::kUprightDisplacement:
       return v1::UPRIGHT_DISPLACEMENT;
+    case storage::FitnessMetric::kFollowPath:
+      return v1::FOLLOW_PATH;
     default:
       return v1::DISPLACEMENT;
   }
@@ -281,6 +286,7 @@ void MetricsToProto(const sim::Evaluation& e, v1::Metrics* p) {
   p->set_steps(e.steps);
   p->set_upright_displacement(e.upright_displacement);
   p->set_motor_clock(e.motor_clock);
+  p->set_path_error(e.path_error);
 }
 
 sim::Evaluation MetricsFromProto(const v1::Metrics& p) {
@@ -292,7 +298,35 @@ sim::Evaluation MetricsFromProto(const v1::Metrics& p) {
   e.steps = p.steps();
   e.upright_displacement = p.upright_displacement();
   e.motor_clock = p.motor_clock();
+  e.path_error = p.path_error();
   return e;
+}
+
+sim::TargetPath PathFromProto(const v1::FitnessPath& proto) {
+  sim::TargetPath path;
+  path.points.assign(proto.points().begin(), proto.points().end());
+  path.times.assign(proto.times().begin(), proto.times().end());
+  return path;
+}
+
+void PathToProto(const sim::TargetPath& path, v1::FitnessPath* proto) {
+  proto->mutable_points()->Add(path.points.begin(), path.points.end());
+  proto->mutable_times()->Add(path.times.begin(), path.times.end());
+}
+
+absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> CompilePathFor(
+    const sim::TargetPath& path, const std::string& species,
+    absl::string_view field) {
+  absl::StatusOr<const sim::Species*> found = sim::FindSpecies(species);
+  if (!found.ok()) return found.status();
+  absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> compiled =
+      sim::CompiledPath::Compile(path, (*found)->dims);
+  if (!compiled.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ".", compiled.status().message(), " (", species,
+                     " is ", (*found)->dims, "D)"));
+  }
+  return compiled;
 }
 
 void TraceToProto(const sim::MotionTrace& t, v1::MotionTrace* p) {
@@ -346,6 +380,8 @@ void PopulationToProto(const storage::PopulationRecord& r,
   *p->mutable_create_time() = TimestampFromMs(r.create_time_ms);
   p->set_owner(r.owner);
   p->set_visibility(VisibilityToProto(r.visibility));
+  if (!r.fitness_path.empty())
+    PathToProto(r.fitness_path, p->mutable_fitness_path());
 }
 
 void GenomeToProto(const storage::GenomeRecord& g,
@@ -371,6 +407,7 @@ void GenomeToProto(const storage::GenomeRecord& g,
     m->set_steps(population.settings.step_count());
     m->set_upright_displacement(g.upright_displacement);
     m->set_motor_clock(g.motor_clock);
+    m->set_path_error(g.path_error);
   }
   if (g.state == storage::GenomeState::kFailed) p->set_error(g.error);
   *p->mutable_create_time() = TimestampFromMs(g.create_time_ms);

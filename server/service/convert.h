@@ -3,6 +3,7 @@
 #ifndef EVO_SERVER_SERVICE_CONVERT_H_
 #define EVO_SERVER_SERVICE_CONVERT_H_
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "evo/v1/evo.pb.h"
 #include "server/evolution/breeding.h"
 #include "server/sim/evaluate.h"
+#include "server/sim/path.h"
 #include "server/sim/settings.h"
 #include "server/storage/store.h"
 
@@ -47,6 +49,15 @@ void MetricsToProto(const sim::Evaluation& evaluation, v1::Metrics* proto);
 // The inverse of MetricsToProto, bit for bit (doubles travel as IEEE 754
 // binary64), without a trace. Not validated.
 sim::Evaluation MetricsFromProto(const v1::Metrics& proto);
+// A fitness path as given, and back (bit-exact).
+sim::TargetPath PathFromProto(const v1::FitnessPath& proto);
+void PathToProto(const sim::TargetPath& path, v1::FitnessPath* proto);
+// The path compiled for a species' figures. INVALID_ARGUMENT naming
+// `field`.points[i] or `field`.times[i] for a bad path; the species' own
+// error for an unknown species.
+absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> CompilePathFor(
+    const sim::TargetPath& path, const std::string& species,
+    absl::string_view field);
 void TraceToProto(const sim::MotionTrace& trace, v1::MotionTrace* proto);
 
 std::vector<double> GenesFromProto(

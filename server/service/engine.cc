@@ -35,6 +35,7 @@ storage::EvaluationOutcome OutcomeOf(
   o.head_height = result->head_height;
   o.upright_displacement = result->upright_displacement;
   o.motor_clock = result->motor_clock;
+  o.path_error = result->path_error;
   o.trace_hash = result->trace_hash;
   return o;
 }
@@ -95,6 +96,8 @@ double FitnessOf(const sim::Evaluation& e, storage::FitnessMetric metric) {
       return e.head_height;
     case storage::FitnessMetric::kUprightDisplacement:
       return e.upright_displacement;
+    case storage::FitnessMetric::kFollowPath:
+      return -e.path_error;
     default:
       return e.displacement;
   }
@@ -214,6 +217,26 @@ void Engine::Enqueue(const storage::PopulationRecord& population,
     Adopt(population.id);
     return;
   }
+  // FOLLOW_PATH: one compiled path shared by the population's requests. The
+  // service validated it against the species before storing it, so a failure
+  // here is a damaged store: the genomes stay pending rather than be scored
+  // without their path.
+  std::shared_ptr<const sim::CompiledPath> path;
+  if (population.fitness == storage::FitnessMetric::kFollowPath) {
+    absl::StatusOr<const sim::Species*> species =
+        sim::FindSpecies(population.species);
+    absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> compiled =
+        species.ok() ? sim::CompiledPath::Compile(population.fitness_path,
+                                                  (*species)->dims)
+                     : species.status();
+    if (!compiled.ok()) {
+      LogError(absl::StrCat("population ", population.id,
+                            ": its stored fitness path"),
+               compiled.status());
+      return;
+    }
+    path = *std::move(compiled);
+  }
   absl::MutexLock lock(&mu_);
   std::deque<Job>& queue = queues_[population.id];
   const bool was_empty = queue.empty();
@@ -223,9 +246,9 @@ void Engine::Enqueue(const storage::PopulationRecord& population,
       if (!known_[population.id].insert(g.id).second) continue;
       last_active_[population.id] = absl::Now();
     }
-    queue.push_back(Job{
-        g.id, population.id, population.fitness,
-        EvaluationRequest{population.species, g.genes, population.settings}});
+    queue.push_back(Job{g.id, population.id, population.fitness,
+                        EvaluationRequest{population.species, g.genes,
+                                          population.settings, path}});
     ++added;
   }
   if (added == 0) {

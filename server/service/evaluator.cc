@@ -39,6 +39,7 @@ std::vector<absl::StatusOr<sim::Evaluation>> LocalEvaluator::EvaluateBatch(
       results[i] = model.status();
       continue;
     }
+    model->target_path = requests[i].target_path;
     models.push_back(*std::move(model));
     slots.push_back(i);
   }

@@ -5,12 +5,14 @@
 #define EVO_SERVER_SERVICE_EVALUATOR_H_
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "server/sim/evaluate.h"
+#include "server/sim/path.h"
 #include "server/sim/settings.h"
 
 namespace evo::service {
@@ -19,6 +21,10 @@ struct EvaluationRequest {
   std::string species;
   std::vector<double> genes;
   sim::Settings settings;
+  // FOLLOW_PATH: the path to score node 0 against (Evaluation::path_error),
+  // compiled for the species' dims; null otherwise. Shared by a population's
+  // requests.
+  std::shared_ptr<const sim::CompiledPath> target_path = nullptr;
 };
 
 // What an evaluator that sends its work elsewhere reports of its fleet.

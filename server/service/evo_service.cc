@@ -144,6 +144,19 @@ grpc::Status EvoService::CreatePopulation(
       evolution::ValidateBreedingSettings(record.breeding, record.size));
   EVO_GRPC_ASSIGN_OR_RETURN(record.fitness,
                             FitnessFromProto(request->fitness()));
+  const bool follows = record.fitness == storage::FitnessMetric::kFollowPath;
+  if (follows != request->has_fitness_path()) {
+    return ToGrpc(absl::InvalidArgumentError(
+        follows ? "fitness_path: FOLLOW_PATH needs the path to follow"
+                : "fitness_path: only a FOLLOW_PATH population follows a "
+                  "path (set fitness to FOLLOW_PATH, or leave the path out)"));
+  }
+  if (follows) {
+    record.fitness_path = PathFromProto(request->fitness_path());
+    EVO_GRPC_RETURN_IF_ERROR(
+        CompilePathFor(record.fitness_path, record.species, "fitness_path")
+            .status());
+  }
   EVO_GRPC_ASSIGN_OR_RETURN(record.visibility,
                             VisibilityFromProto(request->visibility()));
   record.owner = caller.user;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <functional>
 #include <iterator>
+#include <memory>
 #include <optional>
 #include <string>
 #include <thread>
@@ -41,6 +42,15 @@ absl::Status CheckSpecies(const std::string& species, const char* field) {
       absl::StrCat(field, ": ", found.status().message()));
 }
 
+// The request's fitness path compiled for its species, or null without one.
+// Precondition: the species is known.
+absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> RequestPath(
+    const v1::EvaluateRequest& request) {
+  if (!request.has_fitness_path()) return nullptr;
+  return CompilePathFor(PathFromProto(request.fitness_path()),
+                        request.species(), "fitness_path");
+}
+
 // Evaluates one EvaluateRequest (validation included).
 absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
     const v1::EvaluateRequest& request) {
@@ -49,10 +59,17 @@ absl::StatusOr<v1::EvaluateResponse> EvaluateOne(
   absl::StatusOr<sim::Settings> settings =
       SettingsFromProto(request.settings());
   if (!settings.ok()) return settings.status();
-  const sim::EvaluationOptions options =
-      YieldingEvaluationOptions(request.include_trace());
-  absl::StatusOr<sim::Evaluation> e = sim::Evaluate(
-      request.species(), GenesFromProto(request.genes()), *settings, options);
+  absl::StatusOr<sim::Phenotype> phenotype =
+      sim::Express(request.species(), GenesFromProto(request.genes()));
+  if (!phenotype.ok()) return phenotype.status();
+  absl::StatusOr<sim::Model> model = sim::Compile(*phenotype, *settings);
+  if (!model.ok()) return model.status();
+  absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> path =
+      RequestPath(request);
+  if (!path.ok()) return path.status();
+  model->target_path = *std::move(path);
+  absl::StatusOr<sim::Evaluation> e =
+      sim::Evaluate(*model, YieldingEvaluationOptions(request.include_trace()));
   if (!e.ok()) return e.status();
   v1::EvaluateResponse response;
   response.set_tag(request.tag());
@@ -104,6 +121,10 @@ std::optional<sim::Model> LaneModel(const v1::EvaluateRequest& request) {
   if (!phenotype.ok()) return std::nullopt;
   absl::StatusOr<sim::Model> model = sim::Compile(*phenotype, *settings);
   if (!model.ok()) return std::nullopt;
+  absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> path =
+      RequestPath(request);
+  if (!path.ok()) return std::nullopt;
+  model->target_path = *std::move(path);
   return *std::move(model);
 }
 
@@ -118,10 +139,11 @@ size_t GenomesIn(const v1::EvaluateRequest& message) {
 // kMostInOneMessage genomes, none with a batch or a trace.
 absl::Status CheckCarrier(const v1::EvaluateRequest& message) {
   if (!message.species().empty() || message.genes_size() > 0 ||
-      message.has_settings() || message.include_trace()) {
+      message.has_settings() || message.include_trace() ||
+      message.has_fitness_path()) {
     return absl::InvalidArgumentError(
         "batch: a message with a batch carries no genome of its own (leave "
-        "species, genes, settings and include_trace unset)");
+        "species, genes, settings, include_trace and fitness_path unset)");
   }
   if (message.batch_size() > kMostInOneMessage) {
     return absl::InvalidArgumentError(

@@ -506,6 +506,7 @@ grpc::Status EvoService::GetTrace(grpc::ServerContext* context,
     // The replay takes up to a second or so: the watchdog checks meanwhile.
     StreamRecheck::BlockingSpan span(&recheck);
     return sim::Evaluate(population.species, genome.genes, settings,
+                         population.fitness_path,
                          YieldingEvaluationOptions(/*record_trace=*/true));
   }();
   if (!e.ok()) return ToGrpc(e.status());

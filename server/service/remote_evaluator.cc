@@ -34,11 +34,18 @@ std::shared_ptr<grpc::ChannelCredentials> ChannelCredentials(
 // Whether an answer could be an evaluation of `request`: finite metrics of
 // exactly its steps. Anything else (a broken or mismatched evaluator) is not
 // taken.
+// With a path, the error must be positive: an evaluator from before
+// fitness paths ignores the field and answers 0, and no real motion follows
+// a path to the last bit at every step.
 bool Plausible(const sim::Evaluation& e, const EvaluationRequest& request) {
+  const bool path_ok = request.target_path == nullptr
+                           ? e.path_error == 0.0
+                           : e.path_error > 0.0 && std::isfinite(e.path_error);
   return e.steps == request.settings.step_count() &&
          std::isfinite(e.displacement) && std::isfinite(e.distance) &&
          std::isfinite(e.head_height) &&
-         std::isfinite(e.upright_displacement) && std::isfinite(e.motor_clock);
+         std::isfinite(e.upright_displacement) &&
+         std::isfinite(e.motor_clock) && path_ok;
 }
 
 }  // namespace
@@ -163,6 +170,10 @@ std::vector<absl::StatusOr<sim::Evaluation>> RemoteEvaluator::EvaluateBatch(
     proto.mutable_genes()->Add(requests[i].genes.begin(),
                                requests[i].genes.end());
     SettingsToProto(requests[i].settings, proto.mutable_settings());
+    if (requests[i].target_path != nullptr) {
+      PathToProto(requests[i].target_path->source(),
+                  proto.mutable_fitness_path());
+    }
     proto.set_tag(i);
     batch.pending.push_back(i);
   }

@@ -6,6 +6,7 @@ set(EVO_SIM_SOURCES
   model.cc
   physics2d.cc
   physics2d_avx2.cc
+  path.cc
   physics3d.cc
   series.cc
   settings.cc

@@ -87,6 +87,15 @@ size_t HashedCount(const Model& m, size_t physical) {
   return m.settings.physics_version == 2 ? physical + 1 : physical;
 }
 
+// The standing height: the highest node's height at t = 0, m.
+template <typename Dim>
+double StandingHeight(const Model& m, const typename Dim::State& start) {
+  double highest = 0.0;
+  for (int i = 0; i < m.node_count; ++i)
+    highest = std::max(highest, Dim::Height(start, i));
+  return highest;
+}
+
 // The UPRIGHT_DISPLACEMENT bar: upright_fraction times the standing height
 // (the highest node's height at t = 0); a fraction of 0 counts every step,
 // even one whose head ends a hair below the ground.
@@ -95,11 +104,54 @@ double UprightBar(const Model& m, const typename Dim::State& start) {
   if (m.settings.upright_fraction == 0.0) {
     return -std::numeric_limits<double>::infinity();
   }
-  double highest = 0.0;
-  for (int i = 0; i < m.node_count; ++i)
-    highest = std::max(highest, Dim::Height(start, i));
-  return m.settings.upright_fraction * highest;
+  return m.settings.upright_fraction * StandingHeight<Dim>(m, start);
 }
+
+// FOLLOW_PATH's error (docs/model.md 5.8): the mean distance of node 0 from
+// its target over the post-step states, in standing heights. With scale
+// s = max(standing height, kMinPathScale) and the path's point p(u) at the
+// time fraction u = k / N of post-step state k, the target is
+//   o + s p(u),  o = (head(0) - s p(0)) horizontally, 0 vertically,
+// so the path starts at the head and its heights are above the ground. Inert
+// (and the error 0) for a model without a target path.
+template <typename Dim>
+class PathScore {
+ public:
+  void Begin(const Model& m, const typename Dim::State& start) {
+    path_ = m.target_path.get();
+    if (path_ == nullptr) return;
+    steps_ = static_cast<double>(m.step_count);
+    scale_ = std::max(StandingHeight<Dim>(m, start), kMinPathScale);
+    double head[3] = {0.0, 0.0, 0.0};
+    Dim::Head(start, head);
+    const int up = path_->dims() - 1;
+    for (int d = 0; d < up; ++d)
+      origin_[d] = head[d] - scale_ * path_->Point(0, d);
+    origin_[up] = 0.0;
+  }
+  void Add(const typename Dim::State& s) {
+    if (path_ == nullptr) return;
+    double p[3] = {0.0, 0.0, 0.0}, head[3] = {0.0, 0.0, 0.0};
+    path_->At(static_cast<double>(s.step) / steps_, &segment_, p);
+    Dim::Head(s, head);
+    // |head - target|
+    double squared = 0.0;
+    for (int d = 0; d < path_->dims(); ++d) {
+      const double delta = head[d] - (origin_[d] + scale_ * p[d]);
+      squared += delta * delta;
+    }
+    sum_ += Sqrt(squared);
+  }
+  double Error() const {
+    return path_ == nullptr ? 0.0 : sum_ / steps_ / scale_;
+  }
+
+ private:
+  const CompiledPath* path_ = nullptr;
+  double steps_ = 1.0, scale_ = 1.0, sum_ = 0.0;
+  double origin_[3] = {0.0, 0.0, 0.0};
+  int segment_ = 0;
+};
 
 // Per-dimension pieces of the evaluation loop.
 // IsFinite(s), cheaper: x - x is +0 for every finite x and NaN for infinities
@@ -133,6 +185,11 @@ struct Planar {
   }
   static bool Finite(const State& s) { return AllFinite(s); }
   static double HeadHeight(const State& s) { return NodePosition(s, 0).y; }
+  static void Head(const State& s, double* out) {
+    const Vec2 p = NodePosition(s, 0);
+    out[0] = p.x;
+    out[1] = p.y;
+  }
   static double Height(const State& s, int i) { return NodePosition(s, i).y; }
   static double Forward(const State& s) { return s.c.x; }
   static double Distance(const State& start, const State& end) {
@@ -159,6 +216,12 @@ struct Spatial {
   }
   static bool Finite(const State& s) { return IsFinite(s); }
   static double HeadHeight(const State& s) { return NodePosition(s, 0).z; }
+  static void Head(const State& s, double* out) {
+    const Vec3 p = NodePosition(s, 0);
+    out[0] = p.x;
+    out[1] = p.y;
+    out[2] = p.z;
+  }
   static double Height(const State& s, int i) { return NodePosition(s, i).z; }
   static double Forward(const State& s) { return s.c.x; }
   static double Distance(const State& start, const State& end) {
@@ -220,6 +283,8 @@ absl::StatusOr<Evaluation> Run(const Model& model,
   uint64_t hash = kFnvOffsetBasis;
   double head_sum = 0.0, upright = 0.0;
   const double bar = UprightBar<Dim>(model, start);
+  PathScore<Dim> path;
+  path.Begin(model, start);
   PauseCounter pause(options);
   for (int64_t k = 0; k < model.step_count; ++k) {
     pause.Tick();
@@ -229,6 +294,7 @@ absl::StatusOr<Evaluation> Run(const Model& model,
     hash = HashState<Dim>(model, hash, s);
     const double head = Dim::HeadHeight(s);
     head_sum += head;
+    path.Add(s);
     // Forward motion counts while the head is up: sum of dx over steps
     // with head >= bar.
     if (head >= bar) upright += Dim::Forward(s) - before;
@@ -242,6 +308,7 @@ absl::StatusOr<Evaluation> Run(const Model& model,
   result.distance = Dim::Distance(start, s);
   result.head_height = head_sum / static_cast<double>(model.step_count);
   result.upright_displacement = upright;
+  result.path_error = path.Error();
   result.motor_clock = ClockRate(model, s);
   result.trace_hash = hash;
   result.steps = model.step_count;
@@ -286,6 +353,8 @@ void RunLanes(const Model* const* models, const EvaluationOptions& options,
   State starts[W];
   uint64_t hashes[W];
   double head_sum[W], upright[W], bar[W];
+  PathScore<Dim> paths[W];
+  bool any_path = false;
   bool failed[W];
   for (int l = 0; l < W; ++l) {
     states[l] = Dim::Start(*models[l]);
@@ -294,6 +363,8 @@ void RunLanes(const Model* const* models, const EvaluationOptions& options,
     hashes[l] = kFnvOffsetBasis;
     head_sum[l] = upright[l] = 0.0;
     bar[l] = UprightBar<Dim>(*models[l], states[l]);
+    paths[l].Begin(*models[l], states[l]);
+    any_path = any_path || models[l]->target_path != nullptr;
     failed[l] = false;
   }
   const bool v2 = models[0]->settings.physics_version == 2;
@@ -320,6 +391,9 @@ void RunLanes(const Model* const* models, const EvaluationOptions& options,
       head_sum[l] += head;
       if (head >= bar[l]) upright[l] += Dim::Forward(states[l]) - before[l];
     }
+    if (any_path) {
+      for (int l = 0; l < W; ++l) paths[l].Add(states[l]);
+    }
   }
   for (int l = 0; l < W; ++l) {
     if (failed[l]) continue;
@@ -328,6 +402,7 @@ void RunLanes(const Model* const* models, const EvaluationOptions& options,
     e.distance = Dim::Distance(starts[l], states[l]);
     e.head_height = head_sum[l] / static_cast<double>(steps);
     e.upright_displacement = upright[l];
+    e.path_error = paths[l].Error();
     e.motor_clock = ClockRate(*models[l], states[l]);
     e.trace_hash = hashes[l];
     e.steps = steps;
@@ -368,10 +443,9 @@ absl::StatusOr<GaitReport> Analyze(const Model& model) {
   const typename Dim::State start = s;
   GaitReport g;
   const double bar = UprightBar<Dim>(model, start);
-  double highest = 0.0;
-  for (int i = 0; i < model.node_count; ++i)
-    highest = std::max(highest, Dim::Height(start, i));
-  g.standing_height = highest;
+  PathScore<Dim> path;
+  path.Begin(model, start);
+  g.standing_height = StandingHeight<Dim>(model, start);
   const int64_t window = std::max<int64_t>(1, model.settings.steps_per_second / 2);
   std::vector<double> forward;
   forward.reserve(static_cast<size_t>(model.step_count) + 1);
@@ -389,6 +463,7 @@ absl::StatusOr<GaitReport> Analyze(const Model& model) {
     hash = HashState<Dim>(model, hash, s);
     const double head = Dim::HeadHeight(s);
     head_sum += head;
+    path.Add(s);
     forward.push_back(Dim::Forward(s));
     if (head >= bar) upright += forward[forward.size() - 1] - forward[forward.size() - 2];
     if (r.contacts == 0) ++airborne;
@@ -408,6 +483,7 @@ absl::StatusOr<GaitReport> Analyze(const Model& model) {
   e.distance = Dim::Distance(start, s);
   e.head_height = head_sum / steps;
   e.upright_displacement = upright;
+  e.path_error = path.Error();
   e.motor_clock = ClockRate(model, s);
   e.trace_hash = hash;
   e.steps = model.step_count;
@@ -506,10 +582,24 @@ absl::StatusOr<Evaluation> Evaluate(absl::string_view species,
                                     absl::Span<const double> genes,
                                     const Settings& settings,
                                     const EvaluationOptions& options) {
+  return Evaluate(species, genes, settings, TargetPath{}, options);
+}
+
+absl::StatusOr<Evaluation> Evaluate(absl::string_view species,
+                                    absl::Span<const double> genes,
+                                    const Settings& settings,
+                                    const TargetPath& path,
+                                    const EvaluationOptions& options) {
   absl::StatusOr<Phenotype> phenotype = Express(species, genes);
   if (!phenotype.ok()) return phenotype.status();
   absl::StatusOr<Model> model = Compile(*phenotype, settings);
   if (!model.ok()) return model.status();
+  if (!path.empty()) {
+    absl::StatusOr<std::shared_ptr<const CompiledPath>> compiled =
+        CompiledPath::Compile(path, model->dims);
+    if (!compiled.ok()) return compiled.status();
+    model->target_path = *std::move(compiled);
+  }
   return Evaluate(*model, options);
 }
 

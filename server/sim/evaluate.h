@@ -55,6 +55,11 @@ struct Evaluation {
   // The sum of c.x's steps taken while node 0 was at least upright_fraction
   // of the standing height above the ground, m (docs/model.md 5).
   double upright_displacement = 0;
+  // With the model's target path (FOLLOW_PATH, docs/model.md 5.8): the mean
+  // distance of node 0 from where the path puts it, over the post-step
+  // states, in standing heights (>= 0; 0 is a perfect follow). 0 without a
+  // path. Changes no motion and no trace hash.
+  double path_error = 0;
   // Version 2: the motor clock's mean rate, motor time / time, in (0, 1];
   // 1 in version 1 (docs/model.md 7).
   double motor_clock = 1;
@@ -109,6 +114,14 @@ absl::StatusOr<GaitReport> AnalyzeGait(const Model& model);
 absl::StatusOr<Evaluation> Evaluate(absl::string_view species,
                                     absl::Span<const double> genes,
                                     const Settings& settings,
+                                    const EvaluationOptions& options = {});
+
+// The same, scored against `path` too (Evaluation::path_error; an empty path
+// is none). INVALID_ARGUMENT naming "points..." or "times..." for a bad path.
+absl::StatusOr<Evaluation> Evaluate(absl::string_view species,
+                                    absl::Span<const double> genes,
+                                    const Settings& settings,
+                                    const TargetPath& path,
                                     const EvaluationOptions& options = {});
 
 }  // namespace evo::sim

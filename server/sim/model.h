@@ -1,6 +1,6 @@
 // The compiled, immutable form of one figure under one set of settings:
 // everything a step needs, laid out flat in fixed-size arrays indexed by limb
-// and node (no pointers, no allocation while stepping). Built once per
+// and node (no allocation while stepping). Built once per
 // evaluation by Compile().
 //
 // A Model is a value: copyable, and safe to share between threads read-only.
@@ -9,10 +9,12 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 
 #include "absl/status/statusor.h"
 #include "server/sim/body.h"
 #include "server/sim/math.h"
+#include "server/sim/path.h"
 #include "server/sim/settings.h"
 
 namespace evo::sim {
@@ -71,6 +73,10 @@ struct Model {
   double motor_tick = 0;  // s
   double max_push_impulse = 0;
   double max_muscle_work = 0;
+
+  // Not physics: the path node 0 is scored against (Evaluation::path_error),
+  // or null. Set by the caller after Compile; shared, immutable.
+  std::shared_ptr<const CompiledPath> target_path;
 };
 
 // Version 2's motor clock resolution: a step advances it by 0..32 ticks.

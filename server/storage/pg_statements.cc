@@ -25,15 +25,15 @@ constexpr char kPopulationFields[] =
     "upright_fraction, mutation_rate, mutation_sigma, crossover, "
     "reproduction, selection, tournament_size, elitism, vote_weight, "
     "picks_only, fitness_metric, generation, target_generation, "
-    "create_time_ms, owner, visibility";
-constexpr int kPopulationFieldCount = 33;
+    "create_time_ms, owner, visibility, fitness_path, fitness_path_times";
+constexpr int kPopulationFieldCount = 35;
 
 std::string SelectPopulations(absl::string_view where) {
   return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
                       where);
 }
 
-PopulationRecord ReadPopulation(const PgResult& r, int row) {
+absl::StatusOr<PopulationRecord> ReadPopulation(const PgResult& r, int row) {
   PopulationRecord p;
   int c = 0;
   p.id = r.Int(row, c++);
@@ -72,6 +72,11 @@ PopulationRecord ReadPopulation(const PgResult& r, int row) {
   p.create_time_ms = r.Int(row, c++);
   p.owner = r.Text(row, c++);
   p.visibility = static_cast<Visibility>(r.Int(row, c++));
+  EVO_ASSIGN_OR_RETURN(p.fitness_path.points,
+                       DecodeDoubles(r.Text(row, c++), "fitness_path", p.id));
+  EVO_ASSIGN_OR_RETURN(
+      p.fitness_path.times,
+      DecodeDoubles(r.Text(row, c++), "fitness_path_times", p.id));
   return p;
 }
 
@@ -111,7 +116,9 @@ PgParams PopulationParams(const PopulationRecord& p) {
       .Int(p.target_generation)
       .Int(p.create_time_ms)
       .Text(p.owner)
-      .Int(static_cast<int>(p.visibility));
+      .Int(static_cast<int>(p.visibility))
+      .Bytes(EncodeGenes(p.fitness_path.points))
+      .Bytes(EncodeGenes(p.fitness_path.times));
   return params;
 }
 
@@ -129,7 +136,7 @@ std::string InsertPopulationSql() {
 constexpr char kGenomeColumns[] =
     "id, population_id, generation, idx, genes, origin, seed, creator, state, "
     "fitness, displacement, distance, head_height, upright_displacement, "
-    "motor_clock, trace_hash, error, create_time_ms, parents";
+    "motor_clock, trace_hash, error, create_time_ms, parents, path_error";
 
 absl::StatusOr<GenomeRecord> ReadGenome(const PgResult& r, int row) {
   GenomeRecord g;
@@ -154,6 +161,7 @@ absl::StatusOr<GenomeRecord> ReadGenome(const PgResult& r, int row) {
   g.error = r.Text(row, c++);
   g.create_time_ms = r.Int(row, c++);
   g.parents = r.IntArray(row, c++);
+  g.path_error = r.Double(row, c++);
   return g;
 }
 
@@ -225,7 +233,8 @@ absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
                PgParams().Int(after_id).Int(limit).Text(viewer)));
   std::vector<PopulationRecord> populations;
   for (int row = 0; row < r.rows(); ++row) {
-    populations.push_back(ReadPopulation(r, row));
+    EVO_ASSIGN_OR_RETURN(PopulationRecord p, ReadPopulation(r, row));
+    populations.push_back(std::move(p));
   }
   return populations;
 }
@@ -451,7 +460,7 @@ absl::Status SetOutcomes(PgConnection& db,
   std::vector<int64_t> ids, states;
   std::vector<std::optional<int64_t>> hashes;
   std::vector<std::optional<double>> fitness, displacement, distance, head,
-      upright, clock;
+      upright, clock, path_error;
   std::vector<std::string> errors;
   for (size_t i = 0; i < outcomes.size(); ++i) {
     const EvaluationOutcome& o = outcomes[i];
@@ -467,6 +476,7 @@ absl::Status SetOutcomes(PgConnection& db,
     head.push_back(value(o.head_height));
     upright.push_back(value(o.upright_displacement));
     clock.push_back(value(o.motor_clock));
+    path_error.push_back(value(o.path_error));
     hashes.push_back(
         o.ok ? std::optional<int64_t>(static_cast<int64_t>(o.trace_hash))
              : std::nullopt);
@@ -478,9 +488,10 @@ absl::Status SetOutcomes(PgConnection& db,
           "displacement = u.displacement, distance = u.distance, "
           "head_height = u.head_height, trace_hash = u.trace_hash, "
           "error = u.error, upright_displacement = u.upright, "
-          "motor_clock = u.clock FROM unnest($1, $2, $3, $4, $5, $6, $7, "
-          "$8, $9, $10) AS u(id, state, fitness, displacement, distance, "
-          "head_height, trace_hash, error, upright, clock) "
+          "motor_clock = u.clock, path_error = u.path_error FROM unnest($1, "
+          "$2, $3, $4, $5, $6, $7, $8, $9, $10, $11) AS u(id, state, fitness, "
+          "displacement, distance, head_height, trace_hash, error, upright, "
+          "clock, path_error) "
           "WHERE genomes.id = u.id",
           PgParams()
               .IntArray(ids)
@@ -492,7 +503,8 @@ absl::Status SetOutcomes(PgConnection& db,
               .NullableIntArray(hashes)
               .TextArray(errors)
               .DoubleArray(upright)
-              .DoubleArray(clock))
+              .DoubleArray(clock)
+              .DoubleArray(path_error))
       .status();
 }
 

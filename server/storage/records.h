@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "server/evolution/breeding.h"
+#include "server/sim/path.h"
 #include "server/sim/settings.h"
 
 namespace evo::storage {
@@ -22,6 +23,7 @@ enum class FitnessMetric {
   kDistance = 1,
   kHeadHeight = 2,
   kUprightDisplacement = 3,
+  kFollowPath = 4,  // -path_error against the population's fitness_path
 };
 
 // Who may see a population (server/service/access.h has the rules): the owner
@@ -39,6 +41,9 @@ struct PopulationRecord {
   sim::Settings settings;                // every field stored bit-exact
   evolution::BreedingSettings breeding;  // every field stored bit-exact
   FitnessMetric fitness = FitnessMetric::kDisplacement;
+  // kFollowPath: the path (docs/model.md 5.8), stored bit-exact; empty for
+  // every other fitness.
+  sim::TargetPath fitness_path;
   int64_t generation = 0;         // newest generation that exists
   int64_t target_generation = 0;  // Evolve's goal; == generation when idle
   int64_t create_time_ms = 0;     // Unix ms, assigned by the store
@@ -65,6 +70,8 @@ struct Metrics {
   // 0 and 1 for genomes evaluated before migrations/0007 stored them.
   double upright_displacement = 0;
   double motor_clock = 1;
+  // 0 without a path, and for genomes evaluated before migrations/0008.
+  double path_error = 0;
   uint64_t trace_hash = 0;
 };
 

@@ -18,18 +18,19 @@ constexpr char kPopulationFields[] =
     "duration_s, frame_rate, steps_per_second, gravity, restitution, "
     "restitution_threshold, friction, linear_damping, angular_damping, "
     "impulse_iterations, muscle_strength, physics_version, muscle_power, "
-    "upright_fraction, mutation_rate, mutation_sigma, crossover, reproduction, selection, "
+    "upright_fraction, mutation_rate, mutation_sigma, crossover, reproduction, "
+    "selection, "
     "tournament_size, elitism, vote_weight, picks_only, "
     "fitness_metric, generation, target_generation, create_time_ms, owner, "
-    "visibility, members_read";
-constexpr int kPopulationFieldCount = 34;
+    "visibility, members_read, fitness_path, fitness_path_times";
+constexpr int kPopulationFieldCount = 36;
 
 std::string SelectPopulations(absl::string_view where) {
   return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
                       where);
 }
 
-PopulationRecord ReadPopulation(const Statement& s) {
+absl::StatusOr<PopulationRecord> ReadPopulation(const Statement& s) {
   PopulationRecord p;
   int c = 0;
   p.id = s.Int(c++);
@@ -72,6 +73,10 @@ PopulationRecord ReadPopulation(const Statement& s) {
   if (s.Int(c++) != 0 && p.visibility == Visibility::kPrivate) {
     p.visibility = Visibility::kMembers;
   }
+  EVO_ASSIGN_OR_RETURN(p.fitness_path.points,
+                       DecodeDoubles(s.Blob(c++), "fitness_path", p.id));
+  EVO_ASSIGN_OR_RETURN(p.fitness_path.times,
+                       DecodeDoubles(s.Blob(c++), "fitness_path_times", p.id));
   return p;
 }
 
@@ -115,6 +120,8 @@ void BindPopulation(const PopulationRecord& p, Statement* s) {
   s->BindInt(c++,
              static_cast<int>(members ? Visibility::kPrivate : p.visibility));
   s->BindInt(c++, members ? 1 : 0);
+  s->BindBlob(c++, EncodeGenes(p.fitness_path.points));
+  s->BindBlob(c++, EncodeGenes(p.fitness_path.times));
 }
 
 std::string InsertPopulationSql() {
@@ -131,7 +138,7 @@ std::string InsertPopulationSql() {
 constexpr char kGenomeColumns[] =
     "id, population_id, generation, idx, genes, origin, seed, creator, state, "
     "fitness, displacement, distance, head_height, upright_displacement, "
-    "motor_clock, trace_hash, error, create_time_ms";
+    "motor_clock, trace_hash, error, create_time_ms, path_error";
 
 // A genome row (kGenomeColumns), without its parents.
 absl::StatusOr<GenomeRecord> ReadGenome(const Statement& s) {
@@ -156,6 +163,7 @@ absl::StatusOr<GenomeRecord> ReadGenome(const Statement& s) {
   g.trace_hash = static_cast<uint64_t>(s.Int(c++));
   g.error = s.Text(c++);
   g.create_time_ms = s.Int(c++);
+  g.path_error = s.Double(c++);
   return g;
 }
 
@@ -271,7 +279,8 @@ absl::StatusOr<std::vector<PopulationRecord>> LoadPopulations(
   while (true) {
     EVO_ASSIGN_OR_RETURN(const bool row, s.Step());
     if (!row) return populations;
-    populations.push_back(ReadPopulation(s));
+    EVO_ASSIGN_OR_RETURN(PopulationRecord p, ReadPopulation(s));
+    populations.push_back(std::move(p));
   }
 }
 
@@ -506,7 +515,7 @@ absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
       db.Prepare("UPDATE genomes SET state = ?2, fitness = ?3, "
                  "displacement = ?4, distance = ?5, head_height = ?6, "
                  "trace_hash = ?7, error = ?8, upright_displacement = ?9, "
-                 "motor_clock = ?10 WHERE id = ?1"));
+                 "motor_clock = ?10, path_error = ?11 WHERE id = ?1"));
   s.BindInt(1, outcome.genome_id);
   if (outcome.ok) {
     s.BindInt(2, kDone);
@@ -518,12 +527,14 @@ absl::Status SetOutcome(Connection& db, const EvaluationOutcome& outcome) {
     s.BindText(8, "");
     s.BindDouble(9, outcome.upright_displacement);
     s.BindDouble(10, outcome.motor_clock);
+    s.BindDouble(11, outcome.path_error);
   } else {
     s.BindInt(2, kFailed);
     for (int param = 3; param <= 7; ++param) s.BindNull(param);
     s.BindText(8, outcome.error);
     s.BindNull(9);
     s.BindNull(10);
+    s.BindNull(11);
   }
   return s.Run();
 }

@@ -62,6 +62,14 @@ absl::Status CheckPopulation(const PopulationRecord& p) {
   for (const auto& [value, name] : doubles) {
     EVO_RETURN_IF_ERROR(NotNaN(value, name));
   }
+  // The service validates the path against the species; here only that a
+  // FOLLOW_PATH population has one and no other does.
+  if ((p.fitness == FitnessMetric::kFollowPath) == p.fitness_path.empty()) {
+    return absl::InvalidArgumentError(
+        p.fitness_path.empty()
+            ? "fitness_path: a FOLLOW_PATH population needs a path"
+            : "fitness_path: only a FOLLOW_PATH population has a path");
+  }
   return CheckVisibility(p.visibility);
 }
 
@@ -89,6 +97,7 @@ EvaluationOutcome Storable(const EvaluationOutcome& o) {
       {o.head_height, "head_height"},
       {o.upright_displacement, "upright_displacement"},
       {o.motor_clock, "motor_clock"},
+      {o.path_error, "path_error"},
   };
   for (const auto& [value, name] : measures) {
     if (!std::isnan(value)) continue;
@@ -181,6 +190,17 @@ std::string EncodeGenes(const std::vector<double>& genes) {
     }
   }
   return blob;
+}
+
+absl::StatusOr<std::vector<double>> DecodeDoubles(absl::string_view blob,
+                                                  absl::string_view column,
+                                                  int64_t population_id) {
+  if (blob.size() % 8 != 0) {
+    return absl::InternalError(absl::StrCat("population ", population_id, ": ",
+                                            column, " of ", blob.size(),
+                                            " bytes, not a multiple of 8"));
+  }
+  return DecodeGenes(blob, 0);
 }
 
 absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,

@@ -62,6 +62,12 @@ std::string EncodeGenes(const std::vector<double>& genes);
 absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
                                                 int64_t genome_id);
 
+// Doubles stored the same way (a population's fitness path). INTERNAL naming
+// the column and population when the size is not a multiple of 8.
+absl::StatusOr<std::vector<double>> DecodeDoubles(absl::string_view blob,
+                                                  absl::string_view column,
+                                                  int64_t population_id);
+
 // The p-quantile (p in [0, 1]) of `sorted` (ascending, not empty), linearly
 // interpolated between closest ranks: GenerationSummary's quartiles.
 double Quantile(const std::vector<double>& sorted, double p);

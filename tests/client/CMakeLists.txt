@@ -9,6 +9,7 @@ evo_test(client_evo_client_test SOURCES evo_client_test.cc fake_evo.h
   LIBS evo_client_lib absl::strings absl::time)
 evo_test(client_cli_test SOURCES cli_test.cc fake_evo.h
   LIBS evo_cli_lib absl::strings)
+evo_test(client_path_file_test SOURCES path_file_test.cc LIBS evo_cli_lib)
 target_compile_definitions(client_cli_test PRIVATE EVO_BINARY="$<TARGET_FILE:evo>")
 add_dependencies(client_cli_test evo)
 add_test(NAME evo_bash_completion_test

@@ -138,6 +138,43 @@ TEST_F(EvodClientsTest, CliListsTheSpeciesAndEvaluatesAVertebrate) {
   EXPECT_THAT(eval.out, HasSubstr("\"steps\":\"120\""));
 }
 
+// --fitness-path FILE: eval scores the head against the path, and
+// population create breeds towards it (FOLLOW_PATH); a bad file is a usage
+// error naming its line.
+TEST_F(EvodClientsTest, TheCliFollowsAPathFromAFile) {
+  const std::string file = ::testing::TempDir() + "/evo_cli_hop.txt";
+  std::ofstream(file) << "# a hop\n0 1\n1 1.5\n2 1\n";
+  const std::string genes =
+      "0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3,0.3";
+  CommandResult eval = Evo({"eval", "--species", "walker2d", "--genes", genes,
+                            "--duration", "2", "--fitness-path", file});
+  ASSERT_EQ(eval.exit_code, 0) << eval.err;
+  EXPECT_THAT(eval.out,
+              ::testing::ContainsRegex("path_error +[0-9.]+ standing heights"));
+  CommandResult create =
+      Evo({"--json", "population", "create", "--species", "walker2d", "--size",
+           "6", "--seed", "3", "--duration", "1", "--fitness-path", file});
+  ASSERT_EQ(create.exit_code, 0) << create.err;
+  EXPECT_THAT(create.out, HasSubstr("\"fitness\":\"FOLLOW_PATH\""));
+  EXPECT_THAT(create.out,
+              HasSubstr("\"fitness_path\":{\"points\":[0,1,1,1.5,2,1],"));
+  CommandResult shown =
+      Evo({"population", "show", JsonField(create.out, "name")});
+  EXPECT_THAT(shown.out, HasSubstr("fitness_path  6 coordinates, untimed"));
+
+  std::ofstream(file) << "0 1\n1 one\n";
+  CommandResult bad = Evo({"eval", "--species", "walker2d", "--genes", genes,
+                           "--fitness-path", file});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("line 2: \"one\" is not a number"));
+  std::ofstream(file) << "0 1\n1 1\n";
+  CommandResult contradiction =
+      Evo({"population", "create", "--species", "walker2d", "--size", "6",
+           "--seed", "3", "--fitness", "distance", "--fitness-path", file});
+  EXPECT_EQ(contradiction.exit_code, 2);
+  EXPECT_THAT(contradiction.err, HasSubstr("--fitness-path goes with"));
+}
+
 TEST_F(EvodClientsTest, CliErrorsAreOneLineAndNonZero) {
   CommandResult missing = Evo({"genome", "show", "genomes/424242"});
   EXPECT_EQ(missing.exit_code, 1);

@@ -176,6 +176,9 @@ TEST(MigrationsTest, PopulationsStoredBeforePhysicsVersionsAreVersion1) {
   const GenomeRecord genome = store->GetGenome(1).value();
   EXPECT_EQ(genome.motor_clock, 1.0);
   EXPECT_EQ(genome.upright_displacement, 0.0);
+  // And before 0008: no fitness path, and no path error.
+  EXPECT_TRUE(old.fitness_path.empty());
+  EXPECT_EQ(genome.path_error, 0.0);
   store.reset();
   std::unique_ptr<Connection> db = OpenRaw(path);
   EXPECT_FALSE(db->Exec("UPDATE populations SET physics_version = 3").ok());

@@ -106,6 +106,16 @@ void ExpectSamePopulation(const PopulationRecord& a,
   EXPECT_TRUE(SameBits(x.vote_weight, y.vote_weight));
   EXPECT_EQ(x.picks_only, y.picks_only);
   EXPECT_EQ(a.fitness, b.fitness);
+  ASSERT_EQ(a.fitness_path.points.size(), b.fitness_path.points.size());
+  for (size_t i = 0; i < a.fitness_path.points.size(); ++i) {
+    EXPECT_TRUE(SameBits(a.fitness_path.points[i], b.fitness_path.points[i]))
+        << "points[" << i << "]";
+  }
+  ASSERT_EQ(a.fitness_path.times.size(), b.fitness_path.times.size());
+  for (size_t i = 0; i < a.fitness_path.times.size(); ++i) {
+    EXPECT_TRUE(SameBits(a.fitness_path.times[i], b.fitness_path.times[i]))
+        << "times[" << i << "]";
+  }
   EXPECT_EQ(a.generation, b.generation);
   EXPECT_EQ(a.target_generation, b.target_generation);
   EXPECT_EQ(a.create_time_ms, b.create_time_ms);
@@ -129,6 +139,7 @@ void ExpectSameGenome(const GenomeRecord& a, const GenomeRecord& b) {
   EXPECT_TRUE(SameBits(a.displacement, b.displacement));
   EXPECT_TRUE(SameBits(a.distance, b.distance));
   EXPECT_TRUE(SameBits(a.head_height, b.head_height));
+  EXPECT_TRUE(SameBits(a.path_error, b.path_error));
   EXPECT_EQ(a.trace_hash, b.trace_hash);
   EXPECT_EQ(a.error, b.error);
   EXPECT_EQ(a.create_time_ms, b.create_time_ms);
@@ -193,6 +204,37 @@ TEST_F(PopulationTest, CreateRejectsNaNAndDuplicateIndexes) {
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(status.message(), HasSubstr("index 0"));
   EXPECT_THAT(store_->ListPopulations(0, 10).value(), IsEmpty());
+}
+
+// A FOLLOW_PATH population keeps its path bit-exact (as genes are kept),
+// across a reopen; a path on any other fitness, or none on FOLLOW_PATH, is
+// refused.
+TEST_F(PopulationTest, AFollowPathPopulationKeepsItsPathBitExact) {
+  PopulationRecord p = SamplePopulation();
+  p.fitness = FitnessMetric::kFollowPath;
+  p.fitness_path.points = {
+      -0.0, 1.0, 0.1 + 0.2, std::nextafter(0.0, 1.0), 1e300, -1.0 / 3.0};
+  p.fitness_path.times = {0.0, 16.666666666666668, 1e9};
+  const absl::StatusOr<PopulationRecord> created =
+      store_->CreatePopulation(p, {SampleGenome(0)});
+  ASSERT_TRUE(created.ok()) << created.status();
+  PopulationRecord expected = p;
+  expected.id = created->id;
+  expected.create_time_ms = created->create_time_ms;
+  ExpectSamePopulation(store_->GetPopulation(created->id).value(), expected);
+  Reopen();
+  ExpectSamePopulation(store_->GetPopulation(created->id).value(), expected);
+  ExpectSamePopulation(store_->ListPopulations(0, 10).value().at(0), expected);
+
+  PopulationRecord without = SamplePopulation();
+  without.fitness = FitnessMetric::kFollowPath;
+  EXPECT_THAT(store_->CreatePopulation(without, {}).status().message(),
+              HasSubstr("fitness_path"));
+  PopulationRecord stray = SamplePopulation();
+  stray.fitness_path.points = {0, 1, 1, 1};
+  EXPECT_THAT(store_->CreatePopulation(stray, {}).status().message(),
+              HasSubstr("fitness_path"));
+  EXPECT_EQ(store_->ListPopulations(0, 10).value().size(), 1u);
 }
 
 TEST_F(PopulationTest, NewestGenomeIdIsZeroBeforeTheFirstGenome) {
@@ -432,6 +474,7 @@ TEST_F(GenomeTest, RecordOutcomesStoresDoneAndFailed) {
   done.distance = std::nextafter(0.0, 1.0);
   done.head_height = -std::numeric_limits<double>::infinity();
   done.trace_hash = 0xffffffffffffffffULL;
+  done.path_error = 0.1 + 0.2;
   ASSERT_TRUE(store_
                   ->RecordOutcomes({done, FailedOutcome(genomes[1].id, "boom"),
                                     DoneOutcome(424242, 1)})  // gone: ignored
@@ -444,6 +487,7 @@ TEST_F(GenomeTest, RecordOutcomesStoresDoneAndFailed) {
     EXPECT_TRUE(SameBits(a.distance, std::nextafter(0.0, 1.0)));
     EXPECT_TRUE(SameBits(a.head_height, done.head_height));
     EXPECT_EQ(a.trace_hash, 0xffffffffffffffffULL);
+    EXPECT_TRUE(SameBits(a.path_error, 0.1 + 0.2));
     EXPECT_EQ(a.error, "");
     const GenomeRecord b = store_->GetGenome(genomes[1].id).value();
     EXPECT_EQ(b.state, GenomeState::kFailed);

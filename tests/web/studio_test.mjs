@@ -280,6 +280,56 @@ test('the home form offers every species and starts a vertebrate3d population', 
   await screenshot(page, 'studio-vertebrates.png');
 });
 
+test('a path drawn with the mouse becomes a FOLLOW_PATH population', async () => {
+  const {page} = alice;
+  await page.goto(`${evod.url}#/`);
+  await page.waitForSelector('form select[name=fitness]');
+  await page.selectOption('form select[name=species]', 'walker2d');
+  await page.selectOption('form select[name=fitness]', 'FOLLOW_PATH');
+  const pad = await page.waitForSelector('form canvas.path-pad');
+  // Without a stroke the form refuses, in the page, before asking the server.
+  await page.click('form button[type=submit]');
+  await page.waitForFunction(() => /draw the path/.test(document.getElementById('alert').textContent));
+  // A hop: from the start up over a hump and down, drawn in steps.
+  const box = await pad.boundingBox();
+  const at = (x, y) => [box.x + box.width * x, box.y + box.height * y];
+  await page.mouse.move(...at(0.07, 0.7));
+  await page.mouse.down();
+  for (let i = 1; i <= 30; ++i) {
+    const u = i / 30;
+    await page.mouse.move(...at(0.07 + 0.6 * u, 0.7 - 0.35 * Math.sin(Math.PI * u)));
+  }
+  await page.mouse.up();
+  const count = await page.$eval('.path-count', e => e.textContent);
+  assert.match(count, /^\d+ points$/);
+  await screenshot(page, 'studio-path-pad.png');
+  await page.$eval('form input[name=size]', input => { input.value = '6'; });
+  await page.$eval('form input[name=display]', input => { input.value = 'hoppers'; });
+  await page.click('form button[type=submit]');
+  await page.waitForFunction(() => /^#\/populations\/\d+$/.test(location.hash), null, {timeout: 10 * SECOND});
+  const name = await page.evaluate(() => location.hash.slice(2));
+  const population = await evod.call('GetPopulation', {name}, evod.tokens.alice);
+  assert.equal(population.fitness, 'FOLLOW_PATH');
+  const points = population.fitnessPath.points.map(Number);
+  const times = (population.fitnessPath.times || []).map(Number);
+  assert.ok(points.length >= 20 && points.length % 2 === 0, `${points.length} coordinates`);
+  assert.equal(times.length, points.length / 2, 'the drawing\'s timing is kept');
+  // Drawn left to right, rising and falling: x grows, and the middle is higher
+  // than both ends (y up, in standing heights above the ground).
+  const xs = points.filter((_, i) => i % 2 === 0), ys = points.filter((_, i) => i % 2 === 1);
+  assert.ok(xs[xs.length - 1] > xs[0] + 3, `x from ${xs[0]} to ${xs[xs.length - 1]}`);
+  const middle = ys[Math.floor(ys.length / 2)];
+  assert.ok(middle > ys[0] + 0.5 && middle > ys[ys.length - 1] + 0.5, `heights ${ys[0]}, ${middle}, ${ys[ys.length - 1]}`);
+  // The population page shows the path, and its figures once evaluated, each
+  // labelled with its path error.
+  await page.waitForSelector('#fitness-path canvas');
+  await page.waitForFunction(() => document.querySelectorAll('#grid .tile canvas[data-ready=true]').length === 6,
+                             null, {timeout: 30 * SECOND});
+  const label = await page.$eval('#grid .tile .tile-fitness', e => e.textContent);
+  assert.match(label, /^path error \d+\.\d{3} standing heights$/);
+  await screenshot(page, 'studio-path-population.png');
+});
+
 test('no page logged a console error or a failed request', () => {
   const problems = watchers.flatMap(w => w.problems());
   assert.deepEqual(problems, []);

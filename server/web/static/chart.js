@@ -14,23 +14,38 @@ const SERIES = [
 
 // A chart in `container`; update(stats) merges per-generation statistics
 // (entries replace those of the same generation). points() counts them.
+// `unit`: what the fitness is measured in, "m" or, for FOLLOW_PATH (minus the
+// path error), "standing heights".
 export class FitnessChart {
-  constructor(container, {width = 640, height = 260} = {}) {
+  constructor(container, {width = 640, height = 260, unit = 'm'} = {}) {
     this.byGeneration = new Map();
     this.container = container;
+    this.unit = unit;
     const opts = {
-      width, height,
-      title: 'Fitness by generation (m)',
+      width,
+      height,
+      title: `Fitness by generation (${unit})`,
       scales: {x: {time: false}},
       // Whole generations only on the x axis.
-      axes: [{label: 'generation', incrs: [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000],
-              values: (_u, ticks) => ticks.map(t => String(t))},
-             {label: 'fitness (m)'}],
-      series: [{label: 'generation'}, ...SERIES.map(s => ({
-        label: s.label, stroke: s.stroke, width: s.width, dash: s.dash,
-        points: {show: false},
-        value: (_u, v) => (v == null ? '—' : v.toFixed(2)),
-      }))],
+      axes: [
+        {
+          label: 'generation',
+          incrs: [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000],
+          values: (_u, ticks) => ticks.map(t => String(t))
+        },
+        {label: `fitness (${unit})`}
+      ],
+      series: [
+        {label: 'generation'},
+        ...SERIES.map(s => ({
+                        label: s.label,
+                        stroke: s.stroke,
+                        width: s.width,
+                        dash: s.dash,
+                        points: {show: false},
+                        value: (_u, v) => (v == null ? '—' : v.toFixed(2)),
+                      }))
+      ],
       bands: [{series: [2, 4], fill: 'rgba(46, 134, 222, 0.12)'}],
       legend: {live: true},
     };
@@ -75,7 +90,9 @@ export class FitnessChart {
     for (const stat of stats) this.byGeneration.set(num(stat.generation), stat);
     this.plot.setData(this.data());
     const last = this.byGeneration.get(this.lastGeneration());
-    const m = key => `${Number(last?.[key] || 0).toFixed(2)} m`;
+    const m = key =>
+        `${Number(last?.[key] || 0).toFixed(this.unit === 'm' ? 2 : 3)} ${
+            this.unit}`;
     const words = last ? `generation ${num(last.generation)}: best ${m('bestFitness')}, ` +
         `quartiles ${m('q1Fitness')} / ${m('medianFitness')} / ${m('q3Fitness')}, ` +
         `mean ${m('meanFitness')}, worst ${m('worstFitness')} ` +

@@ -2,10 +2,10 @@
 // planar species, a three.js scene for morph3d), play, pause, scrub, speed
 // and a time readout; its genes and metrics; publish and branch; and its
 // family tree, ancestors drawn as a graph of clickable thumbnails.
-import {call, num, idOf} from './api.js';
-import {h, act, field, genomeTile, hrefOf, metres, notice} from './ui.js';
-import {loadTrace, LARGE_FRAME_RATE} from './trace.js';
+import {call, idOf, num} from './api.js';
 import {draw2D, drawMessage} from './draw.js';
+import {LARGE_FRAME_RATE, loadTrace} from './trace.js';
+import {act, field, followsPath, genomeTile, h, hrefOf, metres, notice, pathError} from './ui.js';
 
 const SPEEDS = [0.25, 0.5, 1, 2, 4];
 const LINEAGE_DEPTH = 4;
@@ -80,15 +80,38 @@ function metricsTable(genome, trace) {
   const m = genome.metrics || trace.metrics || {};
   const rows = [
     ['state', String(genome.state).toLowerCase()],
-    ['fitness', genome.state === 'DONE' ? metres(genome.fitness) : '—'],
-    ['displacement', metres(m.displacement)], ['distance', metres(m.distance)],
-    ['mean head height', metres(m.headHeight)], ['steps', num(m.steps)],
-    ['trace hash', m.traceHash ? BigInt(m.traceHash).toString(16).padStart(16, '0') : '—'],
-    ['origin', String(genome.origin).toLowerCase()], ['seed', genome.seed],
-    ['creator', genome.creator || '—'], ['generation', num(genome.generation)],
-    ['population', h('a', {href: hrefOf(genome.population)}, genome.population)],
-    ['parents', (genome.parents || []).length ?
-        (genome.parents || []).flatMap((p, i) => [i ? ', ' : '', h('a', {href: hrefOf(p)}, p)]) : '—'],
+    [
+      'fitness',
+      genome.state !== 'DONE' ?
+          '—' :
+          followsPath(genome) ?
+          `${Number(genome.fitness).toFixed(4)} (path error ${
+              pathError(genome.fitness)})` :
+          metres(genome.fitness)
+    ],
+    ['displacement', metres(m.displacement)],
+    ['distance', metres(m.distance)],
+    ['mean head height', metres(m.headHeight)],
+    ['steps', num(m.steps)],
+    [
+      'trace hash',
+      m.traceHash ? BigInt(m.traceHash).toString(16).padStart(16, '0') : '—'
+    ],
+    ['origin', String(genome.origin).toLowerCase()],
+    ['seed', genome.seed],
+    ['creator', genome.creator || '—'],
+    ['generation', num(genome.generation)],
+    [
+      'population', h('a', {href: hrefOf(genome.population)}, genome.population)
+    ],
+    [
+      'parents',
+      (genome.parents || []).length ?
+          (genome.parents || [])
+              .flatMap(
+                  (p, i) => [i ? ', ' : '', h('a', {href: hrefOf(p)}, p)]) :
+          '—'
+    ],
   ];
   return h('table', {class: 'facts', id: 'metrics'}, h('caption', {}, 'Metrics'),
       h('tbody', {}, rows.map(([k, v]) => h('tr', {}, h('th', {scope: 'row'}, k), h('td', {}, v)))));

@@ -2,7 +2,8 @@
 // public gallery, each population and entry with an animated thumbnail of its
 // best figure; forms to start a population and to join a session by code.
 import {call, num} from './api.js';
-import {h, act, field, genomeTile, hrefOf, metres, notice} from './ui.js';
+import {PathPad} from './path_pad.js';
+import {act, field, genomeTile, h, hrefOf, metres, notice, pathError} from './ui.js';
 
 // The best genome to show for a population: its newest generation's best, or
 // the best evaluated genome of any generation while the newest is running.
@@ -18,14 +19,20 @@ async function bestGenomeOf(population, signal) {
 function populationCard(population, signal) {
   const holder = h('div', {class: 'thumb-holder'});
   const title = population.displayName || population.name;
-  const card = h('li', {class: 'card population-card'},
-      holder,
+  const card = h(
+      'li', {class: 'card population-card'}, holder,
       h('h3', {}, h('a', {href: hrefOf(population.name)}, title)),
       h('p', {class: 'muted'},
-        `${population.name} · ${population.species} · generation ${num(population.generation)}`,
-        ` · ${population.state.toLowerCase()} · ${population.visibility.toLowerCase()}`),
+        `${population.name} · ${population.species} · generation ${
+            num(population.generation)}`,
+        ` · ${population.state.toLowerCase()} · ${
+            population.visibility.toLowerCase()}`),
       population.latest && num(population.latest.evaluated) > 0 ?
-          h('p', {}, `best ${metres(population.latest.bestFitness)}, mean ${metres(population.latest.meanFitness)}`) :
+          h('p', {},
+            population.fitness === 'FOLLOW_PATH' ?
+                `best path error ${pathError(population.latest.bestFitness)}` :
+                `best ${metres(population.latest.bestFitness)}, mean ${
+                    metres(population.latest.meanFitness)}`) :
           null);
   bestGenomeOf(population, signal).then(genome => {
     if (genome) holder.replaceChildren(genomeTile(genome, {caption: `best: ${genome.name}`}));
@@ -41,6 +48,14 @@ function galleryCard(entry) {
       h('p', {class: 'muted'}, `${entry.name} · ${entry.species} · by ${entry.publisher || 'anonymous'}`));
 }
 
+const FITNESS = [
+  ['DISPLACEMENT', 'walk forward'],
+  ['UPRIGHT_DISPLACEMENT', 'walk forward, head up'],
+  ['DISTANCE', 'go far, any direction'],
+  ['HEAD_HEIGHT', 'hold the head up'],
+  ['FOLLOW_PATH', 'follow a path I draw'],
+];
+
 // `known`: ListSpecies' species, in the server's order.
 function createForm(known) {
   const species = h('select', {name: 'species'}, known.map(s =>
@@ -50,18 +65,56 @@ function createForm(known) {
   const display = h('input', {name: 'display', type: 'text', maxlength: 200, value: 'walkers'});
   const visibility = h('select', {name: 'visibility'},
       ['PRIVATE', 'PUBLIC'].map(v => h('option', {value: v}, v.toLowerCase())));
+  const fitness =
+      h('select', {name: 'fitness'},
+        FITNESS.map(([value, label]) => h('option', {value}, label)));
+  // The drawing pad, for FOLLOW_PATH, in the chosen species' dimensions.
+  const padBox = h('div', {class: 'path-field', hidden: true});
+  let pad = null;
+  const dimsOf = () =>
+      (known.find(s => s.name === species.value) || {dims: 2}).dims;
+  const showPad = () => {
+    const wanted = fitness.value === 'FOLLOW_PATH';
+    padBox.hidden = !wanted;
+    if (!wanted) return;
+    if (!pad || pad.dims !== dimsOf()) {
+      pad = new PathPad(dimsOf());
+      padBox.replaceChildren(
+          h('p', {class: 'muted'},
+            dimsOf() === 3 ?
+                'Draw where the head should go on the ground, then set its height.' :
+                'Draw where the head should go, from the start on the left.'),
+          pad.element);
+    }
+  };
+  fitness.addEventListener('change', showPad);
+  species.addEventListener('change', showPad);
   const submit = h('button', {type: 'submit'}, 'Create population');
-  const form = h('form', {class: 'card form', 'aria-labelledby': 'create-title'},
-      h('h2', {id: 'create-title'}, 'New population'),
-      field('Species', species), field('Size', size), field('Seed', seed),
-      field('Name', display), field('Visibility', visibility), submit);
+  const form =
+      h('form', {class: 'card form', 'aria-labelledby': 'create-title'},
+        h('h2', {id: 'create-title'}, 'New population'),
+        field('Species', species), field('Size', size), field('Seed', seed),
+        field('Name', display), field('Fitness', fitness), padBox,
+        field('Visibility', visibility), submit);
   form.addEventListener('submit', event => {
     event.preventDefault();
     act(submit, async () => {
-      const population = await call('CreatePopulation', {
-        species: species.value, size: Number(size.value), seed: seed.value,
-        displayName: display.value, visibility: visibility.value,
-      });
+      const request = {
+        species: species.value,
+        size: Number(size.value),
+        seed: seed.value,
+        displayName: display.value,
+        visibility: visibility.value,
+        fitness: fitness.value,
+      };
+      if (fitness.value === 'FOLLOW_PATH') {
+        const path = pad && pad.path();
+        if (!path)
+          throw new Error(
+              'draw the path to follow first (a stroke of two points or more)');
+        request.fitnessPath = path;
+      }
+      const population = await call('CreatePopulation', request);
       location.hash = hrefOf(population.name);
     });
   });

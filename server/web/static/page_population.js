@@ -1,9 +1,10 @@
 // A population: its header, evolve / cancel with a progress bar, the fitness
 // chart of every generation (live while it evolves), and its newest evaluated
 // generation as a grid of animated figures, 12 a page, best first.
-import {call, stream, num, idOf} from './api.js';
-import {h, act, field, genomeTile, hrefOf, metres, notice, showError} from './ui.js';
+import {call, idOf, num, stream} from './api.js';
 import {FitnessChart} from './chart.js';
+import {PathPad} from './path_pad.js';
+import {act, field, genomeTile, h, hrefOf, metres, notice, pathError, showError} from './ui.js';
 
 const PAGE_SIZE = 12;
 const GRID_REFRESH_MS = 3000;
@@ -31,8 +32,15 @@ class PopulationPage {
   }
 
   async render() {
-    this.population = await call('GetPopulation', {name: this.name}, {signal: this.signal});
+    const [population, species] = await Promise.all([
+      call('GetPopulation', {name: this.name}, {signal: this.signal}),
+      call('ListSpecies', {}, {signal: this.signal}),
+    ]);
+    this.population = population;
     const p = this.population;
+    this.dims = ((species.species || []).find(s => s.name === p.species) || {
+                  dims: 2
+                }).dims;
     this.header = h('div', {class: 'page-header'});
     this.progress = h('progress', {id: 'progress', max: 1, value: 0, 'aria-label': 'evolution progress'});
     this.progressText = h('span', {id: 'progress-text', class: 'muted'});
@@ -45,7 +53,10 @@ class PopulationPage {
         h('section', {'aria-labelledby': 'chart-title'},
           h('h2', {id: 'chart-title', class: 'visually-hidden'}, 'Fitness by generation'), this.chartBox),
         h('section', {'aria-labelledby': 'grid-title'}, this.gridTitle, this.grid, this.pager));
-    this.chart = new FitnessChart(this.chartBox, {width: Math.max(320, (this.chartBox.clientWidth || 900) - 20)});
+    this.chart = new FitnessChart(this.chartBox, {
+      width: Math.max(320, (this.chartBox.clientWidth || 900) - 20),
+      unit: p.fitness === 'FOLLOW_PATH' ? 'standing heights' : 'm'
+    });
     this.renderHeader(p);
     this.showProgress(null);
     await Promise.all([this.refreshChart(true), this.refreshGrid(true)]);
@@ -56,10 +67,30 @@ class PopulationPage {
     this.header.replaceChildren(
         h('h1', {}, p.displayName || p.name),
         h('p', {class: 'muted', id: 'population-facts'},
-          `${p.name} · ${p.species} · ${p.size} per generation · seed ${p.seed} · `,
+          `${p.name} · ${p.species} · ${p.size} per generation · seed ${
+              p.seed} · `,
           `fitness ${String(p.fitness).toLowerCase().replace('_', ' ')} · `,
-          `physics v${(p.settings && p.settings.physicsVersion) || 1} · owner ${p.owner || 'anonymous'} · `,
-          `${String(p.visibility).toLowerCase()}`));
+          `physics v${(p.settings && p.settings.physicsVersion) || 1} · owner ${
+              p.owner || 'anonymous'} · `,
+          `${String(p.visibility).toLowerCase()}`),
+        p.fitness === 'FOLLOW_PATH' ? this.pathFigure(p) : null);
+  }
+
+  // The drawn path this population breeds towards, as it was drawn.
+  pathFigure(p) {
+    const dims = this.dims;
+    const pad = new PathPad(dims, {readOnly: true, width: 360, height: 150});
+    pad.show(p.fitnessPath);
+    return h(
+        'figure', {class: 'path-figure', id: 'fitness-path'}, pad.element,
+        h('figcaption', {class: 'muted'},
+          `the path the head should follow (${
+              dims === 3 ? 'seen from above' :
+                           'seen from the side'}, in standing heights` +
+              `${
+                  (p.fitnessPath.times || []).length ?
+                      ', at the pace it was drawn' :
+                      ', at an even pace'})`));
   }
 
   controls() {
@@ -116,9 +147,14 @@ class PopulationPage {
     const done = p.state === 'IDLE' ? 1 : Math.min(1, (gen - start + evaluated / members) / (span + 1));
     this.progress.value = done;
     this.progress.setAttribute('aria-valuetext', `${Math.round(done * 100)} %`);
-    this.progressText.textContent = `generation ${gen} of ${target} · ${evaluated}/${num(p.members)} ` +
+    this.progressText.textContent =
+        `generation ${gen} of ${target} · ${evaluated}/${num(p.members)} ` +
         `evaluated · ${String(p.state).toLowerCase()}` +
-        (num(p.evaluated) ? ` · best ${metres(p.bestFitness)}` : '');
+        (num(p.evaluated) ? ` · best ${
+                                this.population.fitness === 'FOLLOW_PATH' ?
+                                    `path error ${pathError(p.bestFitness)}` :
+                                    metres(p.bestFitness)}` :
+                            '');
   }
 
   // Follows the population's evolution for as long as the page is shown:

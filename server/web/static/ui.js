@@ -71,7 +71,20 @@ export function metres(value) {
   return `${v.toFixed(Math.abs(v) >= 100 ? 1 : 2)} m`;
 }
 
+// FOLLOW_PATH's fitness is minus the head's mean distance from the path, in
+// standing heights: shown as that distance.
+export function pathError(fitness) {
+  return `${(-Number(fitness || 0)).toFixed(3)} standing heights`;
+}
+
+// Whether a genome was scored against a drawn path (FOLLOW_PATH).
+export function followsPath(genome) {
+  return Boolean(genome.metrics && Number(genome.metrics.pathError));
+}
+
 export function fitnessLabel(genome) {
+  if (genome.state === 'DONE' && followsPath(genome))
+    return `path error ${pathError(genome.fitness)}`;
   if (genome.state === 'DONE') return `fitness ${metres(genome.fitness)}`;
   if (genome.state === 'FAILED') return 'failed';
   return genome.state === 'RUNNING' ? 'evaluating' : 'pending';
