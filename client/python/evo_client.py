@@ -79,6 +79,15 @@ def format_progress(p):
     return line
 
 
+def fitness_path(points, times=None):
+    """A FitnessPath from points [(x, y), ...] or [(x, y, z), ...] in standing
+    heights (docs/model.md 5.8), and optionally one time per point."""
+    path = pb.FitnessPath(points=[float(v) for p in points for v in p])
+    if times is not None:
+        path.times.extend(float(t) for t in times)
+    return path
+
+
 def format_genes(genes):
     """Comma-separated, each the shortest text that reads back as the same double."""
     return ",".join(repr(float(g)) for g in genes)
@@ -113,16 +122,28 @@ class Client:
         """The species the server breeds (SpeciesInfo: name, gene_count, dims, description)."""
         return list(self.stub.ListSpecies(pb.ListSpeciesRequest(), timeout=timeout).species)
 
-    def evaluate(self, species, genes, include_trace=False, timeout=None, **settings):
+    def evaluate(self, species, genes, include_trace=False, timeout=None,
+                 fitness_path=None, **settings):
+        """fitness_path (fitness_path()'s): also score the head against it
+        (metrics.path_error)."""
         request = pb.EvaluateRequest(
             species=species, genes=genes, include_trace=include_trace,
             settings=pb.SimulationSettings(**settings))
+        if fitness_path is not None:
+            request.fitness_path.CopyFrom(fitness_path)
         return self.stub.Evaluate(request, timeout=timeout)
 
     def create_population(self, species, size, seed, display_name="",
-                          fitness=None, timeout=None, breeding=None, settings=None):
+                          fitness=None, timeout=None, breeding=None, settings=None,
+                          fitness_path=None):
+        """fitness_path (fitness_path()'s): breed heads that follow it
+        (FOLLOW_PATH, the fitness when none is given)."""
         request = pb.CreatePopulationRequest(
             species=species, size=size, seed=seed, display_name=display_name)
+        if fitness_path is not None:
+            request.fitness_path.CopyFrom(fitness_path)
+            if fitness is None:
+                fitness = pb.FOLLOW_PATH
         if fitness is not None:
             request.fitness = fitness
         if breeding is not None:

@@ -38,7 +38,9 @@ class FakeEvo(pb_grpc.EvoServicer):
         if request.species != "walker2d":
             context.abort(grpc.StatusCode.INVALID_ARGUMENT, "species: unknown")
         return pb.Population(name="populations/7", species=request.species,
-                             size=request.size, seed=request.seed)
+                             size=request.size, seed=request.seed,
+                             fitness=request.fitness,
+                             fitness_path=request.fitness_path)
 
     def Evolve(self, request, context):
         for g in range(1, request.generations + 1):
@@ -126,6 +128,11 @@ class PythonClientTest(unittest.TestCase):
         with evo_client.connect(self.address, ready_timeout=10) as client:
             population = client.create_population("walker2d", size=20, seed=1)
             self.assertEqual(population.name, "populations/7")
+            hop = evo_client.fitness_path([(0, 1), (1, 1.5), (2, 1)], times=[0, 5, 10])
+            follower = client.create_population("walker2d", size=20, seed=1, fitness_path=hop)
+            self.assertEqual(follower.fitness, pb.FOLLOW_PATH)
+            self.assertEqual(list(follower.fitness_path.points), [0, 1, 1, 1.5, 2, 1])
+            self.assertEqual(list(follower.fitness_path.times), [0, 5, 10])
             with self.assertRaises(grpc.RpcError) as raised:
                 client.create_population("nope", size=20, seed=1)
             self.assertEqual(evo_client.error_line(raised.exception),
