@@ -186,6 +186,40 @@ std::vector<BadCase> EvodBadInputTest::PopulationCases() {
       {"visibility -1",
        create([](R* r) { r->set_visibility(static_cast<v1::Visibility>(-1)); }),
        Code::kInvalidArgument, "visibility -1 is not PRIVATE"},
+      {"FOLLOW_PATH without a path",
+       create([](R* r) { r->set_fitness(v1::FOLLOW_PATH); }),
+       Code::kInvalidArgument, "fitness_path: FOLLOW_PATH needs the path"},
+      {"a path without FOLLOW_PATH", create([](R* r) {
+         for (double v : {0, 1, 1, 1}) r->mutable_fitness_path()->add_points(v);
+       }),
+       Code::kInvalidArgument, "fitness_path: only a FOLLOW_PATH population"},
+      {"a path of 1001 points", create([](R* r) {
+         r->set_fitness(v1::FOLLOW_PATH);
+         for (int i = 0; i < 2002; ++i)
+           r->mutable_fitness_path()->add_points(1);
+       }),
+       Code::kInvalidArgument, "fitness_path.points: 1001 points"},
+      {"a path through infinity", create([](R* r) {
+         r->set_fitness(v1::FOLLOW_PATH);
+         for (double v :
+              {0.0, 1.0, std::numeric_limits<double>::infinity(), 1.0})
+           r->mutable_fitness_path()->add_points(v);
+       }),
+       Code::kInvalidArgument, "fitness_path.points[2]: inf is not a finite"},
+      {"a path back in time", create([](R* r) {
+         r->set_fitness(v1::FOLLOW_PATH);
+         for (double v : {0, 1, 1, 1, 2, 1})
+           r->mutable_fitness_path()->add_points(v);
+         for (double t : {0, 2, 1}) r->mutable_fitness_path()->add_times(t);
+       }),
+       Code::kInvalidArgument, "fitness_path.times[2]: 1 is before"},
+      {"a 3D path for a 2D species", create([](R* r) {
+         r->set_fitness(v1::FOLLOW_PATH);
+         for (double v : {0, 1, 1, 1, 2, 1, 3})
+           r->mutable_fitness_path()->add_points(v);
+       }),
+       Code::kInvalidArgument,
+       "fitness_path.points: 7 coordinates are not whole points of 2"},
   };
 }
 
