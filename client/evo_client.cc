@@ -535,6 +535,11 @@ absl::StatusOr<v1::CrossoverResponse> EvoClient::Crossover(
   return Unary(&v1::Evo::Stub::Crossover, request, options);
 }
 
+absl::StatusOr<v1::TransplantResponse> EvoClient::Transplant(
+    const v1::TransplantRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::Transplant, request, options);
+}
+
 // ---------------------------------------------------------------------------
 // Evolution
 

@@ -245,6 +245,8 @@ class EvoClient {
                                             const CallOptions& options = {});
   absl::StatusOr<v1::CrossoverResponse> Crossover(
       const v1::CrossoverRequest& request, const CallOptions& options = {});
+  absl::StatusOr<v1::TransplantResponse> Transplant(
+      const v1::TransplantRequest& request, const CallOptions& options = {});
 
   // --- Evolution
   // Streams progress until the target is reached (or, with request.detach, the

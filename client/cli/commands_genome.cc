@@ -185,6 +185,21 @@ int RunCross(Context& ctx, Args& args) {
   return PrintGenomes(ctx, *response, response->children());
 }
 
+int RunTransplant(Context& ctx, Args& args) {
+  v1::TransplantRequest request;
+  request.set_body(args.Positional(0, "BODY (the genome whose body it is)"));
+  request.set_motor(
+      args.Positional(1, "MOTOR (the genome whose motor program it is)"));
+  args.AtMostPositionals(2);
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::TransplantResponse> response =
+      ctx.client->Transplant(request, ctx.Call());
+  if (!response.ok()) return RpcFailure(response.status());
+  google::protobuf::RepeatedPtrField<v1::Genome> children;
+  *children.Add() = response->child();
+  return PrintGenomes(ctx, *response, children);
+}
+
 }  // namespace
 
 std::vector<Command> GenomeCommands() {
@@ -221,6 +236,12 @@ std::vector<Command> GenomeCommands() {
        "make children of two genomes by crossover and mutation",
        {{"count"}, {"seed"}},
        RunCross},
+      {"transplant",
+       "BODY MOTOR",
+       "clip a behaviour: a child with BODY's body and MOTOR's motor program "
+       "(any species; stored in BODY's population, both recorded as parents)",
+       {},
+       RunTransplant},
   };
 }
 

@@ -3,6 +3,7 @@ add_library(evo_evolution STATIC
   breeding.cc
   operators.cc
   random.cc
+  transplant.cc
   settings.cc
 )
 evo_target_options(evo_evolution)

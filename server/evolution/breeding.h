@@ -97,12 +97,13 @@ absl::Status ValidateBreedingSettings(const BreedingSettings& settings,
 
 // What made a genome.
 enum class Origin {
-  kRandom = 0,     // generation 0
-  kSubmitted = 1,  // sent by a client
-  kMutation = 2,   // asexual child, or the Mutate call
-  kCrossover = 3,  // sexual child, or the Crossover call
-  kElite = 4,      // copied unchanged into the next generation
-  kUser = 5,       // made by a person (issue 4: published, branched)
+  kRandom = 0,      // generation 0
+  kSubmitted = 1,   // sent by a client
+  kMutation = 2,    // asexual child, or the Mutate call
+  kCrossover = 3,   // sexual child, or the Crossover call
+  kElite = 4,       // copied unchanged into the next generation
+  kUser = 5,        // made by a person (issue 4: published, branched)
+  kTransplant = 6,  // a body with another genome's motor program
 };
 
 // `count` genes uniform in [0, 1), one Uniform() each, in order; none if

@@ -244,6 +244,8 @@ v1::Origin OriginToProto(evolution::Origin origin) {
       return v1::ELITE;
     case evolution::Origin::kUser:
       return v1::USER;
+    case evolution::Origin::kTransplant:
+      return v1::TRANSPLANT;
   }
   return v1::ORIGIN_UNSPECIFIED;
 }

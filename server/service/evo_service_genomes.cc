@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "server/evolution/transplant.h"
 #include "server/service/access.h"
 #include "server/service/convert.h"
 #include "server/service/evaluator.h"
@@ -404,6 +405,43 @@ grpc::Status EvoService::Crossover(grpc::ServerContext* context,
       parents[0], parents[1], breeding, count, seed, caller.user);
   return ToGrpc(StoreChildren(parents[0], std::move(children),
                               response->mutable_children()));
+}
+
+// The child's genes from the two species' motor layouts
+// (evolution/transplant.h); no randomness, so its seed is 0.
+grpc::Status EvoService::Transplant(grpc::ServerContext* context,
+                                    const v1::TransplantRequest* request,
+                                    v1::TransplantResponse* response) {
+  EVO_AUTHENTICATE(caller, context);
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t body_id,
+                            ParseGenomeName(request->body(), "body"));
+  EVO_GRPC_ASSIGN_OR_RETURN(int64_t motor_id,
+                            ParseGenomeName(request->motor(), "motor"));
+  EVO_GRPC_ASSIGN_OR_RETURN(auto body, ReadableGenome(store_, caller, body_id));
+  EVO_GRPC_ASSIGN_OR_RETURN(auto motor,
+                            ReadableGenome(store_, caller, motor_id));
+  EVO_GRPC_RETURN_IF_ERROR(
+      CanWrite(caller, body.second, "add children to", true));
+  EVO_GRPC_ASSIGN_OR_RETURN(const sim::Species* body_species,
+                            sim::FindSpecies(body.second.species));
+  EVO_GRPC_ASSIGN_OR_RETURN(const sim::Species* motor_species,
+                            sim::FindSpecies(motor.second.species));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      std::vector<double> genes,
+      evolution::TransplantMotor(*body_species, body.first.genes,
+                                 *motor_species, motor.first.genes));
+  std::vector<storage::NewGenome> child = {{0,
+                                            0,
+                                            std::move(genes),
+                                            evolution::Origin::kTransplant,
+                                            {body.first.id, motor.first.id},
+                                            0,
+                                            caller.user}};
+  google::protobuf::RepeatedPtrField<v1::Genome> stored;
+  EVO_GRPC_RETURN_IF_ERROR(
+      StoreChildren(body.first, std::move(child), &stored));
+  *response->mutable_child() = stored.Get(0);
+  return grpc::Status::OK;
 }
 
 namespace {

@@ -251,30 +251,105 @@ Phenotype ExpressVertebrate3d(absl::Span<const double> g) {
   return p;
 }
 
+// The motor layouts: the gene indices and ranges of the expressions above.
+using A = MotorAttribute;
+using G = LimbGroup;
+constexpr MotorAxis kP = MotorAxis::kPitch, kY = MotorAxis::kYaw;
+constexpr MotorChannel kWalker2dChannels[] = {
+    {kP, A::kAmplitude, G::kAll, 0, 4, 4, 0, 90},
+    {kP, A::kPhase, G::kAll, 1, 4, 4},
+    {kP, A::kSwitch, G::kAll, 2, 4, 4},
+    {kP, A::kRest, G::kAll, 3, 4, 4, -90, 90},
+};
+constexpr MotorChannel kMorph2dChannels[] = {
+    {kP, A::kRest, G::kAll, 11, 0, 0, -150, 150},
+    {kP, A::kAmplitude, G::kAll, 16, 0, 0, 0, 90},
+    {kP, A::kPhase, G::kAll, 21},
+    {kP, A::kSwitch, G::kAll, 26},
+};
+constexpr MotorChannel kMorph3dChannels[] = {
+    {kP, A::kRest, G::kAll, 11, 0, 0, -90, 90},
+    {kY, A::kRest, G::kAll, 16, 0, 0, -180, 180},
+    {kP, A::kAmplitude, G::kAll, 21, 0, 0, 0, 90},
+    {kY, A::kAmplitude, G::kAll, 26, 0, 0, 0, 90},
+    {kP, A::kPhase, G::kAll, 31},
+    {kY, A::kPhase, G::kAll, 36},
+    {kP, A::kSwitch, G::kAll, 41},
+    {kY, A::kSwitch, G::kAll, 46},
+};
+constexpr MotorChannel kVertebrate2dChannels[] = {
+    {kP, A::kRest, G::kSpine, 11, 0, 0, -30, 30},
+    {kP, A::kAmplitude, G::kSpine, 16, 0, 0, 0, 30},
+    {kP, A::kPhase, G::kSpine, 21},
+    {kP, A::kSwitch, G::kSpine, 26},
+    {kP, A::kRest, G::kLegs, 31, 0, 0, -150, -30},
+    {kP, A::kAmplitude, G::kLegs, 36, 0, 0, 0, 90},
+    {kP, A::kPhase, G::kLegs, 41},
+    {kP, A::kSwitch, G::kLegs, 46},
+};
+constexpr MotorChannel kVertebrate3dChannels[] = {
+    {kP, A::kRest, G::kSpine, 11, 0, 0, -30, 30},
+    {kY, A::kRest, G::kSpine, 16, 0, 0, -30, 30},
+    {kP, A::kAmplitude, G::kSpine, 21, 0, 0, 0, 30},
+    {kY, A::kAmplitude, G::kSpine, 26, 0, 0, 0, 30},
+    {kP, A::kPhase, G::kSpine, 31},
+    {kY, A::kPhase, G::kSpine, 36},
+    {kP, A::kSwitch, G::kSpine, 41},
+    {kY, A::kSwitch, G::kSpine, 46},
+    {kP, A::kRest, G::kLegs, 51, 0, 0, -90, 0},
+    {kY, A::kRest, G::kLegs, 56, 0, 0, 0, 180},
+    {kP, A::kAmplitude, G::kLegs, 61, 0, 0, 0, 90},
+    {kY, A::kAmplitude, G::kLegs, 66, 0, 0, 0, 90},
+    {kP, A::kPhase, G::kLegs, 71},
+    {kY, A::kPhase, G::kLegs, 76},
+    {kP, A::kSwitch, G::kLegs, 81},
+    {kY, A::kSwitch, G::kLegs, 86},
+};
+const MotorLayout kWalker2dMotor{kWalker2dChannels, 16};
+const MotorLayout kMorph2dMotor{kMorph2dChannels, 31};
+const MotorLayout kMorph3dMotor{kMorph3dChannels, 51};
+const MotorLayout kVertebrate2dMotor{kVertebrate2dChannels, 52, 51};
+const MotorLayout kVertebrate3dMotor{kVertebrate3dChannels, 92, 91};
+
 const Species kWalker2d{
-    "walker2d", 17, 2,
+    "walker2d",
+    17,
+    2,
     "the seed's five-limb planar chain: 4 joints x (amplitude, "
     "phase, switch, rest) + rate",
-    &ExpressWalker2d};
+    &ExpressWalker2d,
+    &kWalker2dMotor};
 const Species kMorph2d{
-    "morph2d", 32, 2,
+    "morph2d",
+    32,
+    2,
     "planar tree of 2-12 limbs from periodic series generators",
-    &ExpressMorph2d};
+    &ExpressMorph2d,
+    &kMorph2dMotor};
 const Species kMorph3d{
-    "morph3d", 52, 3,
+    "morph3d",
+    52,
+    3,
     "3D tree of 2-12 limbs, pitch and yaw joints, from series "
     "generators",
-    &ExpressMorph3d};
+    &ExpressMorph3d,
+    &kMorph3dMotor};
 const Species kVertebrate2d{
-    "vertebrate2d", 53, 2,
+    "vertebrate2d",
+    53,
+    2,
     "planar spine of 2-6 segments, each with a pair of legs; series "
     "along the spine",
-    &ExpressVertebrate2d};
+    &ExpressVertebrate2d,
+    &kVertebrate2dMotor};
 const Species kVertebrate3d{
-    "vertebrate3d", 93, 3,
+    "vertebrate3d",
+    93,
+    3,
     "3D spine of 2-6 segments, each with a mirrored pair of legs; "
     "series along the spine",
-    &ExpressVertebrate3d};
+    &ExpressVertebrate3d,
+    &kVertebrate3dMotor};
 const Species* const kAllSpecies[] = {&kWalker2d, &kMorph2d, &kMorph3d,
                                       &kVertebrate2d, &kVertebrate3d};
 

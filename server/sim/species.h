@@ -12,6 +12,35 @@
 
 namespace evo::sim {
 
+// Where a species keeps its motor program (docs/model.md 6.8): the genes of
+// each joint attribute, so that a motor program can be moved from one body or
+// species to another (evolution/transplant.h).
+enum class MotorAxis { kPitch, kYaw };
+enum class MotorAttribute { kRest, kAmplitude, kPhase, kSwitch };
+// Which limbs a channel drives: every jointed limb (walker2d, the morphs), or
+// a vertebrate's spine or legs.
+enum class LimbGroup { kAll, kSpine, kLegs };
+
+struct MotorChannel {
+  MotorAxis axis;
+  MotorAttribute attribute;
+  LimbGroup group;
+  // A series (joints == 0): the five genes first_gene .. first_gene + 4. Else
+  // one gene per joint, joint j's at first_gene + j * stride.
+  int first_gene;
+  int joints = 0;
+  int stride = 0;
+  // Rest and amplitude: a normalised value v is lo + v (hi - lo) degrees.
+  // Phase and switch: 0 and 1 (their meaning is the same in every species).
+  double lo = 0, hi = 1;
+};
+
+struct MotorLayout {
+  absl::Span<const MotorChannel> channels;
+  int rate_gene;               // rate = 0.25 + 2.25 g Hz in every species
+  int phase_offset_gene = -1;  // vertebrates: the right leg's offset; else -1
+};
+
 struct Species {
   absl::string_view name;  // Stable identifier stored with every genome.
   int gene_count;          // Every genome of the species has exactly this many.
@@ -19,6 +48,7 @@ struct Species {
   absl::string_view description;  // One line for humans.
   // Expresses a genome that has already passed ValidateGenes.
   Phenotype (*express)(absl::Span<const double> genes);
+  const MotorLayout* motor;  // never null; lives forever
 };
 
 // Every registered species, in a fixed order. The pointers live forever.

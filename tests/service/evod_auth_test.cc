@@ -437,6 +437,23 @@ class EvodAccessTest : public EvodAuthTest {
     return p.ok() ? *p : v1::Population();
   }
 
+  // A genome of alice's public population, of her private one, and of bob's
+  // own (private) population.
+  struct ThreeGenomes {
+    std::string alices, secret, bobs;
+    v1::Population own;
+  };
+  ThreeGenomes MakeThreeGenomes() {
+    const v1::Population pub = Create(alice_.get(), v1::PUBLIC);
+    const v1::Population priv = Create(alice_.get(), v1::PRIVATE);
+    ThreeGenomes g;
+    g.own = Create(bob_.get(), v1::PRIVATE);
+    g.alices = AllGenomes(alice_.get(), pub.name()).at(0).name();
+    g.secret = AllGenomes(alice_.get(), priv.name()).at(0).name();
+    g.bobs = AllGenomes(bob_.get(), g.own.name()).at(0).name();
+    return g;
+  }
+
   static std::string Id(const std::string& name) {
     return name.substr(name.find('/') + 1);
   }
@@ -635,12 +652,9 @@ TEST_F(EvodAccessTest, APublicPopulationIsReadOnlyForOthers) {
 // genome into his own population, not into hers. Lineage leaves out ancestors
 // the caller cannot read.
 TEST_F(EvodAccessTest, CrossoverWritesTheFirstParentsPopulation) {
-  const v1::Population pub = Create(alice_.get(), v1::PUBLIC);
-  const v1::Population priv = Create(alice_.get(), v1::PRIVATE);
-  const v1::Population own = Create(bob_.get(), v1::PRIVATE);
-  const std::string alices = AllGenomes(alice_.get(), pub.name()).at(0).name();
-  const std::string secret = AllGenomes(alice_.get(), priv.name()).at(0).name();
-  const std::string bobs = AllGenomes(bob_.get(), own.name()).at(0).name();
+  const ThreeGenomes g = MakeThreeGenomes();
+  const std::string &alices = g.alices, &secret = g.secret, &bobs = g.bobs;
+  const v1::Population& own = g.own;
   v1::CrossoverRequest cross;
   cross.add_parents(bobs);
   cross.add_parents(alices);
@@ -665,6 +679,29 @@ TEST_F(EvodAccessTest, CrossoverWritesTheFirstParentsPopulation) {
   EXPECT_EQ(for_bob.ancestors(0).name(), alices);
   ASSERT_OK_AND_ASSIGN(for_alice, alice_->GetLineage(lineage));
   EXPECT_EQ(for_alice.ancestors_size(), 2);
+}
+
+// Transplant writes the body's population and reads the motor's: bob may
+// clip alice's public genome's behaviour onto his own figure, not onto hers,
+// and not from her private one (the same NOT_FOUND as any unreadable genome).
+TEST_F(EvodAccessTest, TransplantWritesTheBodysPopulationAndReadsTheMotors) {
+  const ThreeGenomes g = MakeThreeGenomes();
+  const std::string &alices = g.alices, &secret = g.secret, &bobs = g.bobs;
+  const v1::Population& own = g.own;
+  v1::TransplantRequest request;
+  request.set_body(bobs);
+  request.set_motor(alices);
+  ASSERT_OK_AND_ASSIGN(made, bob_->Transplant(request));
+  EXPECT_EQ(made.child().population(), own.name());
+  EXPECT_EQ(made.child().creator(), "bob");
+  request.set_body(alices);
+  request.set_motor(bobs);
+  ExpectDenied(bob_->Transplant(request).status());
+  request.set_body(bobs);
+  request.set_motor(secret);
+  const absl::Status hidden = bob_->Transplant(request).status();
+  EXPECT_EQ(hidden.code(), absl::StatusCode::kNotFound) << hidden;
+  EXPECT_EQ(AllGenomes(bob_.get(), own.name()).size(), 5u);  // 4 + the one made
 }
 
 // The CLI: --visibility, and owner and visibility in its human output.

@@ -175,6 +175,28 @@ TEST_F(EvodClientsTest, TheCliFollowsAPathFromAFile) {
   EXPECT_THAT(contradiction.err, HasSubstr("--fitness-path goes with"));
 }
 
+// evo transplant BODY MOTOR: a morph3d body with a walker's motor program.
+TEST_F(EvodClientsTest, TheCliTransplantsAMotorProgram) {
+  const v1::Population morphs =
+      CreatePopulation(client_.get(), "morph3d", 4, 3);
+  const v1::Population walkers =
+      CreatePopulation(client_.get(), "walker2d", 4, 4);
+  const std::string morph =
+      AllGenomes(client_.get(), morphs.name()).at(0).name();
+  const std::string walker =
+      AllGenomes(client_.get(), walkers.name()).at(0).name();
+  CommandResult made = Evo({"transplant", morph, walker});
+  ASSERT_EQ(made.exit_code, 0) << made.err;
+  EXPECT_THAT(made.out, HasSubstr("TRANSPLANT"));
+  CommandResult json = Evo({"--json", "transplant", morph, walker});
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_THAT(json.out, HasSubstr("\"origin\":\"TRANSPLANT\""));
+  EXPECT_THAT(json.out, HasSubstr("\"species\":\"morph3d\""));
+  CommandResult usage = Evo({"transplant", morph});
+  EXPECT_EQ(usage.exit_code, 2);
+  EXPECT_THAT(usage.err, HasSubstr("MOTOR"));
+}
+
 TEST_F(EvodClientsTest, CliErrorsAreOneLineAndNonZero) {
   CommandResult missing = Evo({"genome", "show", "genomes/424242"});
   EXPECT_EQ(missing.exit_code, 1);
