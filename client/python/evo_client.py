@@ -304,6 +304,12 @@ class Client:
             pb.BranchRequest(source=source, size=size, seed=seed,
                              display_name=display_name), timeout=timeout)
 
+    def transplant(self, body, motor, timeout=None):
+        """Clip a behaviour: a child with `body`'s body and `motor`'s motor
+        program (any species), stored in body's population (a Genome)."""
+        return self.stub.Transplant(
+            pb.TransplantRequest(body=body, motor=motor), timeout=timeout).child
+
 
 class _BearerToken(grpc.UnaryUnaryClientInterceptor,
                    grpc.UnaryStreamClientInterceptor,

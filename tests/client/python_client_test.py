@@ -42,6 +42,11 @@ class FakeEvo(pb_grpc.EvoServicer):
                              fitness=request.fitness,
                              fitness_path=request.fitness_path)
 
+    def Transplant(self, request, context):
+        return pb.TransplantResponse(child=pb.Genome(
+            name="genomes/99", origin=pb.TRANSPLANT,
+            parents=[request.body, request.motor]))
+
     def Evolve(self, request, context):
         for g in range(1, request.generations + 1):
             yield pb.EvolutionProgress(
@@ -133,6 +138,9 @@ class PythonClientTest(unittest.TestCase):
             self.assertEqual(follower.fitness, pb.FOLLOW_PATH)
             self.assertEqual(list(follower.fitness_path.points), [0, 1, 1, 1.5, 2, 1])
             self.assertEqual(list(follower.fitness_path.times), [0, 5, 10])
+            child = client.transplant("genomes/1", "genomes/2")
+            self.assertEqual(child.origin, pb.TRANSPLANT)
+            self.assertEqual(list(child.parents), ["genomes/1", "genomes/2"])
             with self.assertRaises(grpc.RpcError) as raised:
                 client.create_population("nope", size=20, seed=1)
             self.assertEqual(evo_client.error_line(raised.exception),
