@@ -395,6 +395,11 @@ absl::StatusOr<v1::Population> EvoClient::GetPopulation(
   return Unary(&v1::Evo::Stub::GetPopulation, request, options);
 }
 
+absl::StatusOr<v1::GaitMap> EvoClient::GetGaitMap(
+    const v1::GetGaitMapRequest& request, const CallOptions& options) {
+  return Unary(&v1::Evo::Stub::GetGaitMap, request, options);
+}
+
 absl::StatusOr<v1::ListPopulationsResponse> EvoClient::ListPopulations(
     const v1::ListPopulationsRequest& request, const CallOptions& options) {
   return Unary(&v1::Evo::Stub::ListPopulations, request, options);

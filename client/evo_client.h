@@ -195,6 +195,8 @@ class EvoClient {
       const CallOptions& options = {});
   absl::StatusOr<v1::Population> GetPopulation(
       const v1::GetPopulationRequest& request, const CallOptions& options = {});
+  absl::StatusOr<v1::GaitMap> GetGaitMap(const v1::GetGaitMapRequest& request,
+                                         const CallOptions& options = {});
   absl::StatusOr<v1::ListPopulationsResponse> ListPopulations(
       const v1::ListPopulationsRequest& request,
       const CallOptions& options = {});

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "client/cli/commands.h"
 #include "client/cli/distinct.h"
 #include "client/cli/output.h"
@@ -274,6 +275,93 @@ int RunShow(Context& ctx, Args& args) {
   return kExitOk;
 }
 
+constexpr std::pair<absl::string_view, int> kMeasures[] = {
+    {"displacement", v1::MEASURE_DISPLACEMENT},
+    {"distance", v1::MEASURE_DISTANCE},
+    {"head_height", v1::MEASURE_HEAD_HEIGHT},
+    {"upright", v1::MEASURE_UPRIGHT_DISPLACEMENT},
+    {"motor_clock", v1::MEASURE_MOTOR_CLOCK}};
+
+absl::string_view MeasureWord(v1::GaitMeasure measure) {
+  for (const auto& [word, value] : kMeasures) {
+    if (value == measure) return word;
+  }
+  return "?";
+}
+
+// The map as text: y rising up the page, x to the right, each occupied cell
+// its best fitness, then the list of cells with their best genomes.
+void PrintGaitMap(const v1::GaitMap& map) {
+  const int nx = map.x().bins(), ny = map.y().bins();
+  std::vector<std::vector<std::string>> grid(
+      static_cast<size_t>(ny),
+      std::vector<std::string>(static_cast<size_t>(nx), "."));
+  for (const v1::GaitMapCell& c : map.cells()) {
+    grid[static_cast<size_t>(c.y())][static_cast<size_t>(c.x())] =
+        absl::StrFormat("%.2f", c.best_fitness());
+  }
+  std::printf(
+      "%s: %lld evaluated genomes in %d of %d cells (best fitness each)\n",
+      map.population().c_str(), static_cast<long long>(map.genomes()),
+      map.cells_size(), nx * ny);
+  std::printf("y: %s %.3g .. %.3g\n",
+              std::string(MeasureWord(map.y().measure())).c_str(),
+              map.y().min(), map.y().max());
+  for (int y = ny - 1; y >= 0; --y) {
+    std::string line = absl::StrFormat("%3d |", y);
+    for (const std::string& cell : grid[static_cast<size_t>(y)]) {
+      absl::StrAppend(&line, absl::StrFormat("%7s", cell));
+    }
+    std::printf("%s\n", line.c_str());
+  }
+  std::string axis = "     ";
+  for (int x = 0; x < nx; ++x)
+    absl::StrAppend(&axis, absl::StrFormat("%7d", x));
+  std::printf("%s\n", axis.c_str());
+  std::printf("x: %s %.3g .. %.3g\n\n",
+              std::string(MeasureWord(map.x().measure())).c_str(),
+              map.x().min(), map.x().max());
+  Table table({"CELL", "GENOMES", "BEST", "FITNESS", "X", "Y"});
+  for (const v1::GaitMapCell& c : map.cells()) {
+    table.AddRow({absl::StrCat(c.x(), ",", c.y()), absl::StrCat(c.count()),
+                  c.best_genome(), absl::StrFormat("%.6f", c.best_fitness()),
+                  absl::StrFormat("%.4g", c.best_x()),
+                  absl::StrFormat("%.4g", c.best_y())});
+  }
+  table.Print();
+}
+
+int RunMap(Context& ctx, Args& args) {
+  v1::GetGaitMapRequest request;
+  request.set_population(args.Positional(0, "POP"));
+  args.AtMostPositionals(1);
+  if (auto v = args.Choice("x", kMeasures)) {
+    request.mutable_x()->set_measure(static_cast<v1::GaitMeasure>(*v));
+  }
+  if (auto v = args.Choice("y", kMeasures)) {
+    request.mutable_y()->set_measure(static_cast<v1::GaitMeasure>(*v));
+  }
+  if (auto v = args.Int("x-bins", kInt32Min, kInt32Max)) {
+    request.mutable_x()->set_bins(static_cast<int32_t>(*v));
+  }
+  if (auto v = args.Int("y-bins", kInt32Min, kInt32Max)) {
+    request.mutable_y()->set_bins(static_cast<int32_t>(*v));
+  }
+  if (auto v = args.Int("through", std::numeric_limits<int64_t>::min(),
+                        std::numeric_limits<int64_t>::max())) {
+    request.set_through_generation(*v);
+  }
+  if (!args.status().ok()) return UsageFailure(ctx, args.status());
+  absl::StatusOr<v1::GaitMap> map = ctx.client->GetGaitMap(request, ctx.Call());
+  if (!map.ok()) return RpcFailure(map.status());
+  if (ctx.json) {
+    PrintJson(*map);
+  } else {
+    PrintGaitMap(*map);
+  }
+  return kExitOk;
+}
+
 int RunStats(Context& ctx, Args& args) {
   v1::ListGenerationStatsRequest request;
   request.set_population(args.Positional(0, "POP"));
@@ -378,6 +466,14 @@ std::vector<Command> PopulationCommands() {
        "evaluated members), from generation N (default 0) to the newest",
        {{"from"}},
        RunStats},
+      {"population map",
+       "POP [--x MEASURE] [--y MEASURE] [--x-bins N] [--y-bins N] "
+       "[--through G]",
+       "a map of gaits: the evaluated genomes in a grid by two measures "
+       "(displacement, distance, head_height, upright, motor_clock; default "
+       "displacement by head_height, 10 x 10), the best genome of each cell",
+       {{"x"}, {"y"}, {"x-bins"}, {"y-bins"}, {"through"}},
+       RunMap},
       {"population delete",
        "POP",
        "delete a population and all its genomes (a running evolution stops)",

@@ -1,6 +1,7 @@
 # Pure genetic operators and breeding: no I/O, threads, clocks or storage.
 add_library(evo_evolution STATIC
   breeding.cc
+  gait_map.cc
   operators.cc
   random.cc
   transplant.cc

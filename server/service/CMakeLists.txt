@@ -31,6 +31,7 @@ add_library(evo_service STATIC
   evo_service_evaluate.cc
   evo_service_evolution.cc
   evo_service_gallery.cc
+  evo_service_gait_map.cc
   evo_service_sessions.cc
   evo_service_genomes.cc
   offspring.cc

@@ -132,6 +132,9 @@ class EvoService final : public v1::Evo::Service {
   grpc::Status Crossover(grpc::ServerContext* context,
                          const v1::CrossoverRequest* request,
                          v1::CrossoverResponse* response) override;
+  grpc::Status GetGaitMap(grpc::ServerContext* context,
+                          const v1::GetGaitMapRequest* request,
+                          v1::GaitMap* response) override;
   grpc::Status Transplant(grpc::ServerContext* context,
                           const v1::TransplantRequest* request,
                           v1::TransplantResponse* response) override;

@@ -46,6 +46,8 @@ if(EVO_BUILD_CLIENT)
     LIBS evo_test_evod evo_client_lib evo_sim)
   evo_test(evod_transplant_test SOURCES evod_transplant_test.cc
     LIBS evo_test_evod evo_client_lib evo_evolution)
+  evo_test(evod_gait_map_test SOURCES evod_gait_map_test.cc
+    LIBS evo_test_evod evo_client_lib)
   evo_test(evod_stats_test SOURCES evod_stats_test.cc
     LIBS evo_test_evod evo_client_lib)
   evo_test(evod_metrics_test SOURCES evod_metrics_test.cc

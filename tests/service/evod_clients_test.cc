@@ -197,6 +197,25 @@ TEST_F(EvodClientsTest, TheCliTransplantsAMotorProgram) {
   EXPECT_THAT(usage.err, HasSubstr("MOTOR"));
 }
 
+// evo population map: the grid as text, and GaitMap with --json.
+TEST_F(EvodClientsTest, TheCliDrawsTheMapOfGaits) {
+  const v1::Population p = CreatePopulation(client_.get(), "walker2d", 12, 5);
+  WaitIdle(client_.get(), p.name());
+  CommandResult text = Evo({"population", "map", p.name(), "--x-bins", "4",
+                            "--y", "distance", "--y-bins", "3"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_THAT(text.out, HasSubstr("12 evaluated genomes in"));
+  EXPECT_THAT(text.out, HasSubstr("of 12 cells"));
+  EXPECT_THAT(text.out, HasSubstr("y: distance"));
+  EXPECT_THAT(text.out, HasSubstr("x: displacement"));
+  EXPECT_THAT(text.out, HasSubstr("CELL  GENOMES  BEST"));
+  CommandResult json = Evo({"--json", "population", "map", p.name()});
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_THAT(json.out, HasSubstr("\"measure\":\"MEASURE_HEAD_HEIGHT\""));
+  CommandResult bad = Evo({"population", "map", p.name(), "--x", "speed"});
+  EXPECT_EQ(bad.exit_code, 2);
+}
+
 TEST_F(EvodClientsTest, CliErrorsAreOneLineAndNonZero) {
   CommandResult missing = Evo({"genome", "show", "genomes/424242"});
   EXPECT_EQ(missing.exit_code, 1);

@@ -122,6 +122,37 @@ test('a population: 12 animated tiles, one chart point per generation', async ()
   await screenshot(page, 'studio-population.png');
 });
 
+test('the map of gaits is a heat map whose cells open their best genome', async () => {
+  const {page} = alice;
+  await page.goto(`${evod.url}#/${walkers.name}`);
+  await page.waitForFunction(() => Number(document.querySelector('#gait-map')?.dataset.cells) > 0,
+                             null, {timeout: 20 * SECOND});
+  const map = await evod.call('GetGaitMap', {population: walkers.name,
+                                            x: {bins: 10}, y: {bins: 10}}, evod.tokens.alice);
+  assert.equal(map.x.measure, 'MEASURE_DISPLACEMENT');
+  assert.equal(map.y.measure, 'MEASURE_HEAD_HEIGHT');
+  const shown = Number(await page.$eval('#gait-map', c => c.dataset.cells));
+  assert.equal(shown, map.cells.length);
+  assert.ok(map.cells.length >= 3, `${map.cells.length} cells: the walkers all move alike?`);
+  // The best cell, clicked where the page draws it (64 px of labels on the
+  // left, 34 px cells, 8 px above, y rising up the page).
+  const best = map.cells.reduce((a, c) => (Number(c.bestFitness) > Number(a.bestFitness) ? c : a));
+  await page.$eval('#gait-map', c => c.scrollIntoView());
+  await screenshot(page, 'studio-gait-map.png');
+  const box = await (await page.$('#gait-map')).boundingBox();
+  const scale = box.width / await page.$eval('#gait-map', c => c.width);
+  const x = box.x + (64 + (Number(best.x || 0) + 0.5) * 34) * scale;
+  const y = box.y + (8 + (9 - Number(best.y || 0) + 0.5) * 34) * scale;
+  await page.mouse.click(x, y);
+  await page.waitForFunction(name => location.hash === `#/${name}`, best.bestGenome, {timeout: 5 * SECOND});
+  // Choosing another measure redraws the map from the server.
+  await page.goto(`${evod.url}#/${walkers.name}`);
+  await page.waitForFunction(() => Number(document.querySelector('#gait-map')?.dataset.cells) > 0);
+  await page.selectOption('#map-y', 'MEASURE_MOTOR_CLOCK');
+  await page.waitForFunction(() => /by y motor clock: \d+ of 100 cells/.test(
+      document.querySelector('#gait-map-caption').textContent));
+});
+
 test('the chart grows live while the population evolves', async () => {
   const {page} = alice;
   await page.fill('#evolve-count', '2');

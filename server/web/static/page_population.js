@@ -3,6 +3,7 @@
 // generation as a grid of animated figures, 12 a page, best first.
 import {call, idOf, num, stream} from './api.js';
 import {FitnessChart} from './chart.js';
+import {GaitMapView} from './gait_map.js';
 import {PathPad} from './path_pad.js';
 import {act, field, genomeTile, h, hrefOf, metres, notice, pathError, showError} from './ui.js';
 
@@ -53,6 +54,8 @@ class PopulationPage {
         h('section', {'aria-labelledby': 'chart-title'},
           h('h2', {id: 'chart-title', class: 'visually-hidden'}, 'Fitness by generation'), this.chartBox),
         h('section', {'aria-labelledby': 'grid-title'}, this.gridTitle, this.grid, this.pager));
+    this.gaitMap = new GaitMapView(this.name, this.signal);
+    this.root.append(this.gaitMap.element);
     this.chart = new FitnessChart(this.chartBox, {
       width: Math.max(320, (this.chartBox.clientWidth || 900) - 20),
       unit: p.fitness === 'FOLLOW_PATH' ? 'standing heights' : 'm'
@@ -60,6 +63,7 @@ class PopulationPage {
     this.renderHeader(p);
     this.showProgress(null);
     await Promise.all([this.refreshChart(true), this.refreshGrid(true)]);
+    await this.gaitMap.refresh().catch(() => {});
     this.watch();
   }
 
@@ -223,6 +227,8 @@ class PopulationPage {
     const signature = `${generation}:${num(p.latest?.evaluated)}`;
     if (signature === this.gridSignature && !reset) return;
     this.gridSignature = signature;
+    if (this.gaitMap && this.gaitMap.map)
+      this.gaitMap.refresh().catch(() => {});
     if (generation !== this.shownGeneration || reset) {
       this.shownGeneration = generation;
       this.pageTokens = [''];
