@@ -180,7 +180,8 @@ absl::StatusOr<std::vector<Offspring>> BreedGeneration(
     const BreedingSettings& settings, uint64_t population_seed,
     int64_t generation);
 
-// "random", "submitted", "mutation", "crossover", "elite", "user"; "unknown"
+// "random", "submitted", "mutation", "crossover", "elite", "user",
+// "transplant"; "unknown"
 // for a value outside the enum.
 std::string OriginName(Origin origin);
 // The inverse of OriginName; INVALID_ARGUMENT for any other name.

@@ -17,6 +17,7 @@ namespace {
 // Origin names, indexed by the enum's value.
 constexpr absl::string_view kOriginNames[] = {
     "random", "submitted", "mutation", "crossover", "elite", "user",
+    "transplant",
 };
 constexpr int kOriginCount = sizeof(kOriginNames) / sizeof(kOriginNames[0]);
 

@@ -180,10 +180,11 @@ TEST(RandomGenerationTest, ReproducibleAndDistinctPerIndex) {
 TEST(OriginTest, NamesRoundTrip) {
   const Origin all[] = {Origin::kRandom,   Origin::kSubmitted,
                         Origin::kMutation, Origin::kCrossover,
-                        Origin::kElite,    Origin::kUser};
-  const char* names[] = {"random",    "submitted", "mutation",
-                         "crossover", "elite",     "user"};
-  for (int k = 0; k < 6; ++k) {
+                        Origin::kElite,    Origin::kUser,
+                        Origin::kTransplant};
+  const char* names[] = {"random",    "submitted", "mutation", "crossover",
+                         "elite",     "user",      "transplant"};
+  for (int k = 0; k < 7; ++k) {
     EXPECT_EQ(OriginName(all[k]), names[k]);
     const absl::StatusOr<Origin> parsed = OriginFromName(names[k]);
     ASSERT_TRUE(parsed.ok());
