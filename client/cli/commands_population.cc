@@ -36,6 +36,13 @@ constexpr std::pair<absl::string_view, int> kReproduction[] = {
 constexpr std::pair<absl::string_view, int> kSelection[] = {
     {"tournament", v1::TOURNAMENT}, {"proportional", v1::FITNESS_PROPORTIONAL}};
 
+constexpr std::pair<absl::string_view, int> kMeasures[] = {
+    {"displacement", v1::MEASURE_DISPLACEMENT},
+    {"distance", v1::MEASURE_DISTANCE},
+    {"head_height", v1::MEASURE_HEAD_HEIGHT},
+    {"upright", v1::MEASURE_UPRIGHT_DISPLACEMENT},
+    {"motor_clock", v1::MEASURE_MOTOR_CLOCK}};
+
 // The breeding flags of `population create`; unset flags stay unset (the
 // server's defaults).
 void ReadBreeding(Args& args, v1::BreedingSettings* b) {
@@ -82,6 +89,21 @@ int RunCreate(Context& ctx, Args& args) {
     request.set_visibility(static_cast<v1::Visibility>(*v));
   }
   ReadBreeding(args, request.mutable_breeding());
+  // --map-elites: breed as a map of gaits; --map-x/--map-y/--map-bins shape it.
+  if (args.Has("map-elites") || args.Has("map-x") || args.Has("map-y") ||
+      args.Has("map-bins")) {
+    v1::MapElitesSettings* grid = request.mutable_map_elites();
+    if (auto v = args.Choice("map-x", kMeasures)) {
+      grid->mutable_x()->set_measure(static_cast<v1::GaitMeasure>(*v));
+    }
+    if (auto v = args.Choice("map-y", kMeasures)) {
+      grid->mutable_y()->set_measure(static_cast<v1::GaitMeasure>(*v));
+    }
+    if (auto v = args.Int("map-bins", kInt32Min, kInt32Max)) {
+      grid->mutable_x()->set_bins(static_cast<int32_t>(*v));
+      grid->mutable_y()->set_bins(static_cast<int32_t>(*v));
+    }
+  }
   if (!args.status().ok()) return UsageFailure(ctx, args.status());
   // --fitness-path FILE means --fitness path; another --fitness with it is
   // a contradiction.
@@ -275,13 +297,6 @@ int RunShow(Context& ctx, Args& args) {
   return kExitOk;
 }
 
-constexpr std::pair<absl::string_view, int> kMeasures[] = {
-    {"displacement", v1::MEASURE_DISPLACEMENT},
-    {"distance", v1::MEASURE_DISTANCE},
-    {"head_height", v1::MEASURE_HEAD_HEIGHT},
-    {"upright", v1::MEASURE_UPRIGHT_DISPLACEMENT},
-    {"motor_clock", v1::MEASURE_MOTOR_CLOCK}};
-
 absl::string_view MeasureWord(v1::GaitMeasure measure) {
   for (const auto& [word, value] : kMeasures) {
     if (value == measure) return word;
@@ -418,7 +433,8 @@ std::vector<Command> PopulationCommands() {
       {"population create",
        "--species S --size N --seed K [--name TEXT] "
        "[--fitness displacement|distance|head_height|upright|path] "
-       "[--fitness-path FILE] "
+       "[--fitness-path FILE] [--map-elites [--map-x MEASURE] [--map-y "
+       "MEASURE] [--map-bins N]] "
        "[--mutation-rate R] [--mutation-sigma S] "
        "[--crossover uniform|one_point] [--reproduction sexual|asexual] "
        "[--selection tournament|proportional] [--tournament-size N] "
@@ -429,7 +445,9 @@ std::vector<Command> PopulationCommands() {
        "see it; public: everyone reads it, only you change it). "
        "--fitness-path: breed heads that follow the path drawn in FILE "
        "(lines of x y, or x y z in 3D, in standing heights; a time first "
-       "on every line to set the pace)",
+       "on every line to set the pace). --map-elites: breed a map of gaits "
+       "(MAP-Elites: the best of every cell of a MEASURE x MEASURE grid, "
+       "default displacement by head_height, 10 bins each)",
        {{"species"},
         {"size"},
         {"seed"},
@@ -449,7 +467,11 @@ std::vector<Command> PopulationCommands() {
         {"strength"},
         {"power"},
         {"upright"},
-        {"fitness-path"}},
+        {"fitness-path"},
+        {"map-elites", false},
+        {"map-x"},
+        {"map-y"},
+        {"map-bins"}},
        RunCreate},
       {"population list", "", "list the populations you can see", {}, RunList},
       {"population show",

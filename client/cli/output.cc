@@ -223,6 +223,15 @@ void PrintPopulation(const v1::Population& p) {
                             ? absl::StrCat(", ", path.times_size(), " times")
                             : ", untimed"));
   }
+  if (p.has_map_elites()) {
+    const auto axis = [](const v1::GaitMapAxis& a) {
+      return absl::StrFormat("%s [%g, %g] in %d bins",
+                             v1::GaitMeasure_Name(a.measure()), a.min(),
+                             a.max(), a.bins());
+    };
+    kv.Add("map_elites", absl::StrCat("x ", axis(p.map_elites().x()), ", y ",
+                                      axis(p.map_elites().y())));
+  }
   kv.Add("generation",
          absl::StrCat(p.generation(), " (target ", p.target_generation(), ")"))
       .Add("state", v1::EvolutionState_Name(p.state()))

@@ -10,4 +10,5 @@ add_library(evo_evolution STATIC
 evo_target_options(evo_evolution)
 # evo_sim brings sim::SinCos and, PUBLIC, the deterministic floating-point flags:
 # every lineage depends on the exact bits of Log and Gaussian.
-target_link_libraries(evo_evolution PUBLIC evo_sim absl::status absl::statusor absl::strings)
+target_link_libraries(evo_evolution PUBLIC evo_sim absl::status absl::statusor absl::strings
+  absl::function_ref)

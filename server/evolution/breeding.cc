@@ -146,13 +146,22 @@ size_t Select(const std::vector<Candidate>& candidates, const Pool& pool,
 // Child i >= elite count: everything from RandomStream(seed).
 Offspring BreedChild(const std::vector<Candidate>& candidates, const Pool& pool,
                      const BreedingSettings& settings, uint64_t seed) {
+  return BreedOne(
+      settings, seed, [&](RandomStream* stream) -> const Candidate& {
+        return candidates[Select(candidates, pool, settings, stream)];
+      });
+}
+
+}  // namespace
+
+Offspring BreedOne(const BreedingSettings& settings, uint64_t seed,
+                   absl::FunctionRef<const Candidate&(RandomStream*)> pick) {
   RandomStream stream(seed);
   Offspring child;
   child.seed = seed;
-  const Candidate& a = candidates[Select(candidates, pool, settings, &stream)];
+  const Candidate& a = pick(&stream);
   if (settings.reproduction == ReproductionMode::kSexual) {
-    const Candidate& b =
-        candidates[Select(candidates, pool, settings, &stream)];
+    const Candidate& b = pick(&stream);
     child.genes = Crossover(a.genes, b.genes, settings.crossover, &stream);
     child.origin = Origin::kCrossover;
     child.parents = {a.id, b.id};
@@ -165,8 +174,6 @@ Offspring BreedChild(const std::vector<Candidate>& candidates, const Pool& pool,
          &child.genes);
   return child;
 }
-
-}  // namespace
 
 // mean = sum f / N;  s = sqrt(sum (f - mean)^2 / N);
 // score_i = f_i + (weight * points_i) * s.

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/functional/function_ref.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
@@ -142,6 +143,14 @@ struct Offspring {
   std::vector<int64_t> parents;  // candidate ids; empty for random
   uint64_t seed = 0;             // the stream seed that made it
 };
+
+// One bred child, everything drawn from RandomStream(seed) in this order:
+//   sexual:  A = pick(), B = pick(), Crossover(A, B), Mutate; origin
+//            kCrossover, parents {A, B};
+//   asexual: A = pick(), copy, Mutate; origin kMutation, parents {A}.
+// `pick` chooses a parent with draws from the stream it is given.
+Offspring BreedOne(const BreedingSettings& settings, uint64_t seed,
+                   absl::FunctionRef<const Candidate&(RandomStream*)> pick);
 
 // Generation 0: child i has origin kRandom, no parents, seed
 // StreamSeed(population_seed, 0, i) and genes

@@ -9,10 +9,12 @@
 
 #include <cstdint>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "server/evolution/breeding.h"
 
 namespace evo::evolution {
 
@@ -54,6 +56,27 @@ struct GaitCell {
 // The occupied cells, in order of y, then x. Precondition: finite samples.
 std::vector<GaitCell> BuildGaitMap(absl::Span<const GaitSample> samples,
                                    const GaitAxis& x, const GaitAxis& y);
+
+// A MAP-Elites generation (docs/model.md 6.9). The candidates (the last
+// generation's evaluated members, by id), each with its two measures
+// (measures[k] for candidates[k]), are placed in the grid x by y, and the best
+// of each occupied cell is an elite (BuildGaitMap). Children 0 .. E-1 are the
+// E elites in cell order (y, then x), copied with origin kElite and parents
+// {id}. Child E + i, i in [0, size), draws from
+// RandomStream(StreamSeed(population_seed, generation, E + i)):
+//   sexual:  A = elite Below(E), B = elite Below(E), Crossover(A, B), Mutate;
+//            origin kCrossover, parents {A, B};
+//   asexual: A = elite Below(E), copy, Mutate; origin kMutation, parents {A}.
+// Parents are drawn uniformly from the archive, whatever their fitness, so
+// every kind of gait keeps breeding; votes and picks play no part. Every
+// child's seed is its stream seed, elites' too. INVALID_ARGUMENT for invalid
+// settings or size, generation < 1, no candidates, measures of another length,
+// differing gene counts, or a non-finite fitness or measure.
+absl::StatusOr<std::vector<Offspring>> BreedMapElites(
+    const std::vector<Candidate>& candidates,
+    const std::vector<std::pair<double, double>>& measures, const GaitAxis& x,
+    const GaitAxis& y, int size, const BreedingSettings& settings,
+    uint64_t population_seed, int64_t generation);
 
 }  // namespace evo::evolution
 

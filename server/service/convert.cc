@@ -1,5 +1,8 @@
 #include "server/service/convert.h"
 
+#include <cmath>
+#include <utility>
+
 #include "absl/strings/str_cat.h"
 #include "google/protobuf/util/time_util.h"
 #include "server/service/names.h"
@@ -331,6 +334,80 @@ absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> CompilePathFor(
   return compiled;
 }
 
+namespace {
+
+// The default range of a measure over which a MAP-Elites grid spreads.
+std::pair<double, double> DefaultRange(storage::GaitMeasure measure) {
+  switch (measure) {
+    case storage::GaitMeasure::kDistance:
+      return {0.0, 15.0};
+    case storage::GaitMeasure::kHeadHeight:
+      return {0.0, 1.5};
+    case storage::GaitMeasure::kMotorClock:
+      return {0.0, 1.0};
+    default:
+      return {-5.0, 15.0};
+  }
+}
+
+absl::StatusOr<storage::GaitAxisRecord> GridAxisFromProto(
+    const v1::GaitMapAxis& p, v1::GaitMeasure otherwise,
+    const std::string& field) {
+  const v1::GaitMeasure measure =
+      p.measure() == v1::GAIT_MEASURE_UNSPECIFIED ? otherwise : p.measure();
+  if (!v1::GaitMeasure_IsValid(measure)) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ".measure ",
+                                                   static_cast<int>(measure),
+                                                   " is not a known measure"));
+  }
+  storage::GaitAxisRecord axis;
+  axis.measure = static_cast<storage::GaitMeasure>(measure);
+  const auto [lo, hi] = DefaultRange(axis.measure);
+  axis.min = p.has_min() ? p.min() : lo;
+  axis.max = p.has_max() ? p.max() : hi;
+  axis.bins = p.bins() == 0 ? 10 : p.bins();
+  if (axis.bins < 1 || axis.bins > 100) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ".bins is ", p.bins(), "; it must be in [1, 100]"));
+  }
+  if (!std::isfinite(axis.min) || !std::isfinite(axis.max) ||
+      !(axis.min < axis.max)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": min ", axis.min, " and max ", axis.max,
+                     " must be finite, min below max"));
+  }
+  return axis;
+}
+
+void GridAxisToProto(const storage::GaitAxisRecord& axis, v1::GaitMapAxis* p) {
+  p->set_measure(static_cast<v1::GaitMeasure>(axis.measure));
+  p->set_min(axis.min);
+  p->set_max(axis.max);
+  p->set_bins(axis.bins);
+}
+
+}  // namespace
+
+absl::StatusOr<storage::MapElitesGrid> MapElitesFromProto(
+    const v1::MapElitesSettings& proto) {
+  storage::MapElitesGrid grid;
+  absl::StatusOr<storage::GaitAxisRecord> x =
+      GridAxisFromProto(proto.x(), v1::MEASURE_DISPLACEMENT, "map_elites.x");
+  if (!x.ok()) return x.status();
+  absl::StatusOr<storage::GaitAxisRecord> y =
+      GridAxisFromProto(proto.y(), v1::MEASURE_HEAD_HEIGHT, "map_elites.y");
+  if (!y.ok()) return y.status();
+  grid.x = *x;
+  grid.y = *y;
+  return grid;
+}
+
+void MapElitesToProto(const storage::MapElitesGrid& grid,
+                      v1::MapElitesSettings* proto) {
+  GridAxisToProto(grid.x, proto->mutable_x());
+  GridAxisToProto(grid.y, proto->mutable_y());
+}
+
 void TraceToProto(const sim::MotionTrace& t, v1::MotionTrace* p) {
   p->set_dims(t.dims);
   p->set_node_count(t.node_count);
@@ -384,6 +461,9 @@ void PopulationToProto(const storage::PopulationRecord& r,
   p->set_visibility(VisibilityToProto(r.visibility));
   if (!r.fitness_path.empty())
     PathToProto(r.fitness_path, p->mutable_fitness_path());
+  if (r.map_elites.has_value()) {
+    MapElitesToProto(*r.map_elites, p->mutable_map_elites());
+  }
 }
 
 void GenomeToProto(const storage::GenomeRecord& g,

@@ -58,6 +58,14 @@ void PathToProto(const sim::TargetPath& path, v1::FitnessPath* proto);
 absl::StatusOr<std::shared_ptr<const sim::CompiledPath>> CompilePathFor(
     const sim::TargetPath& path, const std::string& species,
     absl::string_view field);
+// A MAP-Elites grid from the API, unset fields defaulted (MapElitesSettings
+// in evo.proto) and validated: INVALID_ARGUMENT naming map_elites.x.measure,
+// map_elites.y.bins, map_elites.x (min >= max) and so on. And back, every
+// field set.
+absl::StatusOr<storage::MapElitesGrid> MapElitesFromProto(
+    const v1::MapElitesSettings& proto);
+void MapElitesToProto(const storage::MapElitesGrid& grid,
+                      v1::MapElitesSettings* proto);
 void TraceToProto(const sim::MotionTrace& trace, v1::MotionTrace* proto);
 
 std::vector<double> GenesFromProto(

@@ -103,6 +103,25 @@ double FitnessOf(const sim::Evaluation& e, storage::FitnessMetric metric) {
   }
 }
 
+double MeasureOf(const storage::Metrics& m, storage::GaitMeasure measure) {
+  switch (measure) {
+    case storage::GaitMeasure::kDistance:
+      return m.distance;
+    case storage::GaitMeasure::kHeadHeight:
+      return m.head_height;
+    case storage::GaitMeasure::kUprightDisplacement:
+      return m.upright_displacement;
+    case storage::GaitMeasure::kMotorClock:
+      return m.motor_clock;
+    default:
+      return m.displacement;
+  }
+}
+
+evolution::GaitAxis GaitAxisOf(const storage::GaitAxisRecord& axis) {
+  return {axis.min, axis.max, axis.bins};
+}
+
 absl::StatusOr<std::vector<storage::NewGenome>> BreedNext(
     const storage::PopulationRecord& population,
     const std::vector<storage::GenomeRecord>& done) {
@@ -133,10 +152,25 @@ absl::StatusOr<std::vector<storage::NewGenome>> BreedNext(
   candidates.reserve(done.size());
   for (const storage::GenomeRecord& g : done)
     candidates.push_back(CandidateFrom(g));
-  absl::StatusOr<std::vector<evolution::Offspring>> offspring =
-      evolution::BreedGeneration(candidates, population.size,
-                                 population.breeding, population.seed,
-                                 generation);
+  absl::StatusOr<std::vector<evolution::Offspring>> offspring;
+  if (population.map_elites.has_value()) {
+    // MAP-Elites: this generation holds the archive (the last one's elites
+    // and children), so its done members are all there is to place.
+    const storage::MapElitesGrid& grid = *population.map_elites;
+    std::vector<std::pair<double, double>> measures;
+    measures.reserve(done.size());
+    for (const storage::GenomeRecord& g : done) {
+      measures.emplace_back(MeasureOf(g, grid.x.measure),
+                            MeasureOf(g, grid.y.measure));
+    }
+    offspring = evolution::BreedMapElites(
+        candidates, measures, GaitAxisOf(grid.x), GaitAxisOf(grid.y),
+        population.size, population.breeding, population.seed, generation);
+  } else {
+    offspring = evolution::BreedGeneration(candidates, population.size,
+                                           population.breeding, population.seed,
+                                           generation);
+  }
   if (!offspring.ok()) return offspring.status();
   for (size_t i = 0; i < offspring->size(); ++i) {
     evolution::Offspring& o = (*offspring)[i];

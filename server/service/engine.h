@@ -53,6 +53,7 @@
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "server/evolution/gait_map.h"
 #include "server/service/evaluator.h"
 #include "server/storage/coordination.h"
 #include "server/storage/store.h"
@@ -217,6 +218,12 @@ evolution::Candidate CandidateFrom(const storage::GenomeRecord& genome);
 // The fitness of an evaluation under a population's metric.
 double FitnessOf(const sim::Evaluation& evaluation,
                  storage::FitnessMetric metric);
+
+// A genome's value of a gait map measure.
+double MeasureOf(const storage::Metrics& metrics, storage::GaitMeasure measure);
+
+// A stored grid axis as the evolution module's.
+evolution::GaitAxis GaitAxisOf(const storage::GaitAxisRecord& axis);
 
 // The store-facing breeder: the next generation of `population` from its done
 // genomes (or, should every genome have failed, a fresh random generation).

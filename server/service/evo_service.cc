@@ -157,6 +157,10 @@ grpc::Status EvoService::CreatePopulation(
         CompilePathFor(record.fitness_path, record.species, "fitness_path")
             .status());
   }
+  if (request->has_map_elites()) {
+    EVO_GRPC_ASSIGN_OR_RETURN(record.map_elites,
+                              MapElitesFromProto(request->map_elites()));
+  }
   EVO_GRPC_ASSIGN_OR_RETURN(record.visibility,
                             VisibilityFromProto(request->visibility()));
   record.owner = caller.user;

@@ -9,6 +9,7 @@
 #include "server/evolution/gait_map.h"
 #include "server/service/access.h"
 #include "server/service/convert.h"
+#include "server/service/engine.h"
 #include "server/service/evo_service.h"
 #include "server/service/names.h"
 
@@ -22,24 +23,22 @@ v1::GaitMeasure MeasureOr(v1::GaitMeasure measure, v1::GaitMeasure otherwise) {
   return measure == v1::GAIT_MEASURE_UNSPECIFIED ? otherwise : measure;
 }
 
-absl::StatusOr<double> MeasureOf(const storage::GenomeRecord& g,
-                                 v1::GaitMeasure measure, const char* field) {
-  switch (measure) {
-    case v1::MEASURE_DISPLACEMENT:
-      return g.displacement;
-    case v1::MEASURE_DISTANCE:
-      return g.distance;
-    case v1::MEASURE_HEAD_HEIGHT:
-      return g.head_height;
-    case v1::MEASURE_UPRIGHT_DISPLACEMENT:
-      return g.upright_displacement;
-    case v1::MEASURE_MOTOR_CLOCK:
-      return g.motor_clock;
-    default:
-      return absl::InvalidArgumentError(
-          absl::StrCat(field, ".measure ", static_cast<int>(measure),
-                       " is not a known measure"));
+absl::Status CheckMeasure(v1::GaitMeasure measure, const char* field) {
+  if (measure >= v1::MEASURE_DISPLACEMENT &&
+      measure <= v1::MEASURE_MOTOR_CLOCK) {
+    return absl::OkStatus();
   }
+  return absl::InvalidArgumentError(absl::StrCat(field, ".measure ",
+                                                 static_cast<int>(measure),
+                                                 " is not a known measure"));
+}
+
+// Whether an axis asks for no more than a MAP-Elites grid's own axis: no
+// bounds, no bins, and no measure or the grid's.
+bool WantsGridAxis(const v1::GaitMapAxis& a, const storage::GaitAxisRecord& g) {
+  return !a.has_min() && !a.has_max() && a.bins() == 0 &&
+         (a.measure() == v1::GAIT_MEASURE_UNSPECIFIED ||
+          a.measure() == static_cast<v1::GaitMeasure>(g.measure));
 }
 
 void AxisToProto(v1::GaitMeasure measure, const evolution::GaitAxis& axis,
@@ -65,10 +64,17 @@ grpc::Status EvoService::GetGaitMap(grpc::ServerContext* context,
   }
   EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord population,
                             ReadablePopulation(store_, caller, id));
+  const auto& grid = population.map_elites;
+  const bool grid_x = grid.has_value() && WantsGridAxis(request->x(), grid->x);
+  const bool grid_y = grid.has_value() && WantsGridAxis(request->y(), grid->y);
   const v1::GaitMeasure mx =
-      MeasureOr(request->x().measure(), v1::MEASURE_DISPLACEMENT);
+      grid_x ? static_cast<v1::GaitMeasure>(grid->x.measure)
+             : MeasureOr(request->x().measure(), v1::MEASURE_DISPLACEMENT);
   const v1::GaitMeasure my =
-      MeasureOr(request->y().measure(), v1::MEASURE_HEAD_HEIGHT);
+      grid_y ? static_cast<v1::GaitMeasure>(grid->y.measure)
+             : MeasureOr(request->y().measure(), v1::MEASURE_HEAD_HEIGHT);
+  EVO_GRPC_RETURN_IF_ERROR(CheckMeasure(mx, "x"));
+  EVO_GRPC_RETURN_IF_ERROR(CheckMeasure(my, "y"));
   // Every evaluated genome up to the generation, by id, as (id, fitness, x, y).
   std::vector<evolution::GaitSample> samples;
   std::vector<double> xs, ys;
@@ -85,8 +91,8 @@ grpc::Status EvoService::GetGaitMap(grpc::ServerContext* context,
           g.generation > request->through_generation()) {
         continue;
       }
-      EVO_GRPC_ASSIGN_OR_RETURN(double x, MeasureOf(g, mx, "x"));
-      EVO_GRPC_ASSIGN_OR_RETURN(double y, MeasureOf(g, my, "y"));
+      const double x = MeasureOf(g, static_cast<storage::GaitMeasure>(mx));
+      const double y = MeasureOf(g, static_cast<storage::GaitMeasure>(my));
       samples.push_back({g.id, g.fitness, x, y});
       xs.push_back(x);
       ys.push_back(y);
@@ -103,16 +109,22 @@ grpc::Status EvoService::GetGaitMap(grpc::ServerContext* context,
   const auto& ry = request->y();
   EVO_GRPC_ASSIGN_OR_RETURN(
       evolution::GaitAxis x,
-      evolution::ResolveGaitAxis(
-          xs, rx.has_min() ? std::optional<double>(rx.min()) : std::nullopt,
-          rx.has_max() ? std::optional<double>(rx.max()) : std::nullopt,
-          rx.bins(), "x"));
+      grid_x
+          ? absl::StatusOr<evolution::GaitAxis>(GaitAxisOf(grid->x))
+          : evolution::ResolveGaitAxis(
+                xs,
+                rx.has_min() ? std::optional<double>(rx.min()) : std::nullopt,
+                rx.has_max() ? std::optional<double>(rx.max()) : std::nullopt,
+                rx.bins(), "x"));
   EVO_GRPC_ASSIGN_OR_RETURN(
       evolution::GaitAxis y,
-      evolution::ResolveGaitAxis(
-          ys, ry.has_min() ? std::optional<double>(ry.min()) : std::nullopt,
-          ry.has_max() ? std::optional<double>(ry.max()) : std::nullopt,
-          ry.bins(), "y"));
+      grid_y
+          ? absl::StatusOr<evolution::GaitAxis>(GaitAxisOf(grid->y))
+          : evolution::ResolveGaitAxis(
+                ys,
+                ry.has_min() ? std::optional<double>(ry.min()) : std::nullopt,
+                ry.has_max() ? std::optional<double>(ry.max()) : std::nullopt,
+                ry.bins(), "y"));
   response->set_population(PopulationName(population.id));
   AxisToProto(mx, x, response->mutable_x());
   AxisToProto(my, y, response->mutable_y());

@@ -25,8 +25,9 @@ constexpr char kPopulationFields[] =
     "upright_fraction, mutation_rate, mutation_sigma, crossover, "
     "reproduction, selection, tournament_size, elitism, vote_weight, "
     "picks_only, fitness_metric, generation, target_generation, "
-    "create_time_ms, owner, visibility, fitness_path, fitness_path_times";
-constexpr int kPopulationFieldCount = 35;
+    "create_time_ms, owner, visibility, fitness_path, fitness_path_times, "
+    "map_elites";
+constexpr int kPopulationFieldCount = 36;
 
 std::string SelectPopulations(absl::string_view where) {
   return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
@@ -77,6 +78,7 @@ absl::StatusOr<PopulationRecord> ReadPopulation(const PgResult& r, int row) {
   EVO_ASSIGN_OR_RETURN(
       p.fitness_path.times,
       DecodeDoubles(r.Text(row, c++), "fitness_path_times", p.id));
+  EVO_ASSIGN_OR_RETURN(p.map_elites, DecodeMapElites(r.Text(row, c++), p.id));
   return p;
 }
 
@@ -118,7 +120,8 @@ PgParams PopulationParams(const PopulationRecord& p) {
       .Text(p.owner)
       .Int(static_cast<int>(p.visibility))
       .Bytes(EncodeGenes(p.fitness_path.points))
-      .Bytes(EncodeGenes(p.fitness_path.times));
+      .Bytes(EncodeGenes(p.fitness_path.times))
+      .Bytes(EncodeMapElites(p.map_elites));
   return params;
 }
 

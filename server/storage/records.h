@@ -26,6 +26,27 @@ enum class FitnessMetric {
   kFollowPath = 4,  // -path_error against the population's fitness_path
 };
 
+// What a gait map axis measures: one of a genome's Metrics (GaitMeasure in
+// the API, the same values).
+enum class GaitMeasure {
+  kDisplacement = 1,
+  kDistance = 2,
+  kHeadHeight = 3,
+  kUprightDisplacement = 4,
+  kMotorClock = 5,
+};
+
+struct GaitAxisRecord {
+  GaitMeasure measure = GaitMeasure::kDisplacement;
+  double min = 0, max = 1;  // min < max
+  int bins = 10;            // [1, 100]
+};
+
+// A MAP-Elites population's grid (docs/model.md 6.9), stored bit-exact.
+struct MapElitesGrid {
+  GaitAxisRecord x, y;
+};
+
 // Who may see a population (server/service/access.h has the rules): the owner
 // only; everyone; or the owner and the members of the population's sessions.
 enum class Visibility { kPrivate = 1, kPublic = 2, kMembers = 3 };
@@ -44,6 +65,9 @@ struct PopulationRecord {
   // kFollowPath: the path (docs/model.md 5.8), stored bit-exact; empty for
   // every other fitness.
   sim::TargetPath fitness_path;
+  // Set: the population breeds as a map of gaits (MAP-Elites); unset: the
+  // plain genetic algorithm.
+  std::optional<MapElitesGrid> map_elites;
   int64_t generation = 0;         // newest generation that exists
   int64_t target_generation = 0;  // Evolve's goal; == generation when idle
   int64_t create_time_ms = 0;     // Unix ms, assigned by the store

@@ -22,8 +22,8 @@ constexpr char kPopulationFields[] =
     "selection, "
     "tournament_size, elitism, vote_weight, picks_only, "
     "fitness_metric, generation, target_generation, create_time_ms, owner, "
-    "visibility, members_read, fitness_path, fitness_path_times";
-constexpr int kPopulationFieldCount = 36;
+    "visibility, members_read, fitness_path, fitness_path_times, map_elites";
+constexpr int kPopulationFieldCount = 37;
 
 std::string SelectPopulations(absl::string_view where) {
   return absl::StrCat("SELECT id, ", kPopulationFields, " FROM populations ",
@@ -77,6 +77,7 @@ absl::StatusOr<PopulationRecord> ReadPopulation(const Statement& s) {
                        DecodeDoubles(s.Blob(c++), "fitness_path", p.id));
   EVO_ASSIGN_OR_RETURN(p.fitness_path.times,
                        DecodeDoubles(s.Blob(c++), "fitness_path_times", p.id));
+  EVO_ASSIGN_OR_RETURN(p.map_elites, DecodeMapElites(s.Blob(c++), p.id));
   return p;
 }
 
@@ -122,6 +123,7 @@ void BindPopulation(const PopulationRecord& p, Statement* s) {
   s->BindInt(c++, members ? 1 : 0);
   s->BindBlob(c++, EncodeGenes(p.fitness_path.points));
   s->BindBlob(c++, EncodeGenes(p.fitness_path.times));
+  s->BindBlob(c++, EncodeMapElites(p.map_elites));
 }
 
 std::string InsertPopulationSql() {

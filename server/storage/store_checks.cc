@@ -203,6 +203,34 @@ absl::StatusOr<std::vector<double>> DecodeDoubles(absl::string_view blob,
   return DecodeGenes(blob, 0);
 }
 
+std::string EncodeMapElites(const std::optional<MapElitesGrid>& grid) {
+  if (!grid.has_value()) return "";
+  const GaitAxisRecord& x = grid->x;
+  const GaitAxisRecord& y = grid->y;
+  return EncodeGenes({static_cast<double>(x.measure), x.min, x.max,
+                      static_cast<double>(x.bins),
+                      static_cast<double>(y.measure), y.min, y.max,
+                      static_cast<double>(y.bins)});
+}
+
+absl::StatusOr<std::optional<MapElitesGrid>> DecodeMapElites(
+    absl::string_view blob, int64_t population_id) {
+  if (blob.empty()) return std::nullopt;
+  if (blob.size() != 64) {
+    return absl::InternalError(absl::StrCat("population ", population_id,
+                                            ": map_elites of ", blob.size(),
+                                            " bytes, not 64"));
+  }
+  EVO_ASSIGN_OR_RETURN(const std::vector<double> v,
+                       DecodeGenes(blob, population_id));
+  MapElitesGrid grid;
+  grid.x = {static_cast<GaitMeasure>(static_cast<int>(v[0])), v[1], v[2],
+            static_cast<int>(v[3])};
+  grid.y = {static_cast<GaitMeasure>(static_cast<int>(v[4])), v[5], v[6],
+            static_cast<int>(v[7])};
+  return grid;
+}
+
 absl::StatusOr<std::vector<double>> DecodeGenes(absl::string_view blob,
                                                 int64_t genome_id) {
   if (blob.size() % 8 != 0) {

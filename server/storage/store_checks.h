@@ -68,6 +68,13 @@ absl::StatusOr<std::vector<double>> DecodeDoubles(absl::string_view blob,
                                                   absl::string_view column,
                                                   int64_t population_id);
 
+// A MAP-Elites grid as a BLOB (8 doubles: x measure, min, max, bins, then
+// y's; EncodeGenes' bytes) and back: empty for none. INTERNAL naming the
+// population for a BLOB that is neither empty nor 64 bytes.
+std::string EncodeMapElites(const std::optional<MapElitesGrid>& grid);
+absl::StatusOr<std::optional<MapElitesGrid>> DecodeMapElites(
+    absl::string_view blob, int64_t population_id);
+
 // The p-quantile (p in [0, 1]) of `sorted` (ascending, not empty), linearly
 // interpolated between closest ranks: GenerationSummary's quartiles.
 double Quantile(const std::vector<double>& sorted, double p);

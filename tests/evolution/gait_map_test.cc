@@ -69,5 +69,60 @@ TEST(GaitMapTest, KeepsTheBestOfEachCellAndCounts) {
   EXPECT_TRUE(BuildGaitMap({}, x, y).empty());
 }
 
+// Candidates 1..9 in a 3 x 3 grid of measures, fitness id % 4: the elites
+// are one per occupied cell, first; the rest breed from them alone.
+TEST(MapElitesTest, EliteOfEveryCellFirstThenChildrenOfElitesOnly) {
+  std::vector<Candidate> candidates;
+  std::vector<std::pair<double, double>> measures;
+  for (int id = 1; id <= 9; ++id) {
+    Candidate c;
+    c.id = id;
+    c.genes = std::vector<double>(5, id / 10.0);
+    c.fitness = id % 4;
+    candidates.push_back(c);
+    // ids 1-3 in cell (0, 0), 4-6 in (1, 0), 7-9 in (1, 1).
+    measures.push_back({id <= 3 ? 0.1 : 0.9, id <= 6 ? 0.1 : 0.9});
+  }
+  const GaitAxis x{0, 1, 2}, y{0, 1, 2};
+  BreedingSettings settings;
+  absl::StatusOr<std::vector<Offspring>> children =
+      BreedMapElites(candidates, measures, x, y, 20, settings, 77, 3);
+  ASSERT_TRUE(children.ok()) << children.status();
+  ASSERT_EQ(children->size(), 23u);  // 3 elites + 20
+  // Cell (0, 0): fitness 1, 2, 3 -> id 3; (1, 0): 0, 1, 2 -> id 6;
+  // (1, 1): 3, 0, 1 -> id 7.
+  const int64_t elites[] = {3, 6, 7};
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ((*children)[i].origin, Origin::kElite);
+    EXPECT_EQ((*children)[i].parents, std::vector<int64_t>{elites[i]});
+    EXPECT_EQ((*children)[i].seed, StreamSeed(77, 3, i));
+  }
+  for (size_t i = 3; i < children->size(); ++i) {
+    const Offspring& c = (*children)[i];
+    EXPECT_EQ(c.origin, Origin::kCrossover);
+    EXPECT_EQ(c.seed, StreamSeed(77, 3, i));
+    for (int64_t parent : c.parents) {
+      EXPECT_THAT(parent, ::testing::AnyOf(3, 6, 7)) << i;
+    }
+  }
+  // Deterministic, and asexual children have one parent.
+  EXPECT_EQ(BreedMapElites(candidates, measures, x, y, 20, settings, 77, 3)
+                ->at(10)
+                .genes,
+            (*children)[10].genes);
+  settings.reproduction = ReproductionMode::kAsexual;
+  const std::vector<Offspring> asexual =
+      *BreedMapElites(candidates, measures, x, y, 4, settings, 77, 3);
+  EXPECT_EQ(asexual[5].origin, Origin::kMutation);
+  EXPECT_EQ(asexual[5].parents.size(), 1u);
+  // Bad input.
+  measures.pop_back();
+  EXPECT_THAT(BreedMapElites(candidates, measures, x, y, 4, settings, 77, 3)
+                  .status()
+                  .message(),
+              HasSubstr("8 measures for 9 candidates"));
+  EXPECT_FALSE(BreedMapElites({}, {}, x, y, 4, settings, 77, 3).ok());
+}
+
 }  // namespace
 }  // namespace evo::evolution

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -105,6 +106,90 @@ TEST_F(EvodGaitMapTest, BadAxesAreNamed) {
   request.set_population("populations/999");
   EXPECT_EQ(client_->GetGaitMap(request).status().code(),
             absl::StatusCode::kNotFound);
+}
+
+// A MAP-Elites population: each generation is the last one's elites (the
+// best of every occupied cell of its grid, in cell order) and children of
+// those elites; the archive never loses a cell, nor a cell its best.
+TEST_F(EvodGaitMapTest, AMapElitesPopulationKeepsTheBestOfEveryCell) {
+  v1::CreatePopulationRequest create;
+  create.set_species("walker2d");
+  create.set_size(30);
+  create.set_seed(4);
+  create.mutable_settings()->set_duration_s(3);
+  create.mutable_map_elites()->mutable_y()->set_bins(6);
+  ASSERT_OK_AND_ASSIGN(p, client_->CreatePopulation(create));
+  ASSERT_TRUE(p.has_map_elites());
+  const v1::GaitMapAxis& gx = p.map_elites().x();
+  const v1::GaitMapAxis& gy = p.map_elites().y();
+  EXPECT_EQ(gx.measure(), v1::MEASURE_DISPLACEMENT);
+  EXPECT_EQ(gx.min(), -5);
+  EXPECT_EQ(gx.max(), 15);
+  EXPECT_EQ(gx.bins(), 10);
+  EXPECT_EQ(gy.measure(), v1::MEASURE_HEAD_HEIGHT);
+  EXPECT_EQ(gy.max(), 1.5);
+  EXPECT_EQ(gy.bins(), 6);
+  Evolve(client_.get(), p.name(), 3);
+  const std::vector<v1::Genome> genomes = AllGenomes(client_.get(), p.name());
+  std::map<std::string, const v1::Genome*> by_name;
+  for (const v1::Genome& g : genomes) by_name[g.name()] = &g;
+  int64_t cells_before = 0;
+  for (int generation = 1; generation <= 3; ++generation) {
+    // The archive of the generation before, worked out here.
+    std::map<std::pair<int, int>, const v1::Genome*> archive;
+    for (const v1::Genome& g : genomes) {
+      if (g.generation() != generation - 1 || g.state() != v1::DONE) continue;
+      const auto key =
+          std::make_pair(Bin(g.metrics().head_height(), 0, 1.5, 6),
+                         Bin(g.metrics().displacement(), -5, 15, 10));
+      const v1::Genome*& best = archive[key];
+      if (best == nullptr || g.fitness() > best->fitness()) best = &g;
+    }
+    std::vector<const v1::Genome*> members;
+    for (const v1::Genome& g : genomes) {
+      if (g.generation() == generation) members.push_back(&g);
+    }
+    ASSERT_EQ(members.size(), archive.size() + 30) << generation;
+    std::set<std::string> elites;
+    size_t i = 0;
+    for (const auto& [key, best] : archive) {
+      const v1::Genome& copy = *members[i++];
+      EXPECT_EQ(copy.origin(), v1::ELITE) << generation;
+      ASSERT_EQ(copy.parents_size(), 1);
+      EXPECT_EQ(copy.parents(0), best->name());
+      EXPECT_EQ(copy.metrics().trace_hash(), best->metrics().trace_hash());
+      elites.insert(best->name());
+    }
+    for (; i < members.size(); ++i) {
+      EXPECT_EQ(members[i]->origin(), v1::CROSSOVER);
+      for (const std::string& parent : members[i]->parents()) {
+        EXPECT_TRUE(elites.count(parent)) << parent << " is not an elite";
+      }
+    }
+    EXPECT_GE(static_cast<int64_t>(archive.size()), cells_before);
+    cells_before = static_cast<int64_t>(archive.size());
+  }
+  // The map of a MAP-Elites population is its own grid by default.
+  v1::GetGaitMapRequest request;
+  request.set_population(p.name());
+  ASSERT_OK_AND_ASSIGN(map, client_->GetGaitMap(request));
+  EXPECT_EQ(map.y().bins(), 6);
+  EXPECT_EQ(map.x().min(), -5);
+  EXPECT_GE(map.cells_size(), cells_before);
+
+  // Bad grids are named.
+  create.mutable_map_elites()->mutable_x()->set_bins(101);
+  EXPECT_THAT(client_->CreatePopulation(create).status().message(),
+              HasSubstr("map_elites.x.bins is 101"));
+  create.mutable_map_elites()->mutable_x()->set_bins(0);
+  create.mutable_map_elites()->mutable_y()->set_min(2);
+  EXPECT_THAT(client_->CreatePopulation(create).status().message(),
+              HasSubstr("map_elites.y: min 2 and max 1.5"));
+  create.mutable_map_elites()->mutable_y()->clear_min();
+  create.mutable_map_elites()->mutable_x()->set_measure(
+      static_cast<v1::GaitMeasure>(9));
+  EXPECT_THAT(client_->CreatePopulation(create).status().message(),
+              HasSubstr("map_elites.x.measure 9"));
 }
 
 }  // namespace

@@ -178,6 +178,7 @@ TEST(MigrationsTest, PopulationsStoredBeforePhysicsVersionsAreVersion1) {
   EXPECT_EQ(genome.upright_displacement, 0.0);
   // And before 0008: no fitness path, and no path error.
   EXPECT_TRUE(old.fitness_path.empty());
+  EXPECT_FALSE(old.map_elites.has_value());  // and before 0009: no grid
   EXPECT_EQ(genome.path_error, 0.0);
   store.reset();
   std::unique_ptr<Connection> db = OpenRaw(path);

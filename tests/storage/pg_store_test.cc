@@ -85,7 +85,7 @@ TEST(PostgresStoreTest, StoresEveryBitAsPostgresSeesIt) {
             "9a9999999999b93f0000000000000080");
   EXPECT_EQ(raw.Text("SELECT parents::text FROM genomes" + genome_where),
             "{7,9}");
-  EXPECT_EQ(raw.Text("SELECT MAX(version)::text FROM schema_migrations"), "3");
+  EXPECT_EQ(raw.Text("SELECT MAX(version)::text FROM schema_migrations"), "4");
 }
 
 TEST(PostgresStoreTest, OneExclusiveStorePerDatabase) {
@@ -167,7 +167,7 @@ TEST(PostgresStoreTest, RefusesANewerSchemaAndMigratesOnce) {
   for (std::thread& t : openers) t.join();
   EXPECT_EQ(failures.load(), 0);
   RawPg raw(db);
-  EXPECT_EQ(raw.Text("SELECT COUNT(*)::text FROM schema_migrations"), "3");
+  EXPECT_EQ(raw.Text("SELECT COUNT(*)::text FROM schema_migrations"), "4");
   raw.Text("INSERT INTO schema_migrations VALUES (99, 'future', 0)");
   const absl::StatusOr<std::unique_ptr<Store>> opened = OpenPostgresStore(db);
   EXPECT_EQ(opened.status().code(), absl::StatusCode::kFailedPrecondition);

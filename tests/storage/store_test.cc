@@ -116,6 +116,17 @@ void ExpectSamePopulation(const PopulationRecord& a,
     EXPECT_TRUE(SameBits(a.fitness_path.times[i], b.fitness_path.times[i]))
         << "times[" << i << "]";
   }
+  ASSERT_EQ(a.map_elites.has_value(), b.map_elites.has_value());
+  if (a.map_elites.has_value()) {
+    for (const auto& [u, v] :
+         {std::make_pair(a.map_elites->x, b.map_elites->x),
+          std::make_pair(a.map_elites->y, b.map_elites->y)}) {
+      EXPECT_EQ(u.measure, v.measure);
+      EXPECT_TRUE(SameBits(u.min, v.min));
+      EXPECT_TRUE(SameBits(u.max, v.max));
+      EXPECT_EQ(u.bins, v.bins);
+    }
+  }
   EXPECT_EQ(a.generation, b.generation);
   EXPECT_EQ(a.target_generation, b.target_generation);
   EXPECT_EQ(a.create_time_ms, b.create_time_ms);
@@ -207,11 +218,14 @@ TEST_F(PopulationTest, CreateRejectsNaNAndDuplicateIndexes) {
 }
 
 // A FOLLOW_PATH population keeps its path bit-exact (as genes are kept),
-// across a reopen; a path on any other fitness, or none on FOLLOW_PATH, is
-// refused.
-TEST_F(PopulationTest, AFollowPathPopulationKeepsItsPathBitExact) {
+// and a MAP-Elites one its grid, across a reopen; a path on any other
+// fitness, or none on FOLLOW_PATH, is refused.
+TEST_F(PopulationTest, APopulationKeepsItsPathAndItsGridBitExact) {
   PopulationRecord p = SamplePopulation();
   p.fitness = FitnessMetric::kFollowPath;
+  p.map_elites =
+      MapElitesGrid{{GaitMeasure::kUprightDisplacement, -0.0, 0.1 + 0.2, 100},
+                    {GaitMeasure::kMotorClock, 1e-300, 1.0, 1}};
   p.fitness_path.points = {
       -0.0, 1.0, 0.1 + 0.2, std::nextafter(0.0, 1.0), 1e300, -1.0 / 3.0};
   p.fitness_path.times = {0.0, 16.666666666666668, 1e9};

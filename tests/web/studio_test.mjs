@@ -361,6 +361,42 @@ test('a path drawn with the mouse becomes a FOLLOW_PATH population', async () =>
   await screenshot(page, 'studio-path-population.png');
 });
 
+test('the home form starts a MAP-Elites population, whose map is its own grid', async () => {
+  const {page} = alice;
+  await page.goto(`${evod.url}#/`);
+  await page.waitForSelector('form select[name=breeding]');
+  await page.selectOption('form select[name=species]', 'walker2d');
+  await page.selectOption('form select[name=fitness]', 'UPRIGHT_DISPLACEMENT');
+  await page.selectOption('form select[name=breeding]', 'map');
+  await page.$eval('form input[name=size]', input => { input.value = '20'; });
+  await page.$eval('form input[name=display]', input => { input.value = 'many gaits'; });
+  await page.click('form button[type=submit]');
+  await page.waitForFunction(() => /^#\/populations\/\d+$/.test(location.hash), null, {timeout: 10 * SECOND});
+  const name = await page.evaluate(() => location.hash.slice(2));
+  const population = await evod.call('GetPopulation', {name}, evod.tokens.alice);
+  assert.equal(population.mapElites.x.measure, 'MEASURE_DISPLACEMENT');
+  assert.equal(population.mapElites.y.measure, 'MEASURE_HEAD_HEIGHT');
+  assert.equal(population.mapElites.x.bins, 10);
+  // Four generations from the page's Evolve button.
+  await page.waitForSelector('#evolve-count');
+  await page.$eval('#evolve-count', input => { input.value = '4'; });
+  await page.click('#evolve');
+  for (let i = 0; i < 600; ++i) {  // at most 60 s
+    const p = await evod.call('GetPopulation', {name}, evod.tokens.alice);
+    if (p.state === 'IDLE' && Number(p.generation) === 4) break;
+    await page.waitForTimeout(100);
+  }
+  await page.goto(`${evod.url}#/`);
+  await page.goto(`${evod.url}#/${name}`);
+  await page.waitForFunction(() => Number(document.querySelector('#gait-map')?.dataset.cells) > 1,
+                             null, {timeout: 20 * SECOND});
+  const caption = await page.$eval('#gait-map-caption', e => e.textContent);
+  assert.match(caption, /^x displacement \(m\) by y head height \(m\): \d+ of 100 cells/);
+  assert.match(await page.$eval('.map-section', e => e.textContent), /breeds as a map of gaits/);
+  await page.$eval('#gait-map', c => c.scrollIntoView());
+  await screenshot(page, 'studio-map-elites.png');
+});
+
 test('no page logged a console error or a failed request', () => {
   const problems = watchers.flatMap(w => w.problems());
   assert.deepEqual(problems, []);

@@ -87,6 +87,11 @@ function createForm(known) {
           pad.element);
     }
   };
+  // The plain genetic algorithm, or a map of gaits (MAP-Elites) on the
+  // server's default grid: displacement by head height, 10 x 10.
+  const breeding = h('select', {name: 'breeding'},
+      h('option', {value: 'ga'}, 'genetic algorithm: one best'),
+      h('option', {value: 'map'}, 'map of gaits (MAP-Elites): many kinds'));
   fitness.addEventListener('change', showPad);
   species.addEventListener('change', showPad);
   const submit = h('button', {type: 'submit'}, 'Create population');
@@ -94,7 +99,8 @@ function createForm(known) {
       h('form', {class: 'card form', 'aria-labelledby': 'create-title'},
         h('h2', {id: 'create-title'}, 'New population'),
         field('Species', species), field('Size', size), field('Seed', seed),
-        field('Name', display), field('Fitness', fitness), padBox,
+        field('Name', display), field('Fitness', fitness),
+        field('Breeding', breeding), padBox,
         field('Visibility', visibility), submit);
   form.addEventListener('submit', event => {
     event.preventDefault();
@@ -107,6 +113,7 @@ function createForm(known) {
         visibility: visibility.value,
         fitness: fitness.value,
       };
+      if (breeding.value === 'map') request.mapElites = {};
       if (fitness.value === 'FOLLOW_PATH') {
         const path = pad && pad.path();
         if (!path)

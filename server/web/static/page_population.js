@@ -54,7 +54,7 @@ class PopulationPage {
         h('section', {'aria-labelledby': 'chart-title'},
           h('h2', {id: 'chart-title', class: 'visually-hidden'}, 'Fitness by generation'), this.chartBox),
         h('section', {'aria-labelledby': 'grid-title'}, this.gridTitle, this.grid, this.pager));
-    this.gaitMap = new GaitMapView(this.name, this.signal);
+    this.gaitMap = new GaitMapView(p, this.signal);
     this.root.append(this.gaitMap.element);
     this.chart = new FitnessChart(this.chartBox, {
       width: Math.max(320, (this.chartBox.clientWidth || 900) - 20),
