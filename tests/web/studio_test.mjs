@@ -397,6 +397,29 @@ test('the home form starts a MAP-Elites population, whose map is its own grid', 
   await screenshot(page, 'studio-map-elites.png');
 });
 
+test('a genome page transplants another genome\'s motor program onto its body', async () => {
+  const {page} = alice;
+  const [walker] = (await evod.call('ListGenomes', {population: walkers.name, order: 'BY_FITNESS',
+                                                    pageSize: 1}, evod.tokens.alice)).genomes;
+  const [morph] = (await evod.call('ListGenomes', {population: morphs.name, pageSize: 1},
+                                   evod.tokens.alice)).genomes;
+  await page.goto(`${evod.url}#/${morph.name}`);
+  await page.waitForSelector('#transplant-motor');
+  await page.fill('#transplant-motor', walker.name.split('/')[1]);  // a bare id will do
+  await page.click('#transplant');
+  await page.waitForFunction(name => location.hash !== `#/${name}` && /^#\/genomes\/\d+$/.test(location.hash),
+                             morph.name, {timeout: 10 * SECOND});
+  const child = await evod.call('GetGenome', {name: await page.evaluate(() => location.hash.slice(2))},
+                                evod.tokens.alice);
+  assert.equal(child.origin, 'TRANSPLANT');
+  assert.deepEqual(child.parents, [morph.name, walker.name]);
+  assert.equal(child.population, morphs.name);
+  assert.equal(child.species, morph.species);
+  // The child's page shows both parents in its family tree.
+  await page.waitForSelector(`#lineage [data-genome="${walker.name}"]`, {timeout: 10 * SECOND});
+  await page.waitForSelector(`#lineage [data-genome="${morph.name}"]`);
+});
+
 test('no page logged a console error or a failed request', () => {
   const problems = watchers.flatMap(w => w.problems());
   assert.deepEqual(problems, []);

@@ -189,8 +189,22 @@ function actions(genome) {
     const population = await call('Branch', {source: genome.name});
     location.hash = hrefOf(population.name);
   }));
+  // Clip a behaviour (Transplant, docs/model.md 6.8): this genome's body with
+  // another genome's motor program, of any species; the child goes into this
+  // genome's population and opens.
+  const motor = h('input', {id: 'transplant-motor', type: 'text', placeholder: 'genomes/12',
+                            autocomplete: 'off'});
+  const transplant = h('button', {type: 'button', id: 'transplant'}, 'Give it that motor program');
+  transplant.addEventListener('click', () => act(transplant, async () => {
+    const text = motor.value.trim();
+    const wanted = /^\d+$/.test(text) ? `genomes/${text}` : text;
+    const made = await call('Transplant', {body: genome.name, motor: wanted});
+    notice(`${made.child.name}: ${genome.name}'s body, ${wanted}'s motor program`);
+    location.hash = hrefOf(made.child.name);
+  }));
   return h('div', {class: 'controls', role: 'group', 'aria-label': 'genome actions'},
-      field('Title', title), publish, branch);
+      field('Title', title), publish, branch,
+      field('Motor program from', motor), transplant);
 }
 
 export async function renderGenome(root, [id], signal) {
