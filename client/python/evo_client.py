@@ -135,11 +135,17 @@ class Client:
 
     def create_population(self, species, size, seed, display_name="",
                           fitness=None, timeout=None, breeding=None, settings=None,
-                          fitness_path=None):
+                          fitness_path=None, map_elites=None):
         """fitness_path (fitness_path()'s): breed heads that follow it
-        (FOLLOW_PATH, the fitness when none is given)."""
+        (FOLLOW_PATH, the fitness when none is given). map_elites (a
+        pb.MapElitesSettings, or True for the default grid): breed as a map of
+        gaits."""
         request = pb.CreatePopulationRequest(
             species=species, size=size, seed=seed, display_name=display_name)
+        if map_elites is True:
+            request.map_elites.SetInParent()
+        elif map_elites:
+            request.map_elites.CopyFrom(map_elites)
         if fitness_path is not None:
             request.fitness_path.CopyFrom(fitness_path)
             if fitness is None:
@@ -303,6 +309,19 @@ class Client:
         return self.stub.Branch(
             pb.BranchRequest(source=source, size=size, seed=seed,
                              display_name=display_name), timeout=timeout)
+
+    def gait_map(self, population, x=None, y=None, through_generation=None,
+                 timeout=None):
+        """The map of gaits (GaitMap): x and y are pb.GaitMapAxis (unset: the
+        population's grid, or displacement by head height)."""
+        request = pb.GetGaitMapRequest(population=population)
+        if x is not None:
+            request.x.CopyFrom(x)
+        if y is not None:
+            request.y.CopyFrom(y)
+        if through_generation is not None:
+            request.through_generation = through_generation
+        return self.stub.GetGaitMap(request, timeout=timeout)
 
     def transplant(self, body, motor, timeout=None):
         """Clip a behaviour: a child with `body`'s body and `motor`'s motor

@@ -15,8 +15,10 @@
 //
 //   build/tests/bench/sim_bench --benchmark_min_time=2     (or scripts/bench)
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -26,6 +28,7 @@
 #include "server/sim/body.h"
 #include "server/sim/evaluate.h"
 #include "server/sim/model.h"
+#include "server/sim/path.h"
 #include "server/sim/physics2d.h"
 #include "server/sim/settings.h"
 #include "server/sim/species.h"
@@ -127,9 +130,11 @@ void BM_ExpressCompileEvaluate(benchmark::State& state,
 }
 
 // EvaluateBatch over all kGenomeCount models per iteration (the path evaluation
-// workers take); items are evaluations.
+// workers take); items are evaluations. With follow_path, every model is also
+// scored against a drawn path (FOLLOW_PATH): the cost of path_error.
 void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
-                      std::optional<double> gene0, int physics, LanePath path) {
+                      std::optional<double> gene0, int physics, LanePath path,
+                      bool follow_path = false) {
   if (!SetLanePath(path)) {
     return state.SkipWithError(
         absl::StrCat(LanePathName(path), " is not available on this CPU")
@@ -146,6 +151,23 @@ void BM_EvaluateBatch(benchmark::State& state, absl::string_view species_name,
       return;
     }
     pointers.push_back(&models[i]);
+  }
+  if (follow_path) {
+    // Two hops (scripts/paths' hop.txt), in the species' dimensions.
+    TargetPath hop;
+    for (const auto& [x, up] : {std::pair{0.0, 1.0},
+                                {1.0, 1.5},
+                                {2.0, 1.0},
+                                {3.0, 1.5},
+                                {4.0, 1.0}}) {
+      hop.points.push_back(x);
+      if (models[0].dims == 3) hop.points.push_back(0.0);
+      hop.points.push_back(up);
+    }
+    absl::StatusOr<std::shared_ptr<const CompiledPath>> compiled =
+        CompiledPath::Compile(hop, models[0].dims);
+    if (!compiled.ok()) return state.SkipWithError("the path does not compile");
+    for (Model& m : models) m.target_path = *compiled;
   }
   for (auto _ : state) {
     std::vector<absl::StatusOr<Evaluation>> results = EvaluateBatch(pointers);
@@ -180,6 +202,14 @@ BENCHMARK_CAPTURE(BM_EvaluateBatch, morph3d_12limbs/sse2/v1, "morph3d", 1.0, 1,
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_EvaluateBatch, morph3d_12limbs/sse2/v2, "morph3d", 1.0, 2,
                   LanePath::kBaseline)
+    ->Unit(benchmark::kMicrosecond);
+// The same with a drawn path to follow: the ratio to the runs above is
+// path_error's cost.
+BENCHMARK_CAPTURE(BM_EvaluateBatch, walker2d/sse2/v2/follow_path, "walker2d",
+                  std::nullopt, 2, LanePath::kBaseline, true)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_EvaluateBatch, morph3d_12limbs/sse2/v2/follow_path,
+                  "morph3d", 1.0, 2, LanePath::kBaseline, true)
     ->Unit(benchmark::kMicrosecond);
 // clang-format on
 BENCHMARK_CAPTURE(BM_Evaluate, walker2d/v1, "walker2d", std::nullopt, 1)

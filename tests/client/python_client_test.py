@@ -37,10 +37,18 @@ class FakeEvo(pb_grpc.EvoServicer):
     def CreatePopulation(self, request, context):
         if request.species != "walker2d":
             context.abort(grpc.StatusCode.INVALID_ARGUMENT, "species: unknown")
-        return pb.Population(name="populations/7", species=request.species,
-                             size=request.size, seed=request.seed,
-                             fitness=request.fitness,
-                             fitness_path=request.fitness_path)
+        population = pb.Population(name="populations/7", species=request.species,
+                                   size=request.size, seed=request.seed,
+                                   fitness=request.fitness,
+                                   fitness_path=request.fitness_path)
+        if request.HasField("map_elites"):
+            population.map_elites.CopyFrom(request.map_elites)
+        return population
+
+    def GetGaitMap(self, request, context):
+        return pb.GaitMap(population=request.population, x=request.x, y=request.y,
+                          genomes=3, cells=[pb.GaitMapCell(x=1, y=2, count=3,
+                                                           best_genome="genomes/5")])
 
     def Transplant(self, request, context):
         return pb.TransplantResponse(child=pb.Genome(
@@ -138,6 +146,13 @@ class PythonClientTest(unittest.TestCase):
             self.assertEqual(follower.fitness, pb.FOLLOW_PATH)
             self.assertEqual(list(follower.fitness_path.points), [0, 1, 1, 1.5, 2, 1])
             self.assertEqual(list(follower.fitness_path.times), [0, 5, 10])
+            many = client.create_population("walker2d", size=20, seed=1, map_elites=True)
+            self.assertTrue(many.HasField("map_elites"))
+            self.assertFalse(follower.HasField("map_elites"))
+            gait_map = client.gait_map("populations/7",
+                                       y=pb.GaitMapAxis(measure=pb.MEASURE_MOTOR_CLOCK))
+            self.assertEqual(gait_map.y.measure, pb.MEASURE_MOTOR_CLOCK)
+            self.assertEqual(gait_map.cells[0].best_genome, "genomes/5")
             child = client.transplant("genomes/1", "genomes/2")
             self.assertEqual(child.origin, pb.TRANSPLANT)
             self.assertEqual(list(child.parents), ["genomes/1", "genomes/2"])

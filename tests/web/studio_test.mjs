@@ -393,6 +393,9 @@ test('the home form starts a MAP-Elites population, whose map is its own grid', 
   const caption = await page.$eval('#gait-map-caption', e => e.textContent);
   assert.match(caption, /^x displacement \(m\) by y head height \(m\): \d+ of 100 cells/);
   assert.match(await page.$eval('.map-section', e => e.textContent), /breeds as a map of gaits/);
+  // A generation holds the elites as well as the 20 children.
+  const members = Number((await page.$eval('.pager', e => e.textContent)).match(/(\d+) in this generation/)[1]);
+  assert.ok(members > 20, `${members} members`);
   await page.$eval('#gait-map', c => c.scrollIntoView());
   await screenshot(page, 'studio-map-elites.png');
 });

@@ -255,7 +255,15 @@ class PopulationPage {
     prev.addEventListener('click', () => { this.page -= 1; act(prev, () => this.showPage()); });
     next.addEventListener('click', () => { this.page += 1; act(next, () => this.showPage()); });
     this.pager.replaceChildren(prev, h('span', {class: 'muted'},
-        `${genomes.length} shown, ${this.population.size} per generation`), next);
+        `${genomes.length} shown, ${this.shownMembers()} in this generation`), next);
+  }
+
+  // Members of the generation shown: the newest's count when it is the one
+  // shown (a MAP-Elites generation also holds its elites), else the size.
+  shownMembers() {
+    const p = this.population;
+    return this.shownGeneration === num(p.generation) && num(p.latest?.members) ?
+        num(p.latest.members) : p.size;
   }
 }
 
