@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""Draws motion traces (evo-sim --trace JSON) as SVG filmstrips, one row each.
+"""Draws motion traces (evo-sim --trace JSON, or `evo --json trace` output) as
+SVG filmstrips, one row each.
 
     scripts/filmstrip.py OUT.svg LABEL=TRACE.json [LABEL=TRACE.json ...]
 
@@ -24,6 +25,22 @@ def project(point, dims):
         return point[0], point[1]
     x, y, z = point
     return x + 0.45 * y, z
+
+
+def load_trace(path):
+    """A trace in evo-sim's form, from evo-sim's --trace JSON or the CLI's
+    `evo --json trace` ({"header": ..., "motion": MotionTrace}, limbs as
+    {"from_node", "to_node"})."""
+    with open(path) as f:
+        data = json.load(f)
+    data = data.get("motion", data)
+    return {"dims": int(data["dims"]), "node_count": int(data["node_count"]),
+            "limbs": [(int(l.get("from_node", 0)), int(l.get("to_node", 0)))
+                      if isinstance(l, dict) else (int(l[0]), int(l[1]))
+                      for l in data["limbs"]],
+            "frame_rate": float(data["frame_rate"]),
+            "times": [float(t) for t in data["times"]],
+            "positions": [float(v) for v in data["positions"]]}
 
 
 def frame_points(trace, f):
@@ -85,8 +102,7 @@ def main():
         label, _, path = spec.partition("=")
         if not path:
             sys.exit(f"filmstrip: {spec!r} is not LABEL=TRACE.json")
-        with open(path) as f:
-            rows.append((label, json.load(f)))
+        rows.append((label, load_trace(path)))
     panels = 0
     body = []
     for r, (label, trace) in enumerate(rows):

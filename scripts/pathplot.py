@@ -13,10 +13,13 @@ with the figure in grey every second. 2D rows are side views. 3D rows are a
 view from above (x right, y up the page) beside the head's height over time
 against the path's. Standard library only.
 """
-import json
 import math
+import os
 import sys
 from xml.sax.saxutils import escape
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from filmstrip import load_trace  # noqa: E402
 
 ROW_H, LABEL_W, PLOT_W, GAP = 210, 200, 620, 16
 PROFILE_W = 300  # 3D rows: the height profile panel
@@ -55,20 +58,13 @@ def point_at(points, u_list, u):
 
 
 def trace_of(file):
-    data = json.load(open(file))
-    data = data.get("motion", data)
-    dims, n = int(data["dims"]), int(data["node_count"])
-    pos = [float(v) for v in data["positions"]]
+    """dims, every frame's points, limbs and times of a trace (filmstrip.py's
+    load_trace reads both trace forms)."""
+    trace = load_trace(file)
+    dims, n, pos = trace["dims"], trace["node_count"], trace["positions"]
     frames = [[pos[(f * (n + 1) + p) * dims:(f * (n + 1) + p + 1) * dims] for p in range(n + 1)]
-              for f in range(len(data["times"]))]
-    limbs = []
-    for limb in data["limbs"]:
-        if isinstance(limb, dict):
-            limbs.append((int(limb.get("from_node", limb.get("fromNode", 0))),
-                          int(limb.get("to_node", limb.get("toNode", 0)))))
-        else:
-            limbs.append((int(limb[0]), int(limb[1])))
-    return dims, frames, limbs, [float(t) for t in data["times"]]
+              for f in range(len(trace["times"]))]
+    return dims, frames, trace["limbs"], trace["times"]
 
 
 def targets(points, times, frames, dims):

@@ -19,26 +19,48 @@ namespace {
 constexpr int64_t kMostMapped = 200000;
 constexpr int kPage = 1000;
 
-v1::GaitMeasure MeasureOr(v1::GaitMeasure measure, v1::GaitMeasure otherwise) {
-  return measure == v1::GAIT_MEASURE_UNSPECIFIED ? otherwise : measure;
-}
+// One axis of a requested map: its measure, and the MAP-Elites grid's axis
+// when the request asks for no more than that (no bounds, no bins, and no
+// measure or the grid's own), else null.
+struct AxisChoice {
+  v1::GaitMeasure measure = v1::GAIT_MEASURE_UNSPECIFIED;
+  const storage::GaitAxisRecord* grid = nullptr;
+};
 
-absl::Status CheckMeasure(v1::GaitMeasure measure, const char* field) {
-  if (measure >= v1::MEASURE_DISPLACEMENT &&
-      measure <= v1::MEASURE_MOTOR_CLOCK) {
-    return absl::OkStatus();
+absl::StatusOr<AxisChoice> ChooseAxis(
+    const v1::GaitMapAxis& a, const std::optional<storage::MapElitesGrid>& grid,
+    const storage::GaitAxisRecord storage::MapElitesGrid::*member,
+    v1::GaitMeasure otherwise, const char* field) {
+  AxisChoice choice;
+  const storage::GaitAxisRecord* own =
+      grid.has_value() ? &((*grid).*member) : nullptr;
+  if (own != nullptr && !a.has_min() && !a.has_max() && a.bins() == 0 &&
+      (a.measure() == v1::GAIT_MEASURE_UNSPECIFIED ||
+       a.measure() == static_cast<v1::GaitMeasure>(own->measure))) {
+    choice.grid = own;
+    choice.measure = static_cast<v1::GaitMeasure>(own->measure);
+    return choice;
   }
-  return absl::InvalidArgumentError(absl::StrCat(field, ".measure ",
-                                                 static_cast<int>(measure),
-                                                 " is not a known measure"));
+  choice.measure =
+      a.measure() == v1::GAIT_MEASURE_UNSPECIFIED ? otherwise : a.measure();
+  if (choice.measure < v1::MEASURE_DISPLACEMENT ||
+      choice.measure > v1::MEASURE_MOTOR_CLOCK) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ".measure ", static_cast<int>(choice.measure),
+                     " is not a known measure"));
+  }
+  return choice;
 }
 
-// Whether an axis asks for no more than a MAP-Elites grid's own axis: no
-// bounds, no bins, and no measure or the grid's.
-bool WantsGridAxis(const v1::GaitMapAxis& a, const storage::GaitAxisRecord& g) {
-  return !a.has_min() && !a.has_max() && a.bins() == 0 &&
-         (a.measure() == v1::GAIT_MEASURE_UNSPECIFIED ||
-          a.measure() == static_cast<v1::GaitMeasure>(g.measure));
+// The axis's bins and range: the grid's, or as asked over the values' range.
+absl::StatusOr<evolution::GaitAxis> ResolveAxis(
+    const AxisChoice& choice, const v1::GaitMapAxis& a,
+    const std::vector<double>& values, const char* field) {
+  if (choice.grid != nullptr) return GaitAxisOf(*choice.grid);
+  return evolution::ResolveGaitAxis(
+      values, a.has_min() ? std::optional<double>(a.min()) : std::nullopt,
+      a.has_max() ? std::optional<double>(a.max()) : std::nullopt, a.bins(),
+      field);
 }
 
 void AxisToProto(v1::GaitMeasure measure, const evolution::GaitAxis& axis,
@@ -64,17 +86,14 @@ grpc::Status EvoService::GetGaitMap(grpc::ServerContext* context,
   }
   EVO_GRPC_ASSIGN_OR_RETURN(storage::PopulationRecord population,
                             ReadablePopulation(store_, caller, id));
-  const auto& grid = population.map_elites;
-  const bool grid_x = grid.has_value() && WantsGridAxis(request->x(), grid->x);
-  const bool grid_y = grid.has_value() && WantsGridAxis(request->y(), grid->y);
-  const v1::GaitMeasure mx =
-      grid_x ? static_cast<v1::GaitMeasure>(grid->x.measure)
-             : MeasureOr(request->x().measure(), v1::MEASURE_DISPLACEMENT);
-  const v1::GaitMeasure my =
-      grid_y ? static_cast<v1::GaitMeasure>(grid->y.measure)
-             : MeasureOr(request->y().measure(), v1::MEASURE_HEAD_HEIGHT);
-  EVO_GRPC_RETURN_IF_ERROR(CheckMeasure(mx, "x"));
-  EVO_GRPC_RETURN_IF_ERROR(CheckMeasure(my, "y"));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      const AxisChoice cx,
+      ChooseAxis(request->x(), population.map_elites,
+                 &storage::MapElitesGrid::x, v1::MEASURE_DISPLACEMENT, "x"));
+  EVO_GRPC_ASSIGN_OR_RETURN(
+      const AxisChoice cy,
+      ChooseAxis(request->y(), population.map_elites,
+                 &storage::MapElitesGrid::y, v1::MEASURE_HEAD_HEIGHT, "y"));
   // Every evaluated genome up to the generation, by id, as (id, fitness, x, y).
   std::vector<evolution::GaitSample> samples;
   std::vector<double> xs, ys;
@@ -91,8 +110,10 @@ grpc::Status EvoService::GetGaitMap(grpc::ServerContext* context,
           g.generation > request->through_generation()) {
         continue;
       }
-      const double x = MeasureOf(g, static_cast<storage::GaitMeasure>(mx));
-      const double y = MeasureOf(g, static_cast<storage::GaitMeasure>(my));
+      const double x =
+          MeasureOf(g, static_cast<storage::GaitMeasure>(cx.measure));
+      const double y =
+          MeasureOf(g, static_cast<storage::GaitMeasure>(cy.measure));
       samples.push_back({g.id, g.fitness, x, y});
       xs.push_back(x);
       ys.push_back(y);
@@ -105,29 +126,13 @@ grpc::Status EvoService::GetGaitMap(grpc::ServerContext* context,
     if (static_cast<int>(page.size()) < kPage) break;
     query.after_id = page.back().id;
   }
-  const auto& rx = request->x();
-  const auto& ry = request->y();
-  EVO_GRPC_ASSIGN_OR_RETURN(
-      evolution::GaitAxis x,
-      grid_x
-          ? absl::StatusOr<evolution::GaitAxis>(GaitAxisOf(grid->x))
-          : evolution::ResolveGaitAxis(
-                xs,
-                rx.has_min() ? std::optional<double>(rx.min()) : std::nullopt,
-                rx.has_max() ? std::optional<double>(rx.max()) : std::nullopt,
-                rx.bins(), "x"));
-  EVO_GRPC_ASSIGN_OR_RETURN(
-      evolution::GaitAxis y,
-      grid_y
-          ? absl::StatusOr<evolution::GaitAxis>(GaitAxisOf(grid->y))
-          : evolution::ResolveGaitAxis(
-                ys,
-                ry.has_min() ? std::optional<double>(ry.min()) : std::nullopt,
-                ry.has_max() ? std::optional<double>(ry.max()) : std::nullopt,
-                ry.bins(), "y"));
+  EVO_GRPC_ASSIGN_OR_RETURN(const evolution::GaitAxis x,
+                            ResolveAxis(cx, request->x(), xs, "x"));
+  EVO_GRPC_ASSIGN_OR_RETURN(const evolution::GaitAxis y,
+                            ResolveAxis(cy, request->y(), ys, "y"));
   response->set_population(PopulationName(population.id));
-  AxisToProto(mx, x, response->mutable_x());
-  AxisToProto(my, y, response->mutable_y());
+  AxisToProto(cx.measure, x, response->mutable_x());
+  AxisToProto(cy.measure, y, response->mutable_y());
   response->set_genomes(static_cast<int64_t>(samples.size()));
   for (const evolution::GaitCell& c : evolution::BuildGaitMap(samples, x, y)) {
     v1::GaitMapCell* cell = response->add_cells();
