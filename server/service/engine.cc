@@ -244,12 +244,19 @@ void Engine::Stop() {
 
 void Engine::Enqueue(const storage::PopulationRecord& population,
                      const std::vector<storage::GenomeRecord>& genomes) {
-  if (genomes.empty()) return;
+  EnqueueIfUnchanged(population, genomes, std::nullopt);
+}
+
+bool Engine::EnqueueIfUnchanged(
+    const storage::PopulationRecord& population,
+    const std::vector<storage::GenomeRecord>& genomes,
+    std::optional<uint64_t> recordings) {
+  if (genomes.empty()) return true;
   // Shared: only the lease's holder queues; claiming it catches up with the
   // store, these genomes included.
   if (options_.coordination != nullptr && !Holds(population.id)) {
     Adopt(population.id);
-    return;
+    return true;
   }
   // FOLLOW_PATH: one compiled path shared by the population's requests. The
   // service validated it against the species before storing it, so a failure
@@ -267,11 +274,14 @@ void Engine::Enqueue(const storage::PopulationRecord& population,
       LogError(absl::StrCat("population ", population.id,
                             ": its stored fitness path"),
                compiled.status());
-      return;
+      return true;
     }
     path = *std::move(compiled);
   }
   absl::MutexLock lock(&mu_);
+  if (recordings.has_value() && recordings_[population.id] != *recordings) {
+    return false;
+  }
   std::deque<Job>& queue = queues_[population.id];
   const bool was_empty = queue.empty();
   int64_t added = 0;
@@ -287,12 +297,13 @@ void Engine::Enqueue(const storage::PopulationRecord& population,
   }
   if (added == 0) {
     if (queue.empty()) queues_.erase(population.id);
-    return;
+    return true;
   }
   if (was_empty) turns_.push_back(population.id);
   queued_ += added;
   outstanding_[population.id] += added;
   work_ready_.SignalAll();
+  return true;
 }
 
 absl::Status Engine::Kick(int64_t population_id) {
@@ -502,6 +513,7 @@ void Engine::RunBatch(std::vector<Job> batch) {
           known->second.erase(o.genome_id);
         }
       }
+      ++recordings_[population_id];
       if (held_.count(population_id) > 0) {
         last_active_[population_id] = absl::Now();
       }

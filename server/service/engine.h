@@ -164,6 +164,11 @@ class Engine {
   // Queues the population's unfinished genomes not queued or running here,
   // and breeds if due.
   absl::Status Resync(int64_t population_id);
+  // Enqueue, unless outcomes of the population were recorded since
+  // recordings_ was `recordings` (then false, and nothing is queued).
+  bool EnqueueIfUnchanged(const storage::PopulationRecord& population,
+                          const std::vector<storage::GenomeRecord>& genomes,
+                          std::optional<uint64_t> recordings);
   // Forgets the population's work here, and its lease (lost, or the
   // population deleted).
   void Drop(int64_t population_id);
@@ -205,6 +210,10 @@ class Engine {
   std::set<int64_t> held_ ABSL_GUARDED_BY(mu_);
   std::map<int64_t, absl::Time> last_active_ ABSL_GUARDED_BY(mu_);
   std::map<int64_t, std::set<int64_t>> known_ ABSL_GUARDED_BY(mu_);
+  // Per population, how many times outcomes were recorded here: a Resync
+  // whose snapshot of the unfinished genomes is older than a recording may
+  // hold genomes just evaluated, and reads again (EnqueueIfUnchanged).
+  std::map<int64_t, uint64_t> recordings_ ABSL_GUARDED_BY(mu_);
   int claiming_ ABSL_GUARDED_BY(mu_) = 0;  // Adopt()s between check and claim
   std::thread coordinator_;
   int64_t evaluations_total_ ABSL_GUARDED_BY(mu_) = 0;

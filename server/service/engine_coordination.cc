@@ -83,11 +83,28 @@ absl::Status Engine::Resync(int64_t population_id) {
     return absl::OkStatus();
   }
   if (!population.ok()) return population.status();
-  absl::StatusOr<std::vector<storage::GenomeRecord>> unfinished =
-      store_->ListUnfinished(population_id);
-  if (!unfinished.ok()) return unfinished.status();
-  if (!Holds(population_id)) return absl::OkStatus();  // lost meanwhile
-  Enqueue(*population, *unfinished);  // skips those queued or running here
+  // The unfinished genomes, read again while outcomes were recorded here
+  // meanwhile: a snapshot taken before a batch's outcomes were stored still
+  // lists that batch, which is no longer known here once stored, and would be
+  // queued and evaluated a second time.
+  bool queued = false;
+  for (int attempt = 0; attempt < 100 && !queued; ++attempt) {
+    uint64_t recordings = 0;
+    {
+      absl::MutexLock lock(&mu_);
+      recordings = recordings_[population_id];
+    }
+    absl::StatusOr<std::vector<storage::GenomeRecord>> unfinished =
+        store_->ListUnfinished(population_id);
+    if (!unfinished.ok()) return unfinished.status();
+    if (!Holds(population_id)) return absl::OkStatus();  // lost meanwhile
+    // Skips those queued or running here.
+    queued = EnqueueIfUnchanged(*population, *unfinished, recordings);
+  }
+  if (!queued) {
+    return absl::UnavailableError(
+        "outcomes kept arriving while reading the unfinished genomes");
+  }
   absl::Status advanced = AdvanceIfDue(population_id);
   Bump(population_id);
   return advanced;
